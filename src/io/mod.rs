@@ -1,0 +1,5 @@
+//! Input and output: scenario files, histories (CSV), run summaries (JSON), state hashes.
+
+pub mod history;
+pub mod scenario;
+pub mod summary;

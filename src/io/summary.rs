@@ -1,0 +1,142 @@
+//! `summary.json` and the state hash.
+//!
+//! `state_hash` is the XXH3-64 of the complete mechanical state in global-id order: step and time, every
+//! gridpoint's position and velocity, every zone's stress, every sub-contact's joint state, every rigid
+//! body's position, velocity, angular velocity and rotation, as raw IEEE-754 bits. Any change of any bit
+//! changes it (up to hash collisions); scratch buffers are not part of it.
+
+use crate::domain::Subdomain;
+use serde::Serialize;
+
+/// Counts of model entities.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Counts {
+    /// Blocks.
+    pub blocks: usize,
+    /// Rigid blocks.
+    pub rigid_blocks: usize,
+    /// Zones.
+    pub zones: usize,
+    /// Gridpoints (including rigid-block vertices).
+    pub gridpoints: usize,
+    /// Contacts.
+    pub contacts: usize,
+    /// Sub-contacts.
+    pub subcontacts: usize,
+}
+
+/// How a stage ended.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageSummary {
+    /// Stage name.
+    pub name: String,
+    /// Steps taken in the stage.
+    pub steps: u64,
+    /// `steps`, `equilibrium` or `max_steps`.
+    pub ended_by: String,
+    /// Last measured unbalanced-force ratio.
+    pub ratio: f64,
+}
+
+/// The run summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// granite version.
+    pub granite_version: String,
+    /// Counts.
+    pub counts: Counts,
+    /// Total steps.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Mechanical time step (s).
+    pub timestep: f64,
+    /// Wall-clock seconds of the stepping.
+    pub wall_seconds: f64,
+    /// Sub-contacts with each failure flag set now.
+    pub failure_now: std::collections::BTreeMap<String, usize>,
+    /// Sub-contacts with each failure flag ever set.
+    pub failure_past: std::collections::BTreeMap<String, usize>,
+    /// Stages.
+    pub stages: Vec<StageSummary>,
+    /// Hash of the mechanical state, 16 hex digits.
+    pub state_hash: String,
+}
+
+/// Failure-flag counts `(now, past)` over the owned sub-contacts of all subdomains.
+pub fn failure_counts(subs: &[&Subdomain]) -> (std::collections::BTreeMap<String, usize>, std::collections::BTreeMap<String, usize>) {
+    use crate::laws::joint::flags::NAMES;
+    let mut now = std::collections::BTreeMap::new();
+    let mut past = std::collections::BTreeMap::new();
+    for (bit, name) in NAMES.iter().enumerate() {
+        let mut n = 0;
+        let mut p = 0;
+        for s in subs {
+            for st in &s.sc.state[..s.sc.n_owned] {
+                n += (st.now >> bit & 1) as usize;
+                p += (st.past >> bit & 1) as usize;
+            }
+        }
+        now.insert(name.to_string(), n);
+        past.insert(name.to_string(), p);
+    }
+    (now, past)
+}
+
+fn order(global: &[u32], n_owned: usize) -> Vec<(u32, usize)> {
+    let mut v: Vec<(u32, usize)> = global[..n_owned].iter().enumerate().map(|(i, &g)| (g, i)).collect();
+    v.sort_unstable();
+    v
+}
+
+/// Hash of the state of all subdomains, in global-id order (independent of the partition).
+pub fn state_hash(subs: &[&Subdomain]) -> u64 {
+    let mut h = xxhash_rust::xxh3::Xxh3::new();
+    let mut put = |x: f64| h.update(&x.to_bits().to_le_bytes());
+    let first = subs[0];
+    put(first.step as f64);
+    put(first.time);
+    let mut entries: Vec<(u32, usize, usize)> = Vec::new();
+    let collect = |entries: &mut Vec<(u32, usize, usize)>, f: &dyn Fn(&Subdomain) -> (&[u32], usize)| {
+        entries.clear();
+        for (si, s) in subs.iter().enumerate() {
+            let (g, n) = f(s);
+            entries.extend(order(g, n).into_iter().map(|(gid, i)| (gid, si, i)));
+        }
+        entries.sort_unstable();
+    };
+    collect(&mut entries, &|s| (&s.gp.global, s.gp.n_owned));
+    for &(_, si, i) in &entries {
+        let s = subs[si];
+        for a in 0..3 {
+            put(s.gp.x[i][a]);
+            put(s.gp.v[i][a]);
+        }
+    }
+    collect(&mut entries, &|s| (&s.zones.global, s.zones.n_owned));
+    for &(_, si, i) in &entries {
+        for c in subs[si].zones.stress[i] {
+            put(c);
+        }
+    }
+    collect(&mut entries, &|s| (&s.sc.global, s.sc.n_owned));
+    for &(_, si, i) in &entries {
+        let st = &subs[si].sc.state[i];
+        for x in [st.u_n, st.s[0], st.s[1], st.sigma_n, st.tau[0], st.tau[1], st.delta_m, st.u_dil] {
+            put(x);
+        }
+        put(f64::from(st.broken as u8) + 2.0 * f64::from(st.now) + 512.0 * f64::from(st.past));
+    }
+    collect(&mut entries, &|s| (&s.bodies.global, s.bodies.n_owned));
+    for &(_, si, i) in &entries {
+        let b = &subs[si].bodies;
+        for v in [b.x[i], b.v[i], b.w[i], b.rot[i]] {
+            for a in 0..3 {
+                put(v[a]);
+            }
+        }
+    }
+    h.digest()
+}

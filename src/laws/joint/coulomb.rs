@@ -1,0 +1,127 @@
+//! Coulomb slip joint with residual strength, dilation and brittle tension (`coulomb`): the comparison law
+//! of the paper (3DEC's built-in Coulomb slip joint; SPEC.md "Coulomb slip with residual strength").
+//!
+//! Normal: linear elastic `σ_n = k_n·u` (tension positive, opening positive). Brittle tension: when
+//! `σ_n > f_t` the bond breaks; from then on tension is 0 and cohesion and friction are residual.
+//! Shear: elastic `k_s`, Coulomb peak `c + σ_c·tan φ` then residual `c_res + σ_c·tan φ_res` (eqs 2.12–2.13);
+//! slip also breaks the bond. Dilation (eq 2.14) while slipping below `s_c`: `σ_n = min(0, k_n·(u − u_dil))`.
+//! An open broken joint (no compression) carries no shear. Units: Pa, m, Pa/m.
+
+use super::{check_range, flags, JointIncrement, JointState, ParamError, ShearParams, Traction};
+
+/// Resolved parameters of the Coulomb slip law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoulombParams {
+    /// Normal stiffness `k_n` (Pa/m).
+    pub kn: f64,
+    /// Shear stiffness `k_s` (Pa/m); default `k_n/10`.
+    pub ks: f64,
+    /// Tensile strength `f_t` (Pa), ≥ 0; residual tension is 0.
+    pub tension: f64,
+    /// Peak cohesion (Pa).
+    pub cohesion: f64,
+    /// Peak friction angle (rad).
+    pub friction: f64,
+    /// Residual cohesion (Pa).
+    pub cohesion_res: f64,
+    /// Residual friction angle (rad).
+    pub friction_res: f64,
+    /// Dilation angle (rad).
+    pub dilation: f64,
+    /// Shear displacement beyond which dilation stops (m); infinite when not given.
+    pub shear_crit: f64,
+}
+
+impl CoulombParams {
+    /// Checks ranges; angles in degrees. `shear_crit` is required when `dilation > 0`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn resolve(
+        kn: f64,
+        ks: Option<f64>,
+        tension: f64,
+        cohesion: f64,
+        friction_deg: f64,
+        cohesion_res: f64,
+        friction_res_deg: f64,
+        dilation_deg: f64,
+        shear_crit: Option<f64>,
+    ) -> Result<Self, ParamError> {
+        check_range("kn", kn, kn > 0.0, "kn must be > 0 Pa/m")?;
+        let ks = ks.unwrap_or(kn / 10.0);
+        check_range("ks", ks, ks > 0.0, "ks must be > 0 Pa/m")?;
+        check_range("tension", tension, tension >= 0.0, "tension must be >= 0 Pa")?;
+        check_range("cohesion", cohesion, cohesion >= 0.0, "cohesion must be >= 0 Pa")?;
+        check_range("cohesion_res", cohesion_res, cohesion_res >= 0.0, "cohesion_res must be >= 0 Pa")?;
+        for (k, v) in [("friction", friction_deg), ("friction_res", friction_res_deg), ("dilation", dilation_deg)] {
+            check_range(k, v, (0.0..90.0).contains(&v), "angles are in degrees, 0 <= angle < 90")?;
+        }
+        let shear_crit = match shear_crit {
+            Some(v) => {
+                check_range("shear_crit", v, v > 0.0, "shear_crit must be > 0 m")?;
+                v
+            }
+            None if dilation_deg > 0.0 => {
+                return Err(ParamError {
+                    key: "shear_crit",
+                    allowed: "shear_crit (m) is required for law coulomb when dilation > 0".into(),
+                })
+            }
+            None => f64::INFINITY,
+        };
+        Ok(Self {
+            kn,
+            ks,
+            tension,
+            cohesion,
+            friction: friction_deg.to_radians(),
+            cohesion_res,
+            friction_res: friction_res_deg.to_radians(),
+            dilation: dilation_deg.to_radians(),
+            shear_crit,
+        })
+    }
+
+    /// The kernel: new tractions and state after the increment `inc` from state `old`.
+    pub fn update(&self, old: &JointState, inc: &JointIncrement) -> (Traction, JointState) {
+        let u = old.u_n + inc.du_n;
+        let s = [old.s[0] + inc.ds[0], old.s[1] + inc.ds[1]];
+        let mut broken = old.broken;
+        let mut sigma = self.kn * (u - old.u_dil);
+        if !broken && sigma > self.tension {
+            broken = true;
+        }
+        if broken {
+            sigma = sigma.min(0.0);
+        }
+        let shear = ShearParams {
+            ks: self.ks,
+            cohesion: if broken { self.cohesion_res } else { self.cohesion },
+            tan_friction: if broken { self.friction_res.tan() } else { self.friction.tan() },
+            cohesion_res: self.cohesion_res,
+            tan_friction_res: self.friction_res.tan(),
+            tan_dilation: self.dilation.tan(),
+            shear_crit: self.shear_crit,
+        };
+        let probe = JointState { broken, ..*old };
+        let sh = shear.update(&probe, inc, s, sigma);
+        if sh.first_failure {
+            broken = true;
+            sigma = sigma.min(0.0);
+        }
+        let u_dil = old.u_dil + sh.du_dil;
+        if sh.du_dil > 0.0 {
+            sigma = (self.kn * (u - u_dil)).min(0.0);
+        }
+        let open = broken && sigma >= 0.0 && u >= 0.0;
+        let tau = if open { [0.0, 0.0] } else { sh.tau };
+        let mut now = 0u8;
+        if open && u > 0.0 {
+            now |= flags::TENSION_OPEN;
+        }
+        if sh.slipped && !open {
+            now |= flags::SLIP;
+        }
+        let new = JointState { u_n: u, s, sigma_n: sigma, tau, delta_m: old.delta_m, u_dil, broken, now, past: old.past | now };
+        (Traction { sigma_n: sigma, tau }, new)
+    }
+}

@@ -1,0 +1,17 @@
+//! granite: a thermo-hydro-mechanical distinct element simulator for fractured crystalline rock.
+//!
+//! Rooms (see ARCHITECTURE.md): `model` (sets, geometry, zoning, contacts), `laws` (pure constitutive
+//! kernels), `physics` (the stages of a step), `domain` (subdomains and transports), `io` (scenarios,
+//! histories, summaries), `run` (the staged schedule).
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod domain;
+pub mod error;
+pub mod io;
+pub mod laws;
+pub mod model;
+pub mod physics;
+pub mod run;
+
+pub use error::{Error, Result};

@@ -1,0 +1,507 @@
+//! Builds a [`Model`] from a validated scenario: blocks by cutting and Voronoi, zoning, contacts and
+//! sub-contacts, joint parameters (with eq 2.9's default `k_n`), and groups.
+//!
+//! Geometry-dependent input errors (a cut that leaves an empty block, a group that selects nothing) are
+//! returned as [`PathError`]s so that the caller can point at the scenario line.
+
+use super::geometry::{self, Plane, Polyhedron, Vec3, BOUNDARY_PLANE};
+use super::mesh::zone_block;
+use super::*;
+use crate::io::scenario::{LawKind, PathError, PlaneKind, Scenario};
+use crate::laws::joint::cohesive::{CohesiveInput, CriticalOpening};
+use std::collections::HashMap;
+
+/// Relative tolerance of geometric tests (times the domain size).
+const REL_EPS: f64 = 1e-9;
+
+fn v3(a: [f64; 3]) -> Vec3 {
+    Vec3::new(a[0], a[1], a[2])
+}
+
+fn plane_normal(normal: Option<[f64; 3]>, dip: Option<f64>, dip_dir: Option<f64>) -> Vec3 {
+    match (normal, dip, dip_dir) {
+        (Some(n), _, _) => v3(n).normalize(),
+        (None, Some(d), Some(a)) => geometry::normal_from_dip(d, a),
+        _ => Vec3::z(),
+    }
+}
+
+/// Builds the model. The scenario must have passed [`Scenario::validate`].
+pub fn build(sc: &Scenario) -> Result<Model, PathError> {
+    let d = &sc.model.domain;
+    let domain = match (&d.cuboid, &d.prism) {
+        (Some(b), _) => Polyhedron::cuboid(v3(b.lo), v3(b.hi)),
+        (None, Some(p)) => Polyhedron::prism(v3(p.center), p.radius, p.height, p.sides),
+        _ => return Err(PathError::new("model.domain", "give exactly one of `box` or `prism`")),
+    };
+    let size = domain.radius();
+    let eps = REL_EPS * size;
+    let domain_volume = domain.volume();
+    let joint_index: HashMap<&str, u32> = sc.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i as u32)).collect();
+
+    // Plane id → joint definition.
+    let mut plane_joint: Vec<u32> = Vec::new();
+    let mut blocks: Vec<Polyhedron> = vec![domain.clone()];
+
+    if let Some(v) = &sc.model.voronoi {
+        let (lo, hi) = domain.bounds();
+        let mut rng = geometry::SplitMix64(v.rng_seed);
+        let mut seeds = Vec::with_capacity(v.cells);
+        let mut tries = 0usize;
+        while seeds.len() < v.cells {
+            tries += 1;
+            if tries > 1000 * v.cells + 1000 {
+                return Err(PathError::new("model.voronoi", "could not place the seed points inside the domain"));
+            }
+            let p = Vec3::new(lo.x + (hi.x - lo.x) * rng.next_f64(), lo.y + (hi.y - lo.y) * rng.next_f64(), lo.z + (hi.z - lo.z) * rng.next_f64());
+            let inside = domain.faces.iter().all(|f| f.normal.dot(&(p - domain.verts[f.verts[0]])) < -1e-6 * size);
+            if inside {
+                seeds.push(p);
+            }
+        }
+        let joint = joint_index[v.joint.as_str()];
+        let mut pair_ids: HashMap<(usize, usize), u32> = HashMap::new();
+        let cells = geometry::voronoi_cells(&domain, &seeds, eps, |i, j| {
+            let n = plane_joint.len() as u32;
+            *pair_ids.entry((i, j)).or_insert_with(|| {
+                plane_joint.push(joint);
+                n
+            })
+        });
+        blocks = cells.into_iter().flatten().collect();
+    }
+
+    for (i, c) in sc.model.cuts.iter().enumerate() {
+        let plane = Plane::through(v3(c.point), plane_normal(c.normal, c.dip, c.dip_direction));
+        let id = plane_joint.len() as u32;
+        plane_joint.push(joint_index[c.joint.as_str()]);
+        let (next, cut_any) = split_all(&blocks, &plane, id, eps, domain_volume).map_err(|m| PathError::new(format!("model.cuts.{i}"), m))?;
+        if !cut_any {
+            return Err(PathError::new(
+                format!("model.cuts.{i}"),
+                "this cut does not pass through the inside of any block: it would leave an empty block (move `point` inside the domain)",
+            ));
+        }
+        blocks = next;
+    }
+    for (i, s) in sc.model.joint_sets.iter().enumerate() {
+        let n = plane_normal(s.normal, s.dip, s.dip_direction);
+        let o = n.dot(&v3(s.origin));
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in &domain.verts {
+            lo = lo.min(n.dot(v));
+            hi = hi.max(n.dot(v));
+        }
+        let k0 = ((lo - o) / s.spacing).floor() as i64;
+        let k1 = ((hi - o) / s.spacing).ceil() as i64;
+        if k1 - k0 > 100_000 {
+            return Err(PathError::new(format!("model.joint_sets.{i}.spacing"), "spacing gives more than 100000 planes"));
+        }
+        for k in k0..=k1 {
+            let off = o + k as f64 * s.spacing;
+            if off <= lo + 1e-6 * size || off >= hi - 1e-6 * size {
+                continue;
+            }
+            let plane = Plane { normal: n, offset: off };
+            let id = plane_joint.len() as u32;
+            plane_joint.push(joint_index[s.joint.as_str()]);
+            let (next, _) = split_all(&blocks, &plane, id, eps, domain_volume).map_err(|m| PathError::new(format!("model.joint_sets.{i}"), m))?;
+            blocks = next;
+        }
+    }
+
+    let elastic = crate::laws::elastic::Elastic::from_young_poisson(sc.rock.young, sc.rock.poisson);
+    let rho = sc.rock.density;
+    let rigid = sc.model.rigid;
+    let mut m = Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, ..Default::default() };
+
+    // Gridpoints and zones, block by block.
+    for poly in &blocks {
+        let b = m.blocks.poly.len() as u32;
+        let gp0 = m.gridpoints.pos.len() as u32;
+        m.blocks.gp_start.push(gp0);
+        m.blocks.zone_start.push(m.zones.nodes.len() as u32);
+        m.blocks.rigid.push(rigid);
+        if rigid {
+            m.blocks.body.push(m.bodies.block.len() as u32);
+            m.bodies.block.push(b);
+            m.bodies.mass.push(rho * poly.volume());
+            m.bodies.centroid.push(poly.centroid());
+            m.bodies.inertia.push(poly.inertia(rho));
+            for v in &poly.verts {
+                m.gridpoints.pos.push(*v);
+                m.gridpoints.block.push(b);
+                m.gridpoints.mass.push(0.0);
+            }
+            let tris = poly
+                .faces
+                .iter()
+                .map(|f| f.verts[1..].windows(2).map(|w| [gp0 + f.verts[0] as u32, gp0 + w[0] as u32, gp0 + w[1] as u32]).collect())
+                .collect();
+            m.blocks.face_tris.push(tris);
+        } else {
+            m.blocks.body.push(NONE);
+            let mesh = zone_block(poly, sc.model.zone_size.unwrap_or(size));
+            for p in &mesh.nodes {
+                m.gridpoints.pos.push(*p);
+                m.gridpoints.block.push(b);
+                m.gridpoints.mass.push(0.0);
+            }
+            for t in &mesh.tets {
+                let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
+                let x: Vec<Vec3> = g.iter().map(|&i| m.gridpoints.pos[i as usize]).collect();
+                let j = nalgebra::Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]]);
+                let vol = j.determinant() / 6.0;
+                let inv = j.try_inverse().ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
+                let mut grad = [[0.0; 3]; 4];
+                for k in 0..3 {
+                    let r = inv.row(k);
+                    grad[k + 1] = [r[0], r[1], r[2]];
+                    for c in 0..3 {
+                        grad[0][c] -= r[c];
+                    }
+                }
+                for &i in &g {
+                    m.gridpoints.mass[i as usize] += rho * vol / 4.0;
+                }
+                m.zones.nodes.push(g);
+                m.zones.volume.push(vol);
+                m.zones.grad.push(grad);
+                m.zones.block.push(b);
+            }
+            let tris = mesh.face_tris.iter().map(|ft| ft.iter().map(|t| [gp0 + t[0], gp0 + t[1], gp0 + t[2]]).collect()).collect();
+            m.blocks.face_tris.push(tris);
+        }
+        m.blocks.face_in_contact.push(vec![false; poly.faces.len()]);
+        m.blocks.poly.push(poly.clone());
+    }
+    m.blocks.gp_start.push(m.gridpoints.pos.len() as u32);
+    m.blocks.zone_start.push(m.zones.nodes.len() as u32);
+
+    find_contacts(&mut m, &plane_joint, eps);
+    resolve_joints(&mut m, sc)?;
+    build_groups(&mut m, sc)?;
+    Ok(m)
+}
+
+/// Splits every block by `plane`. Returns the new list and whether any block was actually cut.
+fn split_all(blocks: &[Polyhedron], plane: &Plane, id: u32, eps: f64, domain_volume: f64) -> Result<(Vec<Polyhedron>, bool), String> {
+    let mut out = Vec::with_capacity(blocks.len() * 2);
+    let mut cut_any = false;
+    for b in blocks {
+        match b.split(plane, id, eps) {
+            (Some(n), Some(p)) => {
+                for part in [&n, &p] {
+                    if part.volume() < 1e-9 * domain_volume {
+                        return Err(format!("this cut leaves an empty block (volume {:.3e} m3): move it away from other planes", part.volume()));
+                    }
+                }
+                cut_any = true;
+                out.push(n);
+                out.push(p);
+            }
+            (Some(n), None) => out.push(n),
+            (None, Some(p)) => out.push(p),
+            (None, None) => return Err("this cut leaves an empty block".into()),
+        }
+    }
+    Ok((out, cut_any))
+}
+
+/// Nodal area shares of one face: `(gridpoint, area)` sorted by gridpoint.
+fn face_nodes(tris: &[[u32; 3]], pos: &[Vec3], normal: &Vec3) -> Vec<(u32, f64)> {
+    let mut acc: HashMap<u32, f64> = HashMap::new();
+    for t in tris {
+        let p: Vec<Vec3> = t.iter().map(|&i| pos[i as usize]).collect();
+        let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).dot(normal);
+        for &i in t {
+            *acc.entry(i).or_insert(0.0) += a / 3.0;
+        }
+    }
+    let mut v: Vec<(u32, f64)> = acc.into_iter().collect();
+    v.sort_by_key(|x| x.0);
+    v
+}
+
+/// Rigid faces give each vertex half of the two centroid-fan triangles it bounds.
+fn polygon_nodes(poly: &Polyhedron, f: usize, gp0: u32) -> Vec<(u32, f64)> {
+    let face = &poly.faces[f];
+    let pts: Vec<Vec3> = face.verts.iter().map(|&i| poly.verts[i]).collect();
+    let (_, c) = geometry::polygon_area_centroid(&pts, &face.normal);
+    let n = pts.len();
+    let mut share = vec![0.0; n];
+    for k in 0..n {
+        let a = 0.5 * (pts[k] - c).cross(&(pts[(k + 1) % n] - c)).dot(&face.normal);
+        share[k] += a / 2.0;
+        share[(k + 1) % n] += a / 2.0;
+    }
+    let mut v: Vec<(u32, f64)> = face.verts.iter().zip(share).map(|(&i, s)| (gp0 + i as u32, s)).collect();
+    v.sort_by_key(|x| x.0);
+    v
+}
+
+fn barycentric(p: &Vec3, t: [Vec3; 3], n: &Vec3) -> [f64; 3] {
+    let area = |a: &Vec3, b: &Vec3, c: &Vec3| 0.5 * (b - a).cross(&(c - a)).dot(n);
+    let total = area(&t[0], &t[1], &t[2]);
+    [area(p, &t[1], &t[2]) / total, area(&t[0], p, &t[2]) / total, area(&t[0], &t[1], p) / total]
+}
+
+fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
+    let mut by_plane: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
+    for (b, poly) in m.blocks.poly.iter().enumerate() {
+        for (f, face) in poly.faces.iter().enumerate() {
+            if face.plane_id != BOUNDARY_PLANE {
+                by_plane.entry(face.plane_id).or_default().push((b as u32, f as u32));
+            }
+        }
+    }
+    let mut planes: Vec<u32> = by_plane.keys().copied().collect();
+    planes.sort_unstable();
+    let mut pairs: Vec<((u32, u32), (u32, u32), f64)> = Vec::new();
+    for pid in planes {
+        let faces = &by_plane[&pid];
+        for (i, &(ba, fa)) in faces.iter().enumerate() {
+            for &(bb, fb) in &faces[i + 1..] {
+                let (pa, pb) = (&m.blocks.poly[ba as usize], &m.blocks.poly[bb as usize]);
+                let (na, nb) = (pa.faces[fa as usize].normal, pb.faces[fb as usize].normal);
+                if na.dot(&nb) > -0.999 {
+                    continue;
+                }
+                let qa: Vec<Vec3> = pa.faces[fa as usize].verts.iter().map(|&k| pa.verts[k]).collect();
+                let mut qb: Vec<Vec3> = pb.faces[fb as usize].verts.iter().map(|&k| pb.verts[k]).collect();
+                qb.reverse();
+                let area = geometry::overlap_area(&qa, &qb, &na);
+                if area > (1e3 * eps).powi(2) {
+                    let (a, b) = if ba < bb { ((ba, fa), (bb, fb)) } else { ((bb, fb), (ba, fa)) };
+                    pairs.push((a, b, area));
+                }
+            }
+        }
+    }
+    pairs.sort_by_key(|p| (p.0, p.1));
+    for (a, b, area) in pairs {
+        let pa = &m.blocks.poly[a.0 as usize];
+        let pb = &m.blocks.poly[b.0 as usize];
+        let n = pa.faces[a.1 as usize].normal;
+        let pid = pa.faces[a.1 as usize].plane_id;
+        let nodes = if m.blocks.rigid[a.0 as usize] {
+            polygon_nodes(pa, a.1 as usize, m.blocks.gp_start[a.0 as usize])
+        } else {
+            face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], &m.gridpoints.pos, &n)
+        };
+        // Side b's face polygon, seen with side a's normal (so counter-clockwise about n).
+        let mut qb: Vec<Vec3> = pb.faces[b.1 as usize].verts.iter().map(|&k| pb.verts[k]).collect();
+        qb.reverse();
+        let tol = 1e3 * eps;
+        let inside = |p: &Vec3| {
+            (0..qb.len()).all(|k| {
+                let (s, e) = (qb[k], qb[(k + 1) % qb.len()]);
+                n.cross(&(e - s)).normalize().dot(&(p - s)) >= -tol
+            })
+        };
+        let tris_b = &m.blocks.face_tris[b.0 as usize][b.1 as usize];
+        let start = m.subcontacts.node.len();
+        let ci = m.contacts.a.len() as u32;
+        for (g, share) in nodes {
+            let p = m.gridpoints.pos[g as usize];
+            if !inside(&p) {
+                continue;
+            }
+            let mut best: Option<([u32; 3], [f64; 3], f64)> = None;
+            for t in tris_b {
+                let tp = [m.gridpoints.pos[t[0] as usize], m.gridpoints.pos[t[1] as usize], m.gridpoints.pos[t[2] as usize]];
+                let w = barycentric(&p, tp, &-n);
+                let worst = w[0].min(w[1]).min(w[2]);
+                if best.as_ref().map(|b| worst > b.2).unwrap_or(true) {
+                    best = Some((*t, w, worst));
+                }
+            }
+            let Some((t, w, _)) = best else { continue };
+            let wc = [w[0].max(0.0), w[1].max(0.0), w[2].max(0.0)];
+            let s = wc[0] + wc[1] + wc[2];
+            m.subcontacts.contact.push(ci);
+            m.subcontacts.node.push(g);
+            m.subcontacts.target.push(t);
+            m.subcontacts.weight.push([wc[0] / s, wc[1] / s, wc[2] / s]);
+            m.subcontacts.area.push(share);
+        }
+        if m.subcontacts.node.len() == start {
+            continue;
+        }
+        // Area shares of nodes on the rim of a partial overlap are whole nodal areas; rescale so that the
+        // shares sum to the overlap area.
+        let total: f64 = m.subcontacts.area[start..].iter().sum();
+        for a in &mut m.subcontacts.area[start..] {
+            *a *= area / total;
+        }
+        m.blocks.face_in_contact[a.0 as usize][a.1 as usize] = true;
+        m.blocks.face_in_contact[b.0 as usize][b.1 as usize] = true;
+        m.contacts.sub_start.push(start as u32);
+        m.contacts.a.push(a);
+        m.contacts.b.push(b);
+        m.contacts.normal.push(n);
+        m.contacts.area.push(area);
+        m.contacts.joint.push(plane_joint[pid as usize]);
+    }
+    m.contacts.sub_start.push(m.subcontacts.node.len() as u32);
+}
+
+/// Smallest zone width normal to a contact face: `3V/A` of the tetrahedra with a face on it (deformable),
+/// or block volume over face area (rigid).
+fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3], u32>) -> f64 {
+    let b = block as usize;
+    if m.blocks.rigid[b] {
+        let p = &m.blocks.poly[b];
+        return p.volume() / p.face_area_centroid(face as usize).0;
+    }
+    let mut w = f64::INFINITY;
+    for t in &m.blocks.face_tris[b][face as usize] {
+        let mut key = *t;
+        key.sort_unstable();
+        if let Some(&z) = tet_of_tri.get(&key) {
+            let p: Vec<Vec3> = t.iter().map(|&i| m.gridpoints.pos[i as usize]).collect();
+            let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+            w = w.min(3.0 * m.zones.volume[z as usize] / a);
+        }
+    }
+    w
+}
+
+fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
+    let mut tet_of_tri: HashMap<[u32; 3], u32> = HashMap::new();
+    for (z, n) in m.zones.nodes.iter().enumerate() {
+        for skip in 0..4 {
+            let mut key = [0u32; 3];
+            let mut k = 0;
+            for (i, &g) in n.iter().enumerate() {
+                if i != skip {
+                    key[k] = g;
+                    k += 1;
+                }
+            }
+            key.sort_unstable();
+            tet_of_tri.insert(key, z as u32);
+        }
+    }
+    let mut dz = vec![f64::INFINITY; sc.joints.len()];
+    for c in 0..m.contacts.a.len() {
+        let j = m.contacts.joint[c] as usize;
+        for (b, f) in [m.contacts.a[c], m.contacts.b[c]] {
+            dz[j] = dz[j].min(min_zone_width(m, b, f, &tet_of_tri));
+        }
+    }
+    let e = sc.rock.young;
+    let nu = sc.rock.poisson;
+    for (i, j) in sc.joints.iter().enumerate() {
+        let p = format!("joints.{i}");
+        let kn = match j.kn {
+            Some(k) => k,
+            None => {
+                if !dz[i].is_finite() {
+                    // No contact uses this joint; any positive value does.
+                    1.0
+                } else {
+                    j.kn_factor.unwrap_or(5.0) * m.elastic.p_modulus() / dz[i]
+                }
+            }
+        };
+        let tension = j.tension.unwrap_or(0.0);
+        let law = match j.law {
+            LawKind::Cohesive => {
+                let critical = match (j.lambda_u, j.k_ic) {
+                    (Some(l), _) => CriticalOpening::Lambda(l),
+                    (None, k) => {
+                        let k = k.unwrap_or(1.5e6);
+                        if !(k > 0.0) {
+                            return Err(PathError::new(format!("{p}.k_ic"), format!("k_ic must be > 0 Pa·m^0.5 (got {k})")));
+                        }
+                        let e_prime = match j.toughness_plane.unwrap_or(PlaneKind::Strain) {
+                            PlaneKind::Strain => e / (1.0 - nu * nu),
+                            PlaneKind::Stress => e,
+                        };
+                        CriticalOpening::FractureEnergy(k * k / e_prime)
+                    }
+                };
+                let input = CohesiveInput {
+                    kn,
+                    ks: j.ks,
+                    tension,
+                    cohesion: j.cohesion.unwrap_or(0.0),
+                    friction_deg: j.friction.unwrap_or(0.0),
+                    cohesion_res: j.cohesion_res.unwrap_or(0.0),
+                    friction_res_deg: j.friction_res.or(j.friction).unwrap_or(0.0),
+                    dilation_deg: j.dilation.unwrap_or(0.0),
+                    shear_crit: j.shear_crit,
+                    c1: j.c1.unwrap_or(3.0),
+                    c2: j.c2.unwrap_or(8.0),
+                    critical,
+                };
+                JointLaw::Cohesive(CohesiveParams::resolve(&input).map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?)
+            }
+            LawKind::Coulomb => JointLaw::Coulomb(
+                CoulombParams::resolve(
+                    kn,
+                    j.ks,
+                    tension,
+                    j.cohesion.unwrap_or(0.0),
+                    j.friction.unwrap_or(0.0),
+                    j.cohesion_res.unwrap_or(0.0),
+                    j.friction_res.or(j.friction).unwrap_or(0.0),
+                    j.dilation.unwrap_or(0.0),
+                    j.shear_crit,
+                )
+                .map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
+            ),
+        };
+        m.joints.push(JointDef { name: j.name.clone(), law });
+    }
+    Ok(())
+}
+
+fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
+    for (i, g) in sc.groups.iter().enumerate() {
+        let size = m.domain_volume.cbrt();
+        let tol = 1e-6 * size;
+        let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
+        let mut sel = vec![false; m.gridpoints.pos.len()];
+        if let Some(b) = &g.cuboid {
+            for (k, p) in m.gridpoints.pos.iter().enumerate() {
+                sel[k] = in_box(b, p);
+            }
+        } else if let Some(pl) = &g.plane {
+            let plane = Plane::through(v3(pl.point), v3(pl.normal));
+            for (k, p) in m.gridpoints.pos.iter().enumerate() {
+                sel[k] = plane.distance(p).abs() <= pl.tolerance;
+            }
+        } else if let Some(b) = &g.blocks_in_box {
+            for (blk, poly) in m.blocks.poly.iter().enumerate() {
+                if in_box(b, &poly.centroid()) {
+                    for k in m.blocks.gp_start[blk]..m.blocks.gp_start[blk + 1] {
+                        sel[k as usize] = true;
+                    }
+                }
+            }
+        }
+        let gridpoints: Vec<u32> = (0..sel.len() as u32).filter(|&k| sel[k as usize]).collect();
+        let mut bodies: Vec<u32> = gridpoints.iter().map(|&k| m.blocks.body[m.gridpoints.block[k as usize] as usize]).filter(|&b| b != NONE).collect();
+        bodies.dedup();
+        let mut faces = Vec::new();
+        for (blk, tris) in m.blocks.face_tris.iter().enumerate() {
+            for (f, ft) in tris.iter().enumerate() {
+                if m.blocks.face_in_contact[blk][f] {
+                    continue;
+                }
+                for t in ft {
+                    if t.iter().all(|&k| sel[k as usize]) {
+                        faces.push((blk as u32, f as u32, *t));
+                    }
+                }
+            }
+        }
+        if gridpoints.is_empty() {
+            return Err(PathError::new(format!("groups.{i}"), format!("group '{}' selects nothing: no gridpoint lies in it", g.name)));
+        }
+        m.groups.push(Group { name: g.name.clone(), gridpoints, bodies, faces });
+    }
+    Ok(())
+}

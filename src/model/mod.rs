@@ -1,0 +1,194 @@
+//! The model: blocks, gridpoints, zones, rigid bodies, contacts and sub-contacts, with global ids that
+//! never change (the index in these sets), built once from a scenario by [`build::build`].
+//!
+//! Everything here is reference geometry and constant properties. The evolving state (positions,
+//! velocities, stresses, joint histories) lives in [`crate::domain::Subdomain`], which copies what it owns
+//! and its ghosts out of the model in global-id order.
+
+pub mod build;
+pub mod geometry;
+pub mod mesh;
+
+use crate::laws::elastic::Elastic;
+use crate::laws::joint::{CohesiveParams, CoulombParams};
+use geometry::{Polyhedron, Vec3};
+
+/// Sentinel for "no rigid body" / "no entity".
+pub const NONE: u32 = u32::MAX;
+
+/// A joint law with its resolved parameters; one per joint definition, selected once per batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointLaw {
+    /// The paper's cohesive crack model.
+    Cohesive(CohesiveParams),
+    /// Coulomb slip with residual strength.
+    Coulomb(CoulombParams),
+}
+
+impl JointLaw {
+    /// Normal stiffness (Pa/m), for the time step.
+    pub fn kn(&self) -> f64 {
+        match self {
+            JointLaw::Cohesive(p) => p.kn,
+            JointLaw::Coulomb(p) => p.kn,
+        }
+    }
+    /// Shear stiffness (Pa/m).
+    pub fn ks(&self) -> f64 {
+        match self {
+            JointLaw::Cohesive(p) => p.ks,
+            JointLaw::Coulomb(p) => p.ks,
+        }
+    }
+}
+
+/// A joint definition after resolution.
+#[derive(Clone, Debug)]
+pub struct JointDef {
+    /// Name from the scenario.
+    pub name: String,
+    /// Law and parameters.
+    pub law: JointLaw,
+}
+
+/// The blocks.
+#[derive(Clone, Debug, Default)]
+pub struct BlockSet {
+    /// Shape of each block.
+    pub poly: Vec<Polyhedron>,
+    /// Whether each block is rigid.
+    pub rigid: Vec<bool>,
+    /// First gridpoint of each block (gridpoints of a block are contiguous), and one past the last.
+    pub gp_start: Vec<u32>,
+    /// First zone of each block, and one past the last (in `zone_start[b]..zone_start[b+1]`).
+    pub zone_start: Vec<u32>,
+    /// Rigid body of each block, or [`NONE`].
+    pub body: Vec<u32>,
+    /// Surface triangles of each block face, in global gridpoint ids (deformable blocks); for rigid
+    /// blocks the fan `(v0, vi, vi+1)` of the face polygon.
+    pub face_tris: Vec<Vec<Vec<[u32; 3]>>>,
+    /// Whether each face of each block touches a contact.
+    pub face_in_contact: Vec<Vec<bool>>,
+}
+
+/// Gridpoints: zone corners of deformable blocks and vertices of rigid blocks.
+#[derive(Clone, Debug, Default)]
+pub struct GridpointSet {
+    /// Reference position (m).
+    pub pos: Vec<Vec3>,
+    /// Block of each gridpoint.
+    pub block: Vec<u32>,
+    /// Lumped real mass (kg); 0 for rigid-block vertices.
+    pub mass: Vec<f64>,
+}
+
+/// Constant-strain tetrahedral zones.
+#[derive(Clone, Debug, Default)]
+pub struct ZoneSet {
+    /// Corner gridpoints.
+    pub nodes: Vec<[u32; 4]>,
+    /// Volume (m³).
+    pub volume: Vec<f64>,
+    /// Shape-function gradients ∇N_i (1/m), one per corner.
+    pub grad: Vec<[[f64; 3]; 4]>,
+    /// Block of each zone.
+    pub block: Vec<u32>,
+}
+
+/// Rigid bodies.
+#[derive(Clone, Debug, Default)]
+pub struct BodySet {
+    /// Block of each body.
+    pub block: Vec<u32>,
+    /// Mass (kg).
+    pub mass: Vec<f64>,
+    /// Centroid (m).
+    pub centroid: Vec<Vec3>,
+    /// Inertia tensor about the centroid (kg·m²).
+    pub inertia: Vec<nalgebra::Matrix3<f64>>,
+}
+
+/// Contacts: pairs of coincident faces of two blocks.
+#[derive(Clone, Debug, Default)]
+pub struct ContactSet {
+    /// `(block, face)` of the first side (the lower block id).
+    pub a: Vec<(u32, u32)>,
+    /// `(block, face)` of the second side.
+    pub b: Vec<(u32, u32)>,
+    /// Unit normal, out of side a into side b.
+    pub normal: Vec<Vec3>,
+    /// Overlap area (m²).
+    pub area: Vec<f64>,
+    /// Joint definition.
+    pub joint: Vec<u32>,
+    /// First sub-contact of each contact, and one past the last.
+    pub sub_start: Vec<u32>,
+}
+
+/// Sub-contacts: one gridpoint of side a against a point of side b's face.
+#[derive(Clone, Debug, Default)]
+pub struct SubContactSet {
+    /// Contact of each sub-contact.
+    pub contact: Vec<u32>,
+    /// Gridpoint of side a.
+    pub node: Vec<u32>,
+    /// Three gridpoints of side b spanning the opposite point.
+    pub target: Vec<[u32; 3]>,
+    /// Their weights (sum 1).
+    pub weight: Vec<[f64; 3]>,
+    /// Area share (m²); the shares of a contact sum to its area.
+    pub area: Vec<f64>,
+}
+
+/// Named selections.
+#[derive(Clone, Debug, Default)]
+pub struct Group {
+    /// Name.
+    pub name: String,
+    /// Selected gridpoints (sorted global ids).
+    pub gridpoints: Vec<u32>,
+    /// Selected rigid bodies.
+    pub bodies: Vec<u32>,
+    /// Selected boundary triangles: `(block, face, three gridpoints)`.
+    pub faces: Vec<(u32, u32, [u32; 3])>,
+}
+
+/// The whole model.
+#[derive(Clone, Debug, Default)]
+pub struct Model {
+    /// Blocks.
+    pub blocks: BlockSet,
+    /// Gridpoints.
+    pub gridpoints: GridpointSet,
+    /// Zones.
+    pub zones: ZoneSet,
+    /// Rigid bodies.
+    pub bodies: BodySet,
+    /// Contacts.
+    pub contacts: ContactSet,
+    /// Sub-contacts.
+    pub subcontacts: SubContactSet,
+    /// Joint definitions.
+    pub joints: Vec<JointDef>,
+    /// Groups.
+    pub groups: Vec<Group>,
+    /// Rock elasticity.
+    pub elastic: Elastic,
+    /// Rock density (kg/m³).
+    pub density: f64,
+    /// Gravity (m/s²).
+    pub gravity: Vec3,
+    /// Volume of the domain (m³).
+    pub domain_volume: f64,
+}
+
+impl Model {
+    /// Group by name.
+    pub fn group(&self, name: &str) -> Option<usize> {
+        self.groups.iter().position(|g| g.name == name)
+    }
+    /// Joint definition by name.
+    pub fn joint(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+}

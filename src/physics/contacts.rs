@@ -1,0 +1,39 @@
+//! Contact stage: relative motion of each sub-contact, its joint law, and the force on side a.
+//!
+//! Relative velocity of side b's opposite point with respect to side a's gridpoint,
+//! `Δu = (Σ w_j v_bj − v_a)·Δt`, is split in the fixed contact frame `[n, t1, t2]` (n out of side a):
+//! opening `Δu·n` (positive = opening), shear `(Δu·t1, Δu·t2)`. The law returns tractions (tension
+//! positive); the force on side a is `A·(σ_n·n + τ1·t1 + τ2·t2)` and side b's points receive `−w_j` of it.
+//! The law is chosen once per batch (one joint definition), never per sub-contact.
+
+use crate::domain::subdomain::SubContactFields;
+use crate::laws::joint::{JointIncrement, JointState, Traction};
+use crate::model::geometry::Vec3;
+use crate::model::JointLaw;
+
+#[inline(always)]
+fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(sc: &mut SubContactFields, v: &[Vec3], dt: f64, range: std::ops::Range<usize>, law: F) {
+    for k in range {
+        let t = sc.target[k];
+        let w = sc.weight[k];
+        let vb = v[t[0] as usize] * w[0] + v[t[1] as usize] * w[1] + v[t[2] as usize] * w[2];
+        let du = (vb - v[sc.node[k] as usize]) * dt;
+        let [n, t1, t2] = sc.frame[k];
+        let inc = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
+        let (tr, new) = law(&sc.state[k], &inc);
+        sc.state[k] = new;
+        sc.force[k] = (n * tr.sigma_n + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
+    }
+}
+
+/// Updates every sub-contact's joint state and writes its force on side a.
+pub fn compute_contact_forces(sc: &mut SubContactFields, laws: &[JointLaw], v: &[Vec3], dt: f64) {
+    for b in 0..sc.batches.len() {
+        let (j, s, e) = sc.batches[b];
+        let range = s as usize..e as usize;
+        match laws[j as usize] {
+            JointLaw::Cohesive(p) => run_batch(sc, v, dt, range, |o, i| p.update(o, i)),
+            JointLaw::Coulomb(p) => run_batch(sc, v, dt, range, |o, i| p.update(o, i)),
+        }
+    }
+}

@@ -1,0 +1,148 @@
+//! Motion stage: gather forces into gridpoints in global-id order, local damping, held velocities, and
+//! the central-difference update of gridpoints and rigid bodies.
+//!
+//! `v(t+Δt/2) = v(t−Δt/2) + (F − α·|F|·sign(v))/m·Δt`, `x += v·Δt` per component (3DEC's local
+//! non-viscous damping, α = 0.8 by default). Rigid bodies: the same on the centroid force and on the moment
+//! about the centroid (`ω += I⁻¹·M_damped·Δt`, small rotations), then their vertices follow:
+//! `v_g = v + ω × (x_g − x_c)`. A held component keeps its prescribed velocity; a held rigid body also has
+//! its rotation held. Forces in N, velocities in m/s.
+
+use crate::domain::subdomain::{BodyFields, GridpointFields, SubContactFields, ZoneFields};
+use crate::model::geometry::Vec3;
+use crate::model::NONE;
+
+/// Largest unbalanced force and the sum of force magnitudes, for the unbalanced-force ratio.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Unbalance {
+    /// Largest unbalanced force on a free degree of freedom set (N).
+    pub max: f64,
+    /// Sum over gridpoints and bodies of the magnitudes of the forces acting on them (N).
+    pub scale_sum: f64,
+    /// Number of entities in `scale_sum`.
+    pub count: usize,
+}
+
+impl Unbalance {
+    /// `max / mean scale`, 0 when nothing loads the model.
+    pub fn ratio(&self) -> f64 {
+        let mean = if self.count > 0 { self.scale_sum / self.count as f64 } else { 0.0 };
+        if mean > 0.0 {
+            self.max / mean
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Sums zone corner forces, sub-contact forces, applied loads and gravity into `gp.force`, in the fixed
+/// order of the gather lists. Returns the sum of contribution magnitudes per gridpoint when `measure`.
+pub fn gather_forces(gp: &mut GridpointFields, zones: &ZoneFields, sc: &SubContactFields, gravity: Vec3, measure: bool, scale: &mut [f64]) {
+    let zf = &zones.force;
+    for g in 0..gp.n_owned {
+        let mut f = gp.load[g] + gravity * gp.real_mass[g];
+        let mut mag = if measure { f.norm() } else { 0.0 };
+        for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+            let c = zf[(e / 4) as usize][(e % 4) as usize];
+            let c = Vec3::new(c[0], c[1], c[2]);
+            f += c;
+            if measure {
+                mag += c.norm();
+            }
+        }
+        for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
+            let c = sc.force[s as usize] * w;
+            f += c;
+            if measure {
+                mag += c.norm();
+            }
+        }
+        gp.force[g] = f;
+        if measure {
+            scale[g] = mag;
+        }
+    }
+}
+
+#[inline(always)]
+fn damped(f: f64, v: f64, alpha: f64) -> f64 {
+    // sign(0) = 0: no damping force on a point at rest.
+    if v > 0.0 {
+        f - alpha * f.abs()
+    } else if v < 0.0 {
+        f + alpha * f.abs()
+    } else {
+        f
+    }
+}
+
+/// Integrates the deformable gridpoints and the rigid bodies, then moves rigid vertices with their body.
+pub fn integrate(gp: &mut GridpointFields, bodies: &mut BodyFields, alpha: f64, dt: f64, gravity: Vec3, measure: Option<&[f64]>) -> Unbalance {
+    let mut ub = Unbalance::default();
+    for g in 0..gp.n_owned {
+        if gp.body[g] != NONE {
+            continue;
+        }
+        let f = gp.force[g];
+        let m = gp.mass[g];
+        let fix = gp.fix[g];
+        let mut unbal = 0.0;
+        for a in 0..3 {
+            if fix & (1 << a) != 0 {
+                gp.v[g][a] = gp.vfix[g][a];
+            } else {
+                let fd = damped(f[a], gp.v[g][a], alpha);
+                gp.v[g][a] += fd / m * dt;
+                unbal += f[a] * f[a];
+            }
+        }
+        gp.x[g] += gp.v[g] * dt;
+        if let Some(scale) = measure {
+            ub.max = ub.max.max(unbal.sqrt());
+            ub.scale_sum += scale[g];
+            ub.count += 1;
+        }
+    }
+    for b in 0..bodies.n_owned {
+        let (s, e) = bodies.gp_range[b];
+        let xc = bodies.x[b];
+        let mut f = gravity * bodies.real_mass[b];
+        let mut mo = Vec3::zeros();
+        let mut mag = f.norm();
+        for g in s as usize..e as usize {
+            let fg = gp.force[g];
+            f += fg;
+            mo += (gp.x[g] - xc).cross(&fg);
+            mag += fg.norm();
+        }
+        let fix = bodies.fix[b];
+        let mut unbal = 0.0;
+        for a in 0..3 {
+            if fix & (1 << a) != 0 {
+                bodies.v[b][a] = bodies.vfix[b][a];
+            } else {
+                let fd = damped(f[a], bodies.v[b][a], alpha);
+                bodies.v[b][a] += fd / bodies.mass[b] * dt;
+                unbal += f[a] * f[a];
+            }
+        }
+        if fix != 0 {
+            bodies.w[b] = Vec3::zeros();
+        } else {
+            let md = Vec3::new(damped(mo[0], bodies.w[b][0], alpha), damped(mo[1], bodies.w[b][1], alpha), damped(mo[2], bodies.w[b][2], alpha));
+            bodies.w[b] += bodies.inv_inertia[b] * md * dt;
+        }
+        bodies.x[b] += bodies.v[b] * dt;
+        bodies.rot[b] += bodies.w[b] * dt;
+        let (v, w) = (bodies.v[b], bodies.w[b]);
+        for g in s as usize..e as usize {
+            gp.v[g] = v + w.cross(&(gp.x[g] - xc));
+            gp.x[g] += gp.v[g] * dt;
+        }
+        if measure.is_some() {
+            ub.max = ub.max.max(unbal.sqrt());
+            ub.scale_sum += mag;
+            ub.count += 1;
+        }
+    }
+    ub
+}
