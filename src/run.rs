@@ -49,7 +49,12 @@ impl Simulation {
         crate::physics::timestep::set_timestep(&mut sub, m.safety, m.density_scaling, m.timestep)
             .map_err(|msg| source.locate(&crate::io::scenario::PathError::new("mechanics", msg)))?;
         let loads = vec![None; model.groups.len()];
-        Ok(Self { scenario, model, sub, loads })
+        Ok(Self {
+            scenario,
+            model,
+            sub,
+            loads,
+        })
     }
 
     /// Entity counts.
@@ -68,7 +73,9 @@ impl Simulation {
     fn apply_stage(&mut self, s: usize) {
         let stage = self.scenario.stages[s].clone();
         for a in &stage.apply {
-            let Some(gi) = self.model.group(&a.group) else { continue };
+            let Some(gi) = self.model.group(&a.group) else {
+                continue;
+            };
             let g = &self.model.groups[gi];
             let gp = &mut self.sub.gp;
             let bodies = &mut self.sub.bodies;
@@ -141,7 +148,10 @@ impl Simulation {
             let Some(load) = load else { continue };
             for &(blk, f, tri) in &self.model.groups[gi].faces {
                 let n = self.model.blocks.poly[blk as usize].faces[f as usize].normal;
-                let p: Vec<Vec3> = tri.iter().map(|&k| self.model.gridpoints.pos[k as usize]).collect();
+                let p: Vec<Vec3> = tri
+                    .iter()
+                    .map(|&k| self.model.gridpoints.pos[k as usize])
+                    .collect();
                 let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
                 let force = match load {
                     Load::Traction(t) => t * area,
@@ -156,7 +166,11 @@ impl Simulation {
 
     /// History column names.
     pub fn columns(&self) -> Vec<String> {
-        self.scenario.history.iter().map(|h| h.name.clone()).collect()
+        self.scenario
+            .history
+            .iter()
+            .map(|h| h.name.clone())
+            .collect()
     }
 
     /// Values of the history columns now. `ratio` is the latest unbalanced-force ratio.
@@ -164,7 +178,11 @@ impl Simulation {
         out.clear();
         let sc = &self.sub.sc;
         for h in &self.scenario.history {
-            let joint = h.joint.as_deref().and_then(|j| self.model.joint(j)).map(|j| j as u32);
+            let joint = h
+                .joint
+                .as_deref()
+                .and_then(|j| self.model.joint(j))
+                .map(|j| j as u32);
             let v = match h.quantity {
                 Quantity::JointOpening | Quantity::JointStress | Quantity::JointShear => {
                     let (mut num, mut den) = (0.0, 0.0);
@@ -193,10 +211,21 @@ impl Simulation {
                         Some("y") => 1,
                         _ => 2,
                     };
-                    let g = h.group.as_deref().and_then(|g| self.model.group(g)).map(|g| &self.model.groups[g]);
+                    let g = h
+                        .group
+                        .as_deref()
+                        .and_then(|g| self.model.group(g))
+                        .map(|g| &self.model.groups[g]);
                     match g {
                         Some(g) if !g.gridpoints.is_empty() => {
-                            let s: f64 = g.gridpoints.iter().map(|&k| self.sub.gp.x[k as usize][c] - self.model.gridpoints.pos[k as usize][c]).sum();
+                            let s: f64 = g
+                                .gridpoints
+                                .iter()
+                                .map(|&k| {
+                                    self.sub.gp.x[k as usize][c]
+                                        - self.model.gridpoints.pos[k as usize][c]
+                                })
+                                .sum();
                             s / g.gridpoints.len() as f64
                         }
                         _ => 0.0,
@@ -204,13 +233,20 @@ impl Simulation {
                 }
                 Quantity::UnbalancedRatio => ratio,
                 Quantity::FailedNow | Quantity::FailedPast => {
-                    let bit = crate::laws::joint::flags::NAMES.iter().position(|n| Some(*n) == h.flag.as_deref()).unwrap_or(0);
+                    let bit = crate::laws::joint::flags::NAMES
+                        .iter()
+                        .position(|n| Some(*n) == h.flag.as_deref())
+                        .unwrap_or(0);
                     let mut n = 0usize;
                     for k in 0..sc.n_owned {
                         if joint.is_some() && Some(sc.joint[k]) != joint {
                             continue;
                         }
-                        let m = if h.quantity == Quantity::FailedNow { sc.state[k].now } else { sc.state[k].past };
+                        let m = if h.quantity == Quantity::FailedNow {
+                            sc.state[k].now
+                        } else {
+                            sc.state[k].past
+                        };
                         n += (m >> bit & 1) as usize;
                     }
                     n as f64
@@ -239,7 +275,9 @@ impl Simulation {
                 (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),
                 _ => 0,
             };
-            let target_ratio = stage.ratio.unwrap_or(self.scenario.mechanics.equilibrium_ratio);
+            let target_ratio = stage
+                .ratio
+                .unwrap_or(self.scenario.mechanics.equilibrium_ratio);
             let mut ended_by = "steps";
             let mut taken = 0u64;
             while taken < limit {
@@ -250,8 +288,19 @@ impl Simulation {
                 taken += 1;
                 if measure {
                     ratio = ub.ratio();
-                    if !ratio.is_finite() || !self.sub.gp.v.iter().take(16).all(|v| v.iter().all(|x| x.is_finite())) {
-                        return Err(Error::Runtime(format!("the run became unstable at step {} (stage '{}'): non-finite forces", self.sub.step, stage.name)));
+                    if !ratio.is_finite()
+                        || !self
+                            .sub
+                            .gp
+                            .v
+                            .iter()
+                            .take(16)
+                            .all(|v| v.iter().all(|x| x.is_finite()))
+                    {
+                        return Err(Error::Runtime(format!(
+                            "the run became unstable at step {} (stage '{}'): non-finite forces",
+                            self.sub.step, stage.name
+                        )));
                     }
                 }
                 let done = check && ratio < target_ratio;
@@ -265,7 +314,9 @@ impl Simulation {
                 }
                 if progress == Progress::Stderr && taken % 64 == 0 {
                     let now = Instant::now();
-                    if now.duration_since(start).as_secs_f64() > 1.0 && now.duration_since(last_report).as_secs_f64() > 0.5 {
+                    if now.duration_since(start).as_secs_f64() > 1.0
+                        && now.duration_since(last_report).as_secs_f64() > 0.5
+                    {
                         last_report = now;
                         let rate = self.sub.step as f64 / now.duration_since(start).as_secs_f64();
                         eprint!(
@@ -275,9 +326,17 @@ impl Simulation {
                             stage.name,
                             taken,
                             limit,
-                            if stage.until.is_some() { format!(" ratio {ratio:.2e}") } else { String::new() },
+                            if stage.until.is_some() {
+                                format!(" ratio {ratio:.2e}")
+                            } else {
+                                String::new()
+                            },
                             self.sub.step,
-                            if total_fixed > 0 { format!("/{total_fixed}+") } else { String::new() },
+                            if total_fixed > 0 {
+                                format!("/{total_fixed}+")
+                            } else {
+                                String::new()
+                            },
                             rate
                         );
                     }
@@ -286,7 +345,12 @@ impl Simulation {
             if stage.until.is_some() && ended_by != "equilibrium" {
                 ended_by = "max_steps";
             }
-            stages.push(StageSummary { name: stage.name.clone(), steps: taken, ended_by: ended_by.into(), ratio });
+            stages.push(StageSummary {
+                name: stage.name.clone(),
+                steps: taken,
+                ended_by: ended_by.into(),
+                ratio,
+            });
         }
         hist.flush()?;
         if progress == Progress::Stderr && start.elapsed().as_secs_f64() > 1.0 {
@@ -305,10 +369,17 @@ impl Simulation {
             wall_seconds: wall,
             failure_now,
             failure_past,
+            joints: self
+                .model
+                .joints
+                .iter()
+                .map(summary::JointSummary::of)
+                .collect(),
             stages,
             state_hash: format!("{:016x}", summary::state_hash(&subs)),
         };
-        let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
+        let json =
+            serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");
         std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
         let _ = transport.sum(0.0);

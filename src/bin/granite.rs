@@ -7,7 +7,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "granite", version, about = "Thermo-hydro-mechanical distinct element simulator for fractured crystalline rock")]
+#[command(
+    name = "granite",
+    version,
+    about = "Thermo-hydro-mechanical distinct element simulator for fractured crystalline rock"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -63,7 +67,12 @@ fn fail(e: granite::Error) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scenario: path, out, set, quiet } => {
+        Command::Run {
+            scenario: path,
+            out,
+            set,
+            quiet,
+        } => {
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
                 Err(e) => return fail(e),
@@ -79,7 +88,14 @@ fn main() -> ExitCode {
                     sim.scenario.name, c.blocks, c.zones, c.gridpoints, c.contacts, c.subcontacts, sim.sub.settings.dt
                 );
             }
-            match sim.run(&out, if quiet { Progress::Off } else { Progress::Stderr }) {
+            match sim.run(
+                &out,
+                if quiet {
+                    Progress::Off
+                } else {
+                    Progress::Stderr
+                },
+            ) {
                 Ok(s) => {
                     if !quiet {
                         eprintln!("granite: {} steps in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})", s.steps, s.wall_seconds, out.display(), s.state_hash);
@@ -89,7 +105,10 @@ fn main() -> ExitCode {
                 Err(e) => fail(e),
             }
         }
-        Command::Check { scenario: path, set } => {
+        Command::Check {
+            scenario: path,
+            set,
+        } => {
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
                 Err(e) => return fail(e),
@@ -107,12 +126,27 @@ fn main() -> ExitCode {
                         c.subcontacts,
                         sim.sub.settings.dt
                     );
+                    for j in &sim.model.joints {
+                        let js = granite::io::summary::JointSummary::of(j);
+                        let openings = match (js.u_p, js.u_c) {
+                            (Some(p), Some(c)) => format!(", u_p = {p:.4e} m, u_c = {c:.4e} m"),
+                            _ => String::new(),
+                        };
+                        println!(
+                            "  joint '{}': {}, kn = {:.4e} Pa/m, ks = {:.4e} Pa/m{openings}",
+                            js.name, js.law, js.kn, js.ks
+                        );
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(e),
             }
         }
-        Command::Bench { zones, steps, threads } => {
+        Command::Bench {
+            zones,
+            steps,
+            threads,
+        } => {
             if threads == 0 {
                 eprintln!("error: --threads must be >= 1");
                 return ExitCode::from(2);

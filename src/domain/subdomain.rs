@@ -173,7 +173,12 @@ impl Subdomain {
             v: vec![Vec3::zeros(); ng],
             mass: model.gridpoints.mass.clone(),
             real_mass: model.gridpoints.mass.clone(),
-            body: model.gridpoints.block.iter().map(|&b| model.blocks.body[b as usize]).collect(),
+            body: model
+                .gridpoints
+                .block
+                .iter()
+                .map(|&b| model.blocks.body[b as usize])
+                .collect(),
             fix: vec![0; ng],
             vfix: vec![Vec3::zeros(); ng],
             load: vec![Vec3::zeros(); ng],
@@ -194,7 +199,10 @@ impl Subdomain {
         let ms = &model.subcontacts;
         let mut order: Vec<u32> = (0..ms.node.len() as u32).collect();
         order.sort_by_key(|&s| (model.contacts.joint[ms.contact[s as usize] as usize], s));
-        let mut sc = SubContactFields { n_owned: order.len(), ..Default::default() };
+        let mut sc = SubContactFields {
+            n_owned: order.len(),
+            ..Default::default()
+        };
         for &s in &order {
             let s = s as usize;
             let c = ms.contact[s] as usize;
@@ -250,7 +258,11 @@ impl Subdomain {
             gp.sc_csr.extend(s.iter().map(|e| (e.1, e.2)));
             gp.sc_start.push(gp.sc_csr.len() as u32);
         }
-        let mut bodies = BodyFields { global: (0..nb as u32).collect(), n_owned: nb, ..Default::default() };
+        let mut bodies = BodyFields {
+            global: (0..nb as u32).collect(),
+            n_owned: nb,
+            ..Default::default()
+        };
         for b in 0..nb {
             let blk = model.bodies.block[b] as usize;
             bodies.x.push(model.bodies.centroid[b]);
@@ -259,8 +271,14 @@ impl Subdomain {
             bodies.rot.push(Vec3::zeros());
             bodies.mass.push(model.bodies.mass[b]);
             bodies.real_mass.push(model.bodies.mass[b]);
-            bodies.inv_inertia.push(model.bodies.inertia[b].try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros));
-            bodies.gp_range.push((model.blocks.gp_start[blk], model.blocks.gp_start[blk + 1]));
+            bodies.inv_inertia.push(
+                model.bodies.inertia[b]
+                    .try_inverse()
+                    .unwrap_or_else(nalgebra::Matrix3::zeros),
+            );
+            bodies
+                .gp_range
+                .push((model.blocks.gp_start[blk], model.blocks.gp_start[blk + 1]));
             bodies.fix.push(0);
             bodies.vfix.push(Vec3::zeros());
         }
@@ -271,7 +289,12 @@ impl Subdomain {
             sc,
             bodies,
             laws: model.joints.iter().map(|j| j.law).collect(),
-            settings: MechSettings { damping, dt: 0.0, gravity: model.gravity, elastic: model.elastic },
+            settings: MechSettings {
+                damping,
+                dt: 0.0,
+                gravity: model.gravity,
+                elastic: model.elastic,
+            },
             step: 0,
             time: 0.0,
         }

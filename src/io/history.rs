@@ -16,14 +16,20 @@ impl HistoryWriter {
     /// Creates the file and writes the header.
     pub fn create(path: &Path, columns: &[String]) -> Result<Self> {
         let f = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-        let mut w = Self { path: path.to_path_buf(), out: std::io::BufWriter::new(f), line: String::with_capacity(256) };
+        let mut w = Self {
+            path: path.to_path_buf(),
+            out: std::io::BufWriter::new(f),
+            line: String::with_capacity(256),
+        };
         let mut header = String::from("step,time,stage");
         for c in columns {
             header.push(',');
             header.push_str(c);
         }
         header.push('\n');
-        w.out.write_all(header.as_bytes()).map_err(|e| Error::io(&w.path, e))?;
+        w.out
+            .write_all(header.as_bytes())
+            .map_err(|e| Error::io(&w.path, e))?;
         Ok(w)
     }
 
@@ -36,7 +42,9 @@ impl HistoryWriter {
             let _ = write!(self.line, ",{v}");
         }
         self.line.push('\n');
-        self.out.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e))
+        self.out
+            .write_all(self.line.as_bytes())
+            .map_err(|e| Error::io(&self.path, e))
     }
 
     /// Flushes to disk.
@@ -49,7 +57,12 @@ impl HistoryWriter {
 pub fn read(path: &Path) -> Result<(Vec<String>, Vec<(Vec<f64>, String)>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap_or("").split(',').map(String::from).collect();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(String::from)
+        .collect();
     let mut rows = Vec::new();
     for (n, l) in lines.enumerate() {
         let mut vals = Vec::new();
@@ -60,7 +73,13 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<(Vec<f64>, String)>)> {
                 vals.push(f64::NAN);
                 continue;
             }
-            vals.push(f.parse().map_err(|_| Error::Runtime(format!("{}:{}: '{f}' is not a number", path.display(), n + 2)))?);
+            vals.push(f.parse().map_err(|_| {
+                Error::Runtime(format!(
+                    "{}:{}: '{f}' is not a number",
+                    path.display(),
+                    n + 2
+                ))
+            })?);
         }
         rows.push((vals, stage));
     }

@@ -38,6 +38,48 @@ pub struct StageSummary {
     pub ratio: f64,
 }
 
+/// Resolved parameters of one joint definition, as used by the run.
+#[derive(Clone, Debug, Serialize)]
+pub struct JointSummary {
+    /// Name.
+    pub name: String,
+    /// `cohesive` or `coulomb`.
+    pub law: String,
+    /// Normal stiffness (Pa/m).
+    pub kn: f64,
+    /// Shear stiffness (Pa/m).
+    pub ks: f64,
+    /// Peak opening u_p (m), cohesive only.
+    pub u_p: Option<f64>,
+    /// Critical opening u_c (m), cohesive only.
+    pub u_c: Option<f64>,
+}
+
+impl JointSummary {
+    /// From a resolved joint definition.
+    pub fn of(j: &crate::model::JointDef) -> Self {
+        use crate::model::JointLaw;
+        match j.law {
+            JointLaw::Cohesive(p) => Self {
+                name: j.name.clone(),
+                law: "cohesive".into(),
+                kn: p.kn,
+                ks: p.ks,
+                u_p: Some(p.u_p),
+                u_c: Some(p.u_c),
+            },
+            JointLaw::Coulomb(p) => Self {
+                name: j.name.clone(),
+                law: "coulomb".into(),
+                kn: p.kn,
+                ks: p.ks,
+                u_p: None,
+                u_c: None,
+            },
+        }
+    }
+}
+
 /// The run summary.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -59,6 +101,8 @@ pub struct Summary {
     pub failure_now: std::collections::BTreeMap<String, usize>,
     /// Sub-contacts with each failure flag ever set.
     pub failure_past: std::collections::BTreeMap<String, usize>,
+    /// Joint definitions as resolved (derived stiffness and openings).
+    pub joints: Vec<JointSummary>,
     /// Stages.
     pub stages: Vec<StageSummary>,
     /// Hash of the mechanical state, 16 hex digits.
@@ -66,7 +110,12 @@ pub struct Summary {
 }
 
 /// Failure-flag counts `(now, past)` over the owned sub-contacts of all subdomains.
-pub fn failure_counts(subs: &[&Subdomain]) -> (std::collections::BTreeMap<String, usize>, std::collections::BTreeMap<String, usize>) {
+pub fn failure_counts(
+    subs: &[&Subdomain],
+) -> (
+    std::collections::BTreeMap<String, usize>,
+    std::collections::BTreeMap<String, usize>,
+) {
     use crate::laws::joint::flags::NAMES;
     let mut now = std::collections::BTreeMap::new();
     let mut past = std::collections::BTreeMap::new();
@@ -86,7 +135,11 @@ pub fn failure_counts(subs: &[&Subdomain]) -> (std::collections::BTreeMap<String
 }
 
 fn order(global: &[u32], n_owned: usize) -> Vec<(u32, usize)> {
-    let mut v: Vec<(u32, usize)> = global[..n_owned].iter().enumerate().map(|(i, &g)| (g, i)).collect();
+    let mut v: Vec<(u32, usize)> = global[..n_owned]
+        .iter()
+        .enumerate()
+        .map(|(i, &g)| (g, i))
+        .collect();
     v.sort_unstable();
     v
 }
@@ -99,7 +152,8 @@ pub fn state_hash(subs: &[&Subdomain]) -> u64 {
     put(first.step as f64);
     put(first.time);
     let mut entries: Vec<(u32, usize, usize)> = Vec::new();
-    let collect = |entries: &mut Vec<(u32, usize, usize)>, f: &dyn Fn(&Subdomain) -> (&[u32], usize)| {
+    let collect = |entries: &mut Vec<(u32, usize, usize)>,
+                   f: &dyn Fn(&Subdomain) -> (&[u32], usize)| {
         entries.clear();
         for (si, s) in subs.iter().enumerate() {
             let (g, n) = f(s);
@@ -124,7 +178,9 @@ pub fn state_hash(subs: &[&Subdomain]) -> u64 {
     collect(&mut entries, &|s| (&s.sc.global, s.sc.n_owned));
     for &(_, si, i) in &entries {
         let st = &subs[si].sc.state[i];
-        for x in [st.u_n, st.s[0], st.s[1], st.sigma_n, st.tau[0], st.tau[1], st.delta_m, st.u_dil] {
+        for x in [
+            st.u_n, st.s[0], st.s[1], st.sigma_n, st.tau[0], st.tau[1], st.delta_m, st.u_dil,
+        ] {
             put(x);
         }
         put(f64::from(st.broken as u8) + 2.0 * f64::from(st.now) + 512.0 * f64::from(st.past));

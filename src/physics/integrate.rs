@@ -25,7 +25,11 @@ pub struct Unbalance {
 impl Unbalance {
     /// `max / mean scale`, 0 when nothing loads the model.
     pub fn ratio(&self) -> f64 {
-        let mean = if self.count > 0 { self.scale_sum / self.count as f64 } else { 0.0 };
+        let mean = if self.count > 0 {
+            self.scale_sum / self.count as f64
+        } else {
+            0.0
+        };
         if mean > 0.0 {
             self.max / mean
         } else {
@@ -36,7 +40,14 @@ impl Unbalance {
 
 /// Sums zone corner forces, sub-contact forces, applied loads and gravity into `gp.force`, in the fixed
 /// order of the gather lists. Returns the sum of contribution magnitudes per gridpoint when `measure`.
-pub fn gather_forces(gp: &mut GridpointFields, zones: &ZoneFields, sc: &SubContactFields, gravity: Vec3, measure: bool, scale: &mut [f64]) {
+pub fn gather_forces(
+    gp: &mut GridpointFields,
+    zones: &ZoneFields,
+    sc: &SubContactFields,
+    gravity: Vec3,
+    measure: bool,
+    scale: &mut [f64],
+) {
     let zf = &zones.force;
     for g in 0..gp.n_owned {
         let mut f = gp.load[g] + gravity * gp.real_mass[g];
@@ -76,7 +87,14 @@ fn damped(f: f64, v: f64, alpha: f64) -> f64 {
 }
 
 /// Integrates the deformable gridpoints and the rigid bodies, then moves rigid vertices with their body.
-pub fn integrate(gp: &mut GridpointFields, bodies: &mut BodyFields, alpha: f64, dt: f64, gravity: Vec3, measure: Option<&[f64]>) -> Unbalance {
+pub fn integrate(
+    gp: &mut GridpointFields,
+    bodies: &mut BodyFields,
+    alpha: f64,
+    dt: f64,
+    gravity: Vec3,
+    measure: Option<&[f64]>,
+) -> Unbalance {
     let mut ub = Unbalance::default();
     for g in 0..gp.n_owned {
         if gp.body[g] != NONE {
@@ -128,7 +146,11 @@ pub fn integrate(gp: &mut GridpointFields, bodies: &mut BodyFields, alpha: f64, 
         if fix != 0 {
             bodies.w[b] = Vec3::zeros();
         } else {
-            let md = Vec3::new(damped(mo[0], bodies.w[b][0], alpha), damped(mo[1], bodies.w[b][1], alpha), damped(mo[2], bodies.w[b][2], alpha));
+            let md = Vec3::new(
+                damped(mo[0], bodies.w[b][0], alpha),
+                damped(mo[1], bodies.w[b][1], alpha),
+                damped(mo[2], bodies.w[b][2], alpha),
+            );
             bodies.w[b] += bodies.inv_inertia[b] * md * dt;
         }
         bodies.x[b] += bodies.v[b] * dt;

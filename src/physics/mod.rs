@@ -19,8 +19,22 @@ pub fn step<T: Transport>(sub: &mut Subdomain, transport: &mut T, measure: bool)
     transport.reverse_forces(sub);
     let gravity = sub.settings.gravity;
     let mut scale = std::mem::take(&mut sub.gp.scale);
-    integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, &mut scale);
-    let ub = integrate::integrate(&mut sub.gp, &mut sub.bodies, sub.settings.damping, dt, gravity, if measure { Some(&scale) } else { None });
+    integrate::gather_forces(
+        &mut sub.gp,
+        &sub.zones,
+        &sub.sc,
+        gravity,
+        measure,
+        &mut scale,
+    );
+    let ub = integrate::integrate(
+        &mut sub.gp,
+        &mut sub.bodies,
+        sub.settings.damping,
+        dt,
+        gravity,
+        if measure { Some(&scale) } else { None },
+    );
     sub.gp.scale = scale;
     transport.forward_kinematics(sub);
     sub.step += 1;

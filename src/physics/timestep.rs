@@ -17,7 +17,10 @@ pub fn gridpoint_stiffness(sub: &Subdomain) -> Vec<f64> {
     let mut k = vec![0.0; sub.gp.x.len()];
     for z in 0..sub.zones.nodes.len() {
         let g = &sub.zones.grad[z];
-        let norms: Vec<f64> = g.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).collect();
+        let norms: Vec<f64> = g
+            .iter()
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .collect();
         let sum: f64 = norms.iter().sum();
         for c in 0..4 {
             k[sub.zones.nodes[z][c] as usize] += pm * sub.zones.volume[z] * norms[c] * sum;
@@ -36,7 +39,12 @@ pub fn gridpoint_stiffness(sub: &Subdomain) -> Vec<f64> {
 
 /// Computes and stores the time step (and the scaled masses when `density_scaling`). Returns Δt (s).
 /// Errors when a mobile gridpoint has no mass (a block with no zones) or nothing is stiff.
-pub fn set_timestep(sub: &mut Subdomain, safety: f64, density_scaling: bool, fixed: Option<f64>) -> Result<f64, String> {
+pub fn set_timestep(
+    sub: &mut Subdomain,
+    safety: f64,
+    density_scaling: bool,
+    fixed: Option<f64>,
+) -> Result<f64, String> {
     let k = gridpoint_stiffness(sub);
     let mut dt = f64::INFINITY;
     for g in 0..sub.gp.x.len() {
@@ -55,7 +63,9 @@ pub fn set_timestep(sub: &mut Subdomain, safety: f64, density_scaling: bool, fix
         let (s, e) = sub.bodies.gp_range[b];
         let xc = sub.bodies.x[b];
         let kt: f64 = (s..e).map(|g| k[g as usize]).sum();
-        let kr: f64 = (s..e).map(|g| k[g as usize] * (sub.gp.x[g as usize] - xc).norm_squared()).sum();
+        let kr: f64 = (s..e)
+            .map(|g| k[g as usize] * (sub.gp.x[g as usize] - xc).norm_squared())
+            .sum();
         if kt <= 0.0 {
             continue;
         }
@@ -77,7 +87,9 @@ pub fn set_timestep(sub: &mut Subdomain, safety: f64, density_scaling: bool, fix
     let stable = safety * dt;
     let chosen = match fixed {
         Some(t) if t > stable * (1.0 + 1e-12) => {
-            return Err(format!("mechanics.timestep = {t:e} s is above the stable step {stable:e} s"));
+            return Err(format!(
+                "mechanics.timestep = {t:e} s is above the stable step {stable:e} s"
+            ));
         }
         Some(t) => t,
         None => stable,

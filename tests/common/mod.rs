@@ -1,0 +1,41 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use granite::io::scenario;
+use granite::run::{Progress, Simulation};
+use std::path::{Path, PathBuf};
+
+/// A fresh scratch directory under the target directory.
+pub fn scratch(name: &str) -> PathBuf {
+    let d =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// The path of a shipped scenario.
+pub fn scenario_path(file: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(file)
+}
+
+/// Loads and runs a scenario with overrides into `out`.
+pub fn run(file: &Path, sets: &[&str], out: &Path) -> (Simulation, granite::io::summary::Summary) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (sc, src) = scenario::load(file, &sets).expect("scenario loads");
+    let mut sim = Simulation::new(sc, &src).expect("model builds");
+    let s = sim.run(out, Progress::Off).expect("run");
+    (sim, s)
+}
+
+/// Column `name` of a history file.
+pub fn column(out: &Path, name: &str) -> Vec<f64> {
+    let (h, rows) = granite::io::history::read(&out.join("history.csv")).expect("history");
+    let i = h
+        .iter()
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column {name} in {h:?}"));
+    rows.iter().map(|r| r.0[i]).collect()
+}
