@@ -490,10 +490,13 @@ fn span_of(root: &toml_edit::Table, path: &str) -> Option<usize> {
             if let Some(a) = aot {
                 let t = a.get(i)?;
                 // A table of an array of tables has no span of its own: use its first key.
-                if let Some((k, _)) = t.get_values().first() {
-                    if let Some(s) = k.first().and_then(|k| k.span()) {
-                        best = Some(s.start);
-                    }
+                if let Some(s) = t.iter().find_map(|(k, _)| t.key(k).and_then(|k| k.span())) {
+                    best = Some(s.start);
+                } else if let Some(s) = t
+                    .iter()
+                    .find_map(|(_, v)| v.as_value().and_then(|v| v.span()))
+                {
+                    best = Some(s.start);
                 }
                 table = Some(t);
                 inline = None;

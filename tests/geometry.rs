@@ -1,0 +1,138 @@
+//! Blocks fill the domain, zones fill the blocks, sub-contact areas sum to their contact's area, and
+//! coincident faces zoned alike pair their gridpoints.
+
+use granite::io::scenario;
+use granite::model::{build, Model};
+
+fn model(geometry: &str, rigid: bool) -> Model {
+    let text = format!(
+        r#"name = "g"
+[model]
+{geometry}
+rigid = {rigid}
+zone_size = 0.3
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "j"
+law = "coulomb"
+tension = 0
+cohesion = 0
+friction = 30
+[[stages]]
+name = "s"
+steps = 1
+"#
+    );
+    let (sc, src) = scenario::load_str("g.toml", &text, &[]).expect("loads");
+    build::build(&sc)
+        .map_err(|e| src.locate(&e))
+        .expect("builds")
+}
+
+fn check(m: &Model) {
+    let vol: f64 = m.blocks.poly.iter().map(|p| p.volume()).sum();
+    assert!(
+        (vol - m.domain_volume).abs() < 1e-9 * m.domain_volume,
+        "blocks {vol} vs domain {}",
+        m.domain_volume
+    );
+    for b in 0..m.blocks.poly.len() {
+        if m.blocks.rigid[b] {
+            continue;
+        }
+        let z0 = m.blocks.zone_start[b] as usize;
+        let z1 = m.blocks.zone_start[b + 1] as usize;
+        let zv: f64 = m.zones.volume[z0..z1].iter().sum();
+        assert!(
+            (zv - m.blocks.poly[b].volume()).abs() < 1e-9 * zv,
+            "block {b}"
+        );
+        assert!(m.zones.volume[z0..z1].iter().all(|&v| v > 0.0));
+    }
+    assert!(!m.contacts.a.is_empty());
+    for c in 0..m.contacts.a.len() {
+        let s0 = m.contacts.sub_start[c] as usize;
+        let s1 = m.contacts.sub_start[c + 1] as usize;
+        assert!(s1 > s0);
+        let a: f64 = m.subcontacts.area[s0..s1].iter().sum();
+        assert!(
+            (a - m.contacts.area[c]).abs() < 1e-9 * a,
+            "contact {c}: {a} vs {}",
+            m.contacts.area[c]
+        );
+        for w in &m.subcontacts.weight[s0..s1] {
+            assert!(w.iter().all(|&x| x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn box_cut_by_three_joint_sets() {
+    let m = model(
+        r#"domain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1] } }
+joint_sets = [
+  { joint = "j", origin = [0.1, 0, 0], normal = [1, 0, 0], spacing = 0.5 },
+  { joint = "j", origin = [0, 0, 0.2], dip = 30, dip_direction = 90, spacing = 0.4 },
+  { joint = "j", origin = [0, 0.3, 0], dip = 70, dip_direction = 10, spacing = 0.6 },
+]"#,
+        false,
+    );
+    assert!(m.blocks.poly.len() > 50, "{} blocks", m.blocks.poly.len());
+    check(&m);
+}
+
+#[test]
+fn persistent_orthogonal_joints_pair_gridpoints() {
+    let m = model(
+        r#"domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
+joint_sets = [
+  { joint = "j", origin = [0, 0, 0], normal = [1, 0, 0], spacing = 0.5 },
+  { joint = "j", origin = [0, 0, 0], normal = [0, 0, 1], spacing = 0.5 },
+]"#,
+        false,
+    );
+    assert_eq!(m.blocks.poly.len(), 4);
+    assert_eq!(m.contacts.a.len(), 4);
+    check(&m);
+    let sc = &m.subcontacts;
+    for k in 0..sc.node.len() {
+        let j = sc.weight[k]
+            .iter()
+            .position(|&w| w > 1.0 - 1e-9)
+            .expect("one-hot weight");
+        let d = m.gridpoints.pos[sc.node[k] as usize] - m.gridpoints.pos[sc.target[k][j] as usize];
+        assert!(d.norm() < 1e-12);
+    }
+    // Each contact face is the full 0.5 × 1 interface.
+    for &a in &m.contacts.area {
+        assert!((a - 0.5).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn voronoi_cells_of_a_prism() {
+    let m = model(
+        r#"domain = { prism = { center = [0, 0, 0], radius = 0.5, height = 1.0, sides = 12 } }
+voronoi = { joint = "j", cells = 25, rng_seed = 7 }
+cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]"#,
+        false,
+    );
+    assert!(m.blocks.poly.len() >= 25);
+    check(&m);
+}
+
+#[test]
+fn rigid_blocks_use_face_vertices() {
+    let m = model(
+        r#"domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
+voronoi = { joint = "j", cells = 12, rng_seed = 3 }"#,
+        true,
+    );
+    check(&m);
+    assert!(m.zones.nodes.is_empty());
+    let nv: usize = m.blocks.poly.iter().map(|p| p.verts.len()).sum();
+    assert_eq!(m.gridpoints.pos.len(), nv);
+}

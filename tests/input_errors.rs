@@ -1,0 +1,199 @@
+//! Bad input is refused before any step: exit code 2, one line naming file:line:column (or the `--set`
+//! key) and what is allowed; never a panic.
+
+mod common;
+use std::process::Command;
+
+const BASE: &str = r#"name = "e"
+[model]
+domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
+zone_size = 0.5
+cuts = [{ joint = "f", point = [0, 0, 0.5], normal = [0, 0, 1] }]
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "f"
+law = "cohesive"
+tension = 10e6
+cohesion = 20e6
+friction = 50
+lambda_u = 3
+[[groups]]
+name = "top"
+box = [-1, -1, 0.99, 2, 2, 1.01]
+[[stages]]
+name = "s"
+steps = 10
+apply = [{ group = "top", kind = "fixed" }]
+"#;
+
+/// Runs `granite check` on `text` (with `sets`); returns (exit code, stderr).
+fn check(name: &str, text: &str, sets: &[&str]) -> (i32, String) {
+    let dir = common::scratch(name);
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, text).expect("write");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_granite"));
+    cmd.arg("check").arg(&file);
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    let out = cmd.output().expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!err.contains("panicked"), "{err}");
+    (out.status.code().unwrap_or(-1), err)
+}
+
+fn expect_error(name: &str, text: &str, sets: &[&str], line: Option<usize>, words: &str) {
+    let (code, err) = check(name, text, sets);
+    assert_eq!(code, 2, "{name}: {err}");
+    assert_eq!(err.lines().count(), 1, "{name}: one line: {err}");
+    if let Some(l) = line {
+        assert!(
+            err.contains(&format!("bad.toml:{l}:")),
+            "{name}: line {l} expected in: {err}"
+        );
+    }
+    assert!(err.contains(words), "{name}: '{words}' expected in: {err}");
+}
+
+#[test]
+fn base_scenario_is_valid() {
+    let (code, err) = check("valid", BASE, &[]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn unknown_key() {
+    expect_error(
+        "unknown",
+        &BASE.replace("lambda_u = 3", "lambda_u = 3\nlambda = 3"),
+        &[],
+        Some(17),
+        "unknown field `lambda`",
+    );
+}
+
+#[test]
+fn wrong_type() {
+    expect_error(
+        "type",
+        &BASE.replace("tension = 10e6", "tension = \"ten\""),
+        &[],
+        Some(13),
+        "invalid type",
+    );
+}
+
+#[test]
+fn negative_stiffness() {
+    expect_error(
+        "kn",
+        &BASE.replace("lambda_u = 3", "lambda_u = 3\nkn = -1e12"),
+        &[],
+        Some(17),
+        "kn must be > 0",
+    );
+}
+
+#[test]
+fn lambda_u_below_one() {
+    expect_error(
+        "lambda",
+        &BASE.replace("lambda_u = 3", "lambda_u = 0.5"),
+        &[],
+        Some(16),
+        "lambda_u must be >= 1",
+    );
+}
+
+#[test]
+fn c2_not_positive() {
+    expect_error(
+        "c2",
+        &BASE.replace("lambda_u = 3", "lambda_u = 3\nc2 = 0"),
+        &[],
+        Some(17),
+        "c2 must be > 0",
+    );
+}
+
+#[test]
+fn missing_required_value() {
+    expect_error(
+        "missing",
+        &BASE.replace("tension = 10e6\n", ""),
+        &[],
+        Some(11),
+        "needs `tension`",
+    );
+    expect_error(
+        "missing-rock",
+        &BASE.replace("young = 50e9\n", ""),
+        &[],
+        None,
+        "missing field `young`",
+    );
+}
+
+#[test]
+fn cut_leaving_an_empty_block() {
+    expect_error(
+        "cut",
+        &BASE.replace("point = [0, 0, 0.5]", "point = [0, 0, 1.0]"),
+        &[],
+        Some(5),
+        "empty block",
+    );
+}
+
+#[test]
+fn group_selecting_nothing() {
+    expect_error(
+        "group",
+        &BASE.replace(
+            "box = [-1, -1, 0.99, 2, 2, 1.01]",
+            "box = [5, 5, 5, 6, 6, 6]",
+        ),
+        &[],
+        Some(18),
+        "selects nothing",
+    );
+}
+
+#[test]
+fn bad_overrides_name_the_key() {
+    expect_error(
+        "set-range",
+        BASE,
+        &["joints.0.lambda_u=0.2"],
+        None,
+        "--set joints.0.lambda_u",
+    );
+    expect_error(
+        "set-index",
+        BASE,
+        &["joints.3.tension=1"],
+        None,
+        "out of range",
+    );
+    expect_error("set-form", BASE, &["tension"], None, "KEY=VALUE");
+    // An override may also set an optional value the file leaves out.
+    let (code, err) = check(
+        "set-ok",
+        BASE,
+        &["joints.0.kn=3e12", "mechanics.damping=0.7"],
+    );
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn missing_file_is_an_error_not_a_panic() {
+    let out = Command::new(env!("CARGO_BIN_EXE_granite"))
+        .args(["check", "/nonexistent/x.toml"])
+        .output()
+        .expect("runs");
+    assert_ne!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.toml"));
+}
