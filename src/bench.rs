@@ -26,6 +26,8 @@ pub struct BenchResult {
     pub seconds: f64,
     /// zones × steps / seconds.
     pub zone_steps_per_s: f64,
+    /// Seconds per stage of the step over the timed steps.
+    pub stage_seconds: crate::physics::StageTimes,
 }
 
 /// Blocks along x, y, z for at least `zones` zones at 1536 zones per unit block.
@@ -96,6 +98,7 @@ pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
     for _ in 0..5 {
         crate::physics::step(&mut sim.sub, &mut t, false);
     }
+    sim.sub.timers = Default::default();
     let start = Instant::now();
     for _ in 0..steps {
         crate::physics::step(&mut sim.sub, &mut t, false);
@@ -110,5 +113,6 @@ pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
         threads,
         seconds,
         zone_steps_per_s: c.zones as f64 * steps as f64 / seconds,
+        stage_seconds: sim.sub.timers,
     })
 }

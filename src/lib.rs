@@ -4,6 +4,8 @@
 //! kernels), `physics` (the stages of a step), `domain` (subdomains and transports), `io` (scenarios,
 //! histories, summaries), `run` (the staged schedule).
 #![warn(missing_docs)]
+// Struct-of-arrays columns are walked by one index into several arrays at once.
+#![allow(clippy::needless_range_loop)]
 
 pub mod bench;
 pub mod domain;

@@ -281,8 +281,8 @@ impl Simulation {
             let mut ended_by = "steps";
             let mut taken = 0u64;
             while taken < limit {
-                let record = (taken + 1) % stage.record_every == 0 || taken + 1 == limit;
-                let check = stage.until.is_some() && (taken + 1) % 10 == 0;
+                let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
+                let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
                 let measure = record || check;
                 let ub = crate::physics::step(&mut self.sub, &mut transport, measure);
                 taken += 1;
@@ -312,7 +312,7 @@ impl Simulation {
                     ended_by = "equilibrium";
                     break;
                 }
-                if progress == Progress::Stderr && taken % 64 == 0 {
+                if progress == Progress::Stderr && taken.is_multiple_of(64) {
                     let now = Instant::now();
                     if now.duration_since(start).as_secs_f64() > 1.0
                         && now.duration_since(last_report).as_secs_f64() > 0.5

@@ -3,6 +3,8 @@
 //! deformable ones, and the path must visit every regime (softening, unloading, reopening past u_c,
 //! compression).
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use granite::laws::joint::{flags, JointIncrement, JointState};
 use granite::model::JointLaw;
@@ -32,6 +34,12 @@ fn check(file: &str, tol_of_ft: f64) {
         worst = worst.max((tr.sigma_n - s[k]).abs());
     }
     let ft = p.tension;
+    eprintln!(
+        "{file}: worst |sigma - law| = {worst:e} Pa = {:e} f_t over {} rows",
+        worst / p.tension,
+        u.len()
+    );
+
     assert!(
         worst <= tol_of_ft * ft,
         "{file}: worst deviation {worst} Pa > {} Pa",
@@ -49,7 +57,7 @@ fn check(file: &str, tol_of_ft: f64) {
     // Unloaded to zero stress inside the softening stage.
     let n_load = summary.stages[0].steps as usize;
     let n_unload = summary.stages[1].steps as usize;
-    assert!(s[n_load..n_load + n_unload].iter().any(|&x| x == 0.0));
+    assert!(s[n_load..n_load + n_unload].contains(&0.0));
     let d = (u[n_load - 1] - p.u_p) / (p.u_c - p.u_p);
     assert!((0.4..0.6).contains(&d), "softened to D = {d}");
     // Compression at the decayed stiffness at the end.

@@ -1,6 +1,8 @@
 //! Blocks fill the domain, zones fill the blocks, sub-contact areas sum to their contact's area, and
 //! coincident faces zoned alike pair their gridpoints.
 
+#![allow(clippy::needless_range_loop)]
+
 use granite::io::scenario;
 use granite::model::{build, Model};
 

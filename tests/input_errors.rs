@@ -1,6 +1,8 @@
 //! Bad input is refused before any step: exit code 2, one line naming file:line:column (or the `--set`
 //! key) and what is allowed; never a panic.
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use std::process::Command;
 

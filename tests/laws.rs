@@ -1,5 +1,7 @@
 //! Joint-law kernels along load paths, against the closed forms of SPEC.md.
 
+#![allow(clippy::needless_range_loop)]
+
 use granite::laws::joint::cohesive::{energy_constant, softening, CohesiveInput, CriticalOpening};
 use granite::laws::joint::{flags, CohesiveParams, CoulombParams, JointIncrement, JointState};
 

@@ -1,6 +1,8 @@
 //! Deformable-block mechanics against closed forms: uniaxial compression of one block (Young's modulus and
 //! Poisson's ratio come back out), and of two blocks through a joint (joint compliance adds `σ/k_n`).
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use granite::io::scenario;
 use granite::run::{Progress, Simulation};
@@ -78,6 +80,10 @@ fn uniaxial_compression_of_one_block() {
     assert_eq!(s.stages[0].ended_by, "equilibrium", "{:?}", s.stages);
     let top = *common::column(&out, "top_z").last().expect("row");
     let expect = -1e6 * 1.0 / 50e9;
+    eprintln!(
+        "uniaxial: top {top:e} m vs {expect:e} m ({:.2e} relative)",
+        (top - expect) / expect
+    );
     assert!(
         (top - expect).abs() < 1e-3 * expect.abs(),
         "top {top} vs {expect}"
@@ -107,6 +113,11 @@ fn compression_through_a_joint_adds_its_compliance() {
         assert_eq!(s.stages[0].ended_by, "equilibrium");
         let top = *common::column(&out, "top_z").last().expect("row");
         let expect = -1e6 / 50e9 - 1e6 / 1e12;
+        eprintln!(
+            "{law}: top {top:e} m vs {expect:e} m ({:.2e} relative)",
+            (top - expect) / expect
+        );
+
         assert!(
             (top - expect).abs() < 2e-3 * expect.abs(),
             "{law}: top {top} vs {expect}"

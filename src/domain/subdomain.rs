@@ -157,6 +157,8 @@ pub struct Subdomain {
     pub step: u64,
     /// Time (s).
     pub time: f64,
+    /// Wall time per stage (scratch).
+    pub timers: crate::physics::StageTimes,
 }
 
 impl Subdomain {
@@ -297,6 +299,7 @@ impl Subdomain {
             },
             step: 0,
             time: 0.0,
+            timers: Default::default(),
         }
     }
 }

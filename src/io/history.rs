@@ -53,8 +53,11 @@ impl HistoryWriter {
     }
 }
 
-/// Reads a history file back: header and rows of numbers (the `stage` column is kept as text).
-pub fn read(path: &Path) -> Result<(Vec<String>, Vec<(Vec<f64>, String)>)> {
+/// Rows of a history file: the numbers (NaN in the `stage` column) and the stage name.
+pub type Rows = Vec<(Vec<f64>, String)>;
+
+/// Reads a history file back: header and rows.
+pub fn read(path: &Path) -> Result<(Vec<String>, Rows)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut lines = text.lines();
     let header: Vec<String> = lines

@@ -791,7 +791,7 @@ impl Scenario {
         match (&d.cuboid, &d.prism) {
             (Some(b), None) => {
                 for k in 0..3 {
-                    if !(b.hi[k] > b.lo[k]) {
+                    if b.hi[k] <= b.lo[k] || !b.hi[k].is_finite() || !b.lo[k].is_finite() {
                         return Err(PathError::new(
                             "model.domain.box.hi",
                             "the box needs hi > lo in every component",

@@ -322,6 +322,9 @@ fn barycentric(p: &Vec3, t: [Vec3; 3], n: &Vec3) -> [f64; 3] {
     ]
 }
 
+/// `(block, face)`.
+type FaceRef = (u32, u32);
+
 fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
     let mut by_plane: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
     for (b, poly) in m.blocks.poly.iter().enumerate() {
@@ -336,7 +339,7 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
     }
     let mut planes: Vec<u32> = by_plane.keys().copied().collect();
     planes.sort_unstable();
-    let mut pairs: Vec<((u32, u32), (u32, u32), f64)> = Vec::new();
+    let mut pairs: Vec<(FaceRef, FaceRef, f64)> = Vec::new();
     for pid in planes {
         let faces = &by_plane[&pid];
         for (i, &(ba, fa)) in faces.iter().enumerate() {
@@ -515,7 +518,7 @@ fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
                     (Some(l), _) => CriticalOpening::Lambda(l),
                     (None, k) => {
                         let k = k.unwrap_or(1.5e6);
-                        if !(k > 0.0) {
+                        if k.is_nan() || k <= 0.0 {
                             return Err(PathError::new(
                                 format!("{p}.k_ic"),
                                 format!("k_ic must be > 0 Pa·m^0.5 (got {k})"),
