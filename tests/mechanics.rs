@@ -131,3 +131,129 @@ fn compression_through_a_joint_adds_its_compliance() {
         }
     }
 }
+
+/// A column under its own weight: σ_zz = −ρ·g·(H − z) at every zone centroid (lateral faces on rollers,
+/// so the stress is exact for linear elements up to the lumped-mass load split).
+#[test]
+fn deformable_column_under_gravity() {
+    let text = r#"name = "gravity"
+[model]
+domain = { box = { lo = [0, 0, 0], hi = [1, 1, 2] } }
+zone_size = 0.3
+gravity = [0, 0, -10]
+[rock]
+density = 2500
+young = 20e9
+poisson = 0.2
+[mechanics]
+density_scaling = true
+[[groups]]
+name = "bottom"
+plane = { point = [0, 0, 0], normal = [0, 0, 1] }
+[[groups]]
+name = "x_sides"
+box = [-0.001, -1, -1, 0.001, 2, 3]
+[[groups]]
+name = "x_sides_far"
+plane = { point = [1, 0, 0], normal = [1, 0, 0] }
+[[groups]]
+name = "y_sides"
+box = [-1, -0.001, -1, 2, 0.001, 3]
+[[groups]]
+name = "y_sides_far"
+plane = { point = [0, 1, 0], normal = [0, 1, 0] }
+[[stages]]
+name = "settle"
+until = "equilibrium"
+ratio = 1e-8
+max_steps = 200000
+apply = [
+  { group = "bottom", kind = "fixed" },
+  { group = "x_sides", kind = "fixed", components = ["x"] },
+  { group = "x_sides_far", kind = "fixed", components = ["x"] },
+  { group = "y_sides", kind = "fixed", components = ["y"] },
+  { group = "y_sides_far", kind = "fixed", components = ["y"] },
+]
+"#;
+    let (sim, s, _) = run(text, "gravity");
+    assert_eq!(s.stages[0].ended_by, "equilibrium");
+    let m = &sim.model;
+    let mut worst: f64 = 0.0;
+    for (z, st) in sim.sub.zones.stress.iter().enumerate() {
+        let zc: f64 = m.zones.nodes[z]
+            .iter()
+            .map(|&g| m.gridpoints.pos[g as usize].z)
+            .sum::<f64>()
+            / 4.0;
+        let expect = -2500.0 * 10.0 * (2.0 - zc);
+        worst = worst.max((st[2] - expect).abs());
+    }
+    // Volume-weighted means over horizontal slabs are exact up to rounding of the equilibrium.
+    let mut slabs = [(0.0f64, 0.0f64, 0.0f64); 8];
+    for (z, st) in sim.sub.zones.stress.iter().enumerate() {
+        let zc: f64 = m.zones.nodes[z]
+            .iter()
+            .map(|&g| m.gridpoints.pos[g as usize].z)
+            .sum::<f64>()
+            / 4.0;
+        let k = ((zc / 2.0 * 8.0) as usize).min(7);
+        let v = m.zones.volume[z];
+        slabs[k].0 += v * st[2];
+        slabs[k].1 += v * zc;
+        slabs[k].2 += v;
+    }
+    let mut worst_slab: f64 = 0.0;
+    for (sz, zz, v) in slabs {
+        worst_slab = worst_slab.max((sz / v + 2500.0 * 10.0 * (2.0 - zz / v)).abs());
+    }
+    eprintln!("gravity column: worst zone |szz - exact| = {worst:.1} Pa, worst slab mean {worst_slab:.1} Pa, of rho*g*H = 50000 Pa");
+    assert!(worst < 0.05 * 50_000.0, "worst {worst}");
+    assert!(worst_slab < 0.01 * 50_000.0, "worst slab {worst_slab}");
+}
+
+/// A rigid block resting on a fixed rigid block under gravity: the joint carries its weight.
+#[test]
+fn rigid_block_rests_on_a_joint() {
+    let text = r#"name = "rest"
+[model]
+domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
+rigid = true
+gravity = [0, 0, -10]
+cuts = [{ joint = "j", point = [0, 0, 0.4], normal = [0, 0, 1] }]
+[rock]
+density = 2500
+young = 20e9
+poisson = 0.2
+[[joints]]
+name = "j"
+law = "coulomb"
+tension = 0
+cohesion = 0
+friction = 30
+[mechanics]
+density_scaling = true
+[[groups]]
+name = "lower"
+blocks_in_box = [-1, -1, -1, 2, 2, 0.4]
+[[stages]]
+name = "settle"
+until = "equilibrium"
+ratio = 1e-7
+max_steps = 100000
+apply = [{ group = "lower", kind = "fixed" }]
+[[history]]
+name = "sigma_n"
+quantity = "joint_stress"
+joint = "j"
+"#;
+    let (_, s, out) = run(text, "rest");
+    assert_eq!(s.stages[0].ended_by, "equilibrium");
+    let sig = *common::column(&out, "sigma_n").last().expect("row");
+    let expect = -2500.0 * 10.0 * 0.6;
+    eprintln!("rigid rest: sigma_n {sig} vs {expect}");
+    assert!(
+        (sig - expect).abs() < 1e-4 * expect.abs(),
+        "{sig} vs {expect}"
+    );
+    assert_eq!(s.failure_now["slip"], 0);
+}
