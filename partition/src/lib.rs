@@ -96,3 +96,243 @@ mod tests {
         }
     }
 }
+
+/// Errors of partitioning.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PartitionError {
+    /// The graph cannot be handed to METIS (too large for its index type, inconsistent arrays).
+    InvalidGraph(String),
+    /// METIS failed.
+    Metis(String),
+}
+
+impl std::fmt::Display for PartitionError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PartitionError::InvalidGraph(m) => write!(f, "invalid graph: {m}"),
+            PartitionError::Metis(m) => write!(f, "METIS: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for PartitionError {}
+
+/// The seed given to METIS, so that a partition is reproducible.
+pub const METIS_SEED: i32 = 20_261_214;
+
+/// A k-way partition of `g` into `nparts` parts: the part of each vertex. One part needs no METIS.
+/// METIS (multilevel k-way, minimising the edge cut) with a fixed seed is deterministic for a given graph.
+pub fn kway(g: &CsrGraph, nparts: usize) -> Result<Vec<u32>, PartitionError> {
+    let n = g.len();
+    if nparts <= 1 || n == 0 {
+        return Ok(vec![0; n]);
+    }
+    if nparts > n {
+        return Err(PartitionError::InvalidGraph(format!(
+            "{nparts} parts for {n} vertices"
+        )));
+    }
+    let conv = |v: &[u32]| -> Result<Vec<metis::Idx>, PartitionError> {
+        v.iter()
+            .map(|&x| {
+                metis::Idx::try_from(x)
+                    .map_err(|_| PartitionError::InvalidGraph("index too large for METIS".into()))
+            })
+            .collect()
+    };
+    let xadj = conv(&g.xadj)?;
+    let adjncy = conv(&g.adjncy)?;
+    let vwgt = conv(&g.vwgt)?;
+    let adjwgt = conv(&g.adjwgt)?;
+    let mut part = vec![0 as metis::Idx; n];
+    // METIS keeps its random generator in global state: two partitions at once on different threads
+    // would interleave its draws and lose reproducibility, so calls are serialised.
+    static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+
+    let np = metis::Idx::try_from(nparts)
+        .map_err(|_| PartitionError::InvalidGraph("too many parts".into()))?;
+    metis::Graph::new(1, np, &xadj, &adjncy)
+        .map_err(|e| PartitionError::InvalidGraph(e.to_string()))?
+        .set_vwgt(&vwgt)
+        .set_adjwgt(&adjwgt)
+        .set_option(metis::option::Seed(METIS_SEED))
+        .part_kway(&mut part)
+        .map_err(|e| PartitionError::Metis(e.to_string()))?;
+    Ok(part.into_iter().map(|p| p as u32).collect())
+}
+
+/// What one subdomain owns, reads, sends and receives. Entity ids are global; all lists are sorted.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PartPlan {
+    /// Entities owned here.
+    pub owned: Vec<u32>,
+    /// Entities read here but owned elsewhere (ghosts).
+    pub ghosts: Vec<u32>,
+    /// `(neighbour, entities)` this part sends every exchange: its owned entities that are the
+    /// neighbour's ghosts.
+    pub sends: Vec<(u32, Vec<u32>)>,
+    /// `(neighbour, entities)` received: this part's ghosts owned by the neighbour, in the sender's order.
+    pub recvs: Vec<(u32, Vec<u32>)>,
+    /// Owned entities that some neighbour reads (sent every exchange).
+    pub boundary: Vec<u32>,
+    /// Owned entities nobody else reads.
+    pub interior: Vec<u32>,
+}
+
+/// The halo plan of a partition: for each part, owned and ghost entities and the exchange lists.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct HaloPlan {
+    /// One plan per part.
+    pub parts: Vec<PartPlan>,
+}
+
+impl HaloPlan {
+    /// Builds the plan from the owner of every entity and, for each part, the entities it reads
+    /// (owned or not; duplicates allowed). Every entity has exactly one owner by construction.
+    pub fn build(owner: &[u32], nparts: usize, reads: &[Vec<u32>]) -> Result<Self, PartitionError> {
+        if reads.len() != nparts {
+            return Err(PartitionError::InvalidGraph(format!(
+                "{} read lists for {nparts} parts",
+                reads.len()
+            )));
+        }
+        if let Some(&bad) = owner.iter().find(|&&p| p as usize >= nparts) {
+            return Err(PartitionError::InvalidGraph(format!(
+                "owner {bad} out of {nparts} parts"
+            )));
+        }
+        let mut parts: Vec<PartPlan> = vec![PartPlan::default(); nparts];
+        for (e, &p) in owner.iter().enumerate() {
+            parts[p as usize].owned.push(e as u32);
+        }
+        // ghost lists per part, grouped by owner
+        let mut recv_map: Vec<std::collections::BTreeMap<u32, Vec<u32>>> =
+            vec![Default::default(); nparts];
+        for (p, r) in reads.iter().enumerate() {
+            let mut r = r.clone();
+            r.sort_unstable();
+            r.dedup();
+            for e in r {
+                let o = *owner.get(e as usize).ok_or_else(|| {
+                    PartitionError::InvalidGraph(format!("entity {e} has no owner"))
+                })?;
+                if o as usize != p {
+                    parts[p].ghosts.push(e);
+                    recv_map[p].entry(o).or_default().push(e);
+                }
+            }
+        }
+        let mut sent = vec![false; owner.len()];
+        for (p, m) in recv_map.into_iter().enumerate() {
+            for (o, list) in m {
+                for &e in &list {
+                    sent[e as usize] = true;
+                }
+                parts[o as usize].sends.push((p as u32, list.clone()));
+                parts[p].recvs.push((o, list));
+            }
+        }
+        for part in &mut parts {
+            part.sends.sort_by_key(|s| s.0);
+            let (b, i): (Vec<u32>, Vec<u32>) = part.owned.iter().partition(|&&e| sent[e as usize]);
+            part.boundary = b;
+            part.interior = i;
+        }
+        Ok(Self { parts })
+    }
+
+    /// Ghosts over owned entities, summed over parts.
+    pub fn halo_fraction(&self) -> f64 {
+        let owned: usize = self.parts.iter().map(|p| p.owned.len()).sum();
+        let ghosts: usize = self.parts.iter().map(|p| p.ghosts.len()).sum();
+        if owned == 0 {
+            0.0
+        } else {
+            ghosts as f64 / owned as f64
+        }
+    }
+}
+
+#[cfg(test)]
+mod plan_tests {
+    use super::*;
+
+    /// A 4×4 grid graph of 16 vertices.
+    fn grid() -> CsrGraph {
+        let mut e = Vec::new();
+        for i in 0..4u32 {
+            for j in 0..4u32 {
+                let v = i * 4 + j;
+                if j < 3 {
+                    e.push((v, v + 1, 1));
+                }
+                if i < 3 {
+                    e.push((v, v + 4, 1));
+                }
+            }
+        }
+        CsrGraph::from_edges(16, vec![1; 16], &e)
+    }
+
+    #[test]
+    fn kway_is_reproducible_and_covers_all_parts() {
+        let g = grid();
+        let a = kway(&g, 3).expect("partition");
+        let b = kway(&g, 3).expect("partition");
+        assert_eq!(a, b, "{a:?} {b:?} {:?}", kway(&g, 3));
+
+        for p in 0..3 {
+            assert!(a.contains(&p));
+        }
+        assert!(kway(&g, 17).is_err());
+        assert_eq!(kway(&g, 1).expect("one part"), vec![0; 16]);
+    }
+
+    #[test]
+    fn halo_plan_is_consistent() {
+        let g = grid();
+        let owner = kway(&g, 4).expect("partition");
+        // Each part reads its vertices and their neighbours.
+        let mut reads = vec![Vec::new(); 4];
+        for v in 0..16 {
+            let p = owner[v] as usize;
+            reads[p].push(v as u32);
+            reads[p].extend_from_slice(g.neighbours(v));
+        }
+        let plan = HaloPlan::build(&owner, 4, &reads).expect("plan");
+        let mut count = vec![0; 16];
+        for part in &plan.parts {
+            for &e in &part.owned {
+                count[e as usize] += 1;
+            }
+        }
+        assert!(
+            count.iter().all(|&c| c == 1),
+            "every entity owned exactly once"
+        );
+        for (p, part) in plan.parts.iter().enumerate() {
+            for &gh in &part.ghosts {
+                assert_ne!(owner[gh as usize] as usize, p);
+            }
+            let received: usize = part.recvs.iter().map(|r| r.1.len()).sum();
+            assert_eq!(
+                received,
+                part.ghosts.len(),
+                "each ghost comes from one owner"
+            );
+            for (q, list) in &part.recvs {
+                let sender = &plan.parts[*q as usize];
+                let s = sender
+                    .sends
+                    .iter()
+                    .find(|s| s.0 as usize == p)
+                    .expect("matching send");
+                assert_eq!(&s.1, list, "send and receive lists match");
+                assert!(list.iter().all(|e| owner[*e as usize] == *q));
+            }
+            assert_eq!(part.boundary.len() + part.interior.len(), part.owned.len());
+        }
+        assert!(plan.halo_fraction() > 0.0);
+    }
+}

@@ -5,6 +5,7 @@
 //! ghosts (forward), and collective reductions. [`Serial`] is the one-subdomain transport; the threaded
 //! transport (crossbeam channels) and the MPI one implement the same trait.
 
+pub mod exact;
 pub mod subdomain;
 
 pub use subdomain::Subdomain;
