@@ -4,7 +4,7 @@
 
 use crate::error::Result;
 use crate::io::scenario;
-use crate::run::Simulation;
+use crate::run::{Progress, Simulation};
 use std::time::Instant;
 
 /// Result of one benchmark run, printed as JSON.
@@ -26,8 +26,12 @@ pub struct BenchResult {
     pub seconds: f64,
     /// zones × steps / seconds.
     pub zone_steps_per_s: f64,
-    /// Seconds per stage of the step over the timed steps.
+    /// Seconds per stage of the step over the timed steps (subdomain 0).
     pub stage_seconds: crate::physics::StageTimes,
+    /// Load imbalance (max/mean work).
+    pub imbalance: f64,
+    /// Ghost over owned gridpoints.
+    pub halo_fraction: f64,
 }
 
 /// Blocks along x, y, z for at least `zones` zones at 1536 zones per unit block.
@@ -88,31 +92,55 @@ apply = [
     )
 }
 
-/// Builds the assembly and times `steps` steps (after 5 warm-up steps).
+/// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
+/// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
     let text = scenario_text(zones, steps);
     let (sc, src) = scenario::load_str("bench", &text, &[])?;
     let mut sim = Simulation::new(sc, &src)?;
     let c = sim.counts();
-    let mut t = crate::domain::Serial;
-    for _ in 0..5 {
-        crate::physics::step(&mut sim.sub, &mut t, false);
-    }
-    sim.sub.timers = Default::default();
-    let start = Instant::now();
-    for _ in 0..steps {
-        crate::physics::step(&mut sim.sub, &mut t, false);
-    }
-    let seconds = start.elapsed().as_secs_f64();
+    let out = std::env::temp_dir().join(format!("granite-bench-{}", std::process::id()));
+    let summary = sim.run(&out, Progress::Off, threads);
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = summary?;
+    let seconds = summary.stepping_seconds;
     Ok(BenchResult {
         blocks: c.blocks,
         zones: c.zones,
         gridpoints: c.gridpoints,
         subcontacts: c.subcontacts,
         steps,
-        threads,
+        threads: summary.subdomains.count,
         seconds,
         zone_steps_per_s: c.zones as f64 * steps as f64 / seconds,
-        stage_seconds: sim.sub.timers,
+        stage_seconds: summary.stage_seconds,
+        imbalance: summary.subdomains.imbalance,
+        halo_fraction: summary.subdomains.halo_fraction,
     })
+}
+
+/// Halo fraction of the bench assembly of at least `zones` zones split into each of `parts`, without
+/// stepping: the projection of halo traffic to many nodes.
+pub fn halo_projection(zones: usize, parts: &[usize]) -> Result<Vec<serde_json::Value>> {
+    let text = scenario_text(zones, 1);
+    let (sc, src) = scenario::load_str("bench", &text, &[])?;
+    let sim = Simulation::new(sc, &src)?;
+    let c = sim.counts();
+    let mut out = Vec::new();
+    for &p in parts {
+        let start = Instant::now();
+        let dec = crate::domain::plan::decompose(&sim.model, p).map_err(crate::Error::Runtime)?;
+        let owned_zones: usize = dec.lists.iter().map(|l| l.owned_zones.len()).sum();
+        let ghost_zones: usize = dec.lists.iter().map(|l| l.ghost_zones.len()).sum();
+        out.push(serde_json::json!({
+            "zones": c.zones,
+            "gridpoints": c.gridpoints,
+            "subdomains": dec.len(),
+            "halo_fraction_gridpoints": dec.halo.halo_fraction(),
+            "ghost_zone_fraction": ghost_zones as f64 / owned_zones.max(1) as f64,
+            "imbalance": dec.imbalance(),
+            "partition_seconds": start.elapsed().as_secs_f64(),
+        }));
+    }
+    Ok(out)
 }

@@ -1,13 +1,20 @@
-//! The staged schedule: builds the model and its subdomain from a scenario, applies each stage's boundary
-//! conditions, steps until the stage ends (a step count, or equilibrium by the unbalanced-force ratio),
-//! records history rows, and writes `history.csv` and `summary.json`. I/O happens here, never inside the
-//! step.
+//! The staged schedule: builds the model from a scenario, splits it into subdomains, runs each stage on
+//! every subdomain (one thread each, or inline for one), and writes `history.csv` and `summary.json`.
+//!
+//! Every subdomain runs the same schedule (SPMD): it applies the stage's boundary conditions to its own
+//! entities, steps, and takes part in the reductions that decide equilibrium and give the history values.
+//! Reductions are exact, so every subdomain sees the same numbers and stops at the same step, and the
+//! history is the same bits for any subdomain count. Subdomain 0 writes the files; I/O happens here,
+//! never inside the step.
 
-use crate::domain::{Serial, Subdomain, Transport};
+use crate::domain::plan::{self, Decomposition};
+use crate::domain::subdomain::{GlobalState, Lists};
+use crate::domain::threads::ThreadTransport;
+use crate::domain::{ExactSum, Reduction, Serial, Subdomain, Transport, REDUCE_SLOTS};
 use crate::error::{Error, Result};
 use crate::io::history::HistoryWriter;
 use crate::io::scenario::{ApplyKind, Quantity, Scenario, ScenarioSource, Until};
-use crate::io::summary::{self, Counts, StageSummary, Summary};
+use crate::io::summary::{self, Counts, StageSummary, SubdomainSummary, Summary};
 use crate::model::geometry::Vec3;
 use crate::model::{build, Model};
 use std::path::Path;
@@ -19,10 +26,10 @@ pub struct Simulation {
     pub scenario: Scenario,
     /// The built model.
     pub model: Model,
-    /// Its one subdomain.
-    pub sub: Subdomain,
-    /// Current load of each group (traction vector per face area or pressure), by group index.
-    loads: Vec<Option<Load>>,
+    /// The whole state in global order (initial, or after [`Simulation::run`]).
+    pub state: GlobalState,
+    /// For tests of failure handling: panic in subdomain `.0` at step `.1`.
+    pub inject_panic: Option<(usize, u64)>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -40,21 +47,37 @@ pub enum Progress {
     Stderr,
 }
 
+/// What every subdomain thread reads.
+struct Shared<'a> {
+    scenario: &'a Scenario,
+    model: &'a Model,
+    inject_panic: Option<(usize, u64)>,
+}
+
+/// The result of one subdomain's run.
+type Outcome = Result<(Subdomain, Vec<StageSummary>, f64)>;
+
 impl Simulation {
-    /// Builds the model (geometry errors are located in the scenario) and sets the time step.
+    /// Builds the model (geometry errors are located in the scenario) and sets the time step, computed
+    /// once on the whole model in global order so that every decomposition shares it.
     pub fn new(scenario: Scenario, source: &ScenarioSource) -> Result<Self> {
         let model = build::build(&scenario).map_err(|e| source.locate(&e))?;
-        let mut sub = Subdomain::whole(&model, scenario.mechanics.damping);
+        let mut whole = Subdomain::whole(&model, scenario.mechanics.damping);
         let m = &scenario.mechanics;
-        crate::physics::timestep::set_timestep(&mut sub, m.safety, m.density_scaling, m.timestep)
+        crate::physics::timestep::set_timestep(&mut whole, m.safety, m.density_scaling, m.timestep)
             .map_err(|msg| source.locate(&crate::io::scenario::PathError::new("mechanics", msg)))?;
-        let loads = vec![None; model.groups.len()];
+        let state = GlobalState::gather(&model, &[&whole]);
         Ok(Self {
             scenario,
             model,
-            sub,
-            loads,
+            state,
+            inject_panic: None,
         })
+    }
+
+    /// Time step (s).
+    pub fn timestep(&self) -> f64 {
+        self.state.dt
     }
 
     /// Entity counts.
@@ -69,101 +92,6 @@ impl Simulation {
         }
     }
 
-    /// Applies the boundary conditions of stage `s` (they persist into later stages).
-    fn apply_stage(&mut self, s: usize) {
-        let stage = self.scenario.stages[s].clone();
-        for a in &stage.apply {
-            let Some(gi) = self.model.group(&a.group) else {
-                continue;
-            };
-            let g = &self.model.groups[gi];
-            let gp = &mut self.sub.gp;
-            let bodies = &mut self.sub.bodies;
-            match a.kind {
-                ApplyKind::Fixed | ApplyKind::Free => {
-                    let mask = a.mask();
-                    for &k in &g.gridpoints {
-                        let k = k as usize;
-                        if a.kind == ApplyKind::Fixed {
-                            gp.fix[k] |= mask;
-                            for c in 0..3 {
-                                if mask & (1 << c) != 0 {
-                                    gp.vfix[k][c] = 0.0;
-                                }
-                            }
-                        } else {
-                            gp.fix[k] &= !mask;
-                        }
-                    }
-                    for &b in &g.bodies {
-                        let b = b as usize;
-                        if a.kind == ApplyKind::Fixed {
-                            bodies.fix[b] |= mask;
-                            for c in 0..3 {
-                                if mask & (1 << c) != 0 {
-                                    bodies.vfix[b][c] = 0.0;
-                                }
-                            }
-                        } else {
-                            bodies.fix[b] &= !mask;
-                        }
-                    }
-                }
-                ApplyKind::Velocity => {
-                    let vals = [a.x, a.y, a.z];
-                    for &k in &g.gridpoints {
-                        for (c, v) in vals.iter().enumerate() {
-                            if let Some(v) = v {
-                                gp.fix[k as usize] |= 1 << c;
-                                gp.vfix[k as usize][c] = *v;
-                            }
-                        }
-                    }
-                    for &b in &g.bodies {
-                        for (c, v) in vals.iter().enumerate() {
-                            if let Some(v) = v {
-                                bodies.fix[b as usize] |= 1 << c;
-                                bodies.vfix[b as usize][c] = *v;
-                            }
-                        }
-                    }
-                }
-                ApplyKind::Traction => {
-                    if let Ok(t) = a.traction() {
-                        self.loads[gi] = Some(Load::Traction(Vec3::new(t[0], t[1], t[2])));
-                    }
-                }
-                ApplyKind::Pressure => {
-                    if let Ok(p) = a.pressure() {
-                        self.loads[gi] = Some(Load::Pressure(p));
-                    }
-                }
-            }
-        }
-        // Rebuild the applied loads from every group's current load, in group order.
-        for l in &mut self.sub.gp.load {
-            *l = Vec3::zeros();
-        }
-        for (gi, load) in self.loads.iter().enumerate() {
-            let Some(load) = load else { continue };
-            for &(blk, f, tri) in &self.model.groups[gi].faces {
-                let n = self.model.blocks.poly[blk as usize].faces[f as usize].normal;
-                let p: Vec<Vec3> = tri
-                    .iter()
-                    .map(|&k| self.model.gridpoints.pos[k as usize])
-                    .collect();
-                let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
-                let force = match load {
-                    Load::Traction(t) => t * area,
-                    Load::Pressure(pr) => -n * (pr * area),
-                };
-                for &k in &tri {
-                    self.sub.gp.load[k as usize] += force / 3.0;
-                }
-            }
-        }
-    }
-
     /// History column names.
     pub fn columns(&self) -> Vec<String> {
         self.scenario
@@ -173,200 +101,141 @@ impl Simulation {
             .collect()
     }
 
-    /// Values of the history columns now. `ratio` is the latest unbalanced-force ratio.
-    fn record(&self, ratio: f64, out: &mut Vec<f64>) {
-        out.clear();
-        let sc = &self.sub.sc;
-        for h in &self.scenario.history {
-            let joint = h
-                .joint
-                .as_deref()
-                .and_then(|j| self.model.joint(j))
-                .map(|j| j as u32);
-            let v = match h.quantity {
-                Quantity::JointOpening | Quantity::JointStress | Quantity::JointShear => {
-                    let (mut num, mut den) = (0.0, 0.0);
-                    for k in 0..sc.n_owned {
-                        if Some(sc.joint[k]) != joint {
-                            continue;
-                        }
-                        let st = &sc.state[k];
-                        let x = match h.quantity {
-                            Quantity::JointOpening => st.u_n,
-                            Quantity::JointStress => st.sigma_n,
-                            _ => (st.s[0] * st.s[0] + st.s[1] * st.s[1]).sqrt(),
-                        };
-                        num += sc.area[k] * x;
-                        den += sc.area[k];
-                    }
-                    if den > 0.0 {
-                        num / den
-                    } else {
-                        0.0
-                    }
-                }
-                Quantity::Displacement => {
-                    let c = match h.component.as_deref() {
-                        Some("x") => 0,
-                        Some("y") => 1,
-                        _ => 2,
-                    };
-                    let g = h
-                        .group
-                        .as_deref()
-                        .and_then(|g| self.model.group(g))
-                        .map(|g| &self.model.groups[g]);
-                    match g {
-                        Some(g) if !g.gridpoints.is_empty() => {
-                            let s: f64 = g
-                                .gridpoints
-                                .iter()
-                                .map(|&k| {
-                                    self.sub.gp.x[k as usize][c]
-                                        - self.model.gridpoints.pos[k as usize][c]
-                                })
-                                .sum();
-                            s / g.gridpoints.len() as f64
-                        }
-                        _ => 0.0,
-                    }
-                }
-                Quantity::UnbalancedRatio => ratio,
-                Quantity::FailedNow | Quantity::FailedPast => {
-                    let bit = crate::laws::joint::flags::NAMES
-                        .iter()
-                        .position(|n| Some(*n) == h.flag.as_deref())
-                        .unwrap_or(0);
-                    let mut n = 0usize;
-                    for k in 0..sc.n_owned {
-                        if joint.is_some() && Some(sc.joint[k]) != joint {
-                            continue;
-                        }
-                        let m = if h.quantity == Quantity::FailedNow {
-                            sc.state[k].now
-                        } else {
-                            sc.state[k].past
-                        };
-                        n += (m >> bit & 1) as usize;
-                    }
-                    n as f64
-                }
-            };
-            out.push(v);
-        }
+    /// Splits the current state into `threads` subdomains (clamped to what the model can hold).
+    pub fn decompose(&self, threads: usize) -> Result<(Decomposition, Vec<Subdomain>)> {
+        let dec = if threads <= 1 {
+            Decomposition {
+                lists: vec![Lists::whole(&self.model)],
+                halo: Default::default(),
+                cost: vec![0],
+                requested: threads,
+            }
+        } else {
+            plan::decompose(&self.model, threads).map_err(Error::Runtime)?
+        };
+        let damping = self.scenario.mechanics.damping;
+        let subs = dec
+            .lists
+            .iter()
+            .enumerate()
+            .map(|(p, l)| Subdomain::assemble(&self.model, &self.state, l, p as u32, damping))
+            .collect();
+        Ok((dec, subs))
     }
 
-    /// Runs every stage, writing `history.csv` and `summary.json` into `out`.
-    pub fn run(&mut self, out: &Path, progress: Progress) -> Result<Summary> {
-        std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-        let mut hist = HistoryWriter::create(&out.join("history.csv"), &self.columns())?;
-        let mut transport = Serial;
-        let mut row = Vec::with_capacity(self.scenario.history.len());
-        let start = Instant::now();
-        let mut last_report = start;
-        let mut stages = Vec::new();
-        let total_fixed: u64 = self.scenario.stages.iter().filter_map(|s| s.steps).sum();
-        let mut ratio = f64::NAN;
-        for s in 0..self.scenario.stages.len() {
-            self.apply_stage(s);
-            let stage = self.scenario.stages[s].clone();
-            let limit = match (stage.steps, stage.until) {
-                (Some(n), _) => n,
-                (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),
-                _ => 0,
-            };
-            let target_ratio = stage
-                .ratio
-                .unwrap_or(self.scenario.mechanics.equilibrium_ratio);
-            let mut ended_by = "steps";
-            let mut taken = 0u64;
-            while taken < limit {
-                let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
-                let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
-                let measure = record || check;
-                let ub = crate::physics::step(&mut self.sub, &mut transport, measure);
-                taken += 1;
-                if measure {
-                    ratio = ub.ratio();
-                    if !ratio.is_finite()
-                        || !self
-                            .sub
-                            .gp
-                            .v
-                            .iter()
-                            .take(16)
-                            .all(|v| v.iter().all(|x| x.is_finite()))
-                    {
-                        return Err(Error::Runtime(format!(
-                            "the run became unstable at step {} (stage '{}'): non-finite forces",
-                            self.sub.step, stage.name
-                        )));
-                    }
-                }
-                let done = check && ratio < target_ratio;
-                if record || done {
-                    self.record(ratio, &mut row);
-                    hist.row(self.sub.step, self.sub.time, &stage.name, &row)?;
-                }
-                if done {
-                    ended_by = "equilibrium";
-                    break;
-                }
-                if progress == Progress::Stderr && taken.is_multiple_of(64) {
-                    let now = Instant::now();
-                    if now.duration_since(start).as_secs_f64() > 1.0
-                        && now.duration_since(last_report).as_secs_f64() > 0.5
-                    {
-                        last_report = now;
-                        let rate = self.sub.step as f64 / now.duration_since(start).as_secs_f64();
-                        eprint!(
-                            "\r  stage {}/{} '{}': step {}/{}{}  total {}{}  {:.0} steps/s   ",
-                            s + 1,
-                            self.scenario.stages.len(),
-                            stage.name,
-                            taken,
-                            limit,
-                            if stage.until.is_some() {
-                                format!(" ratio {ratio:.2e}")
-                            } else {
-                                String::new()
-                            },
-                            self.sub.step,
-                            if total_fixed > 0 {
-                                format!("/{total_fixed}+")
-                            } else {
-                                String::new()
-                            },
-                            rate
-                        );
-                    }
-                }
-            }
-            if stage.until.is_some() && ended_by != "equilibrium" {
-                ended_by = "max_steps";
-            }
-            stages.push(StageSummary {
-                name: stage.name.clone(),
-                steps: taken,
-                ended_by: ended_by.into(),
-                ratio,
+    /// Runs every stage on `threads` subdomains, writing `history.csv` and `summary.json` into `out`.
+    pub fn run(&mut self, out: &Path, progress: Progress, threads: usize) -> Result<Summary> {
+        if threads == 0 {
+            return Err(Error::Input {
+                location: "--threads".into(),
+                message: "must be at least 1".into(),
             });
         }
-        hist.flush()?;
-        if progress == Progress::Stderr && start.elapsed().as_secs_f64() > 1.0 {
-            eprintln!();
+        std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+        let mut hist = HistoryWriter::create(&out.join("history.csv"), &self.columns())?;
+        let (dec, subs) = self.decompose(threads)?;
+        let shared = Shared {
+            scenario: &self.scenario,
+            model: &self.model,
+            inject_panic: self.inject_panic,
+        };
+        let start = Instant::now();
+        let outcomes: Vec<Outcome> = if subs.len() == 1 {
+            let mut sub = subs
+                .into_iter()
+                .next()
+                .ok_or_else(|| Error::Runtime("no subdomain".into()))?;
+            let r = drive(&shared, &mut sub, &mut Serial, Some(&mut hist), progress);
+            vec![r.map(|(st, w)| (sub, st, w))]
+        } else {
+            let lookups: Vec<Vec<u32>> = subs
+                .iter()
+                .map(|s| s.gridpoint_lookup(self.model.gridpoints.pos.len()))
+                .collect();
+            let transports = ThreadTransport::create(&dec, &lookups);
+            let hist_ref = &mut hist;
+            std::thread::scope(|scope| {
+                let mut handles = Vec::new();
+                let mut writer = Some(hist_ref);
+                for (mut sub, mut t) in subs.into_iter().zip(transports) {
+                    let w = if sub.id == 0 { writer.take() } else { None };
+                    let shared = &shared;
+                    handles.push(scope.spawn(move || -> Outcome {
+                        let (st, wall) = drive(shared, &mut sub, &mut t, w, progress)?;
+                        Ok((sub, st, wall))
+                    }));
+                }
+                handles
+                    .into_iter()
+                    .enumerate()
+                    .map(|(p, h)| match h.join() {
+                        Ok(r) => r,
+                        Err(payload) => {
+                            let msg = payload
+                                .downcast_ref::<String>()
+                                .cloned()
+                                .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+                                .unwrap_or_else(|| "unknown panic".into());
+                            Err(Error::Runtime(format!("subdomain {p} panicked: {msg}")))
+                        }
+                    })
+                    .collect()
+            })
+        };
+        // A panic is the root cause; the peers only report that it stopped.
+        let mut subs_done = Vec::new();
+        let mut stages = Vec::new();
+        let mut stepping = 0.0;
+        let mut first_err: Option<Error> = None;
+        for o in outcomes {
+            match o {
+                Ok((s, st, w)) => {
+                    if s.id == 0 {
+                        stages = st;
+                        stepping = w;
+                    }
+                    subs_done.push(s);
+                }
+                Err(e) => {
+                    let is_panic = e.to_string().contains("panicked");
+                    if first_err.is_none() || is_panic {
+                        first_err = Some(e);
+                    }
+                }
+            }
         }
+        if let Some(e) = first_err {
+            return Err(e);
+        }
+        hist.flush()?;
         let wall = start.elapsed().as_secs_f64();
-        let subs = [&self.sub];
-        let (failure_now, failure_past) = summary::failure_counts(&subs);
+        subs_done.sort_by_key(|s| s.id);
+        let refs: Vec<&Subdomain> = subs_done.iter().collect();
+        if std::env::var_os("GRANITE_DEBUG_TIMERS").is_some() {
+            for s in &refs {
+                eprintln!(
+                    "subdomain {}: {:?} gp {} zones {} sc {}",
+                    s.id,
+                    s.timers,
+                    s.gp.n_owned,
+                    s.zones.global.len(),
+                    s.sc.global.len()
+                );
+            }
+        }
+
+        self.state = GlobalState::gather(&self.model, &refs);
+        let (failure_now, failure_past) = summary::failure_counts(&refs);
         let summary = Summary {
             scenario: self.scenario.name.clone(),
             granite_version: env!("CARGO_PKG_VERSION").into(),
             counts: self.counts(),
-            steps: self.sub.step,
-            time: self.sub.time,
-            timestep: self.sub.settings.dt,
+            steps: self.state.step,
+            time: self.state.time,
+            timestep: self.state.dt,
             wall_seconds: wall,
+            stepping_seconds: stepping,
+            stage_seconds: refs.first().map(|s| s.timers).unwrap_or_default(),
             failure_now,
             failure_past,
             joints: self
@@ -375,14 +244,401 @@ impl Simulation {
                 .iter()
                 .map(summary::JointSummary::of)
                 .collect(),
+            subdomains: SubdomainSummary::of(&dec, &refs),
             stages,
-            state_hash: format!("{:016x}", summary::state_hash(&subs)),
+            state_hash: format!("{:016x}", summary::state_hash(&refs)),
         };
         let json =
             serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");
         std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
-        let _ = transport.sum(0.0);
         Ok(summary)
     }
+}
+
+/// Per-subdomain view of the groups: local gridpoints and bodies.
+struct LocalGroups {
+    gp: Vec<Vec<u32>>,
+    bodies: Vec<Vec<u32>>,
+}
+
+fn local_groups(model: &Model, sub: &Subdomain) -> LocalGroups {
+    let lookup = sub.gridpoint_lookup(model.gridpoints.pos.len());
+    let body_local: std::collections::HashMap<u32, u32> = sub
+        .bodies
+        .global
+        .iter()
+        .enumerate()
+        .map(|(l, &g)| (g, l as u32))
+        .collect();
+    LocalGroups {
+        gp: model
+            .groups
+            .iter()
+            .map(|g| {
+                g.gridpoints
+                    .iter()
+                    .map(|&k| lookup[k as usize])
+                    .filter(|&l| l != u32::MAX)
+                    .collect()
+            })
+            .collect(),
+        bodies: model
+            .groups
+            .iter()
+            .map(|g| {
+                g.bodies
+                    .iter()
+                    .filter_map(|b| body_local.get(b).copied())
+                    .collect()
+            })
+            .collect(),
+    }
+}
+
+/// Applies the boundary conditions of stage `s` to this subdomain (they persist into later stages).
+fn apply_stage(
+    sh: &Shared,
+    sub: &mut Subdomain,
+    groups: &LocalGroups,
+    lookup: &[u32],
+    loads: &mut [Option<Load>],
+    s: usize,
+) {
+    let stage = &sh.scenario.stages[s];
+    for a in &stage.apply {
+        let Some(gi) = sh.model.group(&a.group) else {
+            continue;
+        };
+        let gp = &mut sub.gp;
+        let bodies = &mut sub.bodies;
+        match a.kind {
+            ApplyKind::Fixed | ApplyKind::Free => {
+                let mask = a.mask();
+                let fixed = a.kind == ApplyKind::Fixed;
+                for &k in &groups.gp[gi] {
+                    let k = k as usize;
+                    if fixed {
+                        gp.fix[k] |= mask;
+                        for c in 0..3 {
+                            if mask & (1 << c) != 0 {
+                                gp.vfix[k][c] = 0.0;
+                            }
+                        }
+                    } else {
+                        gp.fix[k] &= !mask;
+                    }
+                }
+                for &b in &groups.bodies[gi] {
+                    let b = b as usize;
+                    if fixed {
+                        bodies.fix[b] |= mask;
+                        for c in 0..3 {
+                            if mask & (1 << c) != 0 {
+                                bodies.vfix[b][c] = 0.0;
+                            }
+                        }
+                    } else {
+                        bodies.fix[b] &= !mask;
+                    }
+                }
+            }
+            ApplyKind::Velocity => {
+                let vals = [a.x, a.y, a.z];
+                for (c, v) in vals.iter().enumerate() {
+                    let Some(v) = v else { continue };
+                    for &k in &groups.gp[gi] {
+                        gp.fix[k as usize] |= 1 << c;
+                        gp.vfix[k as usize][c] = *v;
+                    }
+                    for &b in &groups.bodies[gi] {
+                        bodies.fix[b as usize] |= 1 << c;
+                        bodies.vfix[b as usize][c] = *v;
+                    }
+                }
+            }
+            ApplyKind::Traction => {
+                if let Ok(t) = a.traction() {
+                    loads[gi] = Some(Load::Traction(Vec3::new(t[0], t[1], t[2])));
+                }
+            }
+            ApplyKind::Pressure => {
+                if let Ok(p) = a.pressure() {
+                    loads[gi] = Some(Load::Pressure(p));
+                }
+            }
+        }
+    }
+    // Rebuild the applied loads from every group's current load, in group then face order: the same
+    // order for a gridpoint in every decomposition.
+    for l in &mut sub.gp.load {
+        *l = Vec3::zeros();
+    }
+    for (gi, load) in loads.iter().enumerate() {
+        let Some(load) = load else { continue };
+        for &(blk, f, tri) in &sh.model.groups[gi].faces {
+            if tri.iter().all(|&k| lookup[k as usize] == u32::MAX) {
+                continue;
+            }
+            let n = sh.model.blocks.poly[blk as usize].faces[f as usize].normal;
+            let p: Vec<Vec3> = tri
+                .iter()
+                .map(|&k| sh.model.gridpoints.pos[k as usize])
+                .collect();
+            let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+            let force = match load {
+                Load::Traction(t) => t * area,
+                Load::Pressure(pr) => -n * (pr * area),
+            };
+            for &k in &tri {
+                let l = lookup[k as usize];
+                if l != u32::MAX {
+                    sub.gp.load[l as usize] += force / 3.0;
+                }
+            }
+        }
+    }
+}
+
+/// Local parts of the history columns: `(numerator, denominator)` per column; the value is num/den.
+fn record_local(
+    sh: &Shared,
+    sub: &Subdomain,
+    groups: &LocalGroups,
+    out: &mut Vec<(ExactSum, ExactSum)>,
+) {
+    out.clear();
+    let sc = &sub.sc;
+    for h in &sh.scenario.history {
+        let joint = h
+            .joint
+            .as_deref()
+            .and_then(|j| sh.model.joint(j))
+            .map(|j| j as u32);
+        let (mut num, mut den) = (ExactSum::default(), ExactSum::default());
+        match h.quantity {
+            Quantity::JointOpening | Quantity::JointStress | Quantity::JointShear => {
+                for k in 0..sc.n_owned {
+                    if Some(sc.joint[k]) != joint {
+                        continue;
+                    }
+                    let st = &sc.state[k];
+                    let x = match h.quantity {
+                        Quantity::JointOpening => st.u_n,
+                        Quantity::JointStress => st.sigma_n,
+                        _ => (st.s[0] * st.s[0] + st.s[1] * st.s[1]).sqrt(),
+                    };
+                    num.add(sc.area[k] * x);
+                    den.add(sc.area[k]);
+                }
+            }
+            Quantity::Displacement => {
+                let c = match h.component.as_deref() {
+                    Some("x") => 0,
+                    Some("y") => 1,
+                    _ => 2,
+                };
+                if let Some(g) = h.group.as_deref().and_then(|g| sh.model.group(g)) {
+                    for &l in &groups.gp[g] {
+                        let l = l as usize;
+                        if l < sub.gp.n_owned {
+                            num.add(
+                                sub.gp.x[l][c]
+                                    - sh.model.gridpoints.pos[sub.gp.global[l] as usize][c],
+                            );
+                            den.add(1.0);
+                        }
+                    }
+                }
+            }
+            Quantity::UnbalancedRatio => {}
+            Quantity::FailedNow | Quantity::FailedPast => {
+                let bit = crate::laws::joint::flags::NAMES
+                    .iter()
+                    .position(|n| Some(*n) == h.flag.as_deref())
+                    .unwrap_or(0);
+                for k in 0..sc.n_owned {
+                    if joint.is_some() && Some(sc.joint[k]) != joint {
+                        continue;
+                    }
+                    let m = if h.quantity == Quantity::FailedNow {
+                        sc.state[k].now
+                    } else {
+                        sc.state[k].past
+                    };
+                    num.add(f64::from(m >> bit & 1));
+                }
+                den.add(1.0);
+            }
+        }
+        out.push((num, den));
+    }
+}
+
+/// Reduces the unbalance and the history parts together; returns the ratio and fills `values`.
+fn reduce_record<T: Transport>(
+    t: &mut T,
+    ub: &crate::physics::Unbalance,
+    parts: &[(ExactSum, ExactSum)],
+    quantities: &[Quantity],
+    counts_only: &[bool],
+    values: &mut Vec<f64>,
+) -> f64 {
+    let mut r = Reduction {
+        max: ub.max,
+        ..Default::default()
+    };
+    r.sums[0] = ub.scale_sum;
+    r.sums[1].add(ub.count as f64);
+    let per = (REDUCE_SLOTS - 2) / 2;
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(parts.len());
+    let mut k = 0;
+    let mut first = true;
+    let mut ratio = 0.0;
+    loop {
+        let chunk = &parts[k..(k + per).min(parts.len())];
+        if !first {
+            r = Reduction::default();
+        }
+        for (i, (n, d)) in chunk.iter().enumerate() {
+            r.sums[2 + 2 * i] = *n;
+            r.sums[3 + 2 * i] = *d;
+        }
+        t.reduce(&mut r);
+        if first {
+            ratio =
+                crate::physics::Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
+            first = false;
+        }
+        for i in 0..chunk.len() {
+            out.push((r.sums[2 + 2 * i].value(), r.sums[3 + 2 * i].value()));
+        }
+        k += chunk.len();
+        if k >= parts.len() {
+            break;
+        }
+    }
+    values.clear();
+    for (i, (n, d)) in out.into_iter().enumerate() {
+        values.push(match quantities[i] {
+            Quantity::UnbalancedRatio => ratio,
+            _ if counts_only[i] => n,
+            _ => {
+                if d > 0.0 {
+                    n / d
+                } else {
+                    0.0
+                }
+            }
+        });
+    }
+    ratio
+}
+
+/// Runs the whole schedule on one subdomain. Returns the stage summaries and the wall seconds.
+fn drive<T: Transport>(
+    sh: &Shared,
+    sub: &mut Subdomain,
+    t: &mut T,
+    mut hist: Option<&mut HistoryWriter>,
+    progress: Progress,
+) -> Result<(Vec<StageSummary>, f64)> {
+    let groups = local_groups(sh.model, sub);
+    let lookup = sub.gridpoint_lookup(sh.model.gridpoints.pos.len());
+    let mut loads: Vec<Option<Load>> = vec![None; sh.model.groups.len()];
+    let quantities: Vec<Quantity> = sh.scenario.history.iter().map(|h| h.quantity).collect();
+    let counts_only: Vec<bool> = quantities
+        .iter()
+        .map(|q| matches!(q, Quantity::FailedNow | Quantity::FailedPast))
+        .collect();
+    let mut parts = Vec::with_capacity(quantities.len());
+    let mut values = Vec::with_capacity(quantities.len());
+    let show = progress == Progress::Stderr && sub.id == 0;
+    let start = Instant::now();
+    let mut last_report = start;
+    let mut shown = false;
+    let mut stages = Vec::new();
+    let mut ratio = f64::NAN;
+    let n_stages = sh.scenario.stages.len();
+    for s in 0..n_stages {
+        apply_stage(sh, sub, &groups, &lookup, &mut loads, s);
+        let stage = &sh.scenario.stages[s];
+        let limit = match (stage.steps, stage.until) {
+            (Some(n), _) => n,
+            (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),
+            _ => 0,
+        };
+        let target_ratio = stage
+            .ratio
+            .unwrap_or(sh.scenario.mechanics.equilibrium_ratio);
+        let mut ended_by = "steps";
+        let mut taken = 0u64;
+        while taken < limit {
+            if let Some((p, at)) = sh.inject_panic {
+                if p == sub.id as usize && sub.step == at {
+                    panic!("injected failure at step {at}");
+                }
+            }
+            let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
+            let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
+            let measure = record || check;
+            let ub = crate::physics::step(sub, t, measure);
+            taken += 1;
+            if let Some(why) = t.failure() {
+                return Err(Error::Runtime(why.to_string()));
+            }
+            if measure {
+                record_local(sh, sub, &groups, &mut parts);
+                ratio = reduce_record(t, &ub, &parts, &quantities, &counts_only, &mut values);
+                if let Some(why) = t.failure() {
+                    return Err(Error::Runtime(why.to_string()));
+                }
+                if !ratio.is_finite() {
+                    return Err(Error::Runtime(format!(
+                        "the run became unstable at step {} (stage '{}'): non-finite forces",
+                        sub.step, stage.name
+                    )));
+                }
+            }
+            let done = check && ratio < target_ratio;
+            if record || done {
+                if let Some(h) = hist.as_deref_mut() {
+                    h.row(sub.step, sub.time, &stage.name, &values)?;
+                }
+            }
+            if done {
+                ended_by = "equilibrium";
+                break;
+            }
+            if show && taken.is_multiple_of(64) {
+                let now = Instant::now();
+                if now.duration_since(start).as_secs_f64() > 1.0
+                    && now.duration_since(last_report).as_secs_f64() > 0.5
+                {
+                    last_report = now;
+                    shown = true;
+                    let rate = taken as f64 / now.duration_since(start).as_secs_f64().max(1e-9);
+                    let ratio_txt = if stage.until.is_some() {
+                        format!(", ratio {ratio:.2e} (target {target_ratio:.0e})")
+                    } else {
+                        String::new()
+                    };
+                    eprint!("\r  stage {}/{} '{}': step {taken}/{limit}{ratio_txt}; {} steps in all, {rate:.0} steps/s   ", s + 1, n_stages, stage.name, sub.step);
+                }
+            }
+        }
+        if stage.until.is_some() && ended_by != "equilibrium" {
+            ended_by = "max_steps";
+        }
+        stages.push(StageSummary {
+            name: stage.name.clone(),
+            steps: taken,
+            ended_by: ended_by.into(),
+            ratio,
+        });
+    }
+    if shown {
+        eprintln!();
+    }
+    Ok((stages, start.elapsed().as_secs_f64()))
 }

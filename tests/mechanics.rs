@@ -70,7 +70,7 @@ fn run(
     let (sc, src) = scenario::load_str("column.toml", text, &[]).expect("loads");
     let mut sim = Simulation::new(sc, &src).expect("builds");
     let out = common::scratch(name);
-    let s = sim.run(&out, Progress::Off).expect("runs");
+    let s = sim.run(&out, Progress::Off, 1).expect("runs");
     (sim, s, out)
 }
 
@@ -88,7 +88,7 @@ fn uniaxial_compression_of_one_block() {
         (top - expect).abs() < 1e-3 * expect.abs(),
         "top {top} vs {expect}"
     );
-    for st in &sim.sub.zones.stress {
+    for st in &sim.state.zone_stress {
         assert!((st[2] + 1e6).abs() < 1e-3 * 1e6, "szz {}", st[2]);
         assert!(st[0].abs() < 1e-3 * 1e6 && st[1].abs() < 1e-3 * 1e6);
     }
@@ -97,7 +97,7 @@ fn uniaxial_compression_of_one_block() {
     let (mut sum, mut n) = (0.0, 0);
     for g in 0..m.gridpoints.pos.len() {
         if (m.gridpoints.pos[g].x - 1.0).abs() < 1e-9 {
-            sum += sim.sub.gp.x[g].x - m.gridpoints.pos[g].x;
+            sum += sim.state.gp_x[g].x - m.gridpoints.pos[g].x;
             n += 1;
         }
     }
@@ -122,7 +122,7 @@ fn compression_through_a_joint_adds_its_compliance() {
             (top - expect).abs() < 2e-3 * expect.abs(),
             "{law}: top {top} vs {expect}"
         );
-        for st in &sim.sub.sc.state {
+        for st in &sim.state.sc_state {
             assert!(
                 (st.sigma_n + 1e6).abs() < 2e-3 * 1e6,
                 "{law}: joint stress {}",
@@ -179,7 +179,7 @@ apply = [
     assert_eq!(s.stages[0].ended_by, "equilibrium");
     let m = &sim.model;
     let mut worst: f64 = 0.0;
-    for (z, st) in sim.sub.zones.stress.iter().enumerate() {
+    for (z, st) in sim.state.zone_stress.iter().enumerate() {
         let zc: f64 = m.zones.nodes[z]
             .iter()
             .map(|&g| m.gridpoints.pos[g as usize].z)
@@ -190,7 +190,7 @@ apply = [
     }
     // Volume-weighted means over horizontal slabs are exact up to rounding of the equilibrium.
     let mut slabs = [(0.0f64, 0.0f64, 0.0f64); 8];
-    for (z, st) in sim.sub.zones.stress.iter().enumerate() {
+    for (z, st) in sim.state.zone_stress.iter().enumerate() {
         let zc: f64 = m.zones.nodes[z]
             .iter()
             .map(|&g| m.gridpoints.pos[g as usize].z)

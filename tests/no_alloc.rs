@@ -33,27 +33,29 @@ fn step_does_not_allocate() {
             .join(name);
         let sets: Vec<String> = sets;
         let (sc, src) = granite::io::scenario::load(&file, &sets).expect("loads");
-        let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
+        let sim = granite::run::Simulation::new(sc, &src).expect("builds");
+        let (_, mut subs) = sim.decompose(1).expect("one subdomain");
+        let sub = &mut subs[0];
         let mut t = granite::domain::Serial;
         // Hold the upper block moving so that the joint law runs through its branches.
-        for k in 0..sim.sub.gp.fix.len() {
-            sim.sub.gp.fix[k] = 0b100;
+        for k in 0..sub.gp.fix.len() {
+            sub.gp.fix[k] = 0b100;
             let blk = sim.model.gridpoints.block[k] as usize;
             let up = sim.model.blocks.poly[blk].centroid().z > 0.5;
-            sim.sub.gp.vfix[k].z = if up { 1e-8 } else { 0.0 };
+            sub.gp.vfix[k].z = if up { 1e-8 } else { 0.0 };
         }
-        for b in 0..sim.sub.bodies.fix.len() {
-            sim.sub.bodies.fix[b] = 0b111;
-            sim.sub.bodies.vfix[b].z = if sim.model.bodies.centroid[b].z > 0.5 {
+        for b in 0..sub.bodies.fix.len() {
+            sub.bodies.fix[b] = 0b111;
+            sub.bodies.vfix[b].z = if sim.model.bodies.centroid[b].z > 0.5 {
                 4e-8
             } else {
                 0.0
             };
         }
-        granite::physics::step(&mut sim.sub, &mut t, true);
+        granite::physics::step(sub, &mut t, true);
         let before = ALLOCS.load(Ordering::SeqCst);
         for k in 0..3000 {
-            granite::physics::step(&mut sim.sub, &mut t, k % 7 == 0);
+            granite::physics::step(sub, &mut t, k % 7 == 0);
         }
         let after = ALLOCS.load(Ordering::SeqCst);
         assert_eq!(
@@ -63,7 +65,7 @@ fn step_does_not_allocate() {
             after - before
         );
         assert!(
-            sim.sub.sc.state.iter().any(|s| s.past != 0),
+            sub.sc.state.iter().any(|s| s.past != 0),
             "{name}: the joint was loaded"
         );
     }

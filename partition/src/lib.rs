@@ -4,6 +4,7 @@
 //! blocks) with their cost, edges are the couplings that make halo traffic (shared gridpoints,
 //! sub-contacts). Everything here is a pure function of its inputs, so a partition is reproducible.
 #![warn(missing_docs)]
+#![allow(clippy::needless_range_loop)]
 
 /// An undirected graph in compressed sparse row form, each edge stored in both directions.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -301,7 +302,7 @@ mod plan_tests {
             reads[p].extend_from_slice(g.neighbours(v));
         }
         let plan = HaloPlan::build(&owner, 4, &reads).expect("plan");
-        let mut count = vec![0; 16];
+        let mut count = [0; 16];
         for part in &plan.parts {
             for &e in &part.owned {
                 count[e as usize] += 1;

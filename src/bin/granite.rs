@@ -17,6 +17,12 @@ struct Cli {
     command: Command,
 }
 
+fn cores() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario: writes DIR/history.csv and DIR/summary.json.
@@ -29,6 +35,10 @@ enum Command {
         /// Override a scenario value by its dotted TOML path, e.g. joints.0.tension=5e6 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Subdomains, one thread each (default: the number of cores). More than the model can hold
+        /// are clamped to its zones + rigid blocks; summary.json reports both numbers.
+        #[arg(long)]
+        threads: Option<usize>,
         /// Do not show the progress display.
         #[arg(long)]
         quiet: bool,
@@ -49,9 +59,12 @@ enum Command {
         /// Steps to time.
         #[arg(long, default_value_t = 100)]
         steps: u64,
-        /// Threads (subdomains). This version runs one subdomain.
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
+        /// Subdomains, one thread each (default: the number of cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Partition only: print the halo fraction at each of these subdomain counts (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        halo_projection: Vec<usize>,
     },
 }
 
@@ -64,6 +77,17 @@ fn fail(e: granite::Error) -> ExitCode {
     }
 }
 
+fn threads_arg(t: Option<usize>) -> Result<usize, ExitCode> {
+    match t {
+        Some(0) => {
+            eprintln!("error: --threads: must be at least 1 (it is the number of subdomains)");
+            Err(ExitCode::from(2))
+        }
+        Some(n) => Ok(n),
+        None => Ok(cores()),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -71,8 +95,13 @@ fn main() -> ExitCode {
             scenario: path,
             out,
             set,
+            threads,
             quiet,
         } => {
+            let threads = match threads_arg(threads) {
+                Ok(t) => t,
+                Err(c) => return c,
+            };
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
                 Err(e) => return fail(e),
@@ -85,20 +114,31 @@ fn main() -> ExitCode {
             if !quiet {
                 eprintln!(
                     "granite: '{}': {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts, dt = {:.3e} s",
-                    sim.scenario.name, c.blocks, c.zones, c.gridpoints, c.contacts, c.subcontacts, sim.sub.settings.dt
+                    sim.scenario.name,
+                    c.blocks,
+                    c.zones,
+                    c.gridpoints,
+                    c.contacts,
+                    c.subcontacts,
+                    sim.timestep()
                 );
             }
-            match sim.run(
-                &out,
-                if quiet {
-                    Progress::Off
-                } else {
-                    Progress::Stderr
-                },
-            ) {
+            let progress = if quiet {
+                Progress::Off
+            } else {
+                Progress::Stderr
+            };
+            match sim.run(&out, progress, threads) {
                 Ok(s) => {
                     if !quiet {
-                        eprintln!("granite: {} steps in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})", s.steps, s.wall_seconds, out.display(), s.state_hash);
+                        eprintln!(
+                            "granite: {} steps on {} subdomain(s) in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})",
+                            s.steps,
+                            s.subdomains.count,
+                            s.wall_seconds,
+                            out.display(),
+                            s.state_hash
+                        );
                     }
                     ExitCode::SUCCESS
                 }
@@ -124,7 +164,7 @@ fn main() -> ExitCode {
                         c.gridpoints,
                         c.contacts,
                         c.subcontacts,
-                        sim.sub.settings.dt
+                        sim.timestep()
                     );
                     for j in &sim.model.joints {
                         let js = granite::io::summary::JointSummary::of(j);
@@ -146,11 +186,27 @@ fn main() -> ExitCode {
             zones,
             steps,
             threads,
+            halo_projection,
         } => {
-            if threads == 0 {
-                eprintln!("error: --threads must be >= 1");
-                return ExitCode::from(2);
+            if !halo_projection.is_empty() {
+                if halo_projection.contains(&0) {
+                    eprintln!("error: --halo-projection: subdomain counts must be at least 1");
+                    return ExitCode::from(2);
+                }
+                return match granite::bench::halo_projection(zones, &halo_projection) {
+                    Ok(rows) => {
+                        for r in rows {
+                            println!("{r}");
+                        }
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => fail(e),
+                };
             }
+            let threads = match threads_arg(threads) {
+                Ok(t) => t,
+                Err(c) => return c,
+            };
             match granite::bench::run(zones, steps, threads) {
                 Ok(r) => {
                     println!("{}", serde_json::to_string(&r).unwrap_or_default());

@@ -1,29 +1,53 @@
 //! Subdomains and the transports that move halo data between them.
 //!
 //! Physics never sees threads or MPI: a stage works on one [`Subdomain`] and the [`Transport`] moves what
-//! crosses subdomain boundaries — partial forces of shared gridpoints (reverse), positions and velocities of
-//! ghosts (forward), and collective reductions. [`Serial`] is the one-subdomain transport; the threaded
-//! transport (crossbeam channels) and the MPI one implement the same trait.
+//! crosses subdomain boundaries — positions and velocities of ghost gridpoints (forward, once per step;
+//! see [`plan`] for why no force crosses) — and makes collective reductions. [`Serial`] is the
+//! one-subdomain transport, [`threads::ThreadTransport`] runs one subdomain per OS thread over crossbeam
+//! channels; an MPI transport implements the same trait.
 
 pub mod exact;
+pub mod plan;
 pub mod subdomain;
+pub mod threads;
 
+pub use exact::ExactSum;
 pub use subdomain::Subdomain;
 
-use crate::physics::Unbalance;
+/// Number of exact sums carried by one reduction.
+pub const REDUCE_SLOTS: usize = 16;
 
-/// Moves halo data and reduces scalars across subdomains.
+/// A bundle of values combined across subdomains: exact sums (order-independent, so every subdomain
+/// count gives the same bits), a maximum and an "any" flag. Fixed size: passing it allocates nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reduction {
+    /// Exact sums.
+    pub sums: [ExactSum; REDUCE_SLOTS],
+    /// Maximum.
+    pub max: f64,
+    /// Logical or.
+    pub any: bool,
+}
+
+impl Reduction {
+    /// Combines `o` into `self`.
+    pub fn merge(&mut self, o: &Reduction) {
+        for (a, b) in self.sums.iter_mut().zip(o.sums.iter()) {
+            a.merge(b);
+        }
+        self.max = self.max.max(o.max);
+        self.any |= o.any;
+    }
+}
+
+/// Moves halo data and reduces values across subdomains.
 pub trait Transport {
-    /// Adds the partial forces that other subdomains computed for this subdomain's owned gridpoints.
-    fn reverse_forces(&mut self, sub: &mut Subdomain);
-    /// Refreshes the positions and velocities of this subdomain's ghost gridpoints.
+    /// Refreshes the positions and velocities of this subdomain's ghost gridpoints from their owners.
     fn forward_kinematics(&mut self, sub: &mut Subdomain);
-    /// Combines the unbalance measures of all subdomains.
-    fn reduce_unbalance(&mut self, local: Unbalance) -> Unbalance;
-    /// Sum of `x` over subdomains, added in subdomain order (deterministic).
-    fn sum(&mut self, x: f64) -> f64;
-    /// Minimum over subdomains.
-    fn min(&mut self, x: f64) -> f64;
+    /// Replaces `r` by its combination over all subdomains (the same result everywhere).
+    fn reduce(&mut self, r: &mut Reduction);
+    /// Why the run must stop, when a peer has failed (its channels closed).
+    fn failure(&self) -> Option<&str>;
 }
 
 /// The transport of a model that is one subdomain: nothing crosses, reductions are the identity.
@@ -31,15 +55,9 @@ pub trait Transport {
 pub struct Serial;
 
 impl Transport for Serial {
-    fn reverse_forces(&mut self, _sub: &mut Subdomain) {}
     fn forward_kinematics(&mut self, _sub: &mut Subdomain) {}
-    fn reduce_unbalance(&mut self, local: Unbalance) -> Unbalance {
-        local
-    }
-    fn sum(&mut self, x: f64) -> f64 {
-        x
-    }
-    fn min(&mut self, x: f64) -> f64 {
-        x
+    fn reduce(&mut self, _r: &mut Reduction) {}
+    fn failure(&self) -> Option<&str> {
+        None
     }
 }

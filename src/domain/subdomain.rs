@@ -159,133 +159,382 @@ pub struct Subdomain {
     pub time: f64,
     /// Wall time per stage (scratch).
     pub timers: crate::physics::StageTimes,
+    /// Owned work in block order: `(zones, gridpoints)` local ranges of one block each. A block's zones
+    /// act only on its own gridpoints, so each chunk's zone forces can be gathered while still in cache.
+    pub chunks: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)>,
+}
+
+/// Merges the owned zones and owned gridpoints, both sorted by block, into per-block ranges.
+fn block_chunks(
+    nz: usize,
+    ng: usize,
+    zb: impl Fn(usize) -> u32,
+    gb: impl Fn(usize) -> u32,
+) -> Vec<(std::ops::Range<usize>, std::ops::Range<usize>)> {
+    let mut out = Vec::new();
+    let (mut z, mut g) = (0usize, 0usize);
+    while z < nz || g < ng {
+        let b = match (z < nz, g < ng) {
+            (true, true) => zb(z).min(gb(g)),
+            (true, false) => zb(z),
+            _ => gb(g),
+        };
+        let (z0, g0) = (z, g);
+        while z < nz && zb(z) == b {
+            z += 1;
+        }
+        while g < ng && gb(g) == b {
+            g += 1;
+        }
+        out.push((z0..z, g0..g));
+    }
+    out
+}
+
+/// The complete evolving state in global-id order, independent of any partition: what a subdomain is
+/// cut from, what a checkpoint stores and what a restart repartitions.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GlobalState {
+    /// Steps taken.
+    pub step: u64,
+    /// Time (s).
+    pub time: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Gridpoint positions (m).
+    pub gp_x: Vec<Vec3>,
+    /// Gridpoint velocities (m/s).
+    pub gp_v: Vec<Vec3>,
+    /// Inertial masses (kg).
+    pub gp_mass: Vec<f64>,
+    /// Held components.
+    pub gp_fix: Vec<u8>,
+    /// Held values (m/s).
+    pub gp_vfix: Vec<Vec3>,
+    /// Applied loads (N).
+    pub gp_load: Vec<Vec3>,
+    /// Zone stresses (Pa).
+    pub zone_stress: Vec<[f64; 6]>,
+    /// Joint states of sub-contacts.
+    pub sc_state: Vec<JointState>,
+    /// Rigid-body centroids (m).
+    pub body_x: Vec<Vec3>,
+    /// Rigid-body velocities (m/s).
+    pub body_v: Vec<Vec3>,
+    /// Angular velocities (rad/s).
+    pub body_w: Vec<Vec3>,
+    /// Rotation vectors (rad).
+    pub body_rot: Vec<Vec3>,
+    /// Inertial masses (kg).
+    pub body_mass: Vec<f64>,
+    /// Inverse inertia (world frame).
+    pub body_inv_inertia: Vec<nalgebra::Matrix3<f64>>,
+    /// Held translation components.
+    pub body_fix: Vec<u8>,
+    /// Held values (m/s).
+    pub body_vfix: Vec<Vec3>,
+}
+
+impl GlobalState {
+    /// The state before the first step: reference positions, at rest, real masses, nothing held.
+    pub fn initial(model: &Model) -> Self {
+        let ng = model.gridpoints.pos.len();
+        let nb = model.bodies.block.len();
+        GlobalState {
+            step: 0,
+            time: 0.0,
+            dt: 0.0,
+            gp_x: model.gridpoints.pos.clone(),
+            gp_v: vec![Vec3::zeros(); ng],
+            gp_mass: model.gridpoints.mass.clone(),
+            gp_fix: vec![0; ng],
+            gp_vfix: vec![Vec3::zeros(); ng],
+            gp_load: vec![Vec3::zeros(); ng],
+            zone_stress: vec![[0.0; 6]; model.zones.nodes.len()],
+            sc_state: vec![JointState::default(); model.subcontacts.node.len()],
+            body_x: model.bodies.centroid.clone(),
+            body_v: vec![Vec3::zeros(); nb],
+            body_w: vec![Vec3::zeros(); nb],
+            body_rot: vec![Vec3::zeros(); nb],
+            body_mass: model.bodies.mass.clone(),
+            body_inv_inertia: model
+                .bodies
+                .inertia
+                .iter()
+                .map(|i| i.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros))
+                .collect(),
+            body_fix: vec![0; nb],
+            body_vfix: vec![Vec3::zeros(); nb],
+        }
+    }
+
+    /// Collects the owned entities of all subdomains back into global order.
+    pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
+        let mut g = GlobalState::initial(model);
+        if let Some(first) = subs.first() {
+            g.step = first.step;
+            g.time = first.time;
+            g.dt = first.settings.dt;
+        }
+        for s in subs {
+            for l in 0..s.gp.n_owned {
+                let i = s.gp.global[l] as usize;
+                g.gp_x[i] = s.gp.x[l];
+                g.gp_v[i] = s.gp.v[l];
+                g.gp_mass[i] = s.gp.mass[l];
+                g.gp_fix[i] = s.gp.fix[l];
+                g.gp_vfix[i] = s.gp.vfix[l];
+                g.gp_load[i] = s.gp.load[l];
+            }
+            for l in 0..s.zones.n_owned {
+                g.zone_stress[s.zones.global[l] as usize] = s.zones.stress[l];
+            }
+            for l in 0..s.sc.n_owned {
+                g.sc_state[s.sc.global[l] as usize] = s.sc.state[l];
+            }
+            let b = &s.bodies;
+            for l in 0..b.n_owned {
+                let i = b.global[l] as usize;
+                g.body_x[i] = b.x[l];
+                g.body_v[i] = b.v[l];
+                g.body_w[i] = b.w[l];
+                g.body_rot[i] = b.rot[l];
+                g.body_mass[i] = b.mass[l];
+                g.body_inv_inertia[i] = b.inv_inertia[l];
+                g.body_fix[i] = b.fix[l];
+                g.body_vfix[i] = b.vfix[l];
+            }
+        }
+        g
+    }
+}
+
+/// The global ids a subdomain holds; each list sorted, owned and ghost lists disjoint.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Lists {
+    /// Owned gridpoints.
+    pub owned_gp: Vec<u32>,
+    /// Ghost gridpoints.
+    pub ghost_gp: Vec<u32>,
+    /// Owned zones.
+    pub owned_zones: Vec<u32>,
+    /// Zones computed here but owned elsewhere.
+    pub ghost_zones: Vec<u32>,
+    /// Owned sub-contacts.
+    pub owned_sc: Vec<u32>,
+    /// Sub-contacts computed here but owned elsewhere.
+    pub ghost_sc: Vec<u32>,
+    /// Owned rigid bodies.
+    pub owned_bodies: Vec<u32>,
+}
+
+impl Lists {
+    /// Everything owned: the model as one subdomain.
+    pub fn whole(model: &Model) -> Self {
+        Lists {
+            owned_gp: (0..model.gridpoints.pos.len() as u32).collect(),
+            owned_zones: (0..model.zones.nodes.len() as u32).collect(),
+            owned_sc: (0..model.subcontacts.node.len() as u32).collect(),
+            owned_bodies: (0..model.bodies.block.len() as u32).collect(),
+            ..Default::default()
+        }
+    }
 }
 
 impl Subdomain {
-    /// The whole model as one subdomain (every entity owned, no ghosts). The time step is filled in by
-    /// [`crate::physics::timestep`].
+    /// The whole model as one subdomain (every entity owned, no ghosts), at its initial state.
     pub fn whole(model: &Model, damping: f64) -> Subdomain {
-        let ng = model.gridpoints.pos.len();
-        let nz = model.zones.nodes.len();
-        let nb = model.bodies.block.len();
+        Subdomain::assemble(
+            model,
+            &GlobalState::initial(model),
+            &Lists::whole(model),
+            0,
+            damping,
+        )
+    }
+
+    /// Cuts subdomain `id` holding `lists` out of the global `state`. Local order: owned entities by
+    /// global id, then ghosts by global id (sub-contacts: by joint definition, then global id, within
+    /// each of the two ranges). Gather lists are sorted by the contributor's global id.
+    pub fn assemble(
+        model: &Model,
+        state: &GlobalState,
+        lists: &Lists,
+        id: u32,
+        damping: f64,
+    ) -> Subdomain {
+        let gp_ids: Vec<u32> = lists
+            .owned_gp
+            .iter()
+            .chain(&lists.ghost_gp)
+            .copied()
+            .collect();
+        let mut local_gp = std::collections::HashMap::with_capacity(gp_ids.len());
+        for (l, &g) in gp_ids.iter().enumerate() {
+            local_gp.insert(g, l as u32);
+        }
+        let lg = |g: u32| -> u32 { local_gp.get(&g).copied().unwrap_or(u32::MAX) };
+        let ng = gp_ids.len();
+        let body_of_block = &model.blocks.body;
+        let mut local_body = std::collections::HashMap::new();
+        for (l, &b) in lists.owned_bodies.iter().enumerate() {
+            local_body.insert(b, l as u32);
+        }
         let mut gp = GridpointFields {
-            global: (0..ng as u32).collect(),
-            n_owned: ng,
-            x: model.gridpoints.pos.clone(),
-            v: vec![Vec3::zeros(); ng],
-            mass: model.gridpoints.mass.clone(),
-            real_mass: model.gridpoints.mass.clone(),
-            body: model
-                .gridpoints
-                .block
+            global: gp_ids.clone(),
+            n_owned: lists.owned_gp.len(),
+            x: gp_ids.iter().map(|&g| state.gp_x[g as usize]).collect(),
+            v: gp_ids.iter().map(|&g| state.gp_v[g as usize]).collect(),
+            mass: gp_ids.iter().map(|&g| state.gp_mass[g as usize]).collect(),
+            real_mass: gp_ids
                 .iter()
-                .map(|&b| model.blocks.body[b as usize])
+                .map(|&g| model.gridpoints.mass[g as usize])
                 .collect(),
-            fix: vec![0; ng],
-            vfix: vec![Vec3::zeros(); ng],
-            load: vec![Vec3::zeros(); ng],
+            body: gp_ids
+                .iter()
+                .map(|&g| {
+                    let b = body_of_block[model.gridpoints.block[g as usize] as usize];
+                    if b == crate::model::NONE {
+                        crate::model::NONE
+                    } else {
+                        local_body
+                            .get(&b)
+                            .copied()
+                            .unwrap_or(crate::model::NONE - 1)
+                    }
+                })
+                .collect(),
+            fix: gp_ids.iter().map(|&g| state.gp_fix[g as usize]).collect(),
+            vfix: gp_ids.iter().map(|&g| state.gp_vfix[g as usize]).collect(),
+            load: gp_ids.iter().map(|&g| state.gp_load[g as usize]).collect(),
             force: vec![Vec3::zeros(); ng],
             scale: vec![0.0; ng],
             ..Default::default()
         };
+        let zone_ids: Vec<u32> = lists
+            .owned_zones
+            .iter()
+            .chain(&lists.ghost_zones)
+            .copied()
+            .collect();
         let zones = ZoneFields {
-            global: (0..nz as u32).collect(),
-            n_owned: nz,
-            nodes: model.zones.nodes.clone(),
-            grad: model.zones.grad.clone(),
-            volume: model.zones.volume.clone(),
-            stress: vec![[0.0; 6]; nz],
-            force: vec![[[0.0; 3]; 4]; nz],
+            global: zone_ids.clone(),
+            n_owned: lists.owned_zones.len(),
+            nodes: zone_ids
+                .iter()
+                .map(|&z| model.zones.nodes[z as usize].map(lg))
+                .collect(),
+            grad: zone_ids
+                .iter()
+                .map(|&z| model.zones.grad[z as usize])
+                .collect(),
+            volume: zone_ids
+                .iter()
+                .map(|&z| model.zones.volume[z as usize])
+                .collect(),
+            stress: zone_ids
+                .iter()
+                .map(|&z| state.zone_stress[z as usize])
+                .collect(),
+            force: vec![[[0.0; 3]; 4]; zone_ids.len()],
         };
-        // Sub-contacts in batches of one joint definition; global ids keep the model's order.
         let ms = &model.subcontacts;
-        let mut order: Vec<u32> = (0..ms.node.len() as u32).collect();
-        order.sort_by_key(|&s| (model.contacts.joint[ms.contact[s as usize] as usize], s));
+        let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];
+        let mut owned_sc = lists.owned_sc.clone();
+        owned_sc.sort_by_key(|&s| (joint_of(s), s));
+        let mut ghost_sc = lists.ghost_sc.clone();
+        ghost_sc.sort_by_key(|&s| (joint_of(s), s));
         let mut sc = SubContactFields {
-            n_owned: order.len(),
+            n_owned: owned_sc.len(),
             ..Default::default()
         };
-        for &s in &order {
-            let s = s as usize;
-            let c = ms.contact[s] as usize;
+        for &s in owned_sc.iter().chain(&ghost_sc) {
+            let k = s as usize;
+            let c = ms.contact[k] as usize;
             let n = model.contacts.normal[c];
             let (t1, t2) = plane_basis(&n);
-            sc.global.push(s as u32);
-            sc.node.push(ms.node[s]);
-            sc.target.push(ms.target[s]);
-            sc.weight.push(ms.weight[s]);
-            sc.area.push(ms.area[s]);
+            sc.global.push(s);
+            sc.node.push(lg(ms.node[k]));
+            sc.target.push(ms.target[k].map(lg));
+            sc.weight.push(ms.weight[k]);
+            sc.area.push(ms.area[k]);
             sc.frame.push([n, t1, t2]);
             sc.joint.push(model.contacts.joint[c]);
+            sc.state.push(state.sc_state[k]);
         }
-        sc.state = vec![JointState::default(); order.len()];
-        sc.force = vec![Vec3::zeros(); order.len()];
+        sc.force = vec![Vec3::zeros(); sc.global.len()];
         let mut k = 0;
         while k < sc.joint.len() {
             let j = sc.joint[k];
-            let mut e = k;
-            while e < sc.joint.len() && sc.joint[e] == j {
+            let mut e = k + 1;
+            while e < sc.joint.len() && sc.joint[e] == j && (e < sc.n_owned) == (k < sc.n_owned) {
                 e += 1;
             }
             sc.batches.push((j, k as u32, e as u32));
             k = e;
         }
-        // Gather lists, sorted by the contributor's global id.
-        let mut zc: Vec<Vec<u32>> = vec![Vec::new(); ng];
+        // Gather lists for owned gridpoints, sorted by the contributor's global id.
+        let n_owned = gp.n_owned;
+        let mut zc: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n_owned];
         for (z, n) in zones.nodes.iter().enumerate() {
             for (c, &g) in n.iter().enumerate() {
-                zc[g as usize].push((z * 4 + c) as u32);
+                if (g as usize) < n_owned {
+                    zc[g as usize].push((zones.global[z], (z * 4 + c) as u32));
+                }
             }
         }
-        let mut scc: Vec<Vec<(u32, u32, f64)>> = vec![Vec::new(); ng];
+        let mut scc: Vec<Vec<(u32, u32, f64)>> = vec![Vec::new(); n_owned];
         for i in 0..sc.node.len() {
             let gid = sc.global[i];
-            scc[sc.node[i] as usize].push((gid, i as u32, 1.0));
+            if (sc.node[i] as usize) < n_owned {
+                scc[sc.node[i] as usize].push((gid, i as u32, 1.0));
+            }
             for t in 0..3 {
-                if sc.weight[i][t] != 0.0 {
-                    scc[sc.target[i][t] as usize].push((gid, i as u32, -sc.weight[i][t]));
+                let g = sc.target[i][t] as usize;
+                if sc.weight[i][t] != 0.0 && g < n_owned {
+                    scc[g].push((gid, i as u32, -sc.weight[i][t]));
                 }
             }
         }
         gp.zone_start.push(0);
         gp.sc_start.push(0);
-        for g in 0..ng {
-            // Zone ids are global ids here; keep the sort for when they are not.
+        for g in 0..n_owned {
             let mut l = std::mem::take(&mut zc[g]);
-            l.sort_by_key(|&e| (zones.global[(e / 4) as usize], e % 4));
-            gp.zone_csr.extend_from_slice(&l);
+            l.sort_unstable();
+            gp.zone_csr.extend(l.iter().map(|e| e.1));
             gp.zone_start.push(gp.zone_csr.len() as u32);
             let mut s = std::mem::take(&mut scc[g]);
             s.sort_by(|a, b| a.0.cmp(&b.0).then(a.2.total_cmp(&b.2)));
             gp.sc_csr.extend(s.iter().map(|e| (e.1, e.2)));
             gp.sc_start.push(gp.sc_csr.len() as u32);
         }
+        let block_of_zone = |l: usize| model.zones.block[zones.global[l] as usize];
+        let block_of_gp = |l: usize| model.gridpoints.block[gp.global[l] as usize];
+        let chunks = block_chunks(zones.n_owned, gp.n_owned, block_of_zone, block_of_gp);
+        let nb = lists.owned_bodies.len();
         let mut bodies = BodyFields {
-            global: (0..nb as u32).collect(),
+            global: lists.owned_bodies.clone(),
             n_owned: nb,
             ..Default::default()
         };
-        for b in 0..nb {
-            let blk = model.bodies.block[b] as usize;
-            bodies.x.push(model.bodies.centroid[b]);
-            bodies.v.push(Vec3::zeros());
-            bodies.w.push(Vec3::zeros());
-            bodies.rot.push(Vec3::zeros());
-            bodies.mass.push(model.bodies.mass[b]);
-            bodies.real_mass.push(model.bodies.mass[b]);
-            bodies.inv_inertia.push(
-                model.bodies.inertia[b]
-                    .try_inverse()
-                    .unwrap_or_else(nalgebra::Matrix3::zeros),
-            );
-            bodies
-                .gp_range
-                .push((model.blocks.gp_start[blk], model.blocks.gp_start[blk + 1]));
-            bodies.fix.push(0);
-            bodies.vfix.push(Vec3::zeros());
+        for &b in &lists.owned_bodies {
+            let i = b as usize;
+            let blk = model.bodies.block[i] as usize;
+            bodies.x.push(state.body_x[i]);
+            bodies.v.push(state.body_v[i]);
+            bodies.w.push(state.body_w[i]);
+            bodies.rot.push(state.body_rot[i]);
+            bodies.mass.push(state.body_mass[i]);
+            bodies.real_mass.push(model.bodies.mass[i]);
+            bodies.inv_inertia.push(state.body_inv_inertia[i]);
+            let (s0, s1) = (model.blocks.gp_start[blk], model.blocks.gp_start[blk + 1]);
+            // A body's vertices are owned with it and contiguous in global order, so also locally.
+            bodies.gp_range.push((lg(s0), lg(s0) + (s1 - s0)));
+            bodies.fix.push(state.body_fix[i]);
+            bodies.vfix.push(state.body_vfix[i]);
         }
         Subdomain {
-            id: 0,
+            id,
             gp,
             zones,
             sc,
@@ -293,13 +542,23 @@ impl Subdomain {
             laws: model.joints.iter().map(|j| j.law).collect(),
             settings: MechSettings {
                 damping,
-                dt: 0.0,
+                dt: state.dt,
                 gravity: model.gravity,
                 elastic: model.elastic,
             },
-            step: 0,
-            time: 0.0,
+            step: state.step,
+            time: state.time,
             timers: Default::default(),
+            chunks,
         }
+    }
+
+    /// Local index of every global gridpoint id held here (`u32::MAX` where absent).
+    pub fn gridpoint_lookup(&self, n_global: usize) -> Vec<u32> {
+        let mut v = vec![u32::MAX; n_global];
+        for (l, &g) in self.gp.global.iter().enumerate() {
+            v[g as usize] = l as u32;
+        }
+        v
     }
 }

@@ -80,6 +80,78 @@ impl JointSummary {
     }
 }
 
+/// How the model was split.
+#[derive(Clone, Debug, Serialize)]
+pub struct SubdomainSummary {
+    /// Subdomains used.
+    pub count: usize,
+    /// Subdomains asked for (`--threads`); more than the model can hold are clamped.
+    pub requested: usize,
+    /// Owned gridpoints per subdomain.
+    pub owned_gridpoints: Vec<usize>,
+    /// Ghost gridpoints per subdomain.
+    pub ghost_gridpoints: Vec<usize>,
+    /// Owned zones per subdomain.
+    pub owned_zones: Vec<usize>,
+    /// Ghost zones (computed redundantly) per subdomain.
+    pub ghost_zones: Vec<usize>,
+    /// Owned sub-contacts per subdomain.
+    pub owned_subcontacts: Vec<usize>,
+    /// Ghost sub-contacts per subdomain.
+    pub ghost_subcontacts: Vec<usize>,
+    /// Gridpoints sent per step by each subdomain (6 numbers each).
+    pub halo_sent: Vec<usize>,
+    /// Work per subdomain: zones + sub-contacts computed.
+    pub cost: Vec<u64>,
+    /// Max over mean cost.
+    pub imbalance: f64,
+    /// Ghost over owned gridpoints, over all subdomains.
+    pub halo_fraction: f64,
+}
+
+impl SubdomainSummary {
+    /// From a decomposition and its subdomains.
+    pub fn of(dec: &crate::domain::plan::Decomposition, subs: &[&Subdomain]) -> Self {
+        let cost: Vec<u64> = subs
+            .iter()
+            .map(|s| (s.zones.global.len() + s.sc.global.len()) as u64)
+            .collect();
+        let max = cost.iter().copied().max().unwrap_or(0) as f64;
+        let mean = cost.iter().sum::<u64>() as f64 / cost.len().max(1) as f64;
+        Self {
+            count: subs.len(),
+            requested: dec.requested.max(1),
+            owned_gridpoints: subs.iter().map(|s| s.gp.n_owned).collect(),
+            ghost_gridpoints: subs
+                .iter()
+                .map(|s| s.gp.global.len() - s.gp.n_owned)
+                .collect(),
+            owned_zones: subs.iter().map(|s| s.zones.n_owned).collect(),
+            ghost_zones: subs
+                .iter()
+                .map(|s| s.zones.global.len() - s.zones.n_owned)
+                .collect(),
+            owned_subcontacts: subs.iter().map(|s| s.sc.n_owned).collect(),
+            ghost_subcontacts: subs
+                .iter()
+                .map(|s| s.sc.global.len() - s.sc.n_owned)
+                .collect(),
+            halo_sent: (0..subs.len())
+                .map(|p| {
+                    dec.halo
+                        .parts
+                        .get(p)
+                        .map(|h| h.sends.iter().map(|s| s.1.len()).sum())
+                        .unwrap_or(0)
+                })
+                .collect(),
+            cost,
+            imbalance: if mean > 0.0 { max / mean } else { 1.0 },
+            halo_fraction: dec.halo.halo_fraction(),
+        }
+    }
+}
+
 /// The run summary.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -95,12 +167,18 @@ pub struct Summary {
     pub time: f64,
     /// Mechanical time step (s).
     pub timestep: f64,
-    /// Wall-clock seconds of the stepping.
+    /// Wall-clock seconds of the run (stepping, recording, thread start-up).
     pub wall_seconds: f64,
+    /// Wall-clock seconds inside the step loop of subdomain 0.
+    pub stepping_seconds: f64,
+    /// Time in each stage of the step, subdomain 0 (s).
+    pub stage_seconds: crate::physics::StageTimes,
     /// Sub-contacts with each failure flag set now.
     pub failure_now: std::collections::BTreeMap<String, usize>,
     /// Sub-contacts with each failure flag ever set.
     pub failure_past: std::collections::BTreeMap<String, usize>,
+    /// Subdomains.
+    pub subdomains: SubdomainSummary,
     /// Joint definitions as resolved (derived stiffness and openings).
     pub joints: Vec<JointSummary>,
     /// Stages.

@@ -8,48 +8,50 @@
 //! its rotation held. Forces in N, velocities in m/s.
 
 use crate::domain::subdomain::{BodyFields, GridpointFields, SubContactFields, ZoneFields};
+use crate::domain::ExactSum;
 use crate::model::geometry::Vec3;
 use crate::model::NONE;
 
-/// Largest unbalanced force and the sum of force magnitudes, for the unbalanced-force ratio.
+/// Largest unbalanced force and the sum of force magnitudes, for the unbalanced-force ratio. The sum is
+/// exact, so the ratio does not depend on how the model is split into subdomains.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Unbalance {
     /// Largest unbalanced force on a free degree of freedom set (N).
     pub max: f64,
     /// Sum over gridpoints and bodies of the magnitudes of the forces acting on them (N).
-    pub scale_sum: f64,
+    pub scale_sum: ExactSum,
     /// Number of entities in `scale_sum`.
-    pub count: usize,
+    pub count: u64,
 }
 
 impl Unbalance {
-    /// `max / mean scale`, 0 when nothing loads the model.
-    pub fn ratio(&self) -> f64 {
-        let mean = if self.count > 0 {
-            self.scale_sum / self.count as f64
-        } else {
-            0.0
-        };
+    /// `max / mean scale` from reduced values; 0 when nothing loads the model, NaN when non-finite.
+    pub fn ratio_of(max: f64, scale_sum: f64, count: f64) -> f64 {
+        if !max.is_finite() || !scale_sum.is_finite() {
+            return f64::NAN;
+        }
+        let mean = if count > 0.0 { scale_sum / count } else { 0.0 };
         if mean > 0.0 {
-            self.max / mean
+            max / mean
         } else {
             0.0
         }
     }
 }
 
-/// Sums zone corner forces, sub-contact forces, applied loads and gravity into `gp.force`, in the fixed
-/// order of the gather lists. Returns the sum of contribution magnitudes per gridpoint when `measure`.
+/// Sums zone corner forces, sub-contact forces, applied loads and gravity into `gp.force` for the owned
+/// gridpoints `range`, in the fixed order of the gather lists. With `measure`, also the sum of the
+/// contribution magnitudes into `gp.scale`.
 pub fn gather_forces(
     gp: &mut GridpointFields,
     zones: &ZoneFields,
     sc: &SubContactFields,
     gravity: Vec3,
     measure: bool,
-    scale: &mut [f64],
+    range: std::ops::Range<usize>,
 ) {
     let zf = &zones.force;
-    for g in 0..gp.n_owned {
+    for g in range {
         let mut f = gp.load[g] + gravity * gp.real_mass[g];
         let mut mag = if measure { f.norm() } else { 0.0 };
         for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
@@ -69,7 +71,7 @@ pub fn gather_forces(
         }
         gp.force[g] = f;
         if measure {
-            scale[g] = mag;
+            gp.scale[g] = mag;
         }
     }
 }
@@ -86,17 +88,16 @@ fn damped(f: f64, v: f64, alpha: f64) -> f64 {
     }
 }
 
-/// Integrates the deformable gridpoints and the rigid bodies, then moves rigid vertices with their body.
-pub fn integrate(
+/// Integrates the deformable owned gridpoints `range` (rigid vertices are skipped: their body moves them).
+pub fn integrate_gridpoints(
     gp: &mut GridpointFields,
-    bodies: &mut BodyFields,
+    range: std::ops::Range<usize>,
     alpha: f64,
     dt: f64,
-    gravity: Vec3,
-    measure: Option<&[f64]>,
-) -> Unbalance {
-    let mut ub = Unbalance::default();
-    for g in 0..gp.n_owned {
+    measure: bool,
+    ub: &mut Unbalance,
+) {
+    for g in range {
         if gp.body[g] != NONE {
             continue;
         }
@@ -114,12 +115,24 @@ pub fn integrate(
             }
         }
         gp.x[g] += gp.v[g] * dt;
-        if let Some(scale) = measure {
+        if measure {
             ub.max = ub.max.max(unbal.sqrt());
-            ub.scale_sum += scale[g];
+            ub.scale_sum.add(gp.scale[g]);
             ub.count += 1;
         }
     }
+}
+
+/// Integrates the owned rigid bodies from their vertices' gathered forces, then moves the vertices.
+pub fn integrate_bodies(
+    gp: &mut GridpointFields,
+    bodies: &mut BodyFields,
+    alpha: f64,
+    dt: f64,
+    gravity: Vec3,
+    measure: bool,
+    ub: &mut Unbalance,
+) {
     for b in 0..bodies.n_owned {
         let (s, e) = bodies.gp_range[b];
         let xc = bodies.x[b];
@@ -160,11 +173,10 @@ pub fn integrate(
             gp.v[g] = v + w.cross(&(gp.x[g] - xc));
             gp.x[g] += gp.v[g] * dt;
         }
-        if measure.is_some() {
+        if measure {
             ub.max = ub.max.max(unbal.sqrt());
-            ub.scale_sum += mag;
+            ub.scale_sum.add(mag);
             ub.count += 1;
         }
     }
-    ub
 }

@@ -8,10 +8,15 @@ use crate::domain::subdomain::ZoneFields;
 use crate::laws::elastic::Elastic;
 use crate::model::geometry::Vec3;
 
-/// Updates the stresses of zones `0..n` and writes their corner forces.
-pub fn compute_zone_forces(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt: f64) {
-    let n = z.nodes.len();
-    for k in 0..n {
+/// Updates the stresses of the zones `range` and writes their corner forces.
+pub fn compute_zone_forces(
+    z: &mut ZoneFields,
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    range: std::ops::Range<usize>,
+) {
+    for k in range {
         let nodes = z.nodes[k];
         let g = &z.grad[k];
         // Velocity gradient L_ab = Σ_i v_i,a ∂N_i/∂x_b.

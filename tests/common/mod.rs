@@ -21,12 +21,22 @@ pub fn scenario_path(file: &str) -> PathBuf {
         .join(file)
 }
 
-/// Loads and runs a scenario with overrides into `out`.
+/// Loads and runs a scenario with overrides into `out`, on one subdomain.
 pub fn run(file: &Path, sets: &[&str], out: &Path) -> (Simulation, granite::io::summary::Summary) {
+    run_threads(file, sets, out, 1)
+}
+
+/// Loads and runs a scenario with overrides into `out`, on `threads` subdomains.
+pub fn run_threads(
+    file: &Path,
+    sets: &[&str],
+    out: &Path,
+    threads: usize,
+) -> (Simulation, granite::io::summary::Summary) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let (sc, src) = scenario::load(file, &sets).expect("scenario loads");
     let mut sim = Simulation::new(sc, &src).expect("model builds");
-    let s = sim.run(out, Progress::Off).expect("run");
+    let s = sim.run(out, Progress::Off, threads).expect("run");
     (sim, s)
 }
 

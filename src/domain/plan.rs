@@ -1,0 +1,210 @@
+//! Decomposition of a model into subdomains: the partition graph, METIS, ownership, the entities each
+//! subdomain computes, and the gridpoint halo plan.
+//!
+//! Graph: one vertex per zone and per rigid body (weight 1 + the sub-contacts anchored to it), edges for
+//! zones sharing a face and for every sub-contact (between the anchors of its two sides). Ownership: zones
+//! and bodies by their METIS part; a gridpoint by the part of its anchor (the lowest-id zone containing it,
+//! or its rigid body); a sub-contact by the owner of its side-a gridpoint.
+//!
+//! Each subdomain computes its owned zones and sub-contacts **and** every zone and sub-contact that acts
+//! on one of its owned gridpoints (ghost zones and sub-contacts, computed redundantly from identical
+//! inputs, so their copies stay bitwise equal). Then every owned gridpoint gathers all its contributions
+//! locally, in global-id order, and the only exchange per step is forward: positions and velocities of
+//! ghost gridpoints from their owners. No sum ever crosses a subdomain boundary, so results are bitwise
+//! independent of the subdomain count by construction.
+
+use super::subdomain::Lists;
+use crate::model::{Model, NONE};
+use partition::{CsrGraph, HaloPlan};
+
+/// A model split into subdomains.
+#[derive(Clone, Debug)]
+pub struct Decomposition {
+    /// Entities of each subdomain.
+    pub lists: Vec<Lists>,
+    /// Gridpoint halo plan (global ids).
+    pub halo: HaloPlan,
+    /// Work of each subdomain: zones + sub-contacts computed (owned and ghost).
+    pub cost: Vec<u64>,
+    /// The subdomain count asked for, before clamping to the number of graph vertices.
+    pub requested: usize,
+}
+
+impl Decomposition {
+    /// Number of subdomains.
+    pub fn len(&self) -> usize {
+        self.lists.len()
+    }
+    /// Whether there is no subdomain.
+    pub fn is_empty(&self) -> bool {
+        self.lists.is_empty()
+    }
+    /// Load imbalance: max over mean cost.
+    pub fn imbalance(&self) -> f64 {
+        let max = self.cost.iter().copied().max().unwrap_or(0) as f64;
+        let mean = self.cost.iter().sum::<u64>() as f64 / self.cost.len().max(1) as f64;
+        if mean > 0.0 {
+            max / mean
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Anchor vertex of every gridpoint: its lowest-id zone, or `nz + body` for rigid vertices.
+fn anchors(model: &Model) -> Vec<u32> {
+    let nz = model.zones.nodes.len() as u32;
+    let mut a = vec![NONE; model.gridpoints.pos.len()];
+    for (z, n) in model.zones.nodes.iter().enumerate() {
+        for &g in n {
+            if a[g as usize] == NONE {
+                a[g as usize] = z as u32;
+            }
+        }
+    }
+    for (g, slot) in a.iter_mut().enumerate() {
+        let b = model.blocks.body[model.gridpoints.block[g] as usize];
+        if b != NONE {
+            *slot = nz + b;
+        }
+    }
+    a
+}
+
+/// The partition graph of the model.
+pub fn graph(model: &Model) -> CsrGraph {
+    let nz = model.zones.nodes.len();
+    let nv = nz + model.bodies.block.len();
+    let anchor = anchors(model);
+    let mut faces: Vec<([u32; 3], u32)> = Vec::with_capacity(4 * nz);
+    for (z, n) in model.zones.nodes.iter().enumerate() {
+        for skip in 0..4 {
+            let mut f = [0u32; 3];
+            let mut k = 0;
+            for (i, &g) in n.iter().enumerate() {
+                if i != skip {
+                    f[k] = g;
+                    k += 1;
+                }
+            }
+            f.sort_unstable();
+            faces.push((f, z as u32));
+        }
+    }
+    faces.sort_unstable();
+    let mut edges: Vec<(u32, u32, u32)> = Vec::new();
+    for w in faces.windows(2) {
+        if w[0].0 == w[1].0 {
+            edges.push((w[0].1, w[1].1, 1));
+        }
+    }
+    let mut vwgt = vec![1u32; nv];
+    let sc = &model.subcontacts;
+    for k in 0..sc.node.len() {
+        let a = anchor[sc.node[k] as usize];
+        if a != NONE {
+            vwgt[a as usize] += 1;
+        }
+        for &t in &sc.target[k] {
+            let b = anchor[t as usize];
+            if a != NONE && b != NONE {
+                edges.push((a, b, 1));
+            }
+        }
+    }
+    CsrGraph::from_edges(nv, vwgt, &edges)
+}
+
+/// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1).
+pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
+    let nz = model.zones.nodes.len();
+    let nv = nz + model.bodies.block.len();
+    let requested = n;
+    let nparts = n.clamp(1, nv.max(1));
+    let part = if nparts == 1 {
+        vec![0u32; nv]
+    } else {
+        partition::kway(&graph(model), nparts).map_err(|e| e.to_string())?
+    };
+    let anchor = anchors(model);
+    let ng = model.gridpoints.pos.len();
+    let gp_owner: Vec<u32> = (0..ng)
+        .map(|g| {
+            if anchor[g] == NONE {
+                0
+            } else {
+                part[anchor[g] as usize]
+            }
+        })
+        .collect();
+    let sc = &model.subcontacts;
+    let nsc = sc.node.len();
+    // Gridpoint → zones and gridpoint → sub-contacts adjacency, in global order.
+    let mut gz: Vec<Vec<u32>> = vec![Vec::new(); ng];
+    for (z, nodes) in model.zones.nodes.iter().enumerate() {
+        for &g in nodes {
+            gz[g as usize].push(z as u32);
+        }
+    }
+    let mut gs: Vec<Vec<u32>> = vec![Vec::new(); ng];
+    for k in 0..nsc {
+        gs[sc.node[k] as usize].push(k as u32);
+        for &t in &sc.target[k] {
+            gs[t as usize].push(k as u32);
+        }
+    }
+    let mut lists = vec![Lists::default(); nparts];
+    for g in 0..ng {
+        lists[gp_owner[g] as usize].owned_gp.push(g as u32);
+    }
+    for z in 0..nz {
+        lists[part[z] as usize].owned_zones.push(z as u32);
+    }
+    for b in 0..model.bodies.block.len() {
+        lists[part[nz + b] as usize].owned_bodies.push(b as u32);
+    }
+    for k in 0..nsc {
+        lists[gp_owner[sc.node[k] as usize] as usize]
+            .owned_sc
+            .push(k as u32);
+    }
+    let mut reads: Vec<Vec<u32>> = vec![Vec::new(); nparts];
+    let mut cost = vec![0u64; nparts];
+    for (p, l) in lists.iter_mut().enumerate() {
+        let mut zones: Vec<u32> = l.owned_zones.clone();
+        let mut scs: Vec<u32> = l.owned_sc.clone();
+        for &g in &l.owned_gp {
+            zones.extend_from_slice(&gz[g as usize]);
+            scs.extend_from_slice(&gs[g as usize]);
+        }
+        zones.sort_unstable();
+        zones.dedup();
+        scs.sort_unstable();
+        scs.dedup();
+        let r = &mut reads[p];
+        for &z in &zones {
+            r.extend_from_slice(&model.zones.nodes[z as usize]);
+            if part[z as usize] as usize != p {
+                l.ghost_zones.push(z);
+            }
+        }
+        for &k in &scs {
+            r.push(sc.node[k as usize]);
+            r.extend_from_slice(&sc.target[k as usize]);
+            if gp_owner[sc.node[k as usize] as usize] as usize != p {
+                l.ghost_sc.push(k);
+            }
+        }
+        cost[p] = (zones.len() + scs.len()) as u64;
+    }
+    let halo = HaloPlan::build(&gp_owner, nparts, &reads).map_err(|e| e.to_string())?;
+    for (p, l) in lists.iter_mut().enumerate() {
+        l.ghost_gp = halo.parts[p].ghosts.clone();
+    }
+    Ok(Decomposition {
+        lists,
+        halo,
+        cost,
+        requested,
+    })
+}
