@@ -1,5 +1,6 @@
 //! `cargo bench`: mechanical step throughput on the generated ≥ 200k-zone assembly (see `granite::bench`).
-//! Prints one JSON object per configuration. `GRANITE_BENCH_ZONES` and `GRANITE_BENCH_STEPS` resize it.
+//! Prints one JSON object. `GRANITE_BENCH_ZONES`, `GRANITE_BENCH_STEPS` and `GRANITE_BENCH_THREADS`
+//! resize it.
 
 fn main() {
     let zones = std::env::var("GRANITE_BENCH_ZONES")
@@ -10,7 +11,11 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(200);
-    match granite::bench::run(zones, steps, 1) {
+    let threads = std::env::var("GRANITE_BENCH_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    match granite::bench::run(zones, steps, threads) {
         Ok(r) => println!("{}", serde_json::to_string(&r).unwrap_or_default()),
         Err(e) => {
             eprintln!("bench failed: {e}");

@@ -1,0 +1,142 @@
+//! One model split into subdomains on threads gives the same bits as one subdomain: equal `state_hash`
+//! and byte-identical `history.csv` on a jointed model whose cuts cross blocks and contacts, compressed
+//! and sheared until joints fail. Failures and bad thread counts end cleanly.
+
+mod common;
+use granite::io::scenario;
+use granite::run::{Progress, Simulation};
+use std::process::Command;
+
+#[test]
+fn jointed_box_is_bitwise_equal_on_1_2_3_4_7_subdomains() {
+    let file = common::scenario_path("blocks_shear.toml");
+    let mut first: Option<(String, Vec<u8>)> = None;
+    for t in [1usize, 2, 3, 4, 7] {
+        let out = common::scratch(&format!("blocks-{t}"));
+        let (_, s) = common::run_threads(&file, &[], &out, t);
+        assert_eq!(s.subdomains.count, t);
+        assert!(s.counts.blocks >= 50 && s.counts.contacts > 100);
+        assert!(
+            s.failure_past["slip"] > 0 && s.failure_past["tension_open"] > 0,
+            "joints failed: {:?}",
+            s.failure_past
+        );
+        if t > 1 {
+            assert!(
+                s.subdomains.ghost_gridpoints.iter().all(|&g| g > 0),
+                "cuts cross the model"
+            );
+            assert!(
+                s.subdomains.ghost_subcontacts.iter().any(|&g| g > 0),
+                "cuts cross contacts"
+            );
+            assert!(
+                s.subdomains.imbalance < 1.3,
+                "imbalance {}",
+                s.subdomains.imbalance
+            );
+        }
+        let hist = std::fs::read(out.join("history.csv")).expect("history");
+        match &first {
+            None => first = Some((s.state_hash.clone(), hist)),
+            Some((h, bytes)) => {
+                assert_eq!(&s.state_hash, h, "{t} subdomains");
+                assert!(bytes == &hist, "history.csv differs on {t} subdomains");
+            }
+        }
+    }
+}
+
+#[test]
+fn rigid_blocks_split_and_clamp() {
+    let file = common::scenario_path("cube_tension_rigid.toml");
+    let (a, b) = (common::scratch("rigid-1"), common::scratch("rigid-7"));
+    let (_, s1) = common::run_threads(&file, &[], &a, 1);
+    let (_, s7) = common::run_threads(&file, &[], &b, 7);
+    // Two rigid blocks hold at most two subdomains: 7 is clamped, and reported as such.
+    assert_eq!(s7.subdomains.count, 2);
+    assert_eq!(s7.subdomains.requested, 7);
+    assert_eq!(s1.state_hash, s7.state_hash);
+    assert_eq!(
+        std::fs::read(a.join("history.csv")).ok(),
+        std::fs::read(b.join("history.csv")).ok()
+    );
+}
+
+#[test]
+fn a_panicking_subdomain_ends_the_run_without_deadlock() {
+    let file = common::scenario_path("blocks_shear.toml");
+    let (sc, src) = scenario::load(&file, &[]).expect("loads");
+    let mut sim = Simulation::new(sc, &src).expect("builds");
+    sim.inject_panic = Some((1, 50));
+    let out = common::scratch("panic");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let r = sim.run(&out, Progress::Off, 3);
+        let _ = tx.send(r.map(|_| ()).map_err(|e| e.to_string()));
+    });
+    let r = rx
+        .recv_timeout(std::time::Duration::from_secs(120))
+        .expect("the run ended (no deadlock)");
+    let msg = r.expect_err("the run fails");
+    assert!(
+        msg.contains("subdomain 1 panicked") && msg.contains("injected failure at step 50"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn zero_threads_is_refused() {
+    let file = common::scenario_path("cube_tension.toml");
+    let out = common::scratch("zero");
+    let o = Command::new(env!("CARGO_BIN_EXE_granite"))
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--threads", "0"])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--threads"));
+    let o = Command::new(env!("CARGO_BIN_EXE_granite"))
+        .args(["bench", "--zones", "2000", "--steps", "2", "--threads", "0"])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn halo_plan_of_a_real_model_is_consistent() {
+    let file = common::scenario_path("blocks_shear.toml");
+    let (sc, src) = scenario::load(&file, &[]).expect("loads");
+    let sim = Simulation::new(sc, &src).expect("builds");
+    let dec = granite::domain::plan::decompose(&sim.model, 4).expect("decomposes");
+    let ng = sim.model.gridpoints.pos.len();
+    let mut owners = vec![0u32; ng];
+    for l in &dec.lists {
+        for &g in &l.owned_gp {
+            owners[g as usize] += 1;
+        }
+    }
+    assert!(owners.iter().all(|&c| c == 1), "every gridpoint owned once");
+    let nz = sim.model.zones.nodes.len();
+    let owned_z: usize = dec.lists.iter().map(|l| l.owned_zones.len()).sum();
+    assert_eq!(owned_z, nz);
+    // Every zone acting on an owned gridpoint is held by that subdomain.
+    for (p, l) in dec.lists.iter().enumerate() {
+        let mine: std::collections::HashSet<u32> = l.owned_gp.iter().copied().collect();
+        let held: std::collections::HashSet<u32> = l
+            .owned_zones
+            .iter()
+            .chain(&l.ghost_zones)
+            .copied()
+            .collect();
+        for (z, n) in sim.model.zones.nodes.iter().enumerate() {
+            if n.iter().any(|g| mine.contains(g)) {
+                assert!(held.contains(&(z as u32)), "subdomain {p} misses zone {z}");
+            }
+        }
+        assert_eq!(dec.halo.parts[p].ghosts, l.ghost_gp);
+    }
+}
