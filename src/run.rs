@@ -211,19 +211,6 @@ impl Simulation {
         let wall = start.elapsed().as_secs_f64();
         subs_done.sort_by_key(|s| s.id);
         let refs: Vec<&Subdomain> = subs_done.iter().collect();
-        if std::env::var_os("GRANITE_DEBUG_TIMERS").is_some() {
-            for s in &refs {
-                eprintln!(
-                    "subdomain {}: {:?} gp {} zones {} sc {}",
-                    s.id,
-                    s.timers,
-                    s.gp.n_owned,
-                    s.zones.global.len(),
-                    s.sc.global.len()
-                );
-            }
-        }
-
         self.state = GlobalState::gather(&self.model, &refs);
         let (failure_now, failure_past) = summary::failure_counts(&refs);
         let summary = Summary {

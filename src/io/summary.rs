@@ -107,6 +107,8 @@ pub struct SubdomainSummary {
     pub imbalance: f64,
     /// Ghost over owned gridpoints, over all subdomains.
     pub halo_fraction: f64,
+    /// Time in each stage of the step, per subdomain (s): where the imbalance goes.
+    pub stage_seconds: Vec<crate::physics::StageTimes>,
 }
 
 impl SubdomainSummary {
@@ -148,6 +150,7 @@ impl SubdomainSummary {
             cost,
             imbalance: if mean > 0.0 { max / mean } else { 1.0 },
             halo_fraction: dec.halo.halo_fraction(),
+            stage_seconds: subs.iter().map(|s| s.timers).collect(),
         }
     }
 }
