@@ -12,6 +12,7 @@ use crate::domain::subdomain::{GlobalState, Lists};
 use crate::domain::threads::ThreadTransport;
 use crate::domain::{ExactSum, Reduction, Serial, Subdomain, Transport, REDUCE_SLOTS};
 use crate::error::{Error, Result};
+use crate::io::checkpoint::{self, Checkpoint};
 use crate::io::history::HistoryWriter;
 use crate::io::scenario::{ApplyKind, Quantity, Scenario, ScenarioSource, Until};
 use crate::io::summary::{self, Counts, StageSummary, SubdomainSummary, Summary};
@@ -30,6 +31,8 @@ pub struct Simulation {
     pub state: GlobalState,
     /// For tests of failure handling: panic in subdomain `.0` at step `.1`.
     pub inject_panic: Option<(usize, u64)>,
+    /// The scenario text as loaded (stored in checkpoints).
+    pub scenario_text: String,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -47,11 +50,91 @@ pub enum Progress {
     Stderr,
 }
 
+/// When checkpoints are written (into `DIR/checkpoints/`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckpointPolicy {
+    /// At the end of every stage.
+    pub at_stage_ends: bool,
+    /// Every this many steps (counted from step 0).
+    pub every_steps: Option<u64>,
+    /// Every this many wall seconds (checked every 32 steps).
+    pub every_seconds: Option<f64>,
+    /// How many to keep (the newest).
+    pub keep: usize,
+}
+
+impl Default for CheckpointPolicy {
+    fn default() -> Self {
+        Self { at_stage_ends: true, every_steps: None, every_seconds: None, keep: 3 }
+    }
+}
+
+impl CheckpointPolicy {
+    /// No checkpoints at all (benchmarks).
+    pub fn none() -> Self {
+        Self { at_stage_ends: false, every_steps: None, every_seconds: None, keep: 3 }
+    }
+
+    /// Parses `--checkpoint-every`: a step count (`500`) or wall seconds (`30s`).
+    pub fn parse_every(v: &str) -> std::result::Result<(Option<u64>, Option<f64>), String> {
+        let bad = || format!("'{v}': expected a step count (500) or seconds (30s), greater than 0");
+        if let Some(sec) = v.strip_suffix('s') {
+            let t: f64 = sec.trim().parse().map_err(|_| bad())?;
+            if t > 0.0 && t.is_finite() {
+                Ok((None, Some(t)))
+            } else {
+                Err(bad())
+            }
+        } else {
+            let n: u64 = v.trim().parse().map_err(|_| bad())?;
+            if n > 0 {
+                Ok((Some(n), None))
+            } else {
+                Err(bad())
+            }
+        }
+    }
+}
+
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Progress display.
+    pub progress: Progress,
+    /// Subdomains (threads), ≥ 1.
+    pub threads: usize,
+    /// Checkpoints.
+    pub checkpoints: CheckpointPolicy,
+    /// Continue from this checkpoint file (`latest`: the newest valid one in `DIR/checkpoints`).
+    pub restart: Option<std::path::PathBuf>,
+}
+
+impl RunOptions {
+    /// Quiet, `threads` subdomains, checkpoints at stage ends.
+    pub fn threads(threads: usize) -> Self {
+        Self { progress: Progress::Off, threads, checkpoints: CheckpointPolicy::default(), restart: None }
+    }
+}
+
+/// Where the schedule resumes.
+#[derive(Clone, Debug, Default)]
+struct Resume {
+    stage: usize,
+    stage_step: u64,
+    stages_done: Vec<StageSummary>,
+    ratio: f64,
+}
+
 /// What every subdomain thread reads.
 struct Shared<'a> {
     scenario: &'a Scenario,
     model: &'a Model,
     inject_panic: Option<(usize, u64)>,
+    scenario_text: &'a str,
+    fingerprint: u64,
+    checkpoints: &'a CheckpointPolicy,
+    checkpoint_dir: std::path::PathBuf,
+    resume: Resume,
 }
 
 /// The result of one subdomain's run.
@@ -67,12 +150,7 @@ impl Simulation {
         crate::physics::timestep::set_timestep(&mut whole, m.safety, m.density_scaling, m.timestep)
             .map_err(|msg| source.locate(&crate::io::scenario::PathError::new("mechanics", msg)))?;
         let state = GlobalState::gather(&model, &[&whole]);
-        Ok(Self {
-            scenario,
-            model,
-            state,
-            inject_panic: None,
-        })
+        Ok(Self { scenario, model, state, inject_panic: None, scenario_text: source.text.clone() })
     }
 
     /// Time step (s).
@@ -94,11 +172,7 @@ impl Simulation {
 
     /// History column names.
     pub fn columns(&self) -> Vec<String> {
-        self.scenario
-            .history
-            .iter()
-            .map(|h| h.name.clone())
-            .collect()
+        self.scenario.history.iter().map(|h| h.name.clone()).collect()
     }
 
     /// Splits the current state into `threads` subdomains (clamped to what the model can hold).
@@ -123,35 +197,64 @@ impl Simulation {
         Ok((dec, subs))
     }
 
-    /// Runs every stage on `threads` subdomains, writing `history.csv` and `summary.json` into `out`.
+    /// Runs every stage on `threads` subdomains, writing `history.csv` and `summary.json` into `out`
+    /// (no checkpoints).
     pub fn run(&mut self, out: &Path, progress: Progress, threads: usize) -> Result<Summary> {
+        self.run_with(out, &RunOptions { progress, threads, checkpoints: CheckpointPolicy::none(), restart: None })
+    }
+
+    /// Runs (or continues from a checkpoint) with all options.
+    pub fn run_with(&mut self, out: &Path, opts: &RunOptions) -> Result<Summary> {
+        let (progress, threads) = (opts.progress, opts.threads);
         if threads == 0 {
-            return Err(Error::Input {
-                location: "--threads".into(),
-                message: "must be at least 1".into(),
-            });
+            return Err(Error::Input { location: "--threads".into(), message: "must be at least 1".into() });
         }
         std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-        let mut hist = HistoryWriter::create(&out.join("history.csv"), &self.columns())?;
+        let mut resume = Resume { ratio: f64::NAN, ..Default::default() };
+        let ckdir = out.join("checkpoints");
+        let mut hist = match &opts.restart {
+            None => HistoryWriter::create(&out.join("history.csv"), &self.columns())?,
+            Some(file) => {
+                let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
+                let ck = checkpoint::read(&file)?;
+                checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
+                if ck.stage as usize > self.scenario.stages.len() {
+                    return Err(Error::Runtime(format!(
+                        "{}: checkpoint at stage {}, the scenario has {} stages",
+                        file.display(),
+                        ck.stage,
+                        self.scenario.stages.len()
+                    )));
+                }
+                resume = Resume {
+                    stage: ck.stage as usize,
+                    stage_step: ck.stage_step,
+                    stages_done: ck.stages_done.clone(),
+                    ratio: ck.ratio,
+                };
+                self.state = ck.state;
+                HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step)?
+            }
+        };
         let (dec, subs) = self.decompose(threads)?;
         let shared = Shared {
             scenario: &self.scenario,
             model: &self.model,
             inject_panic: self.inject_panic,
+            scenario_text: &self.scenario_text,
+            fingerprint: checkpoint::fingerprint(&self.model),
+            checkpoints: &opts.checkpoints,
+            checkpoint_dir: ckdir,
+            resume,
         };
         let start = Instant::now();
         let outcomes: Vec<Outcome> = if subs.len() == 1 {
-            let mut sub = subs
-                .into_iter()
-                .next()
-                .ok_or_else(|| Error::Runtime("no subdomain".into()))?;
+            let mut sub = subs.into_iter().next().ok_or_else(|| Error::Runtime("no subdomain".into()))?;
             let r = drive(&shared, &mut sub, &mut Serial, Some(&mut hist), progress);
             vec![r.map(|(st, w)| (sub, st, w))]
         } else {
-            let lookups: Vec<Vec<u32>> = subs
-                .iter()
-                .map(|s| s.gridpoint_lookup(self.model.gridpoints.pos.len()))
-                .collect();
+            let lookups: Vec<Vec<u32>> =
+                subs.iter().map(|s| s.gridpoint_lookup(self.model.gridpoints.pos.len())).collect();
             let transports = ThreadTransport::create(&dec, &lookups);
             let hist_ref = &mut hist;
             std::thread::scope(|scope| {
@@ -225,18 +328,12 @@ impl Simulation {
             stage_seconds: refs.first().map(|s| s.timers).unwrap_or_default(),
             failure_now,
             failure_past,
-            joints: self
-                .model
-                .joints
-                .iter()
-                .map(summary::JointSummary::of)
-                .collect(),
+            joints: self.model.joints.iter().map(summary::JointSummary::of).collect(),
             subdomains: SubdomainSummary::of(&dec, &refs),
             stages,
             state_hash: format!("{:016x}", summary::state_hash(&refs)),
         };
-        let json =
-            serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");
         std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
         Ok(summary)
@@ -251,34 +348,18 @@ struct LocalGroups {
 
 fn local_groups(model: &Model, sub: &Subdomain) -> LocalGroups {
     let lookup = sub.gridpoint_lookup(model.gridpoints.pos.len());
-    let body_local: std::collections::HashMap<u32, u32> = sub
-        .bodies
-        .global
-        .iter()
-        .enumerate()
-        .map(|(l, &g)| (g, l as u32))
-        .collect();
+    let body_local: std::collections::HashMap<u32, u32> =
+        sub.bodies.global.iter().enumerate().map(|(l, &g)| (g, l as u32)).collect();
     LocalGroups {
         gp: model
             .groups
             .iter()
-            .map(|g| {
-                g.gridpoints
-                    .iter()
-                    .map(|&k| lookup[k as usize])
-                    .filter(|&l| l != u32::MAX)
-                    .collect()
-            })
+            .map(|g| g.gridpoints.iter().map(|&k| lookup[k as usize]).filter(|&l| l != u32::MAX).collect())
             .collect(),
         bodies: model
             .groups
             .iter()
-            .map(|g| {
-                g.bodies
-                    .iter()
-                    .filter_map(|b| body_local.get(b).copied())
-                    .collect()
-            })
+            .map(|g| g.bodies.iter().filter_map(|b| body_local.get(b).copied()).collect())
             .collect(),
     }
 }
@@ -368,10 +449,7 @@ fn apply_stage(
                 continue;
             }
             let n = sh.model.blocks.poly[blk as usize].faces[f as usize].normal;
-            let p: Vec<Vec3> = tri
-                .iter()
-                .map(|&k| sh.model.gridpoints.pos[k as usize])
-                .collect();
+            let p: Vec<Vec3> = tri.iter().map(|&k| sh.model.gridpoints.pos[k as usize]).collect();
             let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
             let force = match load {
                 Load::Traction(t) => t * area,
@@ -388,20 +466,11 @@ fn apply_stage(
 }
 
 /// Local parts of the history columns: `(numerator, denominator)` per column; the value is num/den.
-fn record_local(
-    sh: &Shared,
-    sub: &Subdomain,
-    groups: &LocalGroups,
-    out: &mut Vec<(ExactSum, ExactSum)>,
-) {
+fn record_local(sh: &Shared, sub: &Subdomain, groups: &LocalGroups, out: &mut Vec<(ExactSum, ExactSum)>) {
     out.clear();
     let sc = &sub.sc;
     for h in &sh.scenario.history {
-        let joint = h
-            .joint
-            .as_deref()
-            .and_then(|j| sh.model.joint(j))
-            .map(|j| j as u32);
+        let joint = h.joint.as_deref().and_then(|j| sh.model.joint(j)).map(|j| j as u32);
         let (mut num, mut den) = (ExactSum::default(), ExactSum::default());
         match h.quantity {
             Quantity::JointOpening | Quantity::JointStress | Quantity::JointShear => {
@@ -429,10 +498,7 @@ fn record_local(
                     for &l in &groups.gp[g] {
                         let l = l as usize;
                         if l < sub.gp.n_owned {
-                            num.add(
-                                sub.gp.x[l][c]
-                                    - sh.model.gridpoints.pos[sub.gp.global[l] as usize][c],
-                            );
+                            num.add(sub.gp.x[l][c] - sh.model.gridpoints.pos[sub.gp.global[l] as usize][c]);
                             den.add(1.0);
                         }
                     }
@@ -440,19 +506,13 @@ fn record_local(
             }
             Quantity::UnbalancedRatio => {}
             Quantity::FailedNow | Quantity::FailedPast => {
-                let bit = crate::laws::joint::flags::NAMES
-                    .iter()
-                    .position(|n| Some(*n) == h.flag.as_deref())
-                    .unwrap_or(0);
+                let bit =
+                    crate::laws::joint::flags::NAMES.iter().position(|n| Some(*n) == h.flag.as_deref()).unwrap_or(0);
                 for k in 0..sc.n_owned {
                     if joint.is_some() && Some(sc.joint[k]) != joint {
                         continue;
                     }
-                    let m = if h.quantity == Quantity::FailedNow {
-                        sc.state[k].now
-                    } else {
-                        sc.state[k].past
-                    };
+                    let m = if h.quantity == Quantity::FailedNow { sc.state[k].now } else { sc.state[k].past };
                     num.add(f64::from(m >> bit & 1));
                 }
                 den.add(1.0);
@@ -471,10 +531,7 @@ fn reduce_record<T: Transport>(
     counts_only: &[bool],
     values: &mut Vec<f64>,
 ) -> f64 {
-    let mut r = Reduction {
-        max: ub.max,
-        ..Default::default()
-    };
+    let mut r = Reduction { max: ub.max, ..Default::default() };
     r.sums[0] = ub.scale_sum;
     r.sums[1].add(ub.count as f64);
     let per = (REDUCE_SLOTS - 2) / 2;
@@ -493,8 +550,7 @@ fn reduce_record<T: Transport>(
         }
         t.reduce(&mut r);
         if first {
-            ratio =
-                crate::physics::Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
+            ratio = crate::physics::Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
             first = false;
         }
         for i in 0..chunk.len() {
@@ -522,6 +578,39 @@ fn reduce_record<T: Transport>(
     ratio
 }
 
+/// Gathers the state on subdomain 0 and writes a checkpoint there (every subdomain calls this at the same
+/// step). `stage`/`stage_step` say where the schedule resumes.
+#[allow(clippy::too_many_arguments)]
+fn write_checkpoint<T: Transport>(
+    sh: &Shared,
+    sub: &Subdomain,
+    t: &mut T,
+    stage: u64,
+    stage_step: u64,
+    ratio: f64,
+    stages: &[StageSummary],
+) -> Result<()> {
+    let parts = t.gather_state(sub.owned_state());
+    if let Some(why) = t.failure() {
+        return Err(Error::Runtime(why.to_string()));
+    }
+    let Some(parts) = parts else { return Ok(()) };
+    let ck = Checkpoint {
+        granite_version: env!("CARGO_PKG_VERSION").into(),
+        scenario_name: sh.scenario.name.clone(),
+        scenario_text: sh.scenario_text.to_string(),
+        model_fingerprint: sh.fingerprint,
+        stage,
+        stage_step,
+        cycle: 0,
+        ratio,
+        stages_done: stages.to_vec(),
+        state: GlobalState::from_parts(sh.model, &parts),
+    };
+    checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?;
+    Ok(())
+}
+
 /// Runs the whole schedule on one subdomain. Returns the stage summaries and the wall seconds.
 fn drive<T: Transport>(
     sh: &Shared,
@@ -534,20 +623,24 @@ fn drive<T: Transport>(
     let lookup = sub.gridpoint_lookup(sh.model.gridpoints.pos.len());
     let mut loads: Vec<Option<Load>> = vec![None; sh.model.groups.len()];
     let quantities: Vec<Quantity> = sh.scenario.history.iter().map(|h| h.quantity).collect();
-    let counts_only: Vec<bool> = quantities
-        .iter()
-        .map(|q| matches!(q, Quantity::FailedNow | Quantity::FailedPast))
-        .collect();
+    let counts_only: Vec<bool> =
+        quantities.iter().map(|q| matches!(q, Quantity::FailedNow | Quantity::FailedPast)).collect();
     let mut parts = Vec::with_capacity(quantities.len());
     let mut values = Vec::with_capacity(quantities.len());
     let show = progress == Progress::Stderr && sub.id == 0;
     let start = Instant::now();
     let mut last_report = start;
     let mut shown = false;
-    let mut stages = Vec::new();
-    let mut ratio = f64::NAN;
+    let mut stages = sh.resume.stages_done.clone();
+    let mut ratio = sh.resume.ratio;
     let n_stages = sh.scenario.stages.len();
-    for s in 0..n_stages {
+    let first_step = sub.step;
+    let mut last_checkpoint = Instant::now();
+    // Boundary conditions of the stages before the resumed one, as they were applied then.
+    for s in 0..sh.resume.stage.min(n_stages) {
+        apply_stage(sh, sub, &groups, &lookup, &mut loads, s);
+    }
+    for s in sh.resume.stage..n_stages {
         apply_stage(sh, sub, &groups, &lookup, &mut loads, s);
         let stage = &sh.scenario.stages[s];
         let limit = match (stage.steps, stage.until) {
@@ -555,11 +648,9 @@ fn drive<T: Transport>(
             (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),
             _ => 0,
         };
-        let target_ratio = stage
-            .ratio
-            .unwrap_or(sh.scenario.mechanics.equilibrium_ratio);
+        let target_ratio = stage.ratio.unwrap_or(sh.scenario.mechanics.equilibrium_ratio);
         let mut ended_by = "steps";
-        let mut taken = 0u64;
+        let mut taken = if s == sh.resume.stage { sh.resume.stage_step } else { 0 };
         while taken < limit {
             if let Some((p, at)) = sh.inject_panic {
                 if p == sub.id as usize && sub.step == at {
@@ -597,32 +688,59 @@ fn drive<T: Transport>(
                 ended_by = "equilibrium";
                 break;
             }
+            // Mid-stage checkpoints (the stage end has its own, below).
+            if taken < limit {
+                let by_steps = sh.checkpoints.every_steps.map(|n| sub.step.is_multiple_of(n)).unwrap_or(false);
+                let by_time = match sh.checkpoints.every_seconds {
+                    Some(secs) if sub.step.is_multiple_of(32) => {
+                        let due = sub.id == 0 && last_checkpoint.elapsed().as_secs_f64() >= secs;
+                        let mut r = Reduction { any: due, ..Default::default() };
+                        t.reduce(&mut r);
+                        r.any
+                    }
+                    _ => false,
+                };
+                if by_steps || by_time {
+                    if let Some(h) = hist.as_deref_mut() {
+                        h.flush()?;
+                    }
+                    write_checkpoint(sh, sub, t, s as u64, taken, ratio, &stages)?;
+                    last_checkpoint = Instant::now();
+                }
+            }
             if show && taken.is_multiple_of(64) {
                 let now = Instant::now();
-                if now.duration_since(start).as_secs_f64() > 1.0
-                    && now.duration_since(last_report).as_secs_f64() > 0.5
+                if now.duration_since(start).as_secs_f64() > 1.0 && now.duration_since(last_report).as_secs_f64() > 0.5
                 {
                     last_report = now;
                     shown = true;
-                    let rate = taken as f64 / now.duration_since(start).as_secs_f64().max(1e-9);
+                    let rate = (sub.step - first_step) as f64 / now.duration_since(start).as_secs_f64().max(1e-9);
                     let ratio_txt = if stage.until.is_some() {
                         format!(", ratio {ratio:.2e} (target {target_ratio:.0e})")
                     } else {
                         String::new()
                     };
-                    eprint!("\r  stage {}/{} '{}': step {taken}/{limit}{ratio_txt}; {} steps in all, {rate:.0} steps/s   ", s + 1, n_stages, stage.name, sub.step);
+                    eprint!(
+                        "\r  stage {}/{} '{}': step {taken}/{limit}{ratio_txt}; {} steps in all, {rate:.0} steps/s   ",
+                        s + 1,
+                        n_stages,
+                        stage.name,
+                        sub.step
+                    );
                 }
             }
         }
         if stage.until.is_some() && ended_by != "equilibrium" {
             ended_by = "max_steps";
         }
-        stages.push(StageSummary {
-            name: stage.name.clone(),
-            steps: taken,
-            ended_by: ended_by.into(),
-            ratio,
-        });
+        stages.push(StageSummary { name: stage.name.clone(), steps: taken, ended_by: ended_by.into(), ratio });
+        if sh.checkpoints.at_stage_ends {
+            if let Some(h) = hist.as_deref_mut() {
+                h.flush()?;
+            }
+            write_checkpoint(sh, sub, t, s as u64 + 1, 0, ratio, &stages)?;
+            last_checkpoint = Instant::now();
+        }
     }
     if shown {
         eprintln!();

@@ -12,9 +12,7 @@ use granite::model::JointLaw;
 fn check(file: &str, tol_of_ft: f64) {
     let out = common::scratch(file);
     let (sim, summary) = common::run(&common::scenario_path(file), &[], &out);
-    let JointLaw::Cohesive(p) = sim.model.joints[0].law else {
-        panic!("cohesive joint expected")
-    };
+    let JointLaw::Cohesive(p) = sim.model.joints[0].law else { panic!("cohesive joint expected") };
     let u = common::column(&out, "u_n");
     let s = common::column(&out, "sigma_n");
     assert_eq!(u.len() as u64, summary.steps, "one row per step");
@@ -22,38 +20,20 @@ fn check(file: &str, tol_of_ft: f64) {
     let mut worst: f64 = 0.0;
     let mut seen = 0u8;
     for k in 0..u.len() {
-        let (tr, next) = p.update(
-            &st,
-            &JointIncrement {
-                du_n: u[k] - st.u_n,
-                ds: [0.0, 0.0],
-            },
-        );
+        let (tr, next) = p.update(&st, &JointIncrement { du_n: u[k] - st.u_n, ds: [0.0, 0.0] });
         st = next;
         seen |= st.now;
         worst = worst.max((tr.sigma_n - s[k]).abs());
     }
     let ft = p.tension;
-    eprintln!(
-        "{file}: worst |sigma - law| = {worst:e} Pa = {:e} f_t over {} rows",
-        worst / p.tension,
-        u.len()
-    );
+    eprintln!("{file}: worst |sigma - law| = {worst:e} Pa = {:e} f_t over {} rows", worst / p.tension, u.len());
 
-    assert!(
-        worst <= tol_of_ft * ft,
-        "{file}: worst deviation {worst} Pa > {} Pa",
-        tol_of_ft * ft
-    );
+    assert!(worst <= tol_of_ft * ft, "{file}: worst deviation {worst} Pa > {} Pa", tol_of_ft * ft);
     let umax = u.iter().cloned().fold(f64::MIN, f64::max);
     let umin = u.iter().cloned().fold(f64::MAX, f64::min);
     assert!(umax > p.u_c, "reloaded past u_c");
     assert!(umin < 0.0, "compressed below the start");
-    assert!(
-        seen & flags::TENSION_LOAD != 0
-            && seen & flags::TENSION_SOFT != 0
-            && seen & flags::TENSION_OPEN != 0
-    );
+    assert!(seen & flags::TENSION_LOAD != 0 && seen & flags::TENSION_SOFT != 0 && seen & flags::TENSION_OPEN != 0);
     // Unloaded to zero stress inside the softening stage.
     let n_load = summary.stages[0].steps as usize;
     let n_unload = summary.stages[1].steps as usize;
@@ -63,10 +43,7 @@ fn check(file: &str, tol_of_ft: f64) {
     // Compression at the decayed stiffness at the end.
     let last = *s.last().expect("rows");
     assert!((last - p.kn_dec() * umin).abs() < 1e-3 * ft);
-    assert_eq!(
-        summary.failure_past["tension_open"],
-        summary.counts.subcontacts
-    );
+    assert_eq!(summary.failure_past["tension_open"], summary.counts.subcontacts);
 }
 
 #[test]

@@ -29,18 +29,12 @@ steps = 1
 "#
     );
     let (sc, src) = scenario::load_str("g.toml", &text, &[]).expect("loads");
-    build::build(&sc)
-        .map_err(|e| src.locate(&e))
-        .expect("builds")
+    build::build(&sc).map_err(|e| src.locate(&e)).expect("builds")
 }
 
 fn check(m: &Model) {
     let vol: f64 = m.blocks.poly.iter().map(|p| p.volume()).sum();
-    assert!(
-        (vol - m.domain_volume).abs() < 1e-9 * m.domain_volume,
-        "blocks {vol} vs domain {}",
-        m.domain_volume
-    );
+    assert!((vol - m.domain_volume).abs() < 1e-9 * m.domain_volume, "blocks {vol} vs domain {}", m.domain_volume);
     for b in 0..m.blocks.poly.len() {
         if m.blocks.rigid[b] {
             continue;
@@ -48,10 +42,7 @@ fn check(m: &Model) {
         let z0 = m.blocks.zone_start[b] as usize;
         let z1 = m.blocks.zone_start[b + 1] as usize;
         let zv: f64 = m.zones.volume[z0..z1].iter().sum();
-        assert!(
-            (zv - m.blocks.poly[b].volume()).abs() < 1e-9 * zv,
-            "block {b}"
-        );
+        assert!((zv - m.blocks.poly[b].volume()).abs() < 1e-9 * zv, "block {b}");
         assert!(m.zones.volume[z0..z1].iter().all(|&v| v > 0.0));
     }
     assert!(!m.contacts.a.is_empty());
@@ -60,11 +51,7 @@ fn check(m: &Model) {
         let s1 = m.contacts.sub_start[c + 1] as usize;
         assert!(s1 > s0);
         let a: f64 = m.subcontacts.area[s0..s1].iter().sum();
-        assert!(
-            (a - m.contacts.area[c]).abs() < 1e-9 * a,
-            "contact {c}: {a} vs {}",
-            m.contacts.area[c]
-        );
+        assert!((a - m.contacts.area[c]).abs() < 1e-9 * a, "contact {c}: {a} vs {}", m.contacts.area[c]);
         for w in &m.subcontacts.weight[s0..s1] {
             assert!(w.iter().all(|&x| x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         }
@@ -101,10 +88,7 @@ joint_sets = [
     check(&m);
     let sc = &m.subcontacts;
     for k in 0..sc.node.len() {
-        let j = sc.weight[k]
-            .iter()
-            .position(|&w| w > 1.0 - 1e-9)
-            .expect("one-hot weight");
+        let j = sc.weight[k].iter().position(|&w| w > 1.0 - 1e-9).expect("one-hot weight");
         let d = m.gridpoints.pos[sc.node[k] as usize] - m.gridpoints.pos[sc.target[k][j] as usize];
         assert!(d.norm() < 1e-12);
     }

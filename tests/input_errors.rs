@@ -52,10 +52,7 @@ fn expect_error(name: &str, text: &str, sets: &[&str], line: Option<usize>, word
     assert_eq!(code, 2, "{name}: {err}");
     assert_eq!(err.lines().count(), 1, "{name}: one line: {err}");
     if let Some(l) = line {
-        assert!(
-            err.contains(&format!("bad.toml:{l}:")),
-            "{name}: line {l} expected in: {err}"
-        );
+        assert!(err.contains(&format!("bad.toml:{l}:")), "{name}: line {l} expected in: {err}");
     }
     assert!(err.contains(words), "{name}: '{words}' expected in: {err}");
 }
@@ -79,85 +76,40 @@ fn unknown_key() {
 
 #[test]
 fn wrong_type() {
-    expect_error(
-        "type",
-        &BASE.replace("tension = 10e6", "tension = \"ten\""),
-        &[],
-        Some(13),
-        "invalid type",
-    );
+    expect_error("type", &BASE.replace("tension = 10e6", "tension = \"ten\""), &[], Some(13), "invalid type");
 }
 
 #[test]
 fn negative_stiffness() {
-    expect_error(
-        "kn",
-        &BASE.replace("lambda_u = 3", "lambda_u = 3\nkn = -1e12"),
-        &[],
-        Some(17),
-        "kn must be > 0",
-    );
+    expect_error("kn", &BASE.replace("lambda_u = 3", "lambda_u = 3\nkn = -1e12"), &[], Some(17), "kn must be > 0");
 }
 
 #[test]
 fn lambda_u_below_one() {
-    expect_error(
-        "lambda",
-        &BASE.replace("lambda_u = 3", "lambda_u = 0.5"),
-        &[],
-        Some(16),
-        "lambda_u must be >= 1",
-    );
+    expect_error("lambda", &BASE.replace("lambda_u = 3", "lambda_u = 0.5"), &[], Some(16), "lambda_u must be >= 1");
 }
 
 #[test]
 fn c2_not_positive() {
-    expect_error(
-        "c2",
-        &BASE.replace("lambda_u = 3", "lambda_u = 3\nc2 = 0"),
-        &[],
-        Some(17),
-        "c2 must be > 0",
-    );
+    expect_error("c2", &BASE.replace("lambda_u = 3", "lambda_u = 3\nc2 = 0"), &[], Some(17), "c2 must be > 0");
 }
 
 #[test]
 fn missing_required_value() {
-    expect_error(
-        "missing",
-        &BASE.replace("tension = 10e6\n", ""),
-        &[],
-        Some(11),
-        "needs `tension`",
-    );
-    expect_error(
-        "missing-rock",
-        &BASE.replace("young = 50e9\n", ""),
-        &[],
-        None,
-        "missing field `young`",
-    );
+    expect_error("missing", &BASE.replace("tension = 10e6\n", ""), &[], Some(11), "needs `tension`");
+    expect_error("missing-rock", &BASE.replace("young = 50e9\n", ""), &[], None, "missing field `young`");
 }
 
 #[test]
 fn cut_leaving_an_empty_block() {
-    expect_error(
-        "cut",
-        &BASE.replace("point = [0, 0, 0.5]", "point = [0, 0, 1.0]"),
-        &[],
-        Some(5),
-        "empty block",
-    );
+    expect_error("cut", &BASE.replace("point = [0, 0, 0.5]", "point = [0, 0, 1.0]"), &[], Some(5), "empty block");
 }
 
 #[test]
 fn group_selecting_nothing() {
     expect_error(
         "group",
-        &BASE.replace(
-            "box = [-1, -1, 0.99, 2, 2, 1.01]",
-            "box = [5, 5, 5, 6, 6, 6]",
-        ),
+        &BASE.replace("box = [-1, -1, 0.99, 2, 2, 1.01]", "box = [5, 5, 5, 6, 6, 6]"),
         &[],
         Some(18),
         "selects nothing",
@@ -166,36 +118,18 @@ fn group_selecting_nothing() {
 
 #[test]
 fn bad_overrides_name_the_key() {
-    expect_error(
-        "set-range",
-        BASE,
-        &["joints.0.lambda_u=0.2"],
-        None,
-        "--set joints.0.lambda_u",
-    );
-    expect_error(
-        "set-index",
-        BASE,
-        &["joints.3.tension=1"],
-        None,
-        "out of range",
-    );
+    expect_error("set-range", BASE, &["joints.0.lambda_u=0.2"], None, "--set joints.0.lambda_u");
+    expect_error("set-index", BASE, &["joints.3.tension=1"], None, "out of range");
     expect_error("set-form", BASE, &["tension"], None, "KEY=VALUE");
     // An override may also set an optional value the file leaves out.
-    let (code, err) = check(
-        "set-ok",
-        BASE,
-        &["joints.0.kn=3e12", "mechanics.damping=0.7"],
-    );
+    let (code, err) = check("set-ok", BASE, &["joints.0.kn=3e12", "mechanics.damping=0.7"]);
     assert_eq!(code, 0, "{err}");
 }
 
 #[test]
 fn missing_file_is_an_error_not_a_panic() {
-    let out = Command::new(env!("CARGO_BIN_EXE_granite"))
-        .args(["check", "/nonexistent/x.toml"])
-        .output()
-        .expect("runs");
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_granite")).args(["check", "/nonexistent/x.toml"]).output().expect("runs");
     assert_ne!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.toml"));
 }

@@ -30,13 +30,7 @@ fn drive(p: &CohesiveParams, targets: &[f64], n: usize) -> Vec<(f64, f64, JointS
     for &t in targets {
         let du = (t - st.u_n) / n as f64;
         for _ in 0..n {
-            let (tr, s) = p.update(
-                &st,
-                &JointIncrement {
-                    du_n: du,
-                    ds: [0.0, 0.0],
-                },
-            );
+            let (tr, s) = p.update(&st, &JointIncrement { du_n: du, ds: [0.0, 0.0] });
             st = s;
             out.push((st.u_n, tr.sigma_n, st));
         }
@@ -46,11 +40,7 @@ fn drive(p: &CohesiveParams, targets: &[f64], n: usize) -> Vec<(f64, f64, JointS
 
 #[test]
 fn energy_constants_match_spec() {
-    assert!(
-        (energy_constant(3.0, 8.0) - 6.3237).abs() < 1e-4,
-        "{}",
-        energy_constant(3.0, 8.0)
-    );
+    assert!((energy_constant(3.0, 8.0) - 6.3237).abs() < 1e-4, "{}", energy_constant(3.0, 8.0));
     assert!((energy_constant(1.0, 1.0) - 2.6443).abs() < 1e-4);
     assert!((energy_constant(1.0, 10.0) - 9.9459).abs() < 1e-4);
     assert!((softening(3.0, 8.0, 0.0) - 1.0).abs() < 1e-15);
@@ -62,17 +52,7 @@ fn peak_is_tension_at_u_p_and_continuous() {
     let p = table1(CriticalOpening::Lambda(3.0));
     let e = std::f64::consts::E;
     assert!((p.u_p - e * 10e6 / 2.4e12).abs() < 1e-20);
-    let at = |u: f64| {
-        p.update(
-            &JointState::default(),
-            &JointIncrement {
-                du_n: u,
-                ds: [0.0, 0.0],
-            },
-        )
-        .0
-        .sigma_n
-    };
+    let at = |u: f64| p.update(&JointState::default(), &JointIncrement { du_n: u, ds: [0.0, 0.0] }).0.sigma_n;
     assert!((at(p.u_p) - 10e6).abs() < 1e-6 * 10e6, "{}", at(p.u_p));
     // The pre-peak curve has its maximum at u_p.
     assert!(at(0.99 * p.u_p) < at(p.u_p) && at(0.5 * p.u_p) < at(p.u_p));
@@ -116,10 +96,7 @@ fn unload_reload_retraces_and_rejoins() {
     for k in n..3 * n {
         let (u, s, st) = path[k];
         let expect = (sigma_m - kdec * (um - u)).max(0.0);
-        assert!(
-            (s - expect).abs() < 1e-6 * 10e6,
-            "step {k}: {s} vs {expect}"
-        );
+        assert!((s - expect).abs() < 1e-6 * 10e6, "step {k}: {s} vs {expect}");
         assert!(st.now & flags::TENSION_SOFT != 0 || u >= um * (1.0 - 1e-12));
     }
     // Unloading and reloading give the same stress at the same opening.
@@ -142,11 +119,7 @@ fn unload_reload_retraces_and_rejoins() {
 #[test]
 fn zero_stress_after_u_c_and_softened_compression() {
     let p = table1(CriticalOpening::Lambda(3.0));
-    let path = drive(
-        &p,
-        &[1.1 * p.u_c, 0.5 * p.u_c, 1.5 * p.u_c, -0.1 * p.u_p],
-        500,
-    );
+    let path = drive(&p, &[1.1 * p.u_c, 0.5 * p.u_c, 1.5 * p.u_c, -0.1 * p.u_p], 500);
     for &(u, s, st) in &path[500..] {
         if u >= 0.0 {
             assert_eq!(s, 0.0, "u = {u}");
@@ -169,15 +142,7 @@ fn shear_peak_residual_and_dilation_stop() {
     // Compress to 5 MPa, then shear.
     let mut st = JointState::default();
     let u0 = -5e6 / p.kn;
-    st = p
-        .update(
-            &st,
-            &JointIncrement {
-                du_n: u0,
-                ds: [0.0, 0.0],
-            },
-        )
-        .1;
+    st = p.update(&st, &JointIncrement { du_n: u0, ds: [0.0, 0.0] }).1;
     // Shear damages the joint through δ = |s| (u < 0), so the compression softens to kn/e before it slips:
     // the peak is taken with the normal stress of the step before the slip.
     let ds = 1e-8;
@@ -186,13 +151,7 @@ fn shear_peak_residual_and_dilation_stop() {
     let mut slip_steps_below_sc = 0usize;
     let mut taus = Vec::new();
     for k in 0..20000 {
-        let (tr, s) = p.update(
-            &st,
-            &JointIncrement {
-                du_n: 0.0,
-                ds: [ds, 0.0],
-            },
-        );
+        let (tr, s) = p.update(&st, &JointIncrement { du_n: 0.0, ds: [ds, 0.0] });
         st = s;
         max_tau = max_tau.max(tr.tau[0]);
         if first_slip.is_none() && st.now & flags::SLIP != 0 {
@@ -206,10 +165,7 @@ fn shear_peak_residual_and_dilation_stop() {
     let k0 = first_slip.expect("slips");
     let peak = 20e6 + (-taus[k0 - 1].2) * 50f64.to_radians().tan();
     assert!((taus[k0 - 1].2 - p.kn / std::f64::consts::E * u0).abs() < 1e-6 * 5e6);
-    assert!(
-        max_tau <= peak * (1.0 + 1e-9) && max_tau > peak - p.ks * ds * 2.0,
-        "{max_tau} vs {peak}"
-    );
+    assert!(max_tau <= peak * (1.0 + 1e-9) && max_tau > peak - p.ks * ds * 2.0, "{max_tau} vs {peak}");
     assert!(st.broken);
     let (s_end, tau_end, sig_end, dil_end) = *taus.last().expect("rows");
     // Residual strength with the confinement that dilation adds.
@@ -217,19 +173,13 @@ fn shear_peak_residual_and_dilation_stop() {
     assert!((tau_end - res).abs() < 1e-6 * res, "{tau_end} vs {res}");
     // Dilation grows while |s| < s_c and stops after.
     assert!(s_end > p.shear_crit);
-    let k_c = taus
-        .iter()
-        .position(|r| r.0 >= p.shear_crit)
-        .expect("passes s_c");
+    let k_c = taus.iter().position(|r| r.0 >= p.shear_crit).expect("passes s_c");
     assert!(dil_end > 0.0);
     assert_eq!(taus[k_c + 1].3, dil_end);
     // Each slipping step below s_c adds |Δs|·tan ψ; elastic steps (the dilation raised the strength) add none.
     let expect = slip_steps_below_sc as f64 * ds * 10f64.to_radians().tan();
     assert!(slip_steps_below_sc > 100);
-    assert!(
-        (dil_end - expect).abs() < 1e-9 * expect,
-        "{dil_end} vs {expect}"
-    );
+    assert!((dil_end - expect).abs() < 1e-9 * expect, "{dil_end} vs {expect}");
 }
 
 #[test]
@@ -237,47 +187,17 @@ fn mixed_mode_damage_through_effective_displacement() {
     let p = table1(CriticalOpening::Lambda(3.0));
     // Open to 0.6 u_p with a shear of 0.8 u_p: δ = u_p, exactly at the peak: no damage yet.
     let mut st = JointState::default();
-    st = p
-        .update(
-            &st,
-            &JointIncrement {
-                du_n: 0.6 * p.u_p,
-                ds: [0.8 * p.u_p, 0.0],
-            },
-        )
-        .1;
+    st = p.update(&st, &JointIncrement { du_n: 0.6 * p.u_p, ds: [0.8 * p.u_p, 0.0] }).1;
     assert!((st.delta_m - p.u_p).abs() < 1e-15);
     assert!((st.sigma_n - p.kn * 0.6 * p.u_p / std::f64::consts::E).abs() < 1e-6);
     // More opening: δ > u_p, damaged; stress continuous with the pre-peak value, scaled by u/δ.
-    let (tr, s2) = p.update(
-        &st,
-        &JointIncrement {
-            du_n: 1e-6 * p.u_p,
-            ds: [0.0, 0.0],
-        },
-    );
+    let (tr, s2) = p.update(&st, &JointIncrement { du_n: 1e-6 * p.u_p, ds: [0.0, 0.0] });
     assert!(s2.delta_m > p.u_p && s2.damage(p.u_p, p.u_c) > 0.0);
     assert!((tr.sigma_n - st.sigma_n).abs() < 1e-4 * 10e6);
     // Shear alone under compression damages too.
     let mut c = JointState::default();
-    c = p
-        .update(
-            &c,
-            &JointIncrement {
-                du_n: -0.1 * p.u_p,
-                ds: [0.0, 0.0],
-            },
-        )
-        .1;
-    c = p
-        .update(
-            &c,
-            &JointIncrement {
-                du_n: 0.0,
-                ds: [0.0, 2.0 * p.u_p],
-            },
-        )
-        .1;
+    c = p.update(&c, &JointIncrement { du_n: -0.1 * p.u_p, ds: [0.0, 0.0] }).1;
+    c = p.update(&c, &JointIncrement { du_n: 0.0, ds: [0.0, 2.0 * p.u_p] }).1;
     assert!((c.damage(p.u_p, p.u_c) - 0.5).abs() < 1e-12);
     // Once softened, compression uses kn/e.
     assert!((c.sigma_n - p.kn / std::f64::consts::E * -0.1 * p.u_p).abs() < 1e-3);
@@ -285,52 +205,21 @@ fn mixed_mode_damage_through_effective_displacement() {
 
 #[test]
 fn coulomb_brittle_tension_and_residual() {
-    let p =
-        CoulombParams::resolve(1e12, None, 1e6, 2e6, 40.0, 0.1e6, 30.0, 0.0, None).expect("valid");
+    let p = CoulombParams::resolve(1e12, None, 1e6, 2e6, 40.0, 0.1e6, 30.0, 0.0, None).expect("valid");
     let mut st = JointState::default();
-    let (tr, s) = p.update(
-        &st,
-        &JointIncrement {
-            du_n: 0.9e-6,
-            ds: [0.0, 0.0],
-        },
-    );
+    let (tr, s) = p.update(&st, &JointIncrement { du_n: 0.9e-6, ds: [0.0, 0.0] });
     assert!((tr.sigma_n - 0.9e6).abs() < 1e-6 && !s.broken);
     st = s;
-    let (tr, s) = p.update(
-        &st,
-        &JointIncrement {
-            du_n: 0.2e-6,
-            ds: [0.0, 0.0],
-        },
-    );
+    let (tr, s) = p.update(&st, &JointIncrement { du_n: 0.2e-6, ds: [0.0, 0.0] });
     assert_eq!(tr.sigma_n, 0.0);
     assert!(s.broken && s.now & flags::TENSION_OPEN != 0);
     // Closed again: compression, residual shear strength, no tension ever again.
-    let (_, s) = p.update(
-        &s,
-        &JointIncrement {
-            du_n: -2.1e-6,
-            ds: [0.0, 0.0],
-        },
-    );
+    let (_, s) = p.update(&s, &JointIncrement { du_n: -2.1e-6, ds: [0.0, 0.0] });
     assert!((s.sigma_n + 1e6).abs() < 1e-3);
-    let (tr, s) = p.update(
-        &s,
-        &JointIncrement {
-            du_n: 0.0,
-            ds: [1e-5, 0.0],
-        },
-    );
+    let (tr, s) = p.update(&s, &JointIncrement { du_n: 0.0, ds: [1e-5, 0.0] });
     let res = 0.1e6 + 1e6 * 30f64.to_radians().tan();
     assert!((tr.tau[0] - res).abs() < 1e-6 * res && s.now & flags::SLIP != 0);
-    let (tr, _) = p.update(
-        &s,
-        &JointIncrement {
-            du_n: 3e-6,
-            ds: [0.0, 0.0],
-        },
-    );
+    let (tr, _) = p.update(&s, &JointIncrement { du_n: 3e-6, ds: [0.0, 0.0] });
     assert_eq!(tr.sigma_n, 0.0);
     assert_eq!(tr.tau, [0.0, 0.0]);
 }
@@ -354,10 +243,7 @@ fn bad_parameters_are_refused() {
     assert_eq!(CohesiveParams::resolve(&i).map_err(|e| e.key), Err("kn"));
     i.kn = 1e12;
     i.critical = CriticalOpening::Lambda(0.5);
-    assert_eq!(
-        CohesiveParams::resolve(&i).map_err(|e| e.key),
-        Err("lambda_u")
-    );
+    assert_eq!(CohesiveParams::resolve(&i).map_err(|e| e.key), Err("lambda_u"));
     i.critical = CriticalOpening::Lambda(3.0);
     i.c2 = 0.0;
     assert_eq!(CohesiveParams::resolve(&i).map_err(|e| e.key), Err("c2"));

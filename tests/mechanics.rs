@@ -59,14 +59,7 @@ component = "z"
     )
 }
 
-fn run(
-    text: &str,
-    name: &str,
-) -> (
-    Simulation,
-    granite::io::summary::Summary,
-    std::path::PathBuf,
-) {
+fn run(text: &str, name: &str) -> (Simulation, granite::io::summary::Summary, std::path::PathBuf) {
     let (sc, src) = scenario::load_str("column.toml", text, &[]).expect("loads");
     let mut sim = Simulation::new(sc, &src).expect("builds");
     let out = common::scratch(name);
@@ -80,14 +73,8 @@ fn uniaxial_compression_of_one_block() {
     assert_eq!(s.stages[0].ended_by, "equilibrium", "{:?}", s.stages);
     let top = *common::column(&out, "top_z").last().expect("row");
     let expect = -1e6 * 1.0 / 50e9;
-    eprintln!(
-        "uniaxial: top {top:e} m vs {expect:e} m ({:.2e} relative)",
-        (top - expect) / expect
-    );
-    assert!(
-        (top - expect).abs() < 1e-3 * expect.abs(),
-        "top {top} vs {expect}"
-    );
+    eprintln!("uniaxial: top {top:e} m vs {expect:e} m ({:.2e} relative)", (top - expect) / expect);
+    assert!((top - expect).abs() < 1e-3 * expect.abs(), "top {top} vs {expect}");
     for st in &sim.state.zone_stress {
         assert!((st[2] + 1e6).abs() < 1e-3 * 1e6, "szz {}", st[2]);
         assert!(st[0].abs() < 1e-3 * 1e6 && st[1].abs() < 1e-3 * 1e6);
@@ -113,21 +100,11 @@ fn compression_through_a_joint_adds_its_compliance() {
         assert_eq!(s.stages[0].ended_by, "equilibrium");
         let top = *common::column(&out, "top_z").last().expect("row");
         let expect = -1e6 / 50e9 - 1e6 / 1e12;
-        eprintln!(
-            "{law}: top {top:e} m vs {expect:e} m ({:.2e} relative)",
-            (top - expect) / expect
-        );
+        eprintln!("{law}: top {top:e} m vs {expect:e} m ({:.2e} relative)", (top - expect) / expect);
 
-        assert!(
-            (top - expect).abs() < 2e-3 * expect.abs(),
-            "{law}: top {top} vs {expect}"
-        );
+        assert!((top - expect).abs() < 2e-3 * expect.abs(), "{law}: top {top} vs {expect}");
         for st in &sim.state.sc_state {
-            assert!(
-                (st.sigma_n + 1e6).abs() < 2e-3 * 1e6,
-                "{law}: joint stress {}",
-                st.sigma_n
-            );
+            assert!((st.sigma_n + 1e6).abs() < 2e-3 * 1e6, "{law}: joint stress {}", st.sigma_n);
         }
     }
 }
@@ -180,22 +157,14 @@ apply = [
     let m = &sim.model;
     let mut worst: f64 = 0.0;
     for (z, st) in sim.state.zone_stress.iter().enumerate() {
-        let zc: f64 = m.zones.nodes[z]
-            .iter()
-            .map(|&g| m.gridpoints.pos[g as usize].z)
-            .sum::<f64>()
-            / 4.0;
+        let zc: f64 = m.zones.nodes[z].iter().map(|&g| m.gridpoints.pos[g as usize].z).sum::<f64>() / 4.0;
         let expect = -2500.0 * 10.0 * (2.0 - zc);
         worst = worst.max((st[2] - expect).abs());
     }
     // Volume-weighted means over horizontal slabs are exact up to rounding of the equilibrium.
     let mut slabs = [(0.0f64, 0.0f64, 0.0f64); 8];
     for (z, st) in sim.state.zone_stress.iter().enumerate() {
-        let zc: f64 = m.zones.nodes[z]
-            .iter()
-            .map(|&g| m.gridpoints.pos[g as usize].z)
-            .sum::<f64>()
-            / 4.0;
+        let zc: f64 = m.zones.nodes[z].iter().map(|&g| m.gridpoints.pos[g as usize].z).sum::<f64>() / 4.0;
         let k = ((zc / 2.0 * 8.0) as usize).min(7);
         let v = m.zones.volume[z];
         slabs[k].0 += v * st[2];
@@ -251,9 +220,6 @@ joint = "j"
     let sig = *common::column(&out, "sigma_n").last().expect("row");
     let expect = -2500.0 * 10.0 * 0.6;
     eprintln!("rigid rest: sigma_n {sig} vs {expect}");
-    assert!(
-        (sig - expect).abs() < 1e-4 * expect.abs(),
-        "{sig} vs {expect}"
-    );
+    assert!((sig - expect).abs() < 1e-4 * expect.abs(), "{sig} vs {expect}");
     assert_eq!(s.failure_now["slip"], 0);
 }

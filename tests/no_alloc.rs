@@ -24,13 +24,8 @@ static A: Counting = Counting;
 
 #[test]
 fn step_does_not_allocate() {
-    for (name, sets) in [
-        ("cube_tension.toml", vec![]),
-        ("cube_tension_rigid.toml", vec![]),
-    ] {
-        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(name);
+    for (name, sets) in [("cube_tension.toml", vec![]), ("cube_tension_rigid.toml", vec![])] {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name);
         let sets: Vec<String> = sets;
         let (sc, src) = granite::io::scenario::load(&file, &sets).expect("loads");
         let sim = granite::run::Simulation::new(sc, &src).expect("builds");
@@ -46,11 +41,7 @@ fn step_does_not_allocate() {
         }
         for b in 0..sub.bodies.fix.len() {
             sub.bodies.fix[b] = 0b111;
-            sub.bodies.vfix[b].z = if sim.model.bodies.centroid[b].z > 0.5 {
-                4e-8
-            } else {
-                0.0
-            };
+            sub.bodies.vfix[b].z = if sim.model.bodies.centroid[b].z > 0.5 { 4e-8 } else { 0.0 };
         }
         granite::physics::step(sub, &mut t, true);
         let before = ALLOCS.load(Ordering::SeqCst);
@@ -58,15 +49,7 @@ fn step_does_not_allocate() {
             granite::physics::step(sub, &mut t, k % 7 == 0);
         }
         let after = ALLOCS.load(Ordering::SeqCst);
-        assert_eq!(
-            after - before,
-            0,
-            "{name}: {} allocations in 3000 steps",
-            after - before
-        );
-        assert!(
-            sub.sc.state.iter().any(|s| s.past != 0),
-            "{name}: the joint was loaded"
-        );
+        assert_eq!(after - before, 0, "{name}: {} allocations in 3000 steps", after - before);
+        assert!(sub.sc.state.iter().any(|s| s.past != 0), "{name}: the joint was loaded");
     }
 }

@@ -22,19 +22,9 @@ fn jointed_box_is_bitwise_equal_on_1_2_3_4_7_subdomains() {
             s.failure_past
         );
         if t > 1 {
-            assert!(
-                s.subdomains.ghost_gridpoints.iter().all(|&g| g > 0),
-                "cuts cross the model"
-            );
-            assert!(
-                s.subdomains.ghost_subcontacts.iter().any(|&g| g > 0),
-                "cuts cross contacts"
-            );
-            assert!(
-                s.subdomains.imbalance < 1.3,
-                "imbalance {}",
-                s.subdomains.imbalance
-            );
+            assert!(s.subdomains.ghost_gridpoints.iter().all(|&g| g > 0), "cuts cross the model");
+            assert!(s.subdomains.ghost_subcontacts.iter().any(|&g| g > 0), "cuts cross contacts");
+            assert!(s.subdomains.imbalance < 1.3, "imbalance {}", s.subdomains.imbalance);
         }
         let hist = std::fs::read(out.join("history.csv")).expect("history");
         match &first {
@@ -57,10 +47,7 @@ fn rigid_blocks_split_and_clamp() {
     assert_eq!(s7.subdomains.count, 2);
     assert_eq!(s7.subdomains.requested, 7);
     assert_eq!(s1.state_hash, s7.state_hash);
-    assert_eq!(
-        std::fs::read(a.join("history.csv")).ok(),
-        std::fs::read(b.join("history.csv")).ok()
-    );
+    assert_eq!(std::fs::read(a.join("history.csv")).ok(), std::fs::read(b.join("history.csv")).ok());
 }
 
 #[test]
@@ -75,14 +62,9 @@ fn a_panicking_subdomain_ends_the_run_without_deadlock() {
         let r = sim.run(&out, Progress::Off, 3);
         let _ = tx.send(r.map(|_| ()).map_err(|e| e.to_string()));
     });
-    let r = rx
-        .recv_timeout(std::time::Duration::from_secs(120))
-        .expect("the run ended (no deadlock)");
+    let r = rx.recv_timeout(std::time::Duration::from_secs(120)).expect("the run ended (no deadlock)");
     let msg = r.expect_err("the run fails");
-    assert!(
-        msg.contains("subdomain 1 panicked") && msg.contains("injected failure at step 50"),
-        "{msg}"
-    );
+    assert!(msg.contains("subdomain 1 panicked") && msg.contains("injected failure at step 50"), "{msg}");
 }
 
 #[test]
@@ -126,12 +108,7 @@ fn halo_plan_of_a_real_model_is_consistent() {
     // Every zone acting on an owned gridpoint is held by that subdomain.
     for (p, l) in dec.lists.iter().enumerate() {
         let mine: std::collections::HashSet<u32> = l.owned_gp.iter().copied().collect();
-        let held: std::collections::HashSet<u32> = l
-            .owned_zones
-            .iter()
-            .chain(&l.ghost_zones)
-            .copied()
-            .collect();
+        let held: std::collections::HashSet<u32> = l.owned_zones.iter().chain(&l.ghost_zones).copied().collect();
         for (z, n) in sim.model.zones.nodes.iter().enumerate() {
             if n.iter().any(|g| mine.contains(g)) {
                 assert!(held.contains(&(z as u32)), "subdomain {p} misses zone {z}");

@@ -51,12 +51,7 @@ impl CsrGraph {
         for v in 0..n {
             xadj[v + 1] += xadj[v];
         }
-        Self {
-            xadj,
-            adjncy,
-            vwgt,
-            adjwgt,
-        }
+        Self { xadj, adjncy, vwgt, adjwgt }
     }
 
     /// Number of vertices.
@@ -81,11 +76,7 @@ mod tests {
 
     #[test]
     fn csr_is_symmetric_and_merges_duplicates() {
-        let g = CsrGraph::from_edges(
-            4,
-            vec![1, 1, 1, 1],
-            &[(0, 1, 2), (1, 0, 3), (1, 2, 1), (3, 3, 9)],
-        );
+        let g = CsrGraph::from_edges(4, vec![1, 1, 1, 1], &[(0, 1, 2), (1, 0, 3), (1, 2, 1), (3, 3, 9)]);
         assert_eq!(g.neighbours(0), &[1]);
         assert_eq!(g.neighbours(1), &[0, 2]);
         assert_eq!(g.neighbours(3), &[] as &[u32]);
@@ -129,15 +120,12 @@ pub fn kway(g: &CsrGraph, nparts: usize) -> Result<Vec<u32>, PartitionError> {
         return Ok(vec![0; n]);
     }
     if nparts > n {
-        return Err(PartitionError::InvalidGraph(format!(
-            "{nparts} parts for {n} vertices"
-        )));
+        return Err(PartitionError::InvalidGraph(format!("{nparts} parts for {n} vertices")));
     }
     let conv = |v: &[u32]| -> Result<Vec<metis::Idx>, PartitionError> {
         v.iter()
             .map(|&x| {
-                metis::Idx::try_from(x)
-                    .map_err(|_| PartitionError::InvalidGraph("index too large for METIS".into()))
+                metis::Idx::try_from(x).map_err(|_| PartitionError::InvalidGraph("index too large for METIS".into()))
             })
             .collect()
     };
@@ -151,8 +139,7 @@ pub fn kway(g: &CsrGraph, nparts: usize) -> Result<Vec<u32>, PartitionError> {
     static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _guard = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
 
-    let np = metis::Idx::try_from(nparts)
-        .map_err(|_| PartitionError::InvalidGraph("too many parts".into()))?;
+    let np = metis::Idx::try_from(nparts).map_err(|_| PartitionError::InvalidGraph("too many parts".into()))?;
     metis::Graph::new(1, np, &xadj, &adjncy)
         .map_err(|e| PartitionError::InvalidGraph(e.to_string()))?
         .set_vwgt(&vwgt)
@@ -193,31 +180,25 @@ impl HaloPlan {
     /// (owned or not; duplicates allowed). Every entity has exactly one owner by construction.
     pub fn build(owner: &[u32], nparts: usize, reads: &[Vec<u32>]) -> Result<Self, PartitionError> {
         if reads.len() != nparts {
-            return Err(PartitionError::InvalidGraph(format!(
-                "{} read lists for {nparts} parts",
-                reads.len()
-            )));
+            return Err(PartitionError::InvalidGraph(format!("{} read lists for {nparts} parts", reads.len())));
         }
         if let Some(&bad) = owner.iter().find(|&&p| p as usize >= nparts) {
-            return Err(PartitionError::InvalidGraph(format!(
-                "owner {bad} out of {nparts} parts"
-            )));
+            return Err(PartitionError::InvalidGraph(format!("owner {bad} out of {nparts} parts")));
         }
         let mut parts: Vec<PartPlan> = vec![PartPlan::default(); nparts];
         for (e, &p) in owner.iter().enumerate() {
             parts[p as usize].owned.push(e as u32);
         }
         // ghost lists per part, grouped by owner
-        let mut recv_map: Vec<std::collections::BTreeMap<u32, Vec<u32>>> =
-            vec![Default::default(); nparts];
+        let mut recv_map: Vec<std::collections::BTreeMap<u32, Vec<u32>>> = vec![Default::default(); nparts];
         for (p, r) in reads.iter().enumerate() {
             let mut r = r.clone();
             r.sort_unstable();
             r.dedup();
             for e in r {
-                let o = *owner.get(e as usize).ok_or_else(|| {
-                    PartitionError::InvalidGraph(format!("entity {e} has no owner"))
-                })?;
+                let o = *owner
+                    .get(e as usize)
+                    .ok_or_else(|| PartitionError::InvalidGraph(format!("entity {e} has no owner")))?;
                 if o as usize != p {
                     parts[p].ghosts.push(e);
                     recv_map[p].entry(o).or_default().push(e);
@@ -308,27 +289,16 @@ mod plan_tests {
                 count[e as usize] += 1;
             }
         }
-        assert!(
-            count.iter().all(|&c| c == 1),
-            "every entity owned exactly once"
-        );
+        assert!(count.iter().all(|&c| c == 1), "every entity owned exactly once");
         for (p, part) in plan.parts.iter().enumerate() {
             for &gh in &part.ghosts {
                 assert_ne!(owner[gh as usize] as usize, p);
             }
             let received: usize = part.recvs.iter().map(|r| r.1.len()).sum();
-            assert_eq!(
-                received,
-                part.ghosts.len(),
-                "each ghost comes from one owner"
-            );
+            assert_eq!(received, part.ghosts.len(), "each ghost comes from one owner");
             for (q, list) in &part.recvs {
                 let sender = &plan.parts[*q as usize];
-                let s = sender
-                    .sends
-                    .iter()
-                    .find(|s| s.0 as usize == p)
-                    .expect("matching send");
+                let s = sender.sends.iter().find(|s| s.0 as usize == p).expect("matching send");
                 assert_eq!(&s.1, list, "send and receive lists match");
                 assert!(list.iter().all(|e| owner[*e as usize] == *q));
             }

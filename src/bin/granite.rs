@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use granite::io::scenario;
-use granite::run::{Progress, Simulation};
+use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -18,9 +18,7 @@ struct Cli {
 }
 
 fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
 #[derive(Subcommand)]
@@ -39,9 +37,28 @@ enum Command {
         /// are clamped to its zones + rigid blocks; summary.json reports both numbers.
         #[arg(long)]
         threads: Option<usize>,
+        /// Also write a checkpoint every N steps (`500`) or every T wall seconds (`30s`); checkpoints are
+        /// always written at the end of each stage, into DIR/checkpoints/.
+        #[arg(long, value_name = "N|Ts")]
+        checkpoint_every: Option<String>,
+        /// How many checkpoints to keep (the newest).
+        #[arg(long, default_value_t = 3)]
+        checkpoint_keep: usize,
+        /// Do not write checkpoints.
+        #[arg(long)]
+        no_checkpoints: bool,
+        /// Continue from a checkpoint file, or `latest` for the newest valid one in DIR/checkpoints/.
+        /// The thread count may differ from the run that wrote it.
+        #[arg(long, value_name = "FILE.h5|latest")]
+        restart: Option<PathBuf>,
         /// Do not show the progress display.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Print the metadata and dataset sizes of a checkpoint (and verify its checksums).
+    Inspect {
+        /// Checkpoint file.
+        file: PathBuf,
     },
     /// Validate a scenario (and build its model) without stepping.
     Check {
@@ -91,17 +108,29 @@ fn threads_arg(t: Option<usize>) -> Result<usize, ExitCode> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run {
-            scenario: path,
-            out,
-            set,
-            threads,
-            quiet,
-        } => {
+        Command::Run { scenario: path, out, set, threads, checkpoint_every, checkpoint_keep, no_checkpoints, restart, quiet } => {
             let threads = match threads_arg(threads) {
                 Ok(t) => t,
                 Err(c) => return c,
             };
+            let mut checkpoints = if no_checkpoints { CheckpointPolicy::none() } else { CheckpointPolicy::default() };
+            if let Some(v) = checkpoint_every {
+                match CheckpointPolicy::parse_every(&v) {
+                    Ok((n, t)) => {
+                        checkpoints.every_steps = n;
+                        checkpoints.every_seconds = t;
+                    }
+                    Err(m) => {
+                        eprintln!("error: --checkpoint-every {m}");
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            if checkpoint_keep == 0 {
+                eprintln!("error: --checkpoint-keep: must be at least 1");
+                return ExitCode::from(2);
+            }
+            checkpoints.keep = checkpoint_keep;
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
                 Err(e) => return fail(e),
@@ -123,12 +152,9 @@ fn main() -> ExitCode {
                     sim.timestep()
                 );
             }
-            let progress = if quiet {
-                Progress::Off
-            } else {
-                Progress::Stderr
-            };
-            match sim.run(&out, progress, threads) {
+            let progress = if quiet { Progress::Off } else { Progress::Stderr };
+            let opts = RunOptions { progress, threads, checkpoints, restart };
+            match sim.run_with(&out, &opts) {
                 Ok(s) => {
                     if !quiet {
                         eprintln!(
@@ -145,10 +171,14 @@ fn main() -> ExitCode {
                 Err(e) => fail(e),
             }
         }
-        Command::Check {
-            scenario: path,
-            set,
-        } => {
+        Command::Inspect { file } => match granite::io::checkpoint::inspect(&file) {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(e),
+        },
+        Command::Check { scenario: path, set } => {
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
                 Err(e) => return fail(e),
@@ -182,12 +212,7 @@ fn main() -> ExitCode {
                 Err(e) => fail(e),
             }
         }
-        Command::Bench {
-            zones,
-            steps,
-            threads,
-            halo_projection,
-        } => {
+        Command::Bench { zones, steps, threads, halo_projection } => {
             if !halo_projection.is_empty() {
                 if halo_projection.contains(&0) {
                     eprintln!("error: --halo-projection: subdomain counts must be at least 1");

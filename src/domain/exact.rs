@@ -21,10 +21,7 @@ pub struct ExactSum {
 
 impl Default for ExactSum {
     fn default() -> Self {
-        Self {
-            limbs: [0; LIMBS],
-            bad: false,
-        }
+        Self { limbs: [0; LIMBS], bad: false }
     }
 }
 
@@ -41,11 +38,7 @@ impl ExactSum {
         let bits = x.to_bits();
         let exp = ((bits >> 52) & 0x7ff) as i32;
         let frac = bits & ((1u64 << 52) - 1);
-        let (mant, e) = if exp == 0 {
-            (frac, -1074)
-        } else {
-            (frac | (1u64 << 52), exp - 1075)
-        };
+        let (mant, e) = if exp == 0 { (frac, -1074) } else { (frac | (1u64 << 52), exp - 1075) };
         let pos = (e + OFFSET) as usize;
         let (limb, shift) = (pos / 64, pos % 64);
         let wide = (mant as u128) << shift;
@@ -114,11 +107,8 @@ impl ExactSum {
         let Some(top) = (0..LIMBS).rev().find(|&k| l[k] != 0) else {
             return 0.0;
         };
-        let (hi, lo_limb) = if top == 0 {
-            (l[0] as u128, 0usize)
-        } else {
-            (((l[top] as u128) << 64) | l[top - 1] as u128, top - 1)
-        };
+        let (hi, lo_limb) =
+            if top == 0 { (l[0] as u128, 0usize) } else { (((l[top] as u128) << 64) | l[top - 1] as u128, top - 1) };
         // hi · 2^(64·lo_limb − OFFSET); the power of two is applied in two exact steps.
         let scale = 64 * lo_limb as i32 - OFFSET;
         let v = hi as f64 * 2f64.powi(scale / 2) * 2f64.powi(scale - scale / 2);
@@ -136,9 +126,7 @@ mod tests {
 
     #[test]
     fn order_and_split_do_not_matter() {
-        let xs: Vec<f64> = (0..1000)
-            .map(|i| ((i * 7919 % 1013) as f64 - 500.0) * 10f64.powi((i % 17) - 8))
-            .collect();
+        let xs: Vec<f64> = (0..1000).map(|i| ((i * 7919 % 1013) as f64 - 500.0) * 10f64.powi((i % 17) - 8)).collect();
         let mut a = ExactSum::default();
         for x in &xs {
             a.add(*x);

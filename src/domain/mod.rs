@@ -12,7 +12,7 @@ pub mod subdomain;
 pub mod threads;
 
 pub use exact::ExactSum;
-pub use subdomain::Subdomain;
+pub use subdomain::{OwnedState, Subdomain};
 
 /// Number of exact sums carried by one reduction.
 pub const REDUCE_SLOTS: usize = 16;
@@ -48,6 +48,9 @@ pub trait Transport {
     fn reduce(&mut self, r: &mut Reduction);
     /// Why the run must stop, when a peer has failed (its channels closed).
     fn failure(&self) -> Option<&str>;
+    /// Collects every subdomain's owned state on subdomain 0 (for a checkpoint): `Some(parts)` there, in
+    /// subdomain order, `None` elsewhere.
+    fn gather_state(&mut self, part: OwnedState) -> Option<Vec<OwnedState>>;
 }
 
 /// The transport of a model that is one subdomain: nothing crosses, reductions are the identity.
@@ -59,5 +62,8 @@ impl Transport for Serial {
     fn reduce(&mut self, _r: &mut Reduction) {}
     fn failure(&self) -> Option<&str> {
         None
+    }
+    fn gather_state(&mut self, part: OwnedState) -> Option<Vec<OwnedState>> {
+        Some(vec![part])
     }
 }

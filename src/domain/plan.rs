@@ -121,22 +121,11 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
-    let part = if nparts == 1 {
-        vec![0u32; nv]
-    } else {
-        partition::kway(&graph(model), nparts).map_err(|e| e.to_string())?
-    };
+    let part =
+        if nparts == 1 { vec![0u32; nv] } else { partition::kway(&graph(model), nparts).map_err(|e| e.to_string())? };
     let anchor = anchors(model);
     let ng = model.gridpoints.pos.len();
-    let gp_owner: Vec<u32> = (0..ng)
-        .map(|g| {
-            if anchor[g] == NONE {
-                0
-            } else {
-                part[anchor[g] as usize]
-            }
-        })
-        .collect();
+    let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
     // Gridpoint → zones and gridpoint → sub-contacts adjacency, in global order.
@@ -164,9 +153,7 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
         lists[part[nz + b] as usize].owned_bodies.push(b as u32);
     }
     for k in 0..nsc {
-        lists[gp_owner[sc.node[k] as usize] as usize]
-            .owned_sc
-            .push(k as u32);
+        lists[gp_owner[sc.node[k] as usize] as usize].owned_sc.push(k as u32);
     }
     let mut reads: Vec<Vec<u32>> = vec![Vec::new(); nparts];
     let mut cost = vec![0u64; nparts];
@@ -201,10 +188,5 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
     for (p, l) in lists.iter_mut().enumerate() {
         l.ghost_gp = halo.parts[p].ghosts.clone();
     }
-    Ok(Decomposition {
-        lists,
-        halo,
-        cost,
-        requested,
-    })
+    Ok(Decomposition { lists, halo, cost, requested })
 }

@@ -270,43 +270,100 @@ impl GlobalState {
 
     /// Collects the owned entities of all subdomains back into global order.
     pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
+        let parts: Vec<OwnedState> = subs.iter().map(|s| s.owned_state()).collect();
+        Self::from_parts(model, &parts)
+    }
+
+    /// Assembles the global state from the owned parts of all subdomains.
+    pub fn from_parts(model: &Model, parts: &[OwnedState]) -> Self {
         let mut g = GlobalState::initial(model);
-        if let Some(first) = subs.first() {
+        if let Some(first) = parts.first() {
             g.step = first.step;
             g.time = first.time;
-            g.dt = first.settings.dt;
+            g.dt = first.dt;
         }
-        for s in subs {
-            for l in 0..s.gp.n_owned {
-                let i = s.gp.global[l] as usize;
-                g.gp_x[i] = s.gp.x[l];
-                g.gp_v[i] = s.gp.v[l];
-                g.gp_mass[i] = s.gp.mass[l];
-                g.gp_fix[i] = s.gp.fix[l];
-                g.gp_vfix[i] = s.gp.vfix[l];
-                g.gp_load[i] = s.gp.load[l];
+        for p in parts {
+            for (k, &i) in p.gp.iter().enumerate() {
+                let i = i as usize;
+                g.gp_x[i] = p.gp_x[k];
+                g.gp_v[i] = p.gp_v[k];
+                g.gp_mass[i] = p.gp_mass[k];
+                g.gp_fix[i] = p.gp_fix[k];
+                g.gp_vfix[i] = p.gp_vfix[k];
+                g.gp_load[i] = p.gp_load[k];
             }
-            for l in 0..s.zones.n_owned {
-                g.zone_stress[s.zones.global[l] as usize] = s.zones.stress[l];
+            for (k, &i) in p.zones.iter().enumerate() {
+                g.zone_stress[i as usize] = p.zone_stress[k];
             }
-            for l in 0..s.sc.n_owned {
-                g.sc_state[s.sc.global[l] as usize] = s.sc.state[l];
+            for (k, &i) in p.sc.iter().enumerate() {
+                g.sc_state[i as usize] = p.sc_state[k];
             }
-            let b = &s.bodies;
-            for l in 0..b.n_owned {
-                let i = b.global[l] as usize;
-                g.body_x[i] = b.x[l];
-                g.body_v[i] = b.v[l];
-                g.body_w[i] = b.w[l];
-                g.body_rot[i] = b.rot[l];
-                g.body_mass[i] = b.mass[l];
-                g.body_inv_inertia[i] = b.inv_inertia[l];
-                g.body_fix[i] = b.fix[l];
-                g.body_vfix[i] = b.vfix[l];
+            for (k, &i) in p.bodies.iter().enumerate() {
+                let i = i as usize;
+                g.body_x[i] = p.body_x[k];
+                g.body_v[i] = p.body_v[k];
+                g.body_w[i] = p.body_w[k];
+                g.body_rot[i] = p.body_rot[k];
+                g.body_mass[i] = p.body_mass[k];
+                g.body_inv_inertia[i] = p.body_inv_inertia[k];
+                g.body_fix[i] = p.body_fix[k];
+                g.body_vfix[i] = p.body_vfix[k];
             }
         }
         g
     }
+}
+
+/// The owned part of one subdomain's state, keyed by global ids: what a subdomain sends to the writer of
+/// a checkpoint.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OwnedState {
+    /// Steps taken.
+    pub step: u64,
+    /// Time (s).
+    pub time: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Gridpoint global ids.
+    pub gp: Vec<u32>,
+    /// Positions.
+    pub gp_x: Vec<Vec3>,
+    /// Velocities.
+    pub gp_v: Vec<Vec3>,
+    /// Inertial masses.
+    pub gp_mass: Vec<f64>,
+    /// Held components.
+    pub gp_fix: Vec<u8>,
+    /// Held values.
+    pub gp_vfix: Vec<Vec3>,
+    /// Loads.
+    pub gp_load: Vec<Vec3>,
+    /// Zone global ids.
+    pub zones: Vec<u32>,
+    /// Stresses.
+    pub zone_stress: Vec<[f64; 6]>,
+    /// Sub-contact global ids.
+    pub sc: Vec<u32>,
+    /// Joint states.
+    pub sc_state: Vec<JointState>,
+    /// Body global ids.
+    pub bodies: Vec<u32>,
+    /// Centroids.
+    pub body_x: Vec<Vec3>,
+    /// Velocities.
+    pub body_v: Vec<Vec3>,
+    /// Angular velocities.
+    pub body_w: Vec<Vec3>,
+    /// Rotations.
+    pub body_rot: Vec<Vec3>,
+    /// Inertial masses.
+    pub body_mass: Vec<f64>,
+    /// Inverse inertia.
+    pub body_inv_inertia: Vec<nalgebra::Matrix3<f64>>,
+    /// Held components.
+    pub body_fix: Vec<u8>,
+    /// Held values.
+    pub body_vfix: Vec<Vec3>,
 }
 
 /// The global ids a subdomain holds; each list sorted, owned and ghost lists disjoint.
@@ -344,31 +401,14 @@ impl Lists {
 impl Subdomain {
     /// The whole model as one subdomain (every entity owned, no ghosts), at its initial state.
     pub fn whole(model: &Model, damping: f64) -> Subdomain {
-        Subdomain::assemble(
-            model,
-            &GlobalState::initial(model),
-            &Lists::whole(model),
-            0,
-            damping,
-        )
+        Subdomain::assemble(model, &GlobalState::initial(model), &Lists::whole(model), 0, damping)
     }
 
     /// Cuts subdomain `id` holding `lists` out of the global `state`. Local order: owned entities by
     /// global id, then ghosts by global id (sub-contacts: by joint definition, then global id, within
     /// each of the two ranges). Gather lists are sorted by the contributor's global id.
-    pub fn assemble(
-        model: &Model,
-        state: &GlobalState,
-        lists: &Lists,
-        id: u32,
-        damping: f64,
-    ) -> Subdomain {
-        let gp_ids: Vec<u32> = lists
-            .owned_gp
-            .iter()
-            .chain(&lists.ghost_gp)
-            .copied()
-            .collect();
+    pub fn assemble(model: &Model, state: &GlobalState, lists: &Lists, id: u32, damping: f64) -> Subdomain {
+        let gp_ids: Vec<u32> = lists.owned_gp.iter().chain(&lists.ghost_gp).copied().collect();
         let mut local_gp = std::collections::HashMap::with_capacity(gp_ids.len());
         for (l, &g) in gp_ids.iter().enumerate() {
             local_gp.insert(g, l as u32);
@@ -386,10 +426,7 @@ impl Subdomain {
             x: gp_ids.iter().map(|&g| state.gp_x[g as usize]).collect(),
             v: gp_ids.iter().map(|&g| state.gp_v[g as usize]).collect(),
             mass: gp_ids.iter().map(|&g| state.gp_mass[g as usize]).collect(),
-            real_mass: gp_ids
-                .iter()
-                .map(|&g| model.gridpoints.mass[g as usize])
-                .collect(),
+            real_mass: gp_ids.iter().map(|&g| model.gridpoints.mass[g as usize]).collect(),
             body: gp_ids
                 .iter()
                 .map(|&g| {
@@ -397,10 +434,7 @@ impl Subdomain {
                     if b == crate::model::NONE {
                         crate::model::NONE
                     } else {
-                        local_body
-                            .get(&b)
-                            .copied()
-                            .unwrap_or(crate::model::NONE - 1)
+                        local_body.get(&b).copied().unwrap_or(crate::model::NONE - 1)
                     }
                 })
                 .collect(),
@@ -411,31 +445,14 @@ impl Subdomain {
             scale: vec![0.0; ng],
             ..Default::default()
         };
-        let zone_ids: Vec<u32> = lists
-            .owned_zones
-            .iter()
-            .chain(&lists.ghost_zones)
-            .copied()
-            .collect();
+        let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
         let zones = ZoneFields {
             global: zone_ids.clone(),
             n_owned: lists.owned_zones.len(),
-            nodes: zone_ids
-                .iter()
-                .map(|&z| model.zones.nodes[z as usize].map(lg))
-                .collect(),
-            grad: zone_ids
-                .iter()
-                .map(|&z| model.zones.grad[z as usize])
-                .collect(),
-            volume: zone_ids
-                .iter()
-                .map(|&z| model.zones.volume[z as usize])
-                .collect(),
-            stress: zone_ids
-                .iter()
-                .map(|&z| state.zone_stress[z as usize])
-                .collect(),
+            nodes: zone_ids.iter().map(|&z| model.zones.nodes[z as usize].map(lg)).collect(),
+            grad: zone_ids.iter().map(|&z| model.zones.grad[z as usize]).collect(),
+            volume: zone_ids.iter().map(|&z| model.zones.volume[z as usize]).collect(),
+            stress: zone_ids.iter().map(|&z| state.zone_stress[z as usize]).collect(),
             force: vec![[[0.0; 3]; 4]; zone_ids.len()],
         };
         let ms = &model.subcontacts;
@@ -444,10 +461,7 @@ impl Subdomain {
         owned_sc.sort_by_key(|&s| (joint_of(s), s));
         let mut ghost_sc = lists.ghost_sc.clone();
         ghost_sc.sort_by_key(|&s| (joint_of(s), s));
-        let mut sc = SubContactFields {
-            n_owned: owned_sc.len(),
-            ..Default::default()
-        };
+        let mut sc = SubContactFields { n_owned: owned_sc.len(), ..Default::default() };
         for &s in owned_sc.iter().chain(&ghost_sc) {
             let k = s as usize;
             let c = ms.contact[k] as usize;
@@ -512,11 +526,7 @@ impl Subdomain {
         let block_of_gp = |l: usize| model.gridpoints.block[gp.global[l] as usize];
         let chunks = block_chunks(zones.n_owned, gp.n_owned, block_of_zone, block_of_gp);
         let nb = lists.owned_bodies.len();
-        let mut bodies = BodyFields {
-            global: lists.owned_bodies.clone(),
-            n_owned: nb,
-            ..Default::default()
-        };
+        let mut bodies = BodyFields { global: lists.owned_bodies.clone(), n_owned: nb, ..Default::default() };
         for &b in &lists.owned_bodies {
             let i = b as usize;
             let blk = model.bodies.block[i] as usize;
@@ -540,16 +550,41 @@ impl Subdomain {
             sc,
             bodies,
             laws: model.joints.iter().map(|j| j.law).collect(),
-            settings: MechSettings {
-                damping,
-                dt: state.dt,
-                gravity: model.gravity,
-                elastic: model.elastic,
-            },
+            settings: MechSettings { damping, dt: state.dt, gravity: model.gravity, elastic: model.elastic },
             step: state.step,
             time: state.time,
             timers: Default::default(),
             chunks,
+        }
+    }
+
+    /// A copy of the owned part of the state (allocates: for checkpoints, not for steps).
+    pub fn owned_state(&self) -> OwnedState {
+        let (g, z, c, b) = (self.gp.n_owned, self.zones.n_owned, self.sc.n_owned, self.bodies.n_owned);
+        OwnedState {
+            step: self.step,
+            time: self.time,
+            dt: self.settings.dt,
+            gp: self.gp.global[..g].to_vec(),
+            gp_x: self.gp.x[..g].to_vec(),
+            gp_v: self.gp.v[..g].to_vec(),
+            gp_mass: self.gp.mass[..g].to_vec(),
+            gp_fix: self.gp.fix[..g].to_vec(),
+            gp_vfix: self.gp.vfix[..g].to_vec(),
+            gp_load: self.gp.load[..g].to_vec(),
+            zones: self.zones.global[..z].to_vec(),
+            zone_stress: self.zones.stress[..z].to_vec(),
+            sc: self.sc.global[..c].to_vec(),
+            sc_state: self.sc.state[..c].to_vec(),
+            bodies: self.bodies.global[..b].to_vec(),
+            body_x: self.bodies.x[..b].to_vec(),
+            body_v: self.bodies.v[..b].to_vec(),
+            body_w: self.bodies.w[..b].to_vec(),
+            body_rot: self.bodies.rot[..b].to_vec(),
+            body_mass: self.bodies.mass[..b].to_vec(),
+            body_inv_inertia: self.bodies.inv_inertia[..b].to_vec(),
+            body_fix: self.bodies.fix[..b].to_vec(),
+            body_vfix: self.bodies.vfix[..b].to_vec(),
         }
     }
 

@@ -9,7 +9,7 @@
 //! [`Transport::failure`] and stops at the end of the step — a failure never deadlocks the others.
 
 use super::plan::Decomposition;
-use super::{Reduction, Subdomain, Transport};
+use super::{OwnedState, Reduction, Subdomain, Transport};
 use crossbeam_channel::{bounded, Receiver, Sender};
 
 struct SendLink {
@@ -33,6 +33,8 @@ pub struct ThreadTransport {
     down: Option<Receiver<Reduction>>,
     children_in: Vec<Receiver<Reduction>>,
     children_out: Vec<Sender<Reduction>>,
+    state_up: Option<Sender<OwnedState>>,
+    state_in: Vec<Receiver<OwnedState>>,
     failed: Option<String>,
 }
 
@@ -50,6 +52,8 @@ impl ThreadTransport {
                 down: None,
                 children_in: Vec::new(),
                 children_out: Vec::new(),
+                state_up: None,
+                state_in: Vec::new(),
                 failed: None,
             })
             .collect();
@@ -78,6 +82,9 @@ impl ThreadTransport {
             ts[p].down = Some(drx);
             ts[0].children_in.push(urx);
             ts[0].children_out.push(dtx);
+            let (stx, srx) = bounded::<OwnedState>(1);
+            ts[p].state_up = Some(stx);
+            ts[0].state_in.push(srx);
         }
         // Receive links were pushed in sender order, so each subdomain unpacks in a fixed order.
         ts
@@ -85,10 +92,7 @@ impl ThreadTransport {
 
     fn fail(&mut self, what: &str) {
         if self.failed.is_none() {
-            self.failed = Some(format!(
-                "subdomain {}: a peer subdomain stopped ({what})",
-                self.id
-            ));
+            self.failed = Some(format!("subdomain {}: a peer subdomain stopped ({what})", self.id));
         }
     }
 }
@@ -159,16 +163,8 @@ impl Transport for ThreadTransport {
             }
             *r = total;
         } else {
-            let ok = self
-                .up
-                .as_ref()
-                .map(|u| u.send(*r).is_ok())
-                .unwrap_or(false);
-            let got = if ok {
-                self.down.as_ref().and_then(|d| d.recv().ok())
-            } else {
-                None
-            };
+            let ok = self.up.as_ref().map(|u| u.send(*r).is_ok()).unwrap_or(false);
+            let got = if ok { self.down.as_ref().and_then(|d| d.recv().ok()) } else { None };
             match got {
                 Some(x) => *r = x,
                 None => self.fail("reduction"),
@@ -178,5 +174,29 @@ impl Transport for ThreadTransport {
 
     fn failure(&self) -> Option<&str> {
         self.failed.as_deref()
+    }
+
+    fn gather_state(&mut self, part: OwnedState) -> Option<Vec<OwnedState>> {
+        if self.failed.is_some() {
+            return None;
+        }
+        if self.id == 0 {
+            let mut all = vec![part];
+            for c in &self.state_in {
+                match c.recv() {
+                    Ok(p) => all.push(p),
+                    Err(_) => {
+                        self.fail("checkpoint gather");
+                        return None;
+                    }
+                }
+            }
+            Some(all)
+        } else {
+            if self.state_up.as_ref().map(|u| u.send(part).is_ok()) != Some(true) {
+                self.fail("checkpoint gather");
+            }
+            None
+        }
     }
 }

@@ -255,13 +255,7 @@ fn default_ratio() -> f64 {
 
 impl Default for MechanicsSpec {
     fn default() -> Self {
-        Self {
-            damping: 0.8,
-            safety: 0.8,
-            timestep: None,
-            density_scaling: false,
-            equilibrium_ratio: 1e-5,
-        }
+        Self { damping: 0.8, safety: 0.8, timestep: None, density_scaling: false, equilibrium_ratio: 1e-5 }
     }
 }
 
@@ -426,10 +420,7 @@ pub struct PathError {
 impl PathError {
     /// New error at `path`.
     pub fn new(path: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            path: path.into(),
-            message: message.into(),
-        }
+        Self { path: path.into(), message: message.into() }
     }
 }
 
@@ -438,31 +429,18 @@ impl ScenarioSource {
     fn line_col(&self, offset: usize) -> (usize, usize) {
         let before = &self.text[..offset.min(self.text.len())];
         let line = before.matches('\n').count() + 1;
-        let col = before
-            .rsplit('\n')
-            .next()
-            .map(|l| l.chars().count())
-            .unwrap_or(0)
-            + 1;
+        let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
         (line, col)
     }
 
     /// The input error for a path: `file:line:column` of the deepest key of the path that exists, or
     /// `--set KEY` when an override set it.
     pub fn locate(&self, e: &PathError) -> Error {
-        if let Some(k) = self
-            .overrides
-            .iter()
-            .find(|k| e.path == **k || e.path.starts_with(&format!("{k}.")))
-        {
-            return Error::Input {
-                location: format!("--set {k}"),
-                message: e.message.clone(),
-            };
+        if let Some(k) = self.overrides.iter().find(|k| e.path == **k || e.path.starts_with(&format!("{k}."))) {
+            return Error::Input { location: format!("--set {k}"), message: e.message.clone() };
         }
-        let offset = toml_edit::ImDocument::parse(self.text.clone())
-            .ok()
-            .and_then(|doc| span_of(doc.as_table(), &e.path));
+        let offset =
+            toml_edit::ImDocument::parse(self.text.clone()).ok().and_then(|doc| span_of(doc.as_table(), &e.path));
         let location = match offset {
             Some(o) => {
                 let (l, c) = self.line_col(o);
@@ -470,10 +448,7 @@ impl ScenarioSource {
             }
             None => self.file.clone(),
         };
-        Error::Input {
-            location,
-            message: e.message.clone(),
-        }
+        Error::Input { location, message: e.message.clone() }
     }
 }
 
@@ -492,10 +467,7 @@ fn span_of(root: &toml_edit::Table, path: &str) -> Option<usize> {
                 // A table of an array of tables has no span of its own: use its first key.
                 if let Some(s) = t.iter().find_map(|(k, _)| t.key(k).and_then(|k| k.span())) {
                     best = Some(s.start);
-                } else if let Some(s) = t
-                    .iter()
-                    .find_map(|(_, v)| v.as_value().and_then(|v| v.span()))
-                {
+                } else if let Some(s) = t.iter().find_map(|(_, v)| v.as_value().and_then(|v| v.span())) {
                     best = Some(s.start);
                 }
                 table = Some(t);
@@ -571,16 +543,12 @@ fn set_in_table_path(
         if let Ok(i) = first.parse::<usize>() {
             if let Some(a) = item.as_array_mut() {
                 let len = a.len();
-                let v = a.get_mut(i).ok_or_else(|| {
-                    format!("'{key}': index {i} out of range (the array has {len})")
-                })?;
+                let v = a.get_mut(i).ok_or_else(|| format!("'{key}': index {i} out of range (the array has {len})"))?;
                 if rest.is_empty() {
                     *v = value;
                     return Ok(());
                 }
-                let t = v
-                    .as_inline_table_mut()
-                    .ok_or_else(|| format!("'{key}': entry {i} is not a table"))?;
+                let t = v.as_inline_table_mut().ok_or_else(|| format!("'{key}': entry {i} is not a table"))?;
                 return walk_inline(t, rest, value, key);
             }
             if rest.is_empty() {
@@ -588,9 +556,7 @@ fn set_in_table_path(
             }
             if let Some(a) = item.as_array_of_tables_mut() {
                 let len = a.len();
-                let t = a.get_mut(i).ok_or_else(|| {
-                    format!("'{key}': index {i} out of range (the array has {len})")
-                })?;
+                let t = a.get_mut(i).ok_or_else(|| format!("'{key}': index {i} out of range (the array has {len})"))?;
                 return walk_table(t, rest, value, key);
             }
             return Err(format!("'{key}': not an array before index {i}"));
@@ -601,9 +567,7 @@ fn set_in_table_path(
         if let Some(t) = item.as_inline_table_mut() {
             return walk_inline(t, parts, value, key);
         }
-        Err(format!(
-            "'{key}': '{first}' is inside a value that is not a table"
-        ))
+        Err(format!("'{key}': '{first}' is inside a value that is not a table"))
     }
     fn walk_table(
         t: &mut toml_edit::Table,
@@ -611,9 +575,7 @@ fn set_in_table_path(
         value: toml_edit::Value,
         key: &str,
     ) -> std::result::Result<(), String> {
-        let (first, rest) = parts
-            .split_first()
-            .ok_or_else(|| format!("'{key}': empty path"))?;
+        let (first, rest) = parts.split_first().ok_or_else(|| format!("'{key}': empty path"))?;
         if rest.is_empty() {
             t.insert(first, toml_edit::Item::Value(value));
             return Ok(());
@@ -624,9 +586,7 @@ fn set_in_table_path(
             }
             t.insert(first, toml_edit::Item::Table(toml_edit::Table::new()));
         }
-        let next = t
-            .get_mut(first)
-            .ok_or_else(|| format!("'{key}': cannot enter '{first}'"))?;
+        let next = t.get_mut(first).ok_or_else(|| format!("'{key}': cannot enter '{first}'"))?;
         walk(next, rest, value, key)
     }
     fn walk_inline(
@@ -635,9 +595,7 @@ fn set_in_table_path(
         value: toml_edit::Value,
         key: &str,
     ) -> std::result::Result<(), String> {
-        let (first, rest) = parts
-            .split_first()
-            .ok_or_else(|| format!("'{key}': empty path"))?;
+        let (first, rest) = parts.split_first().ok_or_else(|| format!("'{key}': empty path"))?;
         if rest.is_empty() {
             t.insert(*first, value);
             return Ok(());
@@ -646,37 +604,22 @@ fn set_in_table_path(
             if rest[0].parse::<usize>().is_ok() {
                 return Err(format!("'{key}': there is no array '{first}' to index"));
             }
-            t.insert(
-                *first,
-                toml_edit::Value::InlineTable(toml_edit::InlineTable::new()),
-            );
+            t.insert(*first, toml_edit::Value::InlineTable(toml_edit::InlineTable::new()));
         }
-        let next = t
-            .get_mut(first)
-            .ok_or_else(|| format!("'{key}': cannot enter '{first}'"))?;
+        let next = t.get_mut(first).ok_or_else(|| format!("'{key}': cannot enter '{first}'"))?;
         if let Some(a) = next.as_array_mut() {
-            let (idx, rest2) = rest
-                .split_first()
-                .ok_or_else(|| format!("'{key}': empty path"))?;
-            let i: usize = idx
-                .parse()
-                .map_err(|_| format!("'{key}': '{first}' is an array; give an index"))?;
+            let (idx, rest2) = rest.split_first().ok_or_else(|| format!("'{key}': empty path"))?;
+            let i: usize = idx.parse().map_err(|_| format!("'{key}': '{first}' is an array; give an index"))?;
             let len = a.len();
-            let v = a
-                .get_mut(i)
-                .ok_or_else(|| format!("'{key}': index {i} out of range (the array has {len})"))?;
+            let v = a.get_mut(i).ok_or_else(|| format!("'{key}': index {i} out of range (the array has {len})"))?;
             if rest2.is_empty() {
                 *v = value;
                 return Ok(());
             }
-            let it = v
-                .as_inline_table_mut()
-                .ok_or_else(|| format!("'{key}': entry {i} is not a table"))?;
+            let it = v.as_inline_table_mut().ok_or_else(|| format!("'{key}': entry {i} is not a table"))?;
             return walk_inline(it, rest2, value, key);
         }
-        let it = next
-            .as_inline_table_mut()
-            .ok_or_else(|| format!("'{key}': '{first}' is not a table"))?;
+        let it = next.as_inline_table_mut().ok_or_else(|| format!("'{key}': '{first}' is not a table"))?;
         walk_inline(it, rest, value, key)
     }
     walk(doc.as_item_mut(), parts, value, key)?;
@@ -691,46 +634,28 @@ pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<(Scenario, S
 }
 
 /// As [`load`], from text.
-pub fn load_str(
-    file: &str,
-    text: &str,
-    overrides: &[String],
-) -> Result<(Scenario, ScenarioSource)> {
-    let mut doc: toml_edit::DocumentMut = text
-        .parse()
-        .map_err(|e: toml_edit::TomlError| syntax_error(file, text, e.span(), e.message()))?;
+pub fn load_str(file: &str, text: &str, overrides: &[String]) -> Result<(Scenario, ScenarioSource)> {
+    let mut doc: toml_edit::DocumentMut =
+        text.parse().map_err(|e: toml_edit::TomlError| syntax_error(file, text, e.span(), e.message()))?;
     let mut keys = Vec::new();
     for kv in overrides {
         let (k, value) = kv.split_once('=').unwrap_or((kv.as_str(), ""));
         let parts: Vec<&str> = k.trim().split('.').collect();
         // VALUE is parsed as a TOML value (number, bool, array, quoted string), or else taken as a string.
         let value = value.trim();
-        let parsed: toml_edit::Value = value
-            .parse()
-            .unwrap_or_else(|_| toml_edit::Value::from(value));
+        let parsed: toml_edit::Value = value.parse().unwrap_or_else(|_| toml_edit::Value::from(value));
         if !kv.contains('=') || parts.iter().any(|p| p.is_empty()) {
             return Err(Error::Input {
                 location: format!("--set {kv}"),
                 message: "expected KEY=VALUE with a dotted KEY such as joints.0.tension".into(),
             });
         }
-        let key =
-            set_in_table_path(&mut doc, &parts, parsed, k.trim()).map_err(|m| Error::Input {
-                location: format!("--set {kv}"),
-                message: m,
-            })?;
+        let key = set_in_table_path(&mut doc, &parts, parsed, k.trim())
+            .map_err(|m| Error::Input { location: format!("--set {kv}"), message: m })?;
         keys.push(key);
     }
-    let final_text = if overrides.is_empty() {
-        text.to_string()
-    } else {
-        doc.to_string()
-    };
-    let source = ScenarioSource {
-        file: file.to_string(),
-        text: final_text,
-        overrides: keys,
-    };
+    let final_text = if overrides.is_empty() { text.to_string() } else { doc.to_string() };
+    let source = ScenarioSource { file: file.to_string(), text: final_text, overrides: keys };
     let scenario: Scenario = toml::from_str(&source.text).map_err(|e| {
         let msg = e.message().to_string();
         match e.span() {
@@ -738,15 +663,9 @@ pub fn load_str(
                 let (l, c) = source.line_col(span.start);
                 let loc = format!("{file}:{l}:{c}");
                 // Attribute to an override when the error sits on a line an override produced.
-                Error::Input {
-                    location: loc,
-                    message: msg,
-                }
+                Error::Input { location: loc, message: msg }
             }
-            None => Error::Input {
-                location: file.to_string(),
-                message: msg,
-            },
+            None => Error::Input { location: file.to_string(), message: msg },
         }
     })?;
     scenario.validate().map_err(|e| source.locate(&e))?;
@@ -754,11 +673,7 @@ pub fn load_str(
 }
 
 fn syntax_error(file: &str, text: &str, span: Option<std::ops::Range<usize>>, msg: &str) -> Error {
-    let s = ScenarioSource {
-        file: file.into(),
-        text: text.into(),
-        overrides: vec![],
-    };
+    let s = ScenarioSource { file: file.into(), text: text.into(), overrides: vec![] };
     let location = match span {
         Some(sp) => {
             let (l, c) = s.line_col(sp.start);
@@ -766,20 +681,14 @@ fn syntax_error(file: &str, text: &str, span: Option<std::ops::Range<usize>>, ms
         }
         None => file.to_string(),
     };
-    Error::Input {
-        location,
-        message: msg.trim().to_string(),
-    }
+    Error::Input { location, message: msg.trim().to_string() }
 }
 
 fn positive(path: String, v: f64, what: &str) -> std::result::Result<(), PathError> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
-        Err(PathError::new(
-            path,
-            format!("{what} must be a finite number > 0 (got {v})"),
-        ))
+        Err(PathError::new(path, format!("{what} must be a finite number > 0 (got {v})")))
     }
 }
 
@@ -792,10 +701,7 @@ impl Scenario {
             (Some(b), None) => {
                 for k in 0..3 {
                     if b.hi[k] <= b.lo[k] || !b.hi[k].is_finite() || !b.lo[k].is_finite() {
-                        return Err(PathError::new(
-                            "model.domain.box.hi",
-                            "the box needs hi > lo in every component",
-                        ));
+                        return Err(PathError::new("model.domain.box.hi", "the box needs hi > lo in every component"));
                     }
                 }
             }
@@ -809,12 +715,7 @@ impl Scenario {
                     ));
                 }
             }
-            _ => {
-                return Err(PathError::new(
-                    "model.domain",
-                    "give exactly one of `box` or `prism`",
-                ))
-            }
+            _ => return Err(PathError::new("model.domain", "give exactly one of `box` or `prism`")),
         }
         match self.model.zone_size {
             Some(z) => positive("model.zone_size".into(), z, "zone_size (m)")?,
@@ -836,25 +737,15 @@ impl Scenario {
         }
         let m = &self.mechanics;
         if !(0.0..1.0).contains(&m.damping) {
-            return Err(PathError::new(
-                "mechanics.damping",
-                format!("damping must be in [0, 1) (got {})", m.damping),
-            ));
+            return Err(PathError::new("mechanics.damping", format!("damping must be in [0, 1) (got {})", m.damping)));
         }
         if !(m.safety > 0.0 && m.safety <= 1.0) {
-            return Err(PathError::new(
-                "mechanics.safety",
-                format!("safety must be in (0, 1] (got {})", m.safety),
-            ));
+            return Err(PathError::new("mechanics.safety", format!("safety must be in (0, 1] (got {})", m.safety)));
         }
         if let Some(t) = m.timestep {
             positive("mechanics.timestep".into(), t, "timestep (s)")?;
         }
-        positive(
-            "mechanics.equilibrium_ratio".into(),
-            m.equilibrium_ratio,
-            "equilibrium_ratio",
-        )?;
+        positive("mechanics.equilibrium_ratio".into(), m.equilibrium_ratio, "equilibrium_ratio")?;
         let joint_names: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
         for (i, j) in self.joints.iter().enumerate() {
             if joint_names[..i].contains(&j.name.as_str()) {
@@ -869,13 +760,7 @@ impl Scenario {
             if joint_names.contains(&name) {
                 Ok(())
             } else {
-                Err(PathError::new(
-                    path,
-                    format!(
-                        "no joint named '{name}'; defined: {}",
-                        joint_list(&joint_names)
-                    ),
-                ))
+                Err(PathError::new(path, format!("no joint named '{name}'; defined: {}", joint_list(&joint_names))))
             }
         };
         for (i, c) in self.model.cuts.iter().enumerate() {
@@ -884,17 +769,8 @@ impl Scenario {
         }
         for (i, c) in self.model.joint_sets.iter().enumerate() {
             check_joint(format!("model.joint_sets.{i}.joint"), &c.joint)?;
-            orientation(
-                &format!("model.joint_sets.{i}"),
-                c.normal,
-                c.dip,
-                c.dip_direction,
-            )?;
-            positive(
-                format!("model.joint_sets.{i}.spacing"),
-                c.spacing,
-                "spacing (m)",
-            )?;
+            orientation(&format!("model.joint_sets.{i}"), c.normal, c.dip, c.dip_direction)?;
+            positive(format!("model.joint_sets.{i}.spacing"), c.spacing, "spacing (m)")?;
         }
         if let Some(v) = &self.model.voronoi {
             check_joint("model.voronoi.joint".into(), &v.joint)?;
@@ -910,9 +786,7 @@ impl Scenario {
                     format!("group name '{}' is used twice", g.name),
                 ));
             }
-            let n = g.cuboid.is_some() as u8
-                + g.plane.is_some() as u8
-                + g.blocks_in_box.is_some() as u8;
+            let n = g.cuboid.is_some() as u8 + g.plane.is_some() as u8 + g.blocks_in_box.is_some() as u8;
             if n != 1 {
                 return Err(PathError::new(
                     format!("groups.{i}"),
@@ -920,16 +794,9 @@ impl Scenario {
                 ));
             }
             if let Some(p) = &g.plane {
-                positive(
-                    format!("groups.{i}.plane.tolerance"),
-                    p.tolerance,
-                    "tolerance (m)",
-                )?;
+                positive(format!("groups.{i}.plane.tolerance"), p.tolerance, "tolerance (m)")?;
                 if p.normal.iter().all(|x| *x == 0.0) {
-                    return Err(PathError::new(
-                        format!("groups.{i}.plane.normal"),
-                        "normal must not be zero",
-                    ));
+                    return Err(PathError::new(format!("groups.{i}.plane.normal"), "normal must not be zero"));
                 }
             }
         }
@@ -937,40 +804,23 @@ impl Scenario {
             if group_names.contains(&name) {
                 Ok(())
             } else {
-                Err(PathError::new(
-                    path,
-                    format!(
-                        "no group named '{name}'; defined: {}",
-                        joint_list(&group_names)
-                    ),
-                ))
+                Err(PathError::new(path, format!("no group named '{name}'; defined: {}", joint_list(&group_names))))
             }
         };
         if self.stages.is_empty() {
-            return Err(PathError::new(
-                "stages",
-                "at least one [[stages]] is required",
-            ));
+            return Err(PathError::new("stages", "at least one [[stages]] is required"));
         }
         for (i, s) in self.stages.iter().enumerate() {
             let p = format!("stages.{i}");
             match (s.steps, s.until) {
                 (Some(_), None) | (None, Some(_)) => {}
-                _ => {
-                    return Err(PathError::new(
-                        p.clone(),
-                        "give exactly one of `steps` or `until = \"equilibrium\"`",
-                    ))
-                }
+                _ => return Err(PathError::new(p.clone(), "give exactly one of `steps` or `until = \"equilibrium\"`")),
             }
             if let Some(r) = s.ratio {
                 positive(format!("{p}.ratio"), r, "ratio")?;
             }
             if s.record_every == 0 {
-                return Err(PathError::new(
-                    format!("{p}.record_every"),
-                    "record_every must be >= 1",
-                ));
+                return Err(PathError::new(format!("{p}.record_every"), "record_every must be >= 1"));
             }
             for (k, a) in s.apply.iter().enumerate() {
                 let ap = format!("{p}.apply.{k}");
@@ -1007,10 +857,12 @@ impl Scenario {
                     }
                     match h.flag.as_deref() {
                         Some(f) if crate::laws::joint::flags::NAMES.contains(&f) => {}
-                        _ => return Err(PathError::new(
-                            format!("{p}.flag"),
-                            "flag must be one of tension_load, tension_soft, tension_open, slip",
-                        )),
+                        _ => {
+                            return Err(PathError::new(
+                                format!("{p}.flag"),
+                                "flag must be one of tension_load, tension_soft, tension_open, slip",
+                            ))
+                        }
                     }
                 }
                 UnbalancedRatio => {}
@@ -1037,38 +889,25 @@ fn orientation(
     match (normal, dip, dip_dir) {
         (Some(n), None, None) => {
             if n.iter().all(|x| *x == 0.0) || n.iter().any(|x| !x.is_finite()) {
-                Err(PathError::new(
-                    format!("{path}.normal"),
-                    "normal must be finite and not zero",
-                ))
+                Err(PathError::new(format!("{path}.normal"), "normal must be finite and not zero"))
             } else {
                 Ok(())
             }
         }
         (None, Some(d), Some(a)) => {
             if !(0.0..=90.0).contains(&d) || !a.is_finite() {
-                Err(PathError::new(
-                    format!("{path}.dip"),
-                    format!("dip must be in [0, 90] degrees (got {d})"),
-                ))
+                Err(PathError::new(format!("{path}.dip"), format!("dip must be in [0, 90] degrees (got {d})")))
             } else {
                 Ok(())
             }
         }
-        _ => Err(PathError::new(
-            path.to_string(),
-            "give either `normal` or both `dip` and `dip_direction` (degrees)",
-        )),
+        _ => Err(PathError::new(path.to_string(), "give either `normal` or both `dip` and `dip_direction` (degrees)")),
     }
 }
 
 impl JointSpec {
     fn validate(&self, p: &str) -> std::result::Result<(), PathError> {
-        for (k, v) in [
-            ("tension", self.tension),
-            ("cohesion", self.cohesion),
-            ("friction", self.friction),
-        ] {
+        for (k, v) in [("tension", self.tension), ("cohesion", self.cohesion), ("friction", self.friction)] {
             if v.is_none() {
                 return Err(PathError::new(
                     p.to_string(),
@@ -1092,10 +931,7 @@ impl JointSpec {
             }
         }
         if self.lambda_u.is_some() && self.k_ic.is_some() {
-            return Err(PathError::new(
-                format!("{p}.k_ic"),
-                "give either `lambda_u` or `k_ic`, not both",
-            ));
+            return Err(PathError::new(format!("{p}.k_ic"), "give either `lambda_u` or `k_ic`, not both"));
         }
         if let Some(f) = self.kn_factor {
             positive(format!("{p}.kn_factor"), f, "kn_factor")?;
@@ -1113,48 +949,31 @@ fn unit_of(k: &str) -> &'static str {
 
 impl ApplySpec {
     fn validate(&self, p: &str) -> std::result::Result<(), PathError> {
-        let comps_ok = self
-            .components
-            .as_ref()
-            .map(|c| c.iter().all(|s| matches!(s.as_str(), "x" | "y" | "z")))
-            .unwrap_or(true);
+        let comps_ok =
+            self.components.as_ref().map(|c| c.iter().all(|s| matches!(s.as_str(), "x" | "y" | "z"))).unwrap_or(true);
         if !comps_ok {
-            return Err(PathError::new(
-                format!("{p}.components"),
-                "components are any of \"x\", \"y\", \"z\"",
-            ));
+            return Err(PathError::new(format!("{p}.components"), "components are any of \"x\", \"y\", \"z\""));
         }
         let vel = self.x.is_some() || self.y.is_some() || self.z.is_some();
         match self.kind {
             ApplyKind::Fixed | ApplyKind::Free => {
                 if vel || self.value.is_some() {
-                    return Err(PathError::new(
-                        p.to_string(),
-                        "`fixed` and `free` take only `components`",
-                    ));
+                    return Err(PathError::new(p.to_string(), "`fixed` and `free` take only `components`"));
                 }
             }
             ApplyKind::Velocity => {
                 if !vel {
-                    return Err(PathError::new(
-                        p.to_string(),
-                        "`velocity` needs at least one of `x`, `y`, `z` (m/s)",
-                    ));
+                    return Err(PathError::new(p.to_string(), "`velocity` needs at least one of `x`, `y`, `z` (m/s)"));
                 }
                 if self.components.is_some() || self.value.is_some() {
-                    return Err(PathError::new(
-                        p.to_string(),
-                        "`velocity` takes only `x`, `y`, `z`",
-                    ));
+                    return Err(PathError::new(p.to_string(), "`velocity` takes only `x`, `y`, `z`"));
                 }
             }
             ApplyKind::Traction => {
-                self.traction()
-                    .map_err(|m| PathError::new(format!("{p}.value"), m))?;
+                self.traction().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }
             ApplyKind::Pressure => {
-                self.pressure()
-                    .map_err(|m| PathError::new(format!("{p}.value"), m))?;
+                self.pressure().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }
         }
         Ok(())
@@ -1162,15 +981,9 @@ impl ApplySpec {
 
     /// The traction vector of a `traction` condition.
     pub fn traction(&self) -> std::result::Result<[f64; 3], String> {
-        let arr = self
-            .value
-            .as_ref()
-            .and_then(|v| v.as_array())
-            .ok_or("traction needs `value = [tx, ty, tz]` (Pa)")?;
-        let v: Vec<f64> = arr
-            .iter()
-            .filter_map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
-            .collect();
+        let arr = self.value.as_ref().and_then(|v| v.as_array()).ok_or("traction needs `value = [tx, ty, tz]` (Pa)")?;
+        let v: Vec<f64> =
+            arr.iter().filter_map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64))).collect();
         if v.len() != 3 || arr.len() != 3 {
             return Err("traction needs `value = [tx, ty, tz]` (Pa), three numbers".into());
         }

@@ -26,7 +26,7 @@ pub struct Counts {
 }
 
 /// How a stage ended.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
 pub struct StageSummary {
     /// Stage name.
     pub name: String,
@@ -34,8 +34,14 @@ pub struct StageSummary {
     pub steps: u64,
     /// `steps`, `equilibrium` or `max_steps`.
     pub ended_by: String,
-    /// Last measured unbalanced-force ratio.
+    /// Last measured unbalanced-force ratio (`null` in JSON if never measured).
+    #[serde(deserialize_with = "nan_for_null")]
     pub ratio: f64,
+}
+
+fn nan_for_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    let v: Option<f64> = serde::Deserialize::deserialize(d)?;
+    Ok(v.unwrap_or(f64::NAN))
 }
 
 /// Resolved parameters of one joint definition, as used by the run.
@@ -68,14 +74,9 @@ impl JointSummary {
                 u_p: Some(p.u_p),
                 u_c: Some(p.u_c),
             },
-            JointLaw::Coulomb(p) => Self {
-                name: j.name.clone(),
-                law: "coulomb".into(),
-                kn: p.kn,
-                ks: p.ks,
-                u_p: None,
-                u_c: None,
-            },
+            JointLaw::Coulomb(p) => {
+                Self { name: j.name.clone(), law: "coulomb".into(), kn: p.kn, ks: p.ks, u_p: None, u_c: None }
+            }
         }
     }
 }
@@ -114,38 +115,20 @@ pub struct SubdomainSummary {
 impl SubdomainSummary {
     /// From a decomposition and its subdomains.
     pub fn of(dec: &crate::domain::plan::Decomposition, subs: &[&Subdomain]) -> Self {
-        let cost: Vec<u64> = subs
-            .iter()
-            .map(|s| (s.zones.global.len() + s.sc.global.len()) as u64)
-            .collect();
+        let cost: Vec<u64> = subs.iter().map(|s| (s.zones.global.len() + s.sc.global.len()) as u64).collect();
         let max = cost.iter().copied().max().unwrap_or(0) as f64;
         let mean = cost.iter().sum::<u64>() as f64 / cost.len().max(1) as f64;
         Self {
             count: subs.len(),
             requested: dec.requested.max(1),
             owned_gridpoints: subs.iter().map(|s| s.gp.n_owned).collect(),
-            ghost_gridpoints: subs
-                .iter()
-                .map(|s| s.gp.global.len() - s.gp.n_owned)
-                .collect(),
+            ghost_gridpoints: subs.iter().map(|s| s.gp.global.len() - s.gp.n_owned).collect(),
             owned_zones: subs.iter().map(|s| s.zones.n_owned).collect(),
-            ghost_zones: subs
-                .iter()
-                .map(|s| s.zones.global.len() - s.zones.n_owned)
-                .collect(),
+            ghost_zones: subs.iter().map(|s| s.zones.global.len() - s.zones.n_owned).collect(),
             owned_subcontacts: subs.iter().map(|s| s.sc.n_owned).collect(),
-            ghost_subcontacts: subs
-                .iter()
-                .map(|s| s.sc.global.len() - s.sc.n_owned)
-                .collect(),
+            ghost_subcontacts: subs.iter().map(|s| s.sc.global.len() - s.sc.n_owned).collect(),
             halo_sent: (0..subs.len())
-                .map(|p| {
-                    dec.halo
-                        .parts
-                        .get(p)
-                        .map(|h| h.sends.iter().map(|s| s.1.len()).sum())
-                        .unwrap_or(0)
-                })
+                .map(|p| dec.halo.parts.get(p).map(|h| h.sends.iter().map(|s| s.1.len()).sum()).unwrap_or(0))
                 .collect(),
             cost,
             imbalance: if mean > 0.0 { max / mean } else { 1.0 },
@@ -193,10 +176,7 @@ pub struct Summary {
 /// Failure-flag counts `(now, past)` over the owned sub-contacts of all subdomains.
 pub fn failure_counts(
     subs: &[&Subdomain],
-) -> (
-    std::collections::BTreeMap<String, usize>,
-    std::collections::BTreeMap<String, usize>,
-) {
+) -> (std::collections::BTreeMap<String, usize>, std::collections::BTreeMap<String, usize>) {
     use crate::laws::joint::flags::NAMES;
     let mut now = std::collections::BTreeMap::new();
     let mut past = std::collections::BTreeMap::new();
@@ -216,11 +196,7 @@ pub fn failure_counts(
 }
 
 fn order(global: &[u32], n_owned: usize) -> Vec<(u32, usize)> {
-    let mut v: Vec<(u32, usize)> = global[..n_owned]
-        .iter()
-        .enumerate()
-        .map(|(i, &g)| (g, i))
-        .collect();
+    let mut v: Vec<(u32, usize)> = global[..n_owned].iter().enumerate().map(|(i, &g)| (g, i)).collect();
     v.sort_unstable();
     v
 }
@@ -233,8 +209,7 @@ pub fn state_hash(subs: &[&Subdomain]) -> u64 {
     put(first.step as f64);
     put(first.time);
     let mut entries: Vec<(u32, usize, usize)> = Vec::new();
-    let collect = |entries: &mut Vec<(u32, usize, usize)>,
-                   f: &dyn Fn(&Subdomain) -> (&[u32], usize)| {
+    let collect = |entries: &mut Vec<(u32, usize, usize)>, f: &dyn Fn(&Subdomain) -> (&[u32], usize)| {
         entries.clear();
         for (si, s) in subs.iter().enumerate() {
             let (g, n) = f(s);
@@ -259,9 +234,7 @@ pub fn state_hash(subs: &[&Subdomain]) -> u64 {
     collect(&mut entries, &|s| (&s.sc.global, s.sc.n_owned));
     for &(_, si, i) in &entries {
         let st = &subs[si].sc.state[i];
-        for x in [
-            st.u_n, st.s[0], st.s[1], st.sigma_n, st.tau[0], st.tau[1], st.delta_m, st.u_dil,
-        ] {
+        for x in [st.u_n, st.s[0], st.s[1], st.sigma_n, st.tau[0], st.tau[1], st.delta_m, st.u_dil] {
             put(x);
         }
         put(f64::from(st.broken as u8) + 2.0 * f64::from(st.now) + 512.0 * f64::from(st.past));

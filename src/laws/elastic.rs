@@ -15,10 +15,7 @@ pub struct Elastic {
 impl Elastic {
     /// From Young's modulus E (Pa) and Poisson's ratio ν.
     pub fn from_young_poisson(e: f64, nu: f64) -> Self {
-        Self {
-            bulk: e / (3.0 * (1.0 - 2.0 * nu)),
-            shear: e / (2.0 * (1.0 + nu)),
-        }
+        Self { bulk: e / (3.0 * (1.0 - 2.0 * nu)), shear: e / (2.0 * (1.0 + nu)) }
     }
 
     /// Lamé's first parameter λ (Pa).

@@ -32,22 +32,13 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let domain = match (&d.cuboid, &d.prism) {
         (Some(b), _) => Polyhedron::cuboid(v3(b.lo), v3(b.hi)),
         (None, Some(p)) => Polyhedron::prism(v3(p.center), p.radius, p.height, p.sides),
-        _ => {
-            return Err(PathError::new(
-                "model.domain",
-                "give exactly one of `box` or `prism`",
-            ))
-        }
+        _ => return Err(PathError::new("model.domain", "give exactly one of `box` or `prism`")),
     };
     let size = domain.radius();
     let eps = REL_EPS * size;
     let domain_volume = domain.volume();
-    let joint_index: HashMap<&str, u32> = sc
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(i, j)| (j.name.as_str(), i as u32))
-        .collect();
+    let joint_index: HashMap<&str, u32> =
+        sc.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i as u32)).collect();
 
     // Plane id → joint definition.
     let mut plane_joint: Vec<u32> = Vec::new();
@@ -61,20 +52,14 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         while seeds.len() < v.cells {
             tries += 1;
             if tries > 1000 * v.cells + 1000 {
-                return Err(PathError::new(
-                    "model.voronoi",
-                    "could not place the seed points inside the domain",
-                ));
+                return Err(PathError::new("model.voronoi", "could not place the seed points inside the domain"));
             }
             let p = Vec3::new(
                 lo.x + (hi.x - lo.x) * rng.next_f64(),
                 lo.y + (hi.y - lo.y) * rng.next_f64(),
                 lo.z + (hi.z - lo.z) * rng.next_f64(),
             );
-            let inside = domain
-                .faces
-                .iter()
-                .all(|f| f.normal.dot(&(p - domain.verts[f.verts[0]])) < -1e-6 * size);
+            let inside = domain.faces.iter().all(|f| f.normal.dot(&(p - domain.verts[f.verts[0]])) < -1e-6 * size);
             if inside {
                 seeds.push(p);
             }
@@ -126,10 +111,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             if off <= lo + 1e-6 * size || off >= hi - 1e-6 * size {
                 continue;
             }
-            let plane = Plane {
-                normal: n,
-                offset: off,
-            };
+            let plane = Plane { normal: n, offset: off };
             let id = plane_joint.len() as u32;
             plane_joint.push(joint_index[s.joint.as_str()]);
             let (next, _) = split_all(&blocks, &plane, id, eps, domain_volume)
@@ -141,13 +123,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let elastic = crate::laws::elastic::Elastic::from_young_poisson(sc.rock.young, sc.rock.poisson);
     let rho = sc.rock.density;
     let rigid = sc.model.rigid;
-    let mut m = Model {
-        elastic,
-        density: rho,
-        gravity: v3(sc.model.gravity),
-        domain_volume,
-        ..Default::default()
-    };
+    let mut m = Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, ..Default::default() };
 
     // Gridpoints and zones, block by block.
     for poly in &blocks {
@@ -173,13 +149,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
                 .map(|f| {
                     f.verts[1..]
                         .windows(2)
-                        .map(|w| {
-                            [
-                                gp0 + f.verts[0] as u32,
-                                gp0 + w[0] as u32,
-                                gp0 + w[1] as u32,
-                            ]
-                        })
+                        .map(|w| [gp0 + f.verts[0] as u32, gp0 + w[0] as u32, gp0 + w[1] as u32])
                         .collect()
                 })
                 .collect();
@@ -197,12 +167,9 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
                 let x: Vec<Vec3> = g.iter().map(|&i| m.gridpoints.pos[i as usize]).collect();
                 let j = nalgebra::Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]]);
                 let vol = j.determinant() / 6.0;
-                let inv = j.try_inverse().ok_or_else(|| {
-                    PathError::new(
-                        "model.zone_size",
-                        "zoning produced a degenerate tetrahedron",
-                    )
-                })?;
+                let inv = j
+                    .try_inverse()
+                    .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
                 let mut grad = [[0.0; 3]; 4];
                 for k in 0..3 {
                     let r = inv.row(k);
@@ -222,11 +189,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             let tris = mesh
                 .face_tris
                 .iter()
-                .map(|ft| {
-                    ft.iter()
-                        .map(|t| [gp0 + t[0], gp0 + t[1], gp0 + t[2]])
-                        .collect()
-                })
+                .map(|ft| ft.iter().map(|t| [gp0 + t[0], gp0 + t[1], gp0 + t[2]]).collect())
                 .collect();
             m.blocks.face_tris.push(tris);
         }
@@ -257,7 +220,10 @@ fn split_all(
             (Some(n), Some(p)) => {
                 for part in [&n, &p] {
                     if part.volume() < 1e-9 * domain_volume {
-                        return Err(format!("this cut leaves an empty block (volume {:.3e} m3): move it away from other planes", part.volume()));
+                        return Err(format!(
+                            "this cut leaves an empty block (volume {:.3e} m3): move it away from other planes",
+                            part.volume()
+                        ));
                     }
                 }
                 cut_any = true;
@@ -295,19 +261,11 @@ fn polygon_nodes(poly: &Polyhedron, f: usize, gp0: u32) -> Vec<(u32, f64)> {
     let n = pts.len();
     let mut share = vec![0.0; n];
     for k in 0..n {
-        let a = 0.5
-            * (pts[k] - c)
-                .cross(&(pts[(k + 1) % n] - c))
-                .dot(&face.normal);
+        let a = 0.5 * (pts[k] - c).cross(&(pts[(k + 1) % n] - c)).dot(&face.normal);
         share[k] += a / 2.0;
         share[(k + 1) % n] += a / 2.0;
     }
-    let mut v: Vec<(u32, f64)> = face
-        .verts
-        .iter()
-        .zip(share)
-        .map(|(&i, s)| (gp0 + i as u32, s))
-        .collect();
+    let mut v: Vec<(u32, f64)> = face.verts.iter().zip(share).map(|(&i, s)| (gp0 + i as u32, s)).collect();
     v.sort_by_key(|x| x.0);
     v
 }
@@ -315,11 +273,7 @@ fn polygon_nodes(poly: &Polyhedron, f: usize, gp0: u32) -> Vec<(u32, f64)> {
 fn barycentric(p: &Vec3, t: [Vec3; 3], n: &Vec3) -> [f64; 3] {
     let area = |a: &Vec3, b: &Vec3, c: &Vec3| 0.5 * (b - a).cross(&(c - a)).dot(n);
     let total = area(&t[0], &t[1], &t[2]);
-    [
-        area(p, &t[1], &t[2]) / total,
-        area(&t[0], p, &t[2]) / total,
-        area(&t[0], &t[1], p) / total,
-    ]
+    [area(p, &t[1], &t[2]) / total, area(&t[0], p, &t[2]) / total, area(&t[0], &t[1], p) / total]
 }
 
 /// `(block, face)`.
@@ -330,10 +284,7 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
     for (b, poly) in m.blocks.poly.iter().enumerate() {
         for (f, face) in poly.faces.iter().enumerate() {
             if face.plane_id != BOUNDARY_PLANE {
-                by_plane
-                    .entry(face.plane_id)
-                    .or_default()
-                    .push((b as u32, f as u32));
+                by_plane.entry(face.plane_id).or_default().push((b as u32, f as u32));
             }
         }
     }
@@ -349,24 +300,12 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
                 if na.dot(&nb) > -0.999 {
                     continue;
                 }
-                let qa: Vec<Vec3> = pa.faces[fa as usize]
-                    .verts
-                    .iter()
-                    .map(|&k| pa.verts[k])
-                    .collect();
-                let mut qb: Vec<Vec3> = pb.faces[fb as usize]
-                    .verts
-                    .iter()
-                    .map(|&k| pb.verts[k])
-                    .collect();
+                let qa: Vec<Vec3> = pa.faces[fa as usize].verts.iter().map(|&k| pa.verts[k]).collect();
+                let mut qb: Vec<Vec3> = pb.faces[fb as usize].verts.iter().map(|&k| pb.verts[k]).collect();
                 qb.reverse();
                 let area = geometry::overlap_area(&qa, &qb, &na);
                 if area > (1e3 * eps).powi(2) {
-                    let (a, b) = if ba < bb {
-                        ((ba, fa), (bb, fb))
-                    } else {
-                        ((bb, fb), (ba, fa))
-                    };
+                    let (a, b) = if ba < bb { ((ba, fa), (bb, fb)) } else { ((bb, fb), (ba, fa)) };
                     pairs.push((a, b, area));
                 }
             }
@@ -381,18 +320,10 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
         let nodes = if m.blocks.rigid[a.0 as usize] {
             polygon_nodes(pa, a.1 as usize, m.blocks.gp_start[a.0 as usize])
         } else {
-            face_nodes(
-                &m.blocks.face_tris[a.0 as usize][a.1 as usize],
-                &m.gridpoints.pos,
-                &n,
-            )
+            face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], &m.gridpoints.pos, &n)
         };
         // Side b's face polygon, seen with side a's normal (so counter-clockwise about n).
-        let mut qb: Vec<Vec3> = pb.faces[b.1 as usize]
-            .verts
-            .iter()
-            .map(|&k| pb.verts[k])
-            .collect();
+        let mut qb: Vec<Vec3> = pb.faces[b.1 as usize].verts.iter().map(|&k| pb.verts[k]).collect();
         qb.reverse();
         let tol = 1e3 * eps;
         let inside = |p: &Vec3| {
@@ -411,11 +342,8 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
             }
             let mut best: Option<([u32; 3], [f64; 3], f64)> = None;
             for t in tris_b {
-                let tp = [
-                    m.gridpoints.pos[t[0] as usize],
-                    m.gridpoints.pos[t[1] as usize],
-                    m.gridpoints.pos[t[2] as usize],
-                ];
+                let tp =
+                    [m.gridpoints.pos[t[0] as usize], m.gridpoints.pos[t[1] as usize], m.gridpoints.pos[t[2] as usize]];
                 let w = barycentric(&p, tp, &-n);
                 let worst = w[0].min(w[1]).min(w[2]);
                 if best.as_ref().map(|b| worst > b.2).unwrap_or(true) {
@@ -546,8 +474,7 @@ fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
                     critical,
                 };
                 JointLaw::Cohesive(
-                    CohesiveParams::resolve(&input)
-                        .map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
+                    CohesiveParams::resolve(&input).map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
                 )
             }
             LawKind::Coulomb => JointLaw::Coulomb(
@@ -565,10 +492,7 @@ fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
                 .map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
             ),
         };
-        m.joints.push(JointDef {
-            name: j.name.clone(),
-            law,
-        });
+        m.joints.push(JointDef { name: j.name.clone(), law });
     }
     Ok(())
 }
@@ -577,8 +501,7 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
     for (i, g) in sc.groups.iter().enumerate() {
         let size = m.domain_volume.cbrt();
         let tol = 1e-6 * size;
-        let in_box =
-            |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
+        let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
         let mut sel = vec![false; m.gridpoints.pos.len()];
         if let Some(b) = &g.cuboid {
             for (k, p) in m.gridpoints.pos.iter().enumerate() {
@@ -621,18 +544,10 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
         if gridpoints.is_empty() {
             return Err(PathError::new(
                 format!("groups.{i}"),
-                format!(
-                    "group '{}' selects nothing: no gridpoint lies in it",
-                    g.name
-                ),
+                format!("group '{}' selects nothing: no gridpoint lies in it", g.name),
             ));
         }
-        m.groups.push(Group {
-            name: g.name.clone(),
-            gridpoints,
-            bodies,
-            faces,
-        });
+        m.groups.push(Group { name: g.name.clone(), gridpoints, bodies, faces });
     }
     Ok(())
 }

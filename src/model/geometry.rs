@@ -28,10 +28,7 @@ impl Plane {
     /// The plane through `point` with normal `normal` (normalised here; must be non-zero).
     pub fn through(point: Vec3, normal: Vec3) -> Self {
         let n = normal.normalize();
-        Self {
-            normal: n,
-            offset: n.dot(&point),
-        }
+        Self { normal: n, offset: n.dot(&point) }
     }
 
     /// Signed distance of `p` (positive on the side the normal points to).
@@ -88,14 +85,8 @@ impl Polyhedron {
             ([1, 2, 6, 5], Vec3::x()),
             ([0, 4, 7, 3], -Vec3::x()),
         ];
-        let faces = quads
-            .iter()
-            .map(|(q, n)| Face {
-                verts: q.to_vec(),
-                normal: *n,
-                plane_id: BOUNDARY_PLANE,
-            })
-            .collect();
+        let faces =
+            quads.iter().map(|(q, n)| Face { verts: q.to_vec(), normal: *n, plane_id: BOUNDARY_PLANE }).collect();
         Self { verts, faces }
     }
 
@@ -106,22 +97,12 @@ impl Polyhedron {
         for k in 0..2 {
             for i in 0..sides {
                 let a = 2.0 * std::f64::consts::PI * i as f64 / sides as f64;
-                verts.push(
-                    center + Vec3::new(radius * a.cos(), radius * a.sin(), k as f64 * height),
-                );
+                verts.push(center + Vec3::new(radius * a.cos(), radius * a.sin(), k as f64 * height));
             }
         }
         let mut faces = vec![
-            Face {
-                verts: (0..sides).rev().collect(),
-                normal: -Vec3::z(),
-                plane_id: BOUNDARY_PLANE,
-            },
-            Face {
-                verts: (sides..2 * sides).collect(),
-                normal: Vec3::z(),
-                plane_id: BOUNDARY_PLANE,
-            },
+            Face { verts: (0..sides).rev().collect(), normal: -Vec3::z(), plane_id: BOUNDARY_PLANE },
+            Face { verts: (sides..2 * sides).collect(), normal: Vec3::z(), plane_id: BOUNDARY_PLANE },
         ];
         for i in 0..sides {
             let j = (i + 1) % sides;
@@ -138,10 +119,7 @@ impl Polyhedron {
     /// A length scale of the polyhedron: the largest vertex distance from the centroid.
     pub fn radius(&self) -> f64 {
         let c = self.centroid();
-        self.verts
-            .iter()
-            .map(|v| (v - c).norm())
-            .fold(0.0, f64::max)
+        self.verts.iter().map(|v| (v - c).norm()).fold(0.0, f64::max)
     }
 
     /// Axis-aligned bounding box `(lo, hi)`.
@@ -158,11 +136,7 @@ impl Polyhedron {
     /// Area (m²) and centroid of face `f`.
     pub fn face_area_centroid(&self, f: usize) -> (f64, Vec3) {
         polygon_area_centroid(
-            &self.faces[f]
-                .verts
-                .iter()
-                .map(|&i| self.verts[i])
-                .collect::<Vec<_>>(),
+            &self.faces[f].verts.iter().map(|&i| self.verts[i]).collect::<Vec<_>>(),
             &self.faces[f].normal,
         )
     }
@@ -237,8 +211,7 @@ impl Polyhedron {
                 verts.push(self.verts[i]);
             }
         }
-        let mut edge_points: std::collections::HashMap<(usize, usize), usize> =
-            std::collections::HashMap::new();
+        let mut edge_points: std::collections::HashMap<(usize, usize), usize> = std::collections::HashMap::new();
         let mut faces = Vec::with_capacity(self.faces.len() + 1);
         for f in &self.faces {
             let n = f.verts.len();
@@ -248,8 +221,7 @@ impl Polyhedron {
                 if dist[a] <= eps {
                     out.push(map[a]);
                 }
-                let crosses =
-                    (dist[a] < -eps && dist[b] > eps) || (dist[a] > eps && dist[b] < -eps);
+                let crosses = (dist[a] < -eps && dist[b] > eps) || (dist[a] > eps && dist[b] < -eps);
                 if crosses {
                     let key = (a.min(b), a.max(b));
                     let idx = *edge_points.entry(key).or_insert_with(|| {
@@ -272,11 +244,7 @@ impl Polyhedron {
                     // An existing face lies in the cutting plane: it is the cap already.
                     continue;
                 }
-                faces.push(Face {
-                    verts: out,
-                    normal: f.normal,
-                    plane_id: f.plane_id,
-                });
+                faces.push(Face { verts: out, normal: f.normal, plane_id: f.plane_id });
             }
         }
         on_cap.sort_unstable();
@@ -293,16 +261,9 @@ impl Polyhedron {
                 .collect();
             ang.sort_by(|a, b| a.0.total_cmp(&b.0));
             let cap: Vec<usize> = ang.into_iter().map(|(_, i)| i).collect();
-            let (area, _) = polygon_area_centroid(
-                &cap.iter().map(|&i| verts[i]).collect::<Vec<_>>(),
-                &plane.normal,
-            );
+            let (area, _) = polygon_area_centroid(&cap.iter().map(|&i| verts[i]).collect::<Vec<_>>(), &plane.normal);
             if area > eps * eps {
-                faces.push(Face {
-                    verts: cap,
-                    normal: plane.normal,
-                    plane_id,
-                });
+                faces.push(Face { verts: cap, normal: plane.normal, plane_id });
             }
         }
         let poly = Polyhedron { verts, faces }.compact();
@@ -314,17 +275,9 @@ impl Polyhedron {
     }
 
     /// Splits by `plane` into the negative and the positive part (either may be `None`).
-    pub fn split(
-        &self,
-        plane: &Plane,
-        plane_id: u32,
-        eps: f64,
-    ) -> (Option<Polyhedron>, Option<Polyhedron>) {
+    pub fn split(&self, plane: &Plane, plane_id: u32, eps: f64) -> (Option<Polyhedron>, Option<Polyhedron>) {
         let neg = self.clip(plane, plane_id, eps);
-        let flipped = Plane {
-            normal: -plane.normal,
-            offset: -plane.offset,
-        };
+        let flipped = Plane { normal: -plane.normal, offset: -plane.offset };
         let pos = self.clip(&flipped, plane_id, eps);
         (neg, pos)
     }
@@ -370,11 +323,7 @@ pub fn polygon_area_centroid(p: &[Vec3], n: &Vec3) -> (f64, Vec3) {
         area += a;
         c += a * (p[0] + w[0] + w[1]) / 3.0;
     }
-    let centroid = if area.abs() > 0.0 {
-        c / area
-    } else {
-        p.iter().sum::<Vec3>() / p.len() as f64
-    };
+    let centroid = if area.abs() > 0.0 { c / area } else { p.iter().sum::<Vec3>() / p.len() as f64 };
     (area, centroid)
 }
 
@@ -439,13 +388,7 @@ pub fn voronoi_cells(
     let mut order: Vec<(f64, usize)> = Vec::with_capacity(seeds.len());
     for (i, p) in seeds.iter().enumerate() {
         order.clear();
-        order.extend(
-            seeds
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(j, q)| ((q - p).norm_squared(), j)),
-        );
+        order.extend(seeds.iter().enumerate().filter(|(j, _)| *j != i).map(|(j, q)| ((q - p).norm_squared(), j)));
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut cell = Some(domain.clone());
         for &(d2, j) in order.iter() {
@@ -510,9 +453,7 @@ mod tests {
     fn voronoi_fills_domain() {
         let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
         let mut rng = SplitMix64(3);
-        let seeds: Vec<Vec3> = (0..30)
-            .map(|_| Vec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()))
-            .collect();
+        let seeds: Vec<Vec3> = (0..30).map(|_| Vec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64())).collect();
         let cells = voronoi_cells(&b, &seeds, 1e-10, |i, j| (i * 1000 + j) as u32);
         let v: f64 = cells.iter().flatten().map(|c| c.volume()).sum();
         assert!((v - 1.0).abs() < 1e-10, "{v}");

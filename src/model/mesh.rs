@@ -23,12 +23,7 @@ pub struct BlockMesh {
 }
 
 fn tet_volume(p: &[Vec3], t: &[u32; 4]) -> f64 {
-    let (a, b, c, d) = (
-        p[t[0] as usize],
-        p[t[1] as usize],
-        p[t[2] as usize],
-        p[t[3] as usize],
-    );
+    let (a, b, c, d) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize], p[t[3] as usize]);
     (b - a).dot(&(c - a).cross(&(d - a))) / 6.0
 }
 
@@ -83,11 +78,7 @@ fn coarse(poly: &Polyhedron) -> BlockMesh {
         }
         face_tris.push(tris);
     }
-    let mut m = BlockMesh {
-        nodes,
-        tets,
-        face_tris,
-    };
+    let mut m = BlockMesh { nodes, tets, face_tris };
     orient(&mut m);
     m
 }
@@ -119,18 +110,11 @@ fn refine(m: &BlockMesh) -> BlockMesh {
         let bc = midpoint(b, c, &mut nodes);
         let bd = midpoint(b, d, &mut nodes);
         let cd = midpoint(c, d, &mut nodes);
-        tets.extend_from_slice(&[
-            [a, ab, ac, ad],
-            [ab, b, bc, bd],
-            [ac, bc, c, cd],
-            [ad, bd, cd, d],
-        ]);
+        tets.extend_from_slice(&[[a, ab, ac, ad], [ab, b, bc, bd], [ac, bc, c, cd], [ad, bd, cd, d]]);
         // Inner octahedron: split along the shortest of its three diagonals.
         let diags = [(ab, cd), (ac, bd), (ad, bc)];
         let len = |(p, q): (u32, u32)| (nodes[p as usize] - nodes[q as usize]).norm_squared();
-        let k = (0..3)
-            .min_by(|&i, &j| len(diags[i]).total_cmp(&len(diags[j])))
-            .unwrap_or(0);
+        let k = (0..3).min_by(|&i, &j| len(diags[i]).total_cmp(&len(diags[j]))).unwrap_or(0);
         let (p, q) = diags[k];
         // The four octahedron vertices around the diagonal, in cyclic order.
         let ring: [u32; 4] = match k {
@@ -153,11 +137,7 @@ fn refine(m: &BlockMesh) -> BlockMesh {
         }
         face_tris.push(out);
     }
-    let mut r = BlockMesh {
-        nodes,
-        tets,
-        face_tris,
-    };
+    let mut r = BlockMesh { nodes, tets, face_tris };
     orient(&mut r);
     r
 }
@@ -170,20 +150,14 @@ mod tests {
     fn check(poly: &Polyhedron, target: f64) -> BlockMesh {
         let m = zone_block(poly, target);
         let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
-        assert!(
-            (v - poly.volume()).abs() < 1e-10 * poly.volume().max(1.0),
-            "{v} vs {}",
-            poly.volume()
-        );
+        assert!((v - poly.volume()).abs() < 1e-10 * poly.volume().max(1.0), "{v} vs {}", poly.volume());
         assert!(m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
         for (f, tris) in m.face_tris.iter().enumerate() {
             let a: f64 = tris
                 .iter()
                 .map(|t| {
                     let p: Vec<Vec3> = t.iter().map(|&i| m.nodes[i as usize]).collect();
-                    0.5 * (p[1] - p[0])
-                        .cross(&(p[2] - p[0]))
-                        .dot(&poly.faces[f].normal)
+                    0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).dot(&poly.faces[f].normal)
                 })
                 .sum();
             assert!((a - poly.face_area_centroid(f).0).abs() < 1e-10);
@@ -196,11 +170,7 @@ mod tests {
         let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
         let m = check(&b, 0.3);
         assert!(m.tets.len() >= 24 * 64);
-        let (p, _) = b.split(
-            &Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)),
-            0,
-            1e-9,
-        );
+        let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
     }

@@ -25,10 +25,7 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
         let vb = v[t[0] as usize] * w[0] + v[t[1] as usize] * w[1] + v[t[2] as usize] * w[2];
         let du = (vb - v[sc.node[k] as usize]) * dt;
         let [n, t1, t2] = sc.frame[k];
-        let inc = JointIncrement {
-            du_n: du.dot(&n),
-            ds: [du.dot(&t1), du.dot(&t2)],
-        };
+        let inc = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
         let (tr, new) = law(&sc.state[k], &inc);
         sc.state[k] = new;
         sc.force[k] = (n * tr.sigma_n + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];

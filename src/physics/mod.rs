@@ -28,11 +28,7 @@ pub struct StageTimes {
 /// caller reduces it across subdomains.
 pub fn step<T: Transport>(sub: &mut Subdomain, transport: &mut T, measure: bool) -> Unbalance {
     let dt = sub.settings.dt;
-    let (alpha, gravity, elastic) = (
-        sub.settings.damping,
-        sub.settings.gravity,
-        sub.settings.elastic,
-    );
+    let (alpha, gravity, elastic) = (sub.settings.damping, sub.settings.gravity, sub.settings.elastic);
     let mut ub = Unbalance::default();
     let t0 = Instant::now();
     contacts::compute_contact_forces(&mut sub.sc, &sub.laws, &sub.gp.v, dt);
@@ -41,25 +37,10 @@ pub fn step<T: Transport>(sub: &mut Subdomain, transport: &mut T, measure: bool)
     zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, n_owned_zones..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {
         zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, zr);
-        integrate::gather_forces(
-            &mut sub.gp,
-            &sub.zones,
-            &sub.sc,
-            gravity,
-            measure,
-            gr.clone(),
-        );
+        integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
         integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
     }
-    integrate::integrate_bodies(
-        &mut sub.gp,
-        &mut sub.bodies,
-        alpha,
-        dt,
-        gravity,
-        measure,
-        &mut ub,
-    );
+    integrate::integrate_bodies(&mut sub.gp, &mut sub.bodies, alpha, dt, gravity, measure, &mut ub);
     let t2 = Instant::now();
     transport.forward_kinematics(sub);
     let t3 = Instant::now();

@@ -17,10 +17,7 @@ pub fn gridpoint_stiffness(sub: &Subdomain) -> Vec<f64> {
     let mut k = vec![0.0; sub.gp.x.len()];
     for z in 0..sub.zones.nodes.len() {
         let g = &sub.zones.grad[z];
-        let norms: Vec<f64> = g
-            .iter()
-            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
-            .collect();
+        let norms: Vec<f64> = g.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).collect();
         let sum: f64 = norms.iter().sum();
         for c in 0..4 {
             k[sub.zones.nodes[z][c] as usize] += pm * sub.zones.volume[z] * norms[c] * sum;
@@ -63,9 +60,7 @@ pub fn set_timestep(
         let (s, e) = sub.bodies.gp_range[b];
         let xc = sub.bodies.x[b];
         let kt: f64 = (s..e).map(|g| k[g as usize]).sum();
-        let kr: f64 = (s..e)
-            .map(|g| k[g as usize] * (sub.gp.x[g as usize] - xc).norm_squared())
-            .sum();
+        let kr: f64 = (s..e).map(|g| k[g as usize] * (sub.gp.x[g as usize] - xc).norm_squared()).sum();
         if kt <= 0.0 {
             continue;
         }
@@ -87,9 +82,7 @@ pub fn set_timestep(
     let stable = safety * dt;
     let chosen = match fixed {
         Some(t) if t > stable * (1.0 + 1e-12) => {
-            return Err(format!(
-                "mechanics.timestep = {t:e} s is above the stable step {stable:e} s"
-            ));
+            return Err(format!("mechanics.timestep = {t:e} s is above the stable step {stable:e} s"));
         }
         Some(t) => t,
         None => stable,

@@ -9,13 +9,7 @@ use crate::laws::elastic::Elastic;
 use crate::model::geometry::Vec3;
 
 /// Updates the stresses of the zones `range` and writes their corner forces.
-pub fn compute_zone_forces(
-    z: &mut ZoneFields,
-    v: &[Vec3],
-    elastic: &Elastic,
-    dt: f64,
-    range: std::ops::Range<usize>,
-) {
+pub fn compute_zone_forces(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt: f64, range: std::ops::Range<usize>) {
     for k in range {
         let nodes = z.nodes[k];
         let g = &z.grad[k];

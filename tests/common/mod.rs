@@ -7,8 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// A fresh scratch directory under the target directory.
 pub fn scratch(name: &str) -> PathBuf {
-    let d =
-        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("scratch dir");
     d
@@ -16,9 +15,7 @@ pub fn scratch(name: &str) -> PathBuf {
 
 /// The path of a shipped scenario.
 pub fn scenario_path(file: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(file)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file)
 }
 
 /// Loads and runs a scenario with overrides into `out`, on one subdomain.
@@ -43,9 +40,6 @@ pub fn run_threads(
 /// Column `name` of a history file.
 pub fn column(out: &Path, name: &str) -> Vec<f64> {
     let (h, rows) = granite::io::history::read(&out.join("history.csv")).expect("history");
-    let i = h
-        .iter()
-        .position(|c| c == name)
-        .unwrap_or_else(|| panic!("no column {name} in {h:?}"));
+    let i = h.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {h:?}"));
     rows.iter().map(|r| r.0[i]).collect()
 }

@@ -71,13 +71,8 @@ pub fn softening(c1: f64, c2: f64, d: f64) -> f64 {
 /// `C(c1, c2) = 1 / ∫₀¹ λ(D) dD`, by composite Gauss–Legendre quadrature (64 panels × 5 points; λ is smooth,
 /// so this is exact to rounding). C(3,8) = 6.3237.
 pub fn energy_constant(c1: f64, c2: f64) -> f64 {
-    const X: [f64; 5] = [
-        0.0,
-        -0.538_469_310_105_683_1,
-        0.538_469_310_105_683_1,
-        -0.906_179_845_938_664,
-        0.906_179_845_938_664,
-    ];
+    const X: [f64; 5] =
+        [0.0, -0.538_469_310_105_683_1, 0.538_469_310_105_683_1, -0.906_179_845_938_664, 0.906_179_845_938_664];
     const W: [f64; 5] = [
         0.568_888_888_888_888_9,
         0.478_628_670_499_366_5,
@@ -132,35 +127,12 @@ impl CohesiveParams {
         check_range("kn", i.kn, i.kn > 0.0, "kn must be > 0 Pa/m")?;
         let ks = i.ks.unwrap_or(i.kn / 10.0);
         check_range("ks", ks, ks > 0.0, "ks must be > 0 Pa/m")?;
-        check_range(
-            "tension",
-            i.tension,
-            i.tension > 0.0,
-            "tension must be > 0 Pa for the cohesive law",
-        )?;
-        check_range(
-            "cohesion",
-            i.cohesion,
-            i.cohesion >= 0.0,
-            "cohesion must be >= 0 Pa",
-        )?;
-        check_range(
-            "cohesion_res",
-            i.cohesion_res,
-            i.cohesion_res >= 0.0,
-            "cohesion_res must be >= 0 Pa",
-        )?;
-        for (k, v) in [
-            ("friction", i.friction_deg),
-            ("friction_res", i.friction_res_deg),
-            ("dilation", i.dilation_deg),
-        ] {
-            check_range(
-                k,
-                v,
-                (0.0..90.0).contains(&v),
-                "angles are in degrees, 0 <= angle < 90",
-            )?;
+        check_range("tension", i.tension, i.tension > 0.0, "tension must be > 0 Pa for the cohesive law")?;
+        check_range("cohesion", i.cohesion, i.cohesion >= 0.0, "cohesion must be >= 0 Pa")?;
+        check_range("cohesion_res", i.cohesion_res, i.cohesion_res >= 0.0, "cohesion_res must be >= 0 Pa")?;
+        for (k, v) in [("friction", i.friction_deg), ("friction_res", i.friction_res_deg), ("dilation", i.dilation_deg)]
+        {
+            check_range(k, v, (0.0..90.0).contains(&v), "angles are in degrees, 0 <= angle < 90")?;
         }
         check_range("c1", i.c1, i.c1 > 0.0, "c1 must be > 0")?;
         check_range("c2", i.c2, i.c2 > 0.0, "c2 must be > 0")?;
@@ -176,12 +148,7 @@ impl CohesiveParams {
             }
         };
         let shear_crit = i.shear_crit.unwrap_or(5.0 * u_c);
-        check_range(
-            "shear_crit",
-            shear_crit,
-            shear_crit > 0.0,
-            "shear_crit must be > 0 m",
-        )?;
+        check_range("shear_crit", shear_crit, shear_crit > 0.0, "shear_crit must be > 0 m")?;
         Ok(Self {
             kn: i.kn,
             ks,
@@ -221,11 +188,7 @@ impl CohesiveParams {
     fn normal(&self, u: f64, delta: f64, delta_m: f64, on_envelope: bool, broken: bool) -> f64 {
         let softened = broken || delta_m > self.u_p;
         if u < 0.0 {
-            return if softened {
-                self.kn_dec() * u
-            } else {
-                self.kn * u
-            };
+            return if softened { self.kn_dec() * u } else { self.kn * u };
         }
         if broken || delta_m >= self.u_c {
             return 0.0;
@@ -238,11 +201,7 @@ impl CohesiveParams {
         }
         let d = (delta_m - self.u_p) / (self.u_c - self.u_p);
         let envelope = self.tension * softening(self.c1, self.c2, d);
-        let t = if on_envelope {
-            envelope
-        } else {
-            (envelope - self.kn_dec() * (delta_m - delta)).max(0.0)
-        };
+        let t = if on_envelope { envelope } else { (envelope - self.kn_dec() * (delta_m - delta)).max(0.0) };
         t * (u / delta)
     }
 
@@ -251,19 +210,11 @@ impl CohesiveParams {
         let u = old.u_n + inc.du_n;
         let s = [old.s[0] + inc.ds[0], old.s[1] + inc.ds[1]];
         let s_mag = (s[0] * s[0] + s[1] * s[1]).sqrt();
-        let delta = if u >= 0.0 {
-            (u * u + s_mag * s_mag).sqrt()
-        } else {
-            s_mag
-        };
+        let delta = if u >= 0.0 { (u * u + s_mag * s_mag).sqrt() } else { s_mag };
         let on_envelope = delta >= old.delta_m && delta > self.u_p;
         let delta_m = old.delta_m.max(delta);
         let mut sigma = self.normal(u, delta, delta_m, on_envelope, old.broken);
-        let sigma_before = if old.u_dil > 0.0 {
-            (sigma - self.kn * old.u_dil).min(0.0)
-        } else {
-            sigma
-        };
+        let sigma_before = if old.u_dil > 0.0 { (sigma - self.kn * old.u_dil).min(0.0) } else { sigma };
         let sh = self.shear().update(old, inc, s, sigma_before);
         let broken = old.broken || sh.first_failure;
         if sh.first_failure {
@@ -273,20 +224,12 @@ impl CohesiveParams {
         if u_dil > 0.0 {
             sigma = (sigma - self.kn * u_dil).min(0.0);
         }
-        let d = if broken {
-            1.0
-        } else {
-            ((delta_m - self.u_p) / (self.u_c - self.u_p)).clamp(0.0, 1.0)
-        };
+        let d = if broken { 1.0 } else { ((delta_m - self.u_p) / (self.u_c - self.u_p)).clamp(0.0, 1.0) };
         let open = d >= 1.0 && sigma >= 0.0;
         let tau = if open && u >= 0.0 { [0.0, 0.0] } else { sh.tau };
         let mut now = 0u8;
         if d > 0.0 && d < 1.0 && u >= 0.0 {
-            now |= if on_envelope {
-                flags::TENSION_LOAD
-            } else {
-                flags::TENSION_SOFT
-            };
+            now |= if on_envelope { flags::TENSION_LOAD } else { flags::TENSION_SOFT };
         } else if d > 0.0 && d < 1.0 {
             now |= flags::TENSION_SOFT;
         }
@@ -296,23 +239,7 @@ impl CohesiveParams {
         if sh.slipped && !(open && u >= 0.0) {
             now |= flags::SLIP;
         }
-        let new = JointState {
-            u_n: u,
-            s,
-            sigma_n: sigma,
-            tau,
-            delta_m,
-            u_dil,
-            broken,
-            now,
-            past: old.past | now,
-        };
-        (
-            Traction {
-                sigma_n: sigma,
-                tau,
-            },
-            new,
-        )
+        let new = JointState { u_n: u, s, sigma_n: sigma, tau, delta_m, u_dil, broken, now, past: old.past | now };
+        (Traction { sigma_n: sigma, tau }, new)
     }
 }

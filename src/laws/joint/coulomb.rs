@@ -49,35 +49,11 @@ impl CoulombParams {
         check_range("kn", kn, kn > 0.0, "kn must be > 0 Pa/m")?;
         let ks = ks.unwrap_or(kn / 10.0);
         check_range("ks", ks, ks > 0.0, "ks must be > 0 Pa/m")?;
-        check_range(
-            "tension",
-            tension,
-            tension >= 0.0,
-            "tension must be >= 0 Pa",
-        )?;
-        check_range(
-            "cohesion",
-            cohesion,
-            cohesion >= 0.0,
-            "cohesion must be >= 0 Pa",
-        )?;
-        check_range(
-            "cohesion_res",
-            cohesion_res,
-            cohesion_res >= 0.0,
-            "cohesion_res must be >= 0 Pa",
-        )?;
-        for (k, v) in [
-            ("friction", friction_deg),
-            ("friction_res", friction_res_deg),
-            ("dilation", dilation_deg),
-        ] {
-            check_range(
-                k,
-                v,
-                (0.0..90.0).contains(&v),
-                "angles are in degrees, 0 <= angle < 90",
-            )?;
+        check_range("tension", tension, tension >= 0.0, "tension must be >= 0 Pa")?;
+        check_range("cohesion", cohesion, cohesion >= 0.0, "cohesion must be >= 0 Pa")?;
+        check_range("cohesion_res", cohesion_res, cohesion_res >= 0.0, "cohesion_res must be >= 0 Pa")?;
+        for (k, v) in [("friction", friction_deg), ("friction_res", friction_res_deg), ("dilation", dilation_deg)] {
+            check_range(k, v, (0.0..90.0).contains(&v), "angles are in degrees, 0 <= angle < 90")?;
         }
         let shear_crit = match shear_crit {
             Some(v) => {
@@ -119,16 +95,8 @@ impl CoulombParams {
         }
         let shear = ShearParams {
             ks: self.ks,
-            cohesion: if broken {
-                self.cohesion_res
-            } else {
-                self.cohesion
-            },
-            tan_friction: if broken {
-                self.friction_res.tan()
-            } else {
-                self.friction.tan()
-            },
+            cohesion: if broken { self.cohesion_res } else { self.cohesion },
+            tan_friction: if broken { self.friction_res.tan() } else { self.friction.tan() },
             cohesion_res: self.cohesion_res,
             tan_friction_res: self.friction_res.tan(),
             tan_dilation: self.dilation.tan(),
@@ -164,12 +132,6 @@ impl CoulombParams {
             now,
             past: old.past | now,
         };
-        (
-            Traction {
-                sigma_n: sigma,
-                tau,
-            },
-            new,
-        )
+        (Traction { sigma_n: sigma, tau }, new)
     }
 }

@@ -104,17 +104,8 @@ pub(crate) struct ShearResult {
 }
 
 impl ShearParams {
-    pub(crate) fn update(
-        &self,
-        old: &JointState,
-        inc: &JointIncrement,
-        s_new: [f64; 2],
-        sigma_n: f64,
-    ) -> ShearResult {
-        let trial = [
-            old.tau[0] + self.ks * inc.ds[0],
-            old.tau[1] + self.ks * inc.ds[1],
-        ];
+    pub(crate) fn update(&self, old: &JointState, inc: &JointIncrement, s_new: [f64; 2], sigma_n: f64) -> ShearResult {
+        let trial = [old.tau[0] + self.ks * inc.ds[0], old.tau[1] + self.ks * inc.ds[1]];
         let mag = (trial[0] * trial[0] + trial[1] * trial[1]).sqrt();
         let sigma_c = (-sigma_n).max(0.0);
         let peak = self.cohesion + sigma_c * self.tan_friction;
@@ -127,31 +118,13 @@ impl ShearParams {
             (peak, false)
         };
         if mag > strength || first_failure {
-            let scale = if mag > 0.0 {
-                strength.min(mag) / mag
-            } else {
-                0.0
-            };
+            let scale = if mag > 0.0 { strength.min(mag) / mag } else { 0.0 };
             let s_mag = (s_new[0] * s_new[0] + s_new[1] * s_new[1]).sqrt();
             let ds_mag = (inc.ds[0] * inc.ds[0] + inc.ds[1] * inc.ds[1]).sqrt();
-            let du_dil = if s_mag < self.shear_crit {
-                ds_mag * self.tan_dilation
-            } else {
-                0.0
-            };
-            ShearResult {
-                tau: [trial[0] * scale, trial[1] * scale],
-                slipped: true,
-                first_failure,
-                du_dil,
-            }
+            let du_dil = if s_mag < self.shear_crit { ds_mag * self.tan_dilation } else { 0.0 };
+            ShearResult { tau: [trial[0] * scale, trial[1] * scale], slipped: true, first_failure, du_dil }
         } else {
-            ShearResult {
-                tau: trial,
-                slipped: false,
-                first_failure,
-                du_dil: 0.0,
-            }
+            ShearResult { tau: trial, slipped: false, first_failure, du_dil: 0.0 }
         }
     }
 }
@@ -165,18 +138,10 @@ pub struct ParamError {
     pub allowed: String,
 }
 
-pub(crate) fn check_range(
-    key: &'static str,
-    v: f64,
-    ok: bool,
-    allowed: &str,
-) -> Result<(), ParamError> {
+pub(crate) fn check_range(key: &'static str, v: f64, ok: bool, allowed: &str) -> Result<(), ParamError> {
     if ok && v.is_finite() {
         Ok(())
     } else {
-        Err(ParamError {
-            key,
-            allowed: format!("{allowed} (got {v})"),
-        })
+        Err(ParamError { key, allowed: format!("{allowed} (got {v})") })
     }
 }
