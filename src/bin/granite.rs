@@ -108,7 +108,17 @@ fn threads_arg(t: Option<usize>) -> Result<usize, ExitCode> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scenario: path, out, set, threads, checkpoint_every, checkpoint_keep, no_checkpoints, restart, quiet } => {
+        Command::Run {
+            scenario: path,
+            out,
+            set,
+            threads,
+            checkpoint_every,
+            checkpoint_keep,
+            no_checkpoints,
+            restart,
+            quiet,
+        } => {
             let threads = match threads_arg(threads) {
                 Ok(t) => t,
                 Err(c) => return c,

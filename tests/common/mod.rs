@@ -13,7 +13,13 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// The path `scratch(name)` uses, without clearing it.
+pub fn scratch_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()))
+}
+
 /// The path of a shipped scenario.
+
 pub fn scenario_path(file: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file)
 }

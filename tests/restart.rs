@@ -1,0 +1,218 @@
+//! Checkpoints and restarts: S steps in one run equal k steps, a checkpoint, and a restart to S — the same
+//! `state_hash` and the same history rows, bitwise — on any thread count; damaged or foreign checkpoints
+//! are refused with one line; a run killed at random moments while it writes checkpoints always leaves a
+//! newest checkpoint that loads and continues to the same end state.
+
+mod common;
+use granite::io::{checkpoint, scenario};
+use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn sim(file: &Path) -> Simulation {
+    let (sc, src) = scenario::load(file, &[]).expect("loads");
+    Simulation::new(sc, &src).expect("builds")
+}
+
+fn opts(threads: usize, every: Option<u64>, restart: Option<PathBuf>) -> RunOptions {
+    let checkpoints = CheckpointPolicy { every_steps: every, keep: 100, ..Default::default() };
+    RunOptions { threads, checkpoints, restart, ..RunOptions::threads(threads) }
+}
+
+/// Reference run, then for each (a, b): run on a threads with checkpoints, restart from step `k` on b.
+fn contract(file: &str, k: u64, every: u64, pairs: &[(usize, usize)]) {
+    let path = common::scenario_path(file);
+    let reference = common::scratch(&format!("ref-{file}"));
+    let s_ref = sim(&path).run(&reference, granite::run::Progress::Off, 1).expect("reference run");
+    let h_ref = std::fs::read(reference.join("history.csv")).expect("history");
+    for &(a, b) in pairs {
+        let first = common::scratch(&format!("first-{file}-{a}{b}"));
+        let s_first = sim(&path).run_with(&first, &opts(a, Some(every), None)).expect("first run");
+        assert_eq!(s_first.state_hash, s_ref.state_hash, "checkpointing changes nothing ({a} threads)");
+        let ck = first.join("checkpoints").join(format!("ckpt-{k:012}.h5"));
+        assert!(ck.exists(), "{ck:?}");
+        // The second run continues in a copy of the first's directory, whose history runs past k.
+        let second = common::scratch(&format!("second-{file}-{a}{b}"));
+        std::fs::copy(first.join("history.csv"), second.join("history.csv")).expect("copy");
+        let s2 = sim(&path).run_with(&second, &opts(b, None, Some(ck))).expect("restart");
+        assert_eq!(s2.state_hash, s_ref.state_hash, "{file}: restart {a}→{b} threads at step {k}");
+        assert_eq!(s2.steps, s_ref.steps);
+        let h2 = std::fs::read(second.join("history.csv")).expect("history");
+        assert!(h2 == h_ref, "{file}: history after restart {a}→{b} differs");
+        assert_eq!(s2.stages.len(), s_ref.stages.len());
+    }
+}
+
+#[test]
+fn restart_of_the_jointed_box_is_bitwise_on_any_thread_count() {
+    contract("blocks_shear.toml", 500, 250, &[(1, 1), (1, 2), (2, 3), (3, 1)]);
+}
+
+#[test]
+fn restart_of_the_cube_inside_softening_is_bitwise() {
+    // Step 3000 of the load stage: opening 1.5e-5 m > u_p = 1.13e-5 m, the joint is softening.
+    contract("cube_tension.toml", 3000, 1500, &[(1, 2)]);
+    let ck =
+        checkpoint::read(&common::scratch_path("first-cube_tension.toml-12").join("checkpoints/ckpt-000000003000.h5"))
+            .expect("reads");
+    assert_eq!(ck.stage, 0);
+    assert!(ck.state.sc_state.iter().all(|s| s.past & granite::laws::joint::flags::TENSION_LOAD != 0));
+}
+
+fn granite(args: &[&str]) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_granite")).args(args).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!err.contains("panicked"), "{err}");
+    (o.status.code().unwrap_or(-1), err)
+}
+
+fn refused(file: &Path, words: &str) {
+    let f = file.to_str().expect("utf8");
+    let (code, err) = granite(&["inspect", f]);
+    assert_ne!(code, 0, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(words), "'{words}' in: {err}");
+    let scen = common::scenario_path("blocks_shear.toml");
+    let out = common::scratch("refused-run");
+    let (code, err) = granite(&[
+        "run",
+        scen.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--quiet",
+        "--restart",
+        f,
+    ]);
+
+    assert_ne!(code, 0);
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(words), "'{words}' in: {err}");
+}
+
+#[test]
+fn damaged_and_foreign_checkpoints_are_refused() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let dir = common::scratch("damage");
+    sim(&path).run_with(&dir, &opts(1, None, None)).expect("run");
+    let good = checkpoint::latest(&dir.join("checkpoints")).expect("a checkpoint");
+    let (code, text) = {
+        let o = Command::new(env!("CARGO_BIN_EXE_granite")).arg("inspect").arg(&good).output().expect("runs");
+        (o.status.code(), String::from_utf8_lossy(&o.stdout).to_string())
+    };
+    assert_eq!(code, Some(0));
+    assert!(
+        text.contains("scenario 'blocks_shear'")
+            && text.contains("/zones/stress: [14400, 6]")
+            && text.contains("checksums verified")
+    );
+
+    let bytes = std::fs::read(&good).expect("read");
+    let truncated = dir.join("truncated.h5");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).expect("write");
+    refused(&truncated, "not a valid granite checkpoint");
+
+    // Flip bytes inside the zone stresses: the dataset checksum catches it.
+    let offset = hdf5::File::open(&good).and_then(|f| f.dataset("zones/stress")).map(|d| d.offset()).expect("dataset");
+    let at = offset.expect("contiguous dataset") as usize + 1000;
+    let mut flipped = bytes.clone();
+    for b in &mut flipped[at..at + 4] {
+        *b ^= 0x5a;
+    }
+    let fp = dir.join("flipped.h5");
+    std::fs::write(&fp, &flipped).expect("write");
+    refused(&fp, "checksum mismatch");
+
+    let mut header = bytes.clone();
+    for b in &mut header[0..8] {
+        *b ^= 0xff;
+    }
+    let hp = dir.join("header.h5");
+    std::fs::write(&hp, &header).expect("write");
+    refused(&hp, "not a valid granite checkpoint");
+
+    let vp = dir.join("version.h5");
+    std::fs::copy(&good, &vp).expect("copy");
+    {
+        let f = hdf5::File::open_rw(&vp).expect("open");
+        f.attr("format_version").and_then(|a| a.write_scalar(&99u32)).expect("edit");
+    }
+    refused(&vp, "format version 99");
+
+    // A checkpoint of another scenario.
+    let cube = common::scratch("cube-ck");
+    sim(&common::scenario_path("cube_tension.toml")).run_with(&cube, &opts(1, None, None)).expect("run");
+    let other = checkpoint::latest(&cube.join("checkpoints")).expect("a checkpoint");
+    let out = common::scratch("foreign");
+    let (code, err) = granite(&[
+        "run",
+        path.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--restart",
+        other.to_str().expect("utf8"),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("checkpoint of scenario 'cube_tension'"), "{err}");
+    let (code, err) =
+        granite(&["run", path.to_str().expect("utf8"), "--out", out.to_str().expect("utf8"), "--restart", "latest"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("no valid checkpoint"), "{err}");
+}
+
+#[test]
+fn sigkill_while_writing_checkpoints_never_loses_the_newest() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let p = path.to_str().expect("utf8");
+    let reference = common::scratch("kill-ref");
+    let s_ref = sim(&path).run(&reference, granite::run::Progress::Off, 1).expect("reference");
+    // Reproducible "random" moments: a fixed linear congruential sequence over 0.12–0.72 s (the whole
+    // run takes about 0.9 s here, writing a checkpoint every 20 steps).
+
+    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut resumed = 0;
+    for trial in 0..10 {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        let ms = 120 + (seed >> 33) % 600;
+        let out = common::scratch(&format!("kill-{trial}"));
+        let o = out.to_str().expect("utf8");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_granite"))
+            .args([
+                "run",
+                p,
+                "--out",
+                o,
+                "--quiet",
+                "--threads",
+                "2",
+                "--checkpoint-every",
+                "20",
+                "--checkpoint-keep",
+                "2",
+            ])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        let cks = checkpoint::list(&out.join("checkpoints")).expect("list");
+        if cks.is_empty() {
+            continue;
+        }
+        let newest = cks.last().expect("one");
+        let tmp_left = std::fs::read_dir(out.join("checkpoints"))
+            .map(|d| d.filter_map(|e| e.ok()).any(|e| e.file_name().to_string_lossy().ends_with(".tmp")))
+            .unwrap_or(false);
+        eprintln!("trial {trial}: killed after {ms} ms, newest {newest:?}, interrupted write left behind: {tmp_left}");
+
+        checkpoint::read(newest).unwrap_or_else(|e| panic!("trial {trial} ({ms} ms): newest checkpoint broken: {e}"));
+        let (code, err) = granite(&["run", p, "--out", o, "--quiet", "--threads", "1", "--restart", "latest"]);
+        assert_eq!(code, 0, "trial {trial}: {err}");
+        let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary");
+        assert!(summary.contains(&s_ref.state_hash), "trial {trial} ({ms} ms): a different end state");
+        let h = std::fs::read(out.join("history.csv")).expect("history");
+        assert!(h == std::fs::read(reference.join("history.csv")).expect("history"), "trial {trial}: history");
+        resumed += 1;
+    }
+    assert!(resumed >= 5, "only {resumed} of 10 kills left a checkpoint to resume from");
+}
