@@ -19,7 +19,6 @@ pub fn scratch_path(name: &str) -> PathBuf {
 }
 
 /// The path of a shipped scenario.
-
 pub fn scenario_path(file: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file)
 }
