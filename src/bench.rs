@@ -144,3 +144,53 @@ pub fn halo_projection(zones: usize, parts: &[usize]) -> Result<Vec<serde_json::
     }
     Ok(out)
 }
+
+/// Checkpoint write and read of the bench assembly of at least `zones` zones, against the cost of a step
+/// (one thread): MB/s, bytes per zone and how many steps one checkpoint write costs.
+pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
+    use crate::io::checkpoint::{self, Checkpoint};
+    let text = scenario_text(zones, 20);
+    let (sc, src) = scenario::load_str("bench", &text, &[])?;
+    let sim = Simulation::new(sc, &src)?;
+    let c = sim.counts();
+    let ck = Checkpoint {
+        granite_version: env!("CARGO_PKG_VERSION").into(),
+        scenario_name: sim.scenario.name.clone(),
+        scenario_text: sim.scenario_text.clone(),
+        model_fingerprint: checkpoint::fingerprint(&sim.model),
+        stage: 0,
+        stage_step: 0,
+        cycle: 0,
+        ratio: 0.0,
+        stages_done: vec![],
+        state: sim.state.clone(),
+    };
+    let dir = std::env::temp_dir().join(format!("granite-ckbench-{}", std::process::id()));
+    let t0 = Instant::now();
+    let path = checkpoint::write(&dir, &ck, 1)?;
+    let write_s = t0.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let t1 = Instant::now();
+    let back = checkpoint::read(&path)?;
+    let read_s = t1.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    if back.state != ck.state {
+        return Err(crate::Error::Runtime("checkpoint did not read back equal".into()));
+    }
+    let steps = run(zones, 20, 1)?;
+    let step_s = steps.seconds / steps.steps as f64;
+    let mb = bytes as f64 / 1e6;
+    Ok(serde_json::json!({
+        "zones": c.zones,
+        "gridpoints": c.gridpoints,
+        "subcontacts": c.subcontacts,
+        "bytes": bytes,
+        "bytes_per_zone": bytes as f64 / c.zones as f64,
+        "write_seconds": write_s,
+        "read_seconds": read_s,
+        "write_mb_per_s": mb / write_s,
+        "read_mb_per_s": mb / read_s,
+        "step_seconds_one_thread": step_s,
+        "write_cost_in_steps": write_s / step_s,
+    }))
+}

@@ -82,6 +82,9 @@ enum Command {
         /// Partition only: print the halo fraction at each of these subdomain counts (comma-separated).
         #[arg(long, value_delimiter = ',')]
         halo_projection: Vec<usize>,
+        /// Time a checkpoint write and read of the assembly instead (and compare with a step).
+        #[arg(long)]
+        checkpoint: bool,
     },
 }
 
@@ -222,7 +225,16 @@ fn main() -> ExitCode {
                 Err(e) => fail(e),
             }
         }
-        Command::Bench { zones, steps, threads, halo_projection } => {
+        Command::Bench { zones, steps, threads, halo_projection, checkpoint } => {
+            if checkpoint {
+                return match granite::bench::checkpoint_bench(zones) {
+                    Ok(r) => {
+                        println!("{r}");
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => fail(e),
+                };
+            }
             if !halo_projection.is_empty() {
                 if halo_projection.contains(&0) {
                     eprintln!("error: --halo-projection: subdomain counts must be at least 1");
