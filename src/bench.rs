@@ -1,5 +1,5 @@
 //! The generated benchmark assembly of `granite bench` and `cargo bench`: a box cut by three orthogonal
-//! joint sets into unit blocks, zoned at two refinement levels (1536 zones per block), bottom fixed and the
+//! joint sets into unit blocks, zoned structurally, 5 × 5 × 5 cells of 12 tetrahedra (1500 zones per block), bottom fixed and the
 //! top pressed down slowly so that every contact carries load.
 
 use crate::error::Result;
@@ -34,9 +34,9 @@ pub struct BenchResult {
     pub halo_fraction: f64,
 }
 
-/// Blocks along x, y, z for at least `zones` zones at 1536 zones per unit block.
+/// Blocks along x, y, z for at least `zones` zones at 1500 zones per unit block.
 pub fn dims_for(zones: usize) -> [usize; 3] {
-    let blocks = zones.div_ceil(1536).max(1);
+    let blocks = zones.div_ceil(1500).max(1);
     let mut d = [1usize; 3];
     let mut axis = 0;
     while d[0] * d[1] * d[2] < blocks {
@@ -53,7 +53,7 @@ pub fn scenario_text(zones: usize, steps: u64) -> String {
         r#"name = "bench"
 [model]
 domain = {{ box = {{ lo = [0, 0, 0], hi = [{nx}, {ny}, {nz}] }} }}
-zone_size = 0.26
+zone_size = 0.2
 joint_sets = [
   {{ joint = "j", origin = [0, 0, 0], normal = [1, 0, 0], spacing = 1.0 }},
   {{ joint = "j", origin = [0, 0, 0], normal = [0, 1, 0], spacing = 1.0 }},

@@ -100,11 +100,9 @@ fn damaged_and_foreign_checkpoints_are_refused() {
         (o.status.code(), String::from_utf8_lossy(&o.stdout).to_string())
     };
     assert_eq!(code, Some(0));
-    assert!(
-        text.contains("scenario 'blocks_shear'")
-            && text.contains("/zones/stress: [14400, 6]")
-            && text.contains("checksums verified")
-    );
+    let zones = sim(&path).counts().zones;
+    assert!(text.contains("scenario 'blocks_shear'"), "{text}");
+    assert!(text.contains(&format!("/zones/stress: [{zones}, 6]")) && text.contains("checksums verified"), "{text}");
 
     let bytes = std::fs::read(&good).expect("read");
     let truncated = dir.join("truncated.h5");

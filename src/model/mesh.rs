@@ -36,8 +36,12 @@ pub fn level_for(longest: f64, target: f64) -> u32 {
     }
 }
 
-/// Zones `poly` so that no edge of the coarse mesh, halved `level` times, exceeds `target` (m).
+/// Zones `poly` at edge length `target` (m): structured (see [`structured_hex`]) when the block is a
+/// hexahedron, else centroid fans refined until no coarse edge halved `level` times exceeds `target`.
 pub fn zone_block(poly: &Polyhedron, target: f64) -> BlockMesh {
+    if let Some(m) = structured_hex(poly, target) {
+        return m;
+    }
     let mut m = coarse(poly);
     let longest = m
         .tets
@@ -168,10 +172,190 @@ mod tests {
     #[test]
     fn zones_fill_blocks() {
         let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
+        // A cube is structured: 4 cells a side at 0.3 m, 12 tetrahedra a cell.
         let m = check(&b, 0.3);
-        assert!(m.tets.len() >= 24 * 64);
+        assert_eq!(m.tets.len(), 12 * 64);
+        // A thin slab is divided only where it is long.
+        let slab = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 0.1, 0.05));
+        assert_eq!(check(&slab, 0.1).tets.len(), 12 * 10);
+        // Blocks that are not hexahedra use refined centroid fans.
+        let r = zone_block(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5), 0.5);
+        assert!(!r.tets.is_empty());
         let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
     }
+}
+
+/// Lexicographic "less than" of positions with a tolerance, so that two blocks computing the same point
+/// with different rounding still order it the same way.
+fn lex_less(a: &Vec3, b: &Vec3, eps: f64) -> bool {
+    for k in 0..3 {
+        if (a[k] - b[k]).abs() > eps {
+            return a[k] < b[k];
+        }
+    }
+    false
+}
+
+/// The two triangles of quad `q` (cyclic order), split along the diagonal through its lexicographically
+/// smallest corner: the choice depends only on the four positions, so both blocks sharing a face agree.
+fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
+    let mut k = 0;
+    for i in 1..4 {
+        if lex_less(&p[q[i] as usize], &p[q[k] as usize], eps) {
+            k = i;
+        }
+    }
+    let r = |i: usize| q[(k + i) % 4];
+    [[r(0), r(1), r(2)], [r(0), r(2), r(3)]]
+}
+
+/// Structured zoning of a hexahedral block (8 vertices, 6 quadrilateral faces): the trilinear map of its
+/// corners is divided into `n_u × n_v × n_w` cells, `n = ceil(longest parallel edge / target)` in each
+/// direction (so thin or elongated blocks are not over-refined), and each cell into 12 tetrahedra around
+/// its centre, one per triangle of its faces. Each face quad is split along the diagonal through its
+/// lexicographically smallest corner, so neighbouring blocks with the same counts on a shared face zone it
+/// identically. `None` when the block is not such a hexahedron.
+pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
+    if poly.verts.len() != 8 || poly.faces.len() != 6 || poly.faces.iter().any(|f| f.verts.len() != 4) || target <= 0.0
+    {
+        return None;
+    }
+    let bottom = &poly.faces[0].verts;
+    let top_idx = (1..6).find(|&f| poly.faces[f].verts.iter().all(|v| !bottom.contains(v)))?;
+    let top = &poly.faces[top_idx].verts;
+    // Neighbour of a bottom vertex on the top face: the vertex joined to it by an edge of a side face.
+    let up = |v: usize| -> Option<usize> {
+        for f in &poly.faces {
+            let n = f.verts.len();
+            for i in 0..n {
+                let (a, b) = (f.verts[i], f.verts[(i + 1) % n]);
+                if a == v && top.contains(&b) {
+                    return Some(b);
+                }
+                if b == v && top.contains(&a) {
+                    return Some(a);
+                }
+            }
+        }
+        None
+    };
+    let c: [[[usize; 2]; 2]; 2] = {
+        let (v0, v1, v2, v3) = (bottom[0], bottom[1], bottom[2], bottom[3]);
+        // c[i][j][k]: i along v0→v1, j along v0→v3, k bottom→top.
+        [[[v0, up(v0)?], [v3, up(v3)?]], [[v1, up(v1)?], [v2, up(v2)?]]]
+    };
+    let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
+    let longest = |d: usize| -> f64 {
+        let mut l: f64 = 0.0;
+        for a in 0..2 {
+            for b in 0..2 {
+                let (p, q) = match d {
+                    0 => (x(0, a, b), x(1, a, b)),
+                    1 => (x(a, 0, b), x(a, 1, b)),
+                    _ => (x(a, b, 0), x(a, b, 1)),
+                };
+                l = l.max((q - p).norm());
+            }
+        }
+        l
+    };
+    let n = [0, 1, 2].map(|d| ((longest(d) / target).ceil() as usize).clamp(1, 4096));
+    let eps = 1e-9 * poly.radius();
+    let (nu, nv, nw) = (n[0], n[1], n[2]);
+    let id = |i: usize, j: usize, k: usize| ((i * (nv + 1) + j) * (nw + 1) + k) as u32;
+    let mut nodes = Vec::with_capacity((nu + 1) * (nv + 1) * (nw + 1) + nu * nv * nw);
+    for i in 0..=nu {
+        for j in 0..=nv {
+            for k in 0..=nw {
+                let (s, t, r) = (i as f64 / nu as f64, j as f64 / nv as f64, k as f64 / nw as f64);
+                let mut p = Vec3::zeros();
+                for (a, wa) in [(0, 1.0 - s), (1, s)] {
+                    for (b, wb) in [(0, 1.0 - t), (1, t)] {
+                        for (cc, wc) in [(0, 1.0 - r), (1, r)] {
+                            p += x(a, b, cc) * (wa * wb * wc);
+                        }
+                    }
+                }
+                nodes.push(p);
+            }
+        }
+    }
+    let mut tets = Vec::with_capacity(12 * nu * nv * nw);
+    for i in 0..nu {
+        for j in 0..nv {
+            for k in 0..nw {
+                let h = |a: usize, b: usize, cc: usize| id(i + a, j + b, k + cc);
+                let centre = nodes.len() as u32;
+                let mut cp = Vec3::zeros();
+                for a in 0..2 {
+                    for b in 0..2 {
+                        for cc in 0..2 {
+                            cp += nodes[h(a, b, cc) as usize];
+                        }
+                    }
+                }
+                nodes.push(cp / 8.0);
+                let quads = [
+                    [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
+                    [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
+                    [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
+                    [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
+                    [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
+                    [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
+                ];
+                for q in quads {
+                    for t in split_quad(q, &nodes, eps) {
+                        tets.push([t[0], t[1], t[2], centre]);
+                    }
+                }
+            }
+        }
+    }
+    // Surface triangles of each polyhedron face: the cell quads on the matching side of the grid.
+    let mut face_tris = Vec::with_capacity(6);
+    for f in &poly.faces {
+        let has = |v: usize| f.verts.contains(&v);
+        let side = (0..3).flat_map(|d| (0..2).map(move |e| (d, e))).find(|&(d, e)| {
+            (0..2).all(|a| {
+                (0..2).all(|b| match d {
+                    0 => has(c[e][a][b]),
+                    1 => has(c[a][e][b]),
+                    _ => has(c[a][b][e]),
+                })
+            })
+        })?;
+        let (d, e) = side;
+        let (m1, m2) = match d {
+            0 => (nv, nw),
+            1 => (nu, nw),
+            _ => (nu, nv),
+        };
+        let at = |a: usize, b: usize| match d {
+            0 => id(e * nu, a, b),
+            1 => id(a, e * nv, b),
+            _ => id(a, b, e * nw),
+        };
+        let mut tris = Vec::with_capacity(2 * m1 * m2);
+        for a in 0..m1 {
+            for b in 0..m2 {
+                let q = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)];
+                for mut t in split_quad(q, &nodes, eps) {
+                    let (p0, p1, p2) = (nodes[t[0] as usize], nodes[t[1] as usize], nodes[t[2] as usize]);
+                    if (p1 - p0).cross(&(p2 - p0)).dot(&f.normal) < 0.0 {
+                        t.swap(1, 2);
+                    }
+                    tris.push(t);
+                }
+            }
+        }
+        face_tris.push(tris);
+    }
+    let mut m = BlockMesh { nodes, tets, face_tris };
+    orient(&mut m);
+    if m.tets.iter().any(|t| tet_volume(&m.nodes, t) <= 0.0) {
+        return None;
+    }
+    Some(m)
 }
