@@ -146,47 +146,6 @@ fn refine(m: &BlockMesh) -> BlockMesh {
     r
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::model::geometry::Plane;
-
-    fn check(poly: &Polyhedron, target: f64) -> BlockMesh {
-        let m = zone_block(poly, target);
-        let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
-        assert!((v - poly.volume()).abs() < 1e-10 * poly.volume().max(1.0), "{v} vs {}", poly.volume());
-        assert!(m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
-        for (f, tris) in m.face_tris.iter().enumerate() {
-            let a: f64 = tris
-                .iter()
-                .map(|t| {
-                    let p: Vec<Vec3> = t.iter().map(|&i| m.nodes[i as usize]).collect();
-                    0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).dot(&poly.faces[f].normal)
-                })
-                .sum();
-            assert!((a - poly.face_area_centroid(f).0).abs() < 1e-10);
-        }
-        m
-    }
-
-    #[test]
-    fn zones_fill_blocks() {
-        let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
-        // A cube is structured: 4 cells a side at 0.3 m, 12 tetrahedra a cell.
-        let m = check(&b, 0.3);
-        assert_eq!(m.tets.len(), 12 * 64);
-        // A thin slab is divided only where it is long.
-        let slab = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 0.1, 0.05));
-        assert_eq!(check(&slab, 0.1).tets.len(), 12 * 10);
-        // Blocks that are not hexahedra use refined centroid fans.
-        let r = zone_block(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5), 0.5);
-        assert!(!r.tets.is_empty());
-        let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
-        check(&p.unwrap(), 0.2);
-        check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
-    }
-}
-
 /// Lexicographic "less than" of positions with a tolerance, so that two blocks computing the same point
 /// with different rounding still order it the same way.
 fn lex_less(a: &Vec3, b: &Vec3, eps: f64) -> bool {
@@ -358,4 +317,45 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
         return None;
     }
     Some(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::geometry::Plane;
+
+    fn check(poly: &Polyhedron, target: f64) -> BlockMesh {
+        let m = zone_block(poly, target);
+        let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
+        assert!((v - poly.volume()).abs() < 1e-10 * poly.volume().max(1.0), "{v} vs {}", poly.volume());
+        assert!(m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
+        for (f, tris) in m.face_tris.iter().enumerate() {
+            let a: f64 = tris
+                .iter()
+                .map(|t| {
+                    let p: Vec<Vec3> = t.iter().map(|&i| m.nodes[i as usize]).collect();
+                    0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).dot(&poly.faces[f].normal)
+                })
+                .sum();
+            assert!((a - poly.face_area_centroid(f).0).abs() < 1e-10);
+        }
+        m
+    }
+
+    #[test]
+    fn zones_fill_blocks() {
+        let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
+        // A cube is structured: 4 cells a side at 0.3 m, 12 tetrahedra a cell.
+        let m = check(&b, 0.3);
+        assert_eq!(m.tets.len(), 12 * 64);
+        // A thin slab is divided only where it is long.
+        let slab = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 0.1, 0.05));
+        assert_eq!(check(&slab, 0.1).tets.len(), 12 * 10);
+        // Blocks that are not hexahedra use refined centroid fans.
+        let r = zone_block(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5), 0.5);
+        assert!(!r.tets.is_empty());
+        let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
+        check(&p.unwrap(), 0.2);
+        check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
+    }
 }
