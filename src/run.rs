@@ -14,7 +14,7 @@ use crate::domain::{ExactSum, Reduction, Serial, Subdomain, Transport, REDUCE_SL
 use crate::error::{Error, Result};
 use crate::io::checkpoint::{self, Checkpoint};
 use crate::io::history::HistoryWriter;
-use crate::io::scenario::{ApplyKind, Quantity, Scenario, ScenarioSource, Until};
+use crate::io::scenario::{ApplyKind, Quantity, Scenario, ScenarioSource, StageKind, Until};
 use crate::io::summary::{self, Counts, StageSummary, SubdomainSummary, Summary};
 use crate::model::geometry::Vec3;
 use crate::model::{build, Model};
@@ -39,6 +39,19 @@ pub struct Simulation {
 enum Load {
     Traction(Vec3),
     Pressure(f64),
+}
+
+#[derive(Clone, Copy, Debug)]
+enum HeatLoad {
+    Flux(f64),
+    Convection(f64, f64),
+}
+
+/// The loads that groups carry now (they persist across stages until replaced).
+#[derive(Clone, Debug)]
+struct Loads {
+    mech: Vec<Option<Load>>,
+    heat: Vec<Option<HeatLoad>>,
 }
 
 /// Where the progress display goes.
@@ -145,7 +158,14 @@ impl Simulation {
     /// once on the whole model in global order so that every decomposition shares it.
     pub fn new(scenario: Scenario, source: &ScenarioSource) -> Result<Self> {
         let model = build::build(&scenario).map_err(|e| source.locate(&e))?;
-        let mut whole = Subdomain::whole(&model, scenario.mechanics.damping);
+        let t0 = scenario.thermal.initial_temperature;
+        let mut whole = Subdomain::assemble(
+            &model,
+            &GlobalState::initial(&model, t0),
+            &Lists::whole(&model),
+            0,
+            scenario.mechanics.damping,
+        );
         let m = &scenario.mechanics;
         crate::physics::timestep::set_timestep(&mut whole, m.safety, m.density_scaling, m.timestep)
             .map_err(|msg| source.locate(&crate::io::scenario::PathError::new("mechanics", msg)))?;
@@ -330,9 +350,16 @@ impl Simulation {
             failure_past,
             joints: self.model.joints.iter().map(summary::JointSummary::of).collect(),
             subdomains: SubdomainSummary::of(&dec, &refs),
+            temperature: summary::TemperatureSummary::of(&self.model, &self.state),
+            thermal_time: self.state.thermal_time,
             stages,
             state_hash: format!("{:016x}", summary::state_hash(&refs)),
         };
+        if let Some(spec) = &self.scenario.output.profile {
+            let t_ref = spec.reference_temperature.unwrap_or(self.scenario.thermal.initial_temperature);
+            let rows = crate::io::profile::rows(&self.model, &self.state, spec, t_ref);
+            crate::io::profile::write(&out.join("profile.csv"), &rows)?;
+        }
         let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");
         std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
@@ -365,14 +392,7 @@ fn local_groups(model: &Model, sub: &Subdomain) -> LocalGroups {
 }
 
 /// Applies the boundary conditions of stage `s` to this subdomain (they persist into later stages).
-fn apply_stage(
-    sh: &Shared,
-    sub: &mut Subdomain,
-    groups: &LocalGroups,
-    lookup: &[u32],
-    loads: &mut [Option<Load>],
-    s: usize,
-) {
+fn apply_stage(sh: &Shared, sub: &mut Subdomain, groups: &LocalGroups, lookup: &[u32], loads: &mut Loads, s: usize) {
     let stage = &sh.scenario.stages[s];
     for a in &stage.apply {
         let Some(gi) = sh.model.group(&a.group) else {
@@ -427,13 +447,38 @@ fn apply_stage(
             }
             ApplyKind::Traction => {
                 if let Ok(t) = a.traction() {
-                    loads[gi] = Some(Load::Traction(Vec3::new(t[0], t[1], t[2])));
+                    loads.mech[gi] = Some(Load::Traction(Vec3::new(t[0], t[1], t[2])));
                 }
             }
             ApplyKind::Pressure => {
                 if let Ok(p) = a.pressure() {
-                    loads[gi] = Some(Load::Pressure(p));
+                    loads.mech[gi] = Some(Load::Pressure(p));
                 }
+            }
+            ApplyKind::Temperature => {
+                if let Ok(t) = a.pressure() {
+                    for &k in &groups.gp[gi] {
+                        gp.tfix[k as usize] = true;
+                        gp.tfix_val[k as usize] = t;
+                        gp.temp[k as usize] = t;
+                    }
+                }
+            }
+            ApplyKind::HeatFlux => {
+                if let Ok(q) = a.pressure() {
+                    loads.heat[gi] = Some(HeatLoad::Flux(q));
+                }
+            }
+            ApplyKind::Convection => {
+                if let (Ok(t), Some(h)) = (a.pressure(), a.h) {
+                    loads.heat[gi] = Some(HeatLoad::Convection(h, t));
+                }
+            }
+            ApplyKind::Insulated => {
+                for &k in &groups.gp[gi] {
+                    gp.tfix[k as usize] = false;
+                }
+                loads.heat[gi] = None;
             }
         }
     }
@@ -442,7 +487,36 @@ fn apply_stage(
     for l in &mut sub.gp.load {
         *l = Vec3::zeros();
     }
-    for (gi, load) in loads.iter().enumerate() {
+    for v in [&mut sub.gp.heat_load, &mut sub.gp.conv_h, &mut sub.gp.conv_ht] {
+        for x in v.iter_mut() {
+            *x = 0.0;
+        }
+    }
+    for (gi, load) in loads.heat.iter().enumerate() {
+        let Some(load) = load else { continue };
+        for &(_, _, tri) in &sh.model.groups[gi].faces {
+            if tri.iter().all(|&k| lookup[k as usize] == u32::MAX) {
+                continue;
+            }
+            let p: Vec<Vec3> = tri.iter().map(|&k| sh.model.gridpoints.pos[k as usize]).collect();
+            let share = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm() / 3.0;
+            for &k in &tri {
+                let l = lookup[k as usize];
+                if l == u32::MAX {
+                    continue;
+                }
+                let l = l as usize;
+                match load {
+                    HeatLoad::Flux(q) => sub.gp.heat_load[l] += q * share,
+                    HeatLoad::Convection(h, t) => {
+                        sub.gp.conv_h[l] += h * share;
+                        sub.gp.conv_ht[l] += h * share * t;
+                    }
+                }
+            }
+        }
+    }
+    for (gi, load) in loads.mech.iter().enumerate() {
         let Some(load) = load else { continue };
         for &(blk, f, tri) in &sh.model.groups[gi].faces {
             if tri.iter().all(|&k| lookup[k as usize] == u32::MAX) {
@@ -505,6 +579,17 @@ fn record_local(sh: &Shared, sub: &Subdomain, groups: &LocalGroups, out: &mut Ve
                 }
             }
             Quantity::UnbalancedRatio => {}
+            Quantity::Temperature => {
+                if let Some(g) = h.group.as_deref().and_then(|g| sh.model.group(g)) {
+                    for &l in &groups.gp[g] {
+                        let l = l as usize;
+                        if l < sub.gp.n_owned && sub.gp.body[l] == crate::model::NONE {
+                            num.add(sub.gp.temp[l]);
+                            den.add(1.0);
+                        }
+                    }
+                }
+            }
             Quantity::FailedNow | Quantity::FailedPast => {
                 let bit =
                     crate::laws::joint::flags::NAMES.iter().position(|n| Some(*n) == h.flag.as_deref()).unwrap_or(0);
@@ -578,6 +663,162 @@ fn reduce_record<T: Transport>(
     ratio
 }
 
+/// The history columns and their scratch, for stages that record through [`Recorder::measure`].
+struct Recorder<'a> {
+    quantities: &'a [Quantity],
+    counts_only: &'a [bool],
+    parts: &'a mut Vec<(ExactSum, ExactSum)>,
+    values: &'a mut Vec<f64>,
+}
+
+impl Recorder<'_> {
+    /// Reduces the unbalance `ub` and the history values; returns the ratio (`values` filled).
+    fn measure<T: Transport>(
+        &mut self,
+        sh: &Shared,
+        sub: &Subdomain,
+        groups: &LocalGroups,
+        t: &mut T,
+        ub: &crate::physics::Unbalance,
+    ) -> Result<f64> {
+        record_local(sh, sub, groups, self.parts);
+        let ratio = reduce_record(t, ub, self.parts, self.quantities, self.counts_only, self.values);
+        if let Some(why) = t.failure() {
+            return Err(Error::Runtime(why.to_string()));
+        }
+        if !ratio.is_finite() {
+            return Err(Error::Runtime(format!(
+                "the run became unstable at step {}: non-finite forces or heat flows",
+                sub.step
+            )));
+        }
+        Ok(ratio)
+    }
+}
+
+/// Mechanical steps until the unbalanced-force ratio is below `target` (checked every 10 steps) or
+/// `max` steps. Returns the steps taken and the last ratio.
+fn relax<T: Transport>(
+    sh: &Shared,
+    sub: &mut Subdomain,
+    t: &mut T,
+    groups: &LocalGroups,
+    rec: &mut Recorder,
+    target: f64,
+    max: u64,
+) -> Result<(u64, f64)> {
+    let mut ratio = f64::NAN;
+    let mut n = 0;
+    while n < max {
+        let measure = (n + 1).is_multiple_of(10) || n + 1 == max;
+        let ub = crate::physics::step(sub, t, measure);
+        n += 1;
+        if let Some(why) = t.failure() {
+            return Err(Error::Runtime(why.to_string()));
+        }
+        if measure {
+            ratio = rec.measure(sh, sub, groups, t, &ub)?;
+            if ratio < target {
+                break;
+            }
+        }
+    }
+    Ok((n, ratio))
+}
+
+/// A thermal stage: the stable thermal step (reduced over subdomains; capacity scaling if enabled),
+/// thermal steps to a count or to a steady state, and the mechanical relaxation under the thermal
+/// strains at the end (and every `relax_every` thermal steps). Returns the thermal steps, how the stage
+/// ended and the last heat ratio.
+fn run_thermal_stage<T: Transport>(
+    sh: &Shared,
+    sub: &mut Subdomain,
+    t: &mut T,
+    mut hist: Option<&mut HistoryWriter>,
+    s: usize,
+    groups: &LocalGroups,
+    rec: &mut Recorder,
+) -> Result<(u64, &'static str, f64)> {
+    use crate::physics::heat;
+    let stage = &sh.scenario.stages[s];
+    let th = &sh.scenario.thermal;
+    let (dt_local, sum, n) = heat::local_thermal_step(sub, th.safety);
+    let mut r = Reduction { max: if dt_local.is_finite() { 1.0 / dt_local } else { 0.0 }, ..Default::default() };
+    r.sums[0] = sum;
+    r.sums[1].add(n);
+    t.reduce(&mut r);
+    if let Some(why) = t.failure() {
+        return Err(Error::Runtime(why.to_string()));
+    }
+    if r.max <= 0.0 {
+        return Err(Error::Runtime(format!(
+            "stage '{}': nothing conducts heat (no deformable block, or rock.conductivity = 0)",
+            stage.name
+        )));
+    }
+    let mut dt = 1.0 / r.max;
+    if th.capacity_scaling {
+        // Every gridpoint stable at the mean of their own steps: far fewer steps to a steady state.
+        dt = th.safety * r.sums[0].value() / r.sums[1].value().max(1.0);
+        heat::scale_capacities(sub, dt, th.safety);
+    }
+    sub.settings.dt_th = dt;
+    let limit = match (stage.steps, stage.until) {
+        (Some(n), _) => n,
+        _ => stage.max_steps.unwrap_or(1_000_000),
+    };
+    let target = stage.ratio.unwrap_or(th.steady_ratio);
+    let relax_target = stage.relax_ratio.unwrap_or(sh.scenario.mechanics.equilibrium_ratio);
+    let relax_max = stage.relax_max_steps.unwrap_or(1_000_000);
+    let mut ratio = f64::NAN;
+    let mut taken = 0u64;
+    let mut ended_by = "steps";
+    let relax_now =
+        |sub: &mut Subdomain, t: &mut T, rec: &mut Recorder, hist: &mut Option<&mut HistoryWriter>| -> Result<()> {
+            if !stage.relax {
+                return Ok(());
+            }
+            heat::apply_thermal_strain(sub);
+            let (_, _) = relax(sh, sub, t, groups, rec, relax_target, relax_max)?;
+            if let Some(h) = hist.as_deref_mut() {
+                h.row(sub.step, sub.time, &stage.name, rec.values)?;
+            }
+            Ok(())
+        };
+    while taken < limit {
+        let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
+        let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
+        let ub = heat::thermal_step(sub, t, record || check);
+        taken += 1;
+        if let Some(why) = t.failure() {
+            return Err(Error::Runtime(why.to_string()));
+        }
+        if record || check {
+            ratio = rec.measure(sh, sub, groups, t, &ub)?;
+        }
+        let done = check && ratio < target;
+        if record || done {
+            if let Some(h) = hist.as_deref_mut() {
+                h.row(sub.step, sub.time, &stage.name, rec.values)?;
+            }
+        }
+        if done {
+            ended_by = "steady";
+            break;
+        }
+        if let Some(every) = stage.relax_every {
+            if taken.is_multiple_of(every) && taken < limit {
+                relax_now(sub, t, rec, &mut hist)?;
+            }
+        }
+    }
+    if stage.until.is_some() && ended_by != "steady" {
+        ended_by = "max_steps";
+    }
+    relax_now(sub, t, rec, &mut hist)?;
+    Ok((taken, ended_by, ratio))
+}
+
 /// Gathers the state on subdomain 0 and writes a checkpoint there (every subdomain calls this at the same
 /// step). `stage`/`stage_step` say where the schedule resumes.
 #[allow(clippy::too_many_arguments)]
@@ -621,7 +862,7 @@ fn drive<T: Transport>(
 ) -> Result<(Vec<StageSummary>, f64)> {
     let groups = local_groups(sh.model, sub);
     let lookup = sub.gridpoint_lookup(sh.model.gridpoints.pos.len());
-    let mut loads: Vec<Option<Load>> = vec![None; sh.model.groups.len()];
+    let mut loads = Loads { mech: vec![None; sh.model.groups.len()], heat: vec![None; sh.model.groups.len()] };
     let quantities: Vec<Quantity> = sh.scenario.history.iter().map(|h| h.quantity).collect();
     let counts_only: Vec<bool> =
         quantities.iter().map(|q| matches!(q, Quantity::FailedNow | Quantity::FailedPast)).collect();
@@ -643,6 +884,21 @@ fn drive<T: Transport>(
     for s in sh.resume.stage..n_stages {
         apply_stage(sh, sub, &groups, &lookup, &mut loads, s);
         let stage = &sh.scenario.stages[s];
+        if stage.kind == StageKind::Thermal {
+            let mut rec =
+                Recorder { quantities: &quantities, counts_only: &counts_only, parts: &mut parts, values: &mut values };
+            let (taken, ended_by, r) = run_thermal_stage(sh, sub, t, hist.as_deref_mut(), s, &groups, &mut rec)?;
+            ratio = r;
+            stages.push(StageSummary { name: stage.name.clone(), steps: taken, ended_by: ended_by.into(), ratio });
+            if sh.checkpoints.at_stage_ends {
+                if let Some(h) = hist.as_deref_mut() {
+                    h.flush()?;
+                }
+                write_checkpoint(sh, sub, t, s as u64 + 1, 0, ratio, &stages)?;
+                last_checkpoint = Instant::now();
+            }
+            continue;
+        }
         let limit = match (stage.steps, stage.until) {
             (Some(n), _) => n,
             (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),

@@ -42,8 +42,9 @@ impl Reduction {
 
 /// Moves halo data and reduces values across subdomains.
 pub trait Transport {
-    /// Refreshes the positions and velocities of this subdomain's ghost gridpoints from their owners.
-    fn forward_kinematics(&mut self, sub: &mut Subdomain);
+    /// Refreshes the positions, velocities and temperatures of this subdomain's ghost gridpoints from
+    /// their owners.
+    fn forward_exchange(&mut self, sub: &mut Subdomain);
     /// Replaces `r` by its combination over all subdomains (the same result everywhere).
     fn reduce(&mut self, r: &mut Reduction);
     /// Why the run must stop, when a peer has failed (its channels closed).
@@ -58,7 +59,7 @@ pub trait Transport {
 pub struct Serial;
 
 impl Transport for Serial {
-    fn forward_kinematics(&mut self, _sub: &mut Subdomain) {}
+    fn forward_exchange(&mut self, _sub: &mut Subdomain) {}
     fn reduce(&mut self, _r: &mut Reduction) {}
     fn failure(&self) -> Option<&str> {
         None

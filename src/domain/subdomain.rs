@@ -38,6 +38,22 @@ pub struct GridpointFields {
     pub force: Vec<Vec3>,
     /// Scratch: sum of force magnitudes, for the unbalanced-force ratio (N).
     pub scale: Vec<f64>,
+    /// Temperature (K).
+    pub temp: Vec<f64>,
+    /// Lumped heat capacity (J/K), capacity-scaled if enabled.
+    pub capacity: Vec<f64>,
+    /// Temperature held (thermal boundary condition).
+    pub tfix: Vec<bool>,
+    /// Held temperature (K).
+    pub tfix_val: Vec<f64>,
+    /// Applied heat flow from heat fluxes (W).
+    pub heat_load: Vec<f64>,
+    /// Convection: Σ h·A share (W/K); the flow is `conv_ht − conv_h·T`.
+    pub conv_h: Vec<f64>,
+    /// Convection: Σ h·A share·T_ext (W).
+    pub conv_ht: Vec<f64>,
+    /// Scratch: net heat flow of this thermal step (W).
+    pub heat: Vec<f64>,
     /// CSR offsets into `zone_csr`.
     pub zone_start: Vec<u32>,
     /// `zone·4 + corner` entries contributing to each gridpoint, by zone global id.
@@ -63,6 +79,10 @@ pub struct ZoneFields {
     pub volume: Vec<f64>,
     /// Stress `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive).
     pub stress: Vec<[f64; 6]>,
+    /// Zone temperature (K) when thermal strains were last applied.
+    pub t_ref: Vec<f64>,
+    /// Scratch: corner heat flows (W).
+    pub heat: Vec<[f64; 4]>,
     /// Scratch: corner forces (N).
     pub force: Vec<[[f64; 3]; 4]>,
 }
@@ -90,6 +110,8 @@ pub struct SubContactFields {
     pub state: Vec<JointState>,
     /// Scratch: force on side a (N).
     pub force: Vec<Vec3>,
+    /// Scratch: heat flow into side a (W).
+    pub heat: Vec<f64>,
     /// `(joint definition, start, end)`: runs of one law.
     pub batches: Vec<(u32, u32, u32)>,
 }
@@ -134,6 +156,10 @@ pub struct MechSettings {
     pub gravity: Vec3,
     /// Rock elasticity.
     pub elastic: Elastic,
+    /// Thermal properties of the rock.
+    pub thermal: crate::model::ThermalRock,
+    /// Thermal time step (s), set at the start of each thermal stage.
+    pub dt_th: f64,
 }
 
 /// One subdomain.
@@ -151,6 +177,10 @@ pub struct Subdomain {
     pub bodies: BodyFields,
     /// Joint laws by definition index.
     pub laws: Vec<JointLaw>,
+    /// Joint heat conductances by definition index (W/(m²·K)).
+    pub conductance: Vec<f64>,
+    /// Simulated time of the thermal steps (s).
+    pub thermal_time: f64,
     /// Step settings.
     pub settings: MechSettings,
     /// Steps taken.
@@ -215,6 +245,14 @@ pub struct GlobalState {
     pub gp_load: Vec<Vec3>,
     /// Zone stresses (Pa).
     pub zone_stress: Vec<[f64; 6]>,
+    /// Gridpoint temperatures (K).
+    pub gp_temp: Vec<f64>,
+    /// Heat capacities (J/K), capacity-scaled if enabled.
+    pub gp_capacity: Vec<f64>,
+    /// Zone reference temperatures of the thermal strain (K).
+    pub zone_tref: Vec<f64>,
+    /// Simulated time of the thermal steps (s).
+    pub thermal_time: f64,
     /// Joint states of sub-contacts.
     pub sc_state: Vec<JointState>,
     /// Rigid-body centroids (m).
@@ -237,7 +275,7 @@ pub struct GlobalState {
 
 impl GlobalState {
     /// The state before the first step: reference positions, at rest, real masses, nothing held.
-    pub fn initial(model: &Model) -> Self {
+    pub fn initial(model: &Model, t0: f64) -> Self {
         let ng = model.gridpoints.pos.len();
         let nb = model.bodies.block.len();
         GlobalState {
@@ -251,6 +289,10 @@ impl GlobalState {
             gp_vfix: vec![Vec3::zeros(); ng],
             gp_load: vec![Vec3::zeros(); ng],
             zone_stress: vec![[0.0; 6]; model.zones.nodes.len()],
+            gp_temp: vec![t0; ng],
+            gp_capacity: model.gridpoints.capacity.clone(),
+            zone_tref: vec![t0; model.zones.nodes.len()],
+            thermal_time: 0.0,
             sc_state: vec![JointState::default(); model.subcontacts.node.len()],
             body_x: model.bodies.centroid.clone(),
             body_v: vec![Vec3::zeros(); nb],
@@ -276,11 +318,12 @@ impl GlobalState {
 
     /// Assembles the global state from the owned parts of all subdomains.
     pub fn from_parts(model: &Model, parts: &[OwnedState]) -> Self {
-        let mut g = GlobalState::initial(model);
+        let mut g = GlobalState::initial(model, 0.0);
         if let Some(first) = parts.first() {
             g.step = first.step;
             g.time = first.time;
             g.dt = first.dt;
+            g.thermal_time = first.thermal_time;
         }
         for p in parts {
             for (k, &i) in p.gp.iter().enumerate() {
@@ -291,9 +334,12 @@ impl GlobalState {
                 g.gp_fix[i] = p.gp_fix[k];
                 g.gp_vfix[i] = p.gp_vfix[k];
                 g.gp_load[i] = p.gp_load[k];
+                g.gp_temp[i] = p.gp_temp[k];
+                g.gp_capacity[i] = p.gp_capacity[k];
             }
             for (k, &i) in p.zones.iter().enumerate() {
                 g.zone_stress[i as usize] = p.zone_stress[k];
+                g.zone_tref[i as usize] = p.zone_tref[k];
             }
             for (k, &i) in p.sc.iter().enumerate() {
                 g.sc_state[i as usize] = p.sc_state[k];
@@ -338,10 +384,18 @@ pub struct OwnedState {
     pub gp_vfix: Vec<Vec3>,
     /// Loads.
     pub gp_load: Vec<Vec3>,
+    /// Temperatures.
+    pub gp_temp: Vec<f64>,
+    /// Heat capacities.
+    pub gp_capacity: Vec<f64>,
     /// Zone global ids.
     pub zones: Vec<u32>,
     /// Stresses.
     pub zone_stress: Vec<[f64; 6]>,
+    /// Zone reference temperatures.
+    pub zone_tref: Vec<f64>,
+    /// Thermal time (s).
+    pub thermal_time: f64,
     /// Sub-contact global ids.
     pub sc: Vec<u32>,
     /// Joint states.
@@ -401,7 +455,7 @@ impl Lists {
 impl Subdomain {
     /// The whole model as one subdomain (every entity owned, no ghosts), at its initial state.
     pub fn whole(model: &Model, damping: f64) -> Subdomain {
-        Subdomain::assemble(model, &GlobalState::initial(model), &Lists::whole(model), 0, damping)
+        Subdomain::assemble(model, &GlobalState::initial(model, 293.15), &Lists::whole(model), 0, damping)
     }
 
     /// Cuts subdomain `id` holding `lists` out of the global `state`. Local order: owned entities by
@@ -443,6 +497,14 @@ impl Subdomain {
             load: gp_ids.iter().map(|&g| state.gp_load[g as usize]).collect(),
             force: vec![Vec3::zeros(); ng],
             scale: vec![0.0; ng],
+            temp: gp_ids.iter().map(|&g| state.gp_temp[g as usize]).collect(),
+            capacity: gp_ids.iter().map(|&g| state.gp_capacity[g as usize]).collect(),
+            tfix: vec![false; ng],
+            tfix_val: vec![0.0; ng],
+            heat_load: vec![0.0; ng],
+            conv_h: vec![0.0; ng],
+            conv_ht: vec![0.0; ng],
+            heat: vec![0.0; ng],
             ..Default::default()
         };
         let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
@@ -454,6 +516,8 @@ impl Subdomain {
             volume: zone_ids.iter().map(|&z| model.zones.volume[z as usize]).collect(),
             stress: zone_ids.iter().map(|&z| state.zone_stress[z as usize]).collect(),
             force: vec![[[0.0; 3]; 4]; zone_ids.len()],
+            t_ref: zone_ids.iter().map(|&z| state.zone_tref[z as usize]).collect(),
+            heat: vec![[0.0; 4]; zone_ids.len()],
         };
         let ms = &model.subcontacts;
         let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];
@@ -477,6 +541,7 @@ impl Subdomain {
             sc.state.push(state.sc_state[k]);
         }
         sc.force = vec![Vec3::zeros(); sc.global.len()];
+        sc.heat = vec![0.0; sc.global.len()];
         let mut k = 0;
         while k < sc.joint.len() {
             let j = sc.joint[k];
@@ -550,7 +615,16 @@ impl Subdomain {
             sc,
             bodies,
             laws: model.joints.iter().map(|j| j.law).collect(),
-            settings: MechSettings { damping, dt: state.dt, gravity: model.gravity, elastic: model.elastic },
+            conductance: model.joints.iter().map(|j| j.conductance).collect(),
+            thermal_time: state.thermal_time,
+            settings: MechSettings {
+                damping,
+                dt: state.dt,
+                gravity: model.gravity,
+                elastic: model.elastic,
+                thermal: model.thermal,
+                dt_th: 0.0,
+            },
             step: state.step,
             time: state.time,
             timers: Default::default(),
@@ -572,8 +646,12 @@ impl Subdomain {
             gp_fix: self.gp.fix[..g].to_vec(),
             gp_vfix: self.gp.vfix[..g].to_vec(),
             gp_load: self.gp.load[..g].to_vec(),
+            gp_temp: self.gp.temp[..g].to_vec(),
+            gp_capacity: self.gp.capacity[..g].to_vec(),
             zones: self.zones.global[..z].to_vec(),
             zone_stress: self.zones.stress[..z].to_vec(),
+            zone_tref: self.zones.t_ref[..z].to_vec(),
+            thermal_time: self.thermal_time,
             sc: self.sc.global[..c].to_vec(),
             sc_state: self.sc.state[..c].to_vec(),
             bodies: self.bodies.global[..b].to_vec(),

@@ -2,7 +2,7 @@
 //!
 //! Forward exchange: for every ordered pair of neighbours there is a data channel and a return channel of
 //! capacity 1. The sender takes its buffer back from the return channel (pre-filled with one buffer at
-//! start), packs `[x, v]` of the gridpoints the neighbour reads, and sends it; the receiver unpacks into
+//! start), packs `[x, v, T]` of the gridpoints the neighbour reads, and sends it; the receiver unpacks into
 //! its ghosts and returns the buffer. Buffers keep their capacity, so a step allocates nothing, and no
 //! array is shared between threads. Reductions go up to subdomain 0 and back down, as fixed-size values.
 //! When a thread dies its channel ends drop: every peer blocked on it gets an error, records it in
@@ -62,7 +62,7 @@ impl ThreadTransport {
                 let q = *q as usize;
                 let (dtx, drx) = bounded::<Vec<f64>>(1);
                 let (btx, brx) = bounded::<Vec<f64>>(1);
-                let _ = btx.send(Vec::with_capacity(6 * gids.len()));
+                let _ = btx.send(Vec::with_capacity(7 * gids.len()));
                 ts[p].sends.push(SendLink {
                     local: gids.iter().map(|&g| lookups[p][g as usize]).collect(),
                     data: dtx,
@@ -98,7 +98,7 @@ impl ThreadTransport {
 }
 
 impl Transport for ThreadTransport {
-    fn forward_kinematics(&mut self, sub: &mut Subdomain) {
+    fn forward_exchange(&mut self, sub: &mut Subdomain) {
         if self.failed.is_some() {
             return;
         }
@@ -111,7 +111,7 @@ impl Transport for ThreadTransport {
             buf.clear();
             for &l in &link.local {
                 let (x, v) = (sub.gp.x[l as usize], sub.gp.v[l as usize]);
-                buf.extend_from_slice(&[x.x, x.y, x.z, v.x, v.y, v.z]);
+                buf.extend_from_slice(&[x.x, x.y, x.z, v.x, v.y, v.z, sub.gp.temp[l as usize]]);
             }
             if link.data.send(buf).is_err() {
                 failed = Some("halo send");
@@ -125,9 +125,10 @@ impl Transport for ThreadTransport {
                     break;
                 };
                 for (k, &l) in link.local.iter().enumerate() {
-                    let b = &buf[6 * k..6 * k + 6];
+                    let b = &buf[7 * k..7 * k + 7];
                     sub.gp.x[l as usize] = nalgebra::Vector3::new(b[0], b[1], b[2]);
                     sub.gp.v[l as usize] = nalgebra::Vector3::new(b[3], b[4], b[5]);
+                    sub.gp.temp[l as usize] = b[6];
                 }
                 if link.back.send(buf).is_err() {
                     failed = Some("halo return");

@@ -21,7 +21,7 @@ use std::str::FromStr;
 /// Format name stored in every checkpoint.
 pub const FORMAT: &str = "granite-checkpoint";
 /// Version of the layout; a reader refuses any other.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// A checkpoint: where the schedule stands and the whole state.
 #[derive(Clone, Debug, PartialEq)]
@@ -192,8 +192,12 @@ fn write_file(path: &Path, ck: &Checkpoint) -> Result<()> {
     w.u8s(&g, "fix", &st.gp_fix, 1)?;
     w.f64s(&g, "vfix", &flat3(&st.gp_vfix), 3)?;
     w.f64s(&g, "load", &flat3(&st.gp_load), 3)?;
+    w.f64s(&g, "temperature", &st.gp_temp, 1)?;
+    w.f64s(&g, "capacity", &st.gp_capacity, 1)?;
+    w.attr_f64(&f, "thermal_time", st.thermal_time)?;
     let z = f.create_group("zones").map_err(|e| h5(path, "zones", e))?;
     w.f64s(&z, "stress", &st.zone_stress.iter().flatten().copied().collect::<Vec<_>>(), 6)?;
+    w.f64s(&z, "t_ref", &st.zone_tref, 1)?;
     let s = f.create_group("subcontacts").map_err(|e| h5(path, "subcontacts", e))?;
     let real: Vec<f64> = st
         .sc_state
@@ -344,6 +348,10 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         gp_vfix,
         gp_load,
         zone_stress,
+        gp_temp: r.f64s("gridpoints", "temperature", ng, 1)?,
+        gp_capacity: r.f64s("gridpoints", "capacity", ng, 1)?,
+        zone_tref: r.f64s("zones", "t_ref", nz, 1)?,
+        thermal_time: r.attr_f64("thermal_time")?,
         sc_state,
         body_x: unflat3(&r.f64s("bodies", "x", nb, 3)?),
         body_v: unflat3(&r.f64s("bodies", "v", nb, 3)?),

@@ -2,5 +2,6 @@
 
 pub mod checkpoint;
 pub mod history;
+pub mod profile;
 pub mod scenario;
 pub mod summary;

@@ -37,6 +37,70 @@ pub struct Scenario {
     /// Columns of `history.csv` after `step,time,stage`.
     #[serde(default)]
     pub history: Vec<HistorySpec>,
+    /// Thermal settings.
+    #[serde(default)]
+    pub thermal: ThermalSpec,
+    /// Extra outputs.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// Thermal solver settings (explicit conduction, see `physics::heat`).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThermalSpec {
+    /// Initial temperature of every gridpoint (K), default 293.15.
+    #[serde(default = "default_t0")]
+    pub initial_temperature: f64,
+    /// Safety factor on the stable thermal step, (0, 1], default 0.8.
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+    /// Default unbalanced-heat ratio for `until = "steady"`, default 1e-6.
+    #[serde(default = "default_steady")]
+    pub steady_ratio: f64,
+    /// Scale every heat capacity so that each gridpoint has the same stable step: reaches a steady state
+    /// sooner; transients are then not physical. For `until = "steady"` runs.
+    #[serde(default)]
+    pub capacity_scaling: bool,
+}
+
+fn default_t0() -> f64 {
+    293.15
+}
+fn default_steady() -> f64 {
+    1e-6
+}
+
+impl Default for ThermalSpec {
+    fn default() -> Self {
+        Self { initial_temperature: 293.15, safety: 0.8, steady_ratio: 1e-6, capacity_scaling: false }
+    }
+}
+
+/// Extra outputs written at the end of a run.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// `DIR/profile.csv`: radial profile of temperature and cylindrical stresses.
+    pub profile: Option<ProfileSpec>,
+}
+
+/// Radial profile around an axis: one row per zone (`bins = 0`) or volume-weighted means in `bins`
+/// equal radial bins between `r_min` and `r_max`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileSpec {
+    /// A point of the axis (m).
+    pub center: [f64; 3],
+    /// Temperature subtracted in the `T` column (K), default `thermal.initial_temperature`.
+    pub reference_temperature: Option<f64>,
+    /// Number of radial bins; 0 = one row per zone.
+    #[serde(default)]
+    pub bins: usize,
+    /// Bin range (m).
+    pub r_min: Option<f64>,
+    /// Bin range (m).
+    pub r_max: Option<f64>,
 }
 
 /// Geometry of the block assembly.
@@ -72,6 +136,34 @@ pub struct DomainSpec {
     pub cuboid: Option<BoxSpec>,
     /// Regular N-gon prism approximating a vertical cylinder.
     pub prism: Option<PrismSpec>,
+    /// A sector of a hollow vertical cylinder, made of convex blocks (one per angular sector) joined by
+    /// radial joints.
+    pub annulus: Option<AnnulusSpec>,
+}
+
+/// A hollow-cylinder sector: `sectors` convex blocks between radii `inner` and `outer` (their curved
+/// faces are chords of the circles through their corners) from angle `from` to `to` (deg, from +x toward
+/// +y), height `height` above `center`; neighbouring blocks share a radial face with joint `joint`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnulusSpec {
+    /// Centre of the bottom (m).
+    pub center: [f64; 3],
+    /// Inner radius (m) > 0.
+    pub inner: f64,
+    /// Outer radius (m) > inner.
+    pub outer: f64,
+    /// Height (m) > 0.
+    pub height: f64,
+    /// Start angle (deg).
+    #[serde(default)]
+    pub from: f64,
+    /// End angle (deg), from < to ≤ from + 180.
+    pub to: f64,
+    /// Number of blocks, ≥ 1; each spans at most 30°.
+    pub sectors: usize,
+    /// Joint definition of the radial faces between blocks (required if sectors > 1).
+    pub joint: Option<String>,
 }
 
 /// Axis-aligned box (m).
@@ -159,6 +251,13 @@ pub struct RockSpec {
     pub young: f64,
     /// Poisson's ratio ν in (-1, 0.5).
     pub poisson: f64,
+    /// Thermal conductivity k^T (W/(m·K)) > 0; required for thermal stages.
+    pub conductivity: Option<f64>,
+    /// Specific heat capacity C_s (J/(kg·K)) > 0; required for thermal stages.
+    pub heat_capacity: Option<f64>,
+    /// Linear thermal expansion coefficient α_T (1/K), default 0.
+    #[serde(default)]
+    pub expansion: f64,
 }
 
 /// Joint law selector.
@@ -199,6 +298,8 @@ pub struct JointSpec {
     pub dilation: Option<f64>,
     /// Critical shear displacement s_c (m); cohesive default `5·u_c`.
     pub shear_crit: Option<f64>,
+    /// Heat conductance of the closed joint (W/(m²·K)); default `k^T/Δz_min`, one zone layer.
+    pub conductance: Option<f64>,
     /// Softening constant c1, default 3 (cohesive only).
     pub c1: Option<f64>,
     /// Softening constant c2, default 8 (cohesive only).
@@ -274,6 +375,28 @@ pub struct GroupSpec {
     pub plane: Option<PlaneGroupSpec>,
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m) for block centroids.
     pub blocks_in_box: Option<[f64; 6]>,
+    /// Points at `radius` from an axis, within `tolerance`.
+    pub cylinder: Option<CylinderGroupSpec>,
+}
+
+/// Selection of the points at a distance `radius` from the axis through `center` along `axis`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderGroupSpec {
+    /// A point of the axis (m).
+    pub center: [f64; 3],
+    /// Axis direction, default z.
+    #[serde(default = "z_axis")]
+    pub axis: [f64; 3],
+    /// Radius (m).
+    pub radius: f64,
+    /// Distance (m), default 1e-6.
+    #[serde(default = "default_tol")]
+    pub tolerance: f64,
+}
+
+fn z_axis() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
 }
 
 /// Selection within `tolerance` of a plane.
@@ -313,14 +436,46 @@ pub struct StageSpec {
     /// Boundary conditions changed at the start of this stage (they persist into later stages).
     #[serde(default)]
     pub apply: Vec<ApplySpec>,
+    /// `mechanical` (default): mechanical steps; `thermal`: thermal steps (their own time step), with
+    /// the mechanics relaxed to equilibrium under the thermal strains at the end (and every
+    /// `relax_every` thermal steps).
+    #[serde(default)]
+    pub kind: StageKind,
+    /// Thermal stages: relax the mechanics every this many thermal steps (default: only at the end).
+    pub relax_every: Option<u64>,
+    /// Thermal stages: unbalanced-force ratio of each relaxation, default `mechanics.equilibrium_ratio`.
+    pub relax_ratio: Option<f64>,
+    /// Thermal stages: step limit of each relaxation, default 1 000 000.
+    pub relax_max_steps: Option<u64>,
+    /// Thermal stages: `false` to skip the mechanical relaxation.
+    #[serde(default = "yes")]
+    pub relax: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// What a stage steps.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum StageKind {
+    /// Mechanical steps.
+    #[default]
+    Mechanical,
+    /// Thermal steps, then mechanical relaxation.
+    Thermal,
 }
 
 /// Stage end condition.
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum Until {
-    /// Unbalanced-force ratio below the limit.
+    /// Unbalanced-force ratio below the limit (mechanical stages).
     Equilibrium,
+    /// Unbalanced-heat ratio below the limit (thermal stages): the largest net heat flow into a free
+    /// gridpoint over the mean of the summed magnitudes of the heat flows at each gridpoint.
+    Steady,
 }
 
 /// Boundary condition kinds.
@@ -337,6 +492,15 @@ pub enum ApplyKind {
     Traction,
     /// Pressure `value = p` (Pa, compressive, along the inward normal) on the group's boundary faces.
     Pressure,
+    /// Temperature held at `value` (K) on the group's gridpoints.
+    Temperature,
+    /// Heat flux `value` (W/m², into the rock) on the group's boundary faces.
+    #[serde(rename = "heat_flux")]
+    HeatFlux,
+    /// Convection `h·(T_ext − T)` on the group's boundary faces: `h` (W/(m²·K)), `value` = T_ext (K).
+    Convection,
+    /// Remove the thermal conditions (held temperature, flux, convection) of the group.
+    Insulated,
 }
 
 /// A boundary condition on a group.
@@ -355,8 +519,10 @@ pub struct ApplySpec {
     pub y: Option<f64>,
     /// Prescribed z velocity (m/s).
     pub z: Option<f64>,
-    /// Traction vector (Pa) or pressure (Pa).
+    /// Traction vector (Pa), pressure (Pa), temperature (K), heat flux (W/m²) or external temperature (K).
     pub value: Option<toml::Value>,
+    /// Convection coefficient (W/(m²·K)).
+    pub h: Option<f64>,
 }
 
 /// History quantities.
@@ -371,6 +537,8 @@ pub enum Quantity {
     JointShear,
     /// Mean displacement component of the group's gridpoints (m); needs `component`.
     Displacement,
+    /// Mean temperature of the group's gridpoints (K).
+    Temperature,
     /// Unbalanced-force ratio (-).
     UnbalancedRatio,
     /// Number of sub-contacts of the joint (all joints if none) with `flag` set now.
@@ -715,7 +883,57 @@ impl Scenario {
                     ));
                 }
             }
-            _ => return Err(PathError::new("model.domain", "give exactly one of `box` or `prism`")),
+            (None, None) if d.annulus.is_some() => {
+                let a = d.annulus.as_ref().ok_or_else(|| PathError::new("model.domain", "annulus"))?;
+                positive("model.domain.annulus.inner".into(), a.inner, "inner radius (m)")?;
+                positive("model.domain.annulus.height".into(), a.height, "height (m)")?;
+                if a.outer <= a.inner {
+                    return Err(PathError::new("model.domain.annulus.outer", "outer must be > inner"));
+                }
+                if !(a.to > a.from && a.to <= a.from + 180.0) {
+                    return Err(PathError::new("model.domain.annulus.to", "need from < to <= from + 180 (degrees)"));
+                }
+                if a.sectors == 0 || (a.to - a.from) / (a.sectors as f64) > 30.0 {
+                    return Err(PathError::new(
+                        "model.domain.annulus.sectors",
+                        "sectors must be >= 1, each at most 30 degrees",
+                    ));
+                }
+                match &a.joint {
+                    Some(j) if !self.joints.iter().any(|x| &x.name == j) => {
+                        return Err(PathError::new("model.domain.annulus.joint", format!("no joint named '{j}'")))
+                    }
+                    None if a.sectors > 1 => {
+                        return Err(PathError::new("model.domain.annulus", "`joint` is required when sectors > 1"))
+                    }
+                    _ => {}
+                }
+            }
+            _ => return Err(PathError::new("model.domain", "give exactly one of `box`, `prism` or `annulus`")),
+        }
+        if (d.cuboid.is_some() || d.prism.is_some()) && d.annulus.is_some() {
+            return Err(PathError::new("model.domain", "give exactly one of `box`, `prism` or `annulus`"));
+        }
+        for (k, v) in [("conductivity", self.rock.conductivity), ("heat_capacity", self.rock.heat_capacity)] {
+            if let Some(v) = v {
+                positive(format!("rock.{k}"), v, k)?;
+            }
+        }
+        if !self.rock.expansion.is_finite() || self.rock.expansion < 0.0 {
+            return Err(PathError::new("rock.expansion", "expansion must be >= 0 (1/K)"));
+        }
+        let th = &self.thermal;
+        positive("thermal.initial_temperature".into(), th.initial_temperature, "initial_temperature (K)")?;
+        if !(th.safety > 0.0 && th.safety <= 1.0) {
+            return Err(PathError::new("thermal.safety", "safety must be in (0, 1]"));
+        }
+        positive("thermal.steady_ratio".into(), th.steady_ratio, "steady_ratio")?;
+        let thermal_used = self.stages.iter().any(|s| s.kind == StageKind::Thermal);
+        if thermal_used && (self.rock.conductivity.is_none() || self.rock.heat_capacity.is_none()) {
+            return Err(PathError::new(
+                "rock",
+                "thermal stages need rock.conductivity (W/(m K)) and rock.heat_capacity (J/(kg K))",
+            ));
         }
         match self.model.zone_size {
             Some(z) => positive("model.zone_size".into(), z, "zone_size (m)")?,
@@ -786,12 +1004,22 @@ impl Scenario {
                     format!("group name '{}' is used twice", g.name),
                 ));
             }
-            let n = g.cuboid.is_some() as u8 + g.plane.is_some() as u8 + g.blocks_in_box.is_some() as u8;
+            let n = g.cuboid.is_some() as u8
+                + g.plane.is_some() as u8
+                + g.blocks_in_box.is_some() as u8
+                + g.cylinder.is_some() as u8;
             if n != 1 {
                 return Err(PathError::new(
                     format!("groups.{i}"),
-                    "give exactly one of `box`, `plane` or `blocks_in_box`",
+                    "give exactly one of `box`, `plane`, `blocks_in_box` or `cylinder`",
                 ));
+            }
+            if let Some(c) = &g.cylinder {
+                positive(format!("groups.{i}.cylinder.radius"), c.radius, "radius (m)")?;
+                positive(format!("groups.{i}.cylinder.tolerance"), c.tolerance, "tolerance (m)")?;
+                if c.axis.iter().all(|x| *x == 0.0) {
+                    return Err(PathError::new(format!("groups.{i}.cylinder.axis"), "axis must not be zero"));
+                }
             }
             if let Some(p) = &g.plane {
                 positive(format!("groups.{i}.plane.tolerance"), p.tolerance, "tolerance (m)")?;
@@ -814,7 +1042,30 @@ impl Scenario {
             let p = format!("stages.{i}");
             match (s.steps, s.until) {
                 (Some(_), None) | (None, Some(_)) => {}
-                _ => return Err(PathError::new(p.clone(), "give exactly one of `steps` or `until = \"equilibrium\"`")),
+                _ => return Err(PathError::new(p.clone(), "give exactly one of `steps` or `until`")),
+            }
+            match (s.kind, s.until) {
+                (StageKind::Mechanical, Some(Until::Steady)) => {
+                    return Err(PathError::new(
+                        format!("{p}.until"),
+                        "until = \"steady\" is for kind = \"thermal\" stages; mechanical stages use \"equilibrium\"",
+                    ))
+                }
+                (StageKind::Thermal, Some(Until::Equilibrium)) => {
+                    return Err(PathError::new(
+                        format!("{p}.until"),
+                        "thermal stages run until = \"steady\"; their mechanics always relaxes to equilibrium",
+                    ))
+                }
+                _ => {}
+            }
+            if s.kind == StageKind::Mechanical
+                && (s.relax_every.is_some() || s.relax_ratio.is_some() || s.relax_max_steps.is_some())
+            {
+                return Err(PathError::new(p.clone(), "relax_* keys belong to kind = \"thermal\" stages"));
+            }
+            if s.relax_every == Some(0) {
+                return Err(PathError::new(format!("{p}.relax_every"), "relax_every must be >= 1"));
             }
             if let Some(r) = s.ratio {
                 positive(format!("{p}.ratio"), r, "ratio")?;
@@ -866,6 +1117,10 @@ impl Scenario {
                     }
                 }
                 UnbalancedRatio => {}
+                Temperature => match &h.group {
+                    Some(g) => check_group(format!("{p}.group"), g)?,
+                    None => return Err(PathError::new(p, "temperature needs `group`")),
+                },
             }
         }
         Ok(())
@@ -972,6 +1227,20 @@ impl ApplySpec {
             ApplyKind::Traction => {
                 self.traction().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }
+            ApplyKind::Temperature | ApplyKind::HeatFlux => {
+                self.pressure().map_err(|_| {
+                    PathError::new(format!("{p}.value"), "needs `value` (K for temperature, W/m2 for heat_flux)")
+                })?;
+            }
+            ApplyKind::Convection => {
+                self.pressure()
+                    .map_err(|_| PathError::new(format!("{p}.value"), "convection needs `value` = T_ext (K)"))?;
+                match self.h {
+                    Some(h) if h > 0.0 && h.is_finite() => {}
+                    _ => return Err(PathError::new(format!("{p}.h"), "convection needs `h` > 0 (W/(m2 K))")),
+                }
+            }
+            ApplyKind::Insulated => {}
             ApplyKind::Pressure => {
                 self.pressure().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }

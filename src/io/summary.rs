@@ -81,6 +81,37 @@ impl JointSummary {
     }
 }
 
+/// Minimum, maximum and mean temperature of the gridpoints of deformable blocks (K).
+#[derive(Clone, Debug, Serialize)]
+pub struct TemperatureSummary {
+    /// Minimum (K).
+    pub min: f64,
+    /// Maximum (K).
+    pub max: f64,
+    /// Mean over gridpoints (K).
+    pub mean: f64,
+}
+
+impl TemperatureSummary {
+    /// From the global state, in global order.
+    pub fn of(model: &crate::model::Model, state: &crate::domain::subdomain::GlobalState) -> Self {
+        let (mut min, mut max, mut sum, mut n) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+        for (g, &t) in state.gp_temp.iter().enumerate() {
+            if model.blocks.body[model.gridpoints.block[g] as usize] != crate::model::NONE {
+                continue;
+            }
+            min = min.min(t);
+            max = max.max(t);
+            sum += t;
+            n += 1;
+        }
+        if n == 0 {
+            return Self { min: f64::NAN, max: f64::NAN, mean: f64::NAN };
+        }
+        Self { min, max, mean: sum / n as f64 }
+    }
+}
+
 /// How the model was split.
 #[derive(Clone, Debug, Serialize)]
 pub struct SubdomainSummary {
@@ -165,6 +196,10 @@ pub struct Summary {
     pub failure_past: std::collections::BTreeMap<String, usize>,
     /// Subdomains.
     pub subdomains: SubdomainSummary,
+    /// Temperatures of the deformable gridpoints (K).
+    pub temperature: TemperatureSummary,
+    /// Simulated time of the thermal steps (s).
+    pub thermal_time: f64,
     /// Joint definitions as resolved (derived stiffness and openings).
     pub joints: Vec<JointSummary>,
     /// Stages.

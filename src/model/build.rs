@@ -29,20 +29,31 @@ fn plane_normal(normal: Option<[f64; 3]>, dip: Option<f64>, dip_dir: Option<f64>
 /// Builds the model. The scenario must have passed [`Scenario::validate`].
 pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let d = &sc.model.domain;
-    let domain = match (&d.cuboid, &d.prism) {
-        (Some(b), _) => Polyhedron::cuboid(v3(b.lo), v3(b.hi)),
-        (None, Some(p)) => Polyhedron::prism(v3(p.center), p.radius, p.height, p.sides),
-        _ => return Err(PathError::new("model.domain", "give exactly one of `box` or `prism`")),
+    let domain = match (&d.cuboid, &d.prism, &d.annulus) {
+        (Some(b), _, _) => Polyhedron::cuboid(v3(b.lo), v3(b.hi)),
+        (None, Some(p), _) => Polyhedron::prism(v3(p.center), p.radius, p.height, p.sides),
+        (None, None, Some(a)) => {
+            let c = v3(a.center);
+            let r = a.outer + 1.0;
+            Polyhedron::cuboid(c - Vec3::new(r, r, 0.0), c + Vec3::new(r, r, a.height))
+        }
+        _ => return Err(PathError::new("model.domain", "give exactly one of `box`, `prism` or `annulus`")),
     };
     let size = domain.radius();
     let eps = REL_EPS * size;
     let domain_volume = domain.volume();
+    let eps = if d.annulus.is_some() { REL_EPS * d.annulus.as_ref().map(|a| a.outer).unwrap_or(1.0) } else { eps };
     let joint_index: HashMap<&str, u32> =
         sc.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i as u32)).collect();
 
     // Plane id → joint definition.
     let mut plane_joint: Vec<u32> = Vec::new();
     let mut blocks: Vec<Polyhedron> = vec![domain.clone()];
+    let mut domain_volume = domain_volume;
+    if let Some(a) = &d.annulus {
+        blocks = annulus_blocks(a, &mut plane_joint, &joint_index, eps)?;
+        domain_volume = blocks.iter().map(|b| b.volume()).sum();
+    }
 
     if let Some(v) = &sc.model.voronoi {
         let (lo, hi) = domain.bounds();
@@ -123,7 +134,14 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let elastic = crate::laws::elastic::Elastic::from_young_poisson(sc.rock.young, sc.rock.poisson);
     let rho = sc.rock.density;
     let rigid = sc.model.rigid;
-    let mut m = Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, ..Default::default() };
+    let thermal = ThermalRock {
+        conductivity: sc.rock.conductivity.unwrap_or(0.0),
+        rho_c: rho * sc.rock.heat_capacity.unwrap_or(0.0),
+        expansion: sc.rock.expansion,
+    };
+    let rho_c = thermal.rho_c;
+    let mut m =
+        Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, thermal, ..Default::default() };
 
     // Gridpoints and zones, block by block.
     for poly in &blocks {
@@ -142,6 +160,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
                 m.gridpoints.pos.push(*v);
                 m.gridpoints.block.push(b);
                 m.gridpoints.mass.push(0.0);
+                m.gridpoints.capacity.push(0.0);
             }
             let tris = poly
                 .faces
@@ -161,6 +180,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
                 m.gridpoints.pos.push(*p);
                 m.gridpoints.block.push(b);
                 m.gridpoints.mass.push(0.0);
+                m.gridpoints.capacity.push(0.0);
             }
             for t in &mesh.tets {
                 let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
@@ -180,6 +200,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
                 }
                 for &i in &g {
                     m.gridpoints.mass[i as usize] += rho * vol / 4.0;
+                    m.gridpoints.capacity[i as usize] += rho_c * vol / 4.0;
                 }
                 m.zones.nodes.push(g);
                 m.zones.volume.push(vol);
@@ -492,7 +513,18 @@ fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
                 .map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
             ),
         };
-        m.joints.push(JointDef { name: j.name.clone(), law });
+        let conductance = match j.conductance {
+            Some(h) if h >= 0.0 && h.is_finite() => h,
+            Some(h) => {
+                return Err(PathError::new(
+                    format!("{p}.conductance"),
+                    format!("conductance must be >= 0 W/(m2 K) (got {h})"),
+                ))
+            }
+            None if dz[i].is_finite() => m.thermal.conductivity / dz[i],
+            None => 0.0,
+        };
+        m.joints.push(JointDef { name: j.name.clone(), law, conductance });
     }
     Ok(())
 }
@@ -511,6 +543,14 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
             let plane = Plane::through(v3(pl.point), v3(pl.normal));
             for (k, p) in m.gridpoints.pos.iter().enumerate() {
                 sel[k] = plane.distance(p).abs() <= pl.tolerance;
+            }
+        } else if let Some(cy) = &g.cylinder {
+            let axis = v3(cy.axis).normalize();
+            let c = v3(cy.center);
+            for (k, p) in m.gridpoints.pos.iter().enumerate() {
+                let d = p - c;
+                let r = (d - axis * d.dot(&axis)).norm();
+                sel[k] = (r - cy.radius).abs() <= cy.tolerance;
             }
         } else if let Some(b) = &g.blocks_in_box {
             for (blk, poly) in m.blocks.poly.iter().enumerate() {
@@ -550,4 +590,48 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
         m.groups.push(Group { name: g.name.clone(), gridpoints, bodies, faces });
     }
     Ok(())
+}
+
+/// The blocks of an annulus sector: each angular sector is a box clipped by its outer and inner chord
+/// planes and its two radial planes; the radial planes between sectors carry the joint.
+fn annulus_blocks(
+    a: &crate::io::scenario::AnnulusSpec,
+    plane_joint: &mut Vec<u32>,
+    joint_index: &HashMap<&str, u32>,
+    eps: f64,
+) -> Result<Vec<Polyhedron>, PathError> {
+    let c = v3(a.center);
+    let r = a.outer + 1.0;
+    let slab = Polyhedron::cuboid(c - Vec3::new(r, r, 0.0), c + Vec3::new(r, r, a.height));
+    let n = a.sectors;
+    let joint = a.joint.as_deref().and_then(|j| joint_index.get(j).copied());
+    // Plane ids of the radial planes between sectors 1..n.
+    let mut radial = vec![BOUNDARY_PLANE; n + 1];
+    for slot in radial.iter_mut().take(n).skip(1) {
+        *slot = plane_joint.len() as u32;
+        plane_joint.push(joint.unwrap_or(0));
+    }
+    let ang = |k: usize| (a.from + (a.to - a.from) * k as f64 / n as f64).to_radians();
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let (t0, t1) = (ang(k), ang(k + 1));
+        let tm = 0.5 * (t0 + t1);
+        let half = 0.5 * (t1 - t0);
+        let m = Vec3::new(tm.cos(), tm.sin(), 0.0);
+        let planes = [
+            (Plane { normal: m, offset: m.dot(&c) + a.outer * half.cos() }, BOUNDARY_PLANE),
+            (Plane { normal: -m, offset: -(m.dot(&c) + a.inner * half.cos()) }, BOUNDARY_PLANE),
+            (Plane::through(c, Vec3::new(t0.sin(), -t0.cos(), 0.0)), radial[k]),
+            (Plane::through(c, Vec3::new(-t1.sin(), t1.cos(), 0.0)), radial[k + 1]),
+        ];
+        let mut b = Some(slab.clone());
+        for (pl, id) in planes {
+            b = b.and_then(|p| p.clip(&pl, id, eps));
+        }
+        match b {
+            Some(b) => out.push(b),
+            None => return Err(PathError::new("model.domain.annulus", "a sector came out empty")),
+        }
+    }
+    Ok(out)
 }

@@ -49,6 +49,19 @@ pub struct JointDef {
     pub name: String,
     /// Law and parameters.
     pub law: JointLaw,
+    /// Heat conductance of the closed joint (W/(m²·K)).
+    pub conductance: f64,
+}
+
+/// Thermal properties of the rock (0 where the scenario gives none).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThermalRock {
+    /// Conductivity k^T (W/(m·K)).
+    pub conductivity: f64,
+    /// Volumetric heat capacity ρ_s·C_s (J/(m³·K)).
+    pub rho_c: f64,
+    /// Linear expansion α_T (1/K).
+    pub expansion: f64,
 }
 
 /// The blocks.
@@ -80,6 +93,8 @@ pub struct GridpointSet {
     pub block: Vec<u32>,
     /// Lumped real mass (kg); 0 for rigid-block vertices.
     pub mass: Vec<f64>,
+    /// Lumped heat capacity (J/K); 0 for rigid-block vertices.
+    pub capacity: Vec<f64>,
 }
 
 /// Constant-strain tetrahedral zones.
@@ -180,6 +195,8 @@ pub struct Model {
     pub gravity: Vec3,
     /// Volume of the domain (m³).
     pub domain_volume: f64,
+    /// Thermal properties of the rock.
+    pub thermal: ThermalRock,
 }
 
 impl Model {

@@ -1,6 +1,7 @@
 //! The stages of a mechanical step, each one module; [`step`] lists them in order.
 
 pub mod contacts;
+pub mod heat;
 pub mod integrate;
 pub mod timestep;
 pub mod zones;
@@ -42,7 +43,7 @@ pub fn step<T: Transport>(sub: &mut Subdomain, transport: &mut T, measure: bool)
     }
     integrate::integrate_bodies(&mut sub.gp, &mut sub.bodies, alpha, dt, gravity, measure, &mut ub);
     let t2 = Instant::now();
-    transport.forward_kinematics(sub);
+    transport.forward_exchange(sub);
     let t3 = Instant::now();
     let tm = &mut sub.timers;
     tm.contacts += (t1 - t0).as_secs_f64();

@@ -1,0 +1,214 @@
+//! Heat conduction in deformable blocks and across closed joints, and the thermal strain of zones
+//! (paper eqs 3.1–3.4 and 3.17–3.19; SPEC.md "Rock and fluids").
+//!
+//! Temperatures live at gridpoints, linear in each tetrahedron; the heat capacity `ρ_s·C_s·V/4` is lumped
+//! at the corners. A zone sends the corner heat flow `q_i = −k^T·V·∇N_i·∇T` (W). A closed sub-contact
+//! (not fully open with its faces apart) conducts `Q = h·A·(T_b − T_a)` into side a (W), with `h` the
+//! joint's conductance (W/(m²·K); default `k^T/Δz_min`, one layer of the adjoining zones), and `−w_j·Q`
+//! into side b's points. Boundary conditions: held temperature, heat flux (W/m² into the rock) and
+//! convection `h·(T_ext − T)` on boundary faces, shared a third to each triangle corner. Rigid blocks do
+//! not conduct.
+//!
+//! Scheme: explicit (forward Euler) with its own automatic stable step `Δt = safety·min_i 2·C_i/K_i`,
+//! where `K_i` is the Gershgorin row bound of the conduction matrix (zones, contacts, convection). We chose
+//! explicit over an implicit faer solve because it runs unchanged on subdomains with the same halo
+//! (temperatures ride the forward exchange) and stays bitwise independent of the subdomain count; its
+//! step, `~ρC·h²/k` (minutes to hours for granite at decimetre zones), is short against the seasons of an
+//! FTES cycle. "Steady" is when the unbalanced-heat ratio — the largest net heat flow into a free
+//! gridpoint over the mean summed magnitude of the heat flows at each gridpoint — is below a limit.
+//!
+//! Coupling (3DEC's staggered scheme): thermal steps change temperatures only; when the mechanics is
+//! relaxed, each zone's temperature change since the last relaxation enters as the thermal strain
+//! `α_T·ΔT·δ_ij`, i.e. the stress increment `−3K·α_T·ΔT·δ_ij` (tension positive: heating compresses a
+//! constrained zone), and the mechanics is stepped to equilibrium. Temperatures in K.
+
+use crate::domain::subdomain::{GridpointFields, SubContactFields, ZoneFields};
+use crate::domain::{Subdomain, Transport};
+use crate::laws::joint::flags;
+use crate::model::NONE;
+use crate::physics::Unbalance;
+
+/// Corner heat flows of the zones `range` (W).
+pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::ops::Range<usize>) {
+    for i in range {
+        let n = z.nodes[i];
+        let g = &z.grad[i];
+        let mut gt = [0.0f64; 3];
+        for c in 0..4 {
+            let t = temp[n[c] as usize];
+            gt[0] += t * g[c][0];
+            gt[1] += t * g[c][1];
+            gt[2] += t * g[c][2];
+        }
+        let kv = k * z.volume[i];
+        for c in 0..4 {
+            z.heat[i][c] = -kv * (g[c][0] * gt[0] + g[c][1] * gt[1] + g[c][2] * gt[2]);
+        }
+    }
+}
+
+/// Heat flow into side a of every closed sub-contact (W).
+pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance: &[f64]) {
+    for k in 0..sc.node.len() {
+        let h = conductance[sc.joint[k] as usize];
+        let open = sc.state[k].now & flags::TENSION_OPEN != 0;
+        sc.heat[k] = if open || h == 0.0 {
+            0.0
+        } else {
+            let (t, w) = (sc.target[k], sc.weight[k]);
+            let tb = temp[t[0] as usize] * w[0] + temp[t[1] as usize] * w[1] + temp[t[2] as usize] * w[2];
+            h * sc.area[k] * (tb - temp[sc.node[k] as usize])
+        };
+    }
+}
+
+/// Net heat flow of the owned gridpoints `range`, gathered in global-id order (W).
+pub fn gather_heat(
+    gp: &mut GridpointFields,
+    zones: &ZoneFields,
+    sc: &SubContactFields,
+    measure: bool,
+    range: std::ops::Range<usize>,
+) {
+    for g in range {
+        let mut q = gp.heat_load[g] + gp.conv_ht[g] - gp.conv_h[g] * gp.temp[g];
+        let mut mag = if measure { q.abs() } else { 0.0 };
+        for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+            let c = zones.heat[(e / 4) as usize][(e % 4) as usize];
+            q += c;
+            if measure {
+                mag += c.abs();
+            }
+        }
+        for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
+            let c = sc.heat[s as usize] * w;
+            q += c;
+            if measure {
+                mag += c.abs();
+            }
+        }
+        gp.heat[g] = q;
+        if measure {
+            gp.scale[g] = mag;
+        }
+    }
+}
+
+/// Forward-Euler update of the owned deformable gridpoints `range`.
+pub fn integrate_temperature(
+    gp: &mut GridpointFields,
+    range: std::ops::Range<usize>,
+    dt: f64,
+    measure: bool,
+    ub: &mut Unbalance,
+) {
+    for g in range {
+        if gp.body[g] != NONE {
+            continue;
+        }
+        if gp.tfix[g] {
+            gp.temp[g] = gp.tfix_val[g];
+            continue;
+        }
+        gp.temp[g] += dt * gp.heat[g] / gp.capacity[g];
+        if measure {
+            ub.max = ub.max.max(gp.heat[g].abs());
+            ub.scale_sum.add(gp.scale[g]);
+            ub.count += 1;
+        }
+    }
+}
+
+/// One thermal step: contact heat, ghost zones, then block by block zone heat, gather and update; then
+/// the forward halo (temperatures of ghosts). With `measure`, this subdomain's part of the heat unbalance.
+pub fn thermal_step<T: Transport>(sub: &mut Subdomain, transport: &mut T, measure: bool) -> Unbalance {
+    let dt = sub.settings.dt_th;
+    let k = sub.settings.thermal.conductivity;
+    let mut ub = Unbalance::default();
+    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance);
+    let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
+    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
+    for (zr, gr) in sub.chunks.iter().cloned() {
+        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, zr);
+        gather_heat(&mut sub.gp, &sub.zones, &sub.sc, measure, gr.clone());
+        integrate_temperature(&mut sub.gp, gr, dt, measure, &mut ub);
+    }
+    transport.forward_exchange(sub);
+    sub.step += 1;
+    sub.thermal_time += dt;
+    ub
+}
+
+/// Gershgorin row bounds `K_i` (W/K) of the owned gridpoints, summed in gather order (deterministic).
+fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
+    let k = sub.settings.thermal.conductivity;
+    let gp = &sub.gp;
+    out.clear();
+    for g in 0..gp.n_owned {
+        let mut r = gp.conv_h[g];
+        for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+            let (z, c) = ((e / 4) as usize, (e % 4) as usize);
+            let gr = &sub.zones.grad[z];
+            let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let sum: f64 = gr.iter().map(norm).sum();
+            r += k * sub.zones.volume[z] * norm(&gr[c]) * sum;
+        }
+        for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
+            let h = sub.conductance[sub.sc.joint[s as usize] as usize];
+            r += 2.0 * h * sub.sc.area[s as usize] * w.abs();
+        }
+        out.push(r);
+    }
+}
+
+/// This subdomain's stable thermal step (s, infinite when nothing conducts) and, for capacity scaling,
+/// its part of the sum and count of the gridpoint steps.
+pub fn local_thermal_step(sub: &Subdomain, safety: f64) -> (f64, crate::domain::ExactSum, f64) {
+    let mut rows = Vec::new();
+    row_bounds(sub, &mut rows);
+    let mut dt = f64::INFINITY;
+    let mut sum = crate::domain::ExactSum::default();
+    let mut n = 0.0;
+    for g in 0..sub.gp.n_owned {
+        if sub.gp.body[g] != NONE || rows[g] <= 0.0 || sub.gp.tfix[g] {
+            continue;
+        }
+        let d = 2.0 * sub.gp.capacity[g] / rows[g];
+        dt = dt.min(d);
+        sum.add(d);
+        n += 1.0;
+    }
+    (safety * dt, sum, n)
+}
+
+/// Capacity scaling: raises every owned capacity so that the gridpoint is stable at `dt`.
+pub fn scale_capacities(sub: &mut Subdomain, dt: f64, safety: f64) {
+    let mut rows = Vec::new();
+    row_bounds(sub, &mut rows);
+    for g in 0..sub.gp.n_owned {
+        let need = rows[g] * dt / (2.0 * safety);
+        if need > sub.gp.capacity[g] {
+            sub.gp.capacity[g] = need;
+        }
+    }
+}
+
+/// Applies the thermal strain of every local zone (owned and ghost, so that ghost copies stay equal):
+/// `σ_ii −= 3K·α_T·(T_zone − T_ref)`, `T_ref = T_zone`, with `T_zone` the mean of the corner temperatures.
+pub fn apply_thermal_strain(sub: &mut Subdomain) {
+    let c = 3.0 * sub.settings.elastic.bulk * sub.settings.thermal.expansion;
+    let z = &mut sub.zones;
+    for i in 0..z.nodes.len() {
+        let n = z.nodes[i];
+        let t = 0.25
+            * (sub.gp.temp[n[0] as usize]
+                + sub.gp.temp[n[1] as usize]
+                + sub.gp.temp[n[2] as usize]
+                + sub.gp.temp[n[3] as usize]);
+        let d = t - z.t_ref[i];
+        z.stress[i][0] -= c * d;
+        z.stress[i][1] -= c * d;
+        z.stress[i][2] -= c * d;
+        z.t_ref[i] = t;
+    }
+}

@@ -1,0 +1,124 @@
+//! SPEC.md problem 2, the hollow cylinder: steady conduction and thermal stress against the plane-strain
+//! closed form (paper eqs 4.1–4.3, SPEC.md's corrected 4.4), on the shipped geometry and on another one
+//! set from the command line; thermal runs are bitwise equal on 1, 2 and 3 subdomains, and the
+//! temperatures are in the checkpoint.
+
+mod common;
+use granite::io::{checkpoint, scenario};
+use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+
+/// Plane-strain steady state of a hollow cylinder held `ta` above the outer temperature at r = a:
+/// `(T, σ_r, σ_θ, σ_z)` at radius r (K, Pa, tension positive).
+fn closed_form(r: f64, a: f64, b: f64, ta: f64) -> [f64; 4] {
+    let (e, nu, alpha) = (50e9, 0.25, 8e-6);
+    let k = e / (3.0 * (1.0 - 2.0 * nu));
+    let g = e / (2.0 * (1.0 + nu));
+    let lam = k - 2.0 * g / 3.0;
+    let c0 = 3.0 * alpha * g * ta * k / (lam + 2.0 * g);
+    let l = (b / a).ln();
+    let q = (b / a).powi(2) - 1.0;
+    let t = ta * (b / r).ln() / l;
+    let sr = -c0 * ((b / r).ln() / l - ((b / r).powi(2) - 1.0) / q);
+    let st = -c0 * (((b / r).ln() - 1.0) / l + ((b / r).powi(2) + 1.0) / q);
+    [t, sr, st, nu * (sr + st) - alpha * e * t]
+}
+
+/// Runs the coarse cylinder with `sets` and returns the worst deviations (K, Pa, Pa, Pa) over
+/// a + 0.05 ≤ r ≤ b − 0.05 and the run's summary.
+fn deviations(
+    sets: &[&str],
+    a: f64,
+    b: f64,
+    ta: f64,
+    threads: usize,
+    name: &str,
+) -> ([f64; 4], granite::io::summary::Summary, std::path::PathBuf) {
+    // Later sets override earlier ones.
+    let mut all = vec!["model.zone_size=0.1", "output.profile.bins=10"];
+    all.extend_from_slice(sets);
+    let out = common::scratch(name);
+    let (_, s) = common::run_threads(&common::scenario_path("hollow_cylinder_tm.toml"), &all, &out, threads);
+    let text = std::fs::read_to_string(out.join("profile.csv")).expect("profile.csv");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("r,T,sigma_r,sigma_theta,sigma_z"));
+    let mut worst = [0.0f64; 4];
+    let mut rows = 0;
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
+        if v[0] < a + 0.05 || v[0] > b - 0.05 {
+            continue;
+        }
+        let ex = closed_form(v[0], a, b, ta);
+        for i in 0..4 {
+            worst[i] = worst[i].max((v[i + 1] - ex[i]).abs());
+        }
+        rows += 1;
+    }
+    assert!(rows >= 5, "{rows} profile rows in range");
+    (worst, s, out)
+}
+
+fn check(worst: [f64; 4], what: &str) {
+    eprintln!(
+        "{what}: max |deviation| T {:.4} K, sigma_r {:.4} MPa, sigma_theta {:.4} MPa, sigma_z {:.4} MPa",
+        worst[0],
+        worst[1] / 1e6,
+        worst[2] / 1e6,
+        worst[3] / 1e6
+    );
+    assert!(worst[0] <= 0.05, "{what}: T deviation {} K", worst[0]);
+    for (i, n) in [(1, "sigma_r"), (2, "sigma_theta"), (3, "sigma_z")] {
+        assert!(worst[i] <= 0.10e6, "{what}: {n} deviation {} MPa", worst[i] / 1e6);
+    }
+}
+
+#[test]
+fn hollow_cylinder_matches_the_closed_form() {
+    let (w, s, _) = deviations(&[], 1.0, 2.0, 10.0, 2, "cyl");
+    check(w, "a = 1, b = 2, 10 K");
+    assert_eq!(s.stages[0].ended_by, "steady");
+    assert!((s.temperature.max - 303.15).abs() < 1e-9 && (s.temperature.min - 293.15).abs() < 1e-9);
+    assert_eq!(s.failure_past["tension_open"] + s.failure_past["slip"], 0, "the joints stay intact");
+}
+
+#[test]
+fn another_geometry_set_on_the_command_line() {
+    let sets = [
+        "model.domain.annulus.inner=0.5",
+        "groups.0.cylinder.radius=0.5",
+        "stages.0.apply.0.value=313.15",
+        "output.profile.r_min=0.5",
+        "output.profile.bins=15",
+    ];
+    let (w, _, _) = deviations(&sets, 0.5, 2.0, 20.0, 2, "cyl-half");
+    check(w, "a = 0.5, b = 2, 20 K");
+}
+
+#[test]
+fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
+    let file = common::scenario_path("hollow_cylinder_tm.toml");
+    let sets =
+        ["model.zone_size=0.2", "model.domain.annulus.sectors=4", "stages.0.ratio=1e-6", "stages.0.relax_ratio=1e-5"];
+    let mut first: Option<(String, Vec<u8>, Vec<u8>)> = None;
+    for t in [1usize, 2, 3] {
+        let out = common::scratch(&format!("thermal-{t}"));
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let (sc, src) = scenario::load(&file, &sets).expect("loads");
+        let mut sim = Simulation::new(sc, &src).expect("builds");
+        let opts = RunOptions { threads: t, checkpoints: CheckpointPolicy::default(), ..RunOptions::threads(t) };
+        let s = sim.run_with(&out, &opts).expect("runs");
+        let hist = std::fs::read(out.join("history.csv")).expect("history");
+        let prof = std::fs::read(out.join("profile.csv")).expect("profile");
+        let ck = checkpoint::read(&checkpoint::latest(&out.join("checkpoints")).expect("checkpoint")).expect("reads");
+        assert_eq!(ck.state.gp_temp, sim.state.gp_temp, "temperatures checkpointed");
+        assert_eq!(ck.state.zone_tref, sim.state.zone_tref);
+        assert!(ck.state.thermal_time > 0.0);
+        match &first {
+            None => first = Some((s.state_hash.clone(), hist, prof)),
+            Some((h, hh, pp)) => {
+                assert_eq!(&s.state_hash, h, "{t} subdomains");
+                assert!(hh == &hist && pp == &prof, "outputs differ on {t} subdomains");
+            }
+        }
+    }
+}
