@@ -194,3 +194,39 @@ pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
         "write_cost_in_steps": write_s / step_s,
     }))
 }
+
+/// Thermal step throughput on the bench assembly of at least `zones` zones (one thread): the top held
+/// hotter than the bottom, `steps` explicit thermal steps timed.
+pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
+    let mut text = scenario_text(zones, steps);
+    text = text.replace("[rock]\n", "[rock]\nconductivity = 2.5\nheat_capacity = 1000\nexpansion = 8e-6\n");
+    text = text.replace(
+        "[[stages]]\nname = \"press\"",
+        &format!(
+            "[[stages]]\nname = \"heat\"\nkind = \"thermal\"\nrelax = false\nsteps = {steps}\nrecord_every = {steps}\napply = [{{ group = \"top\", kind = \"temperature\", value = 353.15 }}]\n\n[[stages]]\nname = \"press\""
+        ),
+    );
+    text = text.replacen(
+        &format!("steps = {steps}\nrecord_every = {steps}\napply = [\n"),
+        "steps = 1\nrecord_every = 1\napply = [\n",
+        1,
+    );
+    let (sc, src) = scenario::load_str("thermal-bench", &text, &[])?;
+    let mut sim = Simulation::new(sc, &src)?;
+    let c = sim.counts();
+    let out = std::env::temp_dir().join(format!("granite-thbench-{}", std::process::id()));
+    let t0 = Instant::now();
+    let summary = sim.run(&out, Progress::Off, 1);
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = summary?;
+    Ok(serde_json::json!({
+        "zones": c.zones,
+        "gridpoints": c.gridpoints,
+        "thermal_steps": steps,
+        "seconds": wall,
+        "zone_steps_per_s": c.zones as f64 * steps as f64 / wall,
+        "thermal_timestep": sim.state.thermal_time / steps as f64,
+        "temperature": summary.temperature,
+    }))
+}

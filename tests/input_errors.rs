@@ -133,3 +133,48 @@ fn missing_file_is_an_error_not_a_panic() {
     assert_ne!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.toml"));
 }
+
+#[test]
+fn thermal_inputs_are_checked() {
+    let thermal = BASE.replace(
+        "apply = [{ group = \"top\", kind = \"fixed\" }]",
+        "kind = \"thermal\"\napply = [{ group = \"top\", kind = \"temperature\", value = 300 }]",
+    );
+    expect_error("no-conductivity", &thermal, &[], None, "rock.conductivity");
+    let with_rock = thermal.replace("poisson = 0.25", "poisson = 0.25\nconductivity = 2.5\nheat_capacity = 1000");
+    let (code, err) = check("thermal-ok", &with_rock, &[]);
+    assert_eq!(code, 0, "{err}");
+    expect_error(
+        "steady-mech",
+        BASE,
+        &["stages.0.until=steady", "stages.0.steps=0"],
+        None,
+        "exactly one of `steps` or `until`",
+    );
+    expect_error(
+        "convection-h",
+        &with_rock.replace("kind = \"temperature\", value = 300", "kind = \"convection\", value = 300"),
+        &[],
+        Some(26),
+        "convection needs `h`",
+    );
+}
+
+#[test]
+fn checkpoint_every_is_checked() {
+    let dir = common::scratch("ck-every");
+    let file = dir.join("s.toml");
+    std::fs::write(&file, BASE).expect("write");
+    for bad in ["0", "10x", "0s", "s"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_granite"))
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("o"))
+            .args(["--checkpoint-every", bad])
+            .output()
+            .expect("runs");
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--checkpoint-every"));
+    }
+}

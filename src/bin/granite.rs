@@ -85,6 +85,9 @@ enum Command {
         /// Time a checkpoint write and read of the assembly instead (and compare with a step).
         #[arg(long)]
         checkpoint: bool,
+        /// Time thermal steps instead (one thread).
+        #[arg(long)]
+        thermal: bool,
     },
 }
 
@@ -225,7 +228,16 @@ fn main() -> ExitCode {
                 Err(e) => fail(e),
             }
         }
-        Command::Bench { zones, steps, threads, halo_projection, checkpoint } => {
+        Command::Bench { zones, steps, threads, halo_projection, checkpoint, thermal } => {
+            if thermal {
+                return match granite::bench::thermal_bench(zones, steps) {
+                    Ok(r) => {
+                        println!("{r}");
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => fail(e),
+                };
+            }
             if checkpoint {
                 return match granite::bench::checkpoint_bench(zones) {
                     Ok(r) => {
