@@ -214,3 +214,20 @@ fn sigkill_while_writing_checkpoints_never_loses_the_newest() {
     }
     assert!(resumed >= 5, "only {resumed} of 10 kills left a checkpoint to resume from");
 }
+
+#[test]
+fn checkpoints_by_wall_time_also_restart_bitwise() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let reference = common::scratch("time-ref");
+    let s_ref = sim(&path).run(&reference, granite::run::Progress::Off, 1).expect("reference");
+    let out = common::scratch("time-ck");
+    let checkpoints = CheckpointPolicy { every_seconds: Some(0.02), keep: 1000, ..Default::default() };
+    let o = RunOptions { threads: 2, checkpoints, ..RunOptions::threads(2) };
+    sim(&path).run_with(&out, &o).expect("run");
+    let all = checkpoint::list(&out.join("checkpoints")).expect("list");
+    assert!(all.len() > 2, "checkpoints besides the two stage ends: {}", all.len());
+    let mid = &all[all.len() / 2];
+    let again = common::scratch("time-restart");
+    let s = sim(&path).run_with(&again, &opts(1, None, Some(mid.clone()))).expect("restart");
+    assert_eq!(s.state_hash, s_ref.state_hash);
+}
