@@ -100,6 +100,17 @@ fn fail(e: granite::Error) -> ExitCode {
     }
 }
 
+/// Prints a benchmark's JSON object, or fails with its error.
+fn print_json<T: std::fmt::Display>(r: granite::Result<T>) -> ExitCode {
+    match r {
+        Ok(v) => {
+            println!("{v}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
+    }
+}
+
 fn threads_arg(t: Option<usize>) -> Result<usize, ExitCode> {
     match t {
         Some(0) => {
@@ -230,22 +241,10 @@ fn main() -> ExitCode {
         }
         Command::Bench { zones, steps, threads, halo_projection, checkpoint, thermal } => {
             if thermal {
-                return match granite::bench::thermal_bench(zones, steps) {
-                    Ok(r) => {
-                        println!("{r}");
-                        ExitCode::SUCCESS
-                    }
-                    Err(e) => fail(e),
-                };
+                return print_json(granite::bench::thermal_bench(zones, steps));
             }
             if checkpoint {
-                return match granite::bench::checkpoint_bench(zones) {
-                    Ok(r) => {
-                        println!("{r}");
-                        ExitCode::SUCCESS
-                    }
-                    Err(e) => fail(e),
-                };
+                return print_json(granite::bench::checkpoint_bench(zones));
             }
             if !halo_projection.is_empty() {
                 if halo_projection.contains(&0) {

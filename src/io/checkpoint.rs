@@ -246,35 +246,33 @@ impl Reader<'_> {
             .map(|s| s.as_str().to_string())
             .map_err(|e| self.bad(format!("{n}: {e}")))
     }
-    fn f64s(&self, group: &str, name: &str, rows: usize, cols: usize) -> Result<Vec<f64>> {
-        let ds = self.f.dataset(&format!("{group}/{name}")).map_err(|e| self.bad(format!("{group}/{name}: {e}")))?;
-        let v: Vec<f64> = ds.read_raw().map_err(|e| self.bad(format!("{group}/{name}: {e}")))?;
+    /// Reads dataset `group/name` of `rows × cols` values and verifies its checksum.
+    fn read<T: hdf5::H5Type>(
+        &self,
+        group: &str,
+        name: &str,
+        rows: usize,
+        cols: usize,
+        hash: fn(&[T]) -> u64,
+    ) -> Result<Vec<T>> {
+        let at = format!("{group}/{name}");
+        let ds = self.f.dataset(&at).map_err(|e| self.bad(format!("{at}: {e}")))?;
+        let v: Vec<T> = ds.read_raw().map_err(|e| self.bad(format!("{at}: {e}")))?;
         if v.len() != rows * cols {
-            return Err(self.bad(format!("{group}/{name} has {} values, the model needs {}", v.len(), rows * cols)));
+            return Err(self.bad(format!("{at} has {} values, the model needs {}", v.len(), rows * cols)));
         }
-        let sum: u64 = ds
-            .attr("xxh3")
-            .and_then(|a| a.read_scalar())
-            .map_err(|e| self.bad(format!("{group}/{name} checksum: {e}")))?;
-        if sum != hash_f64(&v) {
-            return Err(self.bad(format!("{group}/{name}: checksum mismatch (damaged data)")));
+        let sum: u64 =
+            ds.attr("xxh3").and_then(|a| a.read_scalar()).map_err(|e| self.bad(format!("{at} checksum: {e}")))?;
+        if sum != hash(&v) {
+            return Err(self.bad(format!("{at}: checksum mismatch (damaged data)")));
         }
         Ok(v)
     }
+    fn f64s(&self, group: &str, name: &str, rows: usize, cols: usize) -> Result<Vec<f64>> {
+        self.read(group, name, rows, cols, hash_f64)
+    }
     fn u8s(&self, group: &str, name: &str, rows: usize, cols: usize) -> Result<Vec<u8>> {
-        let ds = self.f.dataset(&format!("{group}/{name}")).map_err(|e| self.bad(format!("{group}/{name}: {e}")))?;
-        let v: Vec<u8> = ds.read_raw().map_err(|e| self.bad(format!("{group}/{name}: {e}")))?;
-        if v.len() != rows * cols {
-            return Err(self.bad(format!("{group}/{name} has {} values, the model needs {}", v.len(), rows * cols)));
-        }
-        let sum: u64 = ds
-            .attr("xxh3")
-            .and_then(|a| a.read_scalar())
-            .map_err(|e| self.bad(format!("{group}/{name} checksum: {e}")))?;
-        if sum != hash_u8(&v) {
-            return Err(self.bad(format!("{group}/{name}: checksum mismatch (damaged data)")));
-        }
-        Ok(v)
+        self.read(group, name, rows, cols, hash_u8)
     }
 }
 
