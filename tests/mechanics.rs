@@ -223,3 +223,48 @@ joint = "j"
     assert!((sig - expect).abs() < 1e-4 * expect.abs(), "{sig} vs {expect}");
     assert_eq!(s.failure_now["slip"], 0);
 }
+
+/// Voronoi blocks have sliver zones (a face with a 36 µm edge here) whose mode the stable-step bound fits
+/// tightly; with local damping amplifying opposing forces by 1 + α the step must allow for it, or the run
+/// grows without bound within a few hundred steps (the regression this guards).
+#[test]
+fn voronoi_specimen_with_sliver_zones_stays_stable() {
+    let text = r#"name = "vor"
+[model]
+domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }
+zone_size = 0.3
+voronoi = { joint = "g", cells = 60, rng_seed = 5 }
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "g"
+law = "cohesive"
+tension = 10e6
+cohesion = 20e6
+friction = 50
+lambda_u = 30
+[mechanics]
+density_scaling = true
+[[groups]]
+name = "bottom"
+box = [-1, -1, -0.001, 1, 1, 0.001]
+[[groups]]
+name = "top"
+box = [-1, -1, 0.999, 1, 1, 1.001]
+[[stages]]
+name = "pull"
+steps = 1000
+record_every = 100
+apply = [{ group = "bottom", kind = "fixed" }, { group = "top", kind = "velocity", x = 0, y = 0, z = 2e-8 }]
+[[history]]
+name = "ratio"
+quantity = "unbalanced_ratio"
+"#;
+    let (sim, s, out) = run(text, "voronoi");
+    assert_eq!(sim.model.blocks.poly.len(), 60);
+    assert!(s.failure_past["tension_load"] > 0, "joints are loaded into softening: {:?}", s.failure_past);
+    let ratio = common::column(&out, "ratio");
+    assert!(ratio.iter().all(|r| r.is_finite() && *r < 10.0), "{ratio:?}");
+}

@@ -5,7 +5,10 @@
 //! `k = max(k_n, k_s)·A` between side a's point and side b's weighted point, `2k` on side a and `2k·w_j`
 //! on each target. The step is `Δt = safety · min_i 2·sqrt(m_i/k_i)`; rigid bodies use their mass against
 //! the sum of their vertices' `k`, and their smallest principal inertia against `Σ k·r²`.
-//! With density scaling every inertial mass is raised to `k_i/(4·safety²)`, which makes `Δt = 1 s`.
+//! Local damping (coefficient α) amplifies a force that opposes the velocity by `1 + α`, so every `k` is
+//! multiplied by `1 + α` first: without it a sliver zone, whose mode the bound fits tightly, grows
+//! exponentially (seen on Voronoi blocks). With density scaling every inertial mass is raised to
+//! `(1+α)·k_i/(4·safety²)`, which makes `Δt = 1 s`.
 
 use crate::domain::subdomain::Subdomain;
 use crate::model::NONE;
@@ -42,7 +45,10 @@ pub fn set_timestep(
     density_scaling: bool,
     fixed: Option<f64>,
 ) -> Result<f64, String> {
-    let k = gridpoint_stiffness(sub);
+    // Local damping multiplies a force that opposes the motion by (1 + α): the stable step must hold for
+    // that stiffer system too, or a mode the Gershgorin bound fits tightly (a sliver zone) grows.
+    let amplify = 1.0 + sub.settings.damping;
+    let k: Vec<f64> = gridpoint_stiffness(sub).into_iter().map(|x| x * amplify).collect();
     let mut dt = f64::INFINITY;
     for g in 0..sub.gp.x.len() {
         if sub.gp.body[g] != NONE || k[g] <= 0.0 {
