@@ -255,9 +255,9 @@ name = "top"
 box = [-1, -1, 0.999, 1, 1, 1.001]
 [[stages]]
 name = "pull"
-steps = 1000
+steps = 1500
 record_every = 100
-apply = [{ group = "bottom", kind = "fixed" }, { group = "top", kind = "velocity", x = 0, y = 0, z = 2e-8 }]
+apply = [{ group = "bottom", kind = "fixed" }, { group = "top", kind = "velocity", x = 0, y = 0, z = 2e-7 }]
 [[history]]
 name = "ratio"
 quantity = "unbalanced_ratio"
