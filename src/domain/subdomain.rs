@@ -453,11 +453,6 @@ impl Lists {
 }
 
 impl Subdomain {
-    /// The whole model as one subdomain (every entity owned, no ghosts), at its initial state.
-    pub fn whole(model: &Model, damping: f64) -> Subdomain {
-        Subdomain::assemble(model, &GlobalState::initial(model, 293.15), &Lists::whole(model), 0, damping)
-    }
-
     /// Cuts subdomain `id` holding `lists` out of the global `state`. Local order: owned entities by
     /// global id, then ghosts by global id (sub-contacts: by joint definition, then global id, within
     /// each of the two ranges). Gather lists are sorted by the contributor's global id.
