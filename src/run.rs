@@ -391,6 +391,17 @@ fn local_groups(model: &Model, sub: &Subdomain) -> LocalGroups {
     }
 }
 
+/// Holds the velocity components given in `vals` (m/s) of the entities `list`.
+fn hold(fix: &mut [u8], vfix: &mut [Vec3], list: &[u32], vals: [Option<f64>; 3]) {
+    for (c, v) in vals.iter().enumerate() {
+        let Some(v) = v else { continue };
+        for &k in list {
+            fix[k as usize] |= 1 << c;
+            vfix[k as usize][c] = *v;
+        }
+    }
+}
+
 /// Applies the boundary conditions of stage `s` to this subdomain (they persist into later stages).
 fn apply_stage(sh: &Shared, sub: &mut Subdomain, groups: &LocalGroups, lookup: &[u32], loads: &mut Loads, s: usize) {
     let stage = &sh.scenario.stages[s];
@@ -402,48 +413,25 @@ fn apply_stage(sh: &Shared, sub: &mut Subdomain, groups: &LocalGroups, lookup: &
         let bodies = &mut sub.bodies;
         match a.kind {
             ApplyKind::Fixed | ApplyKind::Free => {
-                let mask = a.mask();
-                let fixed = a.kind == ApplyKind::Fixed;
-                for &k in &groups.gp[gi] {
-                    let k = k as usize;
-                    if fixed {
-                        gp.fix[k] |= mask;
-                        for c in 0..3 {
-                            if mask & (1 << c) != 0 {
-                                gp.vfix[k][c] = 0.0;
-                            }
+                // Fixed holds the components at zero velocity; free releases them.
+                let (mask, fixed) = (a.mask(), a.kind == ApplyKind::Fixed);
+                let vals = [0, 1, 2].map(|c| if fixed && mask & (1 << c) != 0 { Some(0.0) } else { None });
+                for (fix, vfix, list) in [
+                    (&mut gp.fix, &mut gp.vfix, &groups.gp[gi]),
+                    (&mut bodies.fix, &mut bodies.vfix, &groups.bodies[gi]),
+                ] {
+                    for &k in list {
+                        if !fixed {
+                            fix[k as usize] &= !mask;
                         }
-                    } else {
-                        gp.fix[k] &= !mask;
                     }
-                }
-                for &b in &groups.bodies[gi] {
-                    let b = b as usize;
-                    if fixed {
-                        bodies.fix[b] |= mask;
-                        for c in 0..3 {
-                            if mask & (1 << c) != 0 {
-                                bodies.vfix[b][c] = 0.0;
-                            }
-                        }
-                    } else {
-                        bodies.fix[b] &= !mask;
-                    }
+                    hold(fix, vfix, list, vals);
                 }
             }
             ApplyKind::Velocity => {
                 let vals = [a.x, a.y, a.z];
-                for (c, v) in vals.iter().enumerate() {
-                    let Some(v) = v else { continue };
-                    for &k in &groups.gp[gi] {
-                        gp.fix[k as usize] |= 1 << c;
-                        gp.vfix[k as usize][c] = *v;
-                    }
-                    for &b in &groups.bodies[gi] {
-                        bodies.fix[b as usize] |= 1 << c;
-                        bodies.vfix[b as usize][c] = *v;
-                    }
-                }
+                hold(&mut gp.fix, &mut gp.vfix, &groups.gp[gi], vals);
+                hold(&mut bodies.fix, &mut bodies.vfix, &groups.bodies[gi], vals);
             }
             ApplyKind::Traction => {
                 if let Ok(t) = a.traction() {
