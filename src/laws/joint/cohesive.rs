@@ -51,6 +51,8 @@ pub struct CohesiveParams {
     pub u_p: f64,
     /// Critical opening `u_c` (m): `λ_u·u_p` or `u_p + C(c1,c2)·G_IC/f_t`.
     pub u_c: f64,
+    /// The shear part with its tangents computed once (not per sub-contact and step).
+    pub(crate) shear: ShearParams,
 }
 
 /// How the critical opening is given.
@@ -163,6 +165,15 @@ impl CohesiveParams {
             c2: i.c2,
             u_p,
             u_c,
+            shear: ShearParams {
+                ks,
+                cohesion: i.cohesion,
+                tan_friction: i.friction_deg.to_radians().tan(),
+                cohesion_res: i.cohesion_res,
+                tan_friction_res: i.friction_res_deg.to_radians().tan(),
+                tan_dilation: i.dilation_deg.to_radians().tan(),
+                shear_crit,
+            },
         })
     }
 
@@ -172,15 +183,7 @@ impl CohesiveParams {
     }
 
     fn shear(&self) -> ShearParams {
-        ShearParams {
-            ks: self.ks,
-            cohesion: self.cohesion,
-            tan_friction: self.friction.tan(),
-            cohesion_res: self.cohesion_res,
-            tan_friction_res: self.friction_res.tan(),
-            tan_dilation: self.dilation.tan(),
-            shear_crit: self.shear_crit,
-        }
+        self.shear
     }
 
     /// Normal stress from the law for opening `u`, effective displacement `delta`, history `delta_m`

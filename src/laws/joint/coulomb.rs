@@ -30,6 +30,9 @@ pub struct CoulombParams {
     pub dilation: f64,
     /// Shear displacement beyond which dilation stops (m); infinite when not given.
     pub shear_crit: f64,
+    /// The shear part before and after the bond breaks, tangents computed once.
+    pub(crate) shear_intact: ShearParams,
+    pub(crate) shear_broken: ShearParams,
 }
 
 impl CoulombParams {
@@ -68,6 +71,15 @@ impl CoulombParams {
             }
             None => f64::INFINITY,
         };
+        let shear = |c: f64, phi: f64| ShearParams {
+            ks,
+            cohesion: c,
+            tan_friction: phi.to_radians().tan(),
+            cohesion_res,
+            tan_friction_res: friction_res_deg.to_radians().tan(),
+            tan_dilation: dilation_deg.to_radians().tan(),
+            shear_crit,
+        };
         Ok(Self {
             kn,
             ks,
@@ -78,6 +90,8 @@ impl CoulombParams {
             friction_res: friction_res_deg.to_radians(),
             dilation: dilation_deg.to_radians(),
             shear_crit,
+            shear_intact: shear(cohesion, friction_deg),
+            shear_broken: shear(cohesion_res, friction_res_deg),
         })
     }
 
@@ -93,15 +107,7 @@ impl CoulombParams {
         if broken {
             sigma = sigma.min(0.0);
         }
-        let shear = ShearParams {
-            ks: self.ks,
-            cohesion: if broken { self.cohesion_res } else { self.cohesion },
-            tan_friction: if broken { self.friction_res.tan() } else { self.friction.tan() },
-            cohesion_res: self.cohesion_res,
-            tan_friction_res: self.friction_res.tan(),
-            tan_dilation: self.dilation.tan(),
-            shear_crit: self.shear_crit,
-        };
+        let shear = if broken { self.shear_broken } else { self.shear_intact };
         let probe = JointState { broken, ..*old };
         let sh = shear.update(&probe, inc, s, sigma);
         if sh.first_failure {

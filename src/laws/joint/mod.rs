@@ -85,7 +85,7 @@ impl JointState {
 ///
 /// Returns the new shear stress, whether it slipped this step, and the dilation increment (m).
 /// `sigma_n` is the normal stress before dilation (tension positive); `intact` selects peak strength.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct ShearParams {
     pub ks: f64,
     pub cohesion: f64,
