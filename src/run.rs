@@ -567,6 +567,13 @@ fn record_local(sh: &Shared, sub: &Subdomain, groups: &LocalGroups, out: &mut Ve
                 }
             }
             Quantity::UnbalancedRatio => {}
+            Quantity::ThermalTime => {
+                // Every subdomain holds the same clock: count it once.
+                if sub.id == 0 {
+                    num.add(sub.thermal_time);
+                    den.add(1.0);
+                }
+            }
             Quantity::Temperature => {
                 if let Some(g) = h.group.as_deref().and_then(|g| sh.model.group(g)) {
                     for &l in &groups.gp[g] {

@@ -109,6 +109,8 @@ fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
         let s = sim.run_with(&out, &opts).expect("runs");
         let hist = std::fs::read(out.join("history.csv")).expect("history");
         let prof = std::fs::read(out.join("profile.csv")).expect("profile");
+        let clock = *common::column(&out, "thermal_time").last().expect("row");
+        assert_eq!(clock, s.thermal_time, "the thermal clock is counted once on {t} subdomains");
         let ck = checkpoint::read(&checkpoint::latest(&out.join("checkpoints")).expect("checkpoint")).expect("reads");
         assert_eq!(ck.state.gp_temp, sim.state.gp_temp, "temperatures checkpointed");
         assert_eq!(ck.state.zone_tref, sim.state.zone_tref);

@@ -539,6 +539,8 @@ pub enum Quantity {
     Displacement,
     /// Mean temperature of the group's gridpoints (K).
     Temperature,
+    /// Simulated time of the thermal steps (s); the `time` column is that of the mechanical steps.
+    ThermalTime,
     /// Unbalanced-force ratio (-).
     UnbalancedRatio,
     /// Number of sub-contacts of the joint (all joints if none) with `flag` set now.
@@ -1116,7 +1118,7 @@ impl Scenario {
                         }
                     }
                 }
-                UnbalancedRatio => {}
+                UnbalancedRatio | ThermalTime => {}
                 Temperature => match &h.group {
                     Some(g) => check_group(format!("{p}.group"), g)?,
                     None => return Err(PathError::new(p, "temperature needs `group`")),
