@@ -212,7 +212,11 @@ impl Simulation {
             .lists
             .iter()
             .enumerate()
-            .map(|(p, l)| Subdomain::assemble(&self.model, &self.state, l, p as u32, damping))
+            .map(|(p, l)| {
+                let mut s = Subdomain::assemble(&self.model, &self.state, l, p as u32, damping);
+                s.settings.mixed = self.scenario.mechanics.mixed;
+                s
+            })
             .collect();
         Ok((dec, subs))
     }

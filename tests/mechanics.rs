@@ -68,6 +68,19 @@ fn run(text: &str, name: &str) -> (Simulation, granite::io::summary::Summary, st
 }
 
 #[test]
+fn uniaxial_compression_with_mixed_discretisation() {
+    // A uniform strain field is reproduced exactly by the nodal averaging too.
+    let text = column_text("", "coulomb").replace("density_scaling = true", "density_scaling = true\nmixed = true");
+    let (sim, s, out) = run(&text, "uniaxial-mixed");
+    assert_eq!(s.stages[0].ended_by, "equilibrium");
+    let top = *common::column(&out, "top_z").last().expect("row");
+    assert!((top + 2e-5).abs() < 1e-3 * 2e-5, "top {top}");
+    for st in &sim.state.zone_stress {
+        assert!((st[2] + 1e6).abs() < 1e-3 * 1e6, "szz {}", st[2]);
+    }
+}
+
+#[test]
 fn uniaxial_compression_of_one_block() {
     let (sim, s, out) = run(&column_text("", "coulomb"), "uniaxial");
     assert_eq!(s.stages[0].ended_by, "equilibrium", "{:?}", s.stages);

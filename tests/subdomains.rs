@@ -117,3 +117,15 @@ fn halo_plan_of_a_real_model_is_consistent() {
         assert_eq!(dec.halo.parts[p].ghosts, l.ghost_gp);
     }
 }
+
+#[test]
+fn mixed_discretisation_is_bitwise_equal_on_1_and_3_subdomains() {
+    let file = common::scenario_path("blocks_shear.toml");
+    let (a, b) = (common::scratch("mixed-1"), common::scratch("mixed-3"));
+    let (_, s1) = common::run_threads(&file, &["mechanics.mixed=true"], &a, 1);
+    let (_, s3) = common::run_threads(&file, &["mechanics.mixed=true"], &b, 3);
+    let (_, plain) = common::run_threads(&file, &[], &common::scratch("mixed-off"), 1);
+    assert_eq!(s1.state_hash, s3.state_hash);
+    assert_ne!(s1.state_hash, plain.state_hash, "the option changes the mechanics");
+    assert_eq!(std::fs::read(a.join("history.csv")).ok(), std::fs::read(b.join("history.csv")).ok());
+}

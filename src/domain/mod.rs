@@ -45,6 +45,9 @@ pub trait Transport {
     /// Refreshes the positions, velocities and temperatures of this subdomain's ghost gridpoints from
     /// their owners.
     fn forward_exchange(&mut self, sub: &mut Subdomain);
+    /// Refreshes one value per gridpoint (`values`, indexed like the gridpoints) at the ghosts from their
+    /// owners.
+    fn forward_scalars(&mut self, values: &mut [f64]);
     /// Replaces `r` by its combination over all subdomains (the same result everywhere).
     fn reduce(&mut self, r: &mut Reduction);
     /// Why the run must stop, when a peer has failed (its channels closed).
@@ -60,6 +63,7 @@ pub struct Serial;
 
 impl Transport for Serial {
     fn forward_exchange(&mut self, _sub: &mut Subdomain) {}
+    fn forward_scalars(&mut self, _values: &mut [f64]) {}
     fn reduce(&mut self, _r: &mut Reduction) {}
     fn failure(&self) -> Option<&str> {
         None

@@ -54,6 +54,8 @@ pub struct GridpointFields {
     pub conv_ht: Vec<f64>,
     /// Scratch: net heat flow of this thermal step (W).
     pub heat: Vec<f64>,
+    /// Scratch: nodal mean volumetric strain increment (mixed discretisation).
+    pub ev: Vec<f64>,
     /// CSR offsets into `zone_csr`.
     pub zone_start: Vec<u32>,
     /// `zone·4 + corner` entries contributing to each gridpoint, by zone global id.
@@ -83,6 +85,8 @@ pub struct ZoneFields {
     pub t_ref: Vec<f64>,
     /// Scratch: corner heat flows (W).
     pub heat: Vec<[f64; 4]>,
+    /// Scratch: strain increments (mixed discretisation).
+    pub de: Vec<[f64; 6]>,
     /// Scratch: corner forces (N).
     pub force: Vec<[[f64; 3]; 4]>,
 }
@@ -160,6 +164,8 @@ pub struct MechSettings {
     pub thermal: crate::model::ThermalRock,
     /// Thermal time step (s), set at the start of each thermal stage.
     pub dt_th: f64,
+    /// Mixed discretisation of the volumetric strain.
+    pub mixed: bool,
 }
 
 /// One subdomain.
@@ -500,6 +506,7 @@ impl Subdomain {
             conv_h: vec![0.0; ng],
             conv_ht: vec![0.0; ng],
             heat: vec![0.0; ng],
+            ev: vec![0.0; ng],
             ..Default::default()
         };
         let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
@@ -513,6 +520,7 @@ impl Subdomain {
             force: vec![[[0.0; 3]; 4]; zone_ids.len()],
             t_ref: zone_ids.iter().map(|&z| state.zone_tref[z as usize]).collect(),
             heat: vec![[0.0; 4]; zone_ids.len()],
+            de: vec![[0.0; 6]; zone_ids.len()],
         };
         let ms = &model.subcontacts;
         let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];
@@ -619,6 +627,7 @@ impl Subdomain {
                 elastic: model.elastic,
                 thermal: model.thermal,
                 dt_th: 0.0,
+                mixed: false,
             },
             step: state.step,
             time: state.time,

@@ -141,6 +141,43 @@ impl Transport for ThreadTransport {
         }
     }
 
+    fn forward_scalars(&mut self, values: &mut [f64]) {
+        if self.failed.is_some() {
+            return;
+        }
+        let mut failed = None;
+        for link in &self.sends {
+            let Ok(mut buf) = link.back.recv() else {
+                failed = Some("halo send");
+                break;
+            };
+            buf.clear();
+            buf.extend(link.local.iter().map(|&l| values[l as usize]));
+            if link.data.send(buf).is_err() {
+                failed = Some("halo send");
+                break;
+            }
+        }
+        if failed.is_none() {
+            for link in &self.recvs {
+                let Ok(buf) = link.data.recv() else {
+                    failed = Some("halo receive");
+                    break;
+                };
+                for (k, &l) in link.local.iter().enumerate() {
+                    values[l as usize] = buf[k];
+                }
+                if link.back.send(buf).is_err() {
+                    failed = Some("halo return");
+                    break;
+                }
+            }
+        }
+        if let Some(w) = failed {
+            self.fail(w);
+        }
+    }
+
     fn reduce(&mut self, r: &mut Reduction) {
         if self.failed.is_some() {
             return;

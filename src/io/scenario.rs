@@ -342,6 +342,9 @@ pub struct MechanicsSpec {
     /// Default unbalanced-force ratio for stages run to equilibrium, default 1e-5.
     #[serde(default = "default_ratio")]
     pub equilibrium_ratio: f64,
+    /// Mixed discretisation of the volumetric strain (nodal averaging, after 3DEC), default false.
+    #[serde(default)]
+    pub mixed: bool,
 }
 
 fn default_damping() -> f64 {
@@ -356,7 +359,14 @@ fn default_ratio() -> f64 {
 
 impl Default for MechanicsSpec {
     fn default() -> Self {
-        Self { damping: 0.8, safety: 0.8, timestep: None, density_scaling: false, equilibrium_ratio: 1e-5 }
+        Self {
+            damping: 0.8,
+            safety: 0.8,
+            timestep: None,
+            density_scaling: false,
+            equilibrium_ratio: 1e-5,
+            mixed: false,
+        }
     }
 }
 

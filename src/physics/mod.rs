@@ -35,11 +35,26 @@ pub fn step<T: Transport>(sub: &mut Subdomain, transport: &mut T, measure: bool)
     contacts::compute_contact_forces(&mut sub.sc, &sub.laws, &sub.gp.v, dt);
     let t1 = Instant::now();
     let (n_owned_zones, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
-    zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, n_owned_zones..nz);
-    for (zr, gr) in sub.chunks.iter().cloned() {
-        zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, zr);
-        integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
-        integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
+    if sub.settings.mixed {
+        // Strains of every zone, nodal volumetric means at owned gridpoints, those of ghosts from
+        // their owners, then the mixed stress update block by block.
+        zones::compute_strains(&mut sub.zones, &sub.gp.v, dt, 0..nz);
+        let n_owned_gp = sub.gp.n_owned;
+        zones::nodal_volumetric(&mut sub.gp, &sub.zones, 0..n_owned_gp);
+        transport.forward_scalars(&mut sub.gp.ev);
+        zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, n_owned_zones..nz);
+        for (zr, gr) in sub.chunks.iter().cloned() {
+            zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, zr);
+            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
+            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
+        }
+    } else {
+        zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, n_owned_zones..nz);
+        for (zr, gr) in sub.chunks.iter().cloned() {
+            zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, zr);
+            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
+            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
+        }
     }
     integrate::integrate_bodies(&mut sub.gp, &mut sub.bodies, alpha, dt, gravity, measure, &mut ub);
     let t2 = Instant::now();
