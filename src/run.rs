@@ -777,7 +777,7 @@ fn run_thermal_stage<T: Transport>(
             if !stage.relax {
                 return Ok(());
             }
-            heat::apply_thermal_strain(sub);
+            heat::apply_thermal_strain(sub, t);
             let (_, _) = relax(sh, sub, t, groups, rec, relax_target, relax_max)?;
             if let Some(h) = hist.as_deref_mut() {
                 h.row(sub.step, sub.time, &stage.name, rec.values)?;

@@ -194,21 +194,41 @@ pub fn scale_capacities(sub: &mut Subdomain, dt: f64, safety: f64) {
 }
 
 /// Applies the thermal strain of every local zone (owned and ghost, so that ghost copies stay equal):
-/// `σ_ii −= 3K·α_T·(T_zone − T_ref)`, `T_ref = T_zone`, with `T_zone` the mean of the corner temperatures.
-pub fn apply_thermal_strain(sub: &mut Subdomain) {
+/// `σ_ii −= 3K·α_T·ΔT`, with `ΔT = T_zone − T_ref` (`T_zone` the mean of the corner temperatures) and then
+/// `T_ref = T_zone`. With the mixed discretisation, ΔT goes through the same nodal averaging as the
+/// volumetric strain (volume-weighted at the gridpoints, then the corner mean), so that the thermal and the
+/// mechanical volumetric strains of a zone stay consistent.
+pub fn apply_thermal_strain<T: Transport>(sub: &mut Subdomain, transport: &mut T) {
     let c = 3.0 * sub.settings.elastic.bulk * sub.settings.thermal.expansion;
-    let z = &mut sub.zones;
-    for i in 0..z.nodes.len() {
-        let n = z.nodes[i];
+    let nz = sub.zones.nodes.len();
+    for i in 0..nz {
+        let n = sub.zones.nodes[i];
         let t = 0.25
             * (sub.gp.temp[n[0] as usize]
                 + sub.gp.temp[n[1] as usize]
                 + sub.gp.temp[n[2] as usize]
                 + sub.gp.temp[n[3] as usize]);
-        let d = t - z.t_ref[i];
-        z.stress[i][0] -= c * d;
-        z.stress[i][1] -= c * d;
-        z.stress[i][2] -= c * d;
-        z.t_ref[i] = t;
+        // The strain scratch holds ΔT (and its trace 3·ΔT for the nodal averaging).
+        let d = t - sub.zones.t_ref[i];
+        sub.zones.de[i] = [d, d, d, 0.0, 0.0, 0.0];
+        sub.zones.t_ref[i] = t;
+    }
+    if sub.settings.mixed {
+        let n_owned = sub.gp.n_owned;
+        crate::physics::zones::nodal_volumetric(&mut sub.gp, &sub.zones, 0..n_owned);
+        transport.forward_scalars(&mut sub.gp.ev);
+    }
+    for i in 0..nz {
+        let d = if sub.settings.mixed {
+            let n = sub.zones.nodes[i];
+            let ev = &sub.gp.ev;
+            (ev[n[0] as usize] + ev[n[1] as usize] + ev[n[2] as usize] + ev[n[3] as usize]) / 12.0
+        } else {
+            sub.zones.de[i][0]
+        };
+        let s = &mut sub.zones.stress[i];
+        s[0] -= c * d;
+        s[1] -= c * d;
+        s[2] -= c * d;
     }
 }
