@@ -178,3 +178,8 @@ fn checkpoint_every_is_checked() {
         assert!(String::from_utf8_lossy(&o.stderr).contains("--checkpoint-every"));
     }
 }
+
+#[test]
+fn a_zone_size_that_would_exhaust_memory_is_refused() {
+    expect_error("tiny-zones", &BASE.replace("zone_size = 0.5", "zone_size = 0.001"), &[], Some(4), "model.max_zones");
+}

@@ -125,6 +125,14 @@ pub struct ModelSpec {
     /// Gravity acceleration (m/s²).
     #[serde(default)]
     pub gravity: [f64; 3],
+    /// Largest number of zones the model may have (a zone size that would need more is refused before
+    /// meshing), default 50 000 000 (about 15 GB).
+    #[serde(default = "default_max_zones")]
+    pub max_zones: u64,
+}
+
+fn default_max_zones() -> u64 {
+    50_000_000
 }
 
 /// The domain: exactly one of `box` or `prism`.

@@ -143,6 +143,19 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let mut m =
         Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, thermal, ..Default::default() };
 
+    if !rigid {
+        let target = sc.model.zone_size.unwrap_or(size);
+        let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, target)).sum();
+        if estimate > sc.model.max_zones as f64 {
+            return Err(PathError::new(
+                "model.zone_size",
+                format!(
+                    "zone_size = {target} m would make about {estimate:.3e} zones, more than model.max_zones = {} (raise it, or use a larger zone_size)",
+                    sc.model.max_zones
+                ),
+            ));
+        }
+    }
     // Gridpoints and zones, block by block.
     for poly in &blocks {
         let b = m.blocks.poly.len() as u32;

@@ -36,6 +36,30 @@ pub fn level_for(longest: f64, target: f64) -> u32 {
     }
 }
 
+/// The number of zones [`zone_block`] would make, without making them (to refuse a zone size that would
+/// exhaust memory before trying).
+pub fn estimate_zones(poly: &Polyhedron, target: f64) -> f64 {
+    if let Some(n) = hex_counts(poly, target) {
+        return 12.0 * (n[0] * n[1] * n[2]) as f64;
+    }
+    let m = coarse(poly);
+    let longest = m
+        .tets
+        .iter()
+        .flat_map(|t| EDGES.iter().map(move |&(i, j)| (t[i], t[j])))
+        .map(|(a, b)| (m.nodes[a as usize] - m.nodes[b as usize]).norm())
+        .fold(0.0, f64::max);
+    m.tets.len() as f64 * 8f64.powi(level_for(longest, target) as i32)
+}
+
+/// Cell counts of the structured zoning of a hexahedral block, `None` if the block is not one.
+fn hex_counts(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
+    hex_corners(poly).map(|c| {
+        let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
+        [0, 1, 2].map(|d| ((longest_edge(&x, d) / target).ceil() as usize).clamp(1, 4096))
+    })
+}
+
 /// Zones `poly` at edge length `target` (m): structured (see [`structured_hex`]) when the block is a
 /// hexahedron, else centroid fans refined until no coarse edge halved `level` times exceeds `target`.
 pub fn zone_block(poly: &Polyhedron, target: f64) -> BlockMesh {
@@ -170,15 +194,10 @@ fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
     [[r(0), r(1), r(2)], [r(0), r(2), r(3)]]
 }
 
-/// Structured zoning of a hexahedral block (8 vertices, 6 quadrilateral faces): the trilinear map of its
-/// corners is divided into `n_u × n_v × n_w` cells, `n = ceil(longest parallel edge / target)` in each
-/// direction (so thin or elongated blocks are not over-refined), and each cell into 12 tetrahedra around
-/// its centre, one per triangle of its faces. Each face quad is split along the diagonal through its
-/// lexicographically smallest corner, so neighbouring blocks with the same counts on a shared face zone it
-/// identically. `None` when the block is not such a hexahedron.
-pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
-    if poly.verts.len() != 8 || poly.faces.len() != 6 || poly.faces.iter().any(|f| f.verts.len() != 4) || target <= 0.0
-    {
+/// Corners `c[i][j][k]` of a hexahedral block (8 vertices, 6 quadrilateral faces): i along the first edge of
+/// face 0, j along its last edge, k toward the opposite face. `None` if the block is not one.
+fn hex_corners(poly: &Polyhedron) -> Option<[[[usize; 2]; 2]; 2]> {
+    if poly.verts.len() != 8 || poly.faces.len() != 6 || poly.faces.iter().any(|f| f.verts.len() != 4) {
         return None;
     }
     let bottom = &poly.faces[0].verts;
@@ -205,22 +224,38 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
         // c[i][j][k]: i along v0→v1, j along v0→v3, k bottom→top.
         [[[v0, up(v0)?], [v3, up(v3)?]], [[v1, up(v1)?], [v2, up(v2)?]]]
     };
-    let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
-    let longest = |d: usize| -> f64 {
-        let mut l: f64 = 0.0;
-        for a in 0..2 {
-            for b in 0..2 {
-                let (p, q) = match d {
-                    0 => (x(0, a, b), x(1, a, b)),
-                    1 => (x(a, 0, b), x(a, 1, b)),
-                    _ => (x(a, b, 0), x(a, b, 1)),
-                };
-                l = l.max((q - p).norm());
-            }
+    Some(c)
+}
+
+/// The longest of the four edges of direction `d` of a hexahedron with corner positions `x(i, j, k)`.
+fn longest_edge(x: &impl Fn(usize, usize, usize) -> Vec3, d: usize) -> f64 {
+    let mut l: f64 = 0.0;
+    for a in 0..2 {
+        for b in 0..2 {
+            let (p, q) = match d {
+                0 => (x(0, a, b), x(1, a, b)),
+                1 => (x(a, 0, b), x(a, 1, b)),
+                _ => (x(a, b, 0), x(a, b, 1)),
+            };
+            l = l.max((q - p).norm());
         }
-        l
-    };
-    let n = [0, 1, 2].map(|d| ((longest(d) / target).ceil() as usize).clamp(1, 4096));
+    }
+    l
+}
+
+/// Structured zoning of a hexahedral block (8 vertices, 6 quadrilateral faces): the trilinear map of its
+/// corners is divided into `n_u × n_v × n_w` cells, `n = ceil(longest parallel edge / target)` in each
+/// direction (so thin or elongated blocks are not over-refined), and each cell into 12 tetrahedra around
+/// its centre, one per triangle of its faces. Each face quad is split along the diagonal through its
+/// lexicographically smallest corner, so neighbouring blocks with the same counts on a shared face zone it
+/// identically. `None` when the block is not such a hexahedron.
+pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
+    if target <= 0.0 {
+        return None;
+    }
+    let c = hex_corners(poly)?;
+    let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
+    let n = hex_counts(poly, target)?;
     let eps = 1e-9 * poly.radius();
     let (nu, nv, nw) = (n[0], n[1], n[2]);
     let id = |i: usize, j: usize, k: usize| ((i * (nv + 1) + j) * (nw + 1) + k) as u32;
@@ -352,8 +387,12 @@ mod tests {
         let slab = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 0.1, 0.05));
         assert_eq!(check(&slab, 0.1).tets.len(), 12 * 10);
         // Blocks that are not hexahedra use refined centroid fans.
-        let r = zone_block(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5), 0.5);
+        let prism = Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5);
+        let r = zone_block(&prism, 0.5);
         assert!(!r.tets.is_empty());
+        // The estimate used to refuse huge zonings is the exact count.
+        assert_eq!(estimate_zones(&prism, 0.5), r.tets.len() as f64);
+        assert_eq!(estimate_zones(&b, 0.3), m.tets.len() as f64);
         let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
