@@ -252,3 +252,23 @@ fn bad_parameters_are_refused() {
         Err("shear_crit")
     );
 }
+
+#[test]
+fn coulomb_keeps_peak_friction_after_tension_until_it_slips() {
+    let p = CoulombParams::resolve(1e12, None, 1e6, 2e6, 40.0, 0.1e6, 30.0, 0.0, None).expect("valid");
+    let mut st = JointState::default();
+    st = p.update(&st, &JointIncrement { du_n: 1.5e-6, ds: [0.0, 0.0] }).1;
+    assert!(st.broken, "brittle tensile failure");
+    st = p.update(&st, &JointIncrement { du_n: -2.5e-6, ds: [0.0, 0.0] }).1;
+    assert!((st.sigma_n + 1e6).abs() < 1e-3, "closed again under 1 MPa");
+    let peak = 0.1e6 + 1e6 * 40f64.to_radians().tan();
+    let residual = 0.1e6 + 1e6 * 30f64.to_radians().tan();
+    let mut max_tau: f64 = 0.0;
+    for _ in 0..2000 {
+        let (tr, s) = p.update(&st, &JointIncrement { du_n: 0.0, ds: [1e-8, 0.0] });
+        st = s;
+        max_tau = max_tau.max(tr.tau[0]);
+    }
+    assert!(max_tau <= peak * (1.0 + 1e-12) && max_tau > peak - 1e11 * 1e-8, "peak {max_tau} vs {peak}");
+    assert!((st.tau[0] - residual).abs() < 1e-6 * residual, "residual after slip {}", st.tau[0]);
+}

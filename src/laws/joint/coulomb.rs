@@ -2,7 +2,8 @@
 //! of the paper (3DEC's built-in Coulomb slip joint; SPEC.md "Coulomb slip with residual strength").
 //!
 //! Normal: linear elastic `σ_n = k_n·u` (tension positive, opening positive). Brittle tension: when
-//! `σ_n > f_t` the bond breaks; from then on tension is 0 and cohesion and friction are residual.
+//! `σ_n > f_t` the bond breaks; from then on tension is 0 and cohesion is residual (friction stays at its
+//! peak until the joint slips).
 //! Shear: elastic `k_s`, Coulomb peak `c + σ_c·tan φ` then residual `c_res + σ_c·tan φ_res` (eqs 2.12–2.13);
 //! slip also breaks the bond. Dilation (eq 2.14) while slipping below `s_c`: `σ_n = min(0, k_n·(u − u_dil))`.
 //! An open broken joint (no compression) carries no shear. Units: Pa, m, Pa/m.
@@ -30,8 +31,10 @@ pub struct CoulombParams {
     pub dilation: f64,
     /// Shear displacement beyond which dilation stops (m); infinite when not given.
     pub shear_crit: f64,
-    /// The shear part before and after the bond breaks, tangents computed once.
+    /// The shear part: intact, after a tensile failure (residual cohesion, peak friction), after slip
+    /// (residual cohesion and friction); tangents computed once.
     pub(crate) shear_intact: ShearParams,
+    pub(crate) shear_opened: ShearParams,
     pub(crate) shear_broken: ShearParams,
 }
 
@@ -91,6 +94,7 @@ impl CoulombParams {
             dilation: dilation_deg.to_radians(),
             shear_crit,
             shear_intact: shear(cohesion, friction_deg),
+            shear_opened: shear(cohesion_res, friction_deg),
             shear_broken: shear(cohesion_res, friction_res_deg),
         })
     }
@@ -107,8 +111,15 @@ impl CoulombParams {
         if broken {
             sigma = sigma.min(0.0);
         }
-        let shear = if broken { self.shear_broken } else { self.shear_intact };
-        let probe = JointState { broken, ..*old };
+        // SPEC.md: a tensile failure drops tension and cohesion to residual; the friction drops to its
+        // residual only once the joint slips (eq 2.13).
+        let slipped = broken && old.past & flags::SLIP != 0;
+        let shear = match (broken, slipped) {
+            (false, _) => self.shear_intact,
+            (true, false) => self.shear_opened,
+            (true, true) => self.shear_broken,
+        };
+        let probe = JointState { broken: slipped, ..*old };
         let sh = shear.update(&probe, inc, s, sigma);
         if sh.first_failure {
             broken = true;
