@@ -867,6 +867,8 @@ fn drive<T: Transport>(
         quantities.iter().map(|q| matches!(q, Quantity::FailedNow | Quantity::FailedPast)).collect();
     let mut parts = Vec::with_capacity(quantities.len());
     let mut values = Vec::with_capacity(quantities.len());
+    let mut rec =
+        Recorder { quantities: &quantities, counts_only: &counts_only, parts: &mut parts, values: &mut values };
     let show = progress == Progress::Stderr && sub.id == 0;
     let start = Instant::now();
     let mut last_report = start;
@@ -883,111 +885,94 @@ fn drive<T: Transport>(
     for s in sh.resume.stage..n_stages {
         apply_stage(sh, sub, &groups, &lookup, &mut loads, s);
         let stage = &sh.scenario.stages[s];
-        if stage.kind == StageKind::Thermal {
-            let mut rec =
-                Recorder { quantities: &quantities, counts_only: &counts_only, parts: &mut parts, values: &mut values };
+        let (taken, ended_by) = if stage.kind == StageKind::Thermal {
             let (taken, ended_by, r) = run_thermal_stage(sh, sub, t, hist.as_deref_mut(), s, &groups, &mut rec)?;
             ratio = r;
-            stages.push(StageSummary { name: stage.name.clone(), steps: taken, ended_by: ended_by.into(), ratio });
-            if sh.checkpoints.at_stage_ends {
-                if let Some(h) = hist.as_deref_mut() {
-                    h.flush()?;
+            (taken, ended_by)
+        } else {
+            let limit = match (stage.steps, stage.until) {
+                (Some(n), _) => n,
+                (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),
+                _ => 0,
+            };
+            let target_ratio = stage.ratio.unwrap_or(sh.scenario.mechanics.equilibrium_ratio);
+            let mut ended_by = "steps";
+            let mut taken = if s == sh.resume.stage { sh.resume.stage_step } else { 0 };
+            while taken < limit {
+                if let Some((p, at)) = sh.inject_panic {
+                    if p == sub.id as usize && sub.step == at {
+                        panic!("injected failure at step {at}");
+                    }
                 }
-                write_checkpoint(sh, sub, t, s as u64 + 1, 0, ratio, &stages)?;
-                last_checkpoint = Instant::now();
-            }
-            continue;
-        }
-        let limit = match (stage.steps, stage.until) {
-            (Some(n), _) => n,
-            (None, Some(Until::Equilibrium)) => stage.max_steps.unwrap_or(1_000_000),
-            _ => 0,
-        };
-        let target_ratio = stage.ratio.unwrap_or(sh.scenario.mechanics.equilibrium_ratio);
-        let mut ended_by = "steps";
-        let mut taken = if s == sh.resume.stage { sh.resume.stage_step } else { 0 };
-        while taken < limit {
-            if let Some((p, at)) = sh.inject_panic {
-                if p == sub.id as usize && sub.step == at {
-                    panic!("injected failure at step {at}");
-                }
-            }
-            let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
-            let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
-            let measure = record || check;
-            let ub = crate::physics::step(sub, t, measure);
-            taken += 1;
-            if let Some(why) = t.failure() {
-                return Err(Error::Runtime(why.to_string()));
-            }
-            if measure {
-                record_local(sh, sub, &groups, &mut parts);
-                ratio = reduce_record(t, &ub, &parts, &quantities, &counts_only, &mut values);
+                let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
+                let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
+                let measure = record || check;
+                let ub = crate::physics::step(sub, t, measure);
+                taken += 1;
                 if let Some(why) = t.failure() {
                     return Err(Error::Runtime(why.to_string()));
                 }
-                if !ratio.is_finite() {
-                    return Err(Error::Runtime(format!(
-                        "the run became unstable at step {} (stage '{}'): non-finite forces",
-                        sub.step, stage.name
-                    )));
+                if measure {
+                    ratio = rec.measure(sh, sub, &groups, t, &ub)?;
                 }
-            }
-            let done = check && ratio < target_ratio;
-            if record || done {
-                if let Some(h) = hist.as_deref_mut() {
-                    h.row(sub.step, sub.time, &stage.name, &values)?;
-                }
-            }
-            if done {
-                ended_by = "equilibrium";
-                break;
-            }
-            // Mid-stage checkpoints (the stage end has its own, below).
-            if taken < limit {
-                let by_steps = sh.checkpoints.every_steps.map(|n| sub.step.is_multiple_of(n)).unwrap_or(false);
-                let by_time = match sh.checkpoints.every_seconds {
-                    Some(secs) if sub.step.is_multiple_of(32) => {
-                        let due = sub.id == 0 && last_checkpoint.elapsed().as_secs_f64() >= secs;
-                        let mut r = Reduction { any: due, ..Default::default() };
-                        t.reduce(&mut r);
-                        r.any
-                    }
-                    _ => false,
-                };
-                if by_steps || by_time {
+                let done = check && ratio < target_ratio;
+                if record || done {
                     if let Some(h) = hist.as_deref_mut() {
-                        h.flush()?;
+                        h.row(sub.step, sub.time, &stage.name, rec.values)?;
                     }
-                    write_checkpoint(sh, sub, t, s as u64, taken, ratio, &stages)?;
-                    last_checkpoint = Instant::now();
                 }
-            }
-            if show && taken.is_multiple_of(64) {
-                let now = Instant::now();
-                if now.duration_since(start).as_secs_f64() > 1.0 && now.duration_since(last_report).as_secs_f64() > 0.5
-                {
-                    last_report = now;
-                    shown = true;
-                    let rate = (sub.step - first_step) as f64 / now.duration_since(start).as_secs_f64().max(1e-9);
-                    let ratio_txt = if stage.until.is_some() {
-                        format!(", ratio {ratio:.2e} (target {target_ratio:.0e})")
-                    } else {
-                        String::new()
+                if done {
+                    ended_by = "equilibrium";
+                    break;
+                }
+                // Mid-stage checkpoints (the stage end has its own, below).
+                if taken < limit {
+                    let by_steps = sh.checkpoints.every_steps.map(|n| sub.step.is_multiple_of(n)).unwrap_or(false);
+                    let by_time = match sh.checkpoints.every_seconds {
+                        Some(secs) if sub.step.is_multiple_of(32) => {
+                            let due = sub.id == 0 && last_checkpoint.elapsed().as_secs_f64() >= secs;
+                            let mut r = Reduction { any: due, ..Default::default() };
+                            t.reduce(&mut r);
+                            r.any
+                        }
+                        _ => false,
                     };
-                    eprint!(
+                    if by_steps || by_time {
+                        if let Some(h) = hist.as_deref_mut() {
+                            h.flush()?;
+                        }
+                        write_checkpoint(sh, sub, t, s as u64, taken, ratio, &stages)?;
+                        last_checkpoint = Instant::now();
+                    }
+                }
+                if show && taken.is_multiple_of(64) {
+                    let now = Instant::now();
+                    if now.duration_since(start).as_secs_f64() > 1.0
+                        && now.duration_since(last_report).as_secs_f64() > 0.5
+                    {
+                        last_report = now;
+                        shown = true;
+                        let rate = (sub.step - first_step) as f64 / now.duration_since(start).as_secs_f64().max(1e-9);
+                        let ratio_txt = if stage.until.is_some() {
+                            format!(", ratio {ratio:.2e} (target {target_ratio:.0e})")
+                        } else {
+                            String::new()
+                        };
+                        eprint!(
                         "\r  stage {}/{} '{}': step {taken}/{limit}{ratio_txt}; {} steps in all, {rate:.0} steps/s   ",
                         s + 1,
                         n_stages,
                         stage.name,
                         sub.step
                     );
+                    }
                 }
             }
-        }
-        if stage.until.is_some() && ended_by != "equilibrium" {
-            ended_by = "max_steps";
-        }
+            if stage.until.is_some() && ended_by != "equilibrium" {
+                ended_by = "max_steps";
+            }
+            (taken, ended_by)
+        };
         stages.push(StageSummary { name: stage.name.clone(), steps: taken, ended_by: ended_by.into(), ratio });
         if sh.checkpoints.at_stage_ends {
             if let Some(h) = hist.as_deref_mut() {

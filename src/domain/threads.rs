@@ -90,15 +90,16 @@ impl ThreadTransport {
         ts
     }
 
-    fn fail(&mut self, what: &str) {
-        if self.failed.is_none() {
-            self.failed = Some(format!("subdomain {}: a peer subdomain stopped ({what})", self.id));
-        }
-    }
-}
-
-impl Transport for ThreadTransport {
-    fn forward_exchange(&mut self, sub: &mut Subdomain) {
+    /// The forward protocol shared by every kind of ghost data: for each neighbour, take the returned buffer,
+    /// `pack` from `state` the owned gridpoints it reads (`width` numbers each) and send it; then for each neighbour
+    /// receive, `unpack` into the ghosts and return the buffer.
+    fn exchange<S: ?Sized>(
+        &mut self,
+        state: &mut S,
+        width: usize,
+        pack: impl Fn(&S, usize, &mut Vec<f64>),
+        unpack: impl Fn(&mut S, usize, &[f64]),
+    ) {
         if self.failed.is_some() {
             return;
         }
@@ -110,8 +111,7 @@ impl Transport for ThreadTransport {
             };
             buf.clear();
             for &l in &link.local {
-                let (x, v) = (sub.gp.x[l as usize], sub.gp.v[l as usize]);
-                buf.extend_from_slice(&[x.x, x.y, x.z, v.x, v.y, v.z, sub.gp.temp[l as usize]]);
+                pack(state, l as usize, &mut buf);
             }
             if link.data.send(buf).is_err() {
                 failed = Some("halo send");
@@ -125,10 +125,7 @@ impl Transport for ThreadTransport {
                     break;
                 };
                 for (k, &l) in link.local.iter().enumerate() {
-                    let b = &buf[7 * k..7 * k + 7];
-                    sub.gp.x[l as usize] = nalgebra::Vector3::new(b[0], b[1], b[2]);
-                    sub.gp.v[l as usize] = nalgebra::Vector3::new(b[3], b[4], b[5]);
-                    sub.gp.temp[l as usize] = b[6];
+                    unpack(state, l as usize, &buf[width * k..width * k + width]);
                 }
                 if link.back.send(buf).is_err() {
                     failed = Some("halo return");
@@ -141,41 +138,32 @@ impl Transport for ThreadTransport {
         }
     }
 
+    fn fail(&mut self, what: &str) {
+        if self.failed.is_none() {
+            self.failed = Some(format!("subdomain {}: a peer subdomain stopped ({what})", self.id));
+        }
+    }
+}
+
+impl Transport for ThreadTransport {
+    fn forward_exchange(&mut self, sub: &mut Subdomain) {
+        self.exchange(
+            &mut sub.gp,
+            7,
+            |gp, l, buf| {
+                let (p, q) = (gp.x[l], gp.v[l]);
+                buf.extend_from_slice(&[p.x, p.y, p.z, q.x, q.y, q.z, gp.temp[l]]);
+            },
+            |gp, l, b| {
+                gp.x[l] = nalgebra::Vector3::new(b[0], b[1], b[2]);
+                gp.v[l] = nalgebra::Vector3::new(b[3], b[4], b[5]);
+                gp.temp[l] = b[6];
+            },
+        );
+    }
+
     fn forward_scalars(&mut self, values: &mut [f64]) {
-        if self.failed.is_some() {
-            return;
-        }
-        let mut failed = None;
-        for link in &self.sends {
-            let Ok(mut buf) = link.back.recv() else {
-                failed = Some("halo send");
-                break;
-            };
-            buf.clear();
-            buf.extend(link.local.iter().map(|&l| values[l as usize]));
-            if link.data.send(buf).is_err() {
-                failed = Some("halo send");
-                break;
-            }
-        }
-        if failed.is_none() {
-            for link in &self.recvs {
-                let Ok(buf) = link.data.recv() else {
-                    failed = Some("halo receive");
-                    break;
-                };
-                for (k, &l) in link.local.iter().enumerate() {
-                    values[l as usize] = buf[k];
-                }
-                if link.back.send(buf).is_err() {
-                    failed = Some("halo return");
-                    break;
-                }
-            }
-        }
-        if let Some(w) = failed {
-            self.fail(w);
-        }
+        self.exchange(values, 1, |v, l, buf| buf.push(v[l]), |v, l, b| v[l] = b[0]);
     }
 
     fn reduce(&mut self, r: &mut Reduction) {

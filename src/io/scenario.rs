@@ -126,13 +126,14 @@ pub struct ModelSpec {
     #[serde(default)]
     pub gravity: [f64; 3],
     /// Largest number of zones the model may have (a zone size that would need more is refused before
-    /// meshing), default 50 000 000 (about 15 GB).
+    /// meshing), default 20 000 000: a run holds about 0.8 kB per zone (856 MB measured for 1.09 M zones),
+    /// so about 16 GB.
     #[serde(default = "default_max_zones")]
     pub max_zones: u64,
 }
 
 fn default_max_zones() -> u64 {
-    50_000_000
+    20_000_000
 }
 
 /// The domain: exactly one of `box` or `prism`.
