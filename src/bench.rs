@@ -1,6 +1,6 @@
 //! The generated benchmark assembly of `granite bench` and `cargo bench`: a box cut by three orthogonal
-//! joint sets into unit blocks, zoned structurally, 5 × 5 × 5 cells of 12 tetrahedra (1500 zones per block), bottom fixed and the
-//! top pressed down slowly so that every contact carries load.
+//! joint sets into unit blocks, zoned structurally, 5 × 5 × 5 cells of 6 tetrahedra (750 zones per block),
+//! bottom fixed and the top pressed down slowly so that every contact carries load.
 
 use crate::error::Result;
 use crate::io::scenario;
@@ -34,9 +34,9 @@ pub struct BenchResult {
     pub halo_fraction: f64,
 }
 
-/// Blocks along x, y, z for at least `zones` zones at 1500 zones per unit block.
+/// Blocks along x, y, z for at least `zones` zones at 750 zones per unit block.
 pub fn dims_for(zones: usize) -> [usize; 3] {
-    let blocks = zones.div_ceil(1500).max(1);
+    let blocks = zones.div_ceil(750).max(1);
     let mut d = [1usize; 3];
     let mut axis = 0;
     while d[0] * d[1] * d[2] < blocks {

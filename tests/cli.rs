@@ -97,7 +97,7 @@ fn check_reports_what_each_group_selects_and_each_stage_steps() {
     let out = String::from_utf8_lossy(&o.stdout).to_string();
     assert!(o.status.success(), "{out}");
     let inner = out.lines().find(|l| l.contains("group 'inner'")).expect("inner group line");
-    assert!(inner.contains("160 gridpoints of 16 blocks, 128 boundary triangles"), "{inner}");
+    assert!(inner.contains("288 gridpoints of 16 blocks, 320 boundary triangles"), "{inner}");
     // A quarter of the inner wall, 0.05 m high, made of 16 chords: π/2·0.05 less the chords' sag.
     let area: f64 =
         inner.split('(').nth(1).and_then(|a| a.split(' ').next()).and_then(|a| a.parse().ok()).expect("area");
@@ -114,7 +114,7 @@ fn an_annulus_names_its_own_surfaces() {
     let text = std::fs::read_to_string(common::scenario_path("hollow_cylinder_tm.toml"))
         .expect("scenario")
         .replace("sectors = 16", "sectors = 6")
-        .replace("zone_size = 0.05", "zone_size = 0.1");
+        .replace("zone_size = 0.04", "zone_size = 0.1");
     let dir = common::scratch("cli-annulus");
     let file = dir.join("a.toml");
     std::fs::write(&file, text).expect("write");

@@ -174,11 +174,11 @@ apply = [
         let expect = -2500.0 * 10.0 * (2.0 - zc);
         worst = worst.max((st[2] - expect).abs());
     }
-    // Volume-weighted means over horizontal slabs are exact up to rounding of the equilibrium.
-    let mut slabs = [(0.0f64, 0.0f64, 0.0f64); 8];
+    // Volume-weighted means over the layers of cells (7 of 2/7 m at zone_size 0.3) carry the weight above.
+    let mut slabs = [(0.0f64, 0.0f64, 0.0f64); 7];
     for (z, st) in sim.state.zones.stress.iter().enumerate() {
         let zc: f64 = m.zones.nodes[z].iter().map(|&g| m.gridpoints.pos[g as usize].z).sum::<f64>() / 4.0;
-        let k = ((zc / 2.0 * 8.0) as usize).min(7);
+        let k = ((zc / 2.0 * 7.0) as usize).min(6);
         let v = m.zones.volume[z];
         slabs[k].0 += v * st[2];
         slabs[k].1 += v * zc;

@@ -120,10 +120,10 @@ fn restart_of_the_jointed_box_is_bitwise_on_any_thread_count() {
 
 #[test]
 fn restart_of_the_cube_inside_softening_is_bitwise() {
-    // Step 3000 of the load stage: opening 1.5e-5 m > u_p = 1.13e-5 m, the joint is softening.
-    contract("cube_tension.toml", 3000, 1500, &[(1, 2)]);
+    // Step 6000 of the load stage: opening 3.0e-5 m > u_p = 2.27e-5 m, the joint is softening.
+    contract("cube_tension.toml", 6000, 3000, &[(1, 2)]);
     let ck =
-        checkpoint::read(&common::scratch_path("first-cube_tension.toml-12").join("checkpoints/ckpt-000000003000.h5"))
+        checkpoint::read(&common::scratch_path("first-cube_tension.toml-12").join("checkpoints/ckpt-000000006000.h5"))
             .expect("reads");
     assert_eq!(ck.stage, 0);
     assert!(ck.state.sc.state.iter().all(|s| s.past & granite::laws::joint::flags::TENSION_LOAD != 0));

@@ -34,7 +34,7 @@ fn deviations(
     name: &str,
 ) -> ([f64; 4], granite::io::summary::Summary, std::path::PathBuf) {
     // Later sets override earlier ones.
-    let mut all = vec!["model.zone_size=0.1", "output.profile.bins=10"];
+    let mut all = vec!["model.zone_size=0.06", "output.profile.bins=10"];
     all.extend_from_slice(sets);
     let out = common::scratch(name);
     let (_, s) = common::run_threads(&common::scenario_path("hollow_cylinder_tm.toml"), &all, &out, threads);
@@ -294,4 +294,73 @@ fn a_thermal_stage_runs_for_its_duration_and_restarts_inside_it() {
     let s2 = Simulation::new(sc, &src).expect("builds").run_with(&second, &o).expect("restart");
     assert_eq!(s2.state_hash, s_ref.state_hash);
     assert_eq!(s2.stages[0].steps, n);
+}
+
+/// The discrete maximum principle (`physics::heat`): with every source at or above the initial 293.15 K
+/// and the walls held at 293.15 K and 313.15 K, no gridpoint leaves [293.15, 313.15] K at any step of
+/// the transient, with physical (not scaled) capacities. Exactly on a box held hot on one face (rectangular
+/// cells, where the former 12-tetrahedra zoning dipped 0.51 K below the initial temperature after one
+/// step); within 1 mK on a coarse 6-sector annulus, whose trapezoidal cells (corner angles 90 ± 7.5°)
+/// leave small positive conductances (measured: 0.15 mK below after 3 steps; the former zoning 0.22 K).
+#[test]
+fn temperatures_stay_within_the_initial_and_boundary_values() {
+    let annulus = concat!(
+        r#"domain = { annulus = { center = [0, 0, 0], inner = 0.5, outer = 2.0, height = 0.2, "#,
+        r#"from = 0, to = 90, sectors = 6, joint = "glue" } }"#,
+        "\nzone_size = 0.2"
+    );
+    let cube = r#"domain = { box = { lo = [0, 0, 0], hi = [1, 0.6, 0.4] } }
+zone_size = 0.2"#;
+    for (what, model, hot, cold, tol) in
+        [("box", cube, "x0", "x1", 1e-9), ("annulus", annulus, "annulus_inner", "annulus_outer", 1e-3)]
+    {
+        let mut worst = (f64::INFINITY, f64::NEG_INFINITY);
+        for steps in [1u32, 2, 3, 5, 8, 13, 40] {
+            let text = format!(
+                r#"name = "dmp"
+[model]
+{model}
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+conductivity = 2.5
+heat_capacity = 1000
+expansion = 8e-6
+[[joints]]
+name = "glue"
+law = "cohesive"
+tension = 10e6
+cohesion = 20e6
+friction = 50
+[thermal]
+initial_temperature = 293.15
+[[groups]]
+name = "x0"
+plane = {{ point = [0, 0, 0], normal = [1, 0, 0] }}
+[[groups]]
+name = "x1"
+plane = {{ point = [1, 0, 0], normal = [1, 0, 0] }}
+[[stages]]
+name = "heat"
+kind = "thermal"
+relax = false
+steps = {steps}
+apply = [
+  {{ group = "{hot}", kind = "temperature", value = 313.15 }},
+  {{ group = "{cold}", kind = "temperature", value = 293.15 }},
+]
+"#
+            );
+            let (sc, src) = scenario::load_str("dmp.toml", &text, &[]).expect("loads");
+            let mut sim = Simulation::new(sc, &src).expect("builds");
+            let out = common::scratch(&format!("dmp-{what}-{steps}"));
+            let s = sim.run(&out, granite::run::Progress::Off, 2).expect("runs");
+            assert!(s.temperature.max > 293.15 + 1e-3, "{what}: heat entered after {steps} steps");
+            worst = (worst.0.min(s.temperature.min), worst.1.max(s.temperature.max));
+        }
+        eprintln!("{what}: temperatures within [{:.6}, {:.6}] K over the transient", worst.0, worst.1);
+        assert!(worst.0 >= 293.15 - tol, "{what}: undershoot to {} K", worst.0);
+        assert!(worst.1 <= 313.15 + tol, "{what}: overshoot to {} K", worst.1);
+    }
 }

@@ -6,6 +6,14 @@
 //! coarse edge divided by 2^level is at most the target. Because a face's coarse triangulation depends only
 //! on its polygon, two blocks that share a face and a level have identical meshes on it (sub-contacts then
 //! pair gridpoints); where they differ the node-to-face sub-contacts of `contacts` take over.
+//!
+//! Hexahedral blocks are zoned structured instead (see [`structured_hex`]): each cell into the six path
+//! ("Kuhn", Freudenthal) tetrahedra along one main diagonal. In a rectangular cell these are orthoschemes,
+//! whose dihedral angles are all at most 90°, so every off-diagonal entry of the linear-tetrahedron
+//! conduction matrix `V·k·∇N_i·∇N_j` (= −k·l_ij·cot θ_ij / 6, θ_ij the dihedral angle at the edge opposite
+//! i–j) is ≤ 0: the explicit heat scheme of `physics::heat` then obeys the discrete maximum principle
+//! (no temperature outside the initial and boundary values). The earlier 12-tetrahedra centre split had
+//! a positive entry across every face diagonal and undershot a 20 K step by 0.5 K.
 
 use super::geometry::{Polyhedron, Vec3};
 use std::collections::HashMap;
@@ -40,7 +48,7 @@ pub fn level_for(longest: f64, target: f64) -> u32 {
 /// exhaust memory before trying).
 pub fn estimate_zones(poly: &Polyhedron, target: f64) -> f64 {
     if let Some(n) = hex_counts(poly, target) {
-        return 12.0 * (n[0] * n[1] * n[2]) as f64;
+        return 6.0 * (n[0] * n[1] * n[2]) as f64;
     }
     let m = coarse(poly);
     let longest = m
@@ -243,12 +251,29 @@ fn longest_edge(x: &impl Fn(usize, usize, usize) -> Vec3, d: usize) -> f64 {
     l
 }
 
+/// The corner (as bits along the three cell directions) whose main diagonal the cell's face splits admit:
+/// every face diagonal must pass through it or through its opposite corner, so that the cell's six
+/// path (Kuhn) tetrahedra have exactly these face triangles. `None` when no main diagonal fits (a cell
+/// whose faces the lexicographic rule split inconsistently, as a strongly distorted hexahedron can give).
+fn kuhn_corner(splits: &[[[u32; 3]; 2]; 6], h: &impl Fn(usize, usize, usize) -> u32) -> Option<[usize; 3]> {
+    [[0, 0, 0], [0, 0, 1], [0, 1, 0], [0, 1, 1]].into_iter().find(|a| {
+        let (p, q) = (h(a[0], a[1], a[2]), h(1 - a[0], 1 - a[1], 1 - a[2]));
+        splits.iter().all(|s| {
+            let (d0, d1) = (s[0][0], s[0][2]);
+            d0 == p || d1 == p || d0 == q || d1 == q
+        })
+    })
+}
+
 /// Structured zoning of a hexahedral block (8 vertices, 6 quadrilateral faces): the trilinear map of its
 /// corners is divided into `n_u × n_v × n_w` cells, `n = ceil(longest parallel edge / target)` in each
-/// direction (so thin or elongated blocks are not over-refined), and each cell into 12 tetrahedra around
-/// its centre, one per triangle of its faces. Each face quad is split along the diagonal through its
-/// lexicographically smallest corner, so neighbouring blocks with the same counts on a shared face zone it
-/// identically. `None` when the block is not such a hexahedron.
+/// direction (so thin or elongated blocks are not over-refined). Each face quad is split along the
+/// diagonal through its lexicographically smallest corner, so neighbouring blocks with the same counts on a
+/// shared face zone it identically. Lexicographic order is translation invariant, so in a parallelepiped
+/// cell the six face diagonals all meet one main diagonal (from the cell's smallest corner) and the cell
+/// becomes its six Kuhn tetrahedra (no extra node). A cell whose face splits fit no main diagonal (a
+/// strongly distorted trilinear cell) falls back to 12 tetrahedra around a centre node, which fit any face
+/// splits. `None` when the block is not such a hexahedron.
 pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
     if target <= 0.0 {
         return None;
@@ -276,11 +301,33 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
             }
         }
     }
-    let mut tets = Vec::with_capacity(12 * nu * nv * nw);
+    let mut tets = Vec::with_capacity(6 * nu * nv * nw);
     for i in 0..nu {
         for j in 0..nv {
             for k in 0..nw {
                 let h = |a: usize, b: usize, cc: usize| id(i + a, j + b, k + cc);
+                let quads = [
+                    [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
+                    [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
+                    [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
+                    [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
+                    [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
+                    [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
+                ];
+                let splits = quads.map(|q| split_quad(q, &nodes, eps));
+                if let Some(a) = kuhn_corner(&splits, &h) {
+                    // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
+                    for order in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+                        let mut bits = a;
+                        let mut t = [h(bits[0], bits[1], bits[2]); 4];
+                        for (s, &axis) in order.iter().enumerate() {
+                            bits[axis] ^= 1;
+                            t[s + 1] = h(bits[0], bits[1], bits[2]);
+                        }
+                        tets.push(t);
+                    }
+                    continue;
+                }
                 let centre = nodes.len() as u32;
                 let mut cp = Vec3::zeros();
                 for a in 0..2 {
@@ -291,16 +338,8 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
                     }
                 }
                 nodes.push(cp / 8.0);
-                let quads = [
-                    [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
-                    [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
-                    [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
-                    [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
-                    [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
-                    [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
-                ];
-                for q in quads {
-                    for t in split_quad(q, &nodes, eps) {
+                for s in splits {
+                    for t in s {
                         tets.push([t[0], t[1], t[2], centre]);
                     }
                 }
@@ -380,12 +419,13 @@ mod tests {
     #[test]
     fn zones_fill_blocks() {
         let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
-        // A cube is structured: 4 cells a side at 0.3 m, 12 tetrahedra a cell.
+        // A cube is structured: 4 cells a side at 0.3 m, 6 (Kuhn) tetrahedra a cell, no centre nodes.
         let m = check(&b, 0.3);
-        assert_eq!(m.tets.len(), 12 * 64);
+        assert_eq!(m.tets.len(), 6 * 64);
+        assert_eq!(m.nodes.len(), 125);
         // A thin slab is divided only where it is long.
         let slab = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 0.1, 0.05));
-        assert_eq!(check(&slab, 0.1).tets.len(), 12 * 10);
+        assert_eq!(check(&slab, 0.1).tets.len(), 6 * 10);
         // Blocks that are not hexahedra use refined centroid fans.
         let prism = Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5);
         let r = zone_block(&prism, 0.5);
@@ -396,5 +436,29 @@ mod tests {
         let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
+    }
+
+    /// The assembled conduction matrix `Σ V·∇N_i·∇N_j` of a structured brick (unequal cell sides) has no
+    /// positive off-diagonal entry, the condition of the discrete maximum principle; the old centre split
+    /// had +V/… across every face diagonal.
+    #[test]
+    fn structured_zoning_is_non_obtuse() {
+        let brick = Polyhedron::cuboid(Vec3::new(-0.2, 0.1, 0.3), Vec3::new(1.0, 0.45, 0.7));
+        let m = check(&brick, 0.15);
+        assert!(m.tets.len() > 6 * 27, "{} zones", m.tets.len());
+        assert_eq!(m.tets.len() % 6, 0, "every cell split into six");
+        let mut k: HashMap<(u32, u32), f64> = HashMap::new();
+        for t in &m.tets {
+            let (vol, g) = crate::model::tetrahedron(t.map(|n| m.nodes[n as usize])).expect("zone");
+            for a in 0..4 {
+                for b in (a + 1)..4 {
+                    let d: f64 = (0..3).map(|c| g[a][c] * g[b][c]).sum();
+                    let key = (t[a].min(t[b]), t[a].max(t[b]));
+                    *k.entry(key).or_default() += vol * d;
+                }
+            }
+        }
+        let worst = k.values().fold(f64::NEG_INFINITY, |w, &v| w.max(v));
+        assert!(worst <= 1e-12, "positive off-diagonal conductance {worst}");
     }
 }

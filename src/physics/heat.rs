@@ -17,6 +17,19 @@
 //! FTES cycle. "Steady" is when the unbalanced-heat ratio — the largest net heat flow into a free
 //! gridpoint over the mean summed magnitude of the heat flows at each gridpoint — is below a limit.
 //!
+//! Discrete maximum principle: one step is `T_i' = (1 − Δt·K_ii/C_i)·T_i + Σ_j (−Δt·K_ij/C_i)·T_j` plus the
+//! boundary sources, a convex combination of the old temperatures and the held/external values whenever
+//! (a) every off-diagonal `K_ij ≤ 0` and (b) `Δt ≤ C_i/K_ii`. (b) holds: with (a) the Gershgorin bound is
+//! `2·K_ii`, so the step above with `thermal.safety` ≤ 1 (default 0.8) is at most `C_i/K_ii`. Joint
+//! conductances couple a point to the opposite face with non-negative barycentric weights, keeping (a). For the zones, (a) is the
+//! condition that no tetrahedron has an obtuse dihedral angle (`K_ij = −k·l_ij·cot θ_ij/6`): the
+//! structured zoning (`model::mesh`) makes rectangular cells into Kuhn orthoschemes, so on box-shaped
+//! blocks no temperature leaves the range of the initial, held and external values (a test checks it to
+//! 1e-9 K on a 20 K step). Cells with corner angles away from 90° (annulus sectors: 90 ± 180°/2n for n
+//! sectors a quarter) and the refined centroid fans of non-hexahedral blocks leave small positive entries:
+//! measured 0.15 mK below the initial temperature on a 20 K step on a 6-sector annulus (the former
+//! 12-tetrahedra cells: 0.22 K there, 0.51 K in a box).
+//!
 //! Coupling (3DEC's staggered scheme): thermal steps change temperatures only; when the mechanics is
 //! relaxed, each zone's temperature change since the last relaxation enters as the thermal strain
 //! `α_T·ΔT·δ_ij`, i.e. the stress increment `−3K·α_T·ΔT·δ_ij` (tension positive: heating compresses a
