@@ -31,11 +31,13 @@ pub enum Entity {
     SubContact,
     /// Rigid bodies.
     Body,
+    /// Flow nodes on the joints that carry fluid (`model::flow`).
+    FlowNode,
 }
 
 impl Entity {
     /// Every kind, in checkpoint and hash order.
-    pub const ALL: [Entity; 4] = [Entity::Gridpoint, Entity::Zone, Entity::SubContact, Entity::Body];
+    pub const ALL: [Entity; 5] = [Entity::Gridpoint, Entity::Zone, Entity::SubContact, Entity::Body, Entity::FlowNode];
     /// Index in [`Entity::ALL`].
     pub const fn index(self) -> usize {
         self as usize
@@ -47,6 +49,7 @@ impl Entity {
             Entity::Zone => "zones",
             Entity::SubContact => "subcontacts",
             Entity::Body => "bodies",
+            Entity::FlowNode => "flownodes",
         }
     }
 }

@@ -3,7 +3,7 @@
 //! the checkpointed columns of the tables in `subdomain.rs`.
 
 use super::columns::{ColumnSet, Entity, CKPT};
-use super::subdomain::{BodyFields, GridpointFields, SubContactFields, Subdomain, ZoneFields};
+use super::subdomain::{BodyFields, FlowFields, GridpointFields, SubContactFields, Subdomain, ZoneFields};
 use crate::model::Model;
 
 /// The evolving state — every [`CKPT`] column of every entity kind, and the clocks — independent of any
@@ -22,6 +22,8 @@ pub struct GlobalState {
     pub dt_th: f64,
     /// Simulated time of the thermal steps (s).
     pub thermal_time: f64,
+    /// Simulated fluid time of the hydro steps (s).
+    pub flow_time: f64,
     /// Gridpoints.
     pub gp: GridpointFields,
     /// Zones.
@@ -30,6 +32,8 @@ pub struct GlobalState {
     pub sc: SubContactFields,
     /// Rigid bodies.
     pub bodies: BodyFields,
+    /// Flow nodes.
+    pub flow: FlowFields,
 }
 
 /// The owned part of one subdomain's state, keyed by the global ids in each set's `global` list: what a
@@ -38,7 +42,7 @@ pub type OwnedState = GlobalState;
 
 impl GlobalState {
     /// The column sets, in [`Entity::ALL`] order.
-    pub fn sets(&self) -> [&dyn ColumnSet; 4] {
+    pub fn sets(&self) -> [&dyn ColumnSet; 5] {
         crate::column_sets!(self)
     }
     /// The set of one kind.
@@ -53,6 +57,7 @@ impl GlobalState {
             Entity::Zone => model.zones.nodes.len(),
             Entity::SubContact => model.subcontacts.node.len(),
             Entity::Body => model.bodies.block.len(),
+            Entity::FlowNode => model.flow.pos.len(),
         }
     }
 
@@ -67,6 +72,10 @@ impl GlobalState {
         g.zones.t_ref.fill(t0);
         g.bodies.x.clone_from(&model.bodies.centroid);
         g.bodies.mass.clone_from(&model.bodies.mass);
+        g.flow.p.fill(model.fluid.dry_pressure);
+        for (b, _) in g.flow.b.iter_mut().zip(&model.flow.pos) {
+            *b = model.fluid.aperture_zero.clamp(model.fluid.residual_aperture, model.fluid.max_aperture);
+        }
         for (inv, i) in g.bodies.inv_inertia.iter_mut().zip(&model.bodies.inertia) {
             *inv = i.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
         }
@@ -90,7 +99,7 @@ impl GlobalState {
     }
 
     /// Scatters the owned rows of `sets` (keyed by their global ids) into this global-order state.
-    fn scatter(&mut self, sets: [&dyn ColumnSet; 4]) {
+    fn scatter(&mut self, sets: [&dyn ColumnSet; 5]) {
         for (e, src) in Entity::ALL.into_iter().zip(sets) {
             let ids = &src.global()[..src.n_owned()];
             let dst = self.set_mut(e);
@@ -106,8 +115,8 @@ impl GlobalState {
     pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
         let mut g = Self::sized(model);
         if let Some(s) = subs.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time) =
-                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time);
+            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time) =
+                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time, s.flow_time);
         }
         for s in subs {
             g.scatter(s.sets());
@@ -119,8 +128,8 @@ impl GlobalState {
     pub fn from_parts(model: &Model, parts: &[OwnedState]) -> Self {
         let mut g = Self::sized(model);
         if let Some(first) = parts.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time) =
-                (first.step, first.time, first.dt, first.dt_th, first.thermal_time);
+            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time) =
+                (first.step, first.time, first.dt, first.dt_th, first.thermal_time, first.flow_time);
         }
         for p in parts {
             g.scatter(p.sets());

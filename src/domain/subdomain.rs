@@ -122,6 +122,8 @@ column_set! {
             force: Vec3, "N", SCRATCH, ALWAYS;
             /// Heat flow into side a.
             heat: f64, "W", SCRATCH, HEAT;
+            /// Local flow node whose pressure acts on the sub-contact, or `NONE`.
+            fnode: u32, "-", CONST, ALWAYS;
         }
         /// `(joint definition, start, end)`: runs of one law.
         batches: Vec<(u32, u32, u32)>,
@@ -155,6 +157,49 @@ column_set! {
             /// Kinetic energy after the last step (kinetic damping: a drop resets the body's velocity).
             ke: f64, "J", STATE, ALWAYS;
         }
+    }
+}
+
+column_set! {
+    /// Flow-node columns (`model::flow`, `physics::flow`): owned nodes first, then ghosts (the nodes of
+    /// held sub-contacts and the pipe neighbours of owned nodes).
+    pub struct FlowFields(Entity::FlowNode) {
+        columns {
+            /// Area (sum of the node's sub-contact shares).
+            area: f64, "m^2", CONST, ALWAYS;
+            /// Local primary sub-contact (its normal opening gives the aperture); `NONE` for ghosts.
+            primary: u32, "-", CONST, ALWAYS;
+            /// Fluid pressure.
+            p: f64, "Pa", STATE | HALO, ALWAYS;
+            /// Hydraulic aperture of the last flow interval, `b_0 + u_n` clipped to `[b_res, b_max]`.
+            b: f64, "m", STATE | HALO, ALWAYS;
+            /// 1 when the node holds fluid that flows (wet), 0 when dry.
+            wet: u8, "-", STATE | HALO, ALWAYS;
+            /// Injection rate of the node.
+            q_src: f64, "m^3/s", STATE, ALWAYS;
+            /// Pressure held.
+            pfix: bool, "-", STATE, ALWAYS;
+            /// Held pressure.
+            pfix_val: f64, "Pa", STATE, ALWAYS;
+            /// Volume injected into the node so far.
+            injected: f64, "m^3", STATE, ALWAYS;
+            /// Volume that left through the node while its pressure was held.
+            outflow: f64, "m^3", STATE, ALWAYS;
+            /// Volume stored since the node became wet: aperture change plus compression `V·Δp/K_w`.
+            stored: f64, "m^3", STATE, ALWAYS;
+            /// Fluid the node held when it became wet (`area·b`, at the pressure it then took).
+            seeded: f64, "m^3", STATE, ALWAYS;
+            /// Aperture change of this interval times area.
+            dv: f64, "m^3", SCRATCH, ALWAYS;
+            /// Net flow into the node of this sub-step (pipes and source).
+            q: f64, "m^3/s", SCRATCH, ALWAYS;
+        }
+        /// CSR offsets into `pipes` for owned nodes.
+        pipe_start: Vec<u32>,
+        /// `(local neighbour, geometric factor)` of each owned node's pipes, by neighbour global id.
+        pipes: Vec<(u32, f64)>,
+        /// Conductance of each of those pipes over the current flow interval (m³/(Pa·s)), scratch.
+        cond: Vec<f64>,
     }
 }
 
@@ -192,6 +237,10 @@ pub struct Subdomain {
     pub sc: SubContactFields,
     /// Rigid bodies.
     pub bodies: BodyFields,
+    /// Flow nodes.
+    pub flow: FlowFields,
+    /// Simulated fluid time of the hydro steps (s).
+    pub flow_time: f64,
     /// Joint laws by definition index.
     pub laws: Vec<JointLaw>,
     /// Largest of k_n, k_s of each joint definition over the run (stages may change them), for the
@@ -243,12 +292,12 @@ fn block_chunks(
     out
 }
 
-/// The four column sets of a state or subdomain, in [`Entity::ALL`] order.
+/// The five column sets of a state or subdomain, in [`Entity::ALL`] order.
 #[macro_export]
 #[doc(hidden)]
 macro_rules! column_sets {
     ($s:expr) => {
-        [&$s.gp as &dyn ColumnSet, &$s.zones, &$s.sc, &$s.bodies]
+        [&$s.gp as &dyn ColumnSet, &$s.zones, &$s.sc, &$s.bodies, &$s.flow]
     };
 }
 /// Mutable access to the set of one entity kind.
@@ -261,6 +310,7 @@ macro_rules! column_set_mut {
             Entity::Zone => &mut $s.zones,
             Entity::SubContact => &mut $s.sc,
             Entity::Body => &mut $s.bodies,
+            Entity::FlowNode => &mut $s.flow,
         }
     };
 }
@@ -282,6 +332,10 @@ pub struct Lists {
     pub ghost_sc: Vec<u32>,
     /// Owned rigid bodies.
     pub owned_bodies: Vec<u32>,
+    /// Owned flow nodes.
+    pub owned_fn: Vec<u32>,
+    /// Flow nodes read here but owned elsewhere.
+    pub ghost_fn: Vec<u32>,
 }
 
 impl Lists {
@@ -292,6 +346,7 @@ impl Lists {
             owned_zones: (0..model.zones.nodes.len() as u32).collect(),
             owned_sc: (0..model.subcontacts.node.len() as u32).collect(),
             owned_bodies: (0..model.bodies.block.len() as u32).collect(),
+            owned_fn: (0..model.flow.pos.len() as u32).collect(),
             ..Default::default()
         }
     }
@@ -325,7 +380,7 @@ impl GridpointFields {
 
 impl Subdomain {
     /// The column sets, in [`Entity::ALL`] order.
-    pub fn sets(&self) -> [&dyn ColumnSet; 4] {
+    pub fn sets(&self) -> [&dyn ColumnSet; 5] {
         crate::column_sets!(self)
     }
     /// The set of one kind.
@@ -446,6 +501,40 @@ impl Subdomain {
             // A body's vertices are owned with it and contiguous in global order, so also locally.
             bodies.gp_range.push((lg(s0), lg(s0) + (s1 - s0)));
         }
+        // Flow nodes: owned then ghosts, each range by global id; the owned nodes' pipes as a CSR list
+        // by neighbour global id; each held sub-contact's node.
+        let net = &model.flow;
+        let fn_ids: Vec<u32> = lists.owned_fn.iter().chain(&lists.ghost_fn).copied().collect();
+        let n_owned_fn = lists.owned_fn.len();
+        let lf = |n: u32| local_in(&fn_ids, n_owned_fn, n).map(|l| l as u32).unwrap_or(crate::model::NONE);
+        let mut sc_local: Vec<(u32, u32)> = sc_ids.iter().enumerate().map(|(l, &g)| (g, l as u32)).collect();
+        sc_local.sort_unstable();
+        let sc_of =
+            |g: u32| sc_local.binary_search_by_key(&g, |e| e.0).map(|k| sc_local[k].1).unwrap_or(crate::model::NONE);
+        let mut flow = FlowFields {
+            area: fn_ids.iter().map(|&n| net.area[n as usize]).collect(),
+            primary: fn_ids
+                .iter()
+                .enumerate()
+                .map(|(l, &n)| if l < n_owned_fn { sc_of(net.primary[n as usize]) } else { crate::model::NONE })
+                .collect(),
+            ..Default::default()
+        };
+        flow.pipe_start.push(0);
+        for &n in &lists.owned_fn {
+            let (a, b) = (net.adj_start[n as usize] as usize, net.adj_start[n as usize + 1] as usize);
+            flow.pipes.extend(net.adj[a..b].iter().map(|&(m, g)| (lf(m), g)));
+            flow.pipe_start.push(flow.pipes.len() as u32);
+        }
+        flow.cond = vec![0.0; flow.pipes.len()];
+        sc.fnode = sc_ids
+            .iter()
+            .map(|&k| match net.of_sub.get(k as usize) {
+                Some(&n) if n != crate::model::NONE => lf(n),
+                _ => crate::model::NONE,
+            })
+            .collect();
+        flow.set_global(fn_ids, n_owned_fn);
         gp.set_global(gp_ids, n_owned_gp);
         zones.set_global(zone_ids, lists.owned_zones.len());
         sc.set_global(sc_ids, owned_sc.len());
@@ -456,13 +545,21 @@ impl Subdomain {
             zones,
             sc,
             bodies,
+            flow,
+            flow_time: state.flow_time,
             laws: model.joints.iter().map(|j| j.law).collect(),
             joint_k_max: (0..model.joints.len())
                 .map(|j| {
                     let law = &model.joints[j].law;
                     let later =
                         model.stage_laws.iter().flatten().filter(|c| c.0 as usize == j).map(|c| c.1.kn().max(c.1.ks()));
-                    later.fold(law.kn().max(law.ks()), f64::max)
+                    // The fluid in a flow-carrying joint is a further normal spring of K_w/b per area.
+                    let fluid = if model.joints[j].flow {
+                        model.fluid.bulk_modulus / model.fluid.residual_aperture
+                    } else {
+                        0.0
+                    };
+                    later.fold(law.kn().max(law.ks()), f64::max) + fluid
                 })
                 .collect(),
             conductance: model.joints.iter().map(|j| j.conductance).collect(),
@@ -582,6 +679,7 @@ impl Subdomain {
             dt: self.settings.dt,
             dt_th: self.settings.dt_th,
             thermal_time: self.thermal_time,
+            flow_time: self.flow_time,
             ..Default::default()
         };
         for (e, src) in Entity::ALL.into_iter().zip(self.sets()) {
@@ -612,6 +710,7 @@ impl Subdomain {
         (gp.zone_start, gp.zone_csr, gp.sc_start, gp.sc_csr) = Default::default();
         self.zones.force = Vec::new();
         self.zones.heat = Vec::new();
+        (self.flow.pipe_start, self.flow.pipes, self.flow.cond) = Default::default();
         self.chunks = Vec::new();
     }
 
@@ -653,7 +752,13 @@ mod tests {
 
     #[test]
     fn every_hashed_column_is_checkpointed_and_state_is_never_scratch() {
-        for s in [GridpointFields::COLUMNS, ZoneFields::COLUMNS, SubContactFields::COLUMNS, BodyFields::COLUMNS] {
+        for s in [
+            GridpointFields::COLUMNS,
+            ZoneFields::COLUMNS,
+            SubContactFields::COLUMNS,
+            BodyFields::COLUMNS,
+            FlowFields::COLUMNS,
+        ] {
             for c in s {
                 assert!(!c.has(super::super::columns::HASH) || c.has(CKPT), "{}", c.name);
                 assert!(!(c.has(CKPT) && (c.has(SCRATCH) || c.has(CONST))), "{}", c.name);

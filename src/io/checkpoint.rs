@@ -21,7 +21,7 @@ use std::str::FromStr;
 /// Format name stored in every checkpoint.
 pub const FORMAT: &str = "granite-checkpoint";
 /// Version of the layout; a reader refuses any other.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 /// A checkpoint: where the schedule stands and the whole state.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,7 +89,7 @@ fn meta_hash(ck: &Checkpoint, stages_json: &str) -> u64 {
     for v in [FORMAT_VERSION as u64, ck.model_fingerprint, st.step, ck.stage, ck.stage_step, ck.cycle] {
         h.update(&v.to_le_bytes());
     }
-    for v in [st.time, st.dt, st.dt_th, st.thermal_time, ck.ratio] {
+    for v in [st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, ck.ratio] {
         h.update(&v.to_bits().to_le_bytes());
     }
     h.digest()
@@ -237,6 +237,7 @@ fn write_file(path: &Path, ck: &Checkpoint) -> Result<()> {
     w.attr_f64(&f, "dt", st.dt)?;
     w.attr_f64(&f, "dt_th", st.dt_th)?;
     w.attr_f64(&f, "thermal_time", st.thermal_time)?;
+    w.attr_f64(&f, "flow_time", st.flow_time)?;
     w.attr_u64(&f, "stage", ck.stage)?;
     w.attr_u64(&f, "stage_step", ck.stage_step)?;
     w.attr_u64(&f, "cycle", ck.cycle)?;
@@ -361,6 +362,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         dt: r.attr_f64("dt")?,
         dt_th: r.attr_f64("dt_th")?,
         thermal_time: r.attr_f64("thermal_time")?,
+        flow_time: r.attr_f64("flow_time")?,
         ..Default::default()
     };
     for e in Entity::ALL {
@@ -539,7 +541,7 @@ pub fn inspect(path: &Path) -> Result<String> {
     let _ = writeln!(
         out,
         "  step {}, time {} s, dt {} s; schedule entry {} at step {} of it (cycle {}); thermal time {} s, \
-         thermal dt {} s; last ratio {:e}",
+         thermal dt {} s; fluid time {} s; last ratio {:e}",
         ck.state.step,
         ck.state.time,
         ck.state.dt,
@@ -548,6 +550,7 @@ pub fn inspect(path: &Path) -> Result<String> {
         ck.cycle,
         ck.state.thermal_time,
         ck.state.dt_th,
+        ck.state.flow_time,
         ck.ratio
     );
     let _ = writeln!(

@@ -134,6 +134,19 @@ pub fn nearest_gridpoint(model: &Model, p: [f64; 3]) -> u32 {
     best.1
 }
 
+/// The flow node nearest to `p` in the reference configuration (the lowest id among equals), if any.
+pub fn nearest_flow_node(model: &Model, p: [f64; 3]) -> Option<u32> {
+    let p = crate::model::geometry::Vec3::new(p[0], p[1], p[2]);
+    let mut best: Option<(f64, u32)> = None;
+    for (n, x) in model.flow.pos.iter().enumerate() {
+        let d = (x - p).norm_squared();
+        if best.is_none_or(|b| d < b.0) {
+            best = Some((d, n as u32));
+        }
+    }
+    best.map(|b| b.1)
+}
+
 /// One history column resolved against the model once: what it reads and where.
 #[derive(Clone, Debug)]
 struct Column {
@@ -193,10 +206,16 @@ impl Recorder {
                     .iter()
                     .position(|c| Some(*c) == h.component.as_deref())
                     .unwrap_or(0),
-                probe: h
-                    .point
-                    .map(|p| nearest_gridpoint(model, p))
-                    .and_then(|g| sub.local_gridpoint(g).filter(|&l| l < sub.gp.n_owned)),
+                probe: match h.quantity {
+                    Quantity::FluidPressure | Quantity::FluidAperture => h
+                        .point
+                        .and_then(|p| nearest_flow_node(model, p))
+                        .and_then(|n| sub.flow.global[..sub.flow.n_owned].binary_search(&n).ok()),
+                    _ => h
+                        .point
+                        .map(|p| nearest_gridpoint(model, p))
+                        .and_then(|g| sub.local_gridpoint(g).filter(|&l| l < sub.gp.n_owned)),
+                },
                 joint: h.joint.as_deref().and_then(|j| model.joint(j)).map(|j| j as u32),
                 group: h.group.as_deref().and_then(|g| model.group(g)),
                 component: match h.component.as_deref() {
@@ -325,11 +344,37 @@ impl Recorder {
                         den.add(1.0);
                     }
                 }
+                Quantity::FluidPressure | Quantity::FluidAperture => {
+                    if let Some(l) = col.probe {
+                        num.add(if col.quantity == Quantity::FluidPressure { sub.flow.p[l] } else { sub.flow.b[l] });
+                        den.add(1.0);
+                    }
+                }
+                Quantity::FluidInjected | Quantity::FluidOutflow | Quantity::FluidStored | Quantity::WetNodes => {
+                    let fl = &sub.flow;
+                    let mut add = |l: usize| {
+                        num.add(match col.quantity {
+                            Quantity::FluidInjected => fl.injected[l],
+                            Quantity::FluidOutflow => fl.outflow[l],
+                            Quantity::FluidStored => fl.stored[l],
+                            _ => f64::from(u8::from(fl.wet[l] == 1)),
+                        })
+                    };
+                    match col.group {
+                        Some(g) => groups.flow[g].iter().for_each(|&(l, _)| add(l as usize)),
+                        None => (0..fl.n_owned).for_each(&mut add),
+                    }
+                    den.add(1.0);
+                }
                 Quantity::UnbalancedRatio => {}
                 // Every subdomain holds the same clocks: count them once.
-                Quantity::ThermalTime | Quantity::Cycle => {
+                Quantity::ThermalTime | Quantity::Cycle | Quantity::FlowTime => {
                     if sub.id == 0 {
-                        num.add(if col.quantity == Quantity::Cycle { cycle as f64 } else { sub.thermal_time });
+                        num.add(match col.quantity {
+                            Quantity::Cycle => cycle as f64,
+                            Quantity::FlowTime => sub.flow_time,
+                            _ => sub.thermal_time,
+                        });
                         den.add(1.0);
                     }
                 }
@@ -392,7 +437,13 @@ impl Recorder {
         for (col, &(n, d)) in self.columns.iter().zip(&self.reduced) {
             self.values.push(match col.quantity {
                 Quantity::UnbalancedRatio => ratio,
-                Quantity::FailedNow | Quantity::FailedPast | Quantity::Reaction => n,
+                Quantity::FailedNow
+                | Quantity::FailedPast
+                | Quantity::Reaction
+                | Quantity::FluidInjected
+                | Quantity::FluidOutflow
+                | Quantity::FluidStored
+                | Quantity::WetNodes => n,
                 _ if d > 0.0 => n / d,
                 _ => 0.0,
             });

@@ -87,6 +87,65 @@ impl JointSummary {
     }
 }
 
+/// The fluid balance and state at the end of the run (m³, Pa, s).
+#[derive(Clone, Debug, Serialize)]
+pub struct FlowSummary {
+    /// Flow nodes.
+    pub nodes: usize,
+    /// Pipes.
+    pub pipes: usize,
+    /// Wet nodes now.
+    pub wet: usize,
+    /// Simulated fluid time (s).
+    pub flow_time: f64,
+    /// Volume injected (m³).
+    pub injected: f64,
+    /// Volume stored in wet nodes since they became wet: aperture change plus compression (m³).
+    pub stored: f64,
+    /// Volume out through held-pressure nodes (m³).
+    pub outflow: f64,
+    /// Fluid the nodes held when they became wet, not part of the balance (m³).
+    pub seeded: f64,
+    /// `(injected − stored − outflow) / max(injected, |stored|, |outflow|)`, exact sums (0 when nothing moved).
+    pub balance: f64,
+    /// Largest fluid pressure (Pa).
+    pub max_pressure: f64,
+}
+
+impl FlowSummary {
+    /// From the global state (`None` without flow nodes).
+    pub fn of(model: &crate::model::Model, state: &crate::domain::subdomain::GlobalState) -> Option<Self> {
+        use crate::domain::ExactSum;
+        let f = &state.flow;
+        if f.p.is_empty() {
+            return None;
+        }
+        let sum = |v: &[f64]| {
+            let mut s = ExactSum::default();
+            v.iter().for_each(|&x| s.add(x));
+            s
+        };
+        let (inj, sto, out) = (sum(&f.injected), sum(&f.stored), sum(&f.outflow));
+        let mut res = inj;
+        let mut neg = sto;
+        neg.merge(&out);
+        res.add(-neg.value());
+        let scale = inj.value().abs().max(sto.value().abs()).max(out.value().abs());
+        Some(FlowSummary {
+            nodes: f.p.len(),
+            pipes: model.flow.pipes.len(),
+            wet: f.wet.iter().filter(|&&w| w == 1).count(),
+            flow_time: state.flow_time,
+            injected: inj.value(),
+            stored: sto.value(),
+            outflow: out.value(),
+            seeded: sum(&f.seeded).value(),
+            balance: if scale > 0.0 { res.value() / scale } else { 0.0 },
+            max_pressure: f.p.iter().fold(f64::NEG_INFINITY, |m, &p| m.max(p)),
+        })
+    }
+}
+
 /// Minimum, maximum and mean temperature of the gridpoints of deformable blocks (K).
 #[derive(Clone, Debug, Serialize)]
 pub struct TemperatureSummary {
@@ -248,6 +307,9 @@ pub struct Summary {
     pub temperature: TemperatureSummary,
     /// Simulated time of the thermal steps (s).
     pub thermal_time: f64,
+    /// The fluid in the joints (absent without flow nodes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flow: Option<FlowSummary>,
     /// Joint definitions as resolved (derived stiffness and openings).
     pub joints: Vec<JointSummary>,
     /// Stages.
@@ -283,7 +345,7 @@ pub fn failure_counts(
 }
 
 /// Hash of the state in global-id order (independent of the partition): the clocks (step, time, dt,
-/// thermal dt, thermal time), then for each entity kind in turn every column declared [`HASH`] — which is
+/// thermal dt, thermal time, fluid time), then for each entity kind in turn every column declared [`HASH`] — which is
 /// every checkpointed column: positions, velocities, masses, held components and values, loads,
 /// temperatures, capacities, thermal conditions, stresses, reference temperatures, joint states, rigid
 /// bodies — as the raw IEEE-754 bits of their lanes.
@@ -293,7 +355,7 @@ pub fn state_hash(state: &crate::domain::subdomain::GlobalState) -> u64 {
     use crate::domain::columns::HASH;
     let mut h = xxhash_rust::xxh3::Xxh3::new();
     h.update(&state.step.to_le_bytes());
-    for x in [state.time, state.dt, state.dt_th, state.thermal_time] {
+    for x in [state.time, state.dt, state.dt_th, state.thermal_time, state.flow_time] {
         h.update(&x.to_bits().to_le_bytes());
     }
     for set in state.sets() {

@@ -223,7 +223,30 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
 
     find_contacts(&mut m, &plane_joint, eps);
     super::joints::resolve_joints(&mut m, sc)?;
+    m.fluid = sc.flow.clone();
+    let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();
+    m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false));
     build_groups(&mut m, sc)?;
+    for (i, st) in sc.stages.iter().enumerate() {
+        for (k, a) in st.apply.iter().enumerate() {
+            use crate::io::scenario::ApplyKind::{FluidFree, FluidPressure, Injection};
+            if !matches!(a.kind, Injection | FluidPressure | FluidFree) {
+                continue;
+            }
+            if let Some(g) = m.group(&a.group) {
+                if super::flow::group_nodes(&m, g).is_empty() {
+                    return Err(PathError::new(
+                        format!("stages.{i}.apply.{k}.group"),
+                        format!(
+                            "group '{}' selects no flow node: none of its gridpoints lies on a joint that carries \
+                             fluid (`flow = true`)",
+                            a.group
+                        ),
+                    ));
+                }
+            }
+        }
+    }
     Ok(m)
 }
 

@@ -27,14 +27,22 @@ pub struct FlowNetwork {
     pub pos: Vec<Vec3>,
     /// Area of each node (m²): the sum of its sub-contacts' shares.
     pub area: Vec<f64>,
-    /// Joint definition of each node (that of its first sub-contact).
+    /// Joint definition of each node (that of its primary sub-contact).
     pub joint: Vec<u32>,
+    /// Primary sub-contact of each node: its lowest-id one, whose normal opening gives the node's
+    /// aperture and whose owner owns the node. Where planes intersect, the node's aperture is that of
+    /// the plane of its primary sub-contact (the others meet it along a line).
+    pub primary: Vec<u32>,
     /// Flow node of each sub-contact ([`NONE`] where its joint carries no flow).
     pub of_sub: Vec<u32>,
     /// Pipes: the two nodes, lower id first.
     pub pipes: Vec<[u32; 2]>,
     /// Geometric factor of each pipe (-): `Q = factor·b³/(12η)·Δp`.
     pub factor: Vec<f64>,
+    /// CSR offsets into `adj`, per node.
+    pub adj_start: Vec<u32>,
+    /// `(neighbour, factor)` of each node's pipes, by neighbour id.
+    pub adj: Vec<(u32, f64)>,
 }
 
 /// Merges positions that agree within `tol` into one index: a hash grid of cell `tol`, each lookup
@@ -68,7 +76,8 @@ impl PointMerge {
     }
 }
 
-/// Builds the flow network on the joints `carries(joint)` says carry fluid.
+/// Builds the flow network on the joints `carries(joint)` says carry fluid (nodes in the order of their
+/// primary sub-contacts).
 pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
     let sc = &m.subcontacts;
     let scale = m.gridpoints.pos.iter().fold(0.0f64, |s, p| s.max(p.amax())).max(1.0);
@@ -86,6 +95,7 @@ pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
             net.pos.push(p);
             net.area.push(0.0);
             net.joint.push(j);
+            net.primary.push(k as u32);
         }
         net.area[n as usize] += sc.area[k];
         net.of_sub[k] = n;
@@ -125,7 +135,32 @@ pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
     list.sort_unstable_by_key(|(k, _)| *k);
     net.pipes = list.iter().map(|(k, _)| *k).collect();
     net.factor = list.iter().map(|(_, g)| *g).collect();
+    let mut per: Vec<Vec<(u32, f64)>> = vec![Vec::new(); net.pos.len()];
+    for &([a, b], g) in &list {
+        per[a as usize].push((b, g));
+        per[b as usize].push((a, g));
+    }
+    net.adj_start.push(0);
+    for mut l in per {
+        l.sort_unstable_by_key(|e| e.0);
+        net.adj.extend_from_slice(&l);
+        net.adj_start.push(net.adj.len() as u32);
+    }
     net
+}
+
+/// The flow nodes of group `g`: those of the sub-contacts whose gridpoint (side a) the group selects,
+/// sorted.
+pub fn group_nodes(m: &Model, g: usize) -> Vec<u32> {
+    let sel = &m.groups[g].gridpoints;
+    let sc = &m.subcontacts;
+    let mut out: Vec<u32> = (0..sc.node.len())
+        .filter(|&k| m.flow.of_sub.get(k).is_some_and(|&n| n != NONE) && sel.binary_search(&sc.node[k]).is_ok())
+        .map(|k| m.flow.of_sub[k])
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 #[cfg(test)]

@@ -57,7 +57,7 @@ pub(super) fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathErr
             None if dz[i].is_finite() => m.thermal.conductivity / dz[i],
             None => 0.0,
         };
-        m.joints.push(JointDef { name: j.name.clone(), law, conductance });
+        m.joints.push(JointDef { name: j.name.clone(), law, conductance, flow: j.flow });
     }
     resolve_stage_laws(m, sc, &dz)
 }

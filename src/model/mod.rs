@@ -53,6 +53,8 @@ pub struct JointDef {
     pub law: JointLaw,
     /// Heat conductance of the closed joint (W/(m²·K)).
     pub conductance: f64,
+    /// Whether it carries fluid (flow nodes on its sub-contacts).
+    pub flow: bool,
 }
 
 /// Thermal properties of the rock (0 where the scenario gives none).
@@ -241,6 +243,10 @@ pub struct Model {
     pub domain_volume: f64,
     /// Thermal properties of the rock.
     pub thermal: ThermalRock,
+    /// Flow network on the joints that carry fluid (empty when none does).
+    pub flow: flow::FlowNetwork,
+    /// The fluid and its solver settings.
+    pub fluid: crate::io::scenario::FlowSpec,
 }
 
 impl Model {

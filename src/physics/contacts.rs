@@ -6,6 +6,10 @@
 //! positive); the force on side a is `A·(σ_n·n + τ1·t1 + τ2·t2)` and side b's points receive `−w_j` of it.
 //! The law is chosen once per batch (one joint definition), never per sub-contact.
 //!
+//! Fluid pressure (eq 3.10, SPEC.md): the law works in effective stress; a sub-contact with a flow node
+//! carries the total normal traction `σ_n − p` (tension positive, `p` pushes the faces apart), so its
+//! force is `A·((σ_n − p)·n + τ1·t1 + τ2·t2)`. Without a flow node `p = 0` (the same bits as before).
+//!
 //! When: at the end of a mechanical step, from the velocities that step produced (the motion it just
 //! made), so that after every step the joint states describe the same positions as the gridpoints — a
 //! history row is one state. The forces stay in the scratch buffer for the next step's gather; at the start
@@ -20,6 +24,7 @@ use crate::model::JointLaw;
 fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
     sc: &mut SubContactFields,
     v: &[Vec3],
+    p: &[f64],
     dt: f64,
     range: std::ops::Range<usize>,
     law: F,
@@ -33,29 +38,42 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
         let inc = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
         let (tr, new) = law(&sc.state[k], &inc);
         sc.state[k] = new;
-        sc.force[k] = (n * tr.sigma_n + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
+        let total = tr.sigma_n - pressure(sc, p, k);
+        sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
     }
 }
 
-/// Updates every sub-contact's joint state and writes its force on side a.
-pub fn compute_contact_forces(sc: &mut SubContactFields, laws: &[JointLaw], v: &[Vec3], dt: f64) {
+/// The fluid pressure on sub-contact `k` (Pa; 0 without a flow node).
+#[inline(always)]
+fn pressure(sc: &SubContactFields, p: &[f64], k: usize) -> f64 {
+    match sc.fnode[k] {
+        crate::model::NONE => 0.0,
+        n => p[n as usize],
+    }
+}
+
+/// Updates every sub-contact's joint state and writes its force on side a, with the fluid pressures `p`
+/// of the local flow nodes.
+pub fn compute_contact_forces(sc: &mut SubContactFields, laws: &[JointLaw], v: &[Vec3], p: &[f64], dt: f64) {
     for b in 0..sc.batches.len() {
         let (j, s, e) = sc.batches[b];
         let range = s as usize..e as usize;
         match laws[j as usize] {
-            JointLaw::Cohesive(p) => run_batch(sc, v, dt, range, |o, i| p.update(o, i)),
-            JointLaw::Coulomb(p) => run_batch(sc, v, dt, range, |o, i| p.update(o, i)),
+            JointLaw::Cohesive(l) => run_batch(sc, v, p, dt, range, |o, i| l.update(o, i)),
+            JointLaw::Coulomb(l) => run_batch(sc, v, p, dt, range, |o, i| l.update(o, i)),
         }
     }
 }
 
 /// The force on side a of every sub-contact from its stored traction (no law update): what the last
 /// [`compute_contact_forces`] wrote, rebuilt at the start of a run or restart (the same arithmetic, so the
-/// same bits).
-pub fn refresh_contact_forces(sc: &mut SubContactFields) {
+/// same bits), with the fluid pressures `p` as they are now (after a flow interval, so that the next
+/// step pushes with the new pressures, as a restart from that point does).
+pub fn refresh_contact_forces(sc: &mut SubContactFields, p: &[f64]) {
     for k in 0..sc.node.len() {
         let [n, t1, t2] = sc.frame[k];
         let st = &sc.state[k];
-        sc.force[k] = (n * st.sigma_n + t1 * st.tau[0] + t2 * st.tau[1]) * sc.area[k];
+        let total = st.sigma_n - pressure(sc, p, k);
+        sc.force[k] = (n * total + t1 * st.tau[0] + t2 * st.tau[1]) * sc.area[k];
     }
 }

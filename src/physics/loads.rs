@@ -1,6 +1,7 @@
 //! Boundary conditions of a stage, applied to one subdomain's entities: held velocity components,
 //! tractions and pressures on boundary faces (N, shared a third to each triangle corner), held
-//! temperatures, heat fluxes and convection (W, likewise).
+//! temperatures, heat fluxes and convection (W, likewise); injection rates (m³/s, shared by node area)
+//! and held pressures (Pa) at the flow nodes of a group.
 //!
 //! Conditions persist into later stages until changed. `free` releases held components and keeps the
 //! velocity they had (a released block keeps its momentum); with `stop = true` it also sets the released
@@ -65,6 +66,9 @@ pub struct LocalGroups {
     pub gp: Vec<Vec<u32>>,
     /// Local bodies of each group.
     pub bodies: Vec<Vec<u32>>,
+    /// Owned flow nodes of each group (those of the sub-contacts whose gridpoint is in it), with each
+    /// node's share of the group's flow-node area (for injection rates).
+    pub flow: Vec<Vec<(u32, f64)>>,
 }
 
 impl LocalGroups {
@@ -80,6 +84,20 @@ impl LocalGroups {
                 .groups
                 .iter()
                 .map(|g| g.bodies.iter().filter_map(|&b| sub.local_body(b).map(|l| l as u32)).collect())
+                .collect(),
+            flow: (0..model.groups.len())
+                .map(|g| {
+                    let nodes = crate::model::flow::group_nodes(model, g);
+                    let total: f64 = nodes.iter().map(|&n| model.flow.area[n as usize]).sum();
+                    let fl = &sub.flow;
+                    nodes
+                        .iter()
+                        .filter_map(|&n| {
+                            let l = fl.global[..fl.n_owned].binary_search(&n).ok()?;
+                            Some((l as u32, model.flow.area[n as usize] / total))
+                        })
+                        .collect()
+                })
                 .collect(),
         }
     }
@@ -196,6 +214,29 @@ pub fn apply_stage(
                 }
                 loads.flux[gi] = None;
                 loads.convection[gi] = None;
+            }
+            ApplyKind::Injection | ApplyKind::FluidPressure | ApplyKind::FluidFree => {
+                let v = a.pressure().unwrap_or(0.0);
+                let fl = &mut sub.flow;
+                for &(l, share) in &groups.flow[gi] {
+                    let l = l as usize;
+                    match a.kind {
+                        ApplyKind::Injection => {
+                            fl.q_src[l] = v * share;
+                            fl.wet[l] = 1;
+                        }
+                        ApplyKind::FluidPressure => {
+                            fl.pfix[l] = true;
+                            fl.pfix_val[l] = v;
+                            fl.p[l] = v;
+                            fl.wet[l] = 1;
+                        }
+                        _ => {
+                            fl.pfix[l] = false;
+                            fl.q_src[l] = 0.0;
+                        }
+                    }
+                }
             }
         }
     }

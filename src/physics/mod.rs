@@ -1,6 +1,7 @@
 //! The stages of a mechanical step, each one module; [`step`] lists them in order.
 
 pub mod contacts;
+pub mod flow;
 pub mod heat;
 pub mod integrate;
 pub mod loads;
@@ -69,7 +70,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
     let t2 = Instant::now();
     transport.exchange(sub, KINEMATICS);
     let t3 = Instant::now();
-    contacts::compute_contact_forces(&mut sub.sc, &sub.laws, &sub.gp.v, dt);
+    contacts::compute_contact_forces(&mut sub.sc, &sub.laws, &sub.gp.v, &sub.flow.p, dt);
     let t4 = Instant::now();
     let tm = &mut sub.timers;
     tm.contacts += (t4 - t3).as_secs_f64();

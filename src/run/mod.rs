@@ -245,6 +245,7 @@ impl Simulation {
                             .unwrap_or(f64::INFINITY);
                     ("thermal", step)
                 }
+                StageKind::Hydro => ("hydro", stage.flow_interval.unwrap_or(f64::NAN)),
             };
             let steps = match (stage.steps, stage.duration) {
                 (Some(n), _) => Some(n),
@@ -478,6 +479,7 @@ impl Simulation {
             subdomains,
             temperature: summary::TemperatureSummary::of(&self.model, &self.state),
             thermal_time: self.state.thermal_time,
+            flow: summary::FlowSummary::of(&self.model, &self.state),
             stages,
             state_hash: format!("{:016x}", summary::state_hash(&self.state)),
             history_points: self

@@ -6,7 +6,8 @@
 //! panic-injection hook of the tests. What a step *is* belongs to the stage kind, a small [`StageKind`]
 //! trait: [`Mechanical`] (explicit mechanical steps, stop at equilibrium) and [`Thermal`] (thermal steps
 //! with their own stable step, stop at a steady state, the mechanics relaxed under the thermal strains
-//! every `relax_every` steps and at the end). A hydro-mechanical kind is a third implementation.
+//! every `relax_every` steps and at the end) and [`Hydro`] (a mechanical step, then the fluid flow over
+//! an interval of fluid time).
 //!
 //! The schedule is the scenario's stages with each `[[cycles]]` group repeated
 //! ([`Scenario::schedule`]); a checkpoint records the schedule entry, the steps taken in it and its
@@ -301,6 +302,65 @@ impl StageKind for Thermal<'_> {
     }
 }
 
+/// Coupled hydro-mechanical steps (`physics::flow`): a mechanical step with the fluid pressures on the
+/// joints, then the flow over the interval, then the contact forces rebuilt with the new pressures
+/// (what a restart from that point rebuilds too).
+pub(crate) struct Hydro<'s> {
+    stage: &'s StageSpec,
+    /// Fluid time per step (s): `flow_interval`, or `duration/n` for a duration stage.
+    interval: f64,
+    /// A flow failure of the last step, reported after it.
+    error: Option<String>,
+}
+
+impl<'s> Hydro<'s> {
+    pub(crate) fn new(stage: &'s StageSpec) -> Self {
+        Self { stage, interval: stage.flow_interval.unwrap_or(0.0), error: None }
+    }
+    fn failed(&mut self) -> Result<()> {
+        match self.error.take() {
+            Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", self.stage.name))),
+            None => Ok(()),
+        }
+    }
+}
+
+impl StageKind for Hydro<'_> {
+    fn begin(&mut self, cx: &mut Cx, _resumed: bool) -> Result<()> {
+        if cx.sh.model.flow.pos.is_empty() {
+            return Err(Error::Runtime(format!(
+                "stage '{}' is hydro but no joint carries fluid (set `flow = true` on a joint)",
+                self.stage.name
+            )));
+        }
+        Ok(())
+    }
+    fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
+        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure);
+        match crate::physics::flow::flow_interval(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, self.interval) {
+            Ok(_) => cx.sub.flow_time += self.interval,
+            Err(e) => self.error = Some(e),
+        }
+        crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+        ub
+    }
+    fn between(&mut self, _cx: &mut Cx, _taken: u64, _limit: u64) -> Result<()> {
+        self.failed()
+    }
+    fn end(&mut self, _cx: &mut Cx) -> Result<()> {
+        self.failed()
+    }
+    fn target(&self, cx: &Cx) -> (f64, &'static str) {
+        (self.stage.ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio), "equilibrium")
+    }
+    /// Whole intervals of at most `flow_interval`: the interval is shortened to `duration/n`.
+    fn steps_for(&mut self, _cx: &mut Cx, duration: f64, _resumed: bool) -> Result<u64> {
+        let n = step_count(duration, self.interval, self.stage)?;
+        self.interval = duration / n as f64;
+        Ok(n)
+    }
+}
+
 /// Runs one stage from step `resume` of it: steps to its count or its stop condition (checked every
 /// 10 steps), recording every `record_every` steps and at the last. Returns the steps taken and how it
 /// ended (`steps`, the kind's word, or `max_steps`).
@@ -392,7 +452,7 @@ pub(crate) fn drive(
     };
     cx.progress.show &= cx.sub.id == 0;
     // The contact forces of the next step, from the stored joint tractions (a restart continues exactly).
-    crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc);
+    crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
     // Boundary conditions of the entries before the resumed one, as they were applied then.
     for e in sh.schedule.iter().take(sh.resume.position) {
         loads::apply_stage(sh.model, &sh.scenario.stages[e.stage], cx.sub, &cx.groups, &mut cx.loads, 0);
@@ -405,9 +465,15 @@ pub(crate) fn drive(
         let resume = if position == sh.resume.position { sh.resume.stage_step } else { 0 };
         loads::apply_stage(sh.model, stage, cx.sub, &cx.groups, &mut cx.loads, resume);
         set_joint_laws(sh.model, entry.stage, cx.sub);
+        if !sh.model.flow.pos.is_empty() {
+            // Held pressures and sources set by the owners, seen by the ghosts; the joints feel them.
+            cx.t.exchange(cx.sub, crate::physics::flow::FLOW_STATE);
+            crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+        }
         let (taken, ended_by) = match stage.kind {
             crate::io::scenario::StageKind::Mechanical => run_stage(&mut cx, stage, &mut Mechanical(stage), resume)?,
             crate::io::scenario::StageKind::Thermal => run_stage(&mut cx, stage, &mut Thermal(stage), resume)?,
+            crate::io::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
         };
         cx.stages.push(StageSummary {
             name: stage.name.clone(),

@@ -50,6 +50,9 @@ pub struct Scenario {
     /// Thermal settings.
     #[serde(default)]
     pub thermal: ThermalSpec,
+    /// Fluid in the joints (`joints.N.flow = true`): properties and the flow solver (`physics::flow`).
+    #[serde(default)]
+    pub flow: FlowSpec,
     /// Extra outputs.
     #[serde(default)]
     pub output: OutputSpec,
@@ -73,6 +76,49 @@ pub struct ThermalSpec {
 impl Default for ThermalSpec {
     fn default() -> Self {
         Self { initial_temperature: 293.15, safety: 0.8, steady_ratio: 1e-6, capacity_scaling: false }
+    }
+}
+
+/// The fluid in the joints and its solver (`physics::flow`, `model::flow`).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlowSpec {
+    /// Fluid bulk modulus K_w (Pa), default 2e9 (Table 1). A smaller value lengthens the explicit flow
+    /// step (`∝ 1/K_w`) and changes the answer little while the fluid's storage `b/K_w` stays small
+    /// against the fracture's own compliance (quasi-static runs; say so in the scenario).
+    pub bulk_modulus: f64,
+    /// Dynamic viscosity η (Pa·s), default 1e-3 (Table 1).
+    pub viscosity: f64,
+    /// Density ρ_w (kg/m³), default 1000 (Table 1); reported, not yet used (no gravity in the fluid).
+    pub density: f64,
+    /// Hydraulic aperture at zero normal displacement b_0 (m), default 0: `b = b_0 + u_n`, clipped.
+    pub aperture_zero: f64,
+    /// Residual (smallest) hydraulic aperture b_res (m), default 5e-5 (the paper).
+    pub residual_aperture: f64,
+    /// Largest hydraulic aperture b_max (m), default 0.01.
+    pub max_aperture: f64,
+    /// "Crack flow": fluid enters only nodes whose sub-contact has failed (any failure flag ever set) and
+    /// that touch a wet node or a source; default true. `false`: every node is wet from the start.
+    pub crack_flow: bool,
+    /// Pressure of dry nodes and initial pressure of every node (Pa), default 0.
+    pub dry_pressure: f64,
+    /// Safety factor on the stable flow step, (0, 1], default 0.8.
+    pub safety: f64,
+}
+
+impl Default for FlowSpec {
+    fn default() -> Self {
+        Self {
+            bulk_modulus: 2e9,
+            viscosity: 1e-3,
+            density: 1000.0,
+            aperture_zero: 0.0,
+            residual_aperture: 5e-5,
+            max_aperture: 0.01,
+            crack_flow: true,
+            dry_pressure: 0.0,
+            safety: 0.8,
+        }
     }
 }
 
@@ -320,6 +366,9 @@ pub struct JointSpec {
     pub k_ic: Option<f64>,
     /// `strain` (default, `G_IC = (1−ν²)K_IC²/E`) or `stress` (`G_IC = K_IC²/E`), eq 2.17.
     pub toughness_plane: Option<PlaneKind>,
+    /// The joint carries fluid: flow nodes on its sub-contacts (`[flow]`), default false.
+    #[serde(default)]
+    pub flow: bool,
 }
 
 /// Plane strain or plane stress, for G_IC (eq 2.17).
@@ -478,6 +527,20 @@ pub enum Quantity {
     FailedNow,
     /// Number with `flag` ever set.
     FailedPast,
+    /// Fluid pressure (Pa) at the flow node nearest to `point` (reported in `summary.json`).
+    FluidPressure,
+    /// Hydraulic aperture (m) at the flow node nearest to `point`.
+    FluidAperture,
+    /// Volume injected so far (m³), into the group's flow nodes (all without `group`).
+    FluidInjected,
+    /// Volume out through held-pressure nodes so far (m³), of the group (all without `group`).
+    FluidOutflow,
+    /// Volume stored in wet nodes since they became wet (m³), of the group (all without `group`).
+    FluidStored,
+    /// Number of wet flow nodes (of the group; all without `group`).
+    WetNodes,
+    /// Simulated fluid time of the hydro steps (s).
+    FlowTime,
 }
 
 /// One history column.

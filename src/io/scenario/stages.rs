@@ -98,6 +98,9 @@ pub struct StageSpec {
     /// Thermal stages: `false` to skip the mechanical relaxation.
     #[serde(default = "yes")]
     pub relax: bool,
+    /// Hydro stages: the fluid time each step advances (s): one mechanical step, then flow sub-steps
+    /// (each within the stable flow step) over this interval. Required for `kind = "hydro"`.
+    pub flow_interval: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -138,6 +141,9 @@ pub enum StageKind {
     Mechanical,
     /// Thermal steps, then mechanical relaxation.
     Thermal,
+    /// Coupled hydro-mechanical steps: a mechanical step with the fluid pressure on the joints, then
+    /// the flow over `flow_interval` (`physics::flow`). `duration` is in fluid time.
+    Hydro,
 }
 
 /// Stage end condition.
@@ -175,6 +181,15 @@ pub enum ApplyKind {
     Convection,
     /// Remove the thermal conditions (held temperature, flux, convection) of the group.
     Insulated,
+    /// Fluid injected at `value` (m³/s, ≥ 0) into the flow nodes of the group's gridpoints, shared by
+    /// node area; 0 shuts in. Those nodes are wet from then on (the well).
+    Injection,
+    /// Fluid pressure held at `value` (Pa) at the flow nodes of the group's gridpoints (wet).
+    #[serde(rename = "fluid_pressure")]
+    FluidPressure,
+    /// Release the held fluid pressure and the injection of the group's flow nodes.
+    #[serde(rename = "fluid_free")]
+    FluidFree,
 }
 
 /// A boundary condition on a group.

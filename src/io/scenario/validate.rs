@@ -163,6 +163,7 @@ impl Scenario {
                 "thermal stages need rock.conductivity (W/(m K)) and rock.heat_capacity (J/(kg K))",
             ));
         }
+        self.validate_flow()?;
         match self.model.zone_size {
             Some(z) => positive("model.zone_size".into(), z, "zone_size (m)")?,
             None if !self.model.rigid => {
@@ -299,7 +300,7 @@ impl Scenario {
                 }
             }
             match (s.kind, s.until) {
-                (StageKind::Mechanical, Some(Until::Steady)) => {
+                (StageKind::Mechanical | StageKind::Hydro, Some(Until::Steady)) => {
                     return Err(PathError::new(
                         format!("{p}.until"),
                         "until = \"steady\" is for kind = \"thermal\" stages; mechanical stages use \"equilibrium\"",
@@ -420,7 +421,16 @@ impl Scenario {
                         }
                     }
                 }
-                UnbalancedRatio | ThermalTime | Cycle => {}
+                UnbalancedRatio | ThermalTime | Cycle | FlowTime => {}
+                FluidPressure | FluidAperture => match &h.point {
+                    Some(x) => coordinate(format!("{p}.point"), x)?,
+                    None => return Err(PathError::new(p, "point quantities need `point` = [x, y, z]")),
+                },
+                FluidInjected | FluidOutflow | FluidStored | WetNodes => {
+                    if let Some(g) = &h.group {
+                        check_group(format!("{p}.group"), g)?;
+                    }
+                }
                 Temperature => match &h.group {
                     Some(g) => check_group(format!("{p}.group"), g)?,
                     None => return Err(PathError::new(p, "temperature needs `group`")),
@@ -545,6 +555,83 @@ fn unit_of(k: &str) -> &'static str {
     }
 }
 
+impl Scenario {
+    /// `[flow]`, hydro stages and the joints that carry fluid.
+    fn validate_flow(&self) -> std::result::Result<(), PathError> {
+        let f = &self.flow;
+        positive("flow.bulk_modulus".into(), f.bulk_modulus, "bulk_modulus K_w (Pa)")?;
+        positive("flow.viscosity".into(), f.viscosity, "viscosity η (Pa·s)")?;
+        positive("flow.density".into(), f.density, "density (kg/m3)")?;
+        positive("flow.residual_aperture".into(), f.residual_aperture, "residual_aperture (m)")?;
+        positive("flow.max_aperture".into(), f.max_aperture, "max_aperture (m)")?;
+        if f.residual_aperture > f.max_aperture {
+            return Err(PathError::new(
+                "flow.residual_aperture",
+                format!(
+                    "residual_aperture ({:e} m) must not exceed max_aperture ({:e} m)",
+                    f.residual_aperture, f.max_aperture
+                ),
+            ));
+        }
+        if !(f.aperture_zero.is_finite() && f.aperture_zero >= 0.0) {
+            return Err(PathError::new("flow.aperture_zero", "aperture_zero must be a finite number >= 0 (m)"));
+        }
+        if !f.dry_pressure.is_finite() {
+            return Err(PathError::new("flow.dry_pressure", "dry_pressure must be finite (Pa)"));
+        }
+        if !(f.safety > 0.0 && f.safety <= 1.0) {
+            return Err(PathError::new("flow.safety", "safety must be in (0, 1]"));
+        }
+        let carries = self.joints.iter().any(|j| j.flow);
+        for (i, h) in self.history.iter().enumerate() {
+            use Quantity::*;
+            let fluid = matches!(
+                h.quantity,
+                FluidPressure | FluidAperture | FluidInjected | FluidOutflow | FluidStored | WetNodes
+            );
+            if fluid && !carries {
+                return Err(PathError::new(
+                    format!("history.{i}.quantity"),
+                    "fluid quantities need a joint that carries fluid: set `flow = true` on a [[joints]] entry",
+                ));
+            }
+        }
+        for (i, s) in self.stages.iter().enumerate() {
+            let p = format!("stages.{i}");
+            match (s.kind, s.flow_interval) {
+                (StageKind::Hydro, Some(t)) => positive(format!("{p}.flow_interval"), t, "flow_interval (s)")?,
+                (StageKind::Hydro, None) => {
+                    return Err(PathError::new(
+                        p,
+                        "hydro stages need `flow_interval` (s): the fluid time of one step (a mechanical step, \
+                         then the flow over it)",
+                    ))
+                }
+                (_, Some(_)) => {
+                    return Err(PathError::new(format!("{p}.flow_interval"), "flow_interval is for kind = \"hydro\""))
+                }
+                _ => {}
+            }
+            if s.kind == StageKind::Hydro && !carries {
+                return Err(PathError::new(
+                    format!("{p}.kind"),
+                    "a hydro stage needs a joint that carries fluid: set `flow = true` on a [[joints]] entry",
+                ));
+            }
+            for (k, a) in s.apply.iter().enumerate() {
+                let fluid = matches!(a.kind, ApplyKind::Injection | ApplyKind::FluidPressure | ApplyKind::FluidFree);
+                if fluid && !carries {
+                    return Err(PathError::new(
+                        format!("{p}.apply.{k}.kind"),
+                        "fluid conditions need a joint that carries fluid: set `flow = true` on a [[joints]] entry",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl ApplySpec {
     fn validate(&self, p: &str) -> std::result::Result<(), PathError> {
         let comps_ok =
@@ -593,7 +680,26 @@ impl ApplySpec {
                     _ => return Err(PathError::new(format!("{p}.h"), "convection needs `h` > 0 (W/(m2 K))")),
                 }
             }
-            ApplyKind::Insulated => {}
+            ApplyKind::Insulated | ApplyKind::FluidFree => {}
+            ApplyKind::Injection => {
+                let q = self.pressure().map_err(|_| {
+                    PathError::new(format!("{p}.value"), "injection needs `value` = rate (m3/s, a number)")
+                })?;
+                if !(q.is_finite() && q >= 0.0) {
+                    return Err(PathError::new(
+                        format!("{p}.value"),
+                        format!("the injection rate must be a finite number >= 0 m3/s (got {q})"),
+                    ));
+                }
+            }
+            ApplyKind::FluidPressure => {
+                let v = self.pressure().map_err(|_| {
+                    PathError::new(format!("{p}.value"), "fluid_pressure needs `value` = p (Pa, a number)")
+                })?;
+                if !v.is_finite() {
+                    return Err(PathError::new(format!("{p}.value"), format!("the pressure must be finite (got {v})")));
+                }
+            }
             ApplyKind::Pressure => {
                 self.pressure().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }

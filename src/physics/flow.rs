@@ -1,0 +1,148 @@
+//! Fluid flow in the joints and its coupling to the mechanics (paper eqs 3.8–3.16; SPEC.md "Rock and
+//! fluids"; the network is `model::flow`).
+//!
+//! Per flow node i: hydraulic aperture `b_i = b_0 + u_n` of its primary sub-contact (m, opening
+//! positive), clipped to `[b_res, b_max]`; volume `V_i = A_i·b_i` (m³). Per pipe i–j, the cubic law
+//! `Q_ij = g_ij·b̄³/(12η)·(p_j − p_i)` (m³/s into i) with `b̄ = (b_i + b_j)/2` and the geometric factor
+//! `g_ij` of the network; by construction `Q_ji = −Q_ij` to the bit. Compressible fluid:
+//! `Δp_i = K_w·(Q_i·δt − ΔV_i)/V_i` with `Q_i` the net pipe flow plus the injection, `ΔV_i` the node's
+//! share of its aperture change over the sub-step. Pressures in Pa, tension positive elsewhere: a
+//! positive `p` pushes the joint faces apart (`physics::contacts` applies `σ_n − p`).
+//!
+//! "Crack flow" (`flow.crack_flow`, default on): a node is dry until its primary sub-contact has failed
+//! (any failure flag ever set) *and* it touches a wet node or is a source; a dry node keeps its pressure
+//! (`flow.dry_pressure`) and exchanges nothing. A node turning wet starts with the fluid its aperture
+//! holds (`seeded`, reported apart in the balance, GEOS's lesson: a new element needs its content).
+//! Wetting is decided from the flags of the interval's start only, so the front advances at most one
+//! node per interval and does not depend on the order nodes are visited.
+//!
+//! Scheme (staggered, as 3DEC's): each hydro step is one mechanical step with the pressures on the
+//! joints, then this flow over the interval Δt_c: apertures frozen at their new values (`ΔV` spread
+//! evenly), `n = ceil(Δt_c/δt_stable)` explicit sub-steps, `δt_stable = safety·min_i V_i/(K_w·Σ_j c_ij)`
+//! (exact minimum over subdomains). The fluid acts on the joint as a spring of stiffness `K_w/b` per
+//! unit area; the mechanical stable step allows for `K_w/b_res` on every flow-carrying joint
+//! (`Subdomain::skeleton`). Every sum a node makes runs over its pipes in neighbour global-id order with
+//! values every subdomain holds alike (pressures refreshed at the ghosts after every sub-step), so
+//! results are bitwise independent of the subdomain count.
+//!
+//! Balance (m³): injected = stored + out, where each wet node accumulates `ΔV + V·Δp/K_w` (stored) and
+//! held-pressure nodes count what leaves through them (out); pipe flows cancel pairwise.
+
+use crate::domain::subdomain::FlowFields;
+use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
+use crate::io::scenario::FlowSpec;
+
+/// Pressures, apertures and wet flags, refreshed at the ghosts at the start of each interval.
+pub const FLOW_STATE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet"]);
+/// Pressures, refreshed at the ghosts after every sub-step.
+pub const FLOW_PRESSURE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p"]);
+
+/// Most sub-steps one interval may take before the run is stopped (the interval is far too long for
+/// the stable flow step).
+pub const MAX_SUBSTEPS: u64 = 1_000_000;
+
+/// Hydraulic aperture from the normal opening `u_n` (m).
+#[inline]
+pub fn aperture(u_n: f64, f: &FlowSpec) -> f64 {
+    (f.aperture_zero + u_n).clamp(f.residual_aperture, f.max_aperture)
+}
+
+/// Conductance `g·b̄³/(12η)` of a pipe of factor `g` between apertures `bi`, `bj` (m³/(Pa·s)).
+#[inline]
+fn conductance(g: f64, bi: f64, bj: f64, eta: f64) -> f64 {
+    let b = 0.5 * (bi + bj);
+    g * b * b * b / (12.0 * eta)
+}
+
+/// The flow over one interval of `interval` seconds after a mechanical step: new apertures and wet
+/// nodes, then sub-steps to the interval. Returns the sub-steps taken, or an error when the interval
+/// would need more than [`MAX_SUBSTEPS`] (every subdomain returns the same).
+pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, interval: f64) -> Result<u64, String> {
+    let (fl, sc) = (&mut sub.flow, &sub.sc);
+    let n_owned = fl.n_owned;
+    // Apertures from the joints, and the nodes that turn wet (marked 2 until all are decided).
+    for i in 0..n_owned {
+        let st = &sc.state[fl.primary[i] as usize];
+        let b = aperture(st.u_n, f);
+        fl.dv[i] = fl.area[i] * (b - fl.b[i]);
+        fl.b[i] = b;
+        if fl.wet[i] == 0 {
+            let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+            let touches =
+                fl.q_src[i] > 0.0 || fl.pfix[i] || fl.pipes[s..e].iter().any(|&(j, _)| fl.wet[j as usize] == 1);
+            if !f.crack_flow || (st.past != 0 && touches) {
+                fl.wet[i] = 2;
+            }
+        }
+    }
+    for i in 0..n_owned {
+        if fl.wet[i] == 2 {
+            fl.wet[i] = 1;
+            fl.seeded[i] += fl.area[i] * fl.b[i];
+            fl.dv[i] = 0.0;
+        }
+    }
+    t.exchange(sub, FLOW_STATE);
+    let fl = &mut sub.flow;
+    // Pipe conductances (frozen over the interval) and the stable sub-step.
+    let mut rate: f64 = 0.0;
+    for i in 0..n_owned {
+        let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+        let mut sum = 0.0;
+        for k in s..e {
+            let (j, g) = fl.pipes[k];
+            let j = j as usize;
+            fl.cond[k] =
+                if fl.wet[i] == 1 && fl.wet[j] == 1 { conductance(g, fl.b[i], fl.b[j], f.viscosity) } else { 0.0 };
+            sum += fl.cond[k];
+        }
+        if fl.wet[i] == 1 && !fl.pfix[i] {
+            rate = rate.max(f.bulk_modulus * sum / (fl.area[i] * fl.b[i]));
+        }
+    }
+    let mut r = Reduction { max: rate, ..Default::default() };
+    t.reduce(&mut r);
+    let n = if r.max > 0.0 { (interval * r.max / f.safety).ceil().max(1.0) } else { 1.0 };
+    if n.is_nan() || n > MAX_SUBSTEPS as f64 {
+        return Err(format!(
+            "a flow interval of {interval:e} s needs {n:e} flow sub-steps (stable step {:e} s); shorten \
+             `flow_interval`, or lower flow.bulk_modulus",
+            f.safety / r.max
+        ));
+    }
+    let n = n as u64;
+    let dt = interval / n as f64;
+    for _ in 0..n {
+        let fl = &mut sub.flow;
+        for i in 0..n_owned {
+            if fl.wet[i] != 1 {
+                continue;
+            }
+            let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+            let mut q = 0.0;
+            for k in s..e {
+                let j = fl.pipes[k].0 as usize;
+                q += fl.cond[k] * (fl.p[j] - fl.p[i]);
+            }
+            fl.q[i] = q;
+        }
+        for i in 0..n_owned {
+            if fl.wet[i] != 1 {
+                continue;
+            }
+            if fl.pfix[i] {
+                fl.outflow[i] += fl.q[i] * dt;
+                continue;
+            }
+            let v = fl.area[i] * fl.b[i];
+            let dv = fl.dv[i] / n as f64;
+            let inflow = (fl.q[i] + fl.q_src[i]) * dt;
+            let dp = f.bulk_modulus * (inflow - dv) / v;
+            fl.p[i] += dp;
+            fl.injected[i] += fl.q_src[i] * dt;
+            fl.stored[i] += dv + v * dp / f.bulk_modulus;
+        }
+        t.exchange(sub, FLOW_PRESSURE);
+    }
+    Ok(n)
+}
