@@ -33,6 +33,8 @@ pub struct Reduction {
     pub sums: [ExactSum; REDUCE_SLOTS],
     /// Maximum.
     pub max: f64,
+    /// Further maxima of non-negative values (one per history column of a chunk).
+    pub maxes: [f64; REDUCE_SLOTS / 2],
     /// Logical or.
     pub any: bool,
 }
@@ -44,6 +46,9 @@ impl Reduction {
             a.merge(b);
         }
         self.max = self.max.max(o.max);
+        for (a, b) in self.maxes.iter_mut().zip(o.maxes.iter()) {
+            *a = a.max(*b);
+        }
         self.any |= o.any;
     }
 }

@@ -185,24 +185,17 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
     for (p, l) in lists.iter_mut().enumerate() {
         l.ghost_gp = halo.parts[p].ghosts.clone();
     }
-    // Flow nodes: owned with their primary sub-contact; read where a held sub-contact or an owned
-    // node's pipe needs them.
+    // Flow nodes: owned with their primary sub-contact.
     let net = &model.flow;
     let fn_owner: Vec<u32> = net.primary.iter().map(|&k| gp_owner[sc.node[k as usize] as usize]).collect();
-    let mut fn_reads: Vec<Vec<u32>> = vec![Vec::new(); nparts];
+    // Every subdomain holds every flow node: the network is small against the rock, and holding it
+    // whole lets each subdomain run the flow sub-steps of an interval without exchanging (the same sums
+    // on the same inputs everywhere). A distributed flow solve is for networks too large for that.
     for (n, &o) in fn_owner.iter().enumerate() {
         lists[o as usize].owned_fn.push(n as u32);
-        let (a, b) = (net.adj_start[n] as usize, net.adj_start[n + 1] as usize);
-        fn_reads[o as usize].extend(net.adj[a..b].iter().map(|e| e.0));
     }
-    for (p, l) in lists.iter().enumerate() {
-        for &k in l.owned_sc.iter().chain(&l.ghost_sc) {
-            let n = net.of_sub[k as usize];
-            if n != NONE {
-                fn_reads[p].push(n);
-            }
-        }
-    }
+    let all: Vec<u32> = (0..fn_owner.len() as u32).collect();
+    let fn_reads: Vec<Vec<u32>> = vec![all; nparts];
     let fhalo = HaloPlan::build(&fn_owner, nparts, &fn_reads).map_err(|e| e.to_string())?;
     for (p, l) in lists.iter_mut().enumerate() {
         l.ghost_fn = fhalo.parts[p].ghosts.clone();

@@ -161,8 +161,8 @@ column_set! {
 }
 
 column_set! {
-    /// Flow-node columns (`model::flow`, `physics::flow`): owned nodes first, then ghosts (the nodes of
-    /// held sub-contacts and the pipe neighbours of owned nodes).
+    /// Flow-node columns (`model::flow`, `physics::flow`): owned nodes first, then ghosts — every other
+    /// node of the network (each subdomain holds it whole, see `domain::plan`).
     pub struct FlowFields(Entity::FlowNode) {
         columns {
             /// Area (sum of the node's sub-contact shares).
@@ -173,8 +173,10 @@ column_set! {
             p: f64, "Pa", STATE | HALO, ALWAYS;
             /// Hydraulic aperture of the last flow interval, `b_0 + u_n` clipped to `[b_res, b_max]`.
             b: f64, "m", STATE | HALO, ALWAYS;
-            /// 1 when the node holds fluid that flows (wet), 0 when dry.
+            /// 0 dry, 1 wet (full, its pressure evolves), 2 filling at the dry pressure (`physics::flow`).
             wet: u8, "-", STATE | HALO, ALWAYS;
+            /// Fluid a filling node holds.
+            fill: f64, "m^3", STATE | HALO, ALWAYS;
             /// Injection rate of the node.
             q_src: f64, "m^3/s", STATE, ALWAYS;
             /// Pressure held.
@@ -190,13 +192,13 @@ column_set! {
             /// Fluid the node held when it became wet (`area·b`, at the pressure it then took).
             seeded: f64, "m^3", STATE, ALWAYS;
             /// Aperture change of this interval times area.
-            dv: f64, "m^3", SCRATCH, ALWAYS;
+            dv: f64, "m^3", SCRATCH | HALO, ALWAYS;
             /// Net flow into the node of this sub-step (pipes and source).
             q: f64, "m^3/s", SCRATCH, ALWAYS;
         }
-        /// CSR offsets into `pipes` for owned nodes.
+        /// CSR offsets into `pipes`, per local node.
         pipe_start: Vec<u32>,
-        /// `(local neighbour, geometric factor)` of each owned node's pipes, by neighbour global id.
+        /// `(local neighbour, geometric factor)` of each node's pipes, by neighbour global id.
         pipes: Vec<(u32, f64)>,
         /// Conductance of each of those pipes over the current flow interval (m³/(Pa·s)), scratch.
         cond: Vec<f64>,
@@ -521,7 +523,7 @@ impl Subdomain {
             ..Default::default()
         };
         flow.pipe_start.push(0);
-        for &n in &lists.owned_fn {
+        for &n in lists.owned_fn.iter().chain(&lists.ghost_fn) {
             let (a, b) = (net.adj_start[n as usize] as usize, net.adj_start[n as usize + 1] as usize);
             flow.pipes.extend(net.adj[a..b].iter().map(|&(m, g)| (lf(m), g)));
             flow.pipe_start.push(flow.pipes.len() as u32);

@@ -164,6 +164,9 @@ struct Column {
     component: usize,
     /// Failure bit, for counts.
     bit: u32,
+    /// Reference point of a fracture length, and the axis it is measured along (straight if none).
+    origin: crate::model::geometry::Vec3,
+    axis: Option<usize>,
 }
 
 /// The history columns of a run and their scratch: measures the local parts on one subdomain, reduces
@@ -172,6 +175,8 @@ struct Column {
 pub struct Recorder {
     columns: Vec<Column>,
     parts: Vec<(ExactSum, ExactSum)>,
+    /// Local maxima, for the columns that are maxima (fracture length).
+    peaks: Vec<f64>,
     reduced: Vec<(f64, f64)>,
     /// The values of the last measured row, in column order.
     pub values: Vec<f64>,
@@ -224,18 +229,33 @@ impl Recorder {
                     _ => 2,
                 },
                 bit: flags::NAMES.iter().position(|n| Some(*n) == h.flag.as_deref()).unwrap_or(0) as u32,
+                origin: h.point.map(|p| crate::model::geometry::Vec3::new(p[0], p[1], p[2])).unwrap_or_default(),
+                axis: match h.component.as_deref() {
+                    Some("x") => Some(0),
+                    Some("y") => Some(1),
+                    Some("z") => Some(2),
+                    _ => None,
+                },
             })
             .collect();
         let n = columns.len();
-        Self { columns, parts: Vec::with_capacity(n), reduced: Vec::with_capacity(n), values: Vec::with_capacity(n) }
+        Self {
+            columns,
+            parts: Vec::with_capacity(n),
+            peaks: Vec::with_capacity(n),
+            reduced: Vec::with_capacity(n),
+            values: Vec::with_capacity(n),
+        }
     }
 
     /// This subdomain's parts `(numerator, denominator)` of every column; the value is num/den.
     fn local(&mut self, model: &Model, sub: &Subdomain, groups: &LocalGroups, cycle: u64) {
         self.parts.clear();
+        self.peaks.clear();
         let sc = &sub.sc;
         for col in self.columns.iter() {
             let (mut num, mut den) = (ExactSum::default(), ExactSum::default());
+            let mut peak: f64 = 0.0;
             let joint_area = |num: &mut ExactSum, den: &mut ExactSum, f: &dyn Fn(&JointState) -> f64| {
                 for k in 0..sc.n_owned {
                     if Some(sc.joint[k]) == col.joint {
@@ -361,10 +381,27 @@ impl Recorder {
                         })
                     };
                     match col.group {
-                        Some(g) => groups.flow[g].iter().for_each(|&(l, _)| add(l as usize)),
+                        Some(g) => groups.flow[g]
+                            .iter()
+                            .filter(|e| (e.0 as usize) < fl.n_owned)
+                            .for_each(|&(l, _)| add(l as usize)),
                         None => (0..fl.n_owned).for_each(&mut add),
                     }
                     den.add(1.0);
+                }
+                Quantity::FractureLength => {
+                    let fl = &sub.flow;
+                    let o = col.origin;
+                    for l in 0..fl.n_owned {
+                        if fl.wet[l] == 1 && fl.q_src[l] == 0.0 && !fl.pfix[l] {
+                            let x = model.flow.pos[fl.global[l] as usize];
+                            let d = match col.axis {
+                                Some(c) => (x[c] - o[c]).abs(),
+                                None => (x - o).norm(),
+                            };
+                            peak = peak.max(d);
+                        }
+                    }
                 }
                 Quantity::UnbalancedRatio => {}
                 // Every subdomain holds the same clocks: count them once.
@@ -391,6 +428,7 @@ impl Recorder {
                 }
             }
             self.parts.push((num, den));
+            self.peaks.push(peak);
         }
     }
 
@@ -422,12 +460,19 @@ impl Recorder {
             for (i, (n, d)) in chunk.iter().enumerate() {
                 r.sums[2 + 2 * i] = *n;
                 r.sums[3 + 2 * i] = *d;
+                r.maxes[i] = self.peaks[k + i];
             }
             t.reduce(&mut r);
             if k == 0 {
                 ratio = Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
             }
-            self.reduced.extend((0..chunk.len()).map(|i| (r.sums[2 + 2 * i].value(), r.sums[3 + 2 * i].value())));
+            self.reduced.extend((0..chunk.len()).map(|i| {
+                if self.columns[k + i].quantity == Quantity::FractureLength {
+                    (r.maxes[i], 1.0)
+                } else {
+                    (r.sums[2 + 2 * i].value(), r.sums[3 + 2 * i].value())
+                }
+            }));
             k += chunk.len();
             if k >= self.parts.len() {
                 break;

@@ -144,9 +144,20 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let mut m =
         Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, thermal, ..Default::default() };
 
+    // The zone size of each block: that of the first zone region holding its centroid, else zone_size.
+    let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] && p[k] <= b[k + 3]);
+    let zone_of = |poly: &Polyhedron| {
+        let c = poly.centroid();
+        sc.model
+            .zone_regions
+            .iter()
+            .find(|r| in_box(&r.cuboid, &c))
+            .map(|r| r.zone_size)
+            .unwrap_or(sc.model.zone_size.unwrap_or(size))
+    };
     if !rigid {
         let target = sc.model.zone_size.unwrap_or(size);
-        let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, target)).sum();
+        let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, zone_of(b))).sum();
         if estimate > sc.model.max_zones as f64 {
             return Err(PathError::new(
                 "model.zone_size",
@@ -189,7 +200,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             m.blocks.face_tris.push(tris);
         } else {
             m.blocks.body.push(NONE);
-            let mesh = zone_block(poly, sc.model.zone_size.unwrap_or(size));
+            let mesh = zone_block(poly, zone_of(poly));
             for p in &mesh.nodes {
                 m.gridpoints.pos.push(*p);
                 m.gridpoints.block.push(b);
@@ -222,6 +233,13 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     m.blocks.zone_start.push(m.zones.nodes.len() as u32);
 
     find_contacts(&mut m, &plane_joint, eps);
+    for c in 0..m.contacts.a.len() {
+        let (b, f) = m.contacts.a[c];
+        let centre = m.blocks.poly[b as usize].face_area_centroid(f as usize).1;
+        if let Some(r) = sc.model.joint_regions.iter().find(|r| in_box(&r.cuboid, &centre)) {
+            m.contacts.joint[c] = joint_index[r.joint.as_str()];
+        }
+    }
     super::joints::resolve_joints(&mut m, sc)?;
     m.fluid = sc.flow.clone();
     let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();

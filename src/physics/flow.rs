@@ -10,20 +10,25 @@
 //! positive `p` pushes the joint faces apart (`physics::contacts` applies `σ_n − p`).
 //!
 //! "Crack flow" (`flow.crack_flow`, default on): a node is dry until its primary sub-contact has failed
-//! (any failure flag ever set) *and* it touches a wet node or is a source; a dry node keeps its pressure
-//! (`flow.dry_pressure`) and exchanges nothing. A node turning wet starts with the fluid its aperture
-//! holds (`seeded`, reported apart in the balance, GEOS's lesson: a new element needs its content).
-//! Wetting is decided from the flags of the interval's start only, so the front advances at most one
-//! node per interval and does not depend on the order nodes are visited.
+//! (any failure flag ever set) *and* it touches a wet node; a dry node keeps its pressure
+//! (`flow.dry_pressure`) and exchanges nothing. It then *fills*: at the dry pressure it takes what its
+//! wet neighbours send (the fluid front lags the crack tip) until the fluid fills its volume `A·b`, and
+//! turns wet with the excess compressed. So every drop in the fracture came through the well — GEOS's
+//! lesson that a new element needs its content accounted for; only nodes made wet at once (sources,
+//! held pressures, `crack_flow = false`) start with their content, reported as `seeded`. Filling is
+//! decided from the flags of the interval's start only, so the front does not depend on the order nodes
+//! are visited.
 //!
 //! Scheme (staggered, as 3DEC's): each hydro step is one mechanical step with the pressures on the
 //! joints, then this flow over the interval Δt_c: apertures frozen at their new values (`ΔV` spread
 //! evenly), `n = ceil(Δt_c/δt_stable)` explicit sub-steps, `δt_stable = safety·min_i V_i/(K_w·Σ_j c_ij)`
 //! (exact minimum over subdomains). The fluid acts on the joint as a spring of stiffness `K_w/b` per
 //! unit area; the mechanical stable step allows for `K_w/b_res` on every flow-carrying joint
-//! (`Subdomain::skeleton`). Every sum a node makes runs over its pipes in neighbour global-id order with
-//! values every subdomain holds alike (pressures refreshed at the ghosts after every sub-step), so
-//! results are bitwise independent of the subdomain count.
+//! (`Subdomain::skeleton`). Every subdomain holds the whole network (`domain::plan`): the owners compute
+//! the apertures and wetting from their sub-contacts, one exchange refreshes the ghosts, then every
+//! subdomain runs the interval's sub-steps on all nodes with no further exchange. Every sum a node makes
+//! runs over its pipes in neighbour global-id order on the same values everywhere, so results are
+//! bitwise independent of the subdomain count.
 //!
 //! Balance (m³): injected = stored + out, where each wet node accumulates `ΔV + V·Δp/K_w` (stored) and
 //! held-pressure nodes count what leaves through them (out); pipe flows cancel pairwise.
@@ -32,10 +37,17 @@ use crate::domain::subdomain::FlowFields;
 use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
 use crate::io::scenario::FlowSpec;
 
-/// Pressures, apertures and wet flags, refreshed at the ghosts at the start of each interval.
-pub const FLOW_STATE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet"]);
-/// Pressures, refreshed at the ghosts after every sub-step.
-pub const FLOW_PRESSURE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p"]);
+/// Pressures, apertures, wet flags, fill and aperture change, refreshed at the ghosts at the start of
+/// each interval (then every subdomain steps the whole network alike).
+pub const FLOW_STATE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv"]);
+
+/// A node without fluid that flows.
+pub const DRY: u8 = 0;
+/// A node full of fluid whose pressure evolves.
+pub const WET: u8 = 1;
+/// A node filling at the dry pressure (the fluid front): it takes what its wet neighbours send until
+/// its volume is full, then turns wet.
+pub const FILLING: u8 = 2;
 
 /// Most sub-steps one interval may take before the run is stopped (the interval is far too long for
 /// the stable flow step).
@@ -60,43 +72,50 @@ fn conductance(g: f64, bi: f64, bj: f64, eta: f64) -> f64 {
 pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, interval: f64) -> Result<u64, String> {
     let (fl, sc) = (&mut sub.flow, &sub.sc);
     let n_owned = fl.n_owned;
-    // Apertures from the joints, and the nodes that turn wet (marked 2 until all are decided).
+    // Apertures from the joints, and the dry nodes that start to fill (marked until all are decided).
+    const MARK: u8 = 4;
     for i in 0..n_owned {
         let st = &sc.state[fl.primary[i] as usize];
         let b = aperture(st.u_n, f);
         fl.dv[i] = fl.area[i] * (b - fl.b[i]);
         fl.b[i] = b;
-        if fl.wet[i] == 0 {
+        if fl.wet[i] == DRY {
             let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
-            let touches =
-                fl.q_src[i] > 0.0 || fl.pfix[i] || fl.pipes[s..e].iter().any(|&(j, _)| fl.wet[j as usize] == 1);
-            if !f.crack_flow || (st.past != 0 && touches) {
-                fl.wet[i] = 2;
+            let touches = fl.pipes[s..e].iter().any(|&(j, _)| fl.wet[j as usize] == WET);
+            if !f.crack_flow {
+                fl.wet[i] = WET;
+                fl.seeded[i] += fl.area[i] * b;
+            } else if st.past != 0 && touches {
+                fl.wet[i] = MARK;
             }
         }
     }
     for i in 0..n_owned {
-        if fl.wet[i] == 2 {
-            fl.wet[i] = 1;
-            fl.seeded[i] += fl.area[i] * fl.b[i];
-            fl.dv[i] = 0.0;
+        if fl.wet[i] == MARK {
+            fl.wet[i] = FILLING;
+            fl.fill[i] = 0.0;
         }
     }
     t.exchange(sub, FLOW_STATE);
     let fl = &mut sub.flow;
-    // Pipe conductances (frozen over the interval) and the stable sub-step.
+    // Every node is held here (owned or ghost, refreshed just now): the sub-steps run on the whole
+    // network without exchanging, the same arithmetic on every subdomain.
+    let n_all = fl.global.len();
+    // Pipe conductances (frozen over the interval: wet–wet and wet–filling pipes conduct) and the stable
+    // sub-step (over the wet nodes whose pressure evolves).
     let mut rate: f64 = 0.0;
-    for i in 0..n_owned {
+    for i in 0..n_all {
         let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
         let mut sum = 0.0;
         for k in s..e {
             let (j, g) = fl.pipes[k];
             let j = j as usize;
-            fl.cond[k] =
-                if fl.wet[i] == 1 && fl.wet[j] == 1 { conductance(g, fl.b[i], fl.b[j], f.viscosity) } else { 0.0 };
+            let (wi, wj) = (fl.wet[i], fl.wet[j]);
+            let conducts = (wi == WET && wj != DRY) || (wi == FILLING && wj == WET);
+            fl.cond[k] = if conducts { conductance(g, fl.b[i], fl.b[j], f.viscosity) } else { 0.0 };
             sum += fl.cond[k];
         }
-        if fl.wet[i] == 1 && !fl.pfix[i] {
+        if fl.wet[i] == WET && !fl.pfix[i] {
             rate = rate.max(f.bulk_modulus * sum / (fl.area[i] * fl.b[i]));
         }
     }
@@ -112,10 +131,10 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
     }
     let n = n as u64;
     let dt = interval / n as f64;
+    let fl = &mut sub.flow;
     for _ in 0..n {
-        let fl = &mut sub.flow;
-        for i in 0..n_owned {
-            if fl.wet[i] != 1 {
+        for i in 0..n_all {
+            if fl.wet[i] == DRY {
                 continue;
             }
             let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
@@ -126,23 +145,33 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
             }
             fl.q[i] = q;
         }
-        for i in 0..n_owned {
-            if fl.wet[i] != 1 {
-                continue;
+        for i in 0..n_all {
+            match fl.wet[i] {
+                DRY => {}
+                _ if fl.pfix[i] => fl.outflow[i] += fl.q[i] * dt,
+                FILLING => {
+                    // Fills at the dry pressure; once full, the excess compresses it.
+                    let inflow = (fl.q[i] + fl.q_src[i]) * dt;
+                    fl.fill[i] += inflow;
+                    fl.injected[i] += fl.q_src[i] * dt;
+                    fl.stored[i] += inflow;
+                    let v = fl.area[i] * fl.b[i];
+                    if fl.fill[i] >= v {
+                        fl.wet[i] = WET;
+                        fl.p[i] = f.dry_pressure + f.bulk_modulus * (fl.fill[i] - v) / v;
+                    }
+                }
+                _ => {
+                    let v = fl.area[i] * fl.b[i];
+                    let dv = fl.dv[i] / n as f64;
+                    let inflow = (fl.q[i] + fl.q_src[i]) * dt;
+                    let dp = f.bulk_modulus * (inflow - dv) / v;
+                    fl.p[i] += dp;
+                    fl.injected[i] += fl.q_src[i] * dt;
+                    fl.stored[i] += dv + v * dp / f.bulk_modulus;
+                }
             }
-            if fl.pfix[i] {
-                fl.outflow[i] += fl.q[i] * dt;
-                continue;
-            }
-            let v = fl.area[i] * fl.b[i];
-            let dv = fl.dv[i] / n as f64;
-            let inflow = (fl.q[i] + fl.q_src[i]) * dt;
-            let dp = f.bulk_modulus * (inflow - dv) / v;
-            fl.p[i] += dp;
-            fl.injected[i] += fl.q_src[i] * dt;
-            fl.stored[i] += dv + v * dp / f.bulk_modulus;
         }
-        t.exchange(sub, FLOW_PRESSURE);
     }
     Ok(n)
 }

@@ -66,8 +66,9 @@ pub struct LocalGroups {
     pub gp: Vec<Vec<u32>>,
     /// Local bodies of each group.
     pub bodies: Vec<Vec<u32>>,
-    /// Owned flow nodes of each group (those of the sub-contacts whose gridpoint is in it), with each
-    /// node's share of the group's flow-node area (for injection rates).
+    /// Local flow nodes (owned and ghost: every subdomain steps the whole network) of each group —
+    /// those of the sub-contacts whose gridpoint is in it — with each node's share of the group's
+    /// flow-node area (for injection rates).
     pub flow: Vec<Vec<(u32, f64)>>,
 }
 
@@ -93,7 +94,11 @@ impl LocalGroups {
                     nodes
                         .iter()
                         .filter_map(|&n| {
-                            let l = fl.global[..fl.n_owned].binary_search(&n).ok()?;
+                            let (own, ghost) = fl.global.split_at(fl.n_owned);
+                            let l = own
+                                .binary_search(&n)
+                                .ok()
+                                .or_else(|| ghost.binary_search(&n).ok().map(|k| k + own.len()))?;
                             Some((l as u32, model.flow.area[n as usize] / total))
                         })
                         .collect()
@@ -221,15 +226,19 @@ pub fn apply_stage(
                 for &(l, share) in &groups.flow[gi] {
                     let l = l as usize;
                     match a.kind {
-                        ApplyKind::Injection => {
-                            fl.q_src[l] = v * share;
-                            fl.wet[l] = 1;
-                        }
-                        ApplyKind::FluidPressure => {
-                            fl.pfix[l] = true;
-                            fl.pfix_val[l] = v;
-                            fl.p[l] = v;
-                            fl.wet[l] = 1;
+                        ApplyKind::Injection | ApplyKind::FluidPressure => {
+                            if fl.wet[l] != crate::physics::flow::WET {
+                                // Made wet at once: it starts with the fluid its volume holds.
+                                fl.seeded[l] += fl.area[l] * fl.b[l] - fl.fill[l];
+                                fl.wet[l] = crate::physics::flow::WET;
+                            }
+                            if a.kind == ApplyKind::Injection {
+                                fl.q_src[l] = v * share;
+                            } else {
+                                fl.pfix[l] = true;
+                                fl.pfix_val[l] = v;
+                                fl.p[l] = v;
+                            }
                         }
                         _ => {
                             fl.pfix[l] = false;

@@ -511,6 +511,15 @@ impl Simulation {
             let rows = crate::io::profile::rows(&self.model, &self.state, spec, t_ref);
             crate::io::profile::write(&out.join("profile.csv"), &rows)?;
         }
+        if let Some(spec) = &self.scenario.output.fracture_profile {
+            let axis = match spec.component.as_str() {
+                "x" => 0,
+                "y" => 1,
+                _ => 2,
+            };
+            let rows = crate::io::profile::fracture_rows(&self.model, &self.state, spec.point, axis);
+            crate::io::profile::write_fracture(&out.join("fracture.csv"), &rows)?;
+        }
         let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");
         std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;

@@ -128,6 +128,19 @@ impl Default for FlowSpec {
 pub struct OutputSpec {
     /// `DIR/profile.csv`: radial profile of temperature and cylindrical stresses.
     pub profile: Option<ProfileSpec>,
+    /// `DIR/fracture.csv`: aperture and pressure of the flow nodes along a line of a fracture.
+    pub fracture_profile: Option<FractureProfileSpec>,
+}
+
+/// The flow nodes on the line through `point` along `component`: `s,width,pressure` (m from the point
+/// along the axis, hydraulic aperture in m, fluid pressure in Pa), sorted by s.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FractureProfileSpec {
+    /// A point of the line (m).
+    pub point: [f64; 3],
+    /// The line's direction: "x", "y" or "z".
+    pub component: String,
 }
 
 /// Radial profile around an axis: one row per zone (`bins = 0`) or volume-weighted means in `bins`
@@ -176,6 +189,38 @@ pub struct ModelSpec {
     /// 1.09 M zones on one thread), so about 8 GB.
     #[serde(default = "default_max_zones")]
     pub max_zones: u64,
+    /// Graded zoning: blocks whose centroid lies in a region's box take its `zone_size` (the first region
+    /// that holds it); others `zone_size`. Blocks of different sizes meet through node-to-face
+    /// sub-contacts.
+    #[serde(default)]
+    pub zone_regions: Vec<ZoneRegionSpec>,
+    /// Contacts whose face centroid lies in a region's box take its joint definition instead of that of
+    /// the plane that made them (the first region that holds it): a fracture plane that exists only in
+    /// part of the model (a layer), the rest of the plane glued.
+    #[serde(default)]
+    pub joint_regions: Vec<JointRegionSpec>,
+}
+
+/// A box of the model zoned at its own size.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZoneRegionSpec {
+    /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m).
+    #[serde(rename = "box")]
+    pub cuboid: [f64; 6],
+    /// Target edge length there (m).
+    pub zone_size: f64,
+}
+
+/// A box of the model whose contacts take another joint definition.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointRegionSpec {
+    /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m).
+    #[serde(rename = "box")]
+    pub cuboid: [f64; 6],
+    /// Joint definition of the contacts there.
+    pub joint: String,
 }
 
 fn default_max_zones() -> u64 {
@@ -539,6 +584,10 @@ pub enum Quantity {
     FluidStored,
     /// Number of wet flow nodes (of the group; all without `group`).
     WetNodes,
+    /// Fracture length (m): the largest distance from `point` of a wet flow node that is not a source
+    /// or held node — along `component` (x, y or z) when given, else straight — in the reference
+    /// configuration; 0 while no such node is wet.
+    FractureLength,
     /// Simulated fluid time of the hydro steps (s).
     FlowTime,
 }

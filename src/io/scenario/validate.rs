@@ -164,6 +164,21 @@ impl Scenario {
             ));
         }
         self.validate_flow()?;
+        if let Some(fp) = &self.output.fracture_profile {
+            coordinate("output.fracture_profile.point".into(), &fp.point)?;
+            if !matches!(fp.component.as_str(), "x" | "y" | "z") {
+                return Err(PathError::new(
+                    "output.fracture_profile.component",
+                    "component must be \"x\", \"y\" or \"z\"",
+                ));
+            }
+            if !self.joints.iter().any(|j| j.flow) {
+                return Err(PathError::new(
+                    "output.fracture_profile",
+                    "a fracture profile needs a joint that carries fluid (`flow = true`)",
+                ));
+            }
+        }
         match self.model.zone_size {
             Some(z) => positive("model.zone_size".into(), z, "zone_size (m)")?,
             None if !self.model.rigid => {
@@ -210,6 +225,14 @@ impl Scenario {
                 Err(PathError::new(path, format!("no joint named '{name}'; defined: {}", joint_list(&joint_names))))
             }
         };
+        for (i, r) in self.model.joint_regions.iter().enumerate() {
+            check_joint(format!("model.joint_regions.{i}.joint"), &r.joint)?;
+            coordinate(format!("model.joint_regions.{i}.box"), &r.cuboid)?;
+        }
+        for (i, r) in self.model.zone_regions.iter().enumerate() {
+            positive(format!("model.zone_regions.{i}.zone_size"), r.zone_size, "zone_size (m)")?;
+            coordinate(format!("model.zone_regions.{i}.box"), &r.cuboid)?;
+        }
         for (i, c) in self.model.cuts.iter().enumerate() {
             check_joint(format!("model.cuts.{i}.joint"), &c.joint)?;
             orientation(&format!("model.cuts.{i}"), c.normal, c.dip, c.dip_direction)?;
@@ -422,6 +445,18 @@ impl Scenario {
                     }
                 }
                 UnbalancedRatio | ThermalTime | Cycle | FlowTime => {}
+                FractureLength => {
+                    match &h.point {
+                        Some(x) => coordinate(format!("{p}.point"), x)?,
+                        None => return Err(PathError::new(p, "fracture_length needs `point` = [x, y, z] (the well)")),
+                    }
+                    if !matches!(h.component.as_deref(), None | Some("x" | "y" | "z")) {
+                        return Err(PathError::new(
+                            format!("{p}.component"),
+                            "component must be \"x\", \"y\" or \"z\"",
+                        ));
+                    }
+                }
                 FluidPressure | FluidAperture => match &h.point {
                     Some(x) => coordinate(format!("{p}.point"), x)?,
                     None => return Err(PathError::new(p, "point quantities need `point` = [x, y, z]")),
@@ -587,7 +622,7 @@ impl Scenario {
             use Quantity::*;
             let fluid = matches!(
                 h.quantity,
-                FluidPressure | FluidAperture | FluidInjected | FluidOutflow | FluidStored | WetNodes
+                FluidPressure | FluidAperture | FluidInjected | FluidOutflow | FluidStored | WetNodes | FractureLength
             );
             if fluid && !carries {
                 return Err(PathError::new(
