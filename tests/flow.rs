@@ -143,3 +143,94 @@ fn injection_opens_the_joint_and_the_balance_closes_on_any_subdomain_count() {
         }
     }
 }
+
+/// Nordgren's PKN length and the corrected eqs 4.5 and 4.6 (SPEC.md problem 3) at length `l` and time
+/// `t`: `(L(t), p_net(0), w(0))` for the scenario's E, ν, η, H and total rate 2e-3 m³/s.
+fn pkn(l: f64, t: f64) -> (f64, f64, f64) {
+    let (e, nu, eta, h, q) = (10e9f64, 0.2f64, 1e-3f64, 20.0f64, 2e-3f64);
+    let ep = e / (1.0 - nu * nu);
+    let g = e / (2.0 * (1.0 + nu));
+    let length = 0.68 * (g * (q / 2.0).powi(3) / ((1.0 - nu) * eta * h.powi(4))).powf(0.2) * t.powf(0.8);
+    let p = (16.0 * eta * q * ep.powi(3) * l / (std::f64::consts::PI * h.powi(4))).powf(0.25);
+    let w = 3.0 * (eta * q * (1.0 - nu * nu) * l / e).powf(0.25);
+    (length, p, w)
+}
+
+/// The coarse PKN (2 m zones at the fracture, 8 m elsewhere, 20 ms intervals): length, net pressure and
+/// width at the well against Nordgren and eqs 4.5–4.6 at 300 s, with looser floors than the full
+/// scenario's (README), and the fluid balance.
+#[test]
+fn coarse_pkn_follows_the_analytical_solution() {
+    let sets = ["model.zone_size=8", "model.zone_regions.0.zone_size=2", "stages.0.flow_interval=0.02"];
+    let out = common::scratch("pkn-coarse");
+    let (_, s) = common::run_threads(&common::scenario_path("pkn.toml"), &sets, &out, 2);
+    let last = |c: &str| *common::column(&out, c).last().expect("rows");
+    let (l, p, w, t) = (last("length"), last("p_well"), last("b_well"), last("t_flow"));
+    let (l_n, p_n, w_n) = pkn(l, t);
+    eprintln!(
+        "coarse PKN at {t} s: L {l} m (Nordgren {l_n:.2}), p {p:.4e} (eq 4.5 {p_n:.4e}, {:+.1} %), w {w:.4e} (eq 4.6 \
+         {w_n:.4e}, {:+.1} %)",
+        100.0 * (p / p_n - 1.0),
+        100.0 * (w / w_n - 1.0)
+    );
+    assert!((t - 300.0).abs() < 1e-9);
+    assert!((l / l_n - 1.0).abs() < 0.15, "length {l} vs {l_n}");
+    assert!((p / p_n - 1.0).abs() < 0.15, "net pressure {p} vs {p_n}");
+    assert!((w / w_n - 1.0).abs() < 0.20, "width {w} vs {w_n}");
+    let f = s.flow.expect("flow");
+    assert!(f.balance.abs() < 1e-10, "balance {}", f.balance);
+    assert!((f.injected - 5e-4 * 300.0).abs() < 1e-9, "injected {}", f.injected);
+    // The fracture profile: the pressure falls from the well to the fluid front and is the dry one past it
+    // (the crack opens a little ahead of the fluid; widths wiggle by some per cent on 2 m zones).
+    let text = std::fs::read_to_string(out.join("fracture.csv")).expect("fracture.csv");
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|r| r.split(',').map(|x| x.parse().expect("number")).collect()).collect();
+    assert!(rows.len() > 10);
+    assert!(rows.iter().filter(|r| r[0] > l + 2.5).all(|r| r[2] == 0.0));
+    assert!(rows.windows(2).filter(|w| w[1][0] <= l).all(|w| w[1][2] < w[0][2]), "pressure falls to the front");
+}
+
+/// The two PKN files differ only in the fracture's law (and names, comments and the law's own keys).
+#[test]
+fn the_coulomb_pkn_is_the_cohesive_one_with_another_law() {
+    let a = std::fs::read_to_string(common::scenario_path("pkn.toml")).expect("pkn");
+    let b = std::fs::read_to_string(common::scenario_path("pkn_coulomb.toml")).expect("pkn_coulomb");
+    let keep = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("name") && !l.starts_with("description"))
+            .filter(|l| !["law", "lambda_u", "shear_crit", "[[joints]]"].iter().any(|k| l.starts_with(k)))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(keep(&a), keep(&b));
+}
+
+/// Bad fluid input is refused before any step, located, with what is allowed.
+#[test]
+fn bad_fluid_input_is_refused_with_its_location() {
+    let file = common::scenario_path("pkn.toml");
+    for (set, want) in [
+        ("flow.viscosity=0", "viscosity"),
+        ("flow.bulk_modulus=-1", "bulk_modulus"),
+        ("flow.residual_aperture=0.1", "must not exceed max_aperture"),
+        ("stages.0.apply.6.value=nan", "finite number >= 0"),
+        ("stages.0.apply.6.value=-1e-3", "finite number >= 0"),
+        ("groups.6.box=[79,39,39,81,41,41]", "selects no flow node"),
+        ("joints.0.flow=false", "carries fluid"),
+        ("stages.0.flow_interval=0", "flow_interval"),
+    ] {
+        let sets = vec![set.to_string()];
+        let err = match scenario::load(&file, &sets) {
+            Err(e) => e.to_string(),
+            Ok((sc, src)) => match Simulation::new(sc, &src) {
+                Err(e) => e.to_string(),
+                Ok(_) => panic!("{set}: accepted"),
+            },
+        };
+        assert!(err.contains(want), "{set}: {err}");
+        assert!(
+            err.contains("pkn.toml:") || err.contains(&format!("--set {}", &set[..set.find('=').unwrap_or(0)])),
+            "{set}: not located: {err}"
+        );
+    }
+}

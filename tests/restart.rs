@@ -387,3 +387,18 @@ fn a_restart_with_other_physics_is_refused_unless_only_stages_are_appended() {
     let (code, err) = run(p, &[]);
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn restart_in_the_middle_of_an_injection_is_bitwise() {
+    // The coarse PKN for 40 s of fluid time: the crack and its fluid front move through the restart.
+    let sets = [
+        "model.zone_size=8",
+        "model.zone_regions.0.zone_size=2",
+        "stages.0.flow_interval=0.02",
+        "stages.0.duration=40",
+        "stages.0.record_every=20",
+    ];
+    let ck = contract_mid_stage("pkn.toml", &sets, 700, |ck| ck.stage_step > 0, &[1, 3]);
+    assert!(ck.state.flow_time > 0.0, "fluid time in the checkpoint");
+    assert!(ck.state.flow.wet.iter().filter(|&&w| w == 1).count() > 11, "the fracture grew before the checkpoint");
+}
