@@ -38,10 +38,25 @@ impl DirLock {
     pub fn acquire(dir: &Path) -> Result<Self> {
         let path = dir.join(LOCK_FILE);
         let me = format!("pid {} host {}\n", std::process::id(), host());
+        // The lock appears whole or not at all: written to a file of this process, then hard-linked to
+        // the lock's name (which fails if the lock exists). With a plain exclusive create, a second run
+        // could read the lock between its creation and its write, find it empty and take it over.
+        let tmp = dir.join(format!("{LOCK_FILE}.{}", std::process::id()));
+        let linked = std::fs::File::create(&tmp)
+            .and_then(|mut f| f.write_all(me.as_bytes()).and_then(|_| f.sync_all()))
+            .map(|_| ());
         for _attempt in 0..3 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    f.write_all(me.as_bytes()).and_then(|_| f.sync_all()).map_err(|e| Error::io(&path, e))?;
+            let attempt = match &linked {
+                Ok(()) => std::fs::hard_link(&tmp, &path).map(|_| None),
+                // No file of our own (or no hard links here): an exclusive create and write.
+                Err(_) => std::fs::OpenOptions::new().write(true).create_new(true).open(&path).map(Some),
+            };
+            match attempt {
+                Ok(file) => {
+                    if let Some(mut f) = file {
+                        f.write_all(me.as_bytes()).and_then(|_| f.sync_all()).map_err(|e| Error::io(&path, e))?;
+                    }
+                    let _ = std::fs::remove_file(&tmp);
                     return Ok(DirLock { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -57,6 +72,7 @@ impl DirLock {
                         None => true,
                     };
                     if !stale {
+                        let _ = std::fs::remove_file(&tmp);
                         return Err(Error::Runtime(format!(
                             "{}: another granite run (pid {}, host {owner_host}) is writing into this directory; \
                              wait for it, or choose another --out",
@@ -71,9 +87,13 @@ impl DirLock {
                     );
                     let _ = std::fs::remove_file(&path);
                 }
-                Err(e) => return Err(Error::io(&path, e)),
+                Err(e) => {
+                    let _ = std::fs::remove_file(&tmp);
+                    return Err(Error::io(&path, e));
+                }
             }
         }
+        let _ = std::fs::remove_file(&tmp);
         Err(Error::Runtime(format!("{}: could not take the lock {LOCK_FILE}", dir.display())))
     }
 }
