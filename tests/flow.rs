@@ -180,6 +180,8 @@ fn coarse_pkn_follows_the_analytical_solution() {
     let f = s.flow.expect("flow");
     assert!(f.balance.abs() < 1e-10, "balance {}", f.balance);
     assert!((f.injected - 5e-4 * 300.0).abs() < 1e-9, "injected {}", f.injected);
+    let well = f.well.expect("well block");
+    assert_eq!((well.length, well.net_pressure_well, well.width_well), (l, p, w), "summary = last history row");
     // The fracture profile: the pressure falls from the well to the fluid front and is the dry one past it
     // (the crack opens a little ahead of the fluid; widths wiggle by some per cent on 2 m zones).
     let text = std::fs::read_to_string(out.join("fracture.csv")).expect("fracture.csv");

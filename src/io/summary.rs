@@ -110,11 +110,34 @@ pub struct FlowSummary {
     pub balance: f64,
     /// Largest fluid pressure (Pa).
     pub max_pressure: f64,
+    /// At the point of `[output] fracture_profile` (the well), when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub well: Option<WellSummary>,
+}
+
+/// The fracture seen from the point of `[output] fracture_profile`.
+#[derive(Clone, Debug, Serialize)]
+pub struct WellSummary {
+    /// Position of the flow node nearest to the point (m).
+    pub node: [f64; 3],
+    /// Fracture length along the profile's axis (m): the farthest wet node that is neither a source nor
+    /// held (the `fracture_length` history quantity).
+    pub length: f64,
+    /// Fluid pressure at the node (Pa).
+    pub pressure_well: f64,
+    /// Pressure minus the profile's `confining_stress` (Pa).
+    pub net_pressure_well: f64,
+    /// Hydraulic aperture at the node (m).
+    pub width_well: f64,
 }
 
 impl FlowSummary {
-    /// From the global state (`None` without flow nodes).
-    pub fn of(model: &crate::model::Model, state: &crate::domain::subdomain::GlobalState) -> Option<Self> {
+    /// From the global state (`None` without flow nodes), with the well block for `profile`.
+    pub fn of(
+        model: &crate::model::Model,
+        state: &crate::domain::subdomain::GlobalState,
+        profile: Option<&crate::io::scenario::FractureProfileSpec>,
+    ) -> Option<Self> {
         use crate::domain::ExactSum;
         let f = &state.flow;
         if f.p.is_empty() {
@@ -142,6 +165,26 @@ impl FlowSummary {
             seeded: sum(&f.seeded).value(),
             balance: if scale > 0.0 { res.value() / scale } else { 0.0 },
             max_pressure: f.p.iter().fold(f64::NEG_INFINITY, |m, &p| m.max(p)),
+            well: profile.and_then(|fp| {
+                let n = crate::io::history::nearest_flow_node(model, fp.point)? as usize;
+                let axis = match fp.component.as_str() {
+                    "x" => 0,
+                    "y" => 1,
+                    _ => 2,
+                };
+                let length = (0..f.p.len())
+                    .filter(|&k| f.wet[k] == 1 && f.q_src[k] == 0.0 && !f.pfix[k])
+                    .map(|k| (model.flow.pos[k][axis] - fp.point[axis]).abs())
+                    .fold(0.0, f64::max);
+                let x = model.flow.pos[n];
+                Some(WellSummary {
+                    node: [x.x, x.y, x.z],
+                    length,
+                    pressure_well: f.p[n],
+                    net_pressure_well: f.p[n] - fp.confining_stress,
+                    width_well: f.b[n],
+                })
+            }),
         })
     }
 }

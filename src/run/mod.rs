@@ -479,7 +479,7 @@ impl Simulation {
             subdomains,
             temperature: summary::TemperatureSummary::of(&self.model, &self.state),
             thermal_time: self.state.thermal_time,
-            flow: summary::FlowSummary::of(&self.model, &self.state),
+            flow: summary::FlowSummary::of(&self.model, &self.state, self.scenario.output.fracture_profile.as_ref()),
             stages,
             state_hash: format!("{:016x}", summary::state_hash(&self.state)),
             history_points: self

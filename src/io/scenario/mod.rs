@@ -141,6 +141,10 @@ pub struct FractureProfileSpec {
     pub point: [f64; 3],
     /// The line's direction: "x", "y" or "z".
     pub component: String,
+    /// Confining stress normal to the fracture (Pa, compression positive), for `summary.json`
+    /// `flow.well.net_pressure_well`; default 0.
+    #[serde(default)]
+    pub confining_stress: f64,
 }
 
 /// Radial profile around an axis: one row per zone (`bins = 0`) or volume-weighted means in `bins`
