@@ -270,6 +270,15 @@ fn main() -> ExitCode {
                         );
                     }
                     let m = &sim.model;
+                    if !m.flow.pos.is_empty() {
+                        let area: f64 = m.flow.area.iter().sum();
+                        println!(
+                            "  flow: {} nodes, {} pipes, {:.6e} m² of joints carrying fluid",
+                            m.flow.pos.len(),
+                            m.flow.pipes.len(),
+                            area
+                        );
+                    }
                     for g in &m.groups {
                         let area: f64 = g
                             .faces
@@ -278,7 +287,9 @@ fn main() -> ExitCode {
                                 let p = t.map(|k| m.gridpoints.pos[k as usize]);
                                 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
                             })
-                            .sum();
+                            .sum::<f64>()
+                            + 0.0; // an empty sum is -0
+
                         let mut blocks: Vec<u32> =
                             g.gridpoints.iter().map(|&k| m.gridpoints.block[k as usize]).collect();
                         blocks.dedup();
