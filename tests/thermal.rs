@@ -364,3 +364,49 @@ apply = [
         assert!(worst.1 <= 313.15 + tol, "{what}: overshoot to {} K", worst.1);
     }
 }
+
+/// Issue 10's defect: a = 1 m, b = 3 m, the inner wall cooled by 15 K (hoop stress at most 4.8 MPa against
+/// f_t = 10 MPa). Entered at once, the thermal strain's dynamic transient softens joints the static field
+/// leaves intact; entered in the automatic increments (a tenth of f_t each, 12 here) no sub-contact fails,
+/// and twice as many increments change no failure state and the stresses by under 1 %.
+#[test]
+fn cooling_enters_in_increments_and_breaks_no_joint() {
+    let base = [
+        "model.zone_size=0.2",
+        "model.domain.annulus.outer=3.0",
+        "groups.1.cylinder.radius=3.0",
+        "stages.0.apply.0.value=278.15",
+        "output.profile.bins=5",
+        "output.profile.r_max=3.0",
+        "stages.0.relax_ratio=1e-5",
+        "stages.0.ratio=1e-7",
+    ];
+    let run = |extra: Option<&str>, name: &str| {
+        let mut sets: Vec<&str> = base.to_vec();
+        sets.extend(extra);
+        let out = common::scratch(name);
+        let (_, s) = common::run_threads(&common::scenario_path("hollow_cylinder_tm.toml"), &sets, &out, 2);
+        let text = std::fs::read_to_string(out.join("profile.csv")).expect("profile");
+        let rows: Vec<Vec<f64>> =
+            text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().expect("number")).collect()).collect();
+        (s, rows)
+    };
+    let (at_once, _) = run(Some("stages.0.thermal_increments=1"), "cool-once");
+    assert!(at_once.failure_past["tension_soft"] > 0, "the defect shows at once: {:?}", at_once.failure_past);
+    let (auto, rows) = run(None, "cool-auto");
+    assert!(auto.failure_past.values().all(|&n| n == 0), "{:?}", auto.failure_past);
+    let (finer, rows2) = run(Some("stages.0.thermal_increments=24"), "cool-24");
+    assert_eq!(finer.failure_past, auto.failure_past);
+    assert_eq!(finer.failure_now, auto.failure_now);
+    let scale = rows.iter().flat_map(|r| r[2..5].iter()).fold(0.0f64, |m, x| m.max(x.abs()));
+    let worst = rows.iter().zip(&rows2).flat_map(|(a, b)| (2..5).map(move |k| (a[k] - b[k]).abs())).fold(0.0, f64::max);
+    eprintln!(
+        "cooling: at once {:?}; increments: none failed; 24 vs 12 increments differ by {worst:.3e} Pa of {scale:.3e}",
+        at_once.failure_past
+    );
+    assert!(worst < 0.01 * scale, "stresses moved by {worst} Pa of {scale}");
+    // Near the inner wall the hoop stress is tensile, as the closed form says (+3.26 MPa at the first bin's
+    // mean radius, 3.17 MPa simulated at this coarse zoning).
+    let ex = closed_form(rows[0][0], 1.0, 3.0, -15.0);
+    assert!((rows[0][3] - ex[2]).abs() < 0.5e6, "sigma_theta {} vs {}", rows[0][3], ex[2]);
+}

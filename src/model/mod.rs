@@ -42,6 +42,13 @@ impl JointLaw {
             JointLaw::Coulomb(p) => p.ks,
         }
     }
+    /// Tensile strength f_t (Pa).
+    pub fn tension(&self) -> f64 {
+        match self {
+            JointLaw::Cohesive(p) => p.tension,
+            JointLaw::Coulomb(p) => p.tension,
+        }
+    }
 }
 
 /// A joint definition after resolution.

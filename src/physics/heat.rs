@@ -237,12 +237,31 @@ pub fn scale_capacities(sub: &mut Subdomain, dt: f64, safety: f64) {
     }
 }
 
+/// Largest temperature change of a zone (K, by its corner mean) since its thermal strain was last
+/// applied, over this subdomain's zones: what sizes the increments of [`apply_thermal_strain`].
+pub fn largest_pending_change(sub: &Subdomain) -> f64 {
+    let mut m: f64 = 0.0;
+    for i in 0..sub.zones.nodes.len() {
+        let n = sub.zones.nodes[i];
+        let t = 0.25
+            * (sub.gp.temp[n[0] as usize]
+                + sub.gp.temp[n[1] as usize]
+                + sub.gp.temp[n[2] as usize]
+                + sub.gp.temp[n[3] as usize]);
+        m = m.max((t - sub.zones.t_ref[i]).abs());
+    }
+    m
+}
+
 /// Applies the thermal strain of every local zone (owned and ghost, so that ghost copies stay equal):
-/// `σ_ii −= 3K·α_T·ΔT`, with `ΔT = T_zone − T_ref` (`T_zone` the mean of the corner temperatures) and then
-/// `T_ref = T_zone`. With the mixed discretisation, ΔT goes through the same nodal averaging as the
+/// `σ_ii −= 3K·α_T·ΔT`, with `ΔT` the part `1/parts` of `T_zone − T_ref` (`T_zone` the mean of the corner
+/// temperatures), then `T_ref += ΔT` (`T_ref = T_zone` exactly when `parts = 1`). Called with
+/// `parts = n, n − 1, …, 1`, each followed by a relaxation, it enters the strain in n equal increments
+/// (issue 10: at once, the dynamic transient of a large increment breaks joints that the static field
+/// leaves intact). With the mixed discretisation, ΔT goes through the same nodal averaging as the
 /// volumetric strain (volume-weighted at the gridpoints, then the corner mean), so that the thermal and the
 /// mechanical volumetric strains of a zone stay consistent.
-pub fn apply_thermal_strain<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T) {
+pub fn apply_thermal_strain<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, parts: u64) {
     let c = 3.0 * sub.settings.elastic.bulk * sub.settings.thermal.expansion;
     let nz = sub.zones.nodes.len();
     for i in 0..nz {
@@ -253,9 +272,14 @@ pub fn apply_thermal_strain<T: Transport + ?Sized>(sub: &mut Subdomain, transpor
                 + sub.gp.temp[n[2] as usize]
                 + sub.gp.temp[n[3] as usize]);
         // The strain scratch holds ΔT (and its trace 3·ΔT for the nodal averaging).
-        let d = t - sub.zones.t_ref[i];
+        let (d, t_ref) = if parts <= 1 {
+            (t - sub.zones.t_ref[i], t)
+        } else {
+            let d = (t - sub.zones.t_ref[i]) / parts as f64;
+            (d, sub.zones.t_ref[i] + d)
+        };
         sub.zones.de[i] = [d, d, d, 0.0, 0.0, 0.0];
-        sub.zones.t_ref[i] = t;
+        sub.zones.t_ref[i] = t_ref;
     }
     if sub.settings.mixed {
         let n_owned = sub.gp.n_owned;

@@ -238,6 +238,22 @@ impl StageKind for Mechanical<'_> {
     }
 }
 
+/// Unbalanced-force ratio each intermediate thermal-strain increment is relaxed to (the last one goes to
+/// the stage's `relax_ratio`).
+const INTERMEDIATE_RATIO: f64 = 1e-3;
+
+/// Increments of a thermal strain whose largest zone stress change is `stress` (Pa) against the smallest
+/// joint tensile strength `strength` (Pa, infinite without joints): a tenth of the strength per
+/// increment, 1 to 1000.
+pub(crate) fn thermal_increments(stress: f64, strength: f64) -> u64 {
+    let n = (stress / (0.1 * strength)).ceil();
+    if n.is_finite() {
+        n.clamp(1.0, 1000.0) as u64
+    } else {
+        1
+    }
+}
+
 /// Thermal steps, with the mechanics relaxed under the thermal strains.
 pub(crate) struct Thermal<'s>(pub &'s StageSpec);
 
@@ -247,9 +263,26 @@ impl Thermal<'_> {
         if !stage.relax {
             return Ok(());
         }
-        heat::apply_thermal_strain(cx.sub, &mut *cx.t);
+        let n = match stage.thermal_increments {
+            Some(n) => n,
+            None => {
+                let mut r = Reduction { max: heat::largest_pending_change(cx.sub), ..Default::default() };
+                cx.t.reduce(&mut r);
+                cx.check_peers()?;
+                let s = &cx.sub.settings;
+                let stress = 3.0 * s.elastic.bulk * s.thermal.expansion * r.max;
+                let strength =
+                    cx.sub.laws.iter().map(|l| l.tension()).filter(|&t| t > 0.0).fold(f64::INFINITY, f64::min);
+                thermal_increments(stress, strength)
+            }
+        };
         let target = stage.relax_ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio);
-        cx.relax(target, stage.relax_max_steps.unwrap_or(1_000_000))?;
+        for parts in (1..=n).rev() {
+            heat::apply_thermal_strain(cx.sub, &mut *cx.t, parts);
+            // An intermediate increment needs its transient damped, not a converged equilibrium.
+            let ratio = if parts > 1 { target.max(INTERMEDIATE_RATIO) } else { target };
+            cx.relax(ratio, stage.relax_max_steps.unwrap_or(1_000_000))?;
+        }
         cx.row(stage)
     }
 }

@@ -98,6 +98,10 @@ pub struct StageSpec {
     /// Thermal stages: `false` to skip the mechanical relaxation.
     #[serde(default = "yes")]
     pub relax: bool,
+    /// Thermal stages: enter each relaxation's thermal strain in this many equal increments, each relaxed
+    /// to equilibrium (default: automatic, so that no zone's thermal stress changes by more than a tenth
+    /// of the smallest tensile strength of the joints per increment; at most 1000).
+    pub thermal_increments: Option<u64>,
     /// Hydro stages: the fluid time each step advances (s): one mechanical step, then flow sub-steps
     /// (each within the stable flow step) over this interval. Required for `kind = "hydro"`.
     pub flow_interval: Option<f64>,

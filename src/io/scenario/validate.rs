@@ -342,6 +342,15 @@ impl Scenario {
             {
                 return Err(PathError::new(p.clone(), "relax_* keys belong to kind = \"thermal\" stages"));
             }
+            if s.thermal_increments == Some(0) || s.thermal_increments.is_some_and(|n| n > 1000) {
+                return Err(PathError::new(format!("{p}.thermal_increments"), "thermal_increments must be 1 to 1000"));
+            }
+            if s.kind != StageKind::Thermal && s.thermal_increments.is_some() {
+                return Err(PathError::new(
+                    format!("{p}.thermal_increments"),
+                    "thermal_increments is for kind = \"thermal\"",
+                ));
+            }
             if s.relax_every == Some(0) {
                 return Err(PathError::new(format!("{p}.relax_every"), "relax_every must be >= 1"));
             }
