@@ -199,6 +199,9 @@ fn scenario_mutants_are_refused_in_one_positioned_line_or_accepted() {
             .collect();
     // The newer keys too: a ramp, a stage that changes a joint, stress, reaction and point columns.
     bases.push(bases[2].clone() + EXTRA_BASE);
+    // Fluid: the PKN (flow, hydro stage, injection, zone and joint regions, fluid histories), coarse.
+    let pkn = std::fs::read_to_string(common::scenario_path("pkn.toml")).expect("pkn");
+    bases.push(pkn.replace("zone_size = 4.0", "zone_size = 8.0").replace("zone_size = 1.0 }", "zone_size = 2.0 }"));
     let dir = common::scratch("fuzz-scenarios");
     let workers = 2;
     let tallies: Vec<Tally> = std::thread::scope(|s| {
