@@ -236,3 +236,68 @@ fn bad_fluid_input_is_refused_with_its_location() {
         );
     }
 }
+
+/// In-situ stress: a joint between two blocks starts at σ_zz = −1 MPa (σ_xx = σ_yy = −0.5 MPa) with the
+/// top held by a 1 MPa pressure and rollers elsewhere, so it starts in equilibrium (nothing moves, the
+/// joint carries −1 MPa); injected into, the joint opens only once the fluid pressure passes 1 MPa.
+#[test]
+fn an_in_situ_stress_holds_and_the_fluid_must_pass_it() {
+    let confine = r#"  { group = "bottom", kind = "fixed", components = ["z"] },
+  { group = "x0", kind = "fixed", components = ["x"] },
+  { group = "x1", kind = "fixed", components = ["x"] },
+  { group = "y0", kind = "fixed", components = ["y"] },
+  { group = "y1", kind = "fixed", components = ["y"] },
+  { group = "top", kind = "pressure", value = 1e6 },"#;
+    let groups = "[[groups]]\nname = \"x0\"\nplane = { point = [0, 0, 0], normal = [1, 0, 0] }\n\
+                  [[groups]]\nname = \"x1\"\nplane = { point = [1, 0, 0], normal = [1, 0, 0] }\n\
+                  [[groups]]\nname = \"y0\"\nplane = { point = [0, 0, 0], normal = [0, 1, 0] }\n\
+                  [[groups]]\nname = \"y1\"\nplane = { point = [0, 1, 0], normal = [0, 1, 0] }\n\
+                  [[groups]]\nname = \"well\"\nbox = [0.45, 0.45, 0.45, 0.55, 0.55, 0.55]\n[[stages]]";
+    let base = channel("", false, "bulk_modulus = 2e7")
+        .replace("crack_flow = false", "crack_flow = true")
+        .replace(
+            r#"  { group = "inlet", kind = "fluid_pressure", value = 1e5 },
+  { group = "outlet", kind = "fluid_pressure", value = 0 },"#,
+            confine,
+        )
+        .replacen("[[stages]]", groups, 1)
+        .replace("tension = 1e6", "tension = 0");
+    let with_stress = base.replace("[rock]", "initial_stress = [-0.5e6, -0.5e6, -1e6, 0, 0, 0]\n[rock]");
+    // Held: no motion, the joint and the zones keep the in-situ stress.
+    let (sim, _, out) = run(
+        &with_stress.replace("kind = \"hydro\"", "kind = \"mechanical\"").replace("flow_interval = 1e-3\n", ""),
+        "insitu-hold",
+        2,
+    );
+    let moved = sim.state.gp.x.iter().zip(&sim.model.gridpoints.pos).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
+    let sn: f64 = sim.state.sc.state.iter().map(|s| s.sigma_n).sum::<f64>() / sim.state.sc.state.len() as f64;
+    let szz = sim.state.zones.stress.iter().map(|s| (s[2] + 1e6).abs()).fold(0.0, f64::max);
+    eprintln!("in situ: largest displacement {moved:e} m, joint sigma_n {sn:e} Pa, zone szz off by {szz:e} Pa");
+    assert!(moved < 1e-12, "moved {moved}");
+    assert!((sn + 1e6).abs() < 1.0 && szz < 1.0, "{sn} {szz}");
+    // Without it the same loads compress the box by about σL/M.
+    let (sim0, _, _) = run(
+        &base.replace("kind = \"hydro\"", "kind = \"mechanical\"").replace("flow_interval = 1e-3\n", ""),
+        "insitu-none",
+        2,
+    );
+    let moved0 =
+        sim0.state.gp.x.iter().zip(&sim0.model.gridpoints.pos).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
+    assert!(moved0 > 1e-6, "without the in-situ stress the loads move the box: {moved0}");
+    let _ = out;
+    // Injected into: the well pressure rises past the confining 1 MPa before the fluid spreads.
+    let inject = with_stress
+        .replace(confine, &format!("{confine}\n  {{ group = \"well\", kind = \"injection\", value = 3e-4 }},"));
+    let (_, s, out) = run(&inject.replace("steps = 60", "steps = 300"), "insitu-inject", 2);
+    let p = common::column(&out, "p_mid");
+    let f = s.flow.expect("flow");
+    eprintln!(
+        "in situ injection: well pressure {:e} Pa at the end, {} wet nodes, balance {:e}",
+        p[p.len() - 1],
+        f.wet,
+        f.balance
+    );
+    assert!(p.iter().cloned().fold(0.0, f64::max) > 1e6, "the fluid pressure passes the confining stress");
+    assert!(f.wet > 1, "the fracture grew from the well");
+    assert!(f.balance.abs() < 1e-10);
+}

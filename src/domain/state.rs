@@ -72,6 +72,10 @@ impl GlobalState {
         g.zones.t_ref.fill(t0);
         g.bodies.x.clone_from(&model.bodies.centroid);
         g.bodies.mass.clone_from(&model.bodies.mass);
+        g.zones.stress.fill(model.initial_stress);
+        if model.initial_stress != [0.0; 6] {
+            g.in_situ_joints(model);
+        }
         g.flow.p.fill(model.fluid.dry_pressure);
         for (b, _) in g.flow.b.iter_mut().zip(&model.flow.pos) {
             *b = model.fluid.aperture_zero.clamp(model.fluid.residual_aperture, model.fluid.max_aperture);
@@ -80,6 +84,24 @@ impl GlobalState {
             *inv = i.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
         }
         g
+    }
+
+    /// Every sub-contact carries the in-situ traction `σ·n` on its plane: normal and shear stress in its
+    /// frame, with the elastic displacements `σ_n/k_n`, `τ/k_s` that its law maps back to them.
+    fn in_situ_joints(&mut self, model: &Model) {
+        let [xx, yy, zz, xy, yz, zx] = model.initial_stress;
+        let s = nalgebra::Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz);
+        for (k, st) in self.sc.state.iter_mut().enumerate() {
+            let c = model.subcontacts.contact[k] as usize;
+            let n = model.contacts.normal[c];
+            let (t1, t2) = crate::model::geometry::plane_basis(&n);
+            let t = s * n;
+            let law = &model.joints[model.contacts.joint[c] as usize].law;
+            st.sigma_n = n.dot(&t);
+            st.tau = [t1.dot(&t), t2.dot(&t)];
+            st.u_n = st.sigma_n / law.kn();
+            st.s = [st.tau[0] / law.ks(), st.tau[1] / law.ks()];
+        }
     }
 
     /// A state of the model's size with every checkpointed column at its default, to be filled.

@@ -254,6 +254,8 @@ pub struct Model {
     pub flow: flow::FlowNetwork,
     /// The fluid and its solver settings.
     pub fluid: crate::io::scenario::FlowSpec,
+    /// In-situ stress the run starts from, `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive).
+    pub initial_stress: [f64; 6],
 }
 
 impl Model {

@@ -193,6 +193,10 @@ pub struct ModelSpec {
     /// 1.09 M zones on one thread), so about 8 GB.
     #[serde(default = "default_max_zones")]
     pub max_zones: u64,
+    /// In-situ stress `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive) the run starts from: every zone
+    /// holds it, and every joint carries its traction on the joint's plane (normal and shear stress with
+    /// the matching elastic displacements). Give the boundary loads that hold it.
+    pub initial_stress: Option<[f64; 6]>,
     /// Graded zoning: blocks whose centroid lies in a region's box take its `zone_size` (the first region
     /// that holds it); others `zone_size`. Blocks of different sizes meet through node-to-face
     /// sub-contacts.

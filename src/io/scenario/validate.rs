@@ -164,6 +164,11 @@ impl Scenario {
             ));
         }
         self.validate_flow()?;
+        if let Some(st) = &self.model.initial_stress {
+            if st.iter().any(|x| !x.is_finite() || x.abs() > 1e12) {
+                return Err(PathError::new("model.initial_stress", "stress components must be finite, |σ| <= 1e12 Pa"));
+            }
+        }
         if let Some(fp) = &self.output.fracture_profile {
             coordinate("output.fracture_profile.point".into(), &fp.point)?;
             if !matches!(fp.component.as_str(), "x" | "y" | "z") {
