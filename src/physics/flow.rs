@@ -30,8 +30,9 @@
 //! runs over its pipes in neighbour global-id order on the same values everywhere, so results are
 //! bitwise independent of the subdomain count.
 //!
-//! Balance (m³): injected = stored + out, where each wet node accumulates `ΔV + V·Δp/K_w` (stored) and
-//! held-pressure nodes count what leaves through them (out); pipe flows cancel pairwise.
+//! Balance (m³): injected = stored + out, where each wet node accumulates `ΔV + V·Δp/K_w` and each
+//! filling node its inflow (stored), and held-pressure nodes count what leaves through them (out); pipe
+//! flows cancel pairwise.
 
 use crate::domain::subdomain::FlowFields;
 use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
