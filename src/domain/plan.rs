@@ -24,7 +24,7 @@ pub struct Decomposition {
     /// Entities of each subdomain.
     pub lists: Vec<Lists>,
     /// Halo plan of each entity kind that has ghosts read from their owners (global ids): gridpoints
-    /// now; flow nodes next.
+    /// and flow nodes.
     pub halos: Vec<(Entity, HaloPlan)>,
     /// Work of each subdomain: zones + sub-contacts computed (owned and ghost).
     pub cost: Vec<u64>,
