@@ -264,7 +264,7 @@ fn an_in_situ_stress_holds_and_the_fluid_must_pass_it() {
         .replace("tension = 1e6", "tension = 0");
     let with_stress = base.replace("[rock]", "initial_stress = [-0.5e6, -0.5e6, -1e6, 0, 0, 0]\n[rock]");
     // Held: no motion, the joint and the zones keep the in-situ stress.
-    let (sim, _, out) = run(
+    let (sim, _, _) = run(
         &with_stress.replace("kind = \"hydro\"", "kind = \"mechanical\"").replace("flow_interval = 1e-3\n", ""),
         "insitu-hold",
         2,
@@ -284,7 +284,6 @@ fn an_in_situ_stress_holds_and_the_fluid_must_pass_it() {
     let moved0 =
         sim0.state.gp.x.iter().zip(&sim0.model.gridpoints.pos).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
     assert!(moved0 > 1e-6, "without the in-situ stress the loads move the box: {moved0}");
-    let _ = out;
     // Injected into: the well pressure rises past the confining 1 MPa before the fluid spreads.
     let inject = with_stress
         .replace(confine, &format!("{confine}\n  {{ group = \"well\", kind = \"injection\", value = 3e-4 }},"));

@@ -380,6 +380,13 @@ impl GridpointFields {
     }
 }
 
+impl FlowFields {
+    /// Local index of global flow node `n`, if held here (owned or ghost; binary search).
+    pub fn local(&self, n: u32) -> Option<usize> {
+        local_in(&self.global, self.n_owned, n)
+    }
+}
+
 impl Subdomain {
     /// The column sets, in [`Entity::ALL`] order.
     pub fn sets(&self) -> [&dyn ColumnSet; 5] {

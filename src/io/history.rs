@@ -215,7 +215,7 @@ impl Recorder {
                     Quantity::FluidPressure | Quantity::FluidAperture => h
                         .point
                         .and_then(|p| nearest_flow_node(model, p))
-                        .and_then(|n| sub.flow.global[..sub.flow.n_owned].binary_search(&n).ok()),
+                        .and_then(|n| sub.flow.local(n).filter(|&l| l < sub.flow.n_owned)),
                     _ => h
                         .point
                         .map(|p| nearest_gridpoint(model, p))
@@ -223,19 +223,10 @@ impl Recorder {
                 },
                 joint: h.joint.as_deref().and_then(|j| model.joint(j)).map(|j| j as u32),
                 group: h.group.as_deref().and_then(|g| model.group(g)),
-                component: match h.component.as_deref() {
-                    Some("x") => 0,
-                    Some("y") => 1,
-                    _ => 2,
-                },
+                component: crate::io::scenario::axis(h.component.as_deref()).unwrap_or(2),
                 bit: flags::NAMES.iter().position(|n| Some(*n) == h.flag.as_deref()).unwrap_or(0) as u32,
                 origin: h.point.map(|p| crate::model::geometry::Vec3::new(p[0], p[1], p[2])).unwrap_or_default(),
-                axis: match h.component.as_deref() {
-                    Some("x") => Some(0),
-                    Some("y") => Some(1),
-                    Some("z") => Some(2),
-                    _ => None,
-                },
+                axis: crate::io::scenario::axis(h.component.as_deref()),
             })
             .collect();
         let n = columns.len();
@@ -377,7 +368,7 @@ impl Recorder {
                             Quantity::FluidInjected => fl.injected[l],
                             Quantity::FluidOutflow => fl.outflow[l],
                             Quantity::FluidStored => fl.stored[l],
-                            _ => f64::from(u8::from(fl.wet[l] == 1)),
+                            _ => f64::from(u8::from(fl.wet[l] == crate::physics::flow::WET)),
                         })
                     };
                     match col.group {
@@ -391,17 +382,8 @@ impl Recorder {
                 }
                 Quantity::FractureLength => {
                     let fl = &sub.flow;
-                    let o = col.origin;
-                    for l in 0..fl.n_owned {
-                        if fl.wet[l] == 1 && fl.q_src[l] == 0.0 && !fl.pfix[l] {
-                            let x = model.flow.pos[fl.global[l] as usize];
-                            let d = match col.axis {
-                                Some(c) => (x[c] - o[c]).abs(),
-                                None => (x - o).norm(),
-                            };
-                            peak = peak.max(d);
-                        }
-                    }
+                    let owned = (0..fl.n_owned).map(|l| (l, fl.global[l] as usize));
+                    peak = crate::physics::flow::fracture_reach(model, fl, owned, col.origin, col.axis);
                 }
                 Quantity::UnbalancedRatio => {}
                 // Every subdomain holds the same clocks: count them once.

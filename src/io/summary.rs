@@ -157,7 +157,7 @@ impl FlowSummary {
         Some(FlowSummary {
             nodes: f.p.len(),
             pipes: model.flow.pipes.len(),
-            wet: f.wet.iter().filter(|&&w| w == 1).count(),
+            wet: f.wet.iter().filter(|&&w| w == crate::physics::flow::WET).count(),
             flow_time: state.flow_time,
             injected: inj.value(),
             stored: sto.value(),
@@ -167,15 +167,10 @@ impl FlowSummary {
             max_pressure: f.p.iter().fold(f64::NEG_INFINITY, |m, &p| m.max(p)),
             well: profile.and_then(|fp| {
                 let n = crate::io::history::nearest_flow_node(model, fp.point)? as usize;
-                let axis = match fp.component.as_str() {
-                    "x" => 0,
-                    "y" => 1,
-                    _ => 2,
-                };
-                let length = (0..f.p.len())
-                    .filter(|&k| f.wet[k] == 1 && f.q_src[k] == 0.0 && !f.pfix[k])
-                    .map(|k| (model.flow.pos[k][axis] - fp.point[axis]).abs())
-                    .fold(0.0, f64::max);
+                let axis = crate::io::scenario::axis(Some(fp.component.as_str()));
+                let origin = crate::model::geometry::Vec3::new(fp.point[0], fp.point[1], fp.point[2]);
+                let length =
+                    crate::physics::flow::fracture_reach(model, f, (0..f.p.len()).map(|k| (k, k)), origin, axis);
                 let x = model.flow.pos[n];
                 Some(WellSummary {
                     node: [x.x, x.y, x.z],

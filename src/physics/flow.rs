@@ -54,6 +54,29 @@ pub const FILLING: u8 = 2;
 /// the stable flow step).
 pub const MAX_SUBSTEPS: u64 = 1_000_000;
 
+/// Fracture length (m): the largest distance from `origin` — along `axis` when given, else straight —
+/// of a wet flow node that is neither a source nor held, over the `(row, global id)` pairs of `fl` given
+/// (a subdomain's owned nodes, or every node of the global state); 0 when there is none.
+pub fn fracture_reach(
+    model: &crate::model::Model,
+    fl: &FlowFields,
+    rows: impl Iterator<Item = (usize, usize)>,
+    origin: crate::model::geometry::Vec3,
+    axis: Option<usize>,
+) -> f64 {
+    let mut reach: f64 = 0.0;
+    for (l, n) in rows {
+        if fl.wet[l] == WET && fl.q_src[l] == 0.0 && !fl.pfix[l] {
+            let x = model.flow.pos[n];
+            reach = reach.max(match axis {
+                Some(c) => (x[c] - origin[c]).abs(),
+                None => (x - origin).norm(),
+            });
+        }
+    }
+    reach
+}
+
 /// Hydraulic aperture from the normal opening `u_n` (m).
 #[inline]
 pub fn aperture(u_n: f64, f: &FlowSpec) -> f64 {

@@ -94,11 +94,7 @@ impl LocalGroups {
                     nodes
                         .iter()
                         .filter_map(|&n| {
-                            let (own, ghost) = fl.global.split_at(fl.n_owned);
-                            let l = own
-                                .binary_search(&n)
-                                .ok()
-                                .or_else(|| ghost.binary_search(&n).ok().map(|k| k + own.len()))?;
+                            let l = fl.local(n)?;
                             Some((l as u32, model.flow.area[n as usize] / total))
                         })
                         .collect()

@@ -345,6 +345,16 @@ pub struct VoronoiSpec {
     pub rng_seed: u64,
 }
 
+/// The coordinate index (0, 1, 2) of a `component` of "x", "y" or "z"; `None` for anything else.
+pub fn axis(component: Option<&str>) -> Option<usize> {
+    match component {
+        Some("x") => Some(0),
+        Some("y") => Some(1),
+        Some("z") => Some(2),
+        _ => None,
+    }
+}
+
 pub(super) fn one() -> u64 {
     1
 }
