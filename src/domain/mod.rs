@@ -11,6 +11,7 @@
 
 pub mod columns;
 pub mod exact;
+pub mod fields;
 pub mod plan;
 pub mod state;
 pub mod subdomain;

@@ -1,6 +1,6 @@
 //! The evolving state in global-id order (or the owned rows of one subdomain): what subdomains are cut
 //! from and gathered back into, what a checkpoint stores and what `state_hash` hashes. Its columns are
-//! the checkpointed columns of the tables in `subdomain.rs`.
+//! the checkpointed columns of the tables in `fields.rs`.
 
 use super::columns::{ColumnSet, Entity, CKPT};
 use super::subdomain::{BodyFields, FlowFields, GridpointFields, SubContactFields, Subdomain, ZoneFields};

@@ -1,0 +1,224 @@
+//! The per-entity columns, declared once: one [`column_set!`] table per entity kind (name, type, unit,
+//! flags, physics; see [`columns`](super::columns)). Cutting subdomains out of the [`GlobalState`]
+//! (`subdomain.rs`), gathering them back, checkpoints, `state_hash` and halo packing all follow from
+//! these tables. Adding a column is one line here (plus a `docs/checkpoint.md` row if checkpointed).
+//!
+//! [`GlobalState`]: super::state::GlobalState
+
+use super::columns::{Entity, ALWAYS, CONST, HALO, HEAT, MIXED, SCRATCH, STATE};
+use crate::column_set;
+use crate::laws::joint::JointState;
+use crate::model::geometry::Vec3;
+
+column_set! {
+    /// Gridpoint columns.
+    pub struct GridpointFields(Entity::Gridpoint) {
+        columns {
+            /// Position.
+            x: Vec3, "m", STATE | HALO, ALWAYS;
+            /// Velocity at the half step.
+            v: Vec3, "m/s", STATE | HALO, ALWAYS;
+            /// Inertial mass, density-scaled if enabled; 0 for rigid-block vertices.
+            mass: f64, "kg", STATE, ALWAYS;
+            /// Real mass, for gravity.
+            real_mass: f64, "kg", CONST, ALWAYS;
+            /// Local rigid body of the gridpoint, or `NONE`.
+            body: u32, "-", CONST, ALWAYS;
+            /// Bit mask of velocity components held (bit 0 = x).
+            fix: u8, "-", STATE, ALWAYS;
+            /// Held velocity values for the components in `fix`.
+            vfix: Vec3, "m/s", STATE, ALWAYS;
+            /// Applied forces from tractions and pressures.
+            load: Vec3, "N", STATE, ALWAYS;
+            /// Total force of this step.
+            force: Vec3, "N", SCRATCH, ALWAYS;
+            /// Sum of force magnitudes, for the unbalanced-force ratio.
+            scale: f64, "N", SCRATCH, ALWAYS;
+            /// Temperature.
+            temp: f64, "K", STATE | HALO, ALWAYS;
+            /// Lumped heat capacity, capacity-scaled if enabled.
+            capacity: f64, "J/K", STATE, ALWAYS;
+            /// Temperature held (thermal boundary condition).
+            tfix: bool, "-", STATE, ALWAYS;
+            /// Held temperature.
+            tfix_val: f64, "K", STATE, ALWAYS;
+            /// Applied heat flow from heat fluxes.
+            heat_load: f64, "W", STATE, ALWAYS;
+            /// Convection: sum of h·A shares; the flow is `conv_ht − conv_h·T`.
+            conv_h: f64, "W/K", STATE, ALWAYS;
+            /// Convection: sum of h·A shares times T_ext.
+            conv_ht: f64, "W", STATE, ALWAYS;
+            /// Net heat flow of this thermal step.
+            heat: f64, "W", SCRATCH, HEAT;
+            /// Nodal mean volumetric strain increment (mixed discretisation), or of ΔT.
+            ev: f64, "-", SCRATCH | HALO, HEAT | MIXED;
+        }
+        /// CSR offsets into `zone_csr`.
+        zone_start: Vec<u32>,
+        /// `zone·4 + corner` entries contributing to each gridpoint, by zone global id.
+        zone_csr: Vec<u32>,
+        /// CSR offsets into `sc_csr`.
+        sc_start: Vec<u32>,
+        /// `(sub-contact, factor)` entries: the gridpoint receives `factor·force(sub-contact)`.
+        sc_csr: Vec<(u32, f64)>,
+    }
+}
+
+column_set! {
+    /// Zone columns.
+    pub struct ZoneFields(Entity::Zone) {
+        columns {
+            /// Local corner gridpoints.
+            nodes: [u32; 4], "-", CONST, ALWAYS;
+            /// Shape-function gradients.
+            grad: [[f64; 3]; 4], "1/m", CONST, ALWAYS;
+            /// Volume.
+            volume: f64, "m^3", CONST, ALWAYS;
+            /// Stress `[xx, yy, zz, xy, yz, zx]`, tension positive.
+            stress: [f64; 6], "Pa", STATE, ALWAYS;
+            /// Zone temperature when thermal strains were last applied.
+            t_ref: f64, "K", STATE, ALWAYS;
+            /// Strain increments (mixed discretisation), or ΔT of the thermal strain.
+            de: [f64; 6], "-", SCRATCH, HEAT | MIXED;
+        }
+        /// Staging buffer of corner forces (N): the owned zones of the block being stepped
+        /// (`0..chunk_cap`), then every ghost zone. Per block rather than per zone: a block's zone forces
+        /// are gathered into its gridpoints right after they are computed (see [`ZoneFields::slot`]).
+        force: Vec<[[f64; 3]; 4]>,
+        /// Staging buffer of corner heat flows (W), laid out like `force`; allocated in runs with heat.
+        heat: Vec<[f64; 4]>,
+        /// Largest number of owned zones in one block chunk.
+        chunk_cap: usize,
+    }
+}
+
+column_set! {
+    /// Sub-contact columns, sorted into batches of one joint definition each.
+    pub struct SubContactFields(Entity::SubContact) {
+        columns {
+            /// Local gridpoint of side a.
+            node: u32, "-", CONST, ALWAYS;
+            /// Local gridpoints of side b.
+            target: [u32; 3], "-", CONST, ALWAYS;
+            /// Weights of the targets.
+            weight: [f64; 3], "-", CONST, ALWAYS;
+            /// Area share.
+            area: f64, "m^2", CONST, ALWAYS;
+            /// Contact frame `[n, t1, t2]`, n out of side a.
+            frame: [Vec3; 3], "-", CONST, ALWAYS;
+            /// Joint definition of each sub-contact.
+            joint: u32, "-", CONST, ALWAYS;
+            /// Joint history: u_n, s1, s2 (m), sigma_n, tau1, tau2 (Pa), delta_m, u_dil (m), broken, now, past.
+            state: JointState, "m|Pa|-", STATE, ALWAYS;
+            /// Force on side a.
+            force: Vec3, "N", SCRATCH, ALWAYS;
+            /// Heat flow into side a.
+            heat: f64, "W", SCRATCH, HEAT;
+            /// Local flow node whose pressure acts on the sub-contact, or `NONE`.
+            fnode: u32, "-", CONST, ALWAYS;
+        }
+        /// `(joint definition, start, end)`: runs of one law.
+        batches: Vec<(u32, u32, u32)>,
+    }
+}
+
+column_set! {
+    /// Rigid-body columns.
+    pub struct BodyFields(Entity::Body) {
+        columns {
+            /// Centroid position.
+            x: Vec3, "m", STATE, ALWAYS;
+            /// Velocity.
+            v: Vec3, "m/s", STATE, ALWAYS;
+            /// Angular velocity.
+            w: Vec3, "rad/s", STATE, ALWAYS;
+            /// Accumulated rotation vector, small-rotation bookkeeping.
+            rot: Vec3, "rad", STATE, ALWAYS;
+            /// Inertial mass.
+            mass: f64, "kg", STATE, ALWAYS;
+            /// Real mass, for gravity.
+            real_mass: f64, "kg", CONST, ALWAYS;
+            /// Inverse inertia tensor, world frame, constant (small rotations).
+            inv_inertia: nalgebra::Matrix3<f64>, "1/(kg*m^2)", STATE, ALWAYS;
+            /// Local gridpoints (vertices) of each body: `gp_range[b].0..gp_range[b].1`.
+            gp_range: (u32, u32), "-", CONST, ALWAYS;
+            /// Translation components held (bit mask); any held body also has its rotation held.
+            fix: u8, "-", STATE, ALWAYS;
+            /// Held velocity values.
+            vfix: Vec3, "m/s", STATE, ALWAYS;
+            /// Kinetic energy after the last step (kinetic damping: a drop resets the body's velocity).
+            ke: f64, "J", STATE, ALWAYS;
+        }
+    }
+}
+
+column_set! {
+    /// Flow-node columns (`model::flow`, `physics::flow`): owned nodes first, then ghosts — every other
+    /// node of the network (each subdomain holds it whole, see `domain::plan`).
+    pub struct FlowFields(Entity::FlowNode) {
+        columns {
+            /// Area (sum of the node's sub-contact shares).
+            area: f64, "m^2", CONST, ALWAYS;
+            /// Local primary sub-contact (its normal opening gives the aperture); `NONE` for ghosts.
+            primary: u32, "-", CONST, ALWAYS;
+            /// Fluid pressure.
+            p: f64, "Pa", STATE | HALO, ALWAYS;
+            /// Hydraulic aperture of the last flow interval, `b_0 + u_n` clipped to `[b_res, b_max]`.
+            b: f64, "m", STATE | HALO, ALWAYS;
+            /// 0 dry, 1 wet (full, its pressure evolves), 2 filling at the dry pressure (`physics::flow`).
+            wet: u8, "-", STATE | HALO, ALWAYS;
+            /// Fluid a filling node holds.
+            fill: f64, "m^3", STATE | HALO, ALWAYS;
+            /// Injection rate of the node.
+            q_src: f64, "m^3/s", STATE, ALWAYS;
+            /// Pressure held.
+            pfix: bool, "-", STATE, ALWAYS;
+            /// Held pressure.
+            pfix_val: f64, "Pa", STATE, ALWAYS;
+            /// Volume injected into the node so far.
+            injected: f64, "m^3", STATE, ALWAYS;
+            /// Volume that left through the node while its pressure was held.
+            outflow: f64, "m^3", STATE, ALWAYS;
+            /// Volume stored since the node became wet: aperture change plus compression `V·Δp/K_w`.
+            stored: f64, "m^3", STATE, ALWAYS;
+            /// Fluid the node held when it became wet (`area·b`, at the pressure it then took).
+            seeded: f64, "m^3", STATE, ALWAYS;
+            /// Aperture change of this interval times area.
+            dv: f64, "m^3", SCRATCH | HALO, ALWAYS;
+            /// Net flow into the node of this sub-step (pipes and source).
+            q: f64, "m^3/s", SCRATCH, ALWAYS;
+        }
+        /// CSR offsets into `pipes`, per local node.
+        pipe_start: Vec<u32>,
+        /// `(local neighbour, geometric factor)` of each node's pipes, by neighbour global id.
+        pipes: Vec<(u32, f64)>,
+        /// Conductance of each of those pipes over the current flow interval (m³/(Pa·s)), scratch.
+        cond: Vec<f64>,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::columns::CKPT;
+
+    #[test]
+    fn every_hashed_column_is_checkpointed_and_state_is_never_scratch() {
+        for s in [
+            GridpointFields::COLUMNS,
+            ZoneFields::COLUMNS,
+            SubContactFields::COLUMNS,
+            BodyFields::COLUMNS,
+            FlowFields::COLUMNS,
+        ] {
+            for c in s {
+                assert!(!c.has(super::super::columns::HASH) || c.has(CKPT), "{}", c.name);
+                assert!(!(c.has(CKPT) && (c.has(SCRATCH) || c.has(CONST))), "{}", c.name);
+                assert!(c.has(CKPT) || c.has(SCRATCH) || c.has(CONST), "{}: say what it is", c.name);
+                assert!(c.has(CKPT) && c.physics == ALWAYS || !c.has(CKPT), "{}: state is always allocated", c.name);
+                assert!(c.lanes <= 16, "{}: the halo packer stages at most 16 lanes", c.name);
+                let _ = HEAT;
+            }
+        }
+    }
+}
