@@ -1,5 +1,6 @@
 //! Scenario files (TOML): the schema (here), loading with `--set` overrides and locating bad values by
-//! path (`source.rs`), the stages and their schedule (`stages.rs`), and the checks of values (`validate.rs`).
+//! path (`source.rs`), the stages and their schedule (`stages.rs`), and the checks of values (`validate.rs`; those of
+//! stage conditions and the fluid in `conditions.rs`).
 //!
 //! The structs map one to one onto the TOML (`deny_unknown_fields`); `scenarios/README.md` documents the
 //! schema with units. Loading is in three steps: the text is parsed into an editable document and the
@@ -8,6 +9,7 @@
 //! [`Scenario::validate`] and the model builder check values and report them by path, which
 //! [`ScenarioSource::locate`] turns back into file:line:column.
 
+mod conditions;
 mod source;
 mod stages;
 mod validate;
