@@ -48,6 +48,11 @@ column_set! {
             conv_h: f64, "W/K", STATE, ALWAYS;
             /// Convection: sum of h·A shares times T_ext.
             conv_ht: f64, "W", STATE, ALWAYS;
+            /// Temperature at the start of the run (the reference of the heat balance).
+            t0: f64, "K", STATE, ALWAYS;
+            /// Heat that entered through the thermal boundary conditions (held temperature, heat flux,
+            /// convection) so far.
+            heat_bc: f64, "J", STATE, ALWAYS;
             /// Net heat flow of this thermal step.
             heat: f64, "W", SCRATCH, HEAT;
             /// Nodal mean volumetric strain increment (mixed discretisation), or of ΔT.
@@ -112,8 +117,13 @@ column_set! {
             state: JointState, "m|Pa|-", STATE, ALWAYS;
             /// Force on side a.
             force: Vec3, "N", SCRATCH, ALWAYS;
-            /// Heat flow into side a.
+            /// Heat flow into side a (conduction across the joint, and from the fluid).
             heat: f64, "W", SCRATCH, HEAT;
+            /// Heat flow into side b's points (minus the conduction into a, plus the fluid's share).
+            heat_b: f64, "W", SCRATCH, HEAT;
+            /// Whether the sub-contact is the primary of its flow node: the fluid exchanges heat with the
+            /// rock through it (`physics::fluid_heat`).
+            fprimary: bool, "-", CONST, ALWAYS;
             /// Local flow node whose pressure acts on the sub-contact, or `NONE`.
             fnode: u32, "-", CONST, ALWAYS;
         }
@@ -187,6 +197,28 @@ column_set! {
             dv: f64, "m^3", SCRATCH | HALO, ALWAYS;
             /// Net flow into the node of this sub-step (pipes and source).
             q: f64, "m^3/s", SCRATCH, ALWAYS;
+            /// Fluid temperature (`physics::fluid_heat`).
+            tf: f64, "K", STATE, ALWAYS;
+            /// Temperature of fluid entering at the node: injected, or drawn in at a held pressure.
+            t_in: f64, "K", STATE, ALWAYS;
+            /// Fluid content the heat equation carries (its heat is `ρ_f·c_f·mf·tf`).
+            mf: f64, "m^3", STATE | HALO, ALWAYS;
+            /// Heat (enthalpy from 0 K) that entered at the node: injected, or drawn in at a held pressure.
+            heat_in: f64, "J", STATE, ALWAYS;
+            /// Heat that left with the fluid at a held pressure.
+            heat_out: f64, "J", STATE, ALWAYS;
+            /// Heat the fluid gave to the rock of both faces.
+            heat_x: f64, "J", STATE, ALWAYS;
+            /// Heat of the content of nodes made wet at once (`seeded`), at their fluid temperature.
+            heat_seed: f64, "J", STATE, ALWAYS;
+            /// Face temperature of the primary sub-contact's side a at the thermal step's start.
+            ta: f64, "K", SCRATCH | HALO, ALWAYS;
+            /// Face temperature of the primary sub-contact's side b at the thermal step's start.
+            tb: f64, "K", SCRATCH | HALO, ALWAYS;
+            /// Fluid that entered from the node's source over the interval.
+            vin: f64, "m^3", SCRATCH, ALWAYS;
+            /// Fluid–rock exchange coefficient of one face over the last thermal step, `h·A` (0 when none).
+            hx: f64, "W/K", SCRATCH, ALWAYS;
         }
         /// CSR offsets into `pipes`, per local node.
         pipe_start: Vec<u32>,
@@ -194,6 +226,11 @@ column_set! {
         pipes: Vec<(u32, f64)>,
         /// Conductance of each of those pipes over the current flow interval (m³/(Pa·s)), scratch.
         cond: Vec<f64>,
+        /// Fluid volume through each of those pipes into its node over the interval (m³), scratch.
+        pvol: Vec<f64>,
+        /// Local nodes in global-id order: the order of every sum over the network that is not a node's
+        /// own (dot products of the implicit solve), so that it is the same on every subdomain.
+        by_global: Vec<u32>,
     }
 }
 

@@ -69,6 +69,9 @@ impl GlobalState {
         g.gp.mass.clone_from(&model.gridpoints.mass);
         g.gp.capacity.clone_from(&model.gridpoints.capacity);
         g.gp.temp.fill(t0);
+        g.gp.t0.fill(t0);
+        g.flow.tf.fill(t0);
+        g.flow.t_in.fill(t0);
         g.zones.t_ref.fill(t0);
         g.bodies.x.clone_from(&model.bodies.centroid);
         g.bodies.mass.clone_from(&model.bodies.mass);

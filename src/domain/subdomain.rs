@@ -36,6 +36,9 @@ pub struct MechSettings {
     pub mixed: bool,
     /// Kinetic damping of free rigid bodies (`mechanics.body_damping = "kinetic"`).
     pub kinetic_bodies: bool,
+    /// Fluid–rock heat-transfer coefficient h (W/(m²·K), `flow.heat_transfer`), for the stable thermal
+    /// step.
+    pub fluid_heat_transfer: f64,
 }
 
 /// One subdomain.
@@ -348,6 +351,14 @@ impl Subdomain {
             flow.pipe_start.push(flow.pipes.len() as u32);
         }
         flow.cond = vec![0.0; flow.pipes.len()];
+        flow.pvol = vec![0.0; flow.pipes.len()];
+        sc.fprimary = sc_ids
+            .iter()
+            .map(|&k| match net.of_sub.get(k as usize) {
+                Some(&n) if n != crate::model::NONE => net.primary[n as usize] == k,
+                _ => false,
+            })
+            .collect();
         sc.fnode = sc_ids
             .iter()
             .map(|&k| match net.of_sub.get(k as usize) {
@@ -355,6 +366,8 @@ impl Subdomain {
                 _ => crate::model::NONE,
             })
             .collect();
+        flow.by_global = (0..fn_ids.len() as u32).collect();
+        flow.by_global.sort_unstable_by_key(|&l| fn_ids[l as usize]);
         flow.set_global(fn_ids, n_owned_fn);
         gp.set_global(gp_ids, n_owned_gp);
         zones.set_global(zone_ids, lists.owned_zones.len());
@@ -394,6 +407,7 @@ impl Subdomain {
                 dt_th: state.dt_th,
                 mixed: physics & MIXED != 0,
                 kinetic_bodies: true,
+                fluid_heat_transfer: model.fluid.heat_transfer,
             },
             step: state.step,
             time: state.time,
@@ -531,7 +545,8 @@ impl Subdomain {
         (gp.zone_start, gp.zone_csr, gp.sc_start, gp.sc_csr) = Default::default();
         self.zones.force = Vec::new();
         self.zones.heat = Vec::new();
-        (self.flow.pipe_start, self.flow.pipes, self.flow.cond) = Default::default();
+        (self.flow.pipe_start, self.flow.pipes, self.flow.cond, self.flow.pvol, self.flow.by_global) =
+            Default::default();
         self.chunks = Vec::new();
     }
 

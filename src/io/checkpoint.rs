@@ -21,7 +21,7 @@ use std::str::FromStr;
 /// Format name stored in every checkpoint.
 pub const FORMAT: &str = "granite-checkpoint";
 /// Version of the layout; a reader refuses any other.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 
 /// A checkpoint: where the schedule stands and the whole state.
 #[derive(Clone, Debug, PartialEq)]

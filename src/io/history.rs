@@ -212,7 +212,7 @@ impl Recorder {
                     .position(|c| Some(*c) == h.component.as_deref())
                     .unwrap_or(0),
                 probe: match h.quantity {
-                    Quantity::FluidPressure | Quantity::FluidAperture => h
+                    Quantity::FluidPressure | Quantity::FluidAperture | Quantity::FluidTemperature => h
                         .point
                         .and_then(|p| nearest_flow_node(model, p))
                         .and_then(|n| sub.flow.local(n).filter(|&l| l < sub.flow.n_owned)),
@@ -355,9 +355,13 @@ impl Recorder {
                         den.add(1.0);
                     }
                 }
-                Quantity::FluidPressure | Quantity::FluidAperture => {
+                Quantity::FluidPressure | Quantity::FluidAperture | Quantity::FluidTemperature => {
                     if let Some(l) = col.probe {
-                        num.add(if col.quantity == Quantity::FluidPressure { sub.flow.p[l] } else { sub.flow.b[l] });
+                        num.add(match col.quantity {
+                            Quantity::FluidPressure => sub.flow.p[l],
+                            Quantity::FluidAperture => sub.flow.b[l],
+                            _ => sub.flow.tf[l],
+                        });
                         den.add(1.0);
                     }
                 }

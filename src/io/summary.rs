@@ -184,6 +184,76 @@ impl FlowSummary {
     }
 }
 
+/// The heat balance at the end of the run (J), in runs with heat: the rock's, the fluid's
+/// (`physics::fluid_heat`) and what passes between them. Exact sums in global order.
+#[derive(Clone, Debug, Serialize)]
+pub struct HeatSummary {
+    /// Heat stored in the rock since the start, `Σ C·(T − T_0)` over the gridpoints (J; with
+    /// `capacity_scaling` the scaled capacities, so not a physical balance).
+    pub rock_stored: f64,
+    /// Heat that entered the rock through its thermal boundary conditions (J).
+    pub boundary: f64,
+    /// Heat the fluid gave to the rock (J).
+    pub exchanged: f64,
+    /// Heat in the fluid now, `Σ ρ_f·c_f·M·T_f` (J, enthalpy from 0 K).
+    pub fluid_stored: f64,
+    /// Heat that entered with fluid: injected, or drawn in at a held pressure (J, from 0 K).
+    pub injected: f64,
+    /// Heat that left with the fluid at held pressures (J, from 0 K).
+    pub out: f64,
+    /// Heat of the content of nodes made wet at once (J, from 0 K).
+    pub seeded: f64,
+    /// `(rock_stored − boundary − exchanged) / max(|terms|)` (0 when every term is below 1e-12 of the
+    /// heat content from 0 K: nothing moved).
+    pub rock_balance: f64,
+    /// `(fluid_stored − injected − seeded + out + exchanged) / max(|terms|)` (0 when nothing moved).
+    pub fluid_balance: f64,
+}
+
+impl HeatSummary {
+    /// From the global state.
+    pub fn of(model: &crate::model::Model, state: &crate::domain::subdomain::GlobalState) -> Self {
+        use crate::domain::ExactSum;
+        let (gp, f) = (&state.gp, &state.flow);
+        let sum = |it: &mut dyn Iterator<Item = f64>| {
+            let mut s = ExactSum::default();
+            it.for_each(|x| s.add(x));
+            s.value()
+        };
+        let rc = crate::physics::fluid_heat::capacity(&model.fluid);
+        let rock_stored = sum(&mut (0..gp.temp.len()).map(|g| gp.capacity[g] * (gp.temp[g] - gp.t0[g])));
+        let boundary = sum(&mut gp.heat_bc.iter().copied());
+        let exchanged = sum(&mut f.heat_x.iter().copied());
+        let fluid_stored = sum(&mut (0..f.tf.len()).map(|i| rc * f.mf[i] * f.tf[i]));
+        let injected = sum(&mut f.heat_in.iter().copied());
+        let out = sum(&mut f.heat_out.iter().copied());
+        let seeded = sum(&mut f.heat_seed.iter().copied());
+        // Heat content from 0 K: below 1e-12 of it, nothing has moved.
+        let content = sum(&mut (0..gp.temp.len()).map(|g| gp.capacity[g] * gp.temp[g])) + fluid_stored;
+        let rel = |terms: &[f64]| {
+            let scale = terms.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+            let mut s = ExactSum::default();
+            terms.iter().for_each(|&t| s.add(t));
+            if scale > 1e-12 * content {
+                s.value() / scale
+            } else {
+                0.0
+            }
+        };
+        HeatSummary {
+            rock_stored,
+            boundary,
+            exchanged,
+            fluid_stored,
+            injected,
+            out,
+            seeded,
+            rock_balance: rel(&[rock_stored, -boundary, -exchanged]),
+            fluid_balance: rel(&[fluid_stored, -injected, -seeded, out, exchanged]),
+        }
+    }
+}
+
 /// Minimum, maximum and mean temperature of the gridpoints of deformable blocks (K).
 #[derive(Clone, Debug, Serialize)]
 pub struct TemperatureSummary {
@@ -348,6 +418,9 @@ pub struct Summary {
     /// The fluid in the joints (absent without flow nodes).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flow: Option<FlowSummary>,
+    /// The heat balance of rock and fluid (runs with heat only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heat: Option<HeatSummary>,
     /// Joint definitions as resolved (derived stiffness and openings).
     pub joints: Vec<JointSummary>,
     /// Stages.

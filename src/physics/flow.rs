@@ -42,6 +42,11 @@ use crate::io::scenario::FlowSpec;
 /// each interval (then every subdomain steps the whole network alike).
 pub const FLOW_STATE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv"]);
 
+/// [`FLOW_STATE`], the face temperatures of each node's primary sub-contact and the fluid content (runs
+/// with heat: a node the owner made wet starts with content).
+pub const FLOW_STATE_HEAT: Fields =
+    Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv", "ta", "tb", "mf"]);
+
 /// A node without fluid that flows.
 pub const DRY: u8 = 0;
 /// A node full of fluid whose pressure evolves.
@@ -90,25 +95,32 @@ fn conductance(g: f64, bi: f64, bj: f64, eta: f64) -> f64 {
     g * b * b * b / (12.0 * eta)
 }
 
-/// The flow over one interval of `interval` seconds after a mechanical step: new apertures and wet
-/// nodes, then sub-steps to the interval. Returns the sub-steps taken, or an error when the interval
-/// would need more than [`MAX_SUBSTEPS`] (every subdomain returns the same).
-pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, interval: f64) -> Result<u64, String> {
+/// New apertures and wet nodes from the joints (owners), with `heat` the face temperatures of each
+/// owned node's primary sub-contact, then the ghosts refreshed (one exchange).
+fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, heat: bool) {
     let (fl, sc) = (&mut sub.flow, &sub.sc);
     let n_owned = fl.n_owned;
     // Apertures from the joints, and the dry nodes that start to fill (marked until all are decided).
     const MARK: u8 = 4;
     for i in 0..n_owned {
-        let st = &sc.state[fl.primary[i] as usize];
+        let k = fl.primary[i] as usize;
+        let st = &sc.state[k];
         let b = aperture(st.u_n, f);
         fl.dv[i] = fl.area[i] * (b - fl.b[i]);
         fl.b[i] = b;
+        if heat {
+            (fl.ta[i], fl.tb[i]) = super::fluid_heat::face_temperatures(sc, k, &sub.gp.temp);
+        }
         if fl.wet[i] == DRY {
             let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
             let touches = fl.pipes[s..e].iter().any(|&(j, _)| fl.wet[j as usize] == WET);
             if !f.crack_flow {
                 fl.wet[i] = WET;
                 fl.seeded[i] += fl.area[i] * b;
+                if heat {
+                    fl.mf[i] += fl.area[i] * b;
+                    fl.heat_seed[i] += super::fluid_heat::capacity(f) * fl.area[i] * b * fl.tf[i];
+                }
             } else if st.past != 0 && touches {
                 fl.wet[i] = MARK;
             }
@@ -120,15 +132,14 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
             fl.fill[i] = 0.0;
         }
     }
-    t.exchange(sub, FLOW_STATE);
-    let fl = &mut sub.flow;
-    // Every node is held here (owned or ghost, refreshed just now): the sub-steps run on the whole
-    // network without exchanging, the same arithmetic on every subdomain.
-    let n_all = fl.global.len();
-    // Pipe conductances (frozen over the interval: wet–wet and wet–filling pipes conduct) and the stable
-    // sub-step (over the wet nodes whose pressure evolves).
+    t.exchange(sub, if heat { FLOW_STATE_HEAT } else { FLOW_STATE });
+}
+
+/// Conductances of every pipe held here (frozen over an interval: wet–wet and wet–filling pipes
+/// conduct), and the largest `K_w·Σc/V` of a wet node whose pressure evolves (1/s).
+fn conductances(fl: &mut FlowFields, f: &FlowSpec) -> f64 {
     let mut rate: f64 = 0.0;
-    for i in 0..n_all {
+    for i in 0..fl.global.len() {
         let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
         let mut sum = 0.0;
         for k in s..e {
@@ -143,6 +154,26 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
             rate = rate.max(f.bulk_modulus * sum / (fl.area[i] * fl.b[i]));
         }
     }
+    rate
+}
+
+/// The flow over one interval of `interval` seconds after a mechanical step: new apertures and wet
+/// nodes, then sub-steps to the interval; with `heat`, the fluid temperatures carried over it (no
+/// exchange with the rock, see `physics::fluid_heat`). Returns the sub-steps taken, or an error when the
+/// interval would need more than [`MAX_SUBSTEPS`] (every subdomain returns the same).
+pub fn flow_interval(
+    sub: &mut Subdomain,
+    t: &mut dyn Transport,
+    f: &FlowSpec,
+    interval: f64,
+    heat: bool,
+) -> Result<u64, String> {
+    refresh_network(sub, t, f, heat);
+    let fl = &mut sub.flow;
+    // Every node is held here (owned or ghost, refreshed just now): the sub-steps run on the whole
+    // network without exchanging, the same arithmetic on every subdomain.
+    let n_all = fl.global.len();
+    let rate = conductances(fl, f);
     let mut r = Reduction { max: rate, ..Default::default() };
     t.reduce(&mut r);
     let n = if r.max > 0.0 { (interval * r.max / f.safety).ceil().max(1.0) } else { 1.0 };
@@ -156,6 +187,10 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
     let n = n as u64;
     let dt = interval / n as f64;
     let fl = &mut sub.flow;
+    if heat {
+        fl.pvol.iter_mut().for_each(|v| *v = 0.0);
+        fl.vin.iter_mut().for_each(|v| *v = 0.0);
+    }
     for _ in 0..n {
         for i in 0..n_all {
             if fl.wet[i] == DRY {
@@ -165,7 +200,11 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
             let mut q = 0.0;
             for k in s..e {
                 let j = fl.pipes[k].0 as usize;
-                q += fl.cond[k] * (fl.p[j] - fl.p[i]);
+                let qk = fl.cond[k] * (fl.p[j] - fl.p[i]);
+                if heat {
+                    fl.pvol[k] += qk * dt;
+                }
+                q += qk;
             }
             fl.q[i] = q;
         }
@@ -179,6 +218,9 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
                     fl.fill[i] += inflow;
                     fl.injected[i] += fl.q_src[i] * dt;
                     fl.stored[i] += inflow;
+                    if heat {
+                        fl.vin[i] += fl.q_src[i] * dt;
+                    }
                     let v = fl.area[i] * fl.b[i];
                     if fl.fill[i] >= v {
                         fl.wet[i] = WET;
@@ -193,9 +235,143 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, i
                     fl.p[i] += dp;
                     fl.injected[i] += fl.q_src[i] * dt;
                     fl.stored[i] += dv + v * dp / f.bulk_modulus;
+                    if heat {
+                        fl.vin[i] += fl.q_src[i] * dt;
+                    }
                 }
             }
         }
     }
+    if heat {
+        super::fluid_heat::fluid_heat(fl, f, interval, false);
+    }
     Ok(n)
+}
+
+/// Relative residual the implicit pressure solve reaches (the fluid balance's defect is of this order).
+const SOLVE_TOLERANCE: f64 = 1e-14;
+
+/// The flow and fluid heat of one thermal step `dt` (thermal stages, `physics::fluid_heat`): apertures,
+/// wet nodes and face temperatures refreshed, then backward Euler in the pressure of every wet node
+/// whose pressure evolves,
+/// `(V_i/K_w)·(p_i − p_i°) + Δt·Σ_j c_ij·(p_i − p_j) = Δt·q_src,i − ΔV_i`,
+/// with held and filling nodes at their pressure (a thermal step is hours of fluid time against the
+/// milliseconds of the explicit flow step, and the flow is at steady state within it). The matrix is
+/// symmetric positive definite (an M-matrix); conjugate gradients with the Jacobi preconditioner, every
+/// sum in a node's own pipe order or in global-id order, so every subdomain gets the same bits. Then
+/// the fluid heat over the step, with the exchange to the rock. Returns the iterations taken.
+pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, dt: f64) -> Result<u64, String> {
+    refresh_network(sub, t, f, true);
+    let fl = &mut sub.flow;
+    conductances(fl, f);
+    let n = fl.global.len();
+    let k_w = f.bulk_modulus;
+    let unknown: Vec<bool> = (0..n).map(|i| fl.wet[i] == WET && !fl.pfix[i]).collect();
+    let rows: Vec<usize> = fl.by_global.iter().map(|&i| i as usize).filter(|&i| unknown[i]).collect();
+    let mut diag = vec![0.0; n];
+    let mut rhs = vec![0.0; n];
+    for &i in &rows {
+        let v = fl.area[i] * fl.b[i];
+        let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+        let (mut d, mut b) = (v / k_w, v / k_w * fl.p[i] + dt * fl.q_src[i] - fl.dv[i]);
+        for k in s..e {
+            let c = dt * fl.cond[k];
+            d += c;
+            let j = fl.pipes[k].0 as usize;
+            if !unknown[j] {
+                b += c * fl.p[j];
+            }
+        }
+        (diag[i], rhs[i]) = (d, b);
+    }
+    // A·x over the unknowns (rows of held or dry neighbours are not unknowns).
+    let apply = |fl: &FlowFields, x: &[f64], out: &mut [f64]| {
+        for &i in &rows {
+            let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+            let mut a = diag[i] * x[i];
+            for k in s..e {
+                let j = fl.pipes[k].0 as usize;
+                if unknown[j] {
+                    a -= dt * fl.cond[k] * x[j];
+                }
+            }
+            out[i] = a;
+        }
+    };
+    let dot = |a: &[f64], b: &[f64]| rows.iter().fold(0.0, |s, &i| s + a[i] * b[i]);
+    let mut x = fl.p.clone();
+    let mut r = vec![0.0; n];
+    apply(fl, &x, &mut r);
+    for &i in &rows {
+        r[i] = rhs[i] - r[i];
+    }
+    let mut z: Vec<f64> = (0..n).map(|i| if unknown[i] { r[i] / diag[i] } else { 0.0 }).collect();
+    let mut d = z.clone();
+    let mut rz = dot(&r, &z);
+    let bnorm = dot(&rhs, &rhs).sqrt();
+    let mut ad = vec![0.0; n];
+    let max_iter = 10 * rows.len() as u64 + 100;
+    let mut iter = 0;
+    while iter < max_iter && dot(&r, &r).sqrt() > SOLVE_TOLERANCE * bnorm {
+        iter += 1;
+        apply(fl, &d, &mut ad);
+        let dad = dot(&d, &ad);
+        if dad <= 0.0 || !dad.is_finite() {
+            break;
+        }
+        let alpha = rz / dad;
+        for &i in &rows {
+            x[i] += alpha * d[i];
+            r[i] -= alpha * ad[i];
+            z[i] = r[i] / diag[i];
+        }
+        let rz_new = dot(&r, &z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for &i in &rows {
+            d[i] = z[i] + beta * d[i];
+        }
+    }
+    if rows.iter().any(|&i| !x[i].is_finite()) {
+        return Err("the implicit flow solve gave non-finite pressures".into());
+    }
+    // Pipe volumes from the new pressures (antisymmetric to the bit), then each node's balance.
+    for i in 0..n {
+        let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+        for k in s..e {
+            let j = fl.pipes[k].0 as usize;
+            fl.pvol[k] = dt * fl.cond[k] * (x[j] - x[i]);
+        }
+    }
+    for i in 0..n {
+        let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
+        let inflow: f64 = fl.pvol[s..e].iter().sum();
+        fl.vin[i] = 0.0;
+        match fl.wet[i] {
+            DRY => {}
+            _ if fl.pfix[i] => fl.outflow[i] += inflow,
+            FILLING => {
+                let inflow = inflow + fl.q_src[i] * dt;
+                fl.fill[i] += inflow;
+                fl.injected[i] += fl.q_src[i] * dt;
+                fl.stored[i] += inflow;
+                fl.vin[i] = fl.q_src[i] * dt;
+                let v = fl.area[i] * fl.b[i];
+                if fl.fill[i] >= v {
+                    fl.wet[i] = WET;
+                    fl.p[i] = f.dry_pressure + k_w * (fl.fill[i] - v) / v;
+                }
+            }
+            _ => {
+                let v = fl.area[i] * fl.b[i];
+                let dp = x[i] - fl.p[i];
+                fl.p[i] = x[i];
+                fl.injected[i] += fl.q_src[i] * dt;
+                fl.stored[i] += fl.dv[i] + v * dp / k_w;
+                fl.vin[i] = fl.q_src[i] * dt;
+            }
+        }
+    }
+    super::fluid_heat::fluid_heat(fl, f, dt, true);
+    Ok(iter)
 }

@@ -35,7 +35,7 @@
 //! `α_T·ΔT·δ_ij`, i.e. the stress increment `−3K·α_T·ΔT·δ_ij` (tension positive: heating compresses a
 //! constrained zone), and the mechanics is stepped to equilibrium. Temperatures in K.
 
-use crate::domain::subdomain::{GridpointFields, SubContactFields, ZoneFields};
+use crate::domain::subdomain::{FlowFields, GridpointFields, SubContactFields, ZoneFields};
 use crate::domain::{Subdomain, Transport};
 use crate::laws::joint::flags;
 use crate::model::NONE;
@@ -62,18 +62,27 @@ pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::o
     }
 }
 
-/// Heat flow into side a of every closed sub-contact (W).
-pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance: &[f64]) {
+/// Heat flows of every sub-contact (W): into side a, `h·A·(T_b − T_a)` across a closed joint plus the
+/// fluid's `h_x·(T_f − T_a)`; into side b's points (`heat_b`, shared by the weights), the opposite of
+/// the conduction plus the fluid's `h_x·(T_f − T_b)`. The fluid exchanges through the primary
+/// sub-contact of each wet flow node (`physics::fluid_heat`, with the node's `hx` and `tf` of this step).
+pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance: &[f64], fl: &FlowFields) {
     for k in 0..sc.node.len() {
         let h = conductance[sc.joint[k] as usize];
         let open = sc.state[k].now & flags::TENSION_OPEN != 0;
-        sc.heat[k] = if open || h == 0.0 {
-            0.0
-        } else {
-            let (t, w) = (sc.target[k], sc.weight[k]);
-            let tb = temp[t[0] as usize] * w[0] + temp[t[1] as usize] * w[1] + temp[t[2] as usize] * w[2];
-            h * sc.area[k] * (tb - temp[sc.node[k] as usize])
-        };
+        let (ta, tb) = crate::physics::fluid_heat::face_temperatures(sc, k, temp);
+        let q = if open || h == 0.0 { 0.0 } else { h * sc.area[k] * (tb - ta) };
+        let (mut qa, mut qb) = (q, -q);
+        if sc.fprimary[k] {
+            let n = sc.fnode[k] as usize;
+            let hx = fl.hx[n];
+            if hx > 0.0 {
+                qa += hx * (fl.tf[n] - ta);
+                qb += hx * (fl.tf[n] - tb);
+            }
+        }
+        sc.heat[k] = qa;
+        sc.heat_b[k] = qb;
     }
 }
 
@@ -98,7 +107,8 @@ pub fn gather_heat(
             }
         }
         for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
-            let c = sc.heat[s as usize] * w;
+            // Side a has factor 1, side b's points minus their weight.
+            let c = if w > 0.0 { sc.heat[s as usize] * w } else { -w * sc.heat_b[s as usize] };
             q += c;
             if measure {
                 mag += c.abs();
@@ -111,7 +121,9 @@ pub fn gather_heat(
     }
 }
 
-/// Forward-Euler update of the owned deformable gridpoints `range`.
+/// Forward-Euler update of the owned deformable gridpoints `range`, and the heat the boundary conditions
+/// gave (`heat_bc`): the applied flux and convection at a free point; at a held point, what holding it
+/// took beyond the flows of the zones, the joints and the fluid.
 pub fn integrate_temperature(
     gp: &mut GridpointFields,
     range: std::ops::Range<usize>,
@@ -123,10 +135,14 @@ pub fn integrate_temperature(
         if gp.body[g] != NONE {
             continue;
         }
+        let boundary = gp.heat_load[g] + gp.conv_ht[g] - gp.conv_h[g] * gp.temp[g];
         if gp.tfix[g] {
-            gp.temp[g] = gp.tfix_val[g];
+            let t = gp.tfix_val[g];
+            gp.heat_bc[g] += gp.capacity[g] * (t - gp.temp[g]) - dt * (gp.heat[g] - boundary);
+            gp.temp[g] = t;
             continue;
         }
+        gp.heat_bc[g] += dt * boundary;
         gp.temp[g] += dt * gp.heat[g] / gp.capacity[g];
         if measure {
             ub.max = ub.max.max(gp.heat[g].abs());
@@ -142,7 +158,7 @@ pub fn thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut 
     let dt = sub.settings.dt_th;
     let k = sub.settings.thermal.conductivity;
     let mut ub = Unbalance::default();
-    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance);
+    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow);
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
     compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {
@@ -171,8 +187,13 @@ fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
             r += k * sub.zones.volume[z] * norm(&gr[c]) * sum;
         }
         for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
-            let h = sub.conductance[sub.sc.joint[s as usize] as usize];
-            r += 2.0 * h * sub.sc.area[s as usize] * w.abs();
+            let s = s as usize;
+            let h = sub.conductance[sub.sc.joint[s] as usize];
+            r += 2.0 * h * sub.sc.area[s] * w.abs();
+            if sub.sc.fprimary[s] {
+                // The fluid's exchange, at most h·A of the node.
+                r += sub.settings.fluid_heat_transfer * sub.flow.area[sub.sc.fnode[s] as usize] * w.abs();
+            }
         }
         out.push(r);
     }

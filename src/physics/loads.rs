@@ -117,6 +117,9 @@ fn hold(fix: &mut [u8], vfix: &mut [Vec3], list: &[u32], vals: [Option<f64>; 3])
 
 /// Applies the boundary conditions of `stage` to `sub` (they persist into later stages), with the loads
 /// of ramps at step `stage_step` of the stage (0 at its start; more when a restart resumes inside it).
+/// With `replay` (a restart rebuilding the conditions of the entries before its own), only the conditions
+/// are set: the state they once changed — held temperatures and pressures written into the field,
+/// velocities stopped, flow nodes made wet — is the checkpoint's and is left alone.
 pub fn apply_stage(
     model: &Model,
     stage: &StageSpec,
@@ -124,6 +127,7 @@ pub fn apply_stage(
     groups: &LocalGroups,
     loads: &mut Loads,
     stage_step: u64,
+    replay: bool,
 ) {
     // Ramps belong to the stage that sets them.
     for gi in 0..loads.ramp.len() {
@@ -152,7 +156,7 @@ pub fn apply_stage(
                     }
                     hold(fix, vfix, list, vals);
                 }
-                if !fixed && a.stop == Some(true) {
+                if !fixed && a.stop == Some(true) && !replay {
                     for c in (0..3).filter(|c| mask & (1 << c) != 0) {
                         for &k in &groups.gp[gi] {
                             gp.v[k as usize][c] = 0.0;
@@ -193,9 +197,14 @@ pub fn apply_stage(
             ApplyKind::Temperature => {
                 if let Ok(t) = a.pressure() {
                     for &k in &groups.gp[gi] {
-                        gp.tfix[k as usize] = true;
-                        gp.tfix_val[k as usize] = t;
-                        gp.temp[k as usize] = t;
+                        let k = k as usize;
+                        gp.tfix[k] = true;
+                        gp.tfix_val[k] = t;
+                        if !replay {
+                            // The heat this takes or gives is the boundary's (heat balance).
+                            gp.heat_bc[k] += gp.capacity[k] * (t - gp.temp[k]);
+                            gp.temp[k] = t;
+                        }
                     }
                 }
             }
@@ -223,17 +232,26 @@ pub fn apply_stage(
                     let l = l as usize;
                     match a.kind {
                         ApplyKind::Injection | ApplyKind::FluidPressure => {
-                            if fl.wet[l] != crate::physics::flow::WET {
-                                // Made wet at once: it starts with the fluid its volume holds.
-                                fl.seeded[l] += fl.area[l] * fl.b[l] - fl.fill[l];
+                            if fl.wet[l] != crate::physics::flow::WET && !replay {
+                                // Made wet at once: it starts with the fluid its volume holds, at its
+                                // fluid temperature.
+                                let seed = fl.area[l] * fl.b[l] - fl.fill[l];
+                                fl.seeded[l] += seed;
+                                fl.mf[l] += seed;
+                                fl.heat_seed[l] += crate::physics::fluid_heat::capacity(&model.fluid) * seed * fl.tf[l];
                                 fl.wet[l] = crate::physics::flow::WET;
+                            }
+                            if let Some(t) = a.temperature {
+                                fl.t_in[l] = t;
                             }
                             if a.kind == ApplyKind::Injection {
                                 fl.q_src[l] = v * share;
                             } else {
                                 fl.pfix[l] = true;
                                 fl.pfix_val[l] = v;
-                                fl.p[l] = v;
+                                if !replay {
+                                    fl.p[l] = v;
+                                }
                             }
                         }
                         _ => {

@@ -2,6 +2,7 @@
 
 pub mod contacts;
 pub mod flow;
+pub mod fluid_heat;
 pub mod heat;
 pub mod integrate;
 pub mod loads;

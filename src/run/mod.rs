@@ -236,7 +236,7 @@ impl Simulation {
         let mut out = Vec::new();
         for e in self.scenario.schedule() {
             let stage = &self.scenario.stages[e.stage];
-            loads::apply_stage(&self.model, stage, sub, &groups, &mut current, 0);
+            loads::apply_stage(&self.model, stage, sub, &groups, &mut current, 0, false);
             let (kind, step) = match stage.kind {
                 StageKind::Mechanical => ("mechanical", dt),
                 StageKind::Thermal => {
@@ -480,6 +480,8 @@ impl Simulation {
             temperature: summary::TemperatureSummary::of(&self.model, &self.state),
             thermal_time: self.state.thermal_time,
             flow: summary::FlowSummary::of(&self.model, &self.state, self.scenario.output.fracture_profile.as_ref()),
+            heat: (physics_of(&self.scenario) & crate::domain::columns::HEAT != 0)
+                .then(|| summary::HeatSummary::of(&self.model, &self.state)),
             stages,
             state_hash: format!("{:016x}", summary::state_hash(&self.state)),
             history_points: self

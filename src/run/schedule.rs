@@ -254,10 +254,22 @@ pub(crate) fn thermal_increments(stress: f64, strength: f64) -> u64 {
     }
 }
 
-/// Thermal steps, with the mechanics relaxed under the thermal strains.
-pub(crate) struct Thermal<'s>(pub &'s StageSpec);
+/// Thermal steps, with the mechanics relaxed under the thermal strains; in a model with a flow network,
+/// each thermal step first runs the fluid over it (`physics::flow::implicit_flow_step`: pressures, flow
+/// and fluid heat, exchanging with the rock that the thermal step then conducts).
+pub(crate) struct Thermal<'s>(pub &'s StageSpec, Option<String>);
 
-impl Thermal<'_> {
+impl<'s> Thermal<'s> {
+    pub(crate) fn new(stage: &'s StageSpec) -> Self {
+        Self(stage, None)
+    }
+    fn failed(&mut self) -> Result<()> {
+        match self.1.take() {
+            Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", self.0.name))),
+            None => Ok(()),
+        }
+    }
+
     fn relax_now(&self, cx: &mut Cx) -> Result<()> {
         let stage = self.0;
         if !stage.relax {
@@ -308,15 +320,24 @@ impl StageKind for Thermal<'_> {
         Ok(())
     }
     fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
+        if !cx.sh.model.flow.pos.is_empty() {
+            let dt = cx.sub.settings.dt_th;
+            if let Err(e) = crate::physics::flow::implicit_flow_step(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, dt) {
+                self.1 = Some(e);
+            }
+            crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+        }
         heat::thermal_step(cx.sub, &mut *cx.t, measure)
     }
     fn between(&mut self, cx: &mut Cx, taken: u64, _limit: u64) -> Result<()> {
+        self.failed()?;
         match self.0.relax_every {
             Some(every) if taken.is_multiple_of(every) => self.relax_now(cx),
             _ => Ok(()),
         }
     }
     fn end(&mut self, cx: &mut Cx) -> Result<()> {
+        self.failed()?;
         self.relax_now(cx)
     }
     fn target(&self, cx: &Cx) -> (f64, &'static str) {
@@ -370,7 +391,8 @@ impl StageKind for Hydro<'_> {
     }
     fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
         let ub = crate::physics::step(cx.sub, &mut *cx.t, measure);
-        match crate::physics::flow::flow_interval(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, self.interval) {
+        let heat = cx.sub.physics & crate::domain::columns::HEAT != 0;
+        match crate::physics::flow::flow_interval(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, self.interval, heat) {
             Ok(_) => cx.sub.flow_time += self.interval,
             Err(e) => self.error = Some(e),
         }
@@ -488,7 +510,7 @@ pub(crate) fn drive(
     crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
     // Boundary conditions of the entries before the resumed one, as they were applied then.
     for e in sh.schedule.iter().take(sh.resume.position) {
-        loads::apply_stage(sh.model, &sh.scenario.stages[e.stage], cx.sub, &cx.groups, &mut cx.loads, 0);
+        loads::apply_stage(sh.model, &sh.scenario.stages[e.stage], cx.sub, &cx.groups, &mut cx.loads, 0, true);
         set_joint_laws(sh.model, e.stage, cx.sub);
     }
     for position in sh.resume.position..sh.schedule.len() {
@@ -496,7 +518,7 @@ pub(crate) fn drive(
         (cx.entry, cx.position) = (entry, position);
         let stage = &sh.scenario.stages[entry.stage];
         let resume = if position == sh.resume.position { sh.resume.stage_step } else { 0 };
-        loads::apply_stage(sh.model, stage, cx.sub, &cx.groups, &mut cx.loads, resume);
+        loads::apply_stage(sh.model, stage, cx.sub, &cx.groups, &mut cx.loads, resume, resume > 0);
         set_joint_laws(sh.model, entry.stage, cx.sub);
         if !sh.model.flow.pos.is_empty() {
             // Held pressures and sources set by the owners, seen by the ghosts; the joints feel them.
@@ -505,7 +527,7 @@ pub(crate) fn drive(
         }
         let (taken, ended_by) = match stage.kind {
             crate::io::scenario::StageKind::Mechanical => run_stage(&mut cx, stage, &mut Mechanical(stage), resume)?,
-            crate::io::scenario::StageKind::Thermal => run_stage(&mut cx, stage, &mut Thermal(stage), resume)?,
+            crate::io::scenario::StageKind::Thermal => run_stage(&mut cx, stage, &mut Thermal::new(stage), resume)?,
             crate::io::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
         };
         cx.stages.push(StageSummary {

@@ -33,12 +33,25 @@ impl Scenario {
         if !(f.safety > 0.0 && f.safety <= 1.0) {
             return Err(PathError::new("flow.safety", "safety must be in (0, 1]"));
         }
+        positive("flow.specific_heat".into(), f.specific_heat, "specific_heat c_f (J/(kg·K))")?;
+        for (name, v) in [("conductivity", f.conductivity), ("heat_transfer", f.heat_transfer)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(PathError::new(format!("flow.{name}"), format!("{name} must be a finite number >= 0")));
+            }
+        }
         let carries = self.joints.iter().any(|j| j.flow);
         for (i, h) in self.history.iter().enumerate() {
             use Quantity::*;
             let fluid = matches!(
                 h.quantity,
-                FluidPressure | FluidAperture | FluidInjected | FluidOutflow | FluidStored | WetNodes | FractureLength
+                FluidPressure
+                    | FluidAperture
+                    | FluidTemperature
+                    | FluidInjected
+                    | FluidOutflow
+                    | FluidStored
+                    | WetNodes
+                    | FractureLength
             );
             if fluid && !carries {
                 return Err(PathError::new(
@@ -101,11 +114,24 @@ impl ApplySpec {
             }
             _ => {}
         }
+        if let Some(t) = self.temperature {
+            if !matches!(self.kind, ApplyKind::Injection | ApplyKind::FluidPressure) {
+                return Err(PathError::new(
+                    format!("{p}.temperature"),
+                    "`temperature` is the temperature of entering fluid: only for `injection` and `fluid_pressure` \
+                     (a held rock temperature is kind = \"temperature\" with `value`)",
+                ));
+            }
+            if !(t.is_finite() && t > 0.0) {
+                return Err(PathError::new(
+                    format!("{p}.temperature"),
+                    format!("the fluid temperature must be a finite number > 0 K (got {t})"),
+                ));
+            }
+        }
         match self.kind {
-            ApplyKind::Fixed | ApplyKind::Free => {
-                if vel || self.value.is_some() {
-                    return Err(PathError::new(p.to_string(), "`fixed` and `free` take only `components`"));
-                }
+            ApplyKind::Fixed | ApplyKind::Free if vel || self.value.is_some() => {
+                return Err(PathError::new(p.to_string(), "`fixed` and `free` take only `components`"));
             }
             ApplyKind::Velocity => {
                 if !vel {
@@ -131,7 +157,6 @@ impl ApplySpec {
                     _ => return Err(PathError::new(format!("{p}.h"), "convection needs `h` > 0 (W/(m2 K))")),
                 }
             }
-            ApplyKind::Insulated | ApplyKind::FluidFree => {}
             ApplyKind::Injection => {
                 let q = self.pressure().map_err(|_| {
                     PathError::new(format!("{p}.value"), "injection needs `value` = rate (m3/s, a number)")
@@ -154,6 +179,7 @@ impl ApplySpec {
             ApplyKind::Pressure => {
                 self.pressure().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }
+            _ => {}
         }
         Ok(())
     }

@@ -106,6 +106,14 @@ pub struct FlowSpec {
     pub dry_pressure: f64,
     /// Safety factor on the stable flow step, (0, 1], default 0.8.
     pub safety: f64,
+    /// Specific heat of the fluid c_f (J/(kg·K)), default 4180 (Table 1).
+    pub specific_heat: f64,
+    /// Thermal conductivity of the fluid k_f^T (W/(m·K)), default 0.6 (Table 1): conduction along the
+    /// fracture, through the cross-section `b` of each pipe.
+    pub conductivity: f64,
+    /// Fluid–rock heat-transfer coefficient h (W/(m²·K)), default 2 (Table 1): `h·(T_f − T_s)` per unit
+    /// area of each face (eq 3.7).
+    pub heat_transfer: f64,
 }
 
 impl Default for FlowSpec {
@@ -120,6 +128,9 @@ impl Default for FlowSpec {
             crack_flow: true,
             dry_pressure: 0.0,
             safety: 0.8,
+            specific_heat: 4180.0,
+            conductivity: 0.6,
+            heat_transfer: 2.0,
         }
     }
 }
@@ -596,6 +607,8 @@ pub enum Quantity {
     FluidPressure,
     /// Hydraulic aperture (m) at the flow node nearest to `point`.
     FluidAperture,
+    /// Fluid temperature (K) at the flow node nearest to `point` (`physics::fluid_heat`).
+    FluidTemperature,
     /// Volume injected so far (m³), into the group's flow nodes (all without `group`).
     FluidInjected,
     /// Volume out through held-pressure nodes so far (m³), of the group (all without `group`).

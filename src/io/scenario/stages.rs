@@ -186,7 +186,8 @@ pub enum ApplyKind {
     /// Remove the thermal conditions (held temperature, flux, convection) of the group.
     Insulated,
     /// Fluid injected at `value` (m³/s, ≥ 0) into the flow nodes of the group's gridpoints, shared by
-    /// node area; 0 shuts in. Those nodes are wet from then on (the well).
+    /// node area; 0 shuts in. Those nodes are wet from then on (the well). `temperature` (K): of the
+    /// injected fluid.
     Injection,
     /// Fluid pressure held at `value` (Pa) at the flow nodes of the group's gridpoints (wet).
     #[serde(rename = "fluid_pressure")]
@@ -219,6 +220,9 @@ pub struct ApplySpec {
     /// `traction` and `pressure`: rise linearly from the group's previous load to this one over this
     /// many steps of the stage (≥ 1; mechanical stages), instead of at once.
     pub ramp: Option<u64>,
+    /// `injection` and `fluid_pressure`: temperature (K) of the fluid that enters there (injected, or
+    /// drawn in at the held pressure); default: what it was (at first the initial temperature).
+    pub temperature: Option<f64>,
     /// `free`: also set the released velocity components to zero (default false: they keep the velocity
     /// they had, as a released body keeps its momentum).
     pub stop: Option<bool>,

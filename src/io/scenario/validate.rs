@@ -471,7 +471,7 @@ impl Scenario {
                         ));
                     }
                 }
-                FluidPressure | FluidAperture => match &h.point {
+                FluidPressure | FluidAperture | FluidTemperature => match &h.point {
                     Some(x) => coordinate(format!("{p}.point"), x)?,
                     None => return Err(PathError::new(p, "point quantities need `point` = [x, y, z]")),
                 },
