@@ -64,7 +64,9 @@ pub fn estimate_zones(poly: &Polyhedron, target: f64) -> f64 {
 fn hex_counts(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
     hex_corners(poly).map(|c| {
         let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
-        [0, 1, 2].map(|d| ((longest_edge(&x, d) / target).ceil() as usize).clamp(1, 4096))
+        // A length that is a whole number of cells up to round-off (0.15 m cut from a plane may come out as
+        // 0.15000000000000002) gets that number, so that blocks on either side of a joint agree.
+        [0, 1, 2].map(|d| ((longest_edge(&x, d) / target * (1.0 - 1e-9)).ceil() as usize).clamp(1, 4096))
     })
 }
 
@@ -436,6 +438,18 @@ mod tests {
         let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
+    }
+
+    /// A side that is a whole number of cells up to round-off gets that number: two blocks cut from one
+    /// box, one 0.15 m and one 0.15000000000000002 m wide, zone alike at 0.05 m (before, 3 and 4 cells:
+    /// their shared faces no longer matched, and a uniform stress was out of balance across the joint).
+    #[test]
+    fn a_length_a_rounding_above_whole_cells_gets_whole_cells() {
+        let a = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.25, 0.15, 0.25));
+        let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.25, 0.15000000000000002, 0.25));
+        assert_eq!(hex_counts(&a, 0.05), hex_counts(&b, 0.05));
+        assert_eq!(zone_block(&a, 0.05).tets.len(), zone_block(&b, 0.05).tets.len());
+        assert_eq!(zone_block(&b, 0.05).tets.len(), 6 * 25 * 3 * 5);
     }
 
     /// The assembled conduction matrix `Σ V·∇N_i·∇N_j` of a structured brick (unequal cell sides) has no
