@@ -9,8 +9,9 @@
 //! share of its aperture change over the sub-step. Pressures in Pa, tension positive elsewhere: a
 //! positive `p` pushes the joint faces apart (`physics::contacts` applies `σ_n − p`).
 //!
-//! "Crack flow" (`flow.crack_flow`, default on): a node is dry until its primary sub-contact has failed
-//! (any failure flag ever set) *and* it touches a wet node; a dry node keeps its pressure
+//! "Crack flow" (`flow.crack_flow`, default on): a node is dry until its primary sub-contact has broken
+//! — reached the tensile envelope, opened fully or slipped, ever ([`broken`]), or is softened and open
+//! now — *and* it touches a wet node; a dry node keeps its pressure
 //! (`flow.dry_pressure`) and exchanges nothing. It then *fills*: at the dry pressure it takes what its
 //! wet neighbours send (the fluid front lags the crack tip) until the fluid fills its volume `A·b`, and
 //! turns wet with the excess compressed. So every drop in the fracture came through the well — GEOS's
@@ -82,6 +83,18 @@ pub fn fracture_reach(
     reach
 }
 
+/// Whether a sub-contact's joint has broken for the fluid (crack flow): it has been on the tensile
+/// envelope (`tension_load`), fully open or slipping, or it is softened and its faces are apart now. A
+/// closed joint softened only by the shear part of the effective displacement (under compression,
+/// `δ = |s|`: with Table 1's weak set, `u_c − u_p` is under a nanometre, which any shear noise exceeds) has
+/// not: fluid does not enter a joint that the confining stress holds shut.
+#[inline]
+pub fn broken(st: &crate::laws::joint::JointState) -> bool {
+    use crate::laws::joint::flags;
+    st.past & (flags::TENSION_LOAD | flags::TENSION_OPEN | flags::SLIP) != 0
+        || (st.past & flags::TENSION_SOFT != 0 && st.u_n > 0.0)
+}
+
 /// Hydraulic aperture from the normal opening `u_n` (m).
 #[inline]
 pub fn aperture(u_n: f64, f: &FlowSpec) -> f64 {
@@ -121,7 +134,7 @@ fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, hea
                     fl.mf[i] += fl.area[i] * b;
                     fl.heat_seed[i] += super::fluid_heat::capacity(f) * fl.area[i] * b * fl.tf[i];
                 }
-            } else if st.past != 0 && touches {
+            } else if broken(st) && touches {
                 fl.wet[i] = MARK;
             }
         }
