@@ -183,6 +183,12 @@ pub struct Recorder {
 }
 
 impl Recorder {
+    /// The last measured value of the first `fracture_length` column, if there is one.
+    pub fn fracture_length(&self) -> Option<f64> {
+        let k = self.columns.iter().position(|c| c.quantity == Quantity::FractureLength)?;
+        self.values.get(k).copied()
+    }
+
     /// The columns of `scenario.history`, resolved against `model` and the entities `sub` owns.
     pub fn new(scenario: &Scenario, model: &Model, sub: &Subdomain) -> Self {
         let columns: Vec<Column> = scenario

@@ -43,6 +43,28 @@ pub struct StageSummary {
     /// Last measured unbalanced-force ratio (`null` in JSON if never measured).
     #[serde(deserialize_with = "nan_for_null")]
     pub ratio: f64,
+    /// Where the stage ended: the clocks, the fracture length and the failure counts (a phase of a
+    /// cyclic schedule).
+    #[serde(default)]
+    pub end: PhaseEnd,
+}
+
+/// The state at the end of a stage (`summary.json` `stages[].end`, also kept in checkpoints).
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize, PartialEq)]
+pub struct PhaseEnd {
+    /// Mechanical time (s).
+    pub time: f64,
+    /// Thermal time (s).
+    pub thermal_time: f64,
+    /// Fluid time of the hydro stages (s).
+    pub flow_time: f64,
+    /// The first `fracture_length` history column's value at the stage's last row (m); absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture_length: Option<f64>,
+    /// Sub-contacts with each failure flag set now (all joints).
+    pub failed_now: std::collections::BTreeMap<String, u64>,
+    /// Sub-contacts with each failure flag ever set (all joints).
+    pub failed_ever: std::collections::BTreeMap<String, u64>,
 }
 
 fn nan_for_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {

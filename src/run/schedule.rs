@@ -76,6 +76,30 @@ impl Cx<'_, '_> {
         Ok(ratio)
     }
 
+    /// The state at the end of a stage: clocks, the fracture length of the last row, and the failure
+    /// counts over the owned sub-contacts (one exact reduction; every subdomain calls this).
+    fn phase_end(&mut self) -> Result<crate::io::summary::PhaseEnd> {
+        use crate::laws::joint::flags::NAMES;
+        let mut r = Reduction::default();
+        for st in &self.sub.sc.state[..self.sub.sc.n_owned] {
+            for bit in 0..NAMES.len() {
+                r.sums[bit].add(f64::from(st.now >> bit & 1));
+                r.sums[NAMES.len() + bit].add(f64::from(st.past >> bit & 1));
+            }
+        }
+        self.t.reduce(&mut r);
+        self.check_peers()?;
+        let count = |k: usize| r.sums[k].value() as u64;
+        Ok(crate::io::summary::PhaseEnd {
+            time: self.sub.time,
+            thermal_time: self.sub.thermal_time,
+            flow_time: self.sub.flow_time,
+            fracture_length: self.rec.fracture_length(),
+            failed_now: NAMES.iter().enumerate().map(|(b, n)| (n.to_string(), count(b))).collect(),
+            failed_ever: NAMES.iter().enumerate().map(|(b, n)| (n.to_string(), count(NAMES.len() + b))).collect(),
+        })
+    }
+
     /// Writes the last measured row (subdomain 0).
     pub fn row(&mut self, stage: &StageSpec) -> Result<()> {
         match self.hist.as_deref_mut() {
@@ -530,6 +554,7 @@ pub(crate) fn drive(
             crate::io::scenario::StageKind::Thermal => run_stage(&mut cx, stage, &mut Thermal::new(stage), resume)?,
             crate::io::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
         };
+        let end = cx.phase_end()?;
         cx.stages.push(StageSummary {
             name: stage.name.clone(),
             joints: stage.joints.clone(),
@@ -537,6 +562,7 @@ pub(crate) fn drive(
             steps: taken,
             ended_by: ended_by.into(),
             ratio: cx.ratio,
+            end,
         });
         if sh.checkpoints.at_stage_ends {
             let next = sh.schedule.get(position + 1).map(|e| e.cycle).unwrap_or(entry.cycle);

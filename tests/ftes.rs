@@ -1,0 +1,105 @@
+//! The FTES heating–cooling cycles (issue 10; SPEC.md problem 4): the three scenario files differ only
+//! where they say; a shortened schedule records every phase, closes its heat and fluid balances and
+//! restarts from a middle phase's checkpoint to the same bits on other thread counts; the trends of the
+//! paper's Fig. 8 on a shortened schedule.
+
+mod common;
+use granite::io::{checkpoint, scenario};
+use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+
+fn sim(file: &str, sets: &[&str]) -> Simulation {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (sc, src) = scenario::load(&common::scenario_path(file), &sets).expect("loads");
+    Simulation::new(sc, &src).expect("builds")
+}
+
+fn opts(threads: usize, restart: Option<std::path::PathBuf>) -> RunOptions {
+    let checkpoints = CheckpointPolicy { keep: 100, ..Default::default() };
+    RunOptions { threads, checkpoints, restart, ..RunOptions::threads(threads) }
+}
+
+#[test]
+fn the_three_ftes_files_differ_only_where_they_say() {
+    let read = |f: &str| std::fs::read_to_string(common::scenario_path(f)).expect("scenario");
+    let keep = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("name") && !l.starts_with("description"))
+            .filter(|l| !["law", "lambda_u", "shear_crit"].iter().any(|k| l.starts_with(k)))
+            .filter(|l| !l.contains("# 50 C") && !l.contains("# 150 C"))
+            .map(String::from)
+            .collect()
+    };
+    let base = read("ftes_50c.toml");
+    assert_eq!(keep(&base), keep(&read("ftes_50c_coulomb.toml")));
+    assert_eq!(keep(&base), keep(&read("ftes_150c.toml")));
+    assert!(read("ftes_150c.toml").contains("temperature = 423.15 },   # 150 C"));
+    assert!(read("ftes_50c_coulomb.toml").contains("law = \"coulomb\""));
+}
+
+/// The cycles shortened to half-day phases, twice: a phase record per schedule entry, balances closed,
+/// and a restart from the checkpoint at the end of the first heating — on 1 and 3 threads — that ends
+/// in the same state and history as the uninterrupted run on 2.
+#[test]
+fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
+    let sets = [
+        "stages.2.duration=43200",
+        "stages.3.duration=43200",
+        "stages.2.relax_every=100",
+        "stages.3.relax_every=100",
+        "cycles.0.repeat=2",
+    ];
+    let first = common::scratch("ftes-phases-first");
+    let s = sim("ftes_50c.toml", &sets).run_with(&first, &opts(2, None)).expect("first run");
+    let names: Vec<(&str, u64)> = s.stages.iter().map(|p| (p.name.as_str(), p.cycle)).collect();
+    assert_eq!(names, [("confine", 0), ("inject", 0), ("heat", 1), ("cool", 1), ("heat", 2), ("cool", 2)]);
+    let mut t_prev = -1.0;
+    for p in &s.stages[1..] {
+        let l = p.end.fracture_length.expect("a fracture_length column");
+        eprintln!("{} {}: length {l} m at {} s, ever {:?}", p.name, p.cycle, p.end.thermal_time, p.end.failed_ever);
+        assert!(l > 0.1 && l < 1.25, "{} length {l}", p.name);
+        assert!(p.end.thermal_time >= t_prev);
+        t_prev = p.end.thermal_time;
+    }
+    assert!((s.stages[5].end.thermal_time - 4.0 * 43200.0).abs() < 1e-6);
+    let h = s.heat.clone().expect("heat balance");
+    eprintln!("{h:?}");
+    assert!(h.rock_balance.abs() < 1e-10 && h.fluid_balance.abs() < 1e-10, "{h:?}");
+    assert!(h.exchanged != 0.0 && h.injected > 0.0 && h.out > 0.0);
+    let f = s.flow.clone().expect("flow");
+    assert!(f.balance.abs() < 1e-10, "fluid volume balance {}", f.balance);
+    // The checkpoint written where the first heating ended (entry 3 of the schedule is next).
+    let ck = checkpoint::list(&first.join("checkpoints"))
+        .expect("checkpoints")
+        .into_iter()
+        .find(|p| checkpoint::read(p).map(|c| c.stage == 3 && c.stage_step == 0).unwrap_or(false))
+        .expect("a checkpoint at the end of heat 1");
+    let h_ref = std::fs::read(first.join("history.csv")).expect("history");
+    for threads in [1usize, 3] {
+        let second = common::scratch(&format!("ftes-phases-restart-{threads}"));
+        std::fs::copy(first.join("history.csv"), second.join("history.csv")).expect("copy");
+        let s2 = sim("ftes_50c.toml", &sets).run_with(&second, &opts(threads, Some(ck.clone()))).expect("restart");
+        assert_eq!(s2.state_hash, s.state_hash, "restart on {threads} threads");
+        assert_eq!(s2.stages, s.stages, "phase records after a restart on {threads} threads");
+        assert!(std::fs::read(second.join("history.csv")).expect("history") == h_ref, "{threads} threads");
+    }
+}
+
+/// Fig. 8's trends on a shortened schedule (one heating of 10 days, one cooling of 3): heating to 150 °C
+/// extends the fracture, more than heating to 50 °C, and the cooling after it adds less than the heating.
+#[test]
+fn heating_to_150c_extends_the_fracture_more_than_50c_and_cooling_adds_less() {
+    let sets = ["stages.2.duration=864000", "stages.3.duration=259200", "cycles.0.repeat=1"];
+    let mut growth = Vec::new();
+    for file in ["ftes_150c.toml", "ftes_50c.toml"] {
+        let out = common::scratch(&format!("ftes-trend-{file}"));
+        let s = sim(file, &sets).run_with(&out, &opts(2, None)).expect("run");
+        let l: Vec<f64> = s.stages.iter().map(|p| p.end.fracture_length.unwrap_or(0.0)).collect();
+        eprintln!("{file}: lengths after {:?}: {l:?}", s.stages.iter().map(|p| &p.name).collect::<Vec<_>>());
+        let (inject, heat, cool) = (l[1], l[2], l[3]);
+        assert!((0.3..=0.5).contains(&inject), "{file}: the calibrated initial fracture is ~0.40 m: {inject}");
+        assert!(cool - heat <= 0.5 * (heat - inject).max(0.05), "{file}: cooling {heat} → {cool}");
+        growth.push(heat - inject);
+    }
+    assert!(growth[0] >= 0.2, "heating to 150 °C extends the fracture: {} m", growth[0]);
+    assert!(growth[0] > growth[1] + 0.1, "150 °C grows more than 50 °C: {growth:?}");
+}
