@@ -5,7 +5,10 @@
 //! at the corners. A zone sends the corner heat flow `q_i = −k^T·V·∇N_i·∇T` (W). A closed sub-contact
 //! (not fully open with its faces apart) conducts `Q = h·A·(T_b − T_a)` into side a (W), with `h` the
 //! joint's conductance (W/(m²·K); default `k^T/Δz_min`, one layer of the adjoining zones), and `−w_j·Q`
-//! into side b's points. Boundary conditions: held temperature, heat flux (W/m² into the rock) and
+//! into side b's points. The fluid in a wet flow node gives `h_x·(T_f − T_a)` to side a and
+//! `h_x·(T_f − T_b)` to side b's points of its primary sub-contact (`physics::fluid_heat`, eq 3.7; `h_x =
+//! h·A`, non-negative weights, so the maximum principle below still holds with `T_f` among the
+//! external values). Boundary conditions: held temperature, heat flux (W/m² into the rock) and
 //! convection `h·(T_ext − T)` on boundary faces, shared a third to each triangle corner. Rigid blocks do
 //! not conduct.
 //!
