@@ -124,6 +124,9 @@ impl Cx<'_, '_> {
                     break;
                 }
             }
+            if n.is_multiple_of(256) {
+                self.show_relax_progress(n, max, ratio, target);
+            }
         }
         Ok((n, ratio))
     }
@@ -175,6 +178,28 @@ impl Cx<'_, '_> {
             self.checkpoint(self.position, taken, self.entry.cycle)?;
         }
         Ok(())
+    }
+
+    /// The progress line during a relaxation inside a stage (a thermal stage's), which can be long.
+    fn show_relax_progress(&mut self, n: u64, max: u64, ratio: f64, target: f64) {
+        let p = &mut self.progress;
+        let now = Instant::now();
+        if !p.show
+            || now.duration_since(p.start).as_secs_f64() <= 1.0
+            || now.duration_since(p.last).as_secs_f64() <= 0.5
+        {
+            return;
+        }
+        p.last = now;
+        p.shown = true;
+        let stage = &self.sh.scenario.stages[self.entry.stage];
+        eprint!(
+            "\r  stage {}/{} '{}': relaxing the mechanics, step {n}/{max}, ratio {ratio:.2e} (target {target:.0e}); {} steps in all   ",
+            self.position + 1,
+            self.sh.schedule.len(),
+            stage.name,
+            self.sub.step
+        );
     }
 
     fn show_progress(&mut self, stage: &StageSpec, taken: u64, limit: u64, target: f64) {
