@@ -220,6 +220,12 @@ fn bad_fluid_input_is_refused_with_its_location() {
         ("groups.6.box=[79,39,39,81,41,41]", "selects no flow node"),
         ("joints.0.flow=false", "carries fluid"),
         ("stages.0.flow_interval=0", "flow_interval"),
+        ("stages.0.apply.6.temperature=-5", "finite number > 0 K"),
+        ("stages.0.apply.6.temperature=nan", "finite number > 0 K"),
+        ("stages.0.apply.0.temperature=300", "only for `injection` and `fluid_pressure`"),
+        ("flow.heat_transfer=-1", "heat_transfer must be a finite number >= 0"),
+        ("flow.conductivity=inf", "conductivity must be a finite number >= 0"),
+        ("flow.specific_heat=0", "specific_heat"),
     ] {
         let sets = vec![set.to_string()];
         let err = match scenario::load(&file, &sets) {
