@@ -57,6 +57,7 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
         let l = p.end.fracture_length.expect("a fracture_length column");
         eprintln!("{} {}: length {l} m at {} s, ever {:?}", p.name, p.cycle, p.end.thermal_time, p.end.failed_ever);
         assert!(l > 0.1 && l < 1.25, "{} length {l}", p.name);
+        assert_eq!(p.end.relax_unconverged, 0, "{}: every relaxation reached its ratio", p.name);
         assert!(p.end.thermal_time >= t_prev);
         t_prev = p.end.thermal_time;
     }
@@ -82,6 +83,26 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
         assert_eq!(s2.stages, s.stages, "phase records after a restart on {threads} threads");
         assert!(std::fs::read(second.join("history.csv")).expect("history") == h_ref, "{threads} threads");
     }
+}
+
+/// A relaxation stopped by `relax_max_steps` above its ratio is counted in the phase record.
+#[test]
+fn a_relaxation_that_stops_short_is_reported() {
+    let sets = [
+        "stages.2.duration=2000",
+        "stages.2.relax_every=10",
+        "stages.2.relax_max_steps=20",
+        "stages.3.duration=200",
+        "stages.3.relax=false",
+        "cycles.0.repeat=1",
+        "stages.1.duration=1",
+    ];
+    let out = common::scratch("ftes-relax-short");
+    let s = sim("ftes_50c.toml", &sets).run_with(&out, &opts(1, None)).expect("run");
+    let heat = &s.stages[2];
+    // 2000 s at ~109 s: 19 steps, a relaxation after steps 10 and at the end, 2 increments each.
+    assert_eq!(heat.end.relax_unconverged, 4, "{heat:?}");
+    assert_eq!(s.stages[3].end.relax_unconverged, 0);
 }
 
 /// Fig. 8's trends on a shortened schedule (one heating of 10 days, one cooling of 3): heating to 150 °C

@@ -65,6 +65,10 @@ pub struct PhaseEnd {
     pub failed_now: std::collections::BTreeMap<String, u64>,
     /// Sub-contacts with each failure flag ever set (all joints).
     pub failed_ever: std::collections::BTreeMap<String, u64>,
+    /// Relaxations inside the stage (a thermal stage's) that stopped at `relax_max_steps` above their
+    /// target ratio: the mechanics did not reach equilibrium there.
+    #[serde(default)]
+    pub relax_unconverged: u64,
 }
 
 fn nan_for_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {

@@ -43,6 +43,8 @@ pub(crate) struct Cx<'a, 'b> {
     pub position: usize,
     last_checkpoint: Instant,
     progress: Progress,
+    /// Relaxations of the running entry that reached their step limit above their target ratio.
+    unconverged: u64,
 }
 
 /// The progress line on stderr (subdomain 0, runs longer than a second).
@@ -97,6 +99,7 @@ impl Cx<'_, '_> {
             fracture_length: self.rec.fracture_length(),
             failed_now: NAMES.iter().enumerate().map(|(b, n)| (n.to_string(), count(b))).collect(),
             failed_ever: NAMES.iter().enumerate().map(|(b, n)| (n.to_string(), count(NAMES.len() + b))).collect(),
+            relax_unconverged: std::mem::take(&mut self.unconverged),
         })
     }
 
@@ -342,7 +345,10 @@ impl<'s> Thermal<'s> {
             heat::apply_thermal_strain(cx.sub, &mut *cx.t, parts);
             // An intermediate increment needs its transient damped, not a converged equilibrium.
             let ratio = if parts > 1 { target.max(INTERMEDIATE_RATIO) } else { target };
-            cx.relax(ratio, stage.relax_max_steps.unwrap_or(1_000_000))?;
+            let (_, reached) = cx.relax(ratio, stage.relax_max_steps.unwrap_or(1_000_000))?;
+            if reached.is_nan() || reached >= ratio {
+                cx.unconverged += 1;
+            }
         }
         cx.row(stage)
     }
@@ -552,6 +558,7 @@ pub(crate) fn drive(
         entry: ScheduleEntry { stage: 0, cycle: 0 },
         position: 0,
         last_checkpoint: start,
+        unconverged: 0,
         progress: Progress { show: progress == super::Progress::Stderr, start, last: start, first_step, shown: false },
     };
     cx.progress.show &= cx.sub.id == 0;
@@ -580,6 +587,17 @@ pub(crate) fn drive(
             crate::io::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
         };
         let end = cx.phase_end()?;
+        if end.relax_unconverged > 0 && cx.sub.id == 0 {
+            if cx.progress.shown {
+                eprintln!();
+                cx.progress.shown = false;
+            }
+            eprintln!(
+                "warning: stage '{}': {} relaxation(s) stopped at relax_max_steps above their target ratio (summary.json \
+                 stages[].end.relax_unconverged)",
+                stage.name, end.relax_unconverged
+            );
+        }
         cx.stages.push(StageSummary {
             name: stage.name.clone(),
             joints: stage.joints.clone(),
