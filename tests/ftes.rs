@@ -49,7 +49,9 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
         "cycles.0.repeat=2",
     ];
     let first = common::scratch("ftes-phases-first");
-    let s = sim("ftes_50c.toml", &sets).run_with(&first, &opts(2, None)).expect("first run");
+    let mut o = opts(2, None);
+    o.checkpoints.keep = 2;
+    let s = sim("ftes_50c.toml", &sets).run_with(&first, &o).expect("first run");
     let names: Vec<(&str, u64)> = s.stages.iter().map(|p| (p.name.as_str(), p.cycle)).collect();
     assert_eq!(names, [("confine", 0), ("inject", 0), ("heat", 1), ("cool", 1), ("heat", 2), ("cool", 2)]);
     let mut t_prev = -1.0;
@@ -68,12 +70,16 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
     assert!(h.exchanged != 0.0 && h.injected > 0.0 && h.out > 0.0);
     let f = s.flow.clone().expect("flow");
     assert!(f.balance.abs() < 1e-10, "fluid volume balance {}", f.balance);
+    // Every phase's checkpoint is kept under its name, beyond the rotation (keep 2 here).
+    for (n, name) in ["confine-c0", "inject-c0", "heat-c1", "cool-c1", "heat-c2", "cool-c2"].iter().enumerate() {
+        let f = first.join("checkpoints").join(format!("phase-{:03}-{name}.h5", n + 1));
+        assert!(f.exists(), "{f:?}");
+    }
+    assert_eq!(checkpoint::list(&first.join("checkpoints")).expect("list").len(), 2, "the rotation keeps 2");
     // The checkpoint written where the first heating ended (entry 3 of the schedule is next).
-    let ck = checkpoint::list(&first.join("checkpoints"))
-        .expect("checkpoints")
-        .into_iter()
-        .find(|p| checkpoint::read(p).map(|c| c.stage == 3 && c.stage_step == 0).unwrap_or(false))
-        .expect("a checkpoint at the end of heat 1");
+    let ck = first.join("checkpoints").join("phase-003-heat-c1.h5");
+    let c = checkpoint::read(&ck).expect("phase checkpoint reads");
+    assert_eq!((c.stage, c.stage_step, c.cycle), (3, 0, 1));
     let h_ref = std::fs::read(first.join("history.csv")).expect("history");
     for threads in [1usize, 3] {
         let second = common::scratch(&format!("ftes-phases-restart-{threads}"));

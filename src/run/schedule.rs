@@ -135,15 +135,16 @@ impl Cx<'_, '_> {
     }
 
     /// Gathers the state on subdomain 0 and writes a checkpoint there (every subdomain calls this at the
-    /// same step): the schedule resumes at entry `position`, `stage_step` steps into it.
-    pub fn checkpoint(&mut self, position: usize, stage_step: u64, cycle: u64) -> Result<()> {
+    /// same step): the schedule resumes at entry `position`, `stage_step` steps into it. Returns the file
+    /// (subdomain 0).
+    pub fn checkpoint(&mut self, position: usize, stage_step: u64, cycle: u64) -> Result<Option<std::path::PathBuf>> {
         if let Some(h) = self.hist.as_deref_mut() {
             h.flush()?;
         }
         let parts = self.t.gather(self.sub.owned_state());
         self.check_peers()?;
         self.last_checkpoint = Instant::now();
-        let Some(parts) = parts else { return Ok(()) };
+        let Some(parts) = parts else { return Ok(None) };
         let sh = self.sh;
         let ck = Checkpoint {
             granite_version: env!("CARGO_PKG_VERSION").into(),
@@ -157,8 +158,7 @@ impl Cx<'_, '_> {
             stages_done: self.stages.clone(),
             state: crate::domain::subdomain::GlobalState::from_parts(sh.model, &parts),
         };
-        checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?;
-        Ok(())
+        Ok(Some(checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?))
     }
 
     /// A mid-stage checkpoint when one is due: the step counter crossed a multiple of `every_steps`
@@ -532,6 +532,20 @@ fn set_joint_laws(model: &crate::model::Model, stage: usize, sub: &mut Subdomain
     }
 }
 
+/// Keeps the checkpoint `file` written at the end of schedule entry `position` under its phase's name,
+/// `phase-<position + 1, 3 digits>-<stage>-c<cycle>.h5` beside it (a hard link: no second write; a copy
+/// where links fail), outside the rotation. Stage names are reduced to letters, digits, `-` and `_`.
+fn keep_phase(file: &std::path::Path, position: usize, stage: &str, cycle: u64) -> Result<()> {
+    let clean: String =
+        stage.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    let dir = file.parent().unwrap_or(std::path::Path::new("."));
+    let target = dir.join(format!("phase-{:03}-{clean}-c{cycle}.h5", position + 1));
+    let _ = std::fs::remove_file(&target);
+    std::fs::hard_link(file, &target)
+        .or_else(|_| std::fs::copy(file, &target).map(|_| ()))
+        .map_err(|e| Error::Runtime(format!("phase checkpoint {}: {e}", target.display())))
+}
+
 /// Runs the schedule on one subdomain from where `sh.resume` says. Returns the stage summaries and the
 /// wall seconds.
 pub(crate) fn drive(
@@ -609,7 +623,10 @@ pub(crate) fn drive(
         });
         if sh.checkpoints.at_stage_ends {
             let next = sh.schedule.get(position + 1).map(|e| e.cycle).unwrap_or(entry.cycle);
-            cx.checkpoint(position + 1, 0, next)?;
+            let written = cx.checkpoint(position + 1, 0, next)?;
+            if let (Some(file), true) = (written, sh.scenario.output.phase_checkpoints) {
+                keep_phase(&file, position, &stage.name, entry.cycle)?;
+            }
         }
     }
     if cx.progress.shown {

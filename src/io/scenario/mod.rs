@@ -143,6 +143,10 @@ pub struct OutputSpec {
     pub profile: Option<ProfileSpec>,
     /// `DIR/fracture.csv`: aperture and pressure of the flow nodes along a line of a fracture.
     pub fracture_profile: Option<FractureProfileSpec>,
+    /// Keep the checkpoint of every stage end as `DIR/checkpoints/phase-<entry>-<stage>-c<cycle>.h5`,
+    /// outside the rotation of `--checkpoint-keep` (a phase of a cyclic schedule to restart from).
+    #[serde(default)]
+    pub phase_checkpoints: bool,
 }
 
 /// The flow nodes on the line through `point` along `component`: `s,width,pressure` (m from the point
