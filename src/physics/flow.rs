@@ -226,18 +226,9 @@ pub fn flow_interval(
                 DRY => {}
                 _ if fl.pfix[i] => fl.outflow[i] += fl.q[i] * dt,
                 FILLING => {
-                    // Fills at the dry pressure; once full, the excess compresses it.
-                    let inflow = (fl.q[i] + fl.q_src[i]) * dt;
-                    fl.fill[i] += inflow;
-                    fl.injected[i] += fl.q_src[i] * dt;
-                    fl.stored[i] += inflow;
+                    fill(fl, i, (fl.q[i] + fl.q_src[i]) * dt, fl.q_src[i] * dt, f);
                     if heat {
                         fl.vin[i] += fl.q_src[i] * dt;
-                    }
-                    let v = fl.area[i] * fl.b[i];
-                    if fl.fill[i] >= v {
-                        fl.wet[i] = WET;
-                        fl.p[i] = f.dry_pressure + f.bulk_modulus * (fl.fill[i] - v) / v;
                     }
                 }
                 _ => {
@@ -259,6 +250,19 @@ pub fn flow_interval(
         super::fluid_heat::fluid_heat(fl, f, interval, false);
     }
     Ok(n)
+}
+
+/// A filling node takes `inflow` (m³, from its neighbours and its source, of which `source` injected) at
+/// the dry pressure; once its volume `A·b` is full it turns wet, the excess compressed.
+fn fill(fl: &mut FlowFields, i: usize, inflow: f64, source: f64, f: &FlowSpec) {
+    fl.fill[i] += inflow;
+    fl.injected[i] += source;
+    fl.stored[i] += inflow;
+    let v = fl.area[i] * fl.b[i];
+    if fl.fill[i] >= v {
+        fl.wet[i] = WET;
+        fl.p[i] = f.dry_pressure + f.bulk_modulus * (fl.fill[i] - v) / v;
+    }
 }
 
 /// Relative residual the implicit pressure solve reaches (the fluid balance's defect is of this order).
@@ -364,16 +368,8 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
             DRY => {}
             _ if fl.pfix[i] => fl.outflow[i] += inflow,
             FILLING => {
-                let inflow = inflow + fl.q_src[i] * dt;
-                fl.fill[i] += inflow;
-                fl.injected[i] += fl.q_src[i] * dt;
-                fl.stored[i] += inflow;
+                fill(fl, i, inflow + fl.q_src[i] * dt, fl.q_src[i] * dt, f);
                 fl.vin[i] = fl.q_src[i] * dt;
-                let v = fl.area[i] * fl.b[i];
-                if fl.fill[i] >= v {
-                    fl.wet[i] = WET;
-                    fl.p[i] = f.dry_pressure + k_w * (fl.fill[i] - v) / v;
-                }
             }
             _ => {
                 let v = fl.area[i] * fl.b[i];
