@@ -70,6 +70,15 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
     assert!(h.exchanged != 0.0 && h.injected > 0.0 && h.out > 0.0);
     let f = s.flow.clone().expect("flow");
     assert!(f.balance.abs() < 1e-10, "fluid volume balance {}", f.balance);
+    // The fluid temperatures along the fracture after the last cooling: 20 °C water at the well, none
+    // outside the injected and initial range.
+    let text = std::fs::read_to_string(first.join("fracture.csv")).expect("fracture.csv");
+    assert!(text.starts_with("s,width,pressure,temperature\n"));
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|r| r.split(',').map(|x| x.parse().expect("number")).collect()).collect();
+    assert!(rows.len() > 20, "{} nodes on the line", rows.len());
+    assert!((rows[0][3] - 293.15).abs() < 0.5, "the well's water is the injected 20 °C: {}", rows[0][3]);
+    assert!(rows.iter().all(|r| (293.15 - 1e-9..=323.15 + 1e-9).contains(&r[3])), "{rows:?}");
     // Every phase's checkpoint is kept under its name, beyond the rotation (keep 2 here).
     for (n, name) in ["confine-c0", "inject-c0", "heat-c1", "cool-c1", "heat-c2", "cool-c2"].iter().enumerate() {
         let f = first.join("checkpoints").join(format!("phase-{:03}-{name}.h5", n + 1));

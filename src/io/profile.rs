@@ -67,27 +67,28 @@ pub fn write(path: &Path, rows: &[Row]) -> Result<()> {
     f.write_all(text.as_bytes()).and_then(|_| f.flush()).map_err(|e| Error::io(path, e))
 }
 
-/// `fracture.csv` rows `(s, width, pressure)`: the flow nodes within 1e-6 of the model size of the line
-/// through `point` along axis `axis` (0–2), sorted by `s`, the coordinate along the axis from the point.
-pub fn fracture_rows(model: &Model, state: &GlobalState, point: [f64; 3], axis: usize) -> Vec<[f64; 3]> {
+/// `fracture.csv` rows `(s, width, pressure, temperature)`: the flow nodes within 1e-6 of the model size
+/// of the line through `point` along axis `axis` (0–2), sorted by `s`, the coordinate along the axis from
+/// the point; the temperature is the fluid's (K; the initial one where no fluid has been).
+pub fn fracture_rows(model: &Model, state: &GlobalState, point: [f64; 3], axis: usize) -> Vec<[f64; 4]> {
     let tol = 1e-6 * model.domain_volume.cbrt().max(1.0);
-    let mut rows: Vec<[f64; 3]> = model
+    let mut rows: Vec<[f64; 4]> = model
         .flow
         .pos
         .iter()
         .enumerate()
         .filter(|(_, x)| (0..3).all(|k| k == axis || (x[k] - point[k]).abs() <= tol))
-        .map(|(n, x)| [x[axis] - point[axis], state.flow.b[n], state.flow.p[n]])
+        .map(|(n, x)| [x[axis] - point[axis], state.flow.b[n], state.flow.p[n], state.flow.tf[n]])
         .collect();
     rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
     rows
 }
 
-/// Writes `fracture.csv` (`s,width,pressure`).
-pub fn write_fracture(path: &Path, rows: &[[f64; 3]]) -> Result<()> {
-    let mut text = String::from("s,width,pressure\n");
+/// Writes `fracture.csv` (`s,width,pressure,temperature`).
+pub fn write_fracture(path: &Path, rows: &[[f64; 4]]) -> Result<()> {
+    let mut text = String::from("s,width,pressure,temperature\n");
     for r in rows {
-        text.push_str(&format!("{},{},{}\n", r[0], r[1], r[2]));
+        text.push_str(&format!("{},{},{},{}\n", r[0], r[1], r[2], r[3]));
     }
     std::fs::write(path, text).map_err(|e| Error::io(path, e))
 }

@@ -149,8 +149,9 @@ pub struct OutputSpec {
     pub phase_checkpoints: bool,
 }
 
-/// The flow nodes on the line through `point` along `component`: `s,width,pressure` (m from the point
-/// along the axis, hydraulic aperture in m, fluid pressure in Pa), sorted by s.
+/// The flow nodes on the line through `point` along `component`: `s,width,pressure,temperature` (m from
+/// the point along the axis, hydraulic aperture in m, fluid pressure in Pa, fluid temperature in K),
+/// sorted by s.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FractureProfileSpec {
