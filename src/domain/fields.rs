@@ -215,8 +215,6 @@ column_set! {
             ta: f64, "K", SCRATCH | HALO, ALWAYS;
             /// Face temperature of the primary sub-contact's side b at the thermal step's start.
             tb: f64, "K", SCRATCH | HALO, ALWAYS;
-            /// Fluid that entered from the node's source over the interval.
-            vin: f64, "m^3", SCRATCH, ALWAYS;
             /// Fluid–rock exchange coefficient of one face over the last thermal step, `h·A` (0 when none).
             hx: f64, "W/K", SCRATCH, ALWAYS;
         }

@@ -202,7 +202,6 @@ pub fn flow_interval(
     let fl = &mut sub.flow;
     if heat {
         fl.pvol.iter_mut().for_each(|v| *v = 0.0);
-        fl.vin.iter_mut().for_each(|v| *v = 0.0);
     }
     for _ in 0..n {
         for i in 0..n_all {
@@ -225,12 +224,7 @@ pub fn flow_interval(
             match fl.wet[i] {
                 DRY => {}
                 _ if fl.pfix[i] => fl.outflow[i] += fl.q[i] * dt,
-                FILLING => {
-                    fill(fl, i, (fl.q[i] + fl.q_src[i]) * dt, fl.q_src[i] * dt, f);
-                    if heat {
-                        fl.vin[i] += fl.q_src[i] * dt;
-                    }
-                }
+                FILLING => fill(fl, i, (fl.q[i] + fl.q_src[i]) * dt, fl.q_src[i] * dt, f),
                 _ => {
                     let v = fl.area[i] * fl.b[i];
                     let dv = fl.dv[i] / n as f64;
@@ -239,9 +233,6 @@ pub fn flow_interval(
                     fl.p[i] += dp;
                     fl.injected[i] += fl.q_src[i] * dt;
                     fl.stored[i] += dv + v * dp / f.bulk_modulus;
-                    if heat {
-                        fl.vin[i] += fl.q_src[i] * dt;
-                    }
                 }
             }
         }
@@ -363,21 +354,16 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
     for i in 0..n {
         let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
         let inflow: f64 = fl.pvol[s..e].iter().sum();
-        fl.vin[i] = 0.0;
         match fl.wet[i] {
             DRY => {}
             _ if fl.pfix[i] => fl.outflow[i] += inflow,
-            FILLING => {
-                fill(fl, i, inflow + fl.q_src[i] * dt, fl.q_src[i] * dt, f);
-                fl.vin[i] = fl.q_src[i] * dt;
-            }
+            FILLING => fill(fl, i, inflow + fl.q_src[i] * dt, fl.q_src[i] * dt, f),
             _ => {
                 let v = fl.area[i] * fl.b[i];
                 let dp = x[i] - fl.p[i];
                 fl.p[i] = x[i];
                 fl.injected[i] += fl.q_src[i] * dt;
                 fl.stored[i] += fl.dv[i] + v * dp / k_w;
-                fl.vin[i] = fl.q_src[i] * dt;
             }
         }
     }

@@ -55,8 +55,8 @@ pub fn face_temperatures(sc: &SubContactFields, k: usize, temp: &[f64]) -> (f64,
     (temp[sc.node[k] as usize], tb)
 }
 
-/// The fluid temperatures after an interval `dt` whose pipe volumes are in `fl.pvol`, source volumes in
-/// `fl.vin` and held-pressure flows implied by the pipes; with `exchange`, heat goes to and from the
+/// The fluid temperatures after an interval `dt` whose pipe volumes are in `fl.pvol` (the sources inject
+/// `q_src·dt`, held pressures pass what the pipes imply); with `exchange`, heat goes to and from the
 /// faces (`fl.ta`, `fl.tb`) and `fl.hx` is left for the rock's step. Returns the sweeps taken.
 pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) -> usize {
     let rc = capacity(f);
@@ -91,9 +91,10 @@ pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) ->
             ext_in[i] = (-net).max(0.0);
             m_new[i] = fl.mf[i];
         } else {
+            // The source injects at a constant rate over the interval.
             out[i] = vout;
-            ext_in[i] = fl.vin[i];
-            m_new[i] = fl.mf[i] + vin - vout + fl.vin[i];
+            ext_in[i] = fl.q_src[i] * dt;
+            m_new[i] = fl.mf[i] + vin - vout + ext_in[i];
         }
         fl.hx[i] = if exchange {
             let v = fl.area[i] * fl.b[i];
