@@ -28,6 +28,7 @@ static A: Counting = Counting;
 #[test]
 fn nothing_allocates_per_step() {
     step_does_not_allocate();
+    fluid_steps_do_not_allocate();
     run_loop_allocates_nothing_per_step_on_two_threads();
 }
 
@@ -60,6 +61,38 @@ fn step_does_not_allocate() {
         assert_eq!(after - before, 0, "{name}: {} allocations in 3000 steps", after - before);
         assert!(sub.sc.state.iter().any(|s| s.past != 0), "{name}: the joint was loaded");
     }
+}
+
+/// The fluid: explicit flow intervals carrying heat (hydro stages) and implicit flow steps with the
+/// fluid heat and the rock's thermal step (thermal stages), on the FTES model with its strip wet, water
+/// injected at one node and held at another.
+fn fluid_steps_do_not_allocate() {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("ftes_50c.toml");
+    let (sc, src) = granite::io::scenario::load(&file, &[]).expect("loads");
+    let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
+    let f = sim.scenario.flow.clone();
+    let (_, mut subs) = sim.decompose(1).expect("one subdomain");
+    let sub = &mut subs[0];
+    let mut t = granite::domain::Serial;
+    let n = sub.flow.p.len();
+    sub.flow.wet.fill(granite::physics::flow::WET);
+    sub.flow.q_src[0] = 1e-7;
+    sub.flow.t_in[0] = 323.15;
+    (sub.flow.pfix[n - 1], sub.flow.pfix_val[n - 1]) = (true, 0.0);
+    sub.settings.dt_th = 100.0;
+    let mut work = |sub: &mut granite::domain::Subdomain| {
+        granite::physics::flow::flow_interval(sub, &mut t, &f, 1e-3, true).expect("interval");
+        granite::physics::flow::implicit_flow_step(sub, &mut t, &f, 100.0).expect("implicit step");
+        granite::physics::heat::thermal_step(sub, &mut t, true);
+    };
+    work(sub);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for _ in 0..200 {
+        work(sub);
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "{} allocations in 200 fluid steps", after - before);
+    assert!(sub.flow.tf[0] > 293.15 + 1.0, "the hot water went in: {}", sub.flow.tf[0]);
 }
 
 /// Allocations of a whole run of `file` with `sets`, on `threads` subdomains, recording every step.

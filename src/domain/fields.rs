@@ -229,6 +229,33 @@ column_set! {
         /// Local nodes in global-id order: the order of every sum over the network that is not a node's
         /// own (dot products of the implicit solve), so that it is the same on every subdomain.
         by_global: Vec<u32>,
+        /// Buffers of the implicit flow solve and the fluid heat, kept between calls so that a step
+        /// allocates nothing once they have grown to the network's size.
+        work: FlowWork,
+    }
+}
+
+/// Scratch buffers of `physics::flow::implicit_flow_step` and `physics::fluid_heat` (one at a time).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FlowWork {
+    /// Node order of a sweep or solve.
+    pub order: Vec<u32>,
+    /// Whether each node's pressure is an unknown of the implicit solve.
+    pub unknown: Vec<bool>,
+    /// Per-node values, `n` each.
+    pub v: [Vec<f64>; 7],
+}
+
+impl FlowWork {
+    /// Every per-node buffer cleared to `n` zeros (no allocation once it has held `n`).
+    pub fn reset(&mut self, n: usize) {
+        for v in &mut self.v {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        self.unknown.clear();
+        self.unknown.resize(n, false);
+        self.order.clear();
     }
 }
 

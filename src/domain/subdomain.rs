@@ -547,6 +547,7 @@ impl Subdomain {
         self.zones.heat = Vec::new();
         (self.flow.pipe_start, self.flow.pipes, self.flow.cond, self.flow.pvol, self.flow.by_global) =
             Default::default();
+        self.flow.work = Default::default();
         self.chunks = Vec::new();
     }
 

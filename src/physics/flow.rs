@@ -274,27 +274,33 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
     conductances(fl, f);
     let n = fl.global.len();
     let k_w = f.bulk_modulus;
-    let unknown: Vec<bool> = (0..n).map(|i| fl.wet[i] == WET && !fl.pfix[i]).collect();
-    let rows: Vec<usize> = fl.by_global.iter().map(|&i| i as usize).filter(|&i| unknown[i]).collect();
-    let mut diag = vec![0.0; n];
-    let mut rhs = vec![0.0; n];
-    for &i in &rows {
+    let mut w = std::mem::take(&mut fl.work);
+    w.reset(n);
+    for i in 0..n {
+        w.unknown[i] = fl.wet[i] == WET && !fl.pfix[i];
+    }
+    w.order.extend(fl.by_global.iter().copied().filter(|&i| w.unknown[i as usize]));
+    let (unknown, rows) = (&w.unknown, &w.order);
+    let [diag, rhs, x, r, z, d, ad] = &mut w.v;
+    for &i in rows {
+        let i = i as usize;
         let v = fl.area[i] * fl.b[i];
         let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
-        let (mut d, mut b) = (v / k_w, v / k_w * fl.p[i] + dt * fl.q_src[i] - fl.dv[i]);
+        let (mut dg, mut b) = (v / k_w, v / k_w * fl.p[i] + dt * fl.q_src[i] - fl.dv[i]);
         for k in s..e {
             let c = dt * fl.cond[k];
-            d += c;
+            dg += c;
             let j = fl.pipes[k].0 as usize;
             if !unknown[j] {
                 b += c * fl.p[j];
             }
         }
-        (diag[i], rhs[i]) = (d, b);
+        (diag[i], rhs[i]) = (dg, b);
     }
     // A·x over the unknowns (rows of held or dry neighbours are not unknowns).
     let apply = |fl: &FlowFields, x: &[f64], out: &mut [f64]| {
-        for &i in &rows {
+        for &i in rows {
+            let i = i as usize;
             let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
             let mut a = diag[i] * x[i];
             for k in s..e {
@@ -306,41 +312,43 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
             out[i] = a;
         }
     };
-    let dot = |a: &[f64], b: &[f64]| rows.iter().fold(0.0, |s, &i| s + a[i] * b[i]);
-    let mut x = fl.p.clone();
-    let mut r = vec![0.0; n];
-    apply(fl, &x, &mut r);
-    for &i in &rows {
+    let dot = |a: &[f64], b: &[f64]| rows.iter().fold(0.0, |s, &i| s + a[i as usize] * b[i as usize]);
+    x.copy_from_slice(&fl.p);
+    apply(fl, x, r);
+    for &i in rows {
+        let i = i as usize;
         r[i] = rhs[i] - r[i];
+        z[i] = r[i] / diag[i];
     }
-    let mut z: Vec<f64> = (0..n).map(|i| if unknown[i] { r[i] / diag[i] } else { 0.0 }).collect();
-    let mut d = z.clone();
-    let mut rz = dot(&r, &z);
-    let bnorm = dot(&rhs, &rhs).sqrt();
-    let mut ad = vec![0.0; n];
+    d.copy_from_slice(z);
+    let mut rz = dot(r, z);
+    let bnorm = dot(rhs, rhs).sqrt();
     let max_iter = 10 * rows.len() as u64 + 100;
     let mut iter = 0;
-    while iter < max_iter && dot(&r, &r).sqrt() > SOLVE_TOLERANCE * bnorm {
+    while iter < max_iter && dot(r, r).sqrt() > SOLVE_TOLERANCE * bnorm {
         iter += 1;
-        apply(fl, &d, &mut ad);
-        let dad = dot(&d, &ad);
+        apply(fl, d, ad);
+        let dad = dot(d, ad);
         if dad <= 0.0 || !dad.is_finite() {
             break;
         }
         let alpha = rz / dad;
-        for &i in &rows {
+        for &i in rows {
+            let i = i as usize;
             x[i] += alpha * d[i];
             r[i] -= alpha * ad[i];
             z[i] = r[i] / diag[i];
         }
-        let rz_new = dot(&r, &z);
+        let rz_new = dot(r, z);
         let beta = rz_new / rz;
         rz = rz_new;
-        for &i in &rows {
+        for &i in rows {
+            let i = i as usize;
             d[i] = z[i] + beta * d[i];
         }
     }
-    if rows.iter().any(|&i| !x[i].is_finite()) {
+    if rows.iter().any(|&i| !x[i as usize].is_finite()) {
+        fl.work = w;
         return Err("the implicit flow solve gave non-finite pressures".into());
     }
     // Pipe volumes from the new pressures (antisymmetric to the bit), then each node's balance.
@@ -367,6 +375,7 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
             }
         }
     }
+    fl.work = w;
     super::fluid_heat::fluid_heat(fl, f, dt, true);
     Ok(iter)
 }

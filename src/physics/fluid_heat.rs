@@ -61,17 +61,18 @@ pub fn face_temperatures(sc: &SubContactFields, k: usize, temp: &[f64]) -> (f64,
 pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) -> usize {
     let rc = capacity(f);
     let n = fl.global.len();
-    let mut order: Vec<u32> = (0..n as u32).filter(|&i| fl.wet[i as usize] != DRY).collect();
-    order.sort_unstable_by(|&a, &b| {
+    let mut w = std::mem::take(&mut fl.work);
+    w.reset(n);
+    w.order.extend((0..n as u32).filter(|&i| fl.wet[i as usize] != DRY));
+    w.order.sort_unstable_by(|&a, &b| {
         let (a, b) = (a as usize, b as usize);
         fl.p[b].total_cmp(&fl.p[a]).then(fl.global[a].cmp(&fl.global[b]))
     });
-    // Per node: content after, what enters from outside (and at which temperature), what leaves.
-    let mut m_new = vec![0.0; n];
-    let mut ext_in = vec![0.0; n];
-    let mut out = vec![0.0; n];
-    let mut leave = vec![0.0; n];
-    for &i in &order {
+    // Per node: content after, what enters from outside (at `t_in`), what leaves (through pipes and at
+    // a held pressure), what leaves the model, and the temperature before.
+    let [m_new, ext_in, out, leave, t_old, _, _] = &mut w.v;
+    t_old.copy_from_slice(&fl.tf);
+    for &i in &w.order {
         let i = i as usize;
         let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
         let (mut vin, mut vout) = (0.0, 0.0);
@@ -104,12 +105,11 @@ pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) ->
             0.0
         };
     }
-    let t_old = fl.tf.clone();
     let mut sweeps = 0;
     while sweeps < MAX_SWEEPS {
         sweeps += 1;
         let (mut change, mut big): (f64, f64) = (0.0, 0.0);
-        for &i in &order {
+        for &i in &w.order {
             let i = i as usize;
             let hx = fl.hx[i];
             let mut num = rc * fl.mf[i] * t_old[i] + rc * ext_in[i] * fl.t_in[i] + dt * hx * (fl.ta[i] + fl.tb[i]);
@@ -138,12 +138,13 @@ pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) ->
             break;
         }
     }
-    for &i in &order {
+    for &i in &w.order {
         let i = i as usize;
         fl.heat_in[i] += rc * ext_in[i] * fl.t_in[i];
         fl.heat_out[i] += rc * leave[i] * fl.tf[i];
         fl.heat_x[i] += dt * fl.hx[i] * (2.0 * fl.tf[i] - fl.ta[i] - fl.tb[i]);
         fl.mf[i] = m_new[i];
     }
+    fl.work = w;
     sweeps
 }
