@@ -41,12 +41,13 @@ use crate::io::scenario::FlowSpec;
 
 /// Pressures, apertures, wet flags, fill and aperture change, refreshed at the ghosts at the start of
 /// each interval (then every subdomain steps the whole network alike).
-pub const FLOW_STATE: Fields = Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv"]);
+/// The fluid content too: a node its owner made wet at once starts with content (`seed`).
+pub const FLOW_STATE: Fields =
+    Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv", "mf"]);
 
-/// [`FLOW_STATE`], the face temperatures of each node's primary sub-contact and the fluid content (runs
-/// with heat: a node the owner made wet starts with content).
+/// [`FLOW_STATE`] and the face temperatures of each node's primary sub-contact (thermal stages).
 pub const FLOW_STATE_HEAT: Fields =
-    Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv", "ta", "tb", "mf"]);
+    Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv", "mf", "ta", "tb"]);
 
 /// A node without fluid that flows.
 pub const DRY: u8 = 0;
@@ -108,9 +109,10 @@ fn conductance(g: f64, bi: f64, bj: f64, eta: f64) -> f64 {
     g * b * b * b / (12.0 * eta)
 }
 
-/// New apertures and wet nodes from the joints (owners), with `heat` the face temperatures of each
-/// owned node's primary sub-contact, then the ghosts refreshed (one exchange).
-fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, heat: bool) {
+/// New apertures and wet nodes from the joints (owners), with `faces` the face temperatures of each
+/// owned node's primary sub-contact (for the exchange of a thermal step), then the ghosts refreshed (one
+/// exchange).
+fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, faces: bool) {
     let (fl, sc) = (&mut sub.flow, &sub.sc);
     let n_owned = fl.n_owned;
     // Apertures from the joints, and the dry nodes that start to fill (marked until all are decided).
@@ -121,19 +123,14 @@ fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, hea
         let b = aperture(st.u_n, f);
         fl.dv[i] = fl.area[i] * (b - fl.b[i]);
         fl.b[i] = b;
-        if heat {
+        if faces {
             (fl.ta[i], fl.tb[i]) = super::fluid_heat::face_temperatures(sc, k, &sub.gp.temp);
         }
         if fl.wet[i] == DRY {
             let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
             let touches = fl.pipes[s..e].iter().any(|&(j, _)| fl.wet[j as usize] == WET);
             if !f.crack_flow {
-                fl.wet[i] = WET;
-                fl.seeded[i] += fl.area[i] * b;
-                if heat {
-                    fl.mf[i] += fl.area[i] * b;
-                    fl.heat_seed[i] += super::fluid_heat::capacity(f) * fl.area[i] * b * fl.tf[i];
-                }
+                seed(fl, i, fl.area[i] * b, f);
             } else if broken(st) && touches {
                 fl.wet[i] = MARK;
             }
@@ -145,7 +142,7 @@ fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, hea
             fl.fill[i] = 0.0;
         }
     }
-    t.exchange(sub, if heat { FLOW_STATE_HEAT } else { FLOW_STATE });
+    t.exchange(sub, if faces { FLOW_STATE_HEAT } else { FLOW_STATE });
 }
 
 /// Conductances of every pipe held here (frozen over an interval: wet–wet and wet–filling pipes
@@ -181,7 +178,7 @@ pub fn flow_interval(
     interval: f64,
     heat: bool,
 ) -> Result<u64, String> {
-    refresh_network(sub, t, f, heat);
+    refresh_network(sub, t, f, false);
     let fl = &mut sub.flow;
     // Every node is held here (owned or ghost, refreshed just now): the sub-steps run on the whole
     // network without exchanging, the same arithmetic on every subdomain.
@@ -241,6 +238,15 @@ pub fn flow_interval(
         super::fluid_heat::fluid_heat(fl, f, interval, false);
     }
     Ok(n)
+}
+
+/// Makes node `i` wet at once, holding `volume` (m³) of fluid at its fluid temperature: content that did
+/// not come through a source, reported as `seeded` (and its heat as `heat_seed`).
+pub fn seed(fl: &mut FlowFields, i: usize, volume: f64, f: &FlowSpec) {
+    fl.seeded[i] += volume;
+    fl.mf[i] += volume;
+    fl.heat_seed[i] += super::fluid_heat::capacity(f) * volume * fl.tf[i];
+    fl.wet[i] = WET;
 }
 
 /// A filling node takes `inflow` (m³, from its neighbours and its source, of which `source` injected) at

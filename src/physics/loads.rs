@@ -233,13 +233,9 @@ pub fn apply_stage(
                     match a.kind {
                         ApplyKind::Injection | ApplyKind::FluidPressure => {
                             if fl.wet[l] != crate::physics::flow::WET && !replay {
-                                // Made wet at once: it starts with the fluid its volume holds, at its
-                                // fluid temperature.
-                                let seed = fl.area[l] * fl.b[l] - fl.fill[l];
-                                fl.seeded[l] += seed;
-                                fl.mf[l] += seed;
-                                fl.heat_seed[l] += crate::physics::fluid_heat::capacity(&model.fluid) * seed * fl.tf[l];
-                                fl.wet[l] = crate::physics::flow::WET;
+                                // Made wet at once: it starts with the fluid its volume holds.
+                                let volume = fl.area[l] * fl.b[l] - fl.fill[l];
+                                crate::physics::flow::seed(fl, l, volume, &model.fluid);
                             }
                             if let Some(t) = a.temperature {
                                 fl.t_in[l] = t;

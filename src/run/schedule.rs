@@ -56,6 +56,28 @@ struct Progress {
     shown: bool,
 }
 
+impl Progress {
+    /// Whether a line is due now (shown, the run past its first second, the last line half a second
+    /// old): then it is counted as shown, and the seconds since the start are returned.
+    fn due(&mut self) -> Option<f64> {
+        let now = Instant::now();
+        let elapsed = now.duration_since(self.start).as_secs_f64();
+        if !self.show || elapsed <= 1.0 || now.duration_since(self.last).as_secs_f64() <= 0.5 {
+            return None;
+        }
+        (self.last, self.shown) = (now, true);
+        Some(elapsed)
+    }
+}
+
+/// A failure a stage kind kept from a step (steps return no error), reported with the stage's name.
+fn take_failure(error: &mut Option<String>, stage: &StageSpec) -> Result<()> {
+    match error.take() {
+        Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", stage.name))),
+        None => Ok(()),
+    }
+}
+
 impl Cx<'_, '_> {
     /// Stops when a peer has failed.
     fn check_peers(&self) -> Result<()> {
@@ -185,16 +207,9 @@ impl Cx<'_, '_> {
 
     /// The progress line during a relaxation inside a stage (a thermal stage's), which can be long.
     fn show_relax_progress(&mut self, n: u64, max: u64, ratio: f64, target: f64) {
-        let p = &mut self.progress;
-        let now = Instant::now();
-        if !p.show
-            || now.duration_since(p.start).as_secs_f64() <= 1.0
-            || now.duration_since(p.last).as_secs_f64() <= 0.5
-        {
+        if self.progress.due().is_none() {
             return;
         }
-        p.last = now;
-        p.shown = true;
         let stage = &self.sh.scenario.stages[self.entry.stage];
         eprint!(
             "\r  stage {}/{} '{}': relaxing the mechanics, step {n}/{max}, ratio {ratio:.2e} (target {target:.0e}); {} steps in all   ",
@@ -206,18 +221,11 @@ impl Cx<'_, '_> {
     }
 
     fn show_progress(&mut self, stage: &StageSpec, taken: u64, limit: u64, target: f64) {
-        let p = &mut self.progress;
-        if !p.show || !taken.is_multiple_of(64) {
+        if !taken.is_multiple_of(64) {
             return;
         }
-        let now = Instant::now();
-        let elapsed = now.duration_since(p.start).as_secs_f64();
-        if elapsed <= 1.0 || now.duration_since(p.last).as_secs_f64() <= 0.5 {
-            return;
-        }
-        p.last = now;
-        p.shown = true;
-        let rate = (self.sub.step - p.first_step) as f64 / elapsed.max(1e-9);
+        let Some(elapsed) = self.progress.due() else { return };
+        let rate = (self.sub.step - self.progress.first_step) as f64 / elapsed.max(1e-9);
         let ratio = if stage.until.is_some() {
             format!(", ratio {:.2e} (target {target:.0e})", self.ratio)
         } else {
@@ -316,10 +324,7 @@ impl<'s> Thermal<'s> {
         Self(stage, None)
     }
     fn failed(&mut self) -> Result<()> {
-        match self.1.take() {
-            Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", self.0.name))),
-            None => Ok(()),
-        }
+        take_failure(&mut self.1, self.0)
     }
 
     fn relax_now(&self, cx: &mut Cx) -> Result<()> {
@@ -427,10 +432,7 @@ impl<'s> Hydro<'s> {
         Self { stage, interval: stage.flow_interval.unwrap_or(0.0), error: None }
     }
     fn failed(&mut self) -> Result<()> {
-        match self.error.take() {
-            Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", self.stage.name))),
-            None => Ok(()),
-        }
+        take_failure(&mut self.error, self.stage)
     }
 }
 
