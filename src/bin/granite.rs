@@ -44,6 +44,10 @@ enum Command {
         /// How many checkpoints to keep (the newest).
         #[arg(long, default_value_t = 3)]
         checkpoint_keep: usize,
+        /// Write field frames for ParaView every N steps into DIR/fields/ (the same as
+        /// `--set output.fields.every=N`; `[output] fields` in the scenario says more).
+        #[arg(long, value_name = "N")]
+        fields_every: Option<u64>,
         /// Do not write checkpoints.
         #[arg(long)]
         no_checkpoints: bool,
@@ -164,6 +168,7 @@ fn main() -> ExitCode {
             threads,
             checkpoint_every,
             checkpoint_keep,
+            fields_every,
             no_checkpoints,
             restart,
             restart_force,
@@ -193,6 +198,10 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             checkpoints.keep = checkpoint_keep;
+            let mut set = set;
+            if let Some(n) = fields_every {
+                set.push(format!("output.fields.every={n}"));
+            }
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
                 Err(e) => return fail(e),

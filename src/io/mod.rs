@@ -7,3 +7,4 @@ pub mod lock;
 pub mod profile;
 pub mod scenario;
 pub mod summary;
+pub mod vtkhdf;

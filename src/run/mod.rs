@@ -166,6 +166,10 @@ pub(crate) struct Shared<'a> {
     pub checkpoints: &'a CheckpointPolicy,
     pub checkpoint_dir: std::path::PathBuf,
     pub resume: Resume,
+    /// The field files (`[output] fields`), written by subdomain 0, and whether the state the run
+    /// starts from is to be a frame (a new run, or field files started anew at a restart).
+    pub fields: Option<std::sync::Mutex<crate::io::vtkhdf::FieldWriter>>,
+    pub fields_initial: bool,
 }
 
 /// Subdomain threads allowed per core: more only oversubscribes the machine (and thousands of threads
@@ -343,6 +347,24 @@ impl Simulation {
         )
     }
 
+    /// The field writer of a run with `[output] fields` (`DIR/fields/`): new, or continued from the
+    /// state's step at a restart; and whether the starting state is to be written as a frame.
+    fn field_writer(&self, out: &Path, restart: bool) -> Result<(Option<crate::io::vtkhdf::FieldWriter>, bool)> {
+        use crate::io::vtkhdf::FieldWriter;
+        if self.scenario.output.fields.is_none() {
+            return Ok((None, false));
+        }
+        let dir = out.join("fields");
+        if !restart {
+            return Ok((Some(FieldWriter::create(&dir, &self.model)?), true));
+        }
+        let (w, note) = FieldWriter::resume(&dir, &self.model, self.state.step)?;
+        if let Some(why) = &note {
+            eprintln!("granite: note: fields: {why}");
+        }
+        Ok((Some(w), note.is_some()))
+    }
+
     /// Runs (or continues from a checkpoint) with all options.
     pub fn run_with(&mut self, out: &Path, opts: &RunOptions) -> Result<Summary> {
         let (progress, threads) = (opts.progress, opts.threads);
@@ -407,6 +429,7 @@ impl Simulation {
                 w
             }
         };
+        let (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
         // The subdomains hold the state now; the run gathers it back at its end.
         let (dec, subs) = self.decompose(threads)?;
         let shared = Shared {
@@ -419,6 +442,8 @@ impl Simulation {
             checkpoints: &opts.checkpoints,
             checkpoint_dir: ckdir,
             resume,
+            fields: fields.map(std::sync::Mutex::new),
+            fields_initial,
         };
         let start = Instant::now();
         let outcomes = run_subdomains(&dec, subs, &mut hist, |sub, t, w| schedule::drive(&shared, sub, t, w, progress));

@@ -183,6 +183,28 @@ impl Cx<'_, '_> {
         Ok(Some(checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?))
     }
 
+    /// Gathers the state on subdomain 0 and appends it to the field files there (every subdomain calls
+    /// this at the same step).
+    pub fn fields_frame(&mut self) -> Result<()> {
+        let Some(writer) = &self.sh.fields else { return Ok(()) };
+        let parts = self.t.gather(self.sub.owned_state());
+        self.check_peers()?;
+        let Some(parts) = parts else { return Ok(()) };
+        let state = crate::domain::subdomain::GlobalState::from_parts(self.sh.model, &parts);
+        let mut w = writer.lock().map_err(|_| Error::Runtime("fields: the writer failed earlier".into()))?;
+        w.frame(self.sh.model, &state)
+    }
+
+    /// A field frame when `[output] fields.every` says one is due: the step counter crossed a multiple
+    /// of it during the last step of the loop (with the relaxation steps that followed).
+    fn fields_if_due(&mut self, step_before: u64) -> Result<()> {
+        let every = self.sh.scenario.output.fields.as_ref().and_then(|f| f.every);
+        match every {
+            Some(n) if self.sub.step / n != step_before / n => self.fields_frame(),
+            _ => Ok(()),
+        }
+    }
+
     /// A mid-stage checkpoint when one is due: the step counter crossed a multiple of `every_steps`
     /// during the last step of the loop (which may have been followed by relaxation steps), or subdomain
     /// 0 has seen `every_seconds` pass (asked every 32 loop steps, one reduction, so all agree).
@@ -516,7 +538,11 @@ pub(crate) fn run_stage(
         }
         if taken < limit {
             kind.between(cx, taken, limit)?;
+            // The frame before the checkpoint: a restart from that checkpoint keeps it.
+            cx.fields_if_due(step_before)?;
             cx.checkpoint_if_due(step_before, taken)?;
+        } else {
+            cx.fields_if_due(step_before)?;
         }
         cx.show_progress(stage, taken, limit, target);
     }
@@ -585,6 +611,9 @@ pub(crate) fn drive(
         loads::apply_stage(sh.model, &sh.scenario.stages[e.stage], cx.sub, &cx.groups, &mut cx.loads, 0, true);
         set_joint_laws(sh.model, e.stage, cx.sub);
     }
+    if sh.fields_initial {
+        cx.fields_frame()?;
+    }
     for position in sh.resume.position..sh.schedule.len() {
         let entry = sh.schedule[position];
         (cx.entry, cx.position) = (entry, position);
@@ -623,6 +652,9 @@ pub(crate) fn drive(
             ratio: cx.ratio,
             end,
         });
+        if sh.scenario.output.fields.as_ref().is_some_and(|f| f.at_stage_end) {
+            cx.fields_frame()?;
+        }
         if sh.checkpoints.at_stage_ends {
             let next = sh.schedule.get(position + 1).map(|e| e.cycle).unwrap_or(entry.cycle);
             let written = cx.checkpoint(position + 1, 0, next)?;

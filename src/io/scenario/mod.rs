@@ -147,6 +147,20 @@ pub struct OutputSpec {
     /// outside the rotation of `--checkpoint-keep` (a phase of a cyclic schedule to restart from).
     #[serde(default)]
     pub phase_checkpoints: bool,
+    /// `DIR/fields/blocks.vtkhdf` and `joints.vtkhdf`: fields for ParaView (`io::vtkhdf`).
+    pub fields: Option<FieldsSpec>,
+}
+
+/// When field frames are written: the initial state, then every `every` steps of the run's step
+/// counter and/or at the end of every stage (each schedule entry).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FieldsSpec {
+    /// A frame whenever the step counter passes a multiple of this.
+    pub every: Option<u64>,
+    /// A frame at the end of every stage.
+    #[serde(default)]
+    pub at_stage_end: bool,
 }
 
 /// The flow nodes on the line through `point` along `component`: `s,width,pressure,temperature` (m from

@@ -169,6 +169,17 @@ impl Scenario {
                 return Err(PathError::new("model.initial_stress", "stress components must be finite, |σ| <= 1e12 Pa"));
             }
         }
+        if let Some(f) = &self.output.fields {
+            if f.every == Some(0) {
+                return Err(PathError::new("output.fields.every", "must be at least 1 (steps between frames)"));
+            }
+            if f.every.is_none() && !f.at_stage_end {
+                return Err(PathError::new(
+                    "output.fields",
+                    "say when frames are written: every = N (steps) and/or at_stage_end = true",
+                ));
+            }
+        }
         if let Some(fp) = &self.output.fracture_profile {
             coordinate("output.fracture_profile.point".into(), &fp.point)?;
             if !matches!(fp.component.as_str(), "x" | "y" | "z") {

@@ -1,0 +1,609 @@
+//! Field output for ParaView: two temporal VTKHDF files (ParaView's own HDF5 format, read by VTK's
+//! `vtkHDFReader`, ParaView ≥ 5.12 for time steps), written by subdomain 0 from the gathered state.
+//!
+//! - `DIR/fields/blocks.vtkhdf`: the zoned blocks as an unstructured grid — one tetrahedron per zone
+//!   and, for rigid blocks, one polygon per face. Points are the gridpoints at their current positions.
+//!   Point data: `displacement` (m, from the reference position), `velocity` (m/s), `temperature` (K).
+//!   Cell data: `stress` (Pa, tension positive, VTK's symmetric-tensor order xx, yy, zz, xy, yz, xz),
+//!   `principal_stress` (Pa, σ1 ≥ σ2 ≥ σ3, tension positive), `block` (block id). Rigid faces carry NaN
+//!   stresses (a rigid block has none).
+//! - `DIR/fields/joints.vtkhdf`: every sub-contact as a polygon — the part of its face that its area
+//!   share stands for (the median-dual cell of its gridpoint among the face's triangles; for rigid faces
+//!   the two half-triangles of the centroid fan at the vertex). Its points move with side a's face.
+//!   Cell data: `opening` (u_n, m, opening positive), `shear_displacement` (|s|, m), `normal_stress`
+//!   (σ_n, Pa, tension positive), `shear_stress` (|τ|, Pa), `damage` (D of eq 2.4, 1 once broken; 0
+//!   for Coulomb joints until broken), `state_now`, `state_ever` (failure bits: 1 tension_load,
+//!   2 tension_soft, 4 tension_open, 8 slip), `pressure` (Pa), `aperture` (hydraulic, m),
+//!   `fluid_temperature` (K) of the sub-contact's flow node (NaN where its joint carries no flow), and
+//!   the constant `joint` (definition index), `contact` and `area` (the share, m²).
+//!
+//! The topology is written once and every frame reuses it (all of VTKHDF's cell and connectivity
+//! offsets 0): the candidate set is the whole set of zones and sub-contacts, and state is a field, so
+//! cell counts never change between steps (VTK issue 19257). Frames append to resizable datasets and
+//! the file is flushed after each. `/granite` (outside `/VTKHDF`, ignored by readers) holds per frame
+//! the `step`, `time`, `thermal_time` and `flow_time`; `Steps/Values` is the mechanical time (s), which
+//! grows at every step. A restart cuts both files back to the frames at or before its checkpoint's step,
+//! so a restarted run's files hold the frames an uninterrupted run writes.
+
+use crate::domain::subdomain::GlobalState;
+use crate::error::{Error, Result};
+use crate::model::geometry::Vec3;
+use crate::model::{JointLaw, Model, NONE};
+use hdf5::types::FixedAscii;
+use std::path::{Path, PathBuf};
+
+/// VTK cell types used.
+const VTK_TETRA: u8 = 10;
+const VTK_POLYGON: u8 = 7;
+/// Most rows in one chunk of a per-frame dataset.
+const CHUNK_ROWS: usize = 1 << 16;
+/// Format of the `/granite` group.
+pub const FORMAT: &str = "granite-fields";
+
+/// Values of one array: one row of `lanes` per point or cell.
+enum Data {
+    F64(Vec<f64>),
+    U8(Vec<u8>),
+    I32(Vec<i32>),
+}
+
+/// One point- or cell-data array of a frame (or, if `fixed`, written once).
+struct Array {
+    name: &'static str,
+    lanes: usize,
+    data: Data,
+}
+
+/// How one file is laid out: its points (as stencils over the gridpoints), cells and arrays.
+struct Layout {
+    /// `(gridpoint, weight)` runs, one per point: the point is `Σ w·x_g`.
+    stencil_start: Vec<u32>,
+    stencil: Vec<(u32, f64)>,
+    /// Reference position of each point (for displacement).
+    reference: Vec<Vec3>,
+    connectivity: Vec<i64>,
+    offsets: Vec<i64>,
+    types: Vec<u8>,
+}
+
+impl Layout {
+    fn points(&self) -> usize {
+        self.reference.len()
+    }
+    fn cells(&self) -> usize {
+        self.types.len()
+    }
+    fn positions(&self, x: &[Vec3]) -> Vec<f64> {
+        let mut out = Vec::with_capacity(3 * self.points());
+        for p in 0..self.points() {
+            let (s, e) = (self.stencil_start[p] as usize, self.stencil_start[p + 1] as usize);
+            let q = self.stencil[s..e].iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * x[g as usize]);
+            out.extend_from_slice(&[q.x, q.y, q.z]);
+        }
+        out
+    }
+}
+
+/// The blocks' grid: gridpoints as points, zones as tetrahedra, rigid faces as polygons.
+fn blocks_layout(model: &Model) -> Layout {
+    let n = model.gridpoints.pos.len();
+    let mut l = Layout {
+        stencil_start: (0..=n as u32).collect(),
+        stencil: (0..n as u32).map(|g| (g, 1.0)).collect(),
+        reference: model.gridpoints.pos.clone(),
+        connectivity: Vec::new(),
+        offsets: vec![0],
+        types: Vec::new(),
+    };
+    for z in &model.zones.nodes {
+        l.connectivity.extend(z.iter().map(|&g| i64::from(g)));
+        l.offsets.push(l.connectivity.len() as i64);
+        l.types.push(VTK_TETRA);
+    }
+    for (b, poly) in model.blocks.poly.iter().enumerate() {
+        if !model.blocks.rigid[b] {
+            continue;
+        }
+        let g0 = i64::from(model.blocks.gp_start[b]);
+        for face in &poly.faces {
+            l.connectivity.extend(face.verts.iter().map(|&v| g0 + v as i64));
+            l.offsets.push(l.connectivity.len() as i64);
+            l.types.push(VTK_POLYGON);
+        }
+    }
+    l
+}
+
+/// Rigid blocks of the model in cell order (after the zones), with their face counts.
+fn rigid_faces(model: &Model) -> impl Iterator<Item = (usize, usize)> + '_ {
+    (0..model.blocks.poly.len()).filter(|&b| model.blocks.rigid[b]).map(move |b| (b, model.blocks.poly[b].faces.len()))
+}
+
+/// The joints' grid: one polygon per sub-contact (see the module doc).
+fn joints_layout(model: &Model) -> Layout {
+    let mut l = Layout {
+        stencil_start: vec![0],
+        stencil: Vec::new(),
+        reference: Vec::new(),
+        connectivity: Vec::new(),
+        offsets: vec![0],
+        types: Vec::new(),
+    };
+    let pos = &model.gridpoints.pos;
+    let push_point = |l: &mut Layout, terms: &[(u32, f64)]| {
+        let p = terms.iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * pos[g as usize]);
+        l.stencil.extend_from_slice(terms);
+        l.stencil_start.push(l.stencil.len() as u32);
+        l.reference.push(p);
+        l.connectivity.push(l.points() as i64 - 1);
+    };
+    for (k, &g) in model.subcontacts.node.iter().enumerate() {
+        let c = model.subcontacts.contact[k] as usize;
+        let (b, f) = model.contacts.a[c];
+        let (b, f) = (b as usize, f as usize);
+        if model.blocks.rigid[b] {
+            // Vertex v of the face polygon: [v, mid(v, next), centroid, mid(prev, v)].
+            let face = &model.blocks.poly[b].faces[f];
+            let g0 = model.blocks.gp_start[b];
+            let verts: Vec<u32> = face.verts.iter().map(|&v| g0 + v as u32).collect();
+            let m = verts.len();
+            let i = verts.iter().position(|&v| v == g).unwrap_or(0);
+            let (next, prev) = (verts[(i + 1) % m], verts[(i + m - 1) % m]);
+            let pts: Vec<Vec3> = verts.iter().map(|&v| pos[v as usize]).collect();
+            let (area, centroid) = crate::model::geometry::polygon_area_centroid(&pts, &face.normal);
+            let centroid_terms = centroid_weights(&verts, &pts, area, centroid, &face.normal);
+            push_point(&mut l, &[(g, 1.0)]);
+            push_point(&mut l, &[(g, 0.5), (next, 0.5)]);
+            push_point(&mut l, &centroid_terms);
+            push_point(&mut l, &[(prev, 0.5), (g, 0.5)]);
+        } else {
+            // The triangles at g, chained counter-clockwise: each is (g, u, w) with u before w. An open
+            // fan (g on the face's rim) starts at the triangle whose u no other triangle ends with.
+            let fan: Vec<(u32, u32)> = model.blocks.face_tris[b][f]
+                .iter()
+                .filter_map(|t| {
+                    let i = t.iter().position(|&v| v == g)?;
+                    Some((t[(i + 1) % 3], t[(i + 2) % 3]))
+                })
+                .collect();
+            let first = fan.iter().position(|&(u, _)| !fan.iter().any(|&(_, w)| w == u));
+            let open = first.is_some();
+            let mut order: Vec<usize> = Vec::with_capacity(fan.len());
+            let mut cur = first.unwrap_or(0);
+            while !fan.is_empty() && order.len() < fan.len() && !order.contains(&cur) {
+                order.push(cur);
+                match fan.iter().position(|&(u, _)| u == fan[cur].1) {
+                    Some(next) => cur = next,
+                    None => break,
+                }
+            }
+            if open || order.is_empty() {
+                push_point(&mut l, &[(g, 1.0)]);
+            }
+            if let Some(&t0) = order.first() {
+                push_point(&mut l, &[(g, 0.5), (fan[t0].0, 0.5)]);
+            }
+            for (j, &t) in order.iter().enumerate() {
+                let (u, w) = fan[t];
+                push_point(&mut l, &[(g, 1.0 / 3.0), (u, 1.0 / 3.0), (w, 1.0 / 3.0)]);
+                if open || j + 1 < order.len() {
+                    push_point(&mut l, &[(g, 0.5), (w, 0.5)]);
+                }
+            }
+        }
+        l.offsets.push(l.connectivity.len() as i64);
+        l.types.push(VTK_POLYGON);
+    }
+    l
+}
+
+/// Weights of the face vertices whose combination is the polygon's area centroid (the fan triangles
+/// about vertex 0, each weighted by its area, the centroid of each a third of its corners).
+fn centroid_weights(verts: &[u32], pts: &[Vec3], area: f64, centroid: Vec3, n: &Vec3) -> Vec<(u32, f64)> {
+    let m = verts.len();
+    let mut w = vec![0.0; m];
+    if area.abs() > 0.0 {
+        for k in 1..m.saturating_sub(1) {
+            let a = 0.5 * (pts[k] - pts[0]).cross(&(pts[k + 1] - pts[0])).dot(n) / area;
+            for i in [0, k, k + 1] {
+                w[i] += a / 3.0;
+            }
+        }
+    }
+    if w.iter().sum::<f64>().abs() < 0.5 {
+        // Degenerate polygon: the plain vertex mean (the centroid the geometry kernel gave is lost).
+        let _ = centroid;
+        w.fill(1.0 / m as f64);
+    }
+    verts.iter().copied().zip(w).collect()
+}
+
+/// Principal stresses (σ1 ≥ σ2 ≥ σ3) of `[xx, yy, zz, xy, yz, zx]`.
+pub fn principal(s: &[f64; 6]) -> [f64; 3] {
+    let m = nalgebra::Matrix3::new(s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2]);
+    let e = m.symmetric_eigenvalues();
+    let mut v = [e[0], e[1], e[2]];
+    v.sort_by(|a, b| b.total_cmp(a));
+    v
+}
+
+fn blocks_frame(model: &Model, st: &GlobalState, l: &Layout) -> Vec<Array> {
+    let mut disp = Vec::with_capacity(3 * l.points());
+    for (x, r) in st.gp.x.iter().zip(&l.reference) {
+        let d = x - r;
+        disp.extend_from_slice(&[d.x, d.y, d.z]);
+    }
+    let vel: Vec<f64> = st.gp.v.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+    let rigid: usize = rigid_faces(model).map(|(_, n)| n).sum();
+    let mut stress: Vec<f64> = st.zones.stress.iter().flat_map(|s| *s).collect();
+    stress.resize(stress.len() + 6 * rigid, f64::NAN);
+    let mut princ: Vec<f64> = st.zones.stress.iter().flat_map(principal).collect();
+    princ.resize(princ.len() + 3 * rigid, f64::NAN);
+    vec![
+        Array { name: "displacement", lanes: 3, data: Data::F64(disp) },
+        Array { name: "velocity", lanes: 3, data: Data::F64(vel) },
+        Array { name: "temperature", lanes: 1, data: Data::F64(st.gp.temp.clone()) },
+        Array { name: "stress", lanes: 6, data: Data::F64(stress) },
+        Array { name: "principal_stress", lanes: 3, data: Data::F64(princ) },
+    ]
+}
+
+fn blocks_fixed(model: &Model) -> Vec<Array> {
+    let mut block: Vec<i32> = model.zones.block.iter().map(|&b| b as i32).collect();
+    for (b, n) in rigid_faces(model) {
+        block.extend(std::iter::repeat_n(b as i32, n));
+    }
+    vec![Array { name: "block", lanes: 1, data: Data::I32(block) }]
+}
+
+fn joints_frame(model: &Model, st: &GlobalState) -> Vec<Array> {
+    let n = st.sc.state.len();
+    let (mut un, mut us, mut sn, mut ts, mut dmg) =
+        (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut now, mut ever) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut p, mut b, mut tf) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    for (k, s) in st.sc.state.iter().enumerate() {
+        un.push(s.u_n);
+        us.push(s.s[0].hypot(s.s[1]));
+        sn.push(s.sigma_n);
+        ts.push(s.tau[0].hypot(s.tau[1]));
+        let c = model.subcontacts.contact[k] as usize;
+        dmg.push(match &model.joints[model.contacts.joint[c] as usize].law {
+            JointLaw::Cohesive(q) => s.damage(q.u_p, q.u_c),
+            JointLaw::Coulomb(_) => f64::from(u8::from(s.broken)),
+        });
+        now.push(s.now);
+        ever.push(s.past);
+        let node = model.flow.of_sub.get(k).copied().unwrap_or(NONE);
+        let at = |v: &[f64]| if node == NONE { f64::NAN } else { v[node as usize] };
+        p.push(at(&st.flow.p));
+        b.push(at(&st.flow.b));
+        tf.push(at(&st.flow.tf));
+    }
+    vec![
+        Array { name: "opening", lanes: 1, data: Data::F64(un) },
+        Array { name: "shear_displacement", lanes: 1, data: Data::F64(us) },
+        Array { name: "normal_stress", lanes: 1, data: Data::F64(sn) },
+        Array { name: "shear_stress", lanes: 1, data: Data::F64(ts) },
+        Array { name: "damage", lanes: 1, data: Data::F64(dmg) },
+        Array { name: "state_now", lanes: 1, data: Data::U8(now) },
+        Array { name: "state_ever", lanes: 1, data: Data::U8(ever) },
+        Array { name: "pressure", lanes: 1, data: Data::F64(p) },
+        Array { name: "aperture", lanes: 1, data: Data::F64(b) },
+        Array { name: "fluid_temperature", lanes: 1, data: Data::F64(tf) },
+    ]
+}
+
+fn joints_fixed(model: &Model) -> Vec<Array> {
+    let joint = model.subcontacts.contact.iter().map(|&c| model.contacts.joint[c as usize] as i32).collect();
+    let contact = model.subcontacts.contact.iter().map(|&c| c as i32).collect();
+    vec![
+        Array { name: "joint", lanes: 1, data: Data::I32(joint) },
+        Array { name: "contact", lanes: 1, data: Data::I32(contact) },
+        Array { name: "area", lanes: 1, data: Data::F64(model.subcontacts.area.clone()) },
+    ]
+}
+
+/// One open VTKHDF file of the pair.
+struct File {
+    path: PathBuf,
+    file: hdf5::File,
+    layout: Layout,
+    frames: usize,
+}
+
+fn h5(path: &Path, e: hdf5::Error) -> Error {
+    Error::Runtime(format!("{}: {e}", path.display()))
+}
+
+/// A resizable dataset of `rows × lanes` (1-D when `lanes` is 0), growing by `per_frame` rows a frame
+/// (its chunks: one frame, at most [`CHUNK_ROWS`] rows).
+fn new_rows<T: hdf5::H5Type>(g: &hdf5::Group, name: &str, lanes: usize, per_frame: usize) -> hdf5::Result<hdf5::Dataset> {
+    let b = g.new_dataset::<T>();
+    let chunk = per_frame.clamp(1, CHUNK_ROWS);
+    if lanes == 0 {
+        b.shape(0..).chunk(chunk).create(name)
+    } else {
+        b.shape((0.., lanes)).chunk((chunk, lanes)).create(name)
+    }
+}
+
+/// Chunk rows of the one-row-per-frame datasets.
+const FRAME_CHUNK: usize = 64;
+
+/// Appends `data` (rows of `lanes`, 1-D when `lanes` is 0) to a resizable dataset.
+fn append<T: hdf5::H5Type>(ds: &hdf5::Dataset, data: &[T], lanes: usize) -> hdf5::Result<()> {
+    let rows = ds.shape().first().copied().unwrap_or(0);
+    if lanes == 0 {
+        ds.resize(rows + data.len())?;
+        ds.write_slice(data, rows..rows + data.len())
+    } else {
+        let add = data.len() / lanes;
+        ds.resize((rows + add, lanes))?;
+        let view = ndarray::ArrayView2::from_shape((add, lanes), data).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        ds.write_slice(view, (rows..rows + add, ..))
+    }
+}
+
+/// Cuts a resizable dataset back to `rows` rows.
+fn truncate(ds: &hdf5::Dataset, rows: usize) -> hdf5::Result<()> {
+    let mut shape = ds.shape();
+    if shape.first().is_some_and(|&r| r > rows) {
+        shape[0] = rows;
+        ds.resize(shape)?;
+    }
+    Ok(())
+}
+
+fn write_fixed(g: &hdf5::Group, a: &Array) -> hdf5::Result<()> {
+    let shape = if a.lanes == 1 { vec![data_len(&a.data)] } else { vec![data_len(&a.data) / a.lanes, a.lanes] };
+    match &a.data {
+        Data::F64(v) => g.new_dataset::<f64>().shape(shape).create(a.name)?.write_raw(v),
+        Data::U8(v) => g.new_dataset::<u8>().shape(shape).create(a.name)?.write_raw(v),
+        Data::I32(v) => g.new_dataset::<i32>().shape(shape).create(a.name)?.write_raw(v),
+    }
+}
+
+fn data_len(d: &Data) -> usize {
+    match d {
+        Data::F64(v) => v.len(),
+        Data::U8(v) => v.len(),
+        Data::I32(v) => v.len(),
+    }
+}
+
+fn lanes_dim(lanes: usize) -> usize {
+    if lanes == 1 {
+        0
+    } else {
+        lanes
+    }
+}
+
+const CLOCKS: [&str; 4] = ["step", "time", "thermal_time", "flow_time"];
+
+impl File {
+    /// Creates the file with its topology and fixed arrays, no frame yet.
+    fn create(path: &Path, layout: Layout, fixed: &[Array], point_arrays: &[Array], cell_arrays: &[Array]) -> Result<Self> {
+        let e = |e| h5(path, e);
+        let f = hdf5::File::create(path).map_err(e)?;
+        let v = f.create_group("VTKHDF").map_err(e)?;
+        v.new_attr::<i64>().shape(2).create("Version").and_then(|a| a.write_raw(&[2i64, 2])).map_err(e)?;
+        let ty = FixedAscii::<16>::from_ascii(b"UnstructuredGrid").map_err(|x| Error::Runtime(x.to_string()))?;
+        v.new_attr::<FixedAscii<16>>().create("Type").and_then(|a| a.write_scalar(&ty)).map_err(e)?;
+        let one = |name: &str, n: usize| v.new_dataset::<i64>().shape(1).create(name).and_then(|d| d.write_raw(&[n as i64]));
+        one("NumberOfPoints", layout.points()).map_err(e)?;
+        one("NumberOfCells", layout.cells()).map_err(e)?;
+        one("NumberOfConnectivityIds", layout.connectivity.len()).map_err(e)?;
+        v.new_dataset::<i64>().shape(layout.connectivity.len()).create("Connectivity").and_then(|d| d.write_raw(&layout.connectivity)).map_err(e)?;
+        v.new_dataset::<i64>().shape(layout.offsets.len()).create("Offsets").and_then(|d| d.write_raw(&layout.offsets)).map_err(e)?;
+        v.new_dataset::<u8>().shape(layout.types.len()).create("Types").and_then(|d| d.write_raw(&layout.types)).map_err(e)?;
+        new_rows::<f64>(&v, "Points", 3, layout.points()).map_err(e)?;
+        let pd = v.create_group("PointData").map_err(e)?;
+        let cd = v.create_group("CellData").map_err(e)?;
+        let steps = v.create_group("Steps").map_err(e)?;
+        steps.new_attr::<i64>().create("NSteps").and_then(|a| a.write_scalar(&0i64)).map_err(e)?;
+        new_rows::<f64>(&steps, "Values", 0, FRAME_CHUNK).map_err(e)?;
+        for name in ["PartOffsets", "NumberOfParts", "PointOffsets", "CellOffsets", "ConnectivityIdOffsets"] {
+            new_rows::<i64>(&steps, name, 0, FRAME_CHUNK).map_err(e)?;
+        }
+        let pdo = steps.create_group("PointDataOffsets").map_err(e)?;
+        let cdo = steps.create_group("CellDataOffsets").map_err(e)?;
+        let (np, nc) = (layout.points(), layout.cells());
+        for (group, offsets, arrays, rows) in [(&pd, &pdo, point_arrays, np), (&cd, &cdo, cell_arrays, nc)] {
+            for a in arrays {
+                let lanes = lanes_dim(a.lanes);
+                match a.data {
+                    Data::F64(_) => new_rows::<f64>(group, a.name, lanes, rows),
+                    Data::U8(_) => new_rows::<u8>(group, a.name, lanes, rows),
+                    Data::I32(_) => new_rows::<i32>(group, a.name, lanes, rows),
+                }
+                .map_err(e)?;
+                new_rows::<i64>(offsets, a.name, 0, FRAME_CHUNK).map_err(e)?;
+            }
+        }
+        for a in fixed {
+            write_fixed(&cd, a).map_err(e)?;
+            new_rows::<i64>(&cdo, a.name, 0, FRAME_CHUNK).map_err(e)?;
+        }
+        let g = f.create_group("granite").map_err(e)?;
+        let s = <hdf5::types::VarLenUnicode as std::str::FromStr>::from_str(FORMAT).map_err(|x| Error::Runtime(x.to_string()))?;
+        g.new_attr::<hdf5::types::VarLenUnicode>().create("format").and_then(|a| a.write_scalar(&s)).map_err(e)?;
+        new_rows::<u64>(&g, "step", 0, FRAME_CHUNK).map_err(e)?;
+        for c in &CLOCKS[1..] {
+            new_rows::<f64>(&g, c, 0, FRAME_CHUNK).map_err(e)?;
+        }
+        f.flush().map_err(e)?;
+        Ok(Self { path: path.to_path_buf(), file: f, layout, frames: 0 })
+    }
+
+    /// Opens a file this writer made and cuts it back to the frames at or before `step`. `None` when it
+    /// cannot be read as one (the caller starts a new file).
+    fn reopen(path: &Path, layout: Layout, step: u64) -> Option<Self> {
+        let f = hdf5::File::open_rw(path).ok()?;
+        let g = f.group("granite").ok()?;
+        let format: hdf5::types::VarLenUnicode = g.attr("format").ok()?.read_scalar().ok()?;
+        if format.as_str() != FORMAT {
+            return None;
+        }
+        let steps: Vec<u64> = g.dataset("step").ok()?.read_raw().ok()?;
+        let keep = steps.iter().take_while(|&&s| s <= step).count();
+        let mut file = Self { path: path.to_path_buf(), file: f, layout, frames: keep };
+        file.cut(keep).ok()?;
+        Some(file)
+    }
+
+    /// Every per-frame dataset cut back to `frames` frames.
+    fn cut(&mut self, frames: usize) -> hdf5::Result<()> {
+        let v = self.file.group("VTKHDF")?;
+        let (np, nc) = (self.layout.points(), self.layout.cells());
+        truncate(&v.dataset("Points")?, frames * np)?;
+        let steps = v.group("Steps")?;
+        for name in ["Values", "PartOffsets", "NumberOfParts", "PointOffsets", "CellOffsets", "ConnectivityIdOffsets"] {
+            truncate(&steps.dataset(name)?, frames)?;
+        }
+        for (data, offsets, rows) in [("PointData", "PointDataOffsets", np), ("CellData", "CellDataOffsets", nc)] {
+            let (dg, og) = (v.group(data)?, steps.group(offsets)?);
+            for name in og.member_names()? {
+                truncate(&og.dataset(&name)?, frames)?;
+                let ds = dg.dataset(&name)?;
+                if ds.is_resizable() {
+                    truncate(&ds, frames * rows)?;
+                }
+            }
+        }
+        steps.attr("NSteps")?.write_scalar(&(frames as i64))?;
+        let g = self.file.group("granite")?;
+        for c in CLOCKS {
+            truncate(&g.dataset(c)?, frames)?;
+        }
+        self.file.flush()
+    }
+
+    /// Appends one frame.
+    fn frame(&mut self, st: &GlobalState, points: &[Array], cells: &[Array]) -> hdf5::Result<()> {
+        let v = self.file.group("VTKHDF")?;
+        let (np, nc) = (self.layout.points(), self.layout.cells());
+        let k = self.frames;
+        append(&v.dataset("Points")?, &self.layout.positions(&st.gp.x), 3)?;
+        let steps = v.group("Steps")?;
+        append(&steps.dataset("Values")?, &[st.time], 0)?;
+        for (name, value) in [
+            ("PartOffsets", 0),
+            ("NumberOfParts", 1),
+            ("PointOffsets", (k * np) as i64),
+            ("CellOffsets", 0),
+            ("ConnectivityIdOffsets", 0),
+        ] {
+            append(&steps.dataset(name)?, &[value], 0)?;
+        }
+        for (data, offsets, rows, arrays) in
+            [("PointData", "PointDataOffsets", np, points), ("CellData", "CellDataOffsets", nc, cells)]
+        {
+            let (dg, og) = (v.group(data)?, steps.group(offsets)?);
+            for a in arrays {
+                let ds = dg.dataset(a.name)?;
+                let lanes = lanes_dim(a.lanes);
+                match &a.data {
+                    Data::F64(x) => append(&ds, x, lanes)?,
+                    Data::U8(x) => append(&ds, x, lanes)?,
+                    Data::I32(x) => append(&ds, x, lanes)?,
+                }
+                append(&og.dataset(a.name)?, &[(k * rows) as i64], 0)?;
+            }
+        }
+        // The fixed cell arrays (written once): every frame reads them from row 0.
+        let og = steps.group("CellDataOffsets")?;
+        for name in og.member_names()? {
+            if !cells.iter().any(|a| a.name == name) {
+                append(&og.dataset(&name)?, &[0i64], 0)?;
+            }
+        }
+        steps.attr("NSteps")?.write_scalar(&((k + 1) as i64))?;
+        let g = self.file.group("granite")?;
+        append(&g.dataset("step")?, &[st.step], 0)?;
+        for (c, value) in CLOCKS[1..].iter().zip([st.time, st.thermal_time, st.flow_time]) {
+            append(&g.dataset(c)?, &[value], 0)?;
+        }
+        self.file.flush()?;
+        self.frames += 1;
+        Ok(())
+    }
+}
+
+/// The pair of field files of a run (`DIR/fields/`), owned by subdomain 0.
+pub struct FieldWriter {
+    blocks: File,
+    joints: File,
+    /// Step of the last frame written (a second frame at the same step is the same state: skipped).
+    last_step: Option<u64>,
+}
+
+impl FieldWriter {
+    /// Creates `dir/blocks.vtkhdf` and `dir/joints.vtkhdf` for a new run (replacing earlier ones).
+    pub fn create(dir: &Path, model: &Model) -> Result<Self> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let st = GlobalState::initial(model, 0.0);
+        let bl = blocks_layout(model);
+        let blocks_arrays = blocks_frame(model, &st, &bl);
+        let (bp, bc) = blocks_arrays.split_at(3);
+        let blocks = File::create(&dir.join("blocks.vtkhdf"), bl, &blocks_fixed(model), bp, bc)?;
+        let joints = File::create(&dir.join("joints.vtkhdf"), joints_layout(model), &joints_fixed(model), &[], &joints_frame(model, &st))?;
+        Ok(Self { blocks, joints, last_step: None })
+    }
+
+    /// Continues the files of an earlier run into `dir` from `step` (a restart): frames after it are
+    /// cut off. Files that are missing or not readable as granite field files are started anew (a
+    /// damaged one is kept beside as `<name>.damaged`); the note says what happened.
+    pub fn resume(dir: &Path, model: &Model, step: u64) -> Result<(Self, Option<String>)> {
+        let (b, j) = (dir.join("blocks.vtkhdf"), dir.join("joints.vtkhdf"));
+        if b.exists() && j.exists() {
+            let blocks = File::reopen(&b, blocks_layout(model), step);
+            let joints = File::reopen(&j, joints_layout(model), step);
+            if let (Some(blocks), Some(joints)) = (blocks, joints) {
+                if blocks.frames == joints.frames {
+                    let last_step = Self::last_frame_step(&blocks.file);
+                    return Ok((Self { blocks, joints, last_step }, None));
+                }
+            }
+        }
+        let mut kept = Vec::new();
+        for p in [&b, &j] {
+            if p.exists() {
+                let damaged = p.with_extension("vtkhdf.damaged");
+                std::fs::rename(p, &damaged).map_err(|e| Error::io(p, e))?;
+                kept.push(damaged.display().to_string());
+            }
+        }
+        let why = if kept.is_empty() {
+            format!("{} holds no field files to continue: started at step {step}", dir.display())
+        } else {
+            format!("could not continue the field files (kept as {}): started at step {step}", kept.join(", "))
+        };
+        Ok((Self::create(dir, model)?, Some(why)))
+    }
+
+    fn last_frame_step(f: &hdf5::File) -> Option<u64> {
+        let steps: Vec<u64> = f.group("granite").ok()?.dataset("step").ok()?.read_raw().ok()?;
+        steps.last().copied()
+    }
+
+    /// Frames written (or kept) so far.
+    pub fn frames(&self) -> usize {
+        self.blocks.frames
+    }
+
+    /// Appends the state `st` (global order) as one frame to both files, unless the last frame is of
+    /// the same step.
+    pub fn frame(&mut self, model: &Model, st: &GlobalState) -> Result<()> {
+        if self.last_step == Some(st.step) {
+            return Ok(());
+        }
+        let arrays = blocks_frame(model, st, &self.blocks.layout);
+        let (p, c) = arrays.split_at(3);
+        self.blocks.frame(st, p, c).map_err(|e| h5(&self.blocks.path, e))?;
+        self.joints.frame(st, &[], &joints_frame(model, st)).map_err(|e| h5(&self.joints.path, e))?;
+        self.last_step = Some(st.step);
+        Ok(())
+    }
+}
