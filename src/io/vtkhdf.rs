@@ -258,8 +258,13 @@ fn blocks_fixed(model: &Model) -> Vec<Array> {
 
 fn joints_frame(model: &Model, st: &GlobalState) -> Vec<Array> {
     let n = st.sc.state.len();
-    let (mut un, mut us, mut sn, mut ts, mut dmg) =
-        (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut un, mut us, mut sn, mut ts, mut dmg) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     let (mut now, mut ever) = (Vec::with_capacity(n), Vec::with_capacity(n));
     let (mut p, mut b, mut tf) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
     for (k, s) in st.sc.state.iter().enumerate() {
@@ -318,7 +323,12 @@ fn h5(path: &Path, e: hdf5::Error) -> Error {
 
 /// A resizable dataset of `rows × lanes` (1-D when `lanes` is 0), growing by `per_frame` rows a frame
 /// (its chunks: one frame, at most [`CHUNK_ROWS`] rows).
-fn new_rows<T: hdf5::H5Type>(g: &hdf5::Group, name: &str, lanes: usize, per_frame: usize) -> hdf5::Result<hdf5::Dataset> {
+fn new_rows<T: hdf5::H5Type>(
+    g: &hdf5::Group,
+    name: &str,
+    lanes: usize,
+    per_frame: usize,
+) -> hdf5::Result<hdf5::Dataset> {
     let b = g.new_dataset::<T>();
     let chunk = per_frame.clamp(1, CHUNK_ROWS);
     if lanes == 0 {
@@ -334,14 +344,17 @@ const FRAME_CHUNK: usize = 64;
 /// Appends `data` (rows of `lanes`, 1-D when `lanes` is 0) to a resizable dataset.
 fn append<T: hdf5::H5Type>(ds: &hdf5::Dataset, data: &[T], lanes: usize) -> hdf5::Result<()> {
     let rows = ds.shape().first().copied().unwrap_or(0);
-    if lanes == 0 {
-        ds.resize(rows + data.len())?;
-        ds.write_slice(data, rows..rows + data.len())
-    } else {
-        let add = data.len() / lanes;
-        ds.resize((rows + add, lanes))?;
-        let view = ndarray::ArrayView2::from_shape((add, lanes), data).map_err(|e| hdf5::Error::from(e.to_string()))?;
-        ds.write_slice(view, (rows..rows + add, ..))
+    match data.len().checked_div(lanes) {
+        None => {
+            ds.resize(rows + data.len())?;
+            ds.write_slice(data, rows..rows + data.len())
+        }
+        Some(add) => {
+            ds.resize((rows + add, lanes))?;
+            let view =
+                ndarray::ArrayView2::from_shape((add, lanes), data).map_err(|e| hdf5::Error::from(e.to_string()))?;
+            ds.write_slice(view, (rows..rows + add, ..))
+        }
     }
 }
 
@@ -384,20 +397,39 @@ const CLOCKS: [&str; 4] = ["step", "time", "thermal_time", "flow_time"];
 
 impl File {
     /// Creates the file with its topology and fixed arrays, no frame yet.
-    fn create(path: &Path, layout: Layout, fixed: &[Array], point_arrays: &[Array], cell_arrays: &[Array]) -> Result<Self> {
+    fn create(
+        path: &Path,
+        layout: Layout,
+        fixed: &[Array],
+        point_arrays: &[Array],
+        cell_arrays: &[Array],
+    ) -> Result<Self> {
         let e = |e| h5(path, e);
         let f = hdf5::File::create(path).map_err(e)?;
         let v = f.create_group("VTKHDF").map_err(e)?;
         v.new_attr::<i64>().shape(2).create("Version").and_then(|a| a.write_raw(&[2i64, 2])).map_err(e)?;
         let ty = FixedAscii::<16>::from_ascii(b"UnstructuredGrid").map_err(|x| Error::Runtime(x.to_string()))?;
         v.new_attr::<FixedAscii<16>>().create("Type").and_then(|a| a.write_scalar(&ty)).map_err(e)?;
-        let one = |name: &str, n: usize| v.new_dataset::<i64>().shape(1).create(name).and_then(|d| d.write_raw(&[n as i64]));
+        let one =
+            |name: &str, n: usize| v.new_dataset::<i64>().shape(1).create(name).and_then(|d| d.write_raw(&[n as i64]));
         one("NumberOfPoints", layout.points()).map_err(e)?;
         one("NumberOfCells", layout.cells()).map_err(e)?;
         one("NumberOfConnectivityIds", layout.connectivity.len()).map_err(e)?;
-        v.new_dataset::<i64>().shape(layout.connectivity.len()).create("Connectivity").and_then(|d| d.write_raw(&layout.connectivity)).map_err(e)?;
-        v.new_dataset::<i64>().shape(layout.offsets.len()).create("Offsets").and_then(|d| d.write_raw(&layout.offsets)).map_err(e)?;
-        v.new_dataset::<u8>().shape(layout.types.len()).create("Types").and_then(|d| d.write_raw(&layout.types)).map_err(e)?;
+        v.new_dataset::<i64>()
+            .shape(layout.connectivity.len())
+            .create("Connectivity")
+            .and_then(|d| d.write_raw(&layout.connectivity))
+            .map_err(e)?;
+        v.new_dataset::<i64>()
+            .shape(layout.offsets.len())
+            .create("Offsets")
+            .and_then(|d| d.write_raw(&layout.offsets))
+            .map_err(e)?;
+        v.new_dataset::<u8>()
+            .shape(layout.types.len())
+            .create("Types")
+            .and_then(|d| d.write_raw(&layout.types))
+            .map_err(e)?;
         new_rows::<f64>(&v, "Points", 3, layout.points()).map_err(e)?;
         let pd = v.create_group("PointData").map_err(e)?;
         let cd = v.create_group("CellData").map_err(e)?;
@@ -427,7 +459,8 @@ impl File {
             new_rows::<i64>(&cdo, a.name, 0, FRAME_CHUNK).map_err(e)?;
         }
         let g = f.create_group("granite").map_err(e)?;
-        let s = <hdf5::types::VarLenUnicode as std::str::FromStr>::from_str(FORMAT).map_err(|x| Error::Runtime(x.to_string()))?;
+        let s = <hdf5::types::VarLenUnicode as std::str::FromStr>::from_str(FORMAT)
+            .map_err(|x| Error::Runtime(x.to_string()))?;
         g.new_attr::<hdf5::types::VarLenUnicode>().create("format").and_then(|a| a.write_scalar(&s)).map_err(e)?;
         new_rows::<u64>(&g, "step", 0, FRAME_CHUNK).map_err(e)?;
         for c in &CLOCKS[1..] {
@@ -548,7 +581,13 @@ impl FieldWriter {
         let blocks_arrays = blocks_frame(model, &st, &bl);
         let (bp, bc) = blocks_arrays.split_at(3);
         let blocks = File::create(&dir.join("blocks.vtkhdf"), bl, &blocks_fixed(model), bp, bc)?;
-        let joints = File::create(&dir.join("joints.vtkhdf"), joints_layout(model), &joints_fixed(model), &[], &joints_frame(model, &st))?;
+        let joints = File::create(
+            &dir.join("joints.vtkhdf"),
+            joints_layout(model),
+            &joints_fixed(model),
+            &[],
+            &joints_frame(model, &st),
+        )?;
         Ok(Self { blocks, joints, last_step: None })
     }
 
