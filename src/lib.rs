@@ -15,5 +15,6 @@ pub mod laws;
 pub mod model;
 pub mod physics;
 pub mod run;
+pub mod validate;
 
 pub use error::{Error, Result};

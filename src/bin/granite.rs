@@ -66,6 +66,33 @@ enum Command {
         #[arg(long)]
         silent: bool,
     },
+    /// Write PNG charts of a run directory into DIR/plots/: every history column against time,
+    /// profile.csv and fracture.csv, and the closed form overlaid when the scenario is a reference problem.
+    Plot {
+        /// A run's output directory.
+        dir: PathBuf,
+    },
+    /// Run every reference problem, print the table (problem, metric, granite, reference, floor, pass),
+    /// write it with figures to docs/validation.md; exit 1 if any floor fails.
+    Validate {
+        /// Coarse variants with the tests' floors (a few minutes); the table goes to OUT/validation.md
+        /// unless --doc says otherwise.
+        #[arg(long)]
+        quick: bool,
+        /// Directory of the runs (default out/validate or out/validate-quick).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Where the Markdown table goes (figures into validation/ beside it); default docs/validation.md
+        /// (full) or OUT/validation.md (--quick).
+        #[arg(long)]
+        doc: Option<PathBuf>,
+        /// Directory of the scenario files.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Subdomains per run (default: the number of cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Print the metadata and dataset sizes of a checkpoint (and verify its checksums).
     Inspect {
         /// Checkpoint file.
@@ -104,6 +131,30 @@ enum Command {
         #[arg(long)]
         memory: bool,
     },
+}
+
+/// `granite plot DIR`: the run's charts, and its reference's figures and checks when it has one.
+fn plot(dir: &std::path::Path) -> granite::Result<()> {
+    let plots = dir.join("plots");
+    let mut written = Vec::new();
+    for f in granite::io::plot::run_figures(dir)? {
+        granite::io::plot::write(&plots, &f)?;
+        written.push(f.file);
+    }
+    let as_run = dir.join("scenario.toml");
+    if as_run.exists() {
+        let (sc, _) = scenario::load(&as_run, &[])?;
+        let ev = granite::validate::evaluate(&sc, dir, &[])?;
+        for f in &ev.figures {
+            granite::io::plot::write(&plots, f)?;
+            written.push(f.file.clone());
+        }
+        if !ev.checks.is_empty() {
+            print!("{}", granite::validate::markdown(&ev.checks));
+        }
+    }
+    eprintln!("granite plot: wrote {} figure(s) into {}: {}", written.len(), plots.display(), written.join(", "));
+    Ok(())
 }
 
 fn fail(e: granite::Error) -> ExitCode {
@@ -234,6 +285,38 @@ fn main() -> ExitCode {
                         );
                     }
                     ExitCode::SUCCESS
+                }
+                Err(e) => fail(e),
+            }
+        }
+        Command::Plot { dir } => match plot(&dir) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => fail(e),
+        },
+        Command::Validate { quick, out, doc, scenarios, threads } => {
+            let threads = match threads_arg(threads) {
+                Ok(t) => t,
+                Err(c) => return c,
+            };
+            let out = out.unwrap_or_else(|| PathBuf::from(if quick { "out/validate-quick" } else { "out/validate" }));
+            let doc =
+                doc.unwrap_or_else(
+                    || if quick { out.join("validation.md") } else { PathBuf::from("docs/validation.md") },
+                );
+            let opts = granite::validate::Options { scenarios, out, doc: doc.clone(), quick, threads, progress: true };
+            match granite::validate::run(&opts) {
+                Ok(checks) => {
+                    print!("{}", granite::validate::markdown(&checks));
+                    let failed = checks.iter().filter(|c| !c.pass).count();
+                    eprintln!(
+                        "granite validate: {failed} check(s) below their floor; table and figures in {}",
+                        doc.display()
+                    );
+                    if failed > 0 {
+                        ExitCode::from(1)
+                    } else {
+                        ExitCode::SUCCESS
+                    }
                 }
                 Err(e) => fail(e),
             }

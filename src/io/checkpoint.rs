@@ -490,7 +490,7 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) ->
 
 /// Refuses a restart whose scenario is not the one the checkpoint ran (after `--set` overrides): every
 /// resolved value is compared and the first difference named. With `force`, stages appended after the
-/// checkpoint's and a changed `[output]` are accepted; nothing else (the `description` is free text).
+/// checkpoint's and a changed `[output]` are accepted; nothing else (the `description` is free text, the `reference` a comparison).
 pub fn check_same_scenario(path: &Path, ck: &Checkpoint, current: &Scenario, force: bool) -> Result<()> {
     let (then, _) = crate::io::scenario::load_str("checkpoint", &ck.scenario_text, &[]).map_err(|e| {
         Error::Runtime(format!("{}: the checkpoint's scenario text does not load: {e}", path.display()))
@@ -500,6 +500,7 @@ pub fn check_same_scenario(path: &Path, ck: &Checkpoint, current: &Scenario, for
     for v in [&mut a, &mut b] {
         if let Some(o) = v.as_object_mut() {
             o.remove("description");
+            o.remove("reference");
             if force {
                 o.remove("output");
             }

@@ -4,6 +4,7 @@
 pub mod checkpoint;
 pub mod history;
 pub mod lock;
+pub mod plot;
 pub mod profile;
 pub mod scenario;
 pub mod summary;

@@ -429,6 +429,9 @@ impl Simulation {
                 w
             }
         };
+        // The scenario as run (after --set overrides): `granite plot` reads its [reference] back.
+        let as_run = out.join("scenario.toml");
+        std::fs::write(&as_run, &self.scenario_text).map_err(|e| Error::io(&as_run, e))?;
         let (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
         // The subdomains hold the state now; the run gathers it back at its end.
         let (dec, subs) = self.decompose(threads)?;

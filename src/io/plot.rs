@@ -1,0 +1,241 @@
+//! PNG charts (`granite plot`, `granite validate`): panels of x–y series drawn with `plotters` — the
+//! run's values as dots, closed forms as lines — and the history, profile and fracture charts of a
+//! run directory.
+
+use crate::error::{Error, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Style {
+    /// A line through the points in order (closed forms).
+    Line,
+    /// A dot at each point (granite's values).
+    Dots,
+}
+
+/// One named series of a panel.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// `(x, y)` points; non-finite ones are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Line or dots.
+    pub style: Style,
+}
+
+impl Series {
+    /// A line series.
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self { name: name.into(), points, style: Style::Line }
+    }
+    /// A dot series, thinned to at most `max` evenly spaced points (every point when fewer).
+    pub fn dots(name: impl Into<String>, points: Vec<(f64, f64)>, max: usize) -> Self {
+        let stride = points.len().div_ceil(max.max(1)).max(1);
+        let mut thin: Vec<(f64, f64)> = points.iter().step_by(stride).copied().collect();
+        if let (Some(&last), Some(&kept)) = (points.last(), thin.last()) {
+            if kept != last {
+                thin.push(last);
+            }
+        }
+        Self { name: name.into(), points: thin, style: Style::Dots }
+    }
+}
+
+/// One chart: title, axis labels, series.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    /// Title above the chart.
+    pub title: String,
+    /// x axis label (with unit).
+    pub x: String,
+    /// y axis label (with unit).
+    pub y: String,
+    /// The series.
+    pub series: Vec<Series>,
+}
+
+/// A figure: panels in a grid of at most two columns, written as one PNG.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File name (without directory), `*.png`.
+    pub file: String,
+    /// The panels.
+    pub panels: Vec<Panel>,
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 190, 207),
+];
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo <= 1e-12 * lo.abs().max(hi.abs()) {
+        let pad = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        return (lo - pad, hi + pad);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// A tick label with as many decimals as the axis span needs (scientific beyond 1e5 or below 1e-3).
+fn label(v: f64, span: f64) -> String {
+    let span = span.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&span) {
+        format!("{v:.2e}")
+    } else {
+        let decimals = (2.0 - span.log10().floor()).clamp(0.0, 5.0) as usize;
+        format!("{v:.decimals$}")
+    }
+}
+
+/// Writes `fig` as `dir/fig.file`.
+pub fn write(dir: &Path, fig: &Figure) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let path = dir.join(&fig.file);
+    let fail = |e: String| {
+        let hint = if e.contains("font") || e.contains("Font") {
+            " (no font found: install a TrueType font, e.g. Debian's fonts-dejavu-core)"
+        } else {
+            ""
+        };
+        Error::Runtime(format!("{}: {e}{hint}", path.display()))
+    };
+    let cols = fig.panels.len().clamp(1, 2);
+    let rows = fig.panels.len().div_ceil(cols).max(1);
+    let root = BitMapBackend::new(&path, (640 * cols as u32, 440 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let areas = root.split_evenly((rows, cols));
+    for (area, panel) in areas.iter().zip(&fig.panels) {
+        let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| fail(e.to_string()))?;
+        let (xs, ys) = (x1 - x0, y1 - y0);
+        chart
+            .configure_mesh()
+            .x_desc(&panel.x)
+            .y_desc(&panel.y)
+            .x_label_formatter(&|v| label(*v, xs))
+            .y_label_formatter(&|v| label(*v, ys))
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+        for (i, s) in panel.series.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            let pts: Vec<(f64, f64)> =
+                s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            match s.style {
+                Style::Line => chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(|e| fail(e.to_string()))?
+                    .label(&s.name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))),
+                Style::Dots => chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 2, color.filled())))
+                    .map_err(|e| fail(e.to_string()))?
+                    .label(&s.name)
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled())),
+            };
+        }
+        if panel.series.len() > 1 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| fail(e.to_string()))?;
+        }
+    }
+    root.present().map_err(|e| fail(e.to_string()))
+}
+
+/// Reads a CSV file of numbers with a header row (non-numeric fields read as NaN).
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap_or("").split(',').map(str::to_string).collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split(',').map(|v| v.trim().parse().unwrap_or(f64::NAN)).collect())
+        .collect();
+    Ok((head, rows))
+}
+
+/// Units of the columns granite writes, for axis labels.
+fn unit(column: &str) -> &'static str {
+    match column {
+        "time" | "t_flow" | "thermal_time" => "s",
+        "s" | "r" | "width" => "m",
+        "pressure" | "sigma_r" | "sigma_theta" | "sigma_z" => "Pa",
+        "temperature" | "T" => "K",
+        _ => "",
+    }
+}
+
+fn axis(column: &str) -> String {
+    match unit(column) {
+        "" => column.to_string(),
+        u => format!("{column} ({u})"),
+    }
+}
+
+/// The figures of a run directory: one per history column against time (`history-<column>.png`),
+/// `profile.png` and `fracture.png` when those files exist.
+pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
+    let mut figs = Vec::new();
+    let (head, rows) = read_csv(&dir.join("history.csv"))?;
+    let time = head.iter().position(|h| h == "time").unwrap_or(1);
+    for (k, name) in head.iter().enumerate() {
+        if ["step", "time", "stage"].contains(&name.as_str()) {
+            continue;
+        }
+        let pts = rows.iter().map(|r| (r[time], r[k])).collect();
+        figs.push(Figure {
+            file: format!("history-{name}.png"),
+            panels: vec![Panel {
+                title: name.clone(),
+                x: axis("time"),
+                y: name.clone(),
+                series: vec![Series::line(name.clone(), pts)],
+            }],
+        });
+    }
+    for (file, x) in [("profile.csv", "r"), ("fracture.csv", "s")] {
+        let path = dir.join(file);
+        if !path.exists() {
+            continue;
+        }
+        let (head, rows) = read_csv(&path)?;
+        let panels = head
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, name)| Panel {
+                title: name.clone(),
+                x: axis(x),
+                y: axis(name),
+                series: vec![Series::dots(name.clone(), rows.iter().map(|r| (r[0], r[k])).collect(), 5000)],
+            })
+            .collect();
+        figs.push(Figure { file: file.replace(".csv", ".png"), panels });
+    }
+    Ok(figs)
+}

@@ -1,0 +1,116 @@
+//! Closed forms of the reference problems, written from SPEC.md and the paper's Section 4 and kept apart
+//! from the physics they check (nothing here calls `laws` or `physics`).
+//!
+//! Units SI; stresses tension positive; temperatures in K (differences where said).
+
+/// Softening function of eq 2.11: `λ(D) = [1 + (c1·D)³]·e^{−c2·D} − D·(1 + c1³)·e^{−c2}`.
+pub fn softening(d: f64, c1: f64, c2: f64) -> f64 {
+    (1.0 + (c1 * d).powi(3)) * (-c2 * d).exp() - d * (1.0 + c1.powi(3)) * (-c2).exp()
+}
+
+/// The cohesive law under pure normal opening or closing (no shear, so δ = u for u ≥ 0), as SPEC.md
+/// states it: exponential pre-peak `σ = k_n·u·exp(−u/u_p)`, the softening envelope `f_t·λ(D)` with
+/// `D = (δ_m − u_p)/(u_c − u_p)` (eq 2.4), unloading and reloading on the line of slope
+/// `k_ndec = k_n/e` (eq 2.7) through the point where unloading began, zero once `δ_m ≥ u_c`, and
+/// compression at `k_n` (never softened) or `k_ndec`. Evaluated along a path of openings, it carries
+/// the largest opening reached.
+#[derive(Clone, Debug)]
+pub struct CohesivePath {
+    /// Normal stiffness (Pa/m).
+    pub kn: f64,
+    /// Tensile strength (Pa).
+    pub ft: f64,
+    /// Opening at the peak (m).
+    pub up: f64,
+    /// Critical opening (m).
+    pub uc: f64,
+    /// Softening constants of eq 2.11.
+    pub c1: f64,
+    /// See `c1`.
+    pub c2: f64,
+    /// Largest opening reached (m).
+    pub dm: f64,
+}
+
+impl CohesivePath {
+    /// A joint that has never opened.
+    pub fn new(kn: f64, ft: f64, up: f64, uc: f64, c1: f64, c2: f64) -> Self {
+        Self { kn, ft, up, uc, c1, c2, dm: 0.0 }
+    }
+
+    /// The normal stress (Pa) at opening `u` (m), the path having come through the earlier openings.
+    pub fn stress(&mut self, u: f64) -> f64 {
+        let kdec = self.kn / std::f64::consts::E;
+        if u < 0.0 {
+            return if self.dm > self.up { kdec * u } else { self.kn * u };
+        }
+        self.dm = self.dm.max(u);
+        if self.dm <= self.up {
+            return self.kn * u * (-u / self.up).exp();
+        }
+        if self.dm >= self.uc {
+            return 0.0;
+        }
+        let d = (self.dm - self.up) / (self.uc - self.up);
+        let sm = self.ft * softening(d, self.c1, self.c2);
+        (sm - kdec * (self.dm - u)).max(0.0)
+    }
+}
+
+/// Plane-strain hollow cylinder (a ≤ r ≤ b), inner wall held `ta` above the outer one, steady state
+/// (paper eqs 4.1–4.3; eq 4.4 as SPEC.md corrects it): `[T − T_b, σ_r, σ_θ, σ_z]` at radius r for
+/// Young's modulus `e`, Poisson's ratio `nu` and linear expansion `alpha`.
+pub fn hollow_cylinder(r: f64, a: f64, b: f64, ta: f64, e: f64, nu: f64, alpha: f64) -> [f64; 4] {
+    let k = e / (3.0 * (1.0 - 2.0 * nu));
+    let g = e / (2.0 * (1.0 + nu));
+    let lam = k - 2.0 * g / 3.0;
+    let c0 = 3.0 * alpha * g * ta * k / (lam + 2.0 * g);
+    let l = (b / a).ln();
+    let q = (b / a).powi(2) - 1.0;
+    let t = ta * (b / r).ln() / l;
+    let sr = -c0 * ((b / r).ln() / l - ((b / r).powi(2) - 1.0) / q);
+    let st = -c0 * (((b / r).ln() - 1.0) / l + ((b / r).powi(2) + 1.0) / q);
+    [t, sr, st, nu * (sr + st) - alpha * e * t]
+}
+
+/// PKN fracture (SPEC.md problem 3) for Young's modulus `e`, Poisson's ratio `nu`, viscosity `eta`,
+/// height `h` and total rate `q` (both wings): Nordgren's length at time `t`,
+/// `L(t) = 0.68·[G·q_w³/((1−ν)·η·H⁴)]^{1/5}·t^{4/5}` with `q_w = q/2`, and at length `l` the net
+/// pressure at the well `p = [16·η·q·E'³·L/(π·H⁴)]^{1/4}` (eq 4.5 corrected, `E' = E/(1−ν²)`) and the
+/// width at the well `w = 3·[η·q·(1−ν²)·L/E]^{1/4}` (eq 4.6 corrected). Along the fracture both fall as
+/// `(1 − x/L)^{1/4}`.
+pub fn pkn(e: f64, nu: f64, eta: f64, h: f64, q: f64, l: f64, t: f64) -> (f64, f64, f64) {
+    let ep = e / (1.0 - nu * nu);
+    let g = e / (2.0 * (1.0 + nu));
+    let length = 0.68 * (g * (q / 2.0).powi(3) / ((1.0 - nu) * eta * h.powi(4))).powf(0.2) * t.powf(0.8);
+    let p = (16.0 * eta * q * ep.powi(3) * l / (std::f64::consts::PI * h.powi(4))).powf(0.25);
+    let w = 3.0 * (eta * q * (1.0 - nu * nu) * l / e).powf(0.25);
+    (length, p, w)
+}
+
+/// Steady plug flow at rate `q` along a joint of width `w` between rock faces at `t_rock`, exchanging
+/// `h·(T_f − T_s)` with both faces: `T_f(x) = T_s + (T_in − T_s)·exp(−2·h·W·x/(ρ_f·c_f·Q))`.
+pub fn channel(x: f64, t_in: f64, t_rock: f64, h: f64, w: f64, rho_c: f64, q: f64) -> f64 {
+    t_rock + (t_in - t_rock) * (-2.0 * h * w * x / (rho_c * q)).exp()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cohesive_path_peaks_at_ft_and_unloads_at_the_decayed_stiffness() {
+        let (kn, ft) = (1e12, 10e6);
+        let up = std::f64::consts::E * ft / kn;
+        let mut p = CohesivePath::new(kn, ft, up, 3.0 * up, 3.0, 8.0);
+        assert!((p.stress(up) - ft).abs() < 1e-6 * ft);
+        let on = p.stress(2.0 * up);
+        assert!((on - ft * softening(0.5, 3.0, 8.0)).abs() < 1e-9 * ft);
+        let back = p.stress(2.0 * up - 1e-7);
+        assert!((on - back - kn / std::f64::consts::E * 1e-7).abs() < 1e-6 * ft);
+        assert_eq!(p.stress(3.1 * up), 0.0);
+        assert!(p.stress(-1e-7) < 0.0);
+        // λ(0) = 1, λ(1) = 0.
+        assert!((softening(0.0, 3.0, 8.0) - 1.0).abs() < 1e-15 && softening(1.0, 3.0, 8.0).abs() < 1e-15);
+    }
+}
