@@ -144,16 +144,10 @@ fn injection_opens_the_joint_and_the_balance_closes_on_any_subdomain_count() {
     }
 }
 
-/// Nordgren's PKN length and the corrected eqs 4.5 and 4.6 (SPEC.md problem 3) at length `l` and time
-/// `t`: `(L(t), p_net(0), w(0))` for the scenario's E, ν, η, H and total rate 2e-3 m³/s.
+/// Nordgren's length and the corrected eqs 4.5, 4.6 (`validate::closed::pkn`) for the scenario's E, ν,
+/// η, H and total rate 2e-3 m³/s: `(L(t), p_net(0), w(0))` at length `l` and time `t`.
 fn pkn(l: f64, t: f64) -> (f64, f64, f64) {
-    let (e, nu, eta, h, q) = (10e9f64, 0.2f64, 1e-3f64, 20.0f64, 2e-3f64);
-    let ep = e / (1.0 - nu * nu);
-    let g = e / (2.0 * (1.0 + nu));
-    let length = 0.68 * (g * (q / 2.0).powi(3) / ((1.0 - nu) * eta * h.powi(4))).powf(0.2) * t.powf(0.8);
-    let p = (16.0 * eta * q * ep.powi(3) * l / (std::f64::consts::PI * h.powi(4))).powf(0.25);
-    let w = 3.0 * (eta * q * (1.0 - nu * nu) * l / e).powf(0.25);
-    (length, p, w)
+    granite::validate::closed::pkn(10e9, 0.2, 1e-3, 20.0, 2e-3, l, t)
 }
 
 /// The coarse PKN (2 m zones at the fracture, 8 m elsewhere, 20 ms intervals): length, net pressure and

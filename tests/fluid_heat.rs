@@ -6,77 +6,13 @@ mod common;
 use granite::io::scenario;
 use granite::run::{Progress, Simulation};
 
-/// Hot water (50 °C) injected along the x = 0 edge of a horizontal joint (1 × 1 m, aperture 0.1 mm)
-/// between two fixed blocks, out at a held pressure along x = 1; the blocks' far faces held at 20 °C and
-/// the rock made so conductive (1000 W/(m·K)) that its faces stay within 0.02 K of 20 °C. Steady plug
-/// flow exchanging `h·(T_f − T_s)` with both faces: `T_f(x) = T_s + (T_in − T_s)·exp(−2·h·W·x/(ρ_f·c_f·Q))`,
-/// with the rate chosen so that the exponent is 1 at x = 1.
-const CHANNEL: &str = r#"name = "fluid_channel"
-[model]
-domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
-zone_size = 0.1
-cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]
-[rock]
-density = 2700
-young = 10e9
-poisson = 0.2
-conductivity = 1000
-heat_capacity = 1000
-[[joints]]
-name = "j"
-law = "coulomb"
-tension = 1e6
-cohesion = 1e6
-friction = 30
-flow = true
-[flow]
-crack_flow = false
-aperture_zero = 1e-4
-[[groups]]
-name = "all"
-box = [-1, -1, -1, 2, 2, 2]
-[[groups]]
-name = "inlet"
-plane = { point = [0, 0, 0], normal = [1, 0, 0] }
-[[groups]]
-name = "outlet"
-plane = { point = [1, 0, 0], normal = [1, 0, 0] }
-[[groups]]
-name = "bottom"
-plane = { point = [0, 0, 0], normal = [0, 0, 1] }
-[[groups]]
-name = "top"
-plane = { point = [0, 0, 1], normal = [0, 0, 1] }
-[[stages]]
-name = "circulate"
-kind = "thermal"
-duration = 2000
-relax = false
-record_every = 100
-apply = [
-  { group = "all", kind = "fixed" },
-  { group = "bottom", kind = "temperature", value = 293.15 },
-  { group = "top", kind = "temperature", value = 293.15 },
-  { group = "inlet", kind = "injection", value = RATE, temperature = 323.15 },
-  { group = "outlet", kind = "fluid_pressure", value = 0 },
-]
-[[history]]
-name = "t_quarter"
-quantity = "fluid_temperature"
-point = [0.25, 0.5, 0.5]
-[[history]]
-name = "t_mid"
-quantity = "fluid_temperature"
-point = [0.5, 0.5, 0.5]
-[[history]]
-name = "t_out"
-quantity = "fluid_temperature"
-point = [1, 0.5, 0.5]
-[[history]]
-name = "t_rock"
-quantity = "point_temperature"
-point = [0.5, 0.5, 0.5]
-"#;
+/// `scenarios/fluid_channel.toml` (its comment says what it is) with its injection rate as `RATE`.
+fn channel() -> String {
+    let text = std::fs::read_to_string(common::scenario_path("fluid_channel.toml")).expect("fluid_channel.toml");
+    let rate = format!("value = {RATE:?}");
+    assert!(text.contains(&rate), "the scenario injects at RATE");
+    text.replace(&rate, "value = RATE")
+}
 
 /// `2·h·W·L/(ρ_f·c_f)` with h = 2 W/(m²·K), W = L = 1 m, Table 1's water: the exponent is 1 at x = 1.
 const RATE: f64 = 2.0 * 2.0 / (1000.0 * 4180.0);
@@ -91,7 +27,7 @@ fn run(text: &str, name: &str, threads: usize) -> (granite::io::summary::Summary
 
 #[test]
 fn fluid_temperature_along_a_channel_follows_the_exponential_and_the_heat_balances_close() {
-    let text = CHANNEL.replace("RATE", &format!("{RATE:e}"));
+    let text = channel().replace("RATE", &format!("{RATE:e}"));
     let mut first: Option<String> = None;
     for threads in [1usize, 2, 3] {
         let (s, out) = run(&text, &format!("fluid-heat-channel-{threads}"), threads);
@@ -125,7 +61,7 @@ fn fluid_temperature_along_a_channel_follows_the_exponential_and_the_heat_balanc
 /// a convex combination), here with the flow reversed half-way and the rock conducting normally.
 #[test]
 fn fluid_temperatures_stay_within_the_entering_and_initial_values() {
-    let text = CHANNEL
+    let text = channel()
         .replace("RATE", &format!("{:e}", 20.0 * RATE))
         .replace("conductivity = 1000", "conductivity = 2.5")
         .replace(

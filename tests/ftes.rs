@@ -24,7 +24,7 @@ fn the_three_ftes_files_differ_only_where_they_say() {
     let keep = |t: &str| -> Vec<String> {
         t.lines()
             .filter(|l| !l.starts_with('#') && !l.starts_with("name") && !l.starts_with("description"))
-            .filter(|l| !["law", "lambda_u", "shear_crit"].iter().any(|k| l.starts_with(k)))
+            .filter(|l| !["law", "lambda_u", "shear_crit", "lengths"].iter().any(|k| l.starts_with(k)))
             .filter(|l| !l.contains("# 50 C") && !l.contains("# 150 C"))
             .map(String::from)
             .collect()
@@ -34,6 +34,8 @@ fn the_three_ftes_files_differ_only_where_they_say() {
     assert_eq!(keep(&base), keep(&read("ftes_150c.toml")));
     assert!(read("ftes_150c.toml").contains("temperature = 423.15 },   # 150 C"));
     assert!(read("ftes_50c_coulomb.toml").contains("law = \"coulomb\""));
+    // The paper's lengths each compares with (`granite validate`).
+    assert!(read("ftes_150c.toml").contains("lengths = [0.401, 0.638, 0.717]"));
 }
 
 /// The cycles shortened to half-day phases, twice: a phase record per schedule entry, balances closed,

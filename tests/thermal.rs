@@ -7,20 +7,9 @@ mod common;
 use granite::io::{checkpoint, scenario};
 use granite::run::{CheckpointPolicy, RunOptions, Simulation};
 
-/// Plane-strain steady state of a hollow cylinder held `ta` above the outer temperature at r = a:
-/// `(T, σ_r, σ_θ, σ_z)` at radius r (K, Pa, tension positive).
+/// The plane-strain closed form (`validate::closed`) for the scenario's rock: `(T, σ_r, σ_θ, σ_z)`.
 fn closed_form(r: f64, a: f64, b: f64, ta: f64) -> [f64; 4] {
-    let (e, nu, alpha) = (50e9, 0.25, 8e-6);
-    let k = e / (3.0 * (1.0 - 2.0 * nu));
-    let g = e / (2.0 * (1.0 + nu));
-    let lam = k - 2.0 * g / 3.0;
-    let c0 = 3.0 * alpha * g * ta * k / (lam + 2.0 * g);
-    let l = (b / a).ln();
-    let q = (b / a).powi(2) - 1.0;
-    let t = ta * (b / r).ln() / l;
-    let sr = -c0 * ((b / r).ln() / l - ((b / r).powi(2) - 1.0) / q);
-    let st = -c0 * (((b / r).ln() - 1.0) / l + ((b / r).powi(2) + 1.0) / q);
-    [t, sr, st, nu * (sr + st) - alpha * e * t]
+    granite::validate::closed::hollow_cylinder(r, a, b, ta, 50e9, 0.25, 8e-6)
 }
 
 /// Runs the coarse cylinder with `sets` and returns the worst deviations (K, Pa, Pa, Pa) over

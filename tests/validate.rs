@@ -1,0 +1,94 @@
+//! `granite validate --quick` and `granite plot` (issue 13): the quick table passes its floors and is
+//! written with its figures; `plot` draws a run's charts and its reference's figure; a check catches a
+//! run that leaves the reference (a perturbed history), so the floors can fail.
+
+mod common;
+use std::path::Path;
+use std::process::Command;
+
+fn granite(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_granite"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("runs");
+    let (out, err) = (String::from_utf8_lossy(&o.stdout).to_string(), String::from_utf8_lossy(&o.stderr).to_string());
+    assert!(!err.contains("panicked"), "{err}");
+    (o.status.code().unwrap_or(-1), out, err)
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n")).unwrap_or(false)
+}
+
+#[test]
+fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
+    let dir = common::scratch("validate-quick");
+    let (out, doc) = (dir.join("runs"), dir.join("doc").join("validation.md"));
+    let (code, table, err) = granite(&[
+        "validate",
+        "--quick",
+        "--threads",
+        "2",
+        "--out",
+        out.to_str().expect("utf8"),
+        "--doc",
+        doc.to_str().expect("utf8"),
+    ]);
+    assert_eq!(code, 0, "{table}\n{err}");
+    let text = std::fs::read_to_string(&doc).expect("validation.md");
+    for name in ["cube_tension_rigid", "cube_tension", "hollow_cylinder_tm", "fluid_channel", "pkn"] {
+        assert!(table.contains(&format!("| {name} |")), "{name} in the printed table");
+        assert!(text.contains(&format!("| {name} |")), "{name} in validation.md");
+        assert!(is_png(&dir.join("doc/validation").join(format!("{name}.png"))), "{name}.png");
+        assert!(text.contains(&format!("validation/{name}.png")), "{name}.png linked");
+    }
+    assert!(!table.contains("**no**"), "{table}");
+    assert!(text.contains("0 of "), "no check below its floor: {text}");
+
+    // `granite plot` on one of the runs: a chart per history column and the closed form's figure.
+    let cube = out.join("cube_tension");
+    let (code, table, err) = granite(&["plot", cube.to_str().expect("utf8")]);
+    assert_eq!(code, 0, "{err}");
+    for f in ["history-u_n.png", "history-sigma_n.png", "history-damaged_now.png", "cube_tension.png"] {
+        assert!(is_png(&cube.join("plots").join(f)), "{f}");
+    }
+    assert!(table.contains("σ_n vs the law along the imposed opening"), "{table}");
+    let cyl = out.join("hollow_cylinder_tm");
+    let (code, _, err) = granite(&["plot", cyl.to_str().expect("utf8")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(is_png(&cyl.join("plots/profile.png")) && is_png(&cyl.join("plots/hollow_cylinder_tm.png")));
+
+    // A run that leaves the law by 0.2 % of f_t at one row fails the rigid cube's 0.1 % floor.
+    let rigid = out.join("cube_tension_rigid");
+    let path = rigid.join("history.csv");
+    let mut rows: Vec<String> = std::fs::read_to_string(&path).expect("history").lines().map(String::from).collect();
+    let mut f: Vec<String> = rows[5000].split(',').map(String::from).collect();
+    f[4] = format!("{}", f[4].parse::<f64>().expect("number") + 0.002 * 10e6);
+    rows[5000] = f.join(",");
+    std::fs::write(&path, rows.join("\n") + "\n").expect("write");
+    let (sc, _) = granite::io::scenario::load(&rigid.join("scenario.toml"), &[]).expect("scenario.toml");
+    let p = granite::validate::PROBLEMS.iter().find(|p| p.scenario == "cube_tension_rigid.toml").expect("listed");
+    let ev = granite::validate::evaluate(&sc, &rigid, p.quick_floors).expect("evaluates");
+    let failed: Vec<&str> = ev.checks.iter().filter(|c| !c.pass).map(|c| c.metric.as_str()).collect();
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    assert!(failed[0].contains("σ_n vs the law"), "{failed:?}");
+}
+
+#[test]
+fn a_missing_scenario_directory_is_refused_in_one_line() {
+    let dir = common::scratch("validate-missing");
+    let (code, _, err) = granite(&[
+        "validate",
+        "--quick",
+        "--scenarios",
+        dir.join("none").to_str().expect("utf8"),
+        "--out",
+        dir.join("o").to_str().expect("utf8"),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("cube_tension_rigid.toml"), "{err}");
+    let (code, _, err) = granite(&["plot", dir.join("nothing").to_str().expect("utf8")]);
+    assert_ne!(code, 0);
+    assert!(err.contains("history.csv"), "{err}");
+}
