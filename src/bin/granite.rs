@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 use granite::io::scenario;
 use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -268,7 +269,8 @@ fn main() -> ExitCode {
                     sim.scenario.name, c.blocks, c.zones, c.gridpoints, c.contacts, c.subcontacts,
                 );
             }
-            let progress = if quiet { Progress::Off } else { Progress::Stderr };
+            // The progress line redraws itself with '\r': only for a terminal, not a log file or a pipe.
+            let progress = if quiet || !std::io::stderr().is_terminal() { Progress::Off } else { Progress::Stderr };
             let command_line = std::env::args().collect();
             let opts = RunOptions { progress, threads, checkpoints, restart, restart_force, command_line };
             match sim.run_with(&out, &opts) {
@@ -303,7 +305,14 @@ fn main() -> ExitCode {
                 doc.unwrap_or_else(
                     || if quick { out.join("validation.md") } else { PathBuf::from("docs/validation.md") },
                 );
-            let opts = granite::validate::Options { scenarios, out, doc: doc.clone(), quick, threads, progress: true };
+            let opts = granite::validate::Options {
+                scenarios,
+                out,
+                doc: doc.clone(),
+                quick,
+                threads,
+                progress: std::io::stderr().is_terminal(),
+            };
             match granite::validate::run(&opts) {
                 Ok(checks) => {
                     print!("{}", granite::validate::markdown(&checks));

@@ -641,7 +641,7 @@ pub struct Options {
     pub quick: bool,
     /// Subdomains per run.
     pub threads: usize,
-    /// A line per problem on stderr.
+    /// A line on stderr as each problem starts (a terminal); the line as each ends is always written.
     pub progress: bool,
 }
 
@@ -681,7 +681,7 @@ pub fn run(opts: &Options) -> Result<Vec<Check>> {
         for f in &ev.figures {
             crate::io::plot::write(&fig_dir, f)?;
         }
-        if opts.progress {
+        {
             let failed = ev.checks.iter().filter(|c| !c.pass).count();
             eprintln!(
                 "validate [{}/{}] {}: {} checks, {} below their floor, {seconds:.1} s",
