@@ -13,6 +13,15 @@ use granite::run::{CheckpointPolicy, RunOptions, Simulation};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The tests of this file run one at a time: a Python process forked while another test's run holds an
+/// HDF5 file open inherits that file's descriptor, and with it HDF5's lock on the file (HDF5 opens
+/// without close-on-exec), so that test's own reading of the file would fail until Python exits.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn python() -> PathBuf {
     if let Some(p) = std::env::var_os("GRANITE_PYTHON") {
         return PathBuf::from(p);
@@ -92,6 +101,7 @@ fn frames(dir: &Path) -> Vec<u64> {
 
 #[test]
 fn the_cube_fields_open_in_vtk_and_match_the_history() {
+    let _serial = serial();
     let out = common::scratch("fields-cube");
     common::run_threads(&common::scenario_path("cube_tension.toml"), CUBE_FIELDS, &out, 2);
     let steps = frames(&out);
@@ -105,6 +115,7 @@ fn the_cube_fields_open_in_vtk_and_match_the_history() {
 
 #[test]
 fn the_cylinder_fields_match_its_profile_zone_by_zone() {
+    let _serial = serial();
     let out = common::scratch("fields-cylinder");
     let sets = ["model.zone_size=0.1", "output.profile.bins=0", "output.fields.at_stage_end=true"];
     common::run_threads(&common::scenario_path("hollow_cylinder_tm.toml"), &sets, &out, 2);
@@ -114,6 +125,7 @@ fn the_cylinder_fields_match_its_profile_zone_by_zone() {
 
 #[test]
 fn field_files_are_the_same_bits_on_any_subdomain_count() {
+    let _serial = serial();
     let path = common::scenario_path("cube_tension.toml");
     let one = common::scratch("fields-1");
     common::run_threads(&path, CUBE_FIELDS, &one, 1);
@@ -124,6 +136,7 @@ fn field_files_are_the_same_bits_on_any_subdomain_count() {
 
 #[test]
 fn a_restart_continues_the_field_files_to_the_same_bits() {
+    let _serial = serial();
     let path = common::scenario_path("cube_tension.toml");
     let first = common::scratch("fields-first");
     sim(&path, CUBE_FIELDS).run_with(&first, &opts(2, Some(7000), None)).expect("first run");
@@ -162,6 +175,7 @@ fn a_restart_continues_the_field_files_to_the_same_bits() {
 
 #[test]
 fn bad_fields_input_is_refused_with_its_location() {
+    let _serial = serial();
     let dir = common::scratch("fields-bad");
     let base = std::fs::read_to_string(common::scenario_path("cube_tension.toml")).expect("read");
     for (text, words) in [

@@ -119,57 +119,16 @@ fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
 /// `q = (T_ext − 300)/(L/k + 1/h)` (convection).
 #[test]
 fn heat_flux_and_convection_boundaries() {
-    let base = |bc: &str| {
-        format!(
-            r#"name = "bar"
-[model]
-domain = {{ box = {{ lo = [0, 0, 0], hi = [1, 0.2, 0.2] }} }}
-zone_size = 0.1
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-conductivity = 2.5
-heat_capacity = 1000
-[thermal]
-initial_temperature = 300
-capacity_scaling = true
-[[groups]]
-name = "x0"
-plane = {{ point = [0, 0, 0], normal = [1, 0, 0] }}
-[[groups]]
-name = "x1"
-plane = {{ point = [1, 0, 0], normal = [1, 0, 0] }}
-[[stages]]
-name = "steady"
-kind = "thermal"
-relax = false
-until = "steady"
-ratio = 1e-10
-max_steps = 1000000
-apply = [{{ group = "x0", kind = "temperature", value = 300 }}, {bc}]
-[[history]]
-name = "T1"
-quantity = "temperature"
-group = "x1"
-"#
-        )
-    };
-    for (bc, expect) in [
-        (r#"{ group = "x1", kind = "heat_flux", value = 50 }"#, 300.0 + 50.0 * 1.0 / 2.5),
-        (
-            r#"{ group = "x1", kind = "convection", h = 5, value = 350 }"#,
-            300.0 + (50.0 / (1.0 / 2.5 + 1.0 / 5.0)) * (1.0 / 2.5),
-        ),
+    for (file, expect) in [
+        ("conduction_flux.toml", 300.0 + 50.0 * 1.0 / 2.5),
+        ("conduction_convection.toml", 300.0 + (50.0 / (1.0 / 2.5 + 1.0 / 5.0)) * (1.0 / 2.5)),
     ] {
-        let (sc, src) = scenario::load_str("bar.toml", &base(bc), &[]).expect("loads");
-        let mut sim = Simulation::new(sc, &src).expect("builds");
-        let out = common::scratch("bar");
-        let s = sim.run(&out, granite::run::Progress::Off, 1).expect("runs");
+        let out = common::scratch(file);
+        let (_, s) = common::run(&common::scenario_path(file), &[], &out);
         assert_eq!(s.stages[0].ended_by, "steady");
-        let t1 = *common::column(&out, "T1").last().expect("row");
-        eprintln!("{bc}: T(L) = {t1} K, expected {expect} K");
-        assert!((t1 - expect).abs() < 1e-3, "{bc}: T(L) {t1} vs {expect}");
+        let t1 = *common::column(&out, "T_x1000").last().expect("row");
+        eprintln!("{file}: T(L) = {t1} K, expected {expect} K");
+        assert!((t1 - expect).abs() < 1e-3, "{file}: T(L) {t1} vs {expect}");
     }
 }
 
@@ -178,57 +137,12 @@ group = "x1"
 /// still undisturbed; this checks the explicit scheme's stable step and the lumped capacity.
 #[test]
 fn transient_conduction_follows_erfc() {
-    let text = r#"name = "transient"
-[model]
-domain = { box = { lo = [0, 0, 0], hi = [1, 0.1, 0.1] } }
-zone_size = 0.025
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-conductivity = 2.5
-heat_capacity = 1000
-[thermal]
-initial_temperature = 300
-[[groups]]
-name = "x0"
-plane = { point = [0, 0, 0], normal = [1, 0, 0] }
-[[groups]]
-name = "x1"
-plane = { point = [0.1, 0, 0], normal = [1, 0, 0] }
-[[groups]]
-name = "x2"
-plane = { point = [0.2, 0, 0], normal = [1, 0, 0] }
-[[stages]]
-name = "heat"
-kind = "thermal"
-relax = false
-steps = 600
-record_every = 600
-apply = [{ group = "x0", kind = "temperature", value = 310 }]
-[[history]]
-name = "T1"
-quantity = "temperature"
-group = "x1"
-[[history]]
-name = "T2"
-quantity = "temperature"
-group = "x2"
-"#;
-    let (sc, src) = scenario::load_str("transient.toml", text, &[]).expect("loads");
-    let mut sim = Simulation::new(sc, &src).expect("builds");
     let out = common::scratch("transient");
-    let s = sim.run(&out, granite::run::Progress::Off, 1).expect("runs");
+    let (_, s) = common::run(&common::scenario_path("conduction_step.toml"), &[], &out);
     let kappa = 2.5 / (2700.0 * 1000.0);
     let t = s.thermal_time;
-    // erfc by a rational approximation (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7).
-    let erfc = |x: f64| {
-        let p = 1.0 / (1.0 + 0.327_591_1 * x);
-        let poly =
-            p * (0.254_829_592 + p * (-0.284_496_736 + p * (1.421_413_741 + p * (-1.453_152_027 + p * 1.061_405_429))));
-        poly * (-x * x).exp()
-    };
-    for (col, x) in [("T1", 0.1), ("T2", 0.2)] {
+    let erfc = granite::validate::closed::erfc;
+    for (col, x) in [("T_x0100", 0.1), ("T_x0200", 0.2)] {
         let got = *common::column(&out, col).last().expect("row");
         let expect = 300.0 + 10.0 * erfc(x / (2.0 * (kappa * t).sqrt()));
         eprintln!("t = {t:.0} s, x = {x}: T {got:.4} K, erfc solution {expect:.4} K");

@@ -93,6 +93,10 @@ enum Command {
         /// Subdomains per run (default: the number of cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Measure the runs already in OUT again where one finished there with the same scenario text,
+        /// instead of running them again.
+        #[arg(long)]
+        reuse: bool,
     },
     /// Print the metadata and dataset sizes of a checkpoint (and verify its checksums).
     Inspect {
@@ -295,7 +299,7 @@ fn main() -> ExitCode {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(e),
         },
-        Command::Validate { quick, out, doc, scenarios, threads } => {
+        Command::Validate { quick, out, doc, scenarios, threads, reuse } => {
             let threads = match threads_arg(threads) {
                 Ok(t) => t,
                 Err(c) => return c,
@@ -311,6 +315,7 @@ fn main() -> ExitCode {
                 doc: doc.clone(),
                 quick,
                 threads,
+                reuse,
                 progress: std::io::stderr().is_terminal(),
             };
             match granite::validate::run(&opts) {

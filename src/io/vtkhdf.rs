@@ -317,6 +317,15 @@ struct File {
     frames: usize,
 }
 
+/// Field files are opened without HDF5's file lock, so that ParaView (or h5py) can read them while the
+/// run appends frames, and a reader left open cannot make the run fail; a frame being written may be
+/// missing from what such a reader sees (`NSteps` is written last).
+fn unlocked() -> hdf5::FileBuilder {
+    let mut b = hdf5::File::with_options();
+    b.with_fapl(|p| p.file_locking(false));
+    b
+}
+
 fn h5(path: &Path, e: hdf5::Error) -> Error {
     Error::Runtime(format!("{}: {e}", path.display()))
 }
@@ -405,7 +414,7 @@ impl File {
         cell_arrays: &[Array],
     ) -> Result<Self> {
         let e = |e| h5(path, e);
-        let f = hdf5::File::create(path).map_err(e)?;
+        let f = unlocked().create(path).map_err(e)?;
         let v = f.create_group("VTKHDF").map_err(e)?;
         v.new_attr::<i64>().shape(2).create("Version").and_then(|a| a.write_raw(&[2i64, 2])).map_err(e)?;
         let ty = FixedAscii::<16>::from_ascii(b"UnstructuredGrid").map_err(|x| Error::Runtime(x.to_string()))?;
@@ -473,7 +482,7 @@ impl File {
     /// Opens a file this writer made and cuts it back to the frames at or before `step`. `None` when it
     /// cannot be read as one (the caller starts a new file).
     fn reopen(path: &Path, layout: Layout, step: u64) -> Option<Self> {
-        let f = hdf5::File::open_rw(path).ok()?;
+        let f = unlocked().open_rw(path).ok()?;
         let g = f.group("granite").ok()?;
         let format: hdf5::types::VarLenUnicode = g.attr("format").ok()?.read_scalar().ok()?;
         if format.as_str() != FORMAT {

@@ -94,6 +94,27 @@ pub fn channel(x: f64, t_in: f64, t_rock: f64, h: f64, w: f64, rho_c: f64, q: f6
     t_rock + (t_in - t_rock) * (-2.0 * h * w * x / (rho_c * q)).exp()
 }
 
+/// The complementary error function, by the continued-fraction-free series/asymptotic split of
+/// W. J. Cody's rational approximations as given in Numerical Recipes' `erfcc` (fractional error below
+/// 1.2e-7 everywhere).
+pub fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98 + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,6 +131,10 @@ mod tests {
         assert!((on - back - kn / std::f64::consts::E * 1e-7).abs() < 1e-6 * ft);
         assert_eq!(p.stress(3.1 * up), 0.0);
         assert!(p.stress(-1e-7) < 0.0);
+        // erfc against values to 1e-10: erfc(0) = 1, erfc(0.5), erfc(1), erfc(2).
+        for (x, v) in [(0.0, 1.0), (0.5, 0.479_500_122_2), (1.0, 0.157_299_207_1), (2.0, 0.004_677_734_981)] {
+            assert!((erfc(x) - v).abs() <= 1.2e-7 * v, "erfc({x}) = {} vs {v}", erfc(x));
+        }
         // λ(0) = 1, λ(1) = 0.
         assert!((softening(0.0, 3.0, 8.0) - 1.0).abs() < 1e-15 && softening(1.0, 3.0, 8.0).abs() < 1e-15);
     }

@@ -165,6 +165,22 @@ pub fn evaluate(sc: &Scenario, dir: &Path, floors: Floors) -> Result<Evaluation>
         ReferenceSpec::FluidChannel { width, rate, t_in, t_rock } => {
             fluid_channel(sc, dir, *width, *rate, *t_in, *t_rock, &mut c, &mut ev)?
         }
+        ReferenceSpec::ConductionSteady { length, t0, flux, h, t_ext, at, columns } => {
+            let k = sc.rock.conductivity.unwrap_or(f64::NAN);
+            let q = match (flux, h, t_ext) {
+                (Some(q), _, _) => *q,
+                (None, Some(h), Some(te)) => (te - t0) / (length / k + 1.0 / h),
+                _ => return Err(Error::Runtime("conduction_steady: give flux, or h and t_ext".into())),
+            };
+            let exact = move |x: f64, _t: f64| t0 + q * x / k;
+            bar(sc, dir, at, columns, &exact, "T = T_0 + q·x/k", "1D steady", &mut c, &mut ev)?
+        }
+        ReferenceSpec::ConductionStep { t0, delta_t, at, columns } => {
+            let kappa = sc.rock.conductivity.unwrap_or(f64::NAN)
+                / (sc.rock.density * sc.rock.heat_capacity.unwrap_or(f64::NAN));
+            let exact = move |x: f64, t: f64| t0 + delta_t * closed::erfc(x / (2.0 * (kappa * t).sqrt()));
+            bar(sc, dir, at, columns, &exact, "T = T_0 + ΔT·erfc(x/(2√(κt)))", "1D transient", &mut c, &mut ev)?
+        }
         ReferenceSpec::FtesPaper { lengths, injection, heating, cooling } => {
             ftes(dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
         }
@@ -450,6 +466,58 @@ fn fluid_channel(
     Ok(())
 }
 
+/// Temperatures along a bar (history `columns` at positions `at`, last row) against `exact(x, t)` at
+/// the run's thermal time.
+#[allow(clippy::too_many_arguments)]
+fn bar(
+    sc: &Scenario,
+    dir: &Path,
+    at: &[f64],
+    columns: &[String],
+    exact: &dyn Fn(f64, f64) -> f64,
+    formula: &str,
+    what: &str,
+    c: &mut Checks,
+    ev: &mut Evaluation,
+) -> Result<()> {
+    if at.len() != columns.len() || at.is_empty() {
+        return Err(Error::Runtime(format!("{}: [reference] needs as many `at` as `columns`", sc.name)));
+    }
+    let (head, rows) = history(dir)?;
+    let last = rows.last().ok_or_else(|| Error::Runtime("history.csv has no rows".into()))?;
+    let t = num(&summary(dir)?, "thermal_time")?;
+    let mut worst: f64 = 0.0;
+    let mut pts = Vec::new();
+    for (x, col) in at.iter().zip(columns) {
+        let v = last.0[column(&head, col)?];
+        worst = worst.max((v - exact(*x, t)).abs());
+        pts.push((*x, v));
+    }
+    let over = format!("{} points, x = {}…{} m, t = {t:.0} s", at.len(), at[0], at[at.len() - 1]);
+    c.at_most("T", format!("T, max |Δ| ({over})"), worst, formula.into(), kelvin_fine);
+    let x1 = at.iter().copied().fold(0.0, f64::max);
+    ev.figures.push(Figure {
+        file: format!("{}.png", sc.name),
+        panels: vec![Panel {
+            title: format!("{what}: temperature along the bar"),
+            x: "x (m)".into(),
+            y: "T (K)".into(),
+            series: vec![
+                Series::line(
+                    "closed form",
+                    (0..=200).map(|k| x1 * k as f64 / 200.0).map(|x| (x, exact(x, t))).collect(),
+                ),
+                Series::dots("granite", pts, 100),
+            ],
+        }],
+    });
+    Ok(())
+}
+
+fn kelvin_fine(v: f64) -> String {
+    format!("{v:.1e} K")
+}
+
 fn ftes(
     dir: &Path,
     paper: [f64; 3],
@@ -529,6 +597,8 @@ const CUBE: Floors = &[("stress", 1e-2), ("opening", 1e-3)];
 const CYLINDER: Floors = &[("T", 0.05), ("sigma_r", 0.10e6), ("sigma_theta", 0.10e6), ("sigma_z", 0.10e6)];
 const PKN_FULL: Floors = &[("pressure", 0.10), ("width", 0.035), ("length", 0.05), ("balance", 1e-10)];
 const PKN_QUICK: Floors = &[("pressure", 0.15), ("width", 0.20), ("length", 0.15), ("balance", 1e-10)];
+const STEADY: Floors = &[("T", 1e-3)];
+const STEP: Floors = &[("T", 0.1)];
 const CHANNEL: Floors = &[("balance", 1e-10)];
 const NONE: Floors = &[];
 
@@ -548,6 +618,27 @@ pub const PROBLEMS: &[Problem] = &[
         full: Some(&[]),
         quick_floors: CYLINDER,
         full_floors: CYLINDER,
+    },
+    Problem {
+        scenario: "conduction_flux.toml",
+        quick: Some(&[]),
+        full: Some(&[]),
+        quick_floors: STEADY,
+        full_floors: STEADY,
+    },
+    Problem {
+        scenario: "conduction_convection.toml",
+        quick: Some(&[]),
+        full: Some(&[]),
+        quick_floors: STEADY,
+        full_floors: STEADY,
+    },
+    Problem {
+        scenario: "conduction_step.toml",
+        quick: Some(&[]),
+        full: Some(&[]),
+        quick_floors: STEP,
+        full_floors: STEP,
     },
     Problem {
         scenario: "fluid_channel.toml",
@@ -641,6 +732,9 @@ pub struct Options {
     pub quick: bool,
     /// Subdomains per run.
     pub threads: usize,
+    /// Measure runs already in `out` again instead of repeating them, where a run finished there
+    /// (`summary.json`) with the same scenario text (`scenario.toml`).
+    pub reuse: bool,
     /// A line on stderr as each problem starts (a terminal); the line as each ends is always written.
     pub progress: bool,
 }
@@ -669,14 +763,19 @@ pub fn run(opts: &Options) -> Result<Vec<Check>> {
         }
         let dir = opts.out.join(&sc.name);
         let t0 = std::time::Instant::now();
-        let mut sim = Simulation::new(sc.clone(), &src)?;
-        let ro = RunOptions {
-            progress: Progress::Off,
-            checkpoints: CheckpointPolicy::none(),
-            ..RunOptions::threads(opts.threads)
+        let reused = opts.reuse && finished_run_of(&dir, &src.text);
+        let seconds = if reused {
+            summary(&dir).ok().and_then(|s| s["wall_seconds"].as_f64()).unwrap_or(f64::NAN)
+        } else {
+            let mut sim = Simulation::new(sc.clone(), &src)?;
+            let ro = RunOptions {
+                progress: Progress::Off,
+                checkpoints: CheckpointPolicy::none(),
+                ..RunOptions::threads(opts.threads)
+            };
+            sim.run_with(&dir, &ro)?;
+            t0.elapsed().as_secs_f64()
         };
-        sim.run_with(&dir, &ro)?;
-        let seconds = t0.elapsed().as_secs_f64();
         let ev = evaluate(&sc, &dir, floors)?;
         for f in &ev.figures {
             crate::io::plot::write(&fig_dir, f)?;
@@ -709,6 +808,17 @@ pub fn run(opts: &Options) -> Result<Vec<Check>> {
     }
     std::fs::write(&opts.doc, text).map_err(|e| Error::io(&opts.doc, e))?;
     Ok(checks)
+}
+
+/// Whether `dir` holds a finished run of exactly `text` (its `scenario.toml`, and a `summary.json`
+/// written after its last step).
+fn finished_run_of(dir: &Path, text: &str) -> bool {
+    let same = std::fs::read_to_string(dir.join("scenario.toml")).is_ok_and(|t| t == text);
+    let done = match (std::fs::metadata(dir.join("summary.json")), std::fs::metadata(dir.join("scenario.toml"))) {
+        (Ok(s), Ok(t)) => s.modified().ok() >= t.modified().ok(),
+        _ => false,
+    };
+    same && done
 }
 
 type RunRecord<'a> = (String, &'a str, String, f64, Vec<String>);

@@ -116,6 +116,38 @@ pub enum ReferenceSpec {
         /// Temperature of the rock faces (K).
         t_rock: f64,
     },
+    /// Steady 1D conduction along a bar of `length`, x = 0 held at `t0`, at x = L a heat flux `flux`
+    /// (W/m², into the bar) or convection `h`, `t_ext`: `T(x) = t0 + q·x/k`, with
+    /// `q = (t_ext − t0)/(L/k + 1/h)` for convection; history `columns` hold T at the positions `at`.
+    ConductionSteady {
+        /// Bar length (m).
+        length: f64,
+        /// Held temperature at x = 0 (K).
+        t0: f64,
+        /// Heat flux into the bar at x = L (W/m²).
+        flux: Option<f64>,
+        /// Film coefficient at x = L (W/(m²·K)).
+        h: Option<f64>,
+        /// Outside temperature of the film (K).
+        t_ext: Option<f64>,
+        /// Positions along the bar (m).
+        at: Vec<f64>,
+        /// History columns of the temperatures there.
+        columns: Vec<String>,
+    },
+    /// Transient 1D conduction into a bar initially at `t0` whose end x = 0 is raised by `delta_t` at
+    /// once: `T(x, t) = t0 + ΔT·erfc(x/(2·sqrt(κ·t)))`, κ = k/(ρ·c), at the last history row's thermal
+    /// time; `columns` hold T at the positions `at`.
+    ConductionStep {
+        /// Initial temperature (K).
+        t0: f64,
+        /// The step at x = 0 (K).
+        delta_t: f64,
+        /// Positions along the bar (m).
+        at: Vec<f64>,
+        /// History columns of the temperatures there.
+        columns: Vec<String>,
+    },
     /// SPEC.md problem 4: the paper's fracture lengths (m) after the injection, the first heating and
     /// the four cycles, against `summary.json` `stages[].end.fracture_length`.
     FtesPaper {
