@@ -74,6 +74,21 @@ def scalar_bar(lut, title):
     return bar
 
 
+def coloured(data, scalar_range):
+    """An actor of `data` coloured by its active cell scalars over `scalar_range` (blue to red)."""
+    mapper = vtk.vtkDataSetMapper()
+    mapper.SetInputData(data)
+    mapper.SetScalarModeToUseCellData()
+    mapper.SetScalarRange(*scalar_range)
+    lut = vtk.vtkLookupTable()
+    lut.SetHueRange(0.667, 0.0)
+    lut.Build()
+    mapper.SetLookupTable(lut)
+    actor = vtk.vtkActor()
+    actor.SetMapper(mapper)
+    return actor, lut
+
+
 def cylinder(run, out):
     o = read(f"{run}/fields/blocks.vtkhdf", -1)
     x = vtk_to_numpy(o.GetPoints().GetData())
@@ -93,32 +108,15 @@ def cylinder(run, out):
     o.GetCellData().SetActiveScalars("sigma_theta")
     surface = vtk.vtkGeometryFilter()
     surface.SetInputData(o)
-    mapper = vtk.vtkDataSetMapper()
-    mapper.SetInputConnection(surface.GetOutputPort())
-    mapper.SetScalarModeToUseCellData()
-    mapper.SetScalarRange(hoop.min(), hoop.max())
-    lut = vtk.vtkLookupTable()
-    lut.SetHueRange(0.667, 0.0)
-    lut.Build()
-    mapper.SetLookupTable(lut)
-    actor = vtk.vtkActor()
-    actor.SetMapper(mapper)
+    surface.Update()
+    actor, lut = coloured(surface.GetOutput(), (hoop.min(), hoop.max()))
     render([actor], scalar_bar(lut, "sigma_theta (MPa)"), out)
 
 
 def fracture(run, out, step):
     o = read(f"{run}/fields/joints.vtkhdf", step)
     o.GetCellData().SetActiveScalars("damage")
-    mapper = vtk.vtkDataSetMapper()
-    mapper.SetInputData(o)
-    mapper.SetScalarModeToUseCellData()
-    mapper.SetScalarRange(0.0, 1.0)
-    lut = vtk.vtkLookupTable()
-    lut.SetHueRange(0.667, 0.0)
-    lut.Build()
-    mapper.SetLookupTable(lut)
-    actor = vtk.vtkActor()
-    actor.SetMapper(mapper)
+    actor, lut = coloured(o, (0.0, 1.0))
     edges = vtk.vtkExtractEdges()
     edges.SetInputData(o)
     em = vtk.vtkPolyDataMapper()
