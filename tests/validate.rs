@@ -92,3 +92,22 @@ fn a_missing_scenario_directory_is_refused_in_one_line() {
     assert_ne!(code, 0);
     assert!(err.contains("history.csv"), "{err}");
 }
+
+/// README's reference table is docs/validation.md's (both written by one `granite validate`).
+#[test]
+fn the_readme_table_is_the_validation_table() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
+    let doc = std::fs::read_to_string(root.join("docs/validation.md")).expect("docs/validation.md");
+    let (a, b) = (readme.find(granite::validate::README_BEGIN), readme.find(granite::validate::README_END));
+    let (Some(a), Some(b)) = (a, b) else { panic!("README.md has no validation block") };
+    let block: Vec<&str> = readme[a..b].lines().skip(1).collect();
+    let table: Vec<&str> =
+        doc.lines().skip_while(|l| !l.starts_with("| problem |")).take_while(|l| l.starts_with('|')).collect();
+    assert!(table.len() > 20, "{} rows", table.len());
+    assert_eq!(block, table, "run `granite validate` (full) to regenerate both");
+    for f in doc.lines().filter_map(|l| l.strip_prefix("![").and_then(|r| r.split("](").nth(1))) {
+        let f = f.trim_end_matches(')');
+        assert!(is_png(&root.join("docs").join(f)), "docs/{f}");
+    }
+}

@@ -305,6 +305,8 @@ fn main() -> ExitCode {
                 Err(c) => return c,
             };
             let out = out.unwrap_or_else(|| PathBuf::from(if quick { "out/validate-quick" } else { "out/validate" }));
+            // A full run into the default docs/validation.md also fills README.md's table.
+            let readme = (!quick && doc.is_none()).then(|| PathBuf::from("README.md"));
             let doc =
                 doc.unwrap_or_else(
                     || if quick { out.join("validation.md") } else { PathBuf::from("docs/validation.md") },
@@ -316,6 +318,7 @@ fn main() -> ExitCode {
                 quick,
                 threads,
                 reuse,
+                readme,
                 progress: std::io::stderr().is_terminal(),
             };
             match granite::validate::run(&opts) {
