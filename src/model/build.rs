@@ -8,6 +8,7 @@ use super::geometry::{self, Plane, Polyhedron, Vec3, BOUNDARY_PLANE};
 use super::mesh::zone_block;
 use super::*;
 use crate::io::scenario::{PathError, Scenario};
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Relative tolerance of geometric tests (times the domain size).
@@ -376,61 +377,25 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
         }
     }
     pairs.sort_by_key(|p| (p.0, p.1));
-    for (a, b, area) in pairs {
+    // Each pair's sub-contacts depend only on the model as built so far: found in parallel, appended in
+    // the pairs' order (the same model on any core count).
+    let found: Vec<Option<Vec<SubRow>>> = {
+        let m = &*m;
+        pairs.par_iter().map(|&(a, b, area)| contact_rows(m, a, b, area, eps)).collect()
+    };
+    for ((a, b, area), rows) in pairs.into_iter().zip(found) {
+        let Some(rows) = rows else { continue };
         let pa = &m.blocks.poly[a.0 as usize];
-        let pb = &m.blocks.poly[b.0 as usize];
         let n = pa.faces[a.1 as usize].normal;
         let pid = pa.faces[a.1 as usize].plane_id;
-        let nodes = if m.blocks.rigid[a.0 as usize] {
-            polygon_nodes(pa, a.1 as usize, m.blocks.gp_start[a.0 as usize])
-        } else {
-            face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], &m.gridpoints.pos, &n)
-        };
-        // Side b's face polygon, seen with side a's normal (so counter-clockwise about n).
-        let mut qb: Vec<Vec3> = pb.faces[b.1 as usize].verts.iter().map(|&k| pb.verts[k]).collect();
-        qb.reverse();
-        let tol = 1e3 * eps;
-        let inside = |p: &Vec3| {
-            (0..qb.len()).all(|k| {
-                let (s, e) = (qb[k], qb[(k + 1) % qb.len()]);
-                n.cross(&(e - s)).normalize().dot(&(p - s)) >= -tol
-            })
-        };
-        let tris_b = &m.blocks.face_tris[b.0 as usize][b.1 as usize];
         let start = m.subcontacts.node.len();
         let ci = m.contacts.a.len() as u32;
-        for (g, share) in nodes {
-            let p = m.gridpoints.pos[g as usize];
-            if !inside(&p) {
-                continue;
-            }
-            let mut best: Option<([u32; 3], [f64; 3], f64)> = None;
-            for t in tris_b {
-                let tp =
-                    [m.gridpoints.pos[t[0] as usize], m.gridpoints.pos[t[1] as usize], m.gridpoints.pos[t[2] as usize]];
-                let w = barycentric(&p, tp, &-n);
-                let worst = w[0].min(w[1]).min(w[2]);
-                if best.as_ref().map(|b| worst > b.2).unwrap_or(true) {
-                    best = Some((*t, w, worst));
-                }
-            }
-            let Some((t, w, _)) = best else { continue };
-            let wc = [w[0].max(0.0), w[1].max(0.0), w[2].max(0.0)];
-            let s = wc[0] + wc[1] + wc[2];
+        for r in rows {
             m.subcontacts.contact.push(ci);
-            m.subcontacts.node.push(g);
-            m.subcontacts.target.push(t);
-            m.subcontacts.weight.push([wc[0] / s, wc[1] / s, wc[2] / s]);
-            m.subcontacts.area.push(share);
-        }
-        if m.subcontacts.node.len() == start {
-            continue;
-        }
-        // Area shares of nodes on the rim of a partial overlap are whole nodal areas; rescale so that the
-        // shares sum to the overlap area.
-        let total: f64 = m.subcontacts.area[start..].iter().sum();
-        for a in &mut m.subcontacts.area[start..] {
-            *a *= area / total;
+            m.subcontacts.node.push(r.node);
+            m.subcontacts.target.push(r.target);
+            m.subcontacts.weight.push(r.weight);
+            m.subcontacts.area.push(r.area);
         }
         m.blocks.face_in_contact[a.0 as usize][a.1 as usize] = true;
         m.blocks.face_in_contact[b.0 as usize][b.1 as usize] = true;
@@ -442,6 +407,152 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
         m.contacts.joint.push(plane_joint[pid as usize]);
     }
     m.contacts.sub_start.push(m.subcontacts.node.len() as u32);
+}
+
+/// One sub-contact of a contact as found: side a's gridpoint, side b's triangle and weights, area share.
+struct SubRow {
+    node: u32,
+    target: [u32; 3],
+    weight: [f64; 3],
+    area: f64,
+}
+
+/// Side b's face triangles binned on a grid in the face plane, so that a point meets only the triangles
+/// whose bounding box (grown by `tol`) holds it: the target search of a face with n nodes and m triangles
+/// costs O(n + m) instead of O(n·m). Chosen over parry's BVH: the faces are planar and their triangles
+/// near-uniform in size, which a uniform grid serves with no tree to build (measured in the closing note
+/// of issue 11).
+struct TriangleGrid {
+    origin: [f64; 2],
+    cell: f64,
+    dims: [usize; 2],
+    start: Vec<u32>,
+    items: Vec<u32>,
+    axes: [Vec3; 2],
+}
+
+impl TriangleGrid {
+    fn new(tris: &[[u32; 3]], pos: &[Vec3], n: &Vec3, tol: f64) -> Self {
+        let (t1, t2) = geometry::plane_basis(n);
+        let uv = |p: &Vec3| [p.dot(&t1), p.dot(&t2)];
+        let boxes: Vec<[f64; 4]> = tris
+            .iter()
+            .map(|t| {
+                let q: Vec<[f64; 2]> = t.iter().map(|&g| uv(&pos[g as usize])).collect();
+                let (lo0, hi0) =
+                    q.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+                let (lo1, hi1) =
+                    q.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+                [lo0 - tol, lo1 - tol, hi0 + tol, hi1 + tol]
+            })
+            .collect();
+        let lo = boxes.iter().fold([f64::INFINITY; 2], |a, b| [a[0].min(b[0]), a[1].min(b[1])]);
+        let hi = boxes.iter().fold([f64::NEG_INFINITY; 2], |a, b| [a[0].max(b[2]), a[1].max(b[3])]);
+        let mean = boxes.iter().map(|b| (b[2] - b[0]).max(b[3] - b[1])).sum::<f64>() / boxes.len().max(1) as f64;
+        let cell = mean.max(1e-300);
+        let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize).clamp(1, 4096));
+        let index = |k: usize, v: f64| (((v - lo[k]) / cell) as usize).min(dims[k] - 1);
+        let mut count = vec![0u32; dims[0] * dims[1] + 1];
+        let cells_of = |b: &[f64; 4]| {
+            let (i0, i1, j0, j1) = (index(0, b[0]), index(0, b[2]), index(1, b[1]), index(1, b[3]));
+            (i0..=i1).flat_map(move |i| (j0..=j1).map(move |j| i * dims[1] + j))
+        };
+        for b in &boxes {
+            for c in cells_of(b) {
+                count[c + 1] += 1;
+            }
+        }
+        for k in 1..count.len() {
+            count[k] += count[k - 1];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0u32; *count.last().unwrap_or(&0) as usize];
+        for (t, b) in boxes.iter().enumerate() {
+            for c in cells_of(b) {
+                items[fill[c] as usize] = t as u32;
+                fill[c] += 1;
+            }
+        }
+        Self { origin: lo, cell, dims, start: count, items, axes: [t1, t2] }
+    }
+
+    /// Triangles whose grown box may hold `p`, in increasing index order (as the full scan meets them).
+    fn near(&self, p: &Vec3) -> &[u32] {
+        let uv = [p.dot(&self.axes[0]), p.dot(&self.axes[1])];
+        let mut ij = [0usize; 2];
+        for k in 0..2 {
+            let f = (uv[k] - self.origin[k]) / self.cell;
+            if !(0.0..(self.dims[k] as f64)).contains(&f) {
+                return &[];
+            }
+            ij[k] = f as usize;
+        }
+        let c = ij[0] * self.dims[1] + ij[1];
+        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}
+
+/// The sub-contacts of the contact between face `a` and face `b` (overlap `area`), or `None` when no
+/// node of side a falls inside side b's face.
+fn contact_rows(m: &Model, a: FaceRef, b: FaceRef, area: f64, eps: f64) -> Option<Vec<SubRow>> {
+    let pa = &m.blocks.poly[a.0 as usize];
+    let pb = &m.blocks.poly[b.0 as usize];
+    let n = pa.faces[a.1 as usize].normal;
+    let nodes = if m.blocks.rigid[a.0 as usize] {
+        polygon_nodes(pa, a.1 as usize, m.blocks.gp_start[a.0 as usize])
+    } else {
+        face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], &m.gridpoints.pos, &n)
+    };
+    // Side b's face polygon, seen with side a's normal (so counter-clockwise about n).
+    let mut qb: Vec<Vec3> = pb.faces[b.1 as usize].verts.iter().map(|&k| pb.verts[k]).collect();
+    qb.reverse();
+    let tol = 1e3 * eps;
+    let inside = |p: &Vec3| {
+        (0..qb.len()).all(|k| {
+            let (s, e) = (qb[k], qb[(k + 1) % qb.len()]);
+            n.cross(&(e - s)).normalize().dot(&(p - s)) >= -tol
+        })
+    };
+    let tris_b = &m.blocks.face_tris[b.0 as usize][b.1 as usize];
+    let grid = TriangleGrid::new(tris_b, &m.gridpoints.pos, &n, tol);
+    let pos = &m.gridpoints.pos;
+    let best_of = |p: &Vec3, candidates: &mut dyn Iterator<Item = usize>| {
+        let mut best: Option<([u32; 3], [f64; 3], f64)> = None;
+        for k in candidates {
+            let t = tris_b[k];
+            let tp = [pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]];
+            let w = barycentric(p, tp, &-n);
+            let worst = w[0].min(w[1]).min(w[2]);
+            if best.as_ref().map(|b| worst > b.2).unwrap_or(true) {
+                best = Some((t, w, worst));
+            }
+        }
+        best
+    };
+    let mut rows = Vec::new();
+    for (g, share) in nodes {
+        let p = pos[g as usize];
+        if !inside(&p) {
+            continue;
+        }
+        // The grid's candidates hold every triangle that contains p (up to tol), the full scan's choice
+        // when one does; otherwise (p outside every triangle by more than tol) the full scan decides.
+        let near = best_of(&p, &mut grid.near(&p).iter().map(|&k| k as usize)).filter(|b| b.2 >= 0.0);
+        let Some((t, w, _)) = near.or_else(|| best_of(&p, &mut (0..tris_b.len()))) else { continue };
+        let wc = [w[0].max(0.0), w[1].max(0.0), w[2].max(0.0)];
+        let s = wc[0] + wc[1] + wc[2];
+        rows.push(SubRow { node: g, target: t, weight: [wc[0] / s, wc[1] / s, wc[2] / s], area: share });
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    // Area shares of nodes on the rim of a partial overlap are whole nodal areas; rescale so that the
+    // shares sum to the overlap area.
+    let total: f64 = rows.iter().map(|r| r.area).sum();
+    for r in &mut rows {
+        r.area *= area / total;
+    }
+    Some(rows)
 }
 
 fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
