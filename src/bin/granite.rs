@@ -67,6 +67,30 @@ enum Command {
         #[arg(long)]
         silent: bool,
     },
+    /// Run a scenario once per value of one key and summarise the stress–strain curves in DIR/sweep.csv
+    /// (value, peak stress, strain at peak, post-peak slope, failure counts; see `granite::run::sweep`).
+    Sweep {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output directory: one run per value in DIR/<key>=<value>/, and DIR/sweep.csv.
+        #[arg(long)]
+        out: PathBuf,
+        /// The dotted key and its values, e.g. joints.0.lambda_u=1,3,10,30,100,500.
+        #[arg(long, value_name = "KEY=V1,V2,...")]
+        vary: String,
+        /// Overrides applied to every run (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Subdomains per run (default: the number of cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// History column of the stress.
+        #[arg(long, default_value = "stress")]
+        stress: String,
+        /// History column of the strain.
+        #[arg(long, default_value = "strain")]
+        strain: String,
+    },
     /// Write PNG charts of a run directory into DIR/plots/: every history column against time,
     /// profile.csv and fracture.csv, and the closed form overlaid when the scenario is a reference problem.
     Plot {
@@ -290,6 +314,37 @@ fn main() -> ExitCode {
                             s.state_hash
                         );
                     }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(e),
+            }
+        }
+        Command::Sweep { scenario, out, vary, set, threads, stress, strain } => {
+            let threads = match threads_arg(threads) {
+                Ok(t) => t,
+                Err(c) => return c,
+            };
+            let (key, values) = match granite::run::sweep::parse_vary(&vary) {
+                Ok(kv) => kv,
+                Err(m) => {
+                    eprintln!("error: --vary {m}");
+                    return ExitCode::from(2);
+                }
+            };
+            let opts = granite::run::sweep::SweepOptions {
+                scenario,
+                out: out.clone(),
+                key,
+                values,
+                sets: set,
+                threads,
+                stress,
+                strain,
+                progress: true,
+            };
+            match granite::run::sweep::sweep(&opts) {
+                Ok(rows) => {
+                    eprintln!("granite sweep: {} runs; wrote {}", rows.len(), out.join("sweep.csv").display());
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(e),

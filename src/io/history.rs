@@ -151,6 +151,8 @@ pub fn nearest_flow_node(model: &Model, p: [f64; 3]) -> Option<u32> {
 #[derive(Clone, Debug)]
 struct Column {
     quantity: Quantity,
+    /// `scale` of the history entry (1: the value as measured).
+    scale: f64,
     /// Owned zones of a `zone_stress` box; the stress component (0–5, 6 mean, 7 von Mises).
     zones: Vec<u32>,
     stress: usize,
@@ -196,6 +198,7 @@ impl Recorder {
             .iter()
             .map(|h| Column {
                 quantity: h.quantity,
+                scale: h.scale.unwrap_or(1.0),
                 zones: h
                     .cuboid
                     .map(|b| {
@@ -472,18 +475,21 @@ impl Recorder {
         }
         self.values.clear();
         for (col, &(n, d)) in self.columns.iter().zip(&self.reduced) {
-            self.values.push(match col.quantity {
-                Quantity::UnbalancedRatio => ratio,
-                Quantity::FailedNow
-                | Quantity::FailedPast
-                | Quantity::Reaction
-                | Quantity::FluidInjected
-                | Quantity::FluidOutflow
-                | Quantity::FluidStored
-                | Quantity::WetNodes => n,
-                _ if d > 0.0 => n / d,
-                _ => 0.0,
-            });
+            self.values.push(
+                col.scale
+                    * match col.quantity {
+                        Quantity::UnbalancedRatio => ratio,
+                        Quantity::FailedNow
+                        | Quantity::FailedPast
+                        | Quantity::Reaction
+                        | Quantity::FluidInjected
+                        | Quantity::FluidOutflow
+                        | Quantity::FluidStored
+                        | Quantity::WetNodes => n,
+                        _ if d > 0.0 => n / d,
+                        _ => 0.0,
+                    },
+            );
         }
         ratio
     }

@@ -9,6 +9,7 @@
 //! schedule, never inside the step.
 
 pub(crate) mod schedule;
+pub mod sweep;
 
 use crate::domain::plan::{self, Decomposition};
 use crate::domain::subdomain::{GlobalState, Lists};

@@ -787,4 +787,7 @@ pub struct HistorySpec {
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m), for `zone_stress`: the zones whose centroid lies in it.
     #[serde(rename = "box")]
     pub cuboid: Option<[f64; 6]>,
+    /// Factor the measured value is multiplied by in `history.csv` (a unit change, or force to stress:
+    /// `1/area`), default 1.
+    pub scale: Option<f64>,
 }

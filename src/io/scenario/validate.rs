@@ -434,6 +434,14 @@ impl Scenario {
         }
         for (i, h) in self.history.iter().enumerate() {
             let p = format!("history.{i}");
+            if let Some(f) = h.scale {
+                if !f.is_finite() || f == 0.0 {
+                    return Err(PathError::new(
+                        format!("{p}.scale"),
+                        format!("scale must be finite and non-zero (got {f})"),
+                    ));
+                }
+            }
             use Quantity::*;
             match h.quantity {
                 JointOpening | JointStress | JointShear | JointShearStress => match &h.joint {

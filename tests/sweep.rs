@@ -1,0 +1,79 @@
+//! `granite sweep` (issue 11) on the coarse Voronoi direct-tension specimen: one run per λ_u, and
+//! `sweep.csv` whose post-peak slopes order as the paper says (a larger λ_u softens more gradually);
+//! a sweep's run is the same bits on another thread count; a bad `--vary` is refused.
+
+mod common;
+use std::process::Command;
+
+fn granite(args: &[&str]) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_granite")).args(args).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!err.contains("panicked"), "{err}");
+    (o.status.code().unwrap_or(-1), err)
+}
+
+#[test]
+fn post_peak_slopes_order_with_lambda_u_and_runs_are_bitwise() {
+    let scenario = common::scenario_path("voronoi_tension_coarse.toml");
+    let out = common::scratch("sweep");
+    let (code, err) = granite(&[
+        "sweep",
+        scenario.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--vary",
+        "joints.0.lambda_u=1,3,10",
+        "--threads",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("sweep.csv")).expect("sweep.csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(&head[..5], ["value", "peak_stress", "strain_at_peak", "post_peak_slope", "post_peak_to"]);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3);
+    let num = |r: &Vec<&str>, k: usize| r[k].parse::<f64>().expect("number");
+    let mut last_slope = f64::NEG_INFINITY;
+    for r in &rows {
+        eprintln!("λ_u = {}: peak {} Pa at strain {}, post-peak slope {} ({})", r[0], r[1], r[2], r[3], r[4]);
+        let peak = num(r, 1);
+        assert!(peak > 1e6 && peak <= 10e6, "peak {peak} Pa: positive, at most f_t");
+        assert_eq!(r[4], "half", "the stress halves after the peak");
+        let slope = num(r, 3);
+        assert!(slope < 0.0, "softening");
+        // |slope| falls as λ_u grows: steep for λ_u = 1, gradual for 10.
+        assert!(slope > last_slope, "λ_u = {}: slope {slope} not shallower than {last_slope}", r[0]);
+        last_slope = slope;
+        let open_ever = num(r, 11);
+        assert!(open_ever > 0.0, "some joints opened fully");
+    }
+    // The λ_u = 3 run of the sweep (2 threads) again on 1 thread: the same bits.
+    let (_, one) = common::run_threads(&scenario, &["joints.0.lambda_u=3"], &common::scratch("sweep-one"), 1);
+    let swept: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("lambda_u=3/summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(swept["state_hash"], one.state_hash.as_str());
+}
+
+#[test]
+fn a_bad_vary_is_refused() {
+    let scenario = common::scenario_path("voronoi_tension_coarse.toml");
+    let out = common::scratch("sweep-bad");
+    for vary in ["joints.0.lambda_u", "joints.0.lambda_u=1,,3", "=1,2"] {
+        let (code, err) =
+            granite(&["sweep", scenario.to_str().expect("utf8"), "--out", out.to_str().expect("utf8"), "--vary", vary]);
+        assert_eq!(code, 2, "{vary}: {err}");
+        assert!(err.contains("--vary"), "{err}");
+    }
+    let (code, err) = granite(&[
+        "sweep",
+        scenario.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--vary",
+        "joints.0.lambda_u=0.5",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("lambda_u must be >= 1"), "{err}");
+}
