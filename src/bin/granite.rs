@@ -422,6 +422,21 @@ fn main() -> ExitCode {
                         c.subcontacts,
                         dt
                     );
+                    if let (false, Some(h)) = (sim.model.zones.nodes.is_empty(), sim.scenario.model.zone_size) {
+                        let m = &sim.model;
+                        let volume: f64 = (0..m.blocks.poly.len())
+                            .filter(|&b| !m.blocks.rigid[b])
+                            .map(|b| m.blocks.poly[b].volume())
+                            .sum();
+                        let q = granite::model::mesh::quality(&m.gridpoints.pos, &m.zones.nodes, h, volume);
+                        let graded =
+                            if sim.scenario.model.zone_regions.is_empty() { "" } else { " (graded: the base size)" };
+                        println!(
+                            "  zones: smallest dihedral angle {:.2}°, smallest/median zone step {:.3}, {:.2}× the zones of \
+                             ideal tetrahedra of edge {h} m{graded}",
+                            q.min_dihedral, q.step_ratio, q.count_ratio
+                        );
+                    }
                     for j in &sim.model.joints {
                         let js = granite::io::summary::JointSummary::of(j);
                         let openings = match (js.u_p, js.u_c) {

@@ -476,3 +476,75 @@ mod tests {
         assert!(worst <= 1e-12, "positive off-diagonal conductance {worst}");
     }
 }
+
+/// Shape quality of a zoning (issue 11): what limits the time step and the accuracy of the zones.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quality {
+    /// Smallest dihedral angle of any zone (degrees; 70.5° for a regular tetrahedron, 45° for the
+    /// Kuhn orthoschemes of a cube; slivers approach 0).
+    pub min_dihedral: f64,
+    /// The smallest zone altitude `3V/A_max` over the median's: the ratio of the smallest zone's stable
+    /// step to the median zone's (the step scales with the altitude at a given wave speed).
+    pub step_ratio: f64,
+    /// Zones over `Σ V_block / V_ideal`, `V_ideal = h³/(6√2)` the regular tetrahedron of edge `h`.
+    pub count_ratio: f64,
+}
+
+/// The [`Quality`] of zones `tets` over `nodes`, for the target edge `h` and the zoned volume `volume`.
+pub fn quality(nodes: &[Vec3], tets: &[[u32; 4]], h: f64, volume: f64) -> Quality {
+    let mut min_dihedral = f64::INFINITY;
+    let mut heights = Vec::with_capacity(tets.len());
+    for t in tets {
+        let p = t.map(|i| nodes[i as usize]);
+        // Outward-ish face normals (unnormalised) of the faces opposite each corner.
+        let faces = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+        let n: Vec<Vec3> = faces.iter().map(|f| (p[f[1]] - p[f[0]]).cross(&(p[f[2]] - p[f[0]]))).collect();
+        let area_max = n.iter().map(|v| 0.5 * v.norm()).fold(0.0, f64::max);
+        let v = tet_volume(nodes, t).abs();
+        heights.push(if area_max > 0.0 { 3.0 * v / area_max } else { 0.0 });
+        for i in 0..4 {
+            for j in i + 1..4 {
+                let c = -n[i].dot(&n[j]) / (n[i].norm() * n[j].norm());
+                if c.is_finite() {
+                    min_dihedral = min_dihedral.min(c.clamp(-1.0, 1.0).acos().to_degrees());
+                }
+            }
+        }
+    }
+    heights.sort_by(f64::total_cmp);
+    let median = heights.get(heights.len() / 2).copied().unwrap_or(f64::NAN);
+    let ideal = h.powi(3) / (6.0 * std::f64::consts::SQRT_2);
+    Quality {
+        min_dihedral,
+        step_ratio: heights.first().copied().unwrap_or(f64::NAN) / median,
+        count_ratio: tets.len() as f64 / (volume / ideal),
+    }
+}
+
+#[cfg(test)]
+mod quality_tests {
+    use super::*;
+
+    #[test]
+    fn quality_of_known_zonings() {
+        // A cube in Kuhn tetrahedra: smallest dihedral angle 45°, every zone alike (ratio 1).
+        let cube = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
+        let m = zone_block(&cube, 0.25);
+        let q = quality(&m.nodes, &m.tets, 0.25, 1.0);
+        assert!((q.min_dihedral - 45.0).abs() < 1e-9, "{q:?}");
+        assert!((q.step_ratio - 1.0).abs() < 1e-12, "{q:?}");
+        // 384 zones against 1/(0.25³/(6√2)) = 543 ideal ones.
+        assert!((q.count_ratio - 384.0 / 543.058).abs() < 1e-3, "{q:?}");
+        // A regular tetrahedron: 70.53°.
+        let s = 1.0 / 2f64.sqrt();
+        let nodes = [
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(1.0, -1.0, -1.0),
+            Vec3::new(-1.0, 1.0, -1.0),
+            Vec3::new(-1.0, -1.0, 1.0),
+        ]
+        .map(|v| v * s);
+        let q = quality(&nodes, &[[0, 1, 2, 3]], 2.0, 1.0);
+        assert!((q.min_dihedral - (1.0f64 / 3.0).acos().to_degrees()).abs() < 1e-9, "{q:?}");
+    }
+}
