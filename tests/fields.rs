@@ -111,6 +111,11 @@ fn the_cube_fields_open_in_vtk_and_match_the_history() {
     assert!(steps.len() >= 8, "{steps:?}");
     let text = check_with_vtk(&["cube", out.to_str().expect("utf8")]);
     assert!(text.contains("frames match history.csv"), "{text}");
+    // Rigid blocks: their faces are the cells, the vertices' polygons the joint.
+    let rigid = common::scratch("fields-cube-rigid");
+    common::run_threads(&common::scenario_path("cube_tension_rigid.toml"), CUBE_FIELDS, &rigid, 2);
+    let text = check_with_vtk(&["cube", rigid.to_str().expect("utf8")]);
+    assert!(text.contains("16 points, 12 cells, 4 joint polygons") && text.contains("frames match"), "{text}");
 }
 
 #[test]

@@ -75,19 +75,27 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
     assert!(failed[0].contains("σ_n vs the law"), "{failed:?}");
 }
 
+/// A problem whose run fails is a failed row of the table (the others still run) and validate exits 1;
+/// `plot` on a directory without a run says what is missing.
 #[test]
-fn a_missing_scenario_directory_is_refused_in_one_line() {
+fn a_failing_problem_is_a_failed_row_and_plot_names_what_is_missing() {
     let dir = common::scratch("validate-missing");
-    let (code, _, err) = granite(&[
+    let doc = dir.join("validation.md");
+    let (code, table, err) = granite(&[
         "validate",
         "--quick",
         "--scenarios",
         dir.join("none").to_str().expect("utf8"),
         "--out",
         dir.join("o").to_str().expect("utf8"),
+        "--doc",
+        doc.to_str().expect("utf8"),
     ]);
-    assert_ne!(code, 0);
-    assert!(err.contains("cube_tension_rigid.toml"), "{err}");
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("cube_tension_rigid.toml: the run failed"), "{err}");
+    let failed = table.lines().filter(|l| l.contains("the run completes") && l.ends_with("| **no** |")).count();
+    assert_eq!(failed, 8, "every quick problem failed to run:\n{table}");
+    assert!(std::fs::read_to_string(&doc).expect("validation.md written").contains("8 of 8 checks below their floor"));
     let (code, _, err) = granite(&["plot", dir.join("nothing").to_str().expect("utf8")]);
     assert_ne!(code, 0);
     assert!(err.contains("history.csv"), "{err}");

@@ -744,7 +744,6 @@ pub struct Options {
 
 /// Runs every problem of the variant, writes the table and figures, and returns the checks.
 pub fn run(opts: &Options) -> Result<Vec<Check>> {
-    use crate::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
     let chosen: Vec<(&Problem, &[&str], Floors)> = PROBLEMS
         .iter()
         .filter_map(|p| {
@@ -758,52 +757,36 @@ pub fn run(opts: &Options) -> Result<Vec<Check>> {
     let mut runs = Vec::new();
     let start = std::time::Instant::now();
     for (k, (p, sets, floors)) in chosen.iter().enumerate() {
-        let path = opts.scenarios.join(p.scenario);
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let (sc, src) = crate::io::scenario::load(&path, &sets)?;
+        let at = format!("validate [{}/{}] {}", k + 1, chosen.len(), p.scenario);
         if opts.progress {
-            eprintln!("validate [{}/{}] {} …", k + 1, chosen.len(), sc.name);
+            eprintln!("{at} …");
         }
-        let dir = opts.out.join(&sc.name);
-        let t0 = std::time::Instant::now();
-        let reused = opts.reuse && finished_run_of(&dir, &src.text);
-        let seconds = if reused {
-            summary(&dir).ok().and_then(|s| s["wall_seconds"].as_f64()).unwrap_or(f64::NAN)
-        } else {
-            let mut sim = Simulation::new(sc.clone(), &src)?;
-            let ro = RunOptions {
-                progress: Progress::Off,
-                checkpoints: CheckpointPolicy::none(),
-                ..RunOptions::threads(opts.threads)
-            };
-            sim.run_with(&dir, &ro)?;
-            t0.elapsed().as_secs_f64()
+        // A problem whose run fails is a failed row, and the others still run.
+        let (name, ev, seconds, reused) = match run_problem(opts, p, &sets, floors) {
+            Ok(done) => done,
+            Err(e) => {
+                eprintln!("{at}: the run failed: {e}");
+                checks.push(Check {
+                    problem: p.scenario.trim_end_matches(".toml").to_string(),
+                    metric: "the run completes".into(),
+                    granite: format!("failed: {e}"),
+                    reference: "—".into(),
+                    floor: "holds".into(),
+                    pass: false,
+                });
+                continue;
+            }
         };
-        let ev = evaluate(&sc, &dir, floors)?;
         for f in &ev.figures {
             crate::io::plot::write(&fig_dir, f)?;
         }
-        {
-            let failed = ev.checks.iter().filter(|c| !c.pass).count();
-            eprintln!(
-                "validate [{}/{}] {}: {} checks, {} below their floor, {seconds:.1} s",
-                k + 1,
-                chosen.len(),
-                sc.name,
-                ev.checks.len(),
-                failed
-            );
-        }
+        let failed = ev.checks.iter().filter(|c| !c.pass).count();
+        eprintln!("{at}: {} checks, {failed} below their floor, {seconds:.1} s", ev.checks.len());
         checks.extend(ev.checks.iter().cloned());
-        runs.push((
-            sc.name.clone(),
-            p.scenario,
-            sets.join(" "),
-            seconds,
-            reused,
-            ev.figures.iter().map(|f| f.file.clone()).collect::<Vec<_>>(),
-        ));
-        results.push((sc.name.clone(), ev));
+        let figures = ev.figures.iter().map(|f| f.file.clone()).collect::<Vec<_>>();
+        runs.push((name.clone(), p.scenario, sets.join(" "), seconds, reused, figures));
+        results.push((name, ev));
     }
     checks.extend(ftes_trends(&results));
     let text = document(opts, &checks, &runs, start.elapsed().as_secs_f64());
@@ -815,6 +798,35 @@ pub fn run(opts: &Options) -> Result<Vec<Check>> {
         replace_block(readme, &markdown(&checks))?;
     }
     Ok(checks)
+}
+
+/// Runs (or, with `reuse`, finds) one problem and measures it: its scenario name, evaluation, wall
+/// seconds and whether the run was reused.
+fn run_problem(
+    opts: &Options,
+    p: &Problem,
+    sets: &[String],
+    floors: Floors,
+) -> Result<(String, Evaluation, f64, bool)> {
+    use crate::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
+    let (sc, src) = crate::io::scenario::load(&opts.scenarios.join(p.scenario), sets)?;
+    let dir = opts.out.join(&sc.name);
+    let t0 = std::time::Instant::now();
+    let reused = opts.reuse && finished_run_of(&dir, &src.text);
+    let seconds = if reused {
+        summary(&dir).ok().and_then(|s| s["wall_seconds"].as_f64()).unwrap_or(f64::NAN)
+    } else {
+        let mut sim = Simulation::new(sc.clone(), &src)?;
+        let ro = RunOptions {
+            progress: Progress::Off,
+            checkpoints: CheckpointPolicy::none(),
+            ..RunOptions::threads(opts.threads)
+        };
+        sim.run_with(&dir, &ro)?;
+        t0.elapsed().as_secs_f64()
+    };
+    let ev = evaluate(&sc, &dir, floors)?;
+    Ok((sc.name, ev, seconds, reused))
 }
 
 /// Marks of the README block the table fills.
