@@ -182,7 +182,7 @@ pub fn evaluate(sc: &Scenario, dir: &Path, floors: Floors) -> Result<Evaluation>
             bar(sc, dir, at, columns, &exact, "T = T_0 + ΔT·erfc(x/(2√(κt)))", "1D transient", &mut c, &mut ev)?
         }
         ReferenceSpec::FtesPaper { lengths, injection, heating, cooling } => {
-            ftes(dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
+            ftes(&sc.name, dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
         }
     }
     ev.checks = c.out;
@@ -518,7 +518,9 @@ fn kelvin_fine(v: f64) -> String {
     format!("{v:.1e} K")
 }
 
+#[allow(clippy::too_many_arguments)]
 fn ftes(
+    name: &str,
     dir: &Path,
     paper: [f64; 3],
     injection: &str,
@@ -571,6 +573,24 @@ fn ftes(
         "paper: little".into(),
         worst < 0.05,
     );
+    // The phase table as a figure: granite's length at every stage end, the paper's three.
+    let idx = |pred: &dyn Fn(&serde_json::Value) -> bool| stages.iter().position(pred).map(|k| k as f64 + 1.0);
+    let i_inj = stages.iter().rposition(|st| st["name"] == injection).map(|k| k as f64 + 1.0);
+    let i_h1 = idx(&|st| st["name"] == heating);
+    let i_end = Some(stages.len() as f64);
+    let paper_pts: Vec<(f64, f64)> =
+        [i_inj, i_h1, i_end].iter().zip(paper).filter_map(|(i, l)| i.map(|i| (i, l))).collect();
+    let ours: Vec<(f64, f64)> =
+        stages.iter().enumerate().filter_map(|(k, st)| length(st).map(|l| (k as f64 + 1.0, l))).collect();
+    ev.figures.push(Figure {
+        file: format!("{name}.png"),
+        panels: vec![Panel {
+            title: "fracture length at the end of each phase".into(),
+            x: "schedule entry (summary.json stages, from 1)".into(),
+            y: "fracture length (m)".into(),
+            series: vec![Series::line("granite", ours), Series::dots("paper", paper_pts, 10)],
+        }],
+    });
     ev.values.push(("growth_first_heating".into(), l_h1 - l_inj));
     ev.values.push(("growth_after_first".into(), l_end - l_h1));
     ev.values.push(("length_end".into(), l_end));
@@ -886,7 +906,7 @@ fn document(opts: &Options, checks: &[Check], runs: &[RunRecord], seconds: f64) 
         let note = if *reused { " (an earlier run, measured again: `--reuse`)" } else { "" };
         s.push_str(&format!("| {name} | `scenarios/{file}` | {sets} | {secs:.1} s{note} |\n"));
     }
-    s.push_str("\n## Figures\n\nThe run's values as dots, the reference as lines.\n\n");
+    s.push_str("\n## Figures\n\nThe run's values as dots and the closed form as a line; for FTES, granite's length at every stage end as a line and the paper's three lengths as dots.\n\n");
     for (name, _, _, _, _, figs) in runs {
         for f in figs {
             s.push_str(&format!("### {name}\n\n![{name}](validation/{f})\n\n"));
