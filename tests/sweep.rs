@@ -12,20 +12,20 @@ fn granite(args: &[&str]) -> (i32, String) {
     (o.status.code().unwrap_or(-1), err)
 }
 
+/// `granite sweep` of the coarse specimen into `out`, varying `vary`, with `extra` arguments.
+fn sweep(out: &std::path::Path, vary: &str, extra: &[&str]) -> (i32, String) {
+    let scenario = common::scenario_path("voronoi_tension_coarse.toml");
+    let mut args =
+        vec!["sweep", scenario.to_str().expect("utf8"), "--out", out.to_str().expect("utf8"), "--vary", vary];
+    args.extend_from_slice(extra);
+    granite(&args)
+}
+
 #[test]
 fn post_peak_slopes_order_with_lambda_u_and_runs_are_bitwise() {
     let scenario = common::scenario_path("voronoi_tension_coarse.toml");
     let out = common::scratch("sweep");
-    let (code, err) = granite(&[
-        "sweep",
-        scenario.to_str().expect("utf8"),
-        "--out",
-        out.to_str().expect("utf8"),
-        "--vary",
-        "joints.0.lambda_u=1,3,10",
-        "--threads",
-        "2",
-    ]);
+    let (code, err) = sweep(&out, "joints.0.lambda_u=1,3,10", &["--threads", "2"]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(out.join("sweep.csv")).expect("sweep.csv");
     let mut lines = text.lines();
@@ -58,22 +58,13 @@ fn post_peak_slopes_order_with_lambda_u_and_runs_are_bitwise() {
 
 #[test]
 fn a_bad_vary_is_refused() {
-    let scenario = common::scenario_path("voronoi_tension_coarse.toml");
     let out = common::scratch("sweep-bad");
     for vary in ["joints.0.lambda_u", "joints.0.lambda_u=1,,3", "=1,2"] {
-        let (code, err) =
-            granite(&["sweep", scenario.to_str().expect("utf8"), "--out", out.to_str().expect("utf8"), "--vary", vary]);
+        let (code, err) = sweep(&out, vary, &[]);
         assert_eq!(code, 2, "{vary}: {err}");
         assert!(err.contains("--vary"), "{err}");
     }
-    let (code, err) = granite(&[
-        "sweep",
-        scenario.to_str().expect("utf8"),
-        "--out",
-        out.to_str().expect("utf8"),
-        "--vary",
-        "joints.0.lambda_u=0.5",
-    ]);
+    let (code, err) = sweep(&out, "joints.0.lambda_u=0.5", &[]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("lambda_u must be >= 1"), "{err}");
 }
