@@ -383,6 +383,9 @@ fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
         let m = &*m;
         pairs.par_iter().map(|&(a, b, area)| contact_rows(m, a, b, area, eps)).collect()
     };
+    // The pool's threads start on first use and allocate as they start: make every one of them run a job
+    // now, so that none is still starting (allocating) once the step loop runs, which allocates nothing.
+    rayon::broadcast(|_| ());
     for ((a, b, area), rows) in pairs.into_iter().zip(found) {
         let Some(rows) = rows else { continue };
         let pa = &m.blocks.poly[a.0 as usize];
