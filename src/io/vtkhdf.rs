@@ -150,8 +150,8 @@ fn joints_layout(model: &Model) -> Layout {
             let i = verts.iter().position(|&v| v == g).unwrap_or(0);
             let (next, prev) = (verts[(i + 1) % m], verts[(i + m - 1) % m]);
             let pts: Vec<Vec3> = verts.iter().map(|&v| pos[v as usize]).collect();
-            let (area, centroid) = crate::model::geometry::polygon_area_centroid(&pts, &face.normal);
-            let centroid_terms = centroid_weights(&verts, &pts, area, centroid, &face.normal);
+            let (area, _) = crate::model::geometry::polygon_area_centroid(&pts, &face.normal);
+            let centroid_terms = centroid_weights(&verts, &pts, area, &face.normal);
             push_point(&mut l, &[(g, 1.0)]);
             push_point(&mut l, &[(g, 0.5), (next, 0.5)]);
             push_point(&mut l, &centroid_terms);
@@ -199,7 +199,7 @@ fn joints_layout(model: &Model) -> Layout {
 
 /// Weights of the face vertices whose combination is the polygon's area centroid (the fan triangles
 /// about vertex 0, each weighted by its area, the centroid of each a third of its corners).
-fn centroid_weights(verts: &[u32], pts: &[Vec3], area: f64, centroid: Vec3, n: &Vec3) -> Vec<(u32, f64)> {
+fn centroid_weights(verts: &[u32], pts: &[Vec3], area: f64, n: &Vec3) -> Vec<(u32, f64)> {
     let m = verts.len();
     let mut w = vec![0.0; m];
     if area.abs() > 0.0 {
@@ -211,8 +211,7 @@ fn centroid_weights(verts: &[u32], pts: &[Vec3], area: f64, centroid: Vec3, n: &
         }
     }
     if w.iter().sum::<f64>().abs() < 0.5 {
-        // Degenerate polygon: the plain vertex mean (the centroid the geometry kernel gave is lost).
-        let _ = centroid;
+        // Degenerate polygon (no area): the plain vertex mean.
         w.fill(1.0 / m as f64);
     }
     verts.iter().copied().zip(w).collect()

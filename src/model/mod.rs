@@ -6,6 +6,7 @@
 //! and its ghosts out of the model in global-id order.
 
 pub mod build;
+mod contact_search;
 pub mod flow;
 pub mod geometry;
 pub mod joints;
