@@ -66,6 +66,9 @@ enum Command {
         /// Print nothing but errors.
         #[arg(long)]
         silent: bool,
+        /// For tests of failure handling: panic in subdomain SUB when it reaches step STEP.
+        #[arg(long, value_name = "SUB:STEP", hide = true)]
+        inject_panic: Option<String>,
     },
     /// Run a scenario once per value of one key and summarise the stress–strain curves in DIR/sweep.csv
     /// (value, peak stress, strain at peak, post-peak slope, failure counts; see `granite::run::sweep`).
@@ -206,6 +209,52 @@ fn print_json<T: std::fmt::Display>(r: granite::Result<T>) -> ExitCode {
     }
 }
 
+/// `SUB:STEP` of `--inject-panic`.
+fn parse_injection(v: &str) -> Result<(usize, u64), String> {
+    let bad = || format!("'{v}': expected SUB:STEP, two whole numbers");
+    let (a, b) = v.split_once(':').ok_or_else(bad)?;
+    Ok((a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?))
+}
+
+/// The MPI job this process is part of, when started by an MPI launcher and built with the `mpi`
+/// feature (else nothing). MPI is finalised when it is dropped, after the run.
+struct MpiJob {
+    #[cfg(feature = "mpi")]
+    ranks: Option<std::sync::Arc<granite::domain::mpi::MpiRanks>>,
+    #[cfg(feature = "mpi")]
+    _universe: Option<mpi::environment::Universe>,
+}
+
+impl MpiJob {
+    fn start() -> Self {
+        #[cfg(feature = "mpi")]
+        {
+            let universe = granite::domain::mpi::init();
+            let ranks = universe.as_ref().map(|u| std::sync::Arc::new(granite::domain::mpi::MpiRanks::world(u)));
+            Self { ranks, _universe: universe }
+        }
+        #[cfg(not(feature = "mpi"))]
+        Self {}
+    }
+
+    fn ranks(&self) -> Option<std::sync::Arc<dyn granite::domain::Ranks>> {
+        #[cfg(feature = "mpi")]
+        {
+            self.ranks.clone().map(|r| r as std::sync::Arc<dyn granite::domain::Ranks>)
+        }
+        #[cfg(not(feature = "mpi"))]
+        None
+    }
+}
+
+impl Drop for MpiJob {
+    fn drop(&mut self) {
+        // The reduction's MPI handles go before MPI_Finalize (the universe, dropped after this).
+        #[cfg(feature = "mpi")]
+        drop(self.ranks.take());
+    }
+}
+
 fn threads_arg(t: Option<usize>) -> Result<usize, ExitCode> {
     match t {
         Some(0) => {
@@ -254,11 +303,28 @@ fn main() -> ExitCode {
             restart_force,
             quiet,
             silent,
+            inject_panic,
         } => {
-            let quiet = quiet || silent;
-            let threads = match threads_arg(threads) {
-                Ok(t) => t,
-                Err(c) => return c,
+            // Under an MPI launcher (feature `mpi`): P ranks × --threads (default 1 per rank)
+            // subdomains; rank 0 writes the files and prints, the others print only their errors.
+            let mpi = MpiJob::start();
+            let ranks = mpi.ranks();
+            let root = ranks.as_ref().is_none_or(|r| r.rank() == 0);
+            let (quiet, silent) = (quiet || silent || !root, silent || !root);
+            let threads = match (threads, &ranks) {
+                (None, Some(_)) => 1,
+                _ => match threads_arg(threads) {
+                    Ok(t) => t,
+                    Err(c) => return c,
+                },
+            };
+            let inject_panic = match inject_panic.as_deref().map(parse_injection) {
+                None => None,
+                Some(Ok(x)) => Some(x),
+                Some(Err(m)) => {
+                    eprintln!("error: --inject-panic {m}");
+                    return ExitCode::from(2);
+                }
             };
             let mut checkpoints = if no_checkpoints { CheckpointPolicy::none() } else { CheckpointPolicy::default() };
             if let Some(v) = checkpoint_every {
@@ -290,6 +356,7 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return fail(e),
             };
+            sim.inject_panic = inject_panic;
             let c = sim.counts();
             if !quiet {
                 eprintln!(
@@ -300,9 +367,10 @@ fn main() -> ExitCode {
             // The progress line redraws itself with '\r': only for a terminal, not a log file or a pipe.
             let progress = if quiet || !std::io::stderr().is_terminal() { Progress::Off } else { Progress::Stderr };
             let command_line = std::env::args().collect();
-            let opts = RunOptions { progress, threads, checkpoints, restart, restart_force, command_line };
-            match sim.run_with(&out, &opts) {
-                Ok(s) => {
+            let opts = RunOptions { progress, threads, checkpoints, restart, restart_force, command_line, ranks };
+            match sim.run_ranked(&out, &opts) {
+                Ok(None) => ExitCode::SUCCESS,
+                Ok(Some(s)) => {
                     if !silent {
                         eprintln!(
                             "granite: {} steps (mechanical dt {:.3e} s) on {} subdomain(s) in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})",

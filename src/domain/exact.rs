@@ -88,6 +88,23 @@ impl ExactSum {
         self.bad |= o.bad;
     }
 
+    /// Words of [`ExactSum::to_words`].
+    pub const WORDS: usize = LIMBS + 1;
+
+    /// The accumulator as plain words (limbs, then the non-finite flag): what crosses between
+    /// processes.
+    pub fn to_words(&self, out: &mut [u64]) {
+        out[..LIMBS].copy_from_slice(&self.limbs);
+        out[LIMBS] = u64::from(self.bad);
+    }
+
+    /// The accumulator of [`ExactSum::to_words`].
+    pub fn from_words(w: &[u64]) -> Self {
+        let mut limbs = [0u64; LIMBS];
+        limbs.copy_from_slice(&w[..LIMBS]);
+        Self { limbs, bad: w[LIMBS] != 0 }
+    }
+
     /// The sum, rounded from its top 128 significant bits (deterministic; within an ulp of exact).
     pub fn value(&self) -> f64 {
         if self.bad {

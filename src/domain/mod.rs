@@ -12,6 +12,8 @@
 pub mod columns;
 pub mod exact;
 pub mod fields;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod plan;
 pub mod state;
 pub mod subdomain;
@@ -54,6 +56,93 @@ impl Reduction {
     }
 }
 
+impl Reduction {
+    /// Words of [`Reduction::to_words`].
+    pub const WORDS: usize = REDUCE_SLOTS * ExactSum::WORDS + 1 + REDUCE_SLOTS / 2 + 1;
+
+    /// The reduction as plain words, bits preserved (sums, max, maxes, any): what crosses between
+    /// processes.
+    pub fn to_words(&self, out: &mut [u64; Self::WORDS]) {
+        let mut at = 0;
+        for s in &self.sums {
+            s.to_words(&mut out[at..at + ExactSum::WORDS]);
+            at += ExactSum::WORDS;
+        }
+        out[at] = self.max.to_bits();
+        for (k, m) in self.maxes.iter().enumerate() {
+            out[at + 1 + k] = m.to_bits();
+        }
+        out[Self::WORDS - 1] = u64::from(self.any);
+    }
+
+    /// The reduction of [`Reduction::to_words`].
+    pub fn from_words(w: &[u64; Self::WORDS]) -> Self {
+        let mut r = Reduction::default();
+        let mut at = 0;
+        for s in r.sums.iter_mut() {
+            *s = ExactSum::from_words(&w[at..at + ExactSum::WORDS]);
+            at += ExactSum::WORDS;
+        }
+        r.max = f64::from_bits(w[at]);
+        for (k, m) in r.maxes.iter_mut().enumerate() {
+            *m = f64::from_bits(w[at + 1 + k]);
+        }
+        r.any = w[Self::WORDS - 1] != 0;
+        r
+    }
+}
+
+/// A halo link that crosses processes: the entities' local rows on this side, the peer rank, the
+/// message tag, and the buffer (packed before a send; sized, then unpacked after a receive).
+#[derive(Debug, Default)]
+pub struct RemoteLink {
+    /// Local rows of the entities, in the order of the plan's global ids.
+    pub local: Vec<u32>,
+    /// Peer rank.
+    pub rank: usize,
+    /// Message tag (one per entity kind and ordered pair of subdomains).
+    pub tag: i32,
+    /// The message.
+    pub buf: Vec<f64>,
+}
+
+/// What crosses between processes (the MPI transport, `domain::mpi`, feature `mpi`): a process (rank)
+/// runs a contiguous range of the subdomains on threads, and its [`threads::ThreadTransport`]s send
+/// the halos of links whose peer lives on another rank through this. `exchange` is called by the
+/// subdomain threads concurrently; `all_reduce` and `gather` only by one thread per rank at a time
+/// (the rank's first subdomain, or the main thread outside the schedule), in the same order on
+/// every rank.
+pub trait Ranks: Send + Sync {
+    /// This process's rank.
+    fn rank(&self) -> usize;
+    /// Number of ranks.
+    fn size(&self) -> usize;
+    /// The largest message tag allowed.
+    fn max_tag(&self) -> i64;
+    /// Sends every link of `sends` and receives every link of `recvs` (buffers already sized),
+    /// non-blocking, and waits for all.
+    fn exchange(&self, sends: &[RemoteLink], recvs: &mut [RemoteLink]);
+    /// Replaces `r` by its combination over all ranks (an all-reduce with [`Reduction::merge`] as a
+    /// user-defined operation: exact sums, so the bits do not depend on the order).
+    fn all_reduce(&self, r: &mut Reduction);
+    /// Collects every rank's words on rank 0: `Some` (in rank order, its own first) there, `None`
+    /// elsewhere.
+    fn gather(&self, mine: Vec<f64>) -> Option<Vec<Vec<f64>>>;
+    /// Stops every rank, after `why` is printed on stderr (exit status `code`).
+    fn abort(&self, why: &str, code: i32) -> !;
+}
+
+impl std::fmt::Debug for dyn Ranks {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "rank {} of {}", self.rank(), self.size())
+    }
+}
+
+/// The subdomains rank `rank` of `size` runs, of `n`: a contiguous range, balanced.
+pub fn rank_range(n: usize, size: usize, rank: usize) -> std::ops::Range<usize> {
+    rank * n / size..(rank + 1) * n / size
+}
+
 /// Moves halo data and reduces values across subdomains.
 pub trait Transport {
     /// Refreshes the columns `fields` of this subdomain's ghosts of kind `fields.entity` from their
@@ -86,18 +175,21 @@ impl Transport for Serial {
 /// The result of one subdomain's part of a run: the subdomain back, and what its body returned.
 pub type Outcome<R> = Result<(Subdomain, R)>;
 
-/// Runs `body` on every subdomain (SPMD): inline with [`Serial`] for one, else one OS thread each over a
-/// [`threads::ThreadTransport`]. Subdomain 0 gets `lead` (the history writer). A panicking subdomain
-/// becomes an error naming it and its message; its peers stop on the closed channels. Outcomes are in
-/// subdomain order.
+/// Runs `body` on every subdomain of `subs` (SPMD): inline with [`Serial`] for one, else one OS thread
+/// each over a [`threads::ThreadTransport`]. Under MPI (`ranks`), `subs` is this rank's range and the
+/// transports reach the other ranks. Subdomain 0 gets `lead` (the history writer). A panicking
+/// subdomain becomes an error naming it and its message; its peers stop on the closed channels. Under
+/// MPI a panic stops every rank at once ([`Ranks::abort`]): peers on other ranks would otherwise wait
+/// for it forever. Outcomes are in subdomain order.
 pub fn run_subdomains<W: Send, R: Send>(
     dec: &plan::Decomposition,
     subs: Vec<Subdomain>,
-    lead: W,
+    lead: Option<W>,
+    ranks: Option<std::sync::Arc<dyn Ranks>>,
     body: impl Fn(&mut Subdomain, &mut dyn Transport, Option<W>) -> Result<R> + Sync,
 ) -> Vec<Outcome<R>> {
-    if subs.len() == 1 {
-        let mut lead = Some(lead);
+    if subs.len() == 1 && ranks.is_none() {
+        let mut lead = lead;
         return subs
             .into_iter()
             .map(|mut sub| {
@@ -106,18 +198,36 @@ pub fn run_subdomains<W: Send, R: Send>(
             })
             .collect();
     }
-    let transports = threads::ThreadTransport::create(dec, &subs);
+    let transports = threads::ThreadTransport::create(dec, &subs, ranks.clone());
     std::thread::scope(|scope| {
-        let mut lead = Some(lead);
+        let mut lead = lead;
         let body = &body;
+        let ranks = &ranks;
         let handles: Vec<_> = subs
             .into_iter()
             .zip(transports)
             .map(|(mut sub, mut t)| {
                 let w = if sub.id == 0 { lead.take() } else { None };
                 scope.spawn(move || -> Outcome<R> {
-                    let r = body(&mut sub, &mut t, w)?;
-                    Ok((sub, r))
+                    let Some(ranks) = ranks else {
+                        let r = body(&mut sub, &mut t, w)?;
+                        return Ok((sub, r));
+                    };
+                    let id = sub.id;
+                    let run = std::panic::AssertUnwindSafe(|| body(&mut sub, &mut t, w));
+                    match std::panic::catch_unwind(run) {
+                        Ok(Ok(r)) => Ok((sub, r)),
+                        // This subdomain's own error (not a local peer's stop): peers on other ranks
+                        // wait for it, so every rank stops now, with the reason.
+                        Ok(Err(e)) if t.failure().is_none() => {
+                            ranks.abort(&format!("rank {}: subdomain {id}: {e}", ranks.rank()), 1)
+                        }
+                        Ok(Err(e)) => Err(e),
+                        Err(payload) => ranks.abort(
+                            &format!("rank {}: subdomain {id} panicked: {}", ranks.rank(), panic_message(&*payload)),
+                            101,
+                        ),
+                    }
                 })
             })
             .collect();
@@ -126,15 +236,17 @@ pub fn run_subdomains<W: Send, R: Send>(
             .enumerate()
             .map(|(p, h)| match h.join() {
                 Ok(r) => r,
-                Err(payload) => {
-                    let msg = payload
-                        .downcast_ref::<String>()
-                        .cloned()
-                        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
-                        .unwrap_or_else(|| "unknown panic".into());
-                    Err(Error::Runtime(format!("subdomain {p} panicked: {msg}")))
-                }
+                Err(payload) => Err(Error::Runtime(format!("subdomain {p} panicked: {}", panic_message(&*payload)))),
             })
             .collect()
     })
+}
+
+/// The message of a panic's payload.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown panic".into())
 }

@@ -8,11 +8,19 @@
 //! go up to subdomain 0 and back down, as fixed-size values. When a thread dies its channel ends drop:
 //! every peer blocked on it gets an error, records it in [`Transport::failure`] and stops at the end of
 //! the step — a failure never deadlocks the others.
+//!
+//! Under MPI ([`Ranks`]) a process runs a contiguous range of the subdomains ([`super::rank_range`]);
+//! a link whose peer lives on another rank is a [`RemoteLink`], sent and received non-blocking through
+//! the ranks (all of a step's remote links at once), while links inside the process stay channels.
+//! Each rank's first subdomain is its leader: it combines its rank's reductions and gathers, and does
+//! the cross-rank all-reduce and gather for them. The bytes packed and unpacked are the same either
+//! way, so the ghosts, and every bit after, are the same for any mix of ranks and threads.
 
 use super::columns::{self, ColumnSet, Entity, Fields};
 use super::plan::Decomposition;
-use super::{OwnedState, Reduction, Subdomain, Transport};
+use super::{OwnedState, Ranks, Reduction, RemoteLink, Subdomain, Transport};
 use crossbeam_channel::{bounded, Receiver, Sender};
+use std::sync::Arc;
 
 struct SendLink {
     local: Vec<u32>,
@@ -31,6 +39,8 @@ struct Links {
     entity: Entity,
     sends: Vec<SendLink>,
     recvs: Vec<RecvLink>,
+    remote_sends: Vec<RemoteLink>,
+    remote_recvs: Vec<RemoteLink>,
 }
 
 /// The transport of one subdomain thread.
@@ -44,6 +54,9 @@ pub struct ThreadTransport {
     state_up: Option<Sender<OwnedState>>,
     state_in: Vec<Receiver<OwnedState>>,
     failed: Option<String>,
+    /// The other processes (MPI), and whether this subdomain is its rank's leader.
+    ranks: Option<Arc<dyn Ranks>>,
+    leader: bool,
 }
 
 /// Local index of each global id in `gids`, in the set `set` (sorted pairs, binary search: sized to what
@@ -55,10 +68,18 @@ fn locals(set: &dyn ColumnSet, gids: &[u32]) -> Vec<u32> {
 }
 
 impl ThreadTransport {
-    /// Creates the transports of all subdomains of `dec` (one per subdomain, in order).
-    pub fn create(dec: &Decomposition, subs: &[Subdomain]) -> Vec<ThreadTransport> {
+    /// Creates the transports of the subdomains `subs` of `dec` (one per subdomain, in order): all of
+    /// them, or under MPI the contiguous range this rank runs ([`super::rank_range`]).
+    pub fn create(dec: &Decomposition, subs: &[Subdomain], ranks: Option<Arc<dyn Ranks>>) -> Vec<ThreadTransport> {
         let n = dec.len();
-        let mut ts: Vec<ThreadTransport> = (0..n)
+        let (size, me) = ranks.as_ref().map(|r| (r.size(), r.rank())).unwrap_or((1, 0));
+        let mine = super::rank_range(n, size, me);
+        let rank_of = |q: usize| (0..size).find(|&r| super::rank_range(n, size, r).contains(&q)).unwrap_or(0);
+        let here = |q: usize| mine.contains(&q);
+        let first = mine.start;
+        debug_assert_eq!(subs.len(), mine.len());
+        let mut ts: Vec<ThreadTransport> = mine
+            .clone()
             .map(|id| ThreadTransport {
                 id,
                 links: Vec::new(),
@@ -69,27 +90,51 @@ impl ThreadTransport {
                 state_up: None,
                 state_in: Vec::new(),
                 failed: None,
+                ranks: ranks.clone(),
+                leader: id == first,
             })
             .collect();
+        // One tag per entity kind and ordered pair of subdomains (0 is the gathers').
+        let tag = |e: Entity, p: usize, q: usize| 1 + ((e.index() * n + p) * n + q) as i64;
         for (entity, halo) in &dec.halos {
             for t in ts.iter_mut() {
-                t.links.push(Links { entity: *entity, sends: Vec::new(), recvs: Vec::new() });
+                t.links.push(Links {
+                    entity: *entity,
+                    sends: Vec::new(),
+                    recvs: Vec::new(),
+                    remote_sends: Vec::new(),
+                    remote_recvs: Vec::new(),
+                });
             }
             let li = ts[0].links.len() - 1;
+            let e = entity.index();
             for p in 0..n {
                 for (q, gids) in &halo.parts[p].sends {
                     let q = *q as usize;
-                    let (dtx, drx) = bounded::<Vec<f64>>(1);
-                    let (btx, brx) = bounded::<Vec<f64>>(1);
-                    let _ = btx.send(Vec::with_capacity(8 * gids.len()));
-                    let send_local = locals(subs[p].sets()[entity.index()], gids);
-                    let recv_local = locals(subs[q].sets()[entity.index()], gids);
-                    ts[p].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
-                    ts[q].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
+                    let link = |side: usize, peer: usize| RemoteLink {
+                        local: locals(subs[side - first].sets()[e], gids),
+                        rank: rank_of(peer),
+                        tag: i32::try_from(tag(*entity, p, q)).unwrap_or(i32::MAX),
+                        buf: Vec::with_capacity(8 * gids.len()),
+                    };
+                    match (here(p), here(q)) {
+                        (true, true) => {
+                            let (dtx, drx) = bounded::<Vec<f64>>(1);
+                            let (btx, brx) = bounded::<Vec<f64>>(1);
+                            let _ = btx.send(Vec::with_capacity(8 * gids.len()));
+                            let send_local = locals(subs[p - first].sets()[e], gids);
+                            let recv_local = locals(subs[q - first].sets()[e], gids);
+                            ts[p - first].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
+                            ts[q - first].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
+                        }
+                        (true, false) => ts[p - first].links[li].remote_sends.push(link(p, q)),
+                        (false, true) => ts[q - first].links[li].remote_recvs.push(link(q, p)),
+                        (false, false) => {}
+                    }
                 }
             }
         }
-        for p in 1..n {
+        for p in 1..ts.len() {
             let (utx, urx) = bounded::<Reduction>(1);
             let (dtx, drx) = bounded::<Reduction>(1);
             ts[p].up = Some(utx);
@@ -104,6 +149,11 @@ impl ThreadTransport {
         ts
     }
 
+    /// The largest tag [`ThreadTransport::create`] gives `n` subdomains.
+    pub fn largest_tag(n: usize) -> i64 {
+        (Entity::ALL.len() * n * n) as i64
+    }
+
     fn fail(&mut self, what: &str) {
         if self.failed.is_none() {
             self.failed = Some(format!("subdomain {}: a peer subdomain stopped ({what})", self.id));
@@ -116,7 +166,7 @@ impl Transport for ThreadTransport {
         if self.failed.is_some() {
             return;
         }
-        let Some(links) = self.links.iter().find(|l| l.entity == fields.entity) else { return };
+        let Some(links) = self.links.iter_mut().find(|l| l.entity == fields.entity) else { return };
         let e = fields.entity.index();
         let mut failed = None;
         for link in &links.sends {
@@ -129,6 +179,23 @@ impl Transport for ThreadTransport {
             if link.data.send(buf).is_err() {
                 failed = Some("halo send");
                 break;
+            }
+        }
+        // Links to other ranks: all sent and received at once (a rank that dies aborts the job).
+        if let (None, Some(ranks)) = (failed, &self.ranks) {
+            if !links.remote_sends.is_empty() || !links.remote_recvs.is_empty() {
+                let lanes = fields.lanes(sub.sets()[e].infos());
+                for link in links.remote_sends.iter_mut() {
+                    link.buf.clear();
+                    columns::pack(sub.sets()[e], fields, &link.local, &mut link.buf);
+                }
+                for link in links.remote_recvs.iter_mut() {
+                    link.buf.resize(link.local.len() * lanes, 0.0);
+                }
+                ranks.exchange(&links.remote_sends, &mut links.remote_recvs);
+                for link in &links.remote_recvs {
+                    columns::unpack(sub.set_mut(fields.entity), fields, &link.local, &link.buf);
+                }
             }
         }
         if failed.is_none() {
@@ -153,7 +220,7 @@ impl Transport for ThreadTransport {
         if self.failed.is_some() {
             return;
         }
-        if self.id == 0 {
+        if self.leader {
             let mut total = *r;
             for c in &self.children_in {
                 match c.recv() {
@@ -163,6 +230,9 @@ impl Transport for ThreadTransport {
                         return;
                     }
                 }
+            }
+            if let Some(ranks) = &self.ranks {
+                ranks.all_reduce(&mut total);
             }
             for c in &self.children_out {
                 if c.send(total).is_err() {
@@ -189,7 +259,7 @@ impl Transport for ThreadTransport {
         if self.failed.is_some() {
             return None;
         }
-        if self.id == 0 {
+        if self.leader {
             let mut all = vec![part];
             for c in &self.state_in {
                 match c.recv() {
@@ -200,7 +270,30 @@ impl Transport for ThreadTransport {
                     }
                 }
             }
-            Some(all)
+            let Some(ranks) = &self.ranks else { return Some(all) };
+            // This rank's parts as one message to rank 0, which reads them back in rank order after
+            // its own (rank r runs subdomains before rank r + 1's).
+            let mut words = Vec::new();
+            if ranks.rank() != 0 {
+                words.push(f64::from_bits(all.len() as u64));
+                for p in all.drain(..) {
+                    let w = p.to_words();
+                    words.push(f64::from_bits(w.len() as u64));
+                    words.extend_from_slice(&w);
+                }
+            }
+            let msgs = ranks.gather(words)?;
+            let mut parts = all;
+            for (rank, m) in msgs.iter().enumerate().skip(1) {
+                match split_parts(m) {
+                    Ok(mut ps) => parts.append(&mut ps),
+                    Err(why) => {
+                        self.failed = Some(format!("gather: the state from rank {rank}: {why}"));
+                        return None;
+                    }
+                }
+            }
+            Some(parts)
         } else {
             if self.state_up.as_ref().map(|u| u.send(part).is_ok()) != Some(true) {
                 self.fail("checkpoint gather");
@@ -208,4 +301,19 @@ impl Transport for ThreadTransport {
             None
         }
     }
+}
+
+/// The owned states in one rank's gather message (a count, then each part's length and words).
+fn split_parts(m: &[f64]) -> Result<Vec<OwnedState>, String> {
+    let count = |x: f64| usize::try_from(x.to_bits()).map_err(|_| "bad count".to_string());
+    let n = count(*m.first().ok_or("empty message")?)?;
+    let mut at = 1;
+    let mut out = Vec::with_capacity(n.min(m.len()));
+    for _ in 0..n {
+        let len = count(*m.get(at).ok_or("truncated")?)?;
+        let w = m.get(at + 1..at + 1 + len).ok_or("truncated")?;
+        out.push(OwnedState::from_words(w)?);
+        at += 1 + len;
+    }
+    Ok(out)
 }

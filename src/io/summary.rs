@@ -342,21 +342,84 @@ pub struct SubdomainSummary {
     pub stage_seconds: Vec<crate::physics::StageTimes>,
 }
 
+/// What the summary reports of one subdomain: its id, owned and total (owned + ghost) counts of
+/// gridpoints, zones and sub-contacts, and its stage timers. Taken from the subdomain, or sent by its
+/// rank as words under MPI.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SubdomainRecord {
+    /// Subdomain id.
+    pub id: usize,
+    /// Gridpoints owned and held.
+    pub gp: [usize; 2],
+    /// Zones owned and held.
+    pub zones: [usize; 2],
+    /// Sub-contacts owned and held.
+    pub sc: [usize; 2],
+    /// Wall seconds per stage of the step.
+    pub timers: crate::physics::StageTimes,
+}
+
+impl SubdomainRecord {
+    /// Words of [`SubdomainRecord::to_words`].
+    pub const WORDS: usize = 10;
+
+    /// The record of a subdomain.
+    pub fn of(s: &Subdomain) -> Self {
+        Self {
+            id: s.id as usize,
+            gp: [s.gp.n_owned, s.gp.global.len()],
+            zones: [s.zones.n_owned, s.zones.global.len()],
+            sc: [s.sc.n_owned, s.sc.global.len()],
+            timers: s.timers,
+        }
+    }
+
+    /// As words (counts exactly, as `u64` bit patterns).
+    pub fn to_words(&self) -> [f64; Self::WORDS] {
+        let w = |n: usize| f64::from_bits(n as u64);
+        let t = &self.timers;
+        [
+            w(self.id),
+            w(self.gp[0]),
+            w(self.gp[1]),
+            w(self.zones[0]),
+            w(self.zones[1]),
+            w(self.sc[0]),
+            w(self.sc[1]),
+            t.contacts,
+            t.blocks,
+            t.halo,
+        ]
+    }
+
+    /// The record of [`SubdomainRecord::to_words`].
+    pub fn from_words(w: &[f64]) -> Self {
+        let n = |k: usize| w[k].to_bits() as usize;
+        Self {
+            id: n(0),
+            gp: [n(1), n(2)],
+            zones: [n(3), n(4)],
+            sc: [n(5), n(6)],
+            timers: crate::physics::StageTimes { contacts: w[7], blocks: w[8], halo: w[9] },
+        }
+    }
+}
+
 impl SubdomainSummary {
-    /// From a decomposition and its subdomains.
-    pub fn of(dec: &crate::domain::plan::Decomposition, subs: &[&Subdomain]) -> Self {
-        let cost: Vec<u64> = subs.iter().map(|s| (s.zones.global.len() + s.sc.global.len()) as u64).collect();
+    /// From a decomposition and the records of its subdomains (in subdomain order).
+    pub fn of(dec: &crate::domain::plan::Decomposition, subs: &[SubdomainRecord]) -> Self {
+        let cost: Vec<u64> = subs.iter().map(|s| (s.zones[1] + s.sc[1]) as u64).collect();
         let max = cost.iter().copied().max().unwrap_or(0) as f64;
         let mean = cost.iter().sum::<u64>() as f64 / cost.len().max(1) as f64;
         Self {
             count: subs.len(),
             requested: dec.requested.max(1),
-            owned_gridpoints: subs.iter().map(|s| s.gp.n_owned).collect(),
-            ghost_gridpoints: subs.iter().map(|s| s.gp.global.len() - s.gp.n_owned).collect(),
-            owned_zones: subs.iter().map(|s| s.zones.n_owned).collect(),
-            ghost_zones: subs.iter().map(|s| s.zones.global.len() - s.zones.n_owned).collect(),
-            owned_subcontacts: subs.iter().map(|s| s.sc.n_owned).collect(),
-            ghost_subcontacts: subs.iter().map(|s| s.sc.global.len() - s.sc.n_owned).collect(),
+            owned_gridpoints: subs.iter().map(|s| s.gp[0]).collect(),
+            ghost_gridpoints: subs.iter().map(|s| s.gp[1] - s.gp[0]).collect(),
+            owned_zones: subs.iter().map(|s| s.zones[0]).collect(),
+            ghost_zones: subs.iter().map(|s| s.zones[1] - s.zones[0]).collect(),
+            owned_subcontacts: subs.iter().map(|s| s.sc[0]).collect(),
+            ghost_subcontacts: subs.iter().map(|s| s.sc[1] - s.sc[0]).collect(),
             halo_sent: (0..subs.len())
                 .map(|p| {
                     dec.halo(crate::domain::Entity::Gridpoint)
@@ -393,8 +456,10 @@ pub struct RunRecord {
     pub command_line: Vec<String>,
     /// The `--set KEY=VALUE` overrides, as given.
     pub overrides: Vec<String>,
-    /// Subdomains asked for.
+    /// Subdomain threads asked for (per rank).
     pub threads: usize,
+    /// MPI ranks (1 without MPI).
+    pub ranks: usize,
     /// The checkpoint a restart continued from, if it was one.
     pub restart: Option<RestartRecord>,
 }
@@ -459,22 +524,16 @@ pub struct Summary {
     pub history_points: Vec<HistoryPoint>,
 }
 
-/// Failure-flag counts `(now, past)` over the owned sub-contacts of all subdomains.
+/// Failure-flag counts `(now, past)` over the sub-contacts of a state (in global order: each once).
 pub fn failure_counts(
-    subs: &[&Subdomain],
+    states: &[crate::laws::joint::JointState],
 ) -> (std::collections::BTreeMap<String, usize>, std::collections::BTreeMap<String, usize>) {
     use crate::laws::joint::flags::NAMES;
     let mut now = std::collections::BTreeMap::new();
     let mut past = std::collections::BTreeMap::new();
     for (bit, name) in NAMES.iter().enumerate() {
-        let mut n = 0;
-        let mut p = 0;
-        for s in subs {
-            for st in &s.sc.state[..s.sc.n_owned] {
-                n += (st.now >> bit & 1) as usize;
-                p += (st.past >> bit & 1) as usize;
-            }
-        }
+        let n = states.iter().filter(|st| st.now >> bit & 1 == 1).count();
+        let p = states.iter().filter(|st| st.past >> bit & 1 == 1).count();
         now.insert(name.to_string(), n);
         past.insert(name.to_string(), p);
     }

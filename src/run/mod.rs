@@ -13,7 +13,7 @@ pub mod sweep;
 
 use crate::domain::plan::{self, Decomposition};
 use crate::domain::subdomain::{GlobalState, Lists};
-use crate::domain::{run_subdomains, Subdomain};
+use crate::domain::{run_subdomains, Ranks, Reduction, Subdomain};
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
 use crate::io::history::HistoryWriter;
@@ -22,6 +22,7 @@ use crate::io::summary::{self, Counts, StageSummary, SubdomainSummary, Summary};
 use crate::model::{build, Model};
 use crate::physics::timestep;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// A model ready to run.
@@ -110,6 +111,9 @@ pub struct RunOptions {
     pub restart_force: bool,
     /// The command line, recorded in `summary.json`.
     pub command_line: Vec<String>,
+    /// The processes of an MPI job (`None`: this process runs every subdomain). With `P` ranks the run
+    /// has `P · threads` subdomains; rank 0 writes every file.
+    pub ranks: Option<Arc<dyn Ranks>>,
 }
 
 impl RunOptions {
@@ -122,6 +126,7 @@ impl RunOptions {
             restart: None,
             restart_force: false,
             command_line: Vec::new(),
+            ranks: None,
         }
     }
 }
@@ -273,13 +278,31 @@ impl Simulation {
     /// Sets the time step of a fresh state: each subdomain's stable step over what it owns (masses
     /// density-scaled there first when enabled), the exact minimum over subdomains, the safety factor or
     /// the fixed step. The same bits for any split (`physics::timestep`).
-    fn set_timestep(&mut self, subs: &mut [Subdomain]) -> Result<f64> {
+    fn set_timestep(&mut self, subs: &mut [Subdomain], ranks: Option<&dyn Ranks>) -> Result<f64> {
         let m = &self.scenario.mechanics;
         let locate = |msg: String| self.source.locate(&crate::io::scenario::PathError::new("mechanics", msg));
-        let mut dt_min = f64::INFINITY;
+        let mut local = Ok(f64::INFINITY);
         for sub in subs.iter_mut() {
-            dt_min = dt_min.min(timestep::local_stable_step(sub, m.safety, m.density_scaling).map_err(locate)?);
+            local = local.and_then(|d: f64| {
+                Ok(d.min(timestep::local_stable_step(sub, m.safety, m.density_scaling).map_err(locate)?))
+            });
         }
+        let dt_min = match ranks {
+            None => local?,
+            Some(r) => {
+                // The minimum over ranks (exact); a rank that could not compute its step stops them all.
+                let mut red =
+                    Reduction { max: -local.as_ref().copied().unwrap_or(f64::INFINITY), ..Default::default() };
+                red.any = local.is_err();
+                r.all_reduce(&mut red);
+                let dt = local?;
+                if red.any {
+                    return Err(Error::Runtime("another MPI rank could not compute its stable time step".into()));
+                }
+                debug_assert!(-red.max <= dt);
+                -red.max
+            }
+        };
         let dt = timestep::choose(dt_min, m.safety, m.timestep).map_err(locate)?;
         for sub in subs.iter_mut() {
             sub.settings.dt = dt;
@@ -308,23 +331,42 @@ impl Simulation {
     /// the time step if the state has none. [`Simulation::state`] is empty afterwards, until a run
     /// gathers it back.
     pub fn decompose(&mut self, threads: usize) -> Result<(Decomposition, Vec<Subdomain>)> {
-        let dec = if threads <= 1 {
-            Decomposition {
-                lists: vec![Lists::whole(&self.model)],
-                halos: Vec::new(),
-                cost: vec![0],
-                requested: threads,
-            }
+        self.decompose_on(threads, None)
+    }
+
+    /// [`Simulation::decompose`] into `parts` subdomains, of which this process assembles only those
+    /// its rank runs (all without `ranks`). Every rank partitions the same model with the same METIS
+    /// seed, so all agree on the partition without sending it; the time step is the minimum over
+    /// every rank's subdomains.
+    fn decompose_on(&mut self, parts: usize, ranks: Option<&dyn Ranks>) -> Result<(Decomposition, Vec<Subdomain>)> {
+        let dec = if parts <= 1 {
+            Decomposition { lists: vec![Lists::whole(&self.model)], halos: Vec::new(), cost: vec![0], requested: parts }
         } else {
-            plan::decompose(&self.model, threads).map_err(Error::Runtime)?
+            plan::decompose(&self.model, parts).map_err(Error::Runtime)?
         };
+        let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
+        if dec.len() < size {
+            return Err(Error::Runtime(format!(
+                "the model splits into only {} subdomain(s), fewer than the {size} MPI ranks: run on fewer ranks",
+                dec.len()
+            )));
+        }
+        if let Some(r) = ranks {
+            let largest = crate::domain::threads::ThreadTransport::largest_tag(dec.len());
+            if largest > r.max_tag() {
+                return Err(Error::Runtime(format!(
+                    "{} subdomains need MPI message tags up to {largest}; this MPI allows {}",
+                    dec.len(),
+                    r.max_tag()
+                )));
+            }
+        }
+        let mine = crate::domain::rank_range(dec.len(), size, rank);
         let damping = self.scenario.mechanics.damping;
         let physics = physics_of(&self.scenario);
-        let mut subs: Vec<Subdomain> = dec
-            .lists
-            .iter()
-            .enumerate()
-            .map(|(p, l)| {
+        let mut subs: Vec<Subdomain> = mine
+            .map(|p| {
+                let l = &dec.lists[p];
                 let mut s = Subdomain::skeleton(&self.model, &self.state, l, p as u32, damping, physics);
                 s.settings.kinetic_bodies =
                     self.scenario.mechanics.body_damping == crate::io::scenario::BodyDamping::Kinetic;
@@ -334,7 +376,7 @@ impl Simulation {
         let fresh = self.state.dt == 0.0;
         Subdomain::distribute(std::mem::take(&mut self.state), &mut subs);
         if fresh {
-            self.set_timestep(&mut subs)?;
+            self.set_timestep(&mut subs, ranks)?;
         }
         Ok((dec, subs))
     }
@@ -368,6 +410,13 @@ impl Simulation {
 
     /// Runs (or continues from a checkpoint) with all options.
     pub fn run_with(&mut self, out: &Path, opts: &RunOptions) -> Result<Summary> {
+        self.run_ranked(out, opts)?
+            .ok_or_else(|| Error::Runtime("only MPI rank 0 has the run's summary (use run_ranked)".into()))
+    }
+
+    /// [`Simulation::run_with`] on one rank of an MPI job (`opts.ranks`): every rank runs its
+    /// subdomains; rank 0 writes every file and returns the summary, the others `None`.
+    pub fn run_ranked(&mut self, out: &Path, opts: &RunOptions) -> Result<Option<Summary>> {
         let (progress, threads) = (opts.progress, opts.threads);
         if threads == 0 {
             return Err(Error::Input { location: "--threads".into(), message: "must be at least 1".into() });
@@ -382,60 +431,106 @@ impl Simulation {
                 ),
             });
         }
-        std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-        let _lock = crate::io::lock::DirLock::acquire(out)?;
-        checkpoint::remove_temporaries(&out.join("checkpoints"));
-        let mut resume = Resume { ratio: f64::NAN, ..Default::default() };
-        let mut restart_record = None;
+        let ranks = opts.ranks.as_deref();
+        let (size, root) = ranks.map(|r| (r.size(), r.rank() == 0)).unwrap_or((1, true));
         let ckdir = out.join("checkpoints");
-        let mut hist = match &opts.restart {
-            None => HistoryWriter::create(&out.join("history.csv"), &self.columns())?,
-            Some(file) => {
-                let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
-                let ck = checkpoint::read(&file)?;
-                checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
-                checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
-                let entries = self.scenario.schedule().len();
-                if ck.stage as usize > entries {
-                    return Err(Error::Runtime(format!(
-                        "{}: checkpoint at schedule entry {}, the scenario's schedule has {entries}",
-                        file.display(),
-                        ck.stage,
-                    )));
-                }
-                resume = Resume {
-                    position: ck.stage as usize,
-                    stage_step: ck.stage_step,
-                    stages_done: ck.stages_done.clone(),
-                    ratio: ck.ratio,
-                };
-                self.state = ck.state;
-                let w = HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step)?;
-                let history = match w.started_at {
-                    None => "continued".to_string(),
-                    Some(step) => {
-                        let why = format!(
-                            "started at step {step}: {} has no history.csv with these columns to continue",
-                            out.display()
-                        );
-                        eprintln!("granite: note: history.csv {why}");
-                        why
+        // Rank 0 owns the directory: only it creates, locks and writes files. Every rank reads the
+        // checkpoint it restarts from.
+        let mut setup = || -> Result<_> {
+            let lock = if root {
+                std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+                let lock = crate::io::lock::DirLock::acquire(out)?;
+                checkpoint::remove_temporaries(&ckdir);
+                Some(lock)
+            } else {
+                None
+            };
+            let mut resume = Resume { ratio: f64::NAN, ..Default::default() };
+            let mut restart_record = None;
+            let mut hist = None;
+            match &opts.restart {
+                None if root => hist = Some(HistoryWriter::create(&out.join("history.csv"), &self.columns())?),
+                None => {}
+                Some(file) => {
+                    let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
+                    let ck = checkpoint::read(&file)?;
+                    checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
+                    checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
+                    let entries = self.scenario.schedule().len();
+                    if ck.stage as usize > entries {
+                        return Err(Error::Runtime(format!(
+                            "{}: checkpoint at schedule entry {}, the scenario's schedule has {entries}",
+                            file.display(),
+                            ck.stage,
+                        )));
                     }
-                };
-                restart_record = Some(summary::RestartRecord {
-                    checkpoint: file.display().to_string(),
-                    step: self.state.step,
-                    history,
-                });
-                w
+                    resume = Resume {
+                        position: ck.stage as usize,
+                        stage_step: ck.stage_step,
+                        stages_done: ck.stages_done.clone(),
+                        ratio: ck.ratio,
+                    };
+                    self.state = ck.state;
+                    if root {
+                        let w = HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step)?;
+                        let history = match w.started_at {
+                            None => "continued".to_string(),
+                            Some(step) => {
+                                let why = format!(
+                                    "started at step {step}: {} has no history.csv with these columns to continue",
+                                    out.display()
+                                );
+                                eprintln!("granite: note: history.csv {why}");
+                                why
+                            }
+                        };
+                        restart_record = Some(summary::RestartRecord {
+                            checkpoint: file.display().to_string(),
+                            step: self.state.step,
+                            history,
+                        });
+                        hist = Some(w);
+                    }
+                }
             }
+            let (mut fields, mut fields_initial) = (None, false);
+            if root {
+                // The scenario as run (after --set overrides): `granite plot` reads its [reference] back.
+                let as_run = out.join("scenario.toml");
+                std::fs::write(&as_run, &self.scenario_text).map_err(|e| Error::io(&as_run, e))?;
+                (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
+            }
+            Ok((lock, resume, restart_record, hist, fields, fields_initial))
         };
-        // The scenario as run (after --set overrides): `granite plot` reads its [reference] back.
-        let as_run = out.join("scenario.toml");
-        std::fs::write(&as_run, &self.scenario_text).map_err(|e| Error::io(&as_run, e))?;
-        let (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
+        let setup = setup();
+        // Every rank learns whether every rank could start, and rank 0's answer on the first field
+        // frame (one reduction), before any of them waits for another.
+        let mut fields_initial = matches!(&setup, Ok(s) if s.5);
+        if let Some(r) = ranks {
+            let mut red = Reduction {
+                any: setup.is_err(),
+                max: f64::from(u8::from(root && fields_initial)),
+                ..Default::default()
+            };
+            r.all_reduce(&mut red);
+            if red.any && setup.is_ok() {
+                return Err(Error::Runtime("another MPI rank could not start the run (its message says why)".into()));
+            }
+            fields_initial = red.max > 0.0;
+        }
+        let (_lock, resume, restart_record, mut hist, fields, _) = setup?;
         // The subdomains hold the state now; the run gathers it back at its end.
-        let (dec, subs) = self.decompose(threads)?;
+        let (dec, subs) = self.decompose_on(threads * size, ranks)?;
+        if let (Some(r), false) = (ranks, matches!(progress, Progress::Off)) {
+            let mine = crate::domain::rank_range(dec.len(), size, r.rank());
+            eprintln!(
+                "granite: rank {} of {size}: subdomains {}..{} of {} (METIS on the whole model, the same on every rank)",
+                r.rank(),
+                mine.start,
+                mine.end,
+                dec.len()
+            );
+        }
         let shared = Shared {
             scenario: &self.scenario,
             model: &self.model,
@@ -450,7 +545,9 @@ impl Simulation {
             fields_initial,
         };
         let start = Instant::now();
-        let outcomes = run_subdomains(&dec, subs, &mut hist, |sub, t, w| schedule::drive(&shared, sub, t, w, progress));
+        let outcomes = run_subdomains(&dec, subs, hist.as_mut(), opts.ranks.clone(), |sub, t, w| {
+            schedule::drive(&shared, sub, t, w, progress)
+        });
         // A panic is the root cause; the peers only report that it stopped.
         let mut subs_done = Vec::new();
         let mut stages = Vec::new();
@@ -476,22 +573,29 @@ impl Simulation {
         if let Some(e) = first_err {
             return Err(e);
         }
-        hist.flush()?;
+        if let Some(h) = hist.as_mut() {
+            h.flush()?;
+        }
         let wall = start.elapsed().as_secs_f64();
         subs_done.sort_by_key(|s| s.id);
-        let refs: Vec<&Subdomain> = subs_done.iter().collect();
-        let (failure_now, failure_past) = summary::failure_counts(&refs);
-        let subdomains = SubdomainSummary::of(&dec, &refs);
-        let stage_seconds = refs.first().map(|s| s.timers).unwrap_or_default();
-        drop(refs);
         // Constants and scratch go before the global state is allocated: a lower peak.
         for s in &mut subs_done {
             s.release();
         }
-        let refs: Vec<&Subdomain> = subs_done.iter().collect();
-        self.state = GlobalState::gather(&self.model, &refs);
-        drop(refs);
-        drop(subs_done);
+        let records: Vec<summary::SubdomainRecord> = match ranks {
+            None => {
+                let refs: Vec<&Subdomain> = subs_done.iter().collect();
+                self.state = GlobalState::gather(&self.model, &refs);
+                subs_done.iter().map(summary::SubdomainRecord::of).collect()
+            }
+            Some(r) => {
+                let Some(records) = self.gather_ranks(r, subs_done)? else { return Ok(None) };
+                records
+            }
+        };
+        let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
+        let subdomains = SubdomainSummary::of(&dec, &records);
+        let stage_seconds = records.first().map(|s| s.timers).unwrap_or_default();
         let summary = Summary {
             scenario: self.scenario.name.clone(),
             granite_version: env!("CARGO_PKG_VERSION").into(),
@@ -534,6 +638,7 @@ impl Simulation {
                 command_line: opts.command_line.clone(),
                 overrides: self.source.settings.clone(),
                 threads,
+                ranks: size,
                 restart: restart_record,
             },
         };
@@ -550,6 +655,39 @@ impl Simulation {
         let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");
         std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
-        Ok(summary)
+        Ok(Some(summary))
+    }
+
+    /// The end of a run on MPI ranks: every rank sends its finished subdomains (records and owned
+    /// state) to rank 0, which assembles the global state; `Some(records)` there, in subdomain order.
+    fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Result<Option<Vec<summary::SubdomainRecord>>> {
+        let mut words = vec![f64::from_bits(subs.len() as u64)];
+        for s in &subs {
+            words.extend_from_slice(&summary::SubdomainRecord::of(s).to_words());
+            let w = s.owned_state().to_words();
+            words.push(f64::from_bits(w.len() as u64));
+            words.extend_from_slice(&w);
+        }
+        drop(subs);
+        let Some(msgs) = r.gather(words) else { return Ok(None) };
+        let bad = |rank: usize, why: &str| Error::Runtime(format!("the end state from MPI rank {rank}: {why}"));
+        let mut records = Vec::new();
+        let mut parts = Vec::new();
+        for (rank, m) in msgs.iter().enumerate() {
+            let n = m.first().ok_or_else(|| bad(rank, "empty"))?.to_bits() as usize;
+            let mut at = 1;
+            for _ in 0..n {
+                let rec = m.get(at..at + summary::SubdomainRecord::WORDS).ok_or_else(|| bad(rank, "truncated"))?;
+                records.push(summary::SubdomainRecord::from_words(rec));
+                at += summary::SubdomainRecord::WORDS;
+                let len = m.get(at).ok_or_else(|| bad(rank, "truncated"))?.to_bits() as usize;
+                let w = m.get(at + 1..at + 1 + len).ok_or_else(|| bad(rank, "truncated"))?;
+                parts.push(GlobalState::from_words(w).map_err(|e| bad(rank, &e))?);
+                at += 1 + len;
+            }
+        }
+        records.sort_by_key(|s| s.id);
+        self.state = GlobalState::from_parts(&self.model, &parts);
+        Ok(Some(records))
     }
 }

@@ -186,10 +186,13 @@ impl Cx<'_, '_> {
     /// Gathers the state on subdomain 0 and appends it to the field files there (every subdomain calls
     /// this at the same step).
     pub fn fields_frame(&mut self) -> Result<()> {
-        let Some(writer) = &self.sh.fields else { return Ok(()) };
+        // Every subdomain takes part in the gather, though only rank 0's subdomain 0 holds the writer.
+        if self.sh.scenario.output.fields.is_none() {
+            return Ok(());
+        }
         let parts = self.t.gather(self.sub.owned_state());
         self.check_peers()?;
-        let Some(parts) = parts else { return Ok(()) };
+        let (Some(parts), Some(writer)) = (parts, &self.sh.fields) else { return Ok(()) };
         let state = crate::domain::subdomain::GlobalState::from_parts(self.sh.model, &parts);
         let mut w = writer.lock().map_err(|_| Error::Runtime("fields: the writer failed earlier".into()))?;
         w.frame(self.sh.model, &state)
