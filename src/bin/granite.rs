@@ -69,6 +69,9 @@ enum Command {
         /// For tests of failure handling: panic in subdomain SUB when it reaches step STEP.
         #[arg(long, value_name = "SUB:STEP", hide = true)]
         inject_panic: Option<String>,
+        /// For tests of failure handling: with --inject-panic, end the process there (abort) instead.
+        #[arg(long, requires = "inject_panic", hide = true)]
+        inject_abort: bool,
     },
     /// Run a scenario once per value of one key and summarise the stress–strain curves in DIR/sweep.csv
     /// (value, peak stress, strain at peak, post-peak slope, failure counts; see `granite::run::sweep`).
@@ -304,6 +307,7 @@ fn main() -> ExitCode {
             quiet,
             silent,
             inject_panic,
+            inject_abort,
         } => {
             // Under an MPI launcher (feature `mpi`): P ranks × --threads (default 1 per rank)
             // subdomains; rank 0 writes the files and prints, the others print only their errors.
@@ -356,7 +360,7 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return fail(e),
             };
-            sim.inject_panic = inject_panic;
+            (sim.inject_panic, sim.inject_abort) = (inject_panic, inject_abort);
             let c = sim.counts();
             if !quiet {
                 eprintln!(

@@ -35,6 +35,9 @@ pub struct Simulation {
     pub state: GlobalState,
     /// For tests of failure handling: panic in subdomain `.0` at step `.1`.
     pub inject_panic: Option<(usize, u64)>,
+    /// With `inject_panic`: end the process there at once (`abort`, no unwinding) instead of panicking,
+    /// as a rank that dies.
+    pub inject_abort: bool,
     /// The scenario text as loaded (stored in checkpoints).
     pub scenario_text: String,
     /// The scenario source, for locating errors found after loading.
@@ -167,6 +170,7 @@ pub(crate) struct Shared<'a> {
     pub model: &'a Model,
     pub schedule: Vec<ScheduleEntry>,
     pub inject_panic: Option<(usize, u64)>,
+    pub inject_abort: bool,
     pub scenario_text: &'a str,
     pub fingerprint: u64,
     pub checkpoints: &'a CheckpointPolicy,
@@ -214,6 +218,7 @@ impl Simulation {
             model,
             state,
             inject_panic: None,
+            inject_abort: false,
             scenario_text: source.text.clone(),
             source: source.clone(),
         })
@@ -536,6 +541,7 @@ impl Simulation {
             model: &self.model,
             schedule: self.scenario.schedule(),
             inject_panic: self.inject_panic,
+            inject_abort: self.inject_abort,
             scenario_text: &self.scenario_text,
             fingerprint: checkpoint::fingerprint(&self.model),
             checkpoints: &opts.checkpoints,

@@ -519,6 +519,10 @@ pub(crate) fn run_stage(
     while taken < limit {
         if let Some((p, at)) = cx.sh.inject_panic {
             if p == cx.sub.id as usize && cx.sub.step == at {
+                if cx.sh.inject_abort {
+                    eprintln!("granite: injected death of subdomain {p} at step {at}");
+                    std::process::abort();
+                }
                 panic!("injected failure at step {at}");
             }
         }

@@ -1,0 +1,163 @@
+//! The MPI transport's contract (feature `mpi`; `.ci/run` runs `cargo test --features mpi --test mpi`):
+//! `mpirun -np 2` and `-np 3` give the `state_hash` and the `history.csv` bytes of `--threads 1` on the
+//! jointed box, the coarse hollow cylinder and the coarse PKN; ranks and threads mix (2 ranks × 2
+//! threads); checkpoints cross between ranks and threads both ways, bitwise; a rank that panics or
+//! dies stops the job with a message naming it, a non-zero status and no hang.
+#![cfg(feature = "mpi")]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_granite");
+
+/// Runs `cmd`, killed after `limit` (a hang is a failure, not a stuck CI job).
+fn run_limited(mut cmd: Command, limit: Duration) -> Output {
+    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("starts");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!("no exit after {limit:?} (a hang): {}", String::from_utf8_lossy(&out.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `granite run` under `mpirun -np ranks` (`ranks == 0`: no launcher at all).
+fn granite(ranks: usize, args: &[&str]) -> Output {
+    let mut cmd = if ranks == 0 {
+        Command::new(BIN)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args(["--allow-run-as-root", "--oversubscribe", "-np", &ranks.to_string(), BIN]);
+        c
+    };
+    cmd.arg("run").args(args).arg("--quiet");
+    run_limited(cmd, Duration::from_secs(300))
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "granite failed: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn hash(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    v["state_hash"].as_str().expect("state_hash").to_string()
+}
+
+fn bytes(dir: &Path, file: &str) -> Vec<u8> {
+    std::fs::read(dir.join(file)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))
+}
+
+/// Arguments of a run of `scenario` with `sets` into `out`.
+fn args<'a>(scenario: &'a str, sets: &'a [&'a str], out: &'a str, extra: &'a [&'a str]) -> Vec<&'a str> {
+    let mut a = vec![scenario, "--out", out];
+    for s in sets {
+        a.extend(["--set", s]);
+    }
+    a.extend(extra);
+    a
+}
+
+/// `--threads 1` against each `(ranks, threads per rank)` layout: the same state hash, history bytes
+/// and (when written) fracture profile.
+fn same_bits(name: &str, file: &str, sets: &[&str], layouts: &[(usize, usize)]) {
+    let scenario = common::scenario_path(file);
+    let scenario = scenario.to_str().expect("utf8");
+    let reference = common::scratch(&format!("mpi-{name}-t1"));
+    ok(&granite(0, &args(scenario, sets, reference.to_str().expect("utf8"), &["--threads", "1"])));
+    for &(ranks, threads) in layouts {
+        let out = common::scratch(&format!("mpi-{name}-np{ranks}x{threads}"));
+        let t = threads.to_string();
+        ok(&granite(ranks, &args(scenario, sets, out.to_str().expect("utf8"), &["--threads", &t])));
+        assert_eq!(hash(&out), hash(&reference), "{name}: state_hash on {ranks} ranks x {threads} threads");
+        assert!(bytes(&out, "history.csv") == bytes(&reference, "history.csv"), "{name}: history.csv bytes");
+        if reference.join("fracture.csv").exists() {
+            assert!(bytes(&out, "fracture.csv") == bytes(&reference, "fracture.csv"), "{name}: fracture.csv");
+        }
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(s["subdomains"]["count"].as_u64(), Some((ranks * threads) as u64), "{name}: subdomains");
+        assert_eq!(s["run"]["ranks"].as_u64(), Some(ranks as u64), "{name}: ranks recorded");
+        assert!(!out.join("rank").exists());
+    }
+}
+
+#[test]
+fn the_jointed_box_on_ranks_is_the_threads_bits() {
+    same_bits("box", "blocks_shear.toml", &[], &[(2, 1), (3, 1), (2, 2)]);
+}
+
+#[test]
+fn the_coarse_hollow_cylinder_on_ranks_is_the_threads_bits() {
+    same_bits(
+        "cylinder",
+        "hollow_cylinder_tm.toml",
+        &["model.zone_size=0.1", "output.profile.bins=10"],
+        &[(2, 1), (3, 1)],
+    );
+}
+
+#[test]
+fn the_coarse_pkn_on_ranks_is_the_threads_bits() {
+    let sets = ["model.zone_size=8", "model.zone_regions.0.zone_size=2", "stages.0.flow_interval=0.02"];
+    same_bits("pkn", "pkn.toml", &sets, &[(2, 1), (3, 1)]);
+}
+
+/// The checkpoint file at `step` in `dir`.
+fn checkpoint_at(dir: &Path, step: u64) -> PathBuf {
+    let f = dir.join("checkpoints").join(format!("ckpt-{step:012}.h5"));
+    assert!(f.exists(), "{} exists", f.display());
+    f
+}
+
+#[test]
+fn checkpoints_cross_between_ranks_and_threads_both_ways() {
+    let scenario = common::scenario_path("blocks_shear.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let whole = common::scratch("mpi-restart-whole");
+    ok(&granite(0, &args(scenario, &[], whole.to_str().expect("utf8"), &["--threads", "1"])));
+    let every = ["--checkpoint-every", "300", "--checkpoint-keep", "10"];
+    // Written by 3 ranks, continued on 2 threads.
+    let a = common::scratch("mpi-restart-3ranks");
+    let a_s = a.to_str().expect("utf8");
+    ok(&granite(3, &args(scenario, &[], a_s, &every)));
+    let ck = checkpoint_at(&a, 600);
+    ok(&granite(0, &args(scenario, &[], a_s, &["--threads", "2", "--restart", ck.to_str().expect("utf8")])));
+    assert_eq!(hash(&a), hash(&whole), "3 ranks -> 2 threads");
+    assert!(bytes(&a, "history.csv") == bytes(&whole, "history.csv"), "history after 3 ranks -> 2 threads");
+    // Written on 1 thread, continued on 2 ranks.
+    let b = common::scratch("mpi-restart-1thread");
+    let b_s = b.to_str().expect("utf8");
+    ok(&granite(0, &args(scenario, &[], b_s, &["--threads", "1", every[0], every[1], every[2], every[3]])));
+    let ck = checkpoint_at(&b, 300);
+    ok(&granite(2, &args(scenario, &[], b_s, &["--restart", ck.to_str().expect("utf8")])));
+    assert_eq!(hash(&b), hash(&whole), "1 thread -> 2 ranks");
+    assert!(bytes(&b, "history.csv") == bytes(&whole, "history.csv"), "history after 1 thread -> 2 ranks");
+}
+
+#[test]
+fn a_rank_that_panics_or_dies_stops_the_job() {
+    let scenario = common::scenario_path("blocks_shear.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let out = common::scratch("mpi-panic");
+    let o =
+        granite(3, &args(scenario, &[], out.to_str().expect("utf8"), &["--threads", "2", "--inject-panic", "3:500"]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a panic fails the job");
+    assert!(err.contains("rank 1: subdomain 3 panicked: injected failure at step 500"), "{err}");
+    let out = common::scratch("mpi-death");
+    let o =
+        granite(2, &args(scenario, &[], out.to_str().expect("utf8"), &["--inject-panic", "1:500", "--inject-abort"]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a dead rank fails the job");
+    assert!(err.contains("rank 1") && err.contains("signal 6"), "mpirun names the dead rank: {err}");
+}
