@@ -32,6 +32,12 @@ pub struct BenchResult {
     pub imbalance: f64,
     /// Ghost over owned gridpoints.
     pub halo_fraction: f64,
+    /// MPI ranks (1 without MPI); `threads` counts the subdomains of all ranks.
+    pub ranks: usize,
+    /// Bytes of halo one subdomain sends per mechanical step (positions and velocities of the
+    /// gridpoints its neighbours hold as ghosts, 48 B each), largest over subdomains; a rank of
+    /// one thread sends exactly this, besides an all-reduce of 4.7 kB every 10 steps.
+    pub halo_bytes_per_step: usize,
 }
 
 /// Blocks along x, y, z for at least `zones` zones at 750 zones per unit block.
@@ -95,16 +101,33 @@ apply = [
 /// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
 /// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
+    run_ranked(zones, steps, threads, None)?.ok_or_else(|| crate::Error::Runtime("no result".into()))
+}
+
+/// [`run`] on the ranks of an MPI job (`threads` per rank): the result on rank 0, `None` on the others.
+pub fn run_ranked(
+    zones: usize,
+    steps: u64,
+    threads: usize,
+    ranks: Option<std::sync::Arc<dyn crate::domain::Ranks>>,
+) -> Result<Option<BenchResult>> {
     let text = scenario_text(zones, steps);
     let (sc, src) = scenario::load_str("bench", &text, &[])?;
     let mut sim = Simulation::new(sc, &src)?;
     let c = sim.counts();
     let out = std::env::temp_dir().join(format!("granite-bench-{}", std::process::id()));
-    let summary = sim.run(&out, Progress::Off, threads);
+    let n_ranks = ranks.as_ref().map(|r| r.size()).unwrap_or(1);
+    let opts = crate::run::RunOptions {
+        progress: Progress::Off,
+        checkpoints: crate::run::CheckpointPolicy::none(),
+        ranks,
+        ..crate::run::RunOptions::threads(threads)
+    };
+    let summary = sim.run_ranked(&out, &opts);
     let _ = std::fs::remove_dir_all(&out);
-    let summary = summary?;
+    let Some(summary) = summary? else { return Ok(None) };
     let seconds = summary.stepping_seconds;
-    Ok(BenchResult {
+    Ok(Some(BenchResult {
         blocks: c.blocks,
         zones: c.zones,
         gridpoints: c.gridpoints,
@@ -116,7 +139,9 @@ pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
         stage_seconds: summary.stage_seconds,
         imbalance: summary.subdomains.imbalance,
         halo_fraction: summary.subdomains.halo_fraction,
-    })
+        ranks: n_ranks,
+        halo_bytes_per_step: summary.subdomains.halo_sent.iter().max().copied().unwrap_or(0) * 48,
+    }))
 }
 
 /// Halo fraction of the bench assembly of at least `zones` zones split into each of `parts`, without

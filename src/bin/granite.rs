@@ -604,15 +604,22 @@ fn main() -> ExitCode {
                     Err(e) => fail(e),
                 };
             }
-            let threads = match threads_arg(threads) {
-                Ok(t) => t,
-                Err(c) => return c,
+            // Under an MPI launcher: the same run on every rank, `--threads` (default 1) per rank.
+            let mpi = MpiJob::start();
+            let ranks = mpi.ranks();
+            let threads = match (threads, &ranks) {
+                (None, Some(_)) => 1,
+                _ => match threads_arg(threads) {
+                    Ok(t) => t,
+                    Err(c) => return c,
+                },
             };
-            match granite::bench::run(zones, steps, threads) {
-                Ok(r) => {
+            match granite::bench::run_ranked(zones, steps, threads, ranks) {
+                Ok(Some(r)) => {
                     println!("{}", serde_json::to_string(&r).unwrap_or_default());
                     ExitCode::SUCCESS
                 }
+                Ok(None) => ExitCode::SUCCESS,
                 Err(e) => fail(e),
             }
         }

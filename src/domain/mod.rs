@@ -6,8 +6,9 @@
 //! [`Reduction`] exactly across subdomains, and gathers the owned state for a checkpoint. Packing and
 //! unpacking are the column tables' ([`columns::pack`]), so a transport only moves buffers of `f64`.
 //! [`Serial`] is the one-subdomain transport, [`threads::ThreadTransport`] runs one subdomain per OS
-//! thread over crossbeam channels; [`run_subdomains`] starts them. An MPI transport implements the
-//! same trait.
+//! thread over crossbeam channels; [`run_subdomains`] starts them. Under MPI (feature `mpi`) a process
+//! runs a range of the subdomains, and the same thread transport sends the links that leave the
+//! process through [`Ranks`] (`mpi::MpiRanks`).
 
 pub mod columns;
 pub mod exact;
