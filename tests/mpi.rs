@@ -161,3 +161,20 @@ fn a_rank_that_panics_or_dies_stops_the_job() {
     assert!(!o.status.success(), "a dead rank fails the job");
     assert!(err.contains("rank 1") && err.contains("signal 6"), "mpirun names the dead rank: {err}");
 }
+
+#[test]
+fn field_frames_on_ranks_are_the_threads_bytes() {
+    let scenario = common::scenario_path("blocks_shear.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let fields = ["--fields-every", "250", "--no-checkpoints"];
+    let a = common::scratch("mpi-fields-t1");
+    let mut extra = vec!["--threads", "1"];
+    extra.extend(fields);
+    ok(&granite(0, &args(scenario, &[], a.to_str().expect("utf8"), &extra)));
+    let b = common::scratch("mpi-fields-np3");
+    ok(&granite(3, &args(scenario, &[], b.to_str().expect("utf8"), &fields)));
+    for f in ["fields/blocks.vtkhdf", "fields/joints.vtkhdf"] {
+        assert!(bytes(&a, f).len() > 10_000, "{f} has frames");
+        assert!(bytes(&a, f) == bytes(&b, f), "{f}: the same bytes on 3 ranks as on 1 thread");
+    }
+}

@@ -7,7 +7,8 @@
 //! all-reduce over one element of a contiguous datatype of [`Reduction::WORDS`] words with a
 //! user-defined commutative operation that merges two reductions: the exact sums are integer
 //! additions, so the result is the same bits however MPI pairs the ranks. Gathers (checkpoints, field
-//! frames, the end of a run) send each rank's owned rows to rank 0 as one message. MPI is initialised
+//! frames, the end of a run) stream each rank's owned rows to rank 0 one column of one subdomain per
+//! message (`domain::send_parts`), which rank 0 scatters into the global state as they arrive. MPI is initialised
 //! with `MPI_THREAD_MULTIPLE`: the subdomain threads of a rank send and receive concurrently.
 //!
 //! A rank whose subdomain panics or fails calls `MPI_Abort` after printing why, so the others stop
@@ -18,6 +19,9 @@ use mpi::datatype::{MutView, UserDatatype, View};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::os::raw::{c_int, c_void};
+
+/// The tag of the gathers' messages (the halo links' tags start at 1).
+const GATHER_TAG: i32 = 0;
 
 /// The processes of an MPI job, seen from one of them.
 pub struct MpiRanks {
@@ -159,19 +163,12 @@ impl Ranks for MpiRanks {
         *r = Reduction::from_words(&all);
     }
 
-    fn gather(&self, mine: Vec<f64>) -> Option<Vec<Vec<f64>>> {
-        const GATHER_TAG: i32 = 0;
-        let world = Self::comm();
-        if self.rank != 0 {
-            world.process_at_rank(0).send_with_tag(&mine[..], GATHER_TAG);
-            return None;
-        }
-        let mut all = vec![mine];
-        for r in 1..self.size {
-            let (m, _) = world.process_at_rank(r as i32).receive_vec_with_tag::<f64>(GATHER_TAG);
-            all.push(m);
-        }
-        Some(all)
+    fn send_root(&self, words: &[f64]) {
+        Self::comm().process_at_rank(0).send_with_tag(words, GATHER_TAG);
+    }
+
+    fn recv_from(&self, from: usize) -> Vec<f64> {
+        Self::comm().process_at_rank(from as i32).receive_vec_with_tag::<f64>(GATHER_TAG).0
     }
 
     fn abort(&self, why: &str, code: i32) -> ! {

@@ -136,6 +136,11 @@ impl GlobalState {
         }
     }
 
+    /// Scatters one subdomain's owned state (keyed by its global ids) into this global-order state.
+    pub fn scatter_part(&mut self, part: &OwnedState) {
+        self.scatter(part.sets());
+    }
+
     /// Collects the owned entities of all subdomains back into global order (no intermediate copy).
     pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
         let mut g = Self::sized(model);
@@ -147,74 +152,6 @@ impl GlobalState {
             g.scatter(s.sets());
         }
         g
-    }
-
-    /// The state as a flat list of `f64` words, bits preserved (counts and ids are `u64` bit patterns):
-    /// what crosses between processes ([`GlobalState::from_words`] reads it back). Per entity kind:
-    /// the number of ids, the owned count, the ids, then each checkpointed column as its lane count
-    /// and lanes.
-    pub fn to_words(&self) -> Vec<f64> {
-        let word = |n: u64| f64::from_bits(n);
-        let mut w = vec![word(self.step), self.time, self.dt, self.dt_th, self.thermal_time, self.flow_time];
-        for set in self.sets() {
-            w.push(word(set.global().len() as u64));
-            w.push(word(set.n_owned() as u64));
-            w.extend(set.global().iter().map(|&g| word(u64::from(g))));
-            for (k, c) in set.infos().iter().enumerate() {
-                if c.has(CKPT) {
-                    let lanes = set.column(k).to_lanes();
-                    w.push(word(lanes.len() as u64));
-                    w.extend_from_slice(&lanes);
-                }
-            }
-        }
-        w
-    }
-
-    /// Reads [`GlobalState::to_words`] back; a list that does not parse (truncated, or written by a
-    /// different build) is refused.
-    pub fn from_words(w: &[f64]) -> std::result::Result<Self, String> {
-        let mut at = 0usize;
-        let mut take = |n: usize| -> std::result::Result<&[f64], String> {
-            let end = at.checked_add(n).filter(|&e| e <= w.len()).ok_or("state words: truncated")?;
-            let s = &w[at..end];
-            at = end;
-            Ok(s)
-        };
-        let count = |x: f64| usize::try_from(x.to_bits()).map_err(|_| "state words: bad count".to_string());
-        let clocks = take(6)?;
-        let mut g = GlobalState {
-            step: clocks[0].to_bits(),
-            time: clocks[1],
-            dt: clocks[2],
-            dt_th: clocks[3],
-            thermal_time: clocks[4],
-            flow_time: clocks[5],
-            ..Default::default()
-        };
-        for e in Entity::ALL {
-            let head = take(2)?;
-            let (n, owned) = (count(head[0])?, count(head[1])?);
-            let ids = take(n)?
-                .iter()
-                .map(|x| u32::try_from(x.to_bits()).map_err(|_| "state words: bad id".to_string()))
-                .collect::<std::result::Result<Vec<u32>, String>>()?;
-            let set = g.set_mut(e);
-            set.set_global(ids, owned.min(n));
-            for (k, c) in set.infos().iter().enumerate() {
-                if c.has(CKPT) {
-                    let len = count(take(1)?[0])?;
-                    if len % c.lanes != 0 {
-                        return Err(format!("state words: column {} has {len} lanes", c.name));
-                    }
-                    set.column_mut(k).set_lanes(take(len)?);
-                }
-            }
-        }
-        if at != w.len() {
-            return Err(format!("state words: {} words past the end", w.len() - at));
-        }
-        Ok(g)
     }
 
     /// Assembles the global state from the owned parts of all subdomains.

@@ -18,6 +18,7 @@
 
 use super::columns::{self, ColumnSet, Entity, Fields};
 use super::plan::Decomposition;
+use super::state::GlobalState;
 use super::{OwnedState, Ranks, Reduction, RemoteLink, Subdomain, Transport};
 use crossbeam_channel::{bounded, Receiver, Sender};
 use std::sync::Arc;
@@ -255,65 +256,44 @@ impl Transport for ThreadTransport {
         self.failed.as_deref()
     }
 
-    fn gather(&mut self, part: OwnedState) -> Option<Vec<OwnedState>> {
+    fn gather(&mut self, part: OwnedState, model: &crate::model::Model) -> Option<GlobalState> {
         if self.failed.is_some() {
             return None;
         }
-        if self.leader {
-            let mut all = vec![part];
-            for c in &self.state_in {
-                match c.recv() {
-                    Ok(p) => all.push(p),
-                    Err(_) => {
-                        self.fail("checkpoint gather");
-                        return None;
-                    }
-                }
-            }
-            let Some(ranks) = &self.ranks else { return Some(all) };
-            // This rank's parts as one message to rank 0, which reads them back in rank order after
-            // its own (rank r runs subdomains before rank r + 1's).
-            let mut words = Vec::new();
-            if ranks.rank() != 0 {
-                words.push(f64::from_bits(all.len() as u64));
-                for p in all.drain(..) {
-                    let w = p.to_words();
-                    words.push(f64::from_bits(w.len() as u64));
-                    words.extend_from_slice(&w);
-                }
-            }
-            let msgs = ranks.gather(words)?;
-            let mut parts = all;
-            for (rank, m) in msgs.iter().enumerate().skip(1) {
-                match split_parts(m) {
-                    Ok(mut ps) => parts.append(&mut ps),
-                    Err(why) => {
-                        self.failed = Some(format!("gather: the state from rank {rank}: {why}"));
-                        return None;
-                    }
-                }
-            }
-            Some(parts)
-        } else {
+        if !self.leader {
             if self.state_up.as_ref().map(|u| u.send(part).is_ok()) != Some(true) {
                 self.fail("checkpoint gather");
             }
-            None
+            return None;
         }
+        let root = self.ranks.as_ref().is_none_or(|r| r.rank() == 0);
+        // The rank's own parts, scattered as they arrive (rank 0), or streamed to rank 0.
+        let mut g = if root { Some(GlobalState::from_parts(model, std::slice::from_ref(&part))) } else { None };
+        let mut mine = if root { Vec::new() } else { vec![part] };
+        for c in &self.state_in {
+            match c.recv() {
+                Ok(p) => match g.as_mut() {
+                    Some(g) => g.scatter_part(&p),
+                    None => mine.push(p),
+                },
+                Err(_) => {
+                    self.fail("checkpoint gather");
+                    return None;
+                }
+            }
+        }
+        let Some(ranks) = &self.ranks else { return g };
+        let Some(mut g) = g else {
+            super::send_parts(&**ranks, &mine, &[]);
+            return None;
+        };
+        // Other ranks' parts in rank order, one column at a time.
+        for from in 1..ranks.size() {
+            if let Err(why) = super::receive_parts(&**ranks, from, &mut g, 0) {
+                self.failed = Some(format!("gather: the state from rank {from}: {why}"));
+                return None;
+            }
+        }
+        Some(g)
     }
-}
-
-/// The owned states in one rank's gather message (a count, then each part's length and words).
-fn split_parts(m: &[f64]) -> Result<Vec<OwnedState>, String> {
-    let count = |x: f64| usize::try_from(x.to_bits()).map_err(|_| "bad count".to_string());
-    let n = count(*m.first().ok_or("empty message")?)?;
-    let mut at = 1;
-    let mut out = Vec::with_capacity(n.min(m.len()));
-    for _ in 0..n {
-        let len = count(*m.get(at).ok_or("truncated")?)?;
-        let w = m.get(at + 1..at + 1 + len).ok_or("truncated")?;
-        out.push(OwnedState::from_words(w)?);
-        at += 1 + len;
-    }
-    Ok(out)
 }

@@ -664,36 +664,29 @@ impl Simulation {
         Ok(Some(summary))
     }
 
-    /// The end of a run on MPI ranks: every rank sends its finished subdomains (records and owned
-    /// state) to rank 0, which assembles the global state; `Some(records)` there, in subdomain order.
+    /// The end of a run on MPI ranks: every rank streams its finished subdomains (records and owned
+    /// state) to rank 0, which scatters them into the global state; `Some(records)` there, in
+    /// subdomain order.
     fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Result<Option<Vec<summary::SubdomainRecord>>> {
-        let mut words = vec![f64::from_bits(subs.len() as u64)];
-        for s in &subs {
-            words.extend_from_slice(&summary::SubdomainRecord::of(s).to_words());
-            let w = s.owned_state().to_words();
-            words.push(f64::from_bits(w.len() as u64));
-            words.extend_from_slice(&w);
+        let mut records: Vec<summary::SubdomainRecord> = subs.iter().map(summary::SubdomainRecord::of).collect();
+        if r.rank() != 0 {
+            let extra: Vec<f64> = records.iter().flat_map(|x| x.to_words()).collect();
+            let parts: Vec<GlobalState> = subs.iter().map(|s| s.owned_state()).collect();
+            drop(subs);
+            crate::domain::send_parts(r, &parts, &extra);
+            return Ok(None);
         }
+        let refs: Vec<&Subdomain> = subs.iter().collect();
+        self.state = GlobalState::gather(&self.model, &refs);
+        drop(refs);
         drop(subs);
-        let Some(msgs) = r.gather(words) else { return Ok(None) };
-        let bad = |rank: usize, why: &str| Error::Runtime(format!("the end state from MPI rank {rank}: {why}"));
-        let mut records = Vec::new();
-        let mut parts = Vec::new();
-        for (rank, m) in msgs.iter().enumerate() {
-            let n = m.first().ok_or_else(|| bad(rank, "empty"))?.to_bits() as usize;
-            let mut at = 1;
-            for _ in 0..n {
-                let rec = m.get(at..at + summary::SubdomainRecord::WORDS).ok_or_else(|| bad(rank, "truncated"))?;
-                records.push(summary::SubdomainRecord::from_words(rec));
-                at += summary::SubdomainRecord::WORDS;
-                let len = m.get(at).ok_or_else(|| bad(rank, "truncated"))?.to_bits() as usize;
-                let w = m.get(at + 1..at + 1 + len).ok_or_else(|| bad(rank, "truncated"))?;
-                parts.push(GlobalState::from_words(w).map_err(|e| bad(rank, &e))?);
-                at += 1 + len;
-            }
+        for from in 1..r.size() {
+            let extra = crate::domain::receive_parts(r, from, &mut self.state, summary::SubdomainRecord::WORDS)
+                .map_err(|e| Error::Runtime(format!("the end state from MPI rank {from}: {e}")))?;
+            records
+                .extend(extra.chunks_exact(summary::SubdomainRecord::WORDS).map(summary::SubdomainRecord::from_words));
         }
         records.sort_by_key(|s| s.id);
-        self.state = GlobalState::from_parts(&self.model, &parts);
         Ok(Some(records))
     }
 }

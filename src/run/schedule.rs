@@ -163,10 +163,10 @@ impl Cx<'_, '_> {
         if let Some(h) = self.hist.as_deref_mut() {
             h.flush()?;
         }
-        let parts = self.t.gather(self.sub.owned_state());
+        let state = self.t.gather(self.sub.owned_state(), self.sh.model);
         self.check_peers()?;
         self.last_checkpoint = Instant::now();
-        let Some(parts) = parts else { return Ok(None) };
+        let Some(state) = state else { return Ok(None) };
         let sh = self.sh;
         let ck = Checkpoint {
             granite_version: env!("CARGO_PKG_VERSION").into(),
@@ -178,7 +178,7 @@ impl Cx<'_, '_> {
             cycle,
             ratio: self.ratio,
             stages_done: self.stages.clone(),
-            state: crate::domain::subdomain::GlobalState::from_parts(sh.model, &parts),
+            state,
         };
         Ok(Some(checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?))
     }
@@ -190,10 +190,9 @@ impl Cx<'_, '_> {
         if self.sh.scenario.output.fields.is_none() {
             return Ok(());
         }
-        let parts = self.t.gather(self.sub.owned_state());
+        let state = self.t.gather(self.sub.owned_state(), self.sh.model);
         self.check_peers()?;
-        let (Some(parts), Some(writer)) = (parts, &self.sh.fields) else { return Ok(()) };
-        let state = crate::domain::subdomain::GlobalState::from_parts(self.sh.model, &parts);
+        let (Some(state), Some(writer)) = (state, &self.sh.fields) else { return Ok(()) };
         let mut w = writer.lock().map_err(|_| Error::Runtime("fields: the writer failed earlier".into()))?;
         w.frame(self.sh.model, &state)
     }
