@@ -157,12 +157,31 @@ pub fn halo_projection(zones: usize, parts: &[usize]) -> Result<Vec<serde_json::
         let dec = crate::domain::plan::decompose(&sim.model, p).map_err(crate::Error::Runtime)?;
         let owned_zones: usize = dec.lists.iter().map(|l| l.owned_zones.len()).sum();
         let ghost_zones: usize = dec.lists.iter().map(|l| l.ghost_zones.len()).sum();
+        // What a reverse exchange of partial forces would send instead of computing the ghost zones:
+        // one force (3 numbers) per corner of a ghost zone at an owned gridpoint, each sent by the zone's
+        // owner in an order both sides know (so the owner still sums every contribution in global-id
+        // order, bitwise, with no exact accumulator).
+        let corners: usize = dec
+            .lists
+            .iter()
+            .map(|l| {
+                l.ghost_zones
+                    .iter()
+                    .flat_map(|&z| sim.model.zones.nodes[z as usize])
+                    .filter(|g| l.owned_gp.binary_search(g).is_ok())
+                    .count()
+            })
+            .sum();
+        let ghost_gp: usize = dec.lists.iter().map(|l| l.ghost_gp.len()).sum();
+        let n = dec.len().max(1) as f64;
         out.push(serde_json::json!({
             "zones": c.zones,
             "gridpoints": c.gridpoints,
             "subdomains": dec.len(),
             "halo_fraction_gridpoints": dec.halo(crate::domain::Entity::Gridpoint).map(|h| h.halo_fraction()).unwrap_or(0.0),
             "ghost_zone_fraction": ghost_zones as f64 / owned_zones.max(1) as f64,
+            "forward_bytes_per_step": ghost_gp as f64 * 48.0 / n,
+            "reverse_force_bytes_per_step": corners as f64 * 24.0 / n,
             "imbalance": dec.imbalance(),
             "partition_seconds": start.elapsed().as_secs_f64(),
         }));

@@ -178,3 +178,26 @@ fn field_frames_on_ranks_are_the_threads_bytes() {
         assert!(bytes(&a, f) == bytes(&b, f), "{f}: the same bytes on 3 ranks as on 1 thread");
     }
 }
+
+#[test]
+fn a_run_that_cannot_start_on_every_rank_says_why_and_exits() {
+    // Rank 0 cannot create the output directory (a file is in the way); the others learn it from the
+    // start-up agreement instead of waiting for rank 0 forever.
+    let scenario = common::scenario_path("blocks_shear.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let dir = common::scratch("mpi-blocked");
+    let blocked = dir.join("out");
+    std::fs::write(&blocked, "not a directory").expect("file");
+    let o = granite(2, &args(scenario, &[], blocked.to_str().expect("utf8"), &[]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "fails");
+    assert!(err.contains(blocked.to_str().expect("utf8")), "rank 0 names the path: {err}");
+    assert!(err.contains("another MPI rank could not start the run"), "rank 1 says why it stops: {err}");
+    // Two rigid blocks are two subdomains at most: three ranks are refused, on every rank alike.
+    let rigid = common::scenario_path("cube_tension_rigid.toml");
+    let out = common::scratch("mpi-too-many-ranks");
+    let o = granite(3, &args(rigid.to_str().expect("utf8"), &[], out.to_str().expect("utf8"), &[]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "fails");
+    assert!(err.contains("fewer than the 3 MPI ranks"), "{err}");
+}

@@ -193,7 +193,15 @@ fn plot(dir: &std::path::Path) -> granite::Result<()> {
 }
 
 fn fail(e: granite::Error) -> ExitCode {
-    eprintln!("error: {e}");
+    fail_on(e, None)
+}
+
+/// [`fail`], naming the MPI rank (when there is one) that reports the error.
+fn fail_on(e: granite::Error, rank: Option<usize>) -> ExitCode {
+    match rank {
+        Some(r) => eprintln!("error: rank {r}: {e}"),
+        None => eprintln!("error: {e}"),
+    }
     if e.is_input() {
         ExitCode::from(2)
     } else {
@@ -313,7 +321,8 @@ fn main() -> ExitCode {
             // subdomains; rank 0 writes the files and prints, the others print only their errors.
             let mpi = MpiJob::start();
             let ranks = mpi.ranks();
-            let root = ranks.as_ref().is_none_or(|r| r.rank() == 0);
+            let rank = ranks.as_ref().map(|r| r.rank());
+            let root = rank.is_none_or(|r| r == 0);
             let (quiet, silent) = (quiet || silent || !root, silent || !root);
             let threads = match (threads, &ranks) {
                 (None, Some(_)) => 1,
@@ -354,11 +363,11 @@ fn main() -> ExitCode {
             }
             let (sc, src) = match scenario::load(&path, &set) {
                 Ok(x) => x,
-                Err(e) => return fail(e),
+                Err(e) => return fail_on(e, rank),
             };
             let mut sim = match Simulation::new(sc, &src) {
                 Ok(s) => s,
-                Err(e) => return fail(e),
+                Err(e) => return fail_on(e, rank),
             };
             (sim.inject_panic, sim.inject_abort) = (inject_panic, inject_abort);
             let c = sim.counts();
@@ -377,10 +386,15 @@ fn main() -> ExitCode {
                 Ok(Some(s)) => {
                     if !silent {
                         eprintln!(
-                            "granite: {} steps (mechanical dt {:.3e} s) on {} subdomain(s) in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})",
+                            "granite: {} steps (mechanical dt {:.3e} s) on {} subdomain(s){} in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})",
                             s.steps,
                             s.timestep,
                             s.subdomains.count,
+                            if s.run.ranks > 1 {
+                                format!(" ({} MPI ranks × {} thread(s))", s.run.ranks, s.run.threads)
+                            } else {
+                                String::new()
+                            },
                             s.wall_seconds,
                             out.display(),
                             s.state_hash
@@ -388,7 +402,7 @@ fn main() -> ExitCode {
                     }
                     ExitCode::SUCCESS
                 }
-                Err(e) => fail(e),
+                Err(e) => fail_on(e, rank),
             }
         }
         Command::Sweep { scenario, out, vary, set, threads, stress, strain } => {
