@@ -361,7 +361,7 @@ pub struct SubdomainRecord {
 
 impl SubdomainRecord {
     /// Words of [`SubdomainRecord::to_words`].
-    pub const WORDS: usize = 10;
+    pub const WORDS: usize = 11;
 
     /// The record of a subdomain.
     pub fn of(s: &Subdomain) -> Self {
@@ -389,6 +389,7 @@ impl SubdomainRecord {
             t.contacts,
             t.blocks,
             t.halo,
+            t.ghost_zones,
         ]
     }
 
@@ -400,7 +401,7 @@ impl SubdomainRecord {
             gp: [n(1), n(2)],
             zones: [n(3), n(4)],
             sc: [n(5), n(6)],
-            timers: crate::physics::StageTimes { contacts: w[7], blocks: w[8], halo: w[9] },
+            timers: crate::physics::StageTimes { contacts: w[7], blocks: w[8], halo: w[9], ghost_zones: w[10] },
         }
     }
 }

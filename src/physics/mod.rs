@@ -31,6 +31,10 @@ pub struct StageTimes {
     pub blocks: f64,
     /// Halo exchange (forward), including waiting for neighbours.
     pub halo: f64,
+    /// Of `blocks`: the ghost zones, computed here for the owned gridpoints they touch (the redundant
+    /// work that replaces a reverse exchange of partial forces; mechanical steps without the mixed
+    /// discretisation).
+    pub ghost_zones: f64,
 }
 
 /// One explicit step: ghost zones; then block by block the owned zones' forces, the gather into that
@@ -60,6 +64,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         }
     } else {
         zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, n_owned_zones..nz);
+        sub.timers.ghost_zones += t1.elapsed().as_secs_f64();
         for (zr, gr) in sub.chunks.iter().cloned() {
             zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, zr.clone());
             integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone(), zr.start);
