@@ -138,8 +138,23 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     let b = common::scratch("mpi-restart-1thread");
     let b_s = b.to_str().expect("utf8");
     ok(&granite(0, &args(scenario, &[], b_s, &["--threads", "1", every[0], every[1], every[2], every[3]])));
-    let ck = checkpoint_at(&b, 300);
-    ok(&granite(2, &args(scenario, &[], b_s, &["--restart", ck.to_str().expect("utf8")])));
+    checkpoint_at(&b, 300);
+    // A damaged checkpoint is refused by every rank alike (each reads and verifies it): no hang.
+    let damaged = b.join("damaged.h5");
+    let mut data = std::fs::read(checkpoint_at(&b, 600)).expect("checkpoint");
+    let at = data.len() / 2;
+    data[at..at + 64].iter_mut().for_each(|x| *x ^= 0x5a);
+    std::fs::write(&damaged, data).expect("write");
+    let o = granite(2, &args(scenario, &[], b_s, &["--restart", damaged.to_str().expect("utf8")]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a damaged checkpoint is refused");
+    assert!(err.contains("rank 0:") && err.contains("rank 1:") && err.contains("damaged.h5"), "{err}");
+    std::fs::remove_file(&damaged).expect("remove");
+    // `latest` is the same file on every rank: the newest valid one, here the one at step 300.
+    for step in [600, 900, 1000] {
+        std::fs::remove_file(checkpoint_at(&b, step)).expect("remove");
+    }
+    ok(&granite(2, &args(scenario, &[], b_s, &["--restart", "latest"])));
     assert_eq!(hash(&b), hash(&whole), "1 thread -> 2 ranks");
     assert!(bytes(&b, "history.csv") == bytes(&whole, "history.csv"), "history after 1 thread -> 2 ranks");
 }

@@ -380,7 +380,16 @@ fn main() -> ExitCode {
             // The progress line redraws itself with '\r': only for a terminal, not a log file or a pipe.
             let progress = if quiet || !std::io::stderr().is_terminal() { Progress::Off } else { Progress::Stderr };
             let command_line = std::env::args().collect();
-            let opts = RunOptions { progress, threads, checkpoints, restart, restart_force, command_line, ranks };
+            let opts = RunOptions {
+                progress,
+                threads,
+                checkpoints,
+                restart,
+                restart_force,
+                command_line,
+                ranks,
+                announce: !quiet,
+            };
             match sim.run_ranked(&out, &opts) {
                 Ok(None) => ExitCode::SUCCESS,
                 Ok(Some(s)) => {

@@ -117,6 +117,8 @@ pub struct RunOptions {
     /// The processes of an MPI job (`None`: this process runs every subdomain). With `P` ranks the run
     /// has `P · threads` subdomains; rank 0 writes every file.
     pub ranks: Option<Arc<dyn Ranks>>,
+    /// Say on stderr how the subdomains were placed on the MPI ranks (rank 0).
+    pub announce: bool,
 }
 
 impl RunOptions {
@@ -130,6 +132,7 @@ impl RunOptions {
             restart_force: false,
             command_line: Vec::new(),
             ranks: None,
+            announce: false,
         }
     }
 }
@@ -526,14 +529,18 @@ impl Simulation {
         let (_lock, resume, restart_record, mut hist, fields, _) = setup?;
         // The subdomains hold the state now; the run gathers it back at its end.
         let (dec, subs) = self.decompose_on(threads * size, ranks)?;
-        if let (Some(r), false) = (ranks, matches!(progress, Progress::Off)) {
-            let mine = crate::domain::rank_range(dec.len(), size, r.rank());
+        if let (Some(_), true, true) = (ranks, root, opts.announce) {
+            let parts: Vec<String> = (0..size)
+                .map(|r| {
+                    let m = crate::domain::rank_range(dec.len(), size, r);
+                    format!("rank {r} runs {}..{}", m.start, m.end)
+                })
+                .collect();
             eprintln!(
-                "granite: rank {} of {size}: subdomains {}..{} of {} (METIS on the whole model, the same on every rank)",
-                r.rank(),
-                mine.start,
-                mine.end,
-                dec.len()
+                "granite: {} subdomains on {size} MPI ranks ({}): every rank built the model and the same METIS \
+                 partition, and assembled only its own subdomains",
+                dec.len(),
+                parts.join(", ")
             );
         }
         let shared = Shared {
