@@ -290,8 +290,8 @@ impl Transport for ThreadTransport {
         // Other ranks' parts in rank order, one column at a time.
         for from in 1..ranks.size() {
             if let Err(why) = super::receive_parts(&**ranks, from, &mut g, 0) {
-                self.failed = Some(format!("gather: the state from rank {from}: {why}"));
-                return None;
+                // The sender may still be sending: only stopping every rank ends it.
+                ranks.abort(&format!("rank 0: gather: the state from rank {from}: {why}"), 1);
             }
         }
         Some(g)

@@ -586,9 +586,6 @@ impl Simulation {
         if let Some(e) = first_err {
             return Err(e);
         }
-        if let Some(h) = hist.as_mut() {
-            h.flush()?;
-        }
         let wall = start.elapsed().as_secs_f64();
         subs_done.sort_by_key(|s| s.id);
         // Constants and scratch go before the global state is allocated: a lower peak.
@@ -602,10 +599,14 @@ impl Simulation {
                 subs_done.iter().map(summary::SubdomainRecord::of).collect()
             }
             Some(r) => {
-                let Some(records) = self.gather_ranks(r, subs_done)? else { return Ok(None) };
+                let Some(records) = self.gather_ranks(r, subs_done) else { return Ok(None) };
                 records
             }
         };
+        // After the gather: an error here must not leave another rank waiting to send.
+        if let Some(h) = hist.as_mut() {
+            h.flush()?;
+        }
         let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
         let subdomains = SubdomainSummary::of(&dec, &records);
         let stage_seconds = records.first().map(|s| s.timers).unwrap_or_default();
@@ -674,26 +675,29 @@ impl Simulation {
     /// The end of a run on MPI ranks: every rank streams its finished subdomains (records and owned
     /// state) to rank 0, which scatters them into the global state; `Some(records)` there, in
     /// subdomain order.
-    fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Result<Option<Vec<summary::SubdomainRecord>>> {
+    fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Option<Vec<summary::SubdomainRecord>> {
         let mut records: Vec<summary::SubdomainRecord> = subs.iter().map(summary::SubdomainRecord::of).collect();
         if r.rank() != 0 {
             let extra: Vec<f64> = records.iter().flat_map(|x| x.to_words()).collect();
             let parts: Vec<GlobalState> = subs.iter().map(|s| s.owned_state()).collect();
             drop(subs);
             crate::domain::send_parts(r, &parts, &extra);
-            return Ok(None);
+            return None;
         }
         let refs: Vec<&Subdomain> = subs.iter().collect();
         self.state = GlobalState::gather(&self.model, &refs);
         drop(refs);
         drop(subs);
         for from in 1..r.size() {
-            let extra = crate::domain::receive_parts(r, from, &mut self.state, summary::SubdomainRecord::WORDS)
-                .map_err(|e| Error::Runtime(format!("the end state from MPI rank {from}: {e}")))?;
+            let extra = match crate::domain::receive_parts(r, from, &mut self.state, summary::SubdomainRecord::WORDS) {
+                Ok(x) => x,
+                // The sender may still be sending: only stopping every rank ends it.
+                Err(e) => r.abort(&format!("rank 0: the end state from rank {from}: {e}"), 1),
+            };
             records
                 .extend(extra.chunks_exact(summary::SubdomainRecord::WORDS).map(summary::SubdomainRecord::from_words));
         }
         records.sort_by_key(|s| s.id);
-        Ok(Some(records))
+        Some(records)
     }
 }
