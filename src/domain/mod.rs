@@ -329,3 +329,48 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
         .unwrap_or_else(|| "unknown panic".into())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reduction_crosses_as_words_bit_for_bit() {
+        let mut r = Reduction { max: -0.0, any: true, ..Default::default() };
+        for (k, s) in r.sums.iter_mut().enumerate() {
+            s.add(1e-300 * k as f64);
+            s.add(-(k as f64).powi(7));
+            s.add(0.1);
+        }
+        r.sums[3].add(f64::INFINITY);
+        r.maxes[2] = f64::from_bits(0x7ff8_0000_dead_beef);
+        let mut w = [0u64; Reduction::WORDS];
+        r.to_words(&mut w);
+        let back = Reduction::from_words(&w);
+        assert_eq!(back.sums, r.sums);
+        assert_eq!(back.max.to_bits(), r.max.to_bits());
+        assert_eq!(back.maxes.map(f64::to_bits), r.maxes.map(f64::to_bits));
+        assert!(back.any && back.sums[3].value().is_nan());
+        // Merging the words' reductions is merging the reductions.
+        let mut a = back;
+        a.merge(&r);
+        let mut b = r;
+        b.merge(&r);
+        assert_eq!(a.sums, b.sums);
+    }
+
+    #[test]
+    fn ranks_run_contiguous_ranges_that_cover_every_subdomain() {
+        for n in 1..40 {
+            for size in 1..=n {
+                let ranges: Vec<_> = (0..size).map(|r| rank_range(n, size, r)).collect();
+                assert_eq!(ranges[0].start, 0);
+                assert_eq!(ranges[size - 1].end, n);
+                for w in ranges.windows(2) {
+                    assert_eq!(w[0].end, w[1].start);
+                }
+                assert!(ranges.iter().all(|r| !r.is_empty()), "n {n}, size {size}");
+            }
+        }
+    }
+}
