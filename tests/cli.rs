@@ -138,3 +138,21 @@ fn an_annulus_names_its_own_surfaces() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("reserved"));
 }
+
+/// Under an MPI launcher a build without MPI refuses to run, instead of running the whole model once
+/// per rank into the same directory.
+#[cfg(not(feature = "mpi"))]
+#[test]
+fn a_build_without_mpi_refuses_to_run_under_mpirun() {
+    let out = common::scratch("cli-no-mpi");
+    let o = granite()
+        .args(["run", common::scenario_path("cube_tension.toml").to_str().expect("utf8"), "--out"])
+        .arg(&out)
+        .env("OMPI_COMM_WORLD_SIZE", "2")
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("built without MPI") && err.contains("--features mpi"), "{err}");
+    assert!(!out.join("history.csv").exists(), "nothing written");
+}

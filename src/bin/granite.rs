@@ -245,7 +245,18 @@ impl MpiJob {
             Self { ranks, _universe: universe }
         }
         #[cfg(not(feature = "mpi"))]
-        Self {}
+        {
+            // Under mpirun, a build without MPI would run the whole model once per rank, into the same
+            // directory: refuse instead.
+            if granite::domain::launched_by_mpi() {
+                eprintln!(
+                    "error: started by an MPI launcher, but this granite was built without MPI: build it with \
+                     `cargo build --release --features mpi` (docs: README, `mpirun -np P granite run`)"
+                );
+                std::process::exit(2);
+            }
+            Self {}
+        }
     }
 
     fn ranks(&self) -> Option<std::sync::Arc<dyn granite::domain::Ranks>> {

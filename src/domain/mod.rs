@@ -216,6 +216,12 @@ pub fn receive_parts(
     Ok(extra)
 }
 
+/// Whether an MPI launcher (`mpirun`, `srun`) started this process: the variables Open MPI, MPICH
+/// (PMI) and PMIx set in every rank.
+pub fn launched_by_mpi() -> bool {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"].iter().any(|v| std::env::var_os(v).is_some())
+}
+
 /// The subdomains rank `rank` of `size` runs, of `n`: a contiguous range, balanced.
 pub fn rank_range(n: usize, size: usize, rank: usize) -> std::ops::Range<usize> {
     rank * n / size..(rank + 1) * n / size

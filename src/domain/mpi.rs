@@ -62,10 +62,7 @@ unsafe extern "C" fn merge_reductions(
 /// Initialises MPI when this process was started by an MPI launcher (`mpirun`, `srun`): `None`
 /// otherwise, so a plain `granite run` never touches MPI. The universe finalises MPI when dropped.
 pub fn init() -> Option<mpi::environment::Universe> {
-    let launched = ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some());
-    if !launched {
+    if !super::launched_by_mpi() {
         return None;
     }
     let (universe, threading) = mpi::initialize_with_threading(mpi::Threading::Multiple)?;
