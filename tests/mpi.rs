@@ -131,6 +131,7 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     let a_s = a.to_str().expect("utf8");
     ok(&granite(3, &args(scenario, &[], a_s, &every)));
     let ck = checkpoint_at(&a, 600);
+    let by_ranks = granite::io::checkpoint::read(&ck).expect("the 3 ranks' checkpoint reads back");
     ok(&granite(0, &args(scenario, &[], a_s, &["--threads", "2", "--restart", ck.to_str().expect("utf8")])));
     assert_eq!(hash(&a), hash(&whole), "3 ranks -> 2 threads");
     assert!(bytes(&a, "history.csv") == bytes(&whole, "history.csv"), "history after 3 ranks -> 2 threads");
@@ -139,6 +140,10 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     let b_s = b.to_str().expect("utf8");
     ok(&granite(0, &args(scenario, &[], b_s, &["--threads", "1", every[0], every[1], every[2], every[3]])));
     checkpoint_at(&b, 300);
+    // The file the 3 ranks wrote together holds what the one thread wrote: every value, clock and
+    // attribute (the files' bytes differ: parallel HDF5 lays them out otherwise).
+    let by_thread = granite::io::checkpoint::read(&checkpoint_at(&b, 600)).expect("the thread's checkpoint");
+    assert!(by_ranks == by_thread, "the checkpoint at step 600 written by 3 ranks differs from the thread's");
     // A damaged checkpoint is refused by every rank alike (each reads and verifies it): no hang.
     let damaged = b.join("damaged.h5");
     let mut data = std::fs::read(checkpoint_at(&b, 600)).expect("checkpoint");

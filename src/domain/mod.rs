@@ -126,6 +126,8 @@ pub trait Ranks: Send + Sync {
     /// Replaces `r` by its combination over all ranks (an all-reduce with [`Reduction::merge`] as a
     /// user-defined operation: exact sums, so the bits do not depend on the order).
     fn all_reduce(&self, r: &mut Reduction);
+    /// Replaces each of `v` by its wrapping sum over all ranks.
+    fn sum_u64(&self, v: &mut [u64]);
     /// Sends `words` to rank 0 (blocking; messages from one rank arrive in the order sent).
     fn send_root(&self, words: &[f64]);
     /// On rank 0: the next message from rank `from`.
@@ -240,6 +242,13 @@ pub trait Transport {
     /// or a field frame): `Some` there, `None` elsewhere. Parts are scattered as they arrive, so besides
     /// the global state subdomain 0 holds one rank's column at a time (one thread's part with threads).
     fn gather(&mut self, part: OwnedState, model: &crate::model::Model) -> Option<state::GlobalState>;
+    /// The other processes of an MPI job (`None` without MPI).
+    fn ranks(&self) -> Option<&std::sync::Arc<dyn Ranks>> {
+        None
+    }
+    /// This process's owned states on its first subdomain (`Some` there, in subdomain order; `None`
+    /// on the others): what one MPI rank writes into a checkpoint the ranks write together.
+    fn gather_rank(&mut self, part: OwnedState) -> Option<Vec<OwnedState>>;
 }
 
 /// The transport of a model that is one subdomain: nothing crosses, reductions are the identity.
@@ -254,6 +263,9 @@ impl Transport for Serial {
     }
     fn gather(&mut self, part: OwnedState, model: &crate::model::Model) -> Option<state::GlobalState> {
         Some(state::GlobalState::from_parts(model, &[part]))
+    }
+    fn gather_rank(&mut self, part: OwnedState) -> Option<Vec<OwnedState>> {
+        Some(vec![part])
     }
 }
 

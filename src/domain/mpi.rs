@@ -160,6 +160,11 @@ impl Ranks for MpiRanks {
         *r = Reduction::from_words(&all);
     }
 
+    fn sum_u64(&self, v: &mut [u64]) {
+        let mine = v.to_vec();
+        Self::comm().all_reduce_into(&mine[..], v, mpi::collective::SystemOperation::sum());
+    }
+
     fn send_root(&self, words: &[f64]) {
         Self::comm().process_at_rank(0).send_with_tag(words, GATHER_TAG);
     }

@@ -506,9 +506,9 @@ impl Subdomain {
         sub
     }
 
-    /// A copy of the owned part of the state (allocates: for checkpoints, not for steps).
-    pub fn owned_state(&self) -> OwnedState {
-        let mut o = OwnedState {
+    /// The clocks alone (a state with no rows).
+    pub fn clocks(&self) -> GlobalState {
+        GlobalState {
             step: self.step,
             time: self.time,
             dt: self.settings.dt,
@@ -516,7 +516,12 @@ impl Subdomain {
             thermal_time: self.thermal_time,
             flow_time: self.flow_time,
             ..Default::default()
-        };
+        }
+    }
+
+    /// A copy of the owned part of the state (allocates: for checkpoints, not for steps).
+    pub fn owned_state(&self) -> OwnedState {
+        let mut o = self.clocks();
         for (e, src) in Entity::ALL.into_iter().zip(self.sets()) {
             let dst = o.set_mut(e);
             let n = src.n_owned();

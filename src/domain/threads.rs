@@ -256,6 +256,33 @@ impl Transport for ThreadTransport {
         self.failed.as_deref()
     }
 
+    fn ranks(&self) -> Option<&Arc<dyn Ranks>> {
+        self.ranks.as_ref()
+    }
+
+    fn gather_rank(&mut self, part: OwnedState) -> Option<Vec<OwnedState>> {
+        if self.failed.is_some() {
+            return None;
+        }
+        if !self.leader {
+            if self.state_up.as_ref().map(|u| u.send(part).is_ok()) != Some(true) {
+                self.fail("checkpoint gather");
+            }
+            return None;
+        }
+        let mut all = vec![part];
+        for c in &self.state_in {
+            match c.recv() {
+                Ok(p) => all.push(p),
+                Err(_) => {
+                    self.fail("checkpoint gather");
+                    return None;
+                }
+            }
+        }
+        Some(all)
+    }
+
     fn gather(&mut self, part: OwnedState, model: &crate::model::Model) -> Option<GlobalState> {
         if self.failed.is_some() {
             return None;

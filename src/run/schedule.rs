@@ -14,6 +14,7 @@
 //! cycle, so a restart continues mid-way through any stage of any kind, in any repetition.
 
 use super::Shared;
+use crate::domain::subdomain::GlobalState;
 use crate::domain::{Reduction, Subdomain, Transport};
 use crate::error::{Error, Result};
 use crate::io::checkpoint::{self, Checkpoint};
@@ -156,19 +157,37 @@ impl Cx<'_, '_> {
         Ok((n, ratio))
     }
 
-    /// Gathers the state on subdomain 0 and writes a checkpoint there (every subdomain calls this at the
-    /// same step): the schedule resumes at entry `position`, `stage_step` steps into it. Returns the file
-    /// (subdomain 0).
+    /// Writes a checkpoint (every subdomain calls this at the same step): the schedule resumes at entry
+    /// `position`, `stage_step` steps into it. Without MPI the state is gathered on subdomain 0, which
+    /// writes the file; under MPI every rank writes its own rows into it (parallel HDF5), so no rank holds
+    /// the whole state. Returns the file (on subdomain 0).
     pub fn checkpoint(&mut self, position: usize, stage_step: u64, cycle: u64) -> Result<Option<std::path::PathBuf>> {
         if let Some(h) = self.hist.as_deref_mut() {
             h.flush()?;
         }
-        let state = self.t.gather(self.sub.owned_state(), self.sh.model);
+        let sh = self.sh;
+        #[cfg(feature = "mpi")]
+        if let Some(ranks) = self.t.ranks().cloned() {
+            let parts = self.t.gather_rank(self.sub.owned_state());
+            self.check_peers()?;
+            self.last_checkpoint = Instant::now();
+            let Some(parts) = parts else { return Ok(None) };
+            let ck = self.checkpoint_of(position, stage_step, cycle, self.sub.clocks());
+            let keep = sh.checkpoints.keep;
+            return checkpoint::write_parallel(&sh.checkpoint_dir, &ck, &parts, sh.model, &*ranks, keep);
+        }
+        let state = self.t.gather(self.sub.owned_state(), sh.model);
         self.check_peers()?;
         self.last_checkpoint = Instant::now();
         let Some(state) = state else { return Ok(None) };
+        let ck = self.checkpoint_of(position, stage_step, cycle, state);
+        Ok(Some(checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?))
+    }
+
+    /// The checkpoint of `state` at the schedule's position.
+    fn checkpoint_of(&self, position: usize, stage_step: u64, cycle: u64, state: GlobalState) -> Checkpoint {
         let sh = self.sh;
-        let ck = Checkpoint {
+        Checkpoint {
             granite_version: env!("CARGO_PKG_VERSION").into(),
             scenario_name: sh.scenario.name.clone(),
             scenario_text: sh.scenario_text.to_string(),
@@ -179,8 +198,7 @@ impl Cx<'_, '_> {
             ratio: self.ratio,
             stages_done: self.stages.clone(),
             state,
-        };
-        Ok(Some(checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?))
+        }
     }
 
     /// Gathers the state on subdomain 0 and appends it to the field files there (every subdomain calls

@@ -21,7 +21,7 @@ use std::str::FromStr;
 /// Format name stored in every checkpoint.
 pub const FORMAT: &str = "granite-checkpoint";
 /// Version of the layout; a reader refuses any other.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 
 /// A checkpoint: where the schedule stands and the whole state.
 #[derive(Clone, Debug, PartialEq)]
@@ -65,16 +65,30 @@ fn h5(path: &Path, what: &str, e: hdf5::Error) -> Error {
     Error::Runtime(format!("{}: {what}: {e}", path.display()))
 }
 
-/// Checksum of one dataset, bound to its path and shape: a dataset renamed, moved or reshaped no longer
-/// matches its checksum.
-fn dataset_hash(at: &str, rows: usize, lanes: usize, data: &[f64]) -> u64 {
+/// The rows' part of a dataset's checksum: the wrapping sum over rows of the XXH3-64 of each row's
+/// lanes (the IEEE-754 bits of its values as f64, u8 widened) seeded with the row's global id. A sum, so
+/// processes holding different rows each add theirs and the totals add up (an MPI rank writes only its
+/// own rows); seeded, so a row moved to another id, or two rows swapped, changes it.
+pub(crate) fn rows_hash(ids: impl Iterator<Item = u64>, lanes: usize, data: &[f64]) -> u64 {
+    let mut buf = [0u8; 8 * 16];
+    let mut sum = 0u64;
+    for (id, row) in ids.zip(data.chunks_exact(lanes.max(1))) {
+        for (k, x) in row.iter().enumerate() {
+            buf[8 * k..8 * k + 8].copy_from_slice(&x.to_bits().to_le_bytes());
+        }
+        sum = sum.wrapping_add(xxhash_rust::xxh3::xxh3_64_with_seed(&buf[..8 * row.len()], id));
+    }
+    sum
+}
+
+/// Checksum of one dataset from its rows' sum ([`rows_hash`]), bound to its path and shape: a dataset
+/// renamed, moved or reshaped no longer matches its checksum.
+fn dataset_hash(at: &str, rows: usize, lanes: usize, rows_sum: u64) -> u64 {
     let mut h = xxhash_rust::xxh3::Xxh3::new();
     h.update(at.as_bytes());
     h.update(&(rows as u64).to_le_bytes());
     h.update(&(lanes as u64).to_le_bytes());
-    for x in data {
-        h.update(&x.to_bits().to_le_bytes());
-    }
+    h.update(&rows_sum.to_le_bytes());
     h.digest()
 }
 
@@ -95,42 +109,54 @@ fn meta_hash(ck: &Checkpoint, stages_json: &str) -> u64 {
     h.digest()
 }
 
+#[cfg(feature = "mpi")]
+mod parallel;
+#[cfg(feature = "mpi")]
+pub use parallel::write_parallel;
+
 struct Writer<'a> {
     path: &'a Path,
 }
 
 impl Writer<'_> {
-    /// Writes one declared column as dataset `group/name` (`rows × lanes`, u8 or f64) with its unit, its
-    /// description and its checksum as attributes.
+    /// Writes one declared column as dataset `group/name` ([`Writer::dataset`]) whole.
     fn column(&self, g: &hdf5::Group, group: &str, info: &ColumnInfo, col: &dyn Column) -> Result<()> {
-        let name = info.name;
-        let at = format!("{group}/{name}");
+        let at = format!("{group}/{}", info.name);
         let lanes = col.to_lanes();
         let rows = col.len();
+        let sum = dataset_hash(&at, rows, info.lanes, rows_hash(0..rows as u64, info.lanes, &lanes));
+        let ds = self.dataset(g, group, info, rows, sum)?;
+        let e = |e: hdf5::Error| h5(self.path, &at, e);
+        match info.scalar {
+            Scalar::F64 => ds.write_raw(&lanes).map_err(e),
+            Scalar::U8 => ds.write_raw(&lanes.iter().map(|&x| x as u8).collect::<Vec<u8>>()).map_err(e),
+        }
+    }
+
+    /// Creates dataset `group/name` of a declared column (`rows × lanes`, u8 or f64) with its unit,
+    /// its description and its checksum `xxh3` as attributes.
+    fn dataset(
+        &self,
+        g: &hdf5::Group,
+        group: &str,
+        info: &ColumnInfo,
+        rows: usize,
+        xxh3: u64,
+    ) -> Result<hdf5::Dataset> {
+        let name = info.name;
+        let at = format!("{group}/{name}");
         let e = |e: hdf5::Error| h5(self.path, &at, e);
         let ds = match info.scalar {
-            Scalar::F64 => {
-                let ds = g.new_dataset::<f64>().shape((rows, info.lanes)).create(name).map_err(e)?;
-                ds.write_raw(&lanes).map_err(e)?;
-                ds
-            }
-            Scalar::U8 => {
-                let bytes: Vec<u8> = lanes.iter().map(|&x| x as u8).collect();
-                let ds = g.new_dataset::<u8>().shape((rows, info.lanes)).create(name).map_err(e)?;
-                ds.write_raw(&bytes).map_err(e)?;
-                ds
-            }
+            Scalar::F64 => g.new_dataset::<f64>().shape((rows, info.lanes)).create(name).map_err(e)?,
+            Scalar::U8 => g.new_dataset::<u8>().shape((rows, info.lanes)).create(name).map_err(e)?,
         };
-        ds.new_attr::<u64>()
-            .create("xxh3")
-            .and_then(|a| a.write_scalar(&dataset_hash(&at, rows, info.lanes, &lanes)))
-            .map_err(e)?;
+        ds.new_attr::<u64>().create("xxh3").and_then(|a| a.write_scalar(&xxh3)).map_err(e)?;
         for (k, v) in [("unit", info.unit), ("description", info.doc.trim())] {
             let s = VarLenUnicode::from_str(v)
                 .map_err(|er| Error::Runtime(format!("{}: {at}: {er}", self.path.display())))?;
             ds.new_attr::<VarLenUnicode>().shape(()).create(k).and_then(|a| a.write_scalar(&s)).map_err(e)?;
         }
-        Ok(())
+        Ok(ds)
     }
     fn attr_u64(&self, f: &hdf5::File, name: &str, v: u64) -> Result<()> {
         f.new_attr::<u64>().create(name).and_then(|a| a.write_scalar(&v)).map_err(|e| h5(self.path, name, e))
@@ -152,16 +178,29 @@ impl Writer<'_> {
 /// Writes `ck` into `dir` atomically as `ckpt-<step>.h5` and keeps the newest `keep` checkpoints there.
 pub fn write(dir: &Path, ck: &Checkpoint, keep: usize) -> Result<PathBuf> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let name = format!("ckpt-{:012}.h5", ck.state.step);
-    let final_path = dir.join(&name);
+    let name = file_name(ck.state.step);
     // Unique per process: two processes never share a temporary file.
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let _ = std::fs::remove_file(&tmp);
-    let written = write_file(&tmp, ck)
-        .and_then(|_| std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| Error::io(&tmp, e)))
-        .and_then(|_| std::fs::rename(&tmp, &final_path).map_err(|e| Error::io(&final_path, e)));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
+    let written = write_file(&tmp, ck);
+    publish(dir, &name, &tmp, written, keep)
+}
+
+/// The file name of the checkpoint at `step`.
+fn file_name(step: u64) -> String {
+    format!("ckpt-{step:012}.h5")
+}
+
+/// Makes the temporary file `tmp` that `written` says was written durable and visible as `dir/name`
+/// (fsync, rename, fsync of the directory), then keeps the newest `keep` checkpoints in `dir`. On any
+/// failure the temporary file is removed and the error names the checkpoint in one line.
+fn publish(dir: &Path, name: &str, tmp: &Path, written: Result<()>, keep: usize) -> Result<PathBuf> {
+    let final_path = dir.join(name);
+    let done = written
+        .and_then(|_| std::fs::File::open(tmp).and_then(|f| f.sync_all()).map_err(|e| Error::io(tmp, e)))
+        .and_then(|_| std::fs::rename(tmp, &final_path).map_err(|e| Error::io(&final_path, e)));
+    if let Err(e) = done {
+        let _ = std::fs::remove_file(tmp);
         return Err(Error::Runtime(format!("checkpoint {name}: {}", write_failure(&e.to_string()))));
     }
     if let Ok(d) = std::fs::File::open(dir) {
@@ -222,30 +261,8 @@ pub fn latest(dir: &Path) -> Result<PathBuf> {
 fn write_file(path: &Path, ck: &Checkpoint) -> Result<()> {
     let f = hdf5::File::create(path).map_err(|e| h5(path, "create", e))?;
     let w = Writer { path };
-    w.attr_str(&f, "format", FORMAT)?;
-    f.new_attr::<u32>()
-        .create("format_version")
-        .and_then(|a| a.write_scalar(&FORMAT_VERSION))
-        .map_err(|e| h5(path, "format_version", e))?;
-    w.attr_str(&f, "granite_version", &ck.granite_version)?;
-    w.attr_str(&f, "scenario_name", &ck.scenario_name)?;
-    w.attr_str(&f, "scenario_text", &ck.scenario_text)?;
-    w.attr_u64(&f, "model_fingerprint", ck.model_fingerprint)?;
-    let st = &ck.state;
-    w.attr_u64(&f, "step", st.step)?;
-    w.attr_f64(&f, "time", st.time)?;
-    w.attr_f64(&f, "dt", st.dt)?;
-    w.attr_f64(&f, "dt_th", st.dt_th)?;
-    w.attr_f64(&f, "thermal_time", st.thermal_time)?;
-    w.attr_f64(&f, "flow_time", st.flow_time)?;
-    w.attr_u64(&f, "stage", ck.stage)?;
-    w.attr_u64(&f, "stage_step", ck.stage_step)?;
-    w.attr_u64(&f, "cycle", ck.cycle)?;
-    w.attr_f64(&f, "ratio", ck.ratio)?;
-    let stages = serde_json::to_string(&ck.stages_done).map_err(|e| Error::Runtime(e.to_string()))?;
-    w.attr_str(&f, "stages_done", &stages)?;
-    w.attr_u64(&f, "meta_xxh3", meta_hash(ck, &stages))?;
-    for set in st.sets() {
+    w.meta(&f, ck)?;
+    for set in ck.state.sets() {
         let group = set.entity().group();
         let g = f.create_group(group).map_err(|e| h5(path, group, e))?;
         for (k, info) in set.infos().iter().enumerate() {
@@ -255,6 +272,36 @@ fn write_file(path: &Path, ck: &Checkpoint) -> Result<()> {
         }
     }
     f.close().map_err(|e| h5(path, "close", e))
+}
+
+impl Writer<'_> {
+    /// The root attributes: format, versions, scenario, clocks, schedule position and their checksum.
+    fn meta(&self, f: &hdf5::File, ck: &Checkpoint) -> Result<()> {
+        let (w, path) = (self, self.path);
+        w.attr_str(f, "format", FORMAT)?;
+        f.new_attr::<u32>()
+            .create("format_version")
+            .and_then(|a| a.write_scalar(&FORMAT_VERSION))
+            .map_err(|e| h5(path, "format_version", e))?;
+        w.attr_str(f, "granite_version", &ck.granite_version)?;
+        w.attr_str(f, "scenario_name", &ck.scenario_name)?;
+        w.attr_str(f, "scenario_text", &ck.scenario_text)?;
+        w.attr_u64(f, "model_fingerprint", ck.model_fingerprint)?;
+        let st = &ck.state;
+        w.attr_u64(f, "step", st.step)?;
+        w.attr_f64(f, "time", st.time)?;
+        w.attr_f64(f, "dt", st.dt)?;
+        w.attr_f64(f, "dt_th", st.dt_th)?;
+        w.attr_f64(f, "thermal_time", st.thermal_time)?;
+        w.attr_f64(f, "flow_time", st.flow_time)?;
+        w.attr_u64(f, "stage", ck.stage)?;
+        w.attr_u64(f, "stage_step", ck.stage_step)?;
+        w.attr_u64(f, "cycle", ck.cycle)?;
+        w.attr_f64(f, "ratio", ck.ratio)?;
+        let stages = serde_json::to_string(&ck.stages_done).map_err(|e| Error::Runtime(e.to_string()))?;
+        w.attr_str(f, "stages_done", &stages)?;
+        w.attr_u64(f, "meta_xxh3", meta_hash(ck, &stages))
+    }
 }
 
 struct Reader<'a> {
@@ -316,7 +363,7 @@ impl Reader<'_> {
         }
         let sum: u64 =
             ds.attr("xxh3").and_then(|a| a.read_scalar()).map_err(|e| self.bad(format!("{at} checksum: {e}")))?;
-        if sum != dataset_hash(&at, rows, lanes, &v) {
+        if sum != dataset_hash(&at, rows, lanes, rows_hash(0..rows as u64, lanes, &v)) {
             return Err(self.bad(format!("{at}: checksum mismatch (damaged data)")));
         }
         Ok(v)
@@ -563,7 +610,7 @@ pub fn inspect(path: &Path) -> Result<String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    for g in ["gridpoints", "zones", "subcontacts", "bodies"] {
+    for g in Entity::ALL.map(|e| e.group()) {
         if let Ok(grp) = f.group(g) {
             for n in grp.member_names().unwrap_or_default() {
                 if let Ok(d) = grp.dataset(&n) {
@@ -586,16 +633,17 @@ pub fn inspect(path: &Path) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use crate::domain::columns::CKPT;
-    use crate::domain::subdomain::{BodyFields, GridpointFields, SubContactFields, ZoneFields};
+    use crate::domain::subdomain::{BodyFields, FlowFields, GridpointFields, SubContactFields, ZoneFields};
 
     #[test]
     fn the_layout_page_names_every_checkpointed_column() {
-        let doc = include_str!("../../docs/checkpoint.md");
+        let doc = include_str!("../../../docs/checkpoint.md");
         for (group, cols) in [
             ("gridpoints", GridpointFields::COLUMNS),
             ("zones", ZoneFields::COLUMNS),
             ("subcontacts", SubContactFields::COLUMNS),
             ("bodies", BodyFields::COLUMNS),
+            ("flownodes", FlowFields::COLUMNS),
         ] {
             for c in cols.iter().filter(|c| c.has(CKPT)) {
                 let row = format!("| `/{group}/{}` | (n_", c.name);

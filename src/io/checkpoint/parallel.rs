@@ -1,0 +1,184 @@
+//! Checkpoints written by all MPI ranks together (feature `mpi`): parallel HDF5 over MPI-IO, with no
+//! rank holding more of the state than its own subdomains' rows.
+//!
+//! The file is the one the threaded build writes: the same layout, attributes and checksums
+//! (`docs/checkpoint.md`), so it restarts on any mix of ranks and threads. Each rank's first subdomain
+//! takes its rank's owned rows (`Transport::gather_rank`) and every rank then:
+//! 1. adds its rows' part of every dataset checksum ([`super::rows_hash`], a wrapping sum seeded by
+//!    global id) — one all-reduce makes the totals, so every rank writes the same attributes;
+//! 2. opens the temporary file collectively (`H5Pset_fapl_mpio` on `MPI_COMM_WORLD`), writes the root
+//!    attributes, groups and datasets collectively (HDF5 requires every metadata call on every rank,
+//!    with the same values), and its own rows independently, one hyperslab per run of consecutive
+//!    global ids;
+//! 3. closes the file collectively and learns in one all-reduce whether every rank succeeded.
+//!
+//! Rank 0 then makes it durable and visible as the serial writer does: fsync, rename to
+//! `ckpt-<step>.h5`, fsync of the directory, rotation. A rank's independent write that fails is
+//! reported by all; an HDF5 failure inside a collective call on one rank alone cannot be recovered by
+//! the others (they wait in the collective), which is MPI-IO's contract, not ours.
+
+use super::{dataset_hash, file_name, h5, meta_hash, rows_hash, Checkpoint, Writer};
+use crate::domain::columns::{ColumnInfo, Entity, Scalar, CKPT};
+use crate::domain::subdomain::GlobalState;
+use crate::domain::Ranks;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use std::path::{Path, PathBuf};
+
+/// The checkpointed datasets in file order: entity kind, column index, declaration.
+fn datasets() -> Vec<(Entity, usize, &'static ColumnInfo)> {
+    let empty = GlobalState::default();
+    let mut out = Vec::new();
+    for (e, set) in Entity::ALL.into_iter().zip(empty.sets()) {
+        for (k, info) in set.infos().iter().enumerate() {
+            if info.has(CKPT) {
+                out.push((e, k, info));
+            }
+        }
+    }
+    out
+}
+
+/// Writes the checkpoint `ck` (its state holds only the clocks) from the owned rows `parts` of this
+/// rank, together with every other rank. Rank 0 returns the file, the others `None`; every rank returns
+/// the same error when any rank's write failed.
+pub fn write_parallel(
+    dir: &Path,
+    ck: &Checkpoint,
+    parts: &[GlobalState],
+    model: &Model,
+    ranks: &dyn Ranks,
+    keep: usize,
+) -> Result<Option<PathBuf>> {
+    let root = ranks.rank() == 0;
+    // Rank 0 makes the directory and names the temporary file after its process; all learn both.
+    let made = if root { std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e)) } else { Ok(()) };
+    let mut agree = [if root { u64::from(std::process::id()) } else { 0 }, u64::from(made.is_err())];
+    ranks.sum_u64(&mut agree);
+    made?;
+    if agree[1] != 0 {
+        return Err(Error::Runtime(format!("checkpoint: rank 0 could not create {}", dir.display())));
+    }
+    let name = file_name(ck.state.step);
+    // HDF5 requires every rank to write the same attributes: the schedule's position and the stage
+    // summaries come from reductions, so they agree; check it (the sum of n equal hashes is n times one).
+    let stages = serde_json::to_string(&ck.stages_done).map_err(|e| Error::Runtime(e.to_string()))?;
+    let mine = meta_hash(ck, &stages);
+    let mut meta = [mine, mine.rotate_left(17)];
+    ranks.sum_u64(&mut meta);
+    let n = ranks.size() as u64;
+    if meta != [mine.wrapping_mul(n), mine.rotate_left(17).wrapping_mul(n)] {
+        return Err(Error::Runtime(format!(
+            "checkpoint {name}: the ranks disagree on the checkpoint's metadata (rank {}): this is a bug in granite",
+            ranks.rank()
+        )));
+    }
+    let tmp = dir.join(format!(".{name}.{}.tmp", agree[0]));
+    if root {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    let list = datasets();
+    let mut sums: Vec<u64> = list
+        .iter()
+        .map(|&(e, k, info)| {
+            parts.iter().fold(0u64, |acc, p| {
+                let set = p.sets()[e.index()];
+                let ids = set.global()[..set.n_owned()].iter().map(|&g| u64::from(g));
+                acc.wrapping_add(rows_hash(ids, info.lanes, &set.column(k).to_lanes()))
+            })
+        })
+        .collect();
+    ranks.sum_u64(&mut sums);
+    let written = write_file(&tmp, ck, parts, model, &list, &sums);
+    let mut failed = [u64::from(written.is_err())];
+    ranks.sum_u64(&mut failed);
+    match (written, failed[0]) {
+        (Err(e), _) => {
+            if root {
+                let _ = std::fs::remove_file(&tmp);
+            }
+            Err(Error::Runtime(format!(
+                "checkpoint {name}: rank {}: {}",
+                ranks.rank(),
+                super::write_failure(&e.to_string())
+            )))
+        }
+        (Ok(()), n) if n > 0 => {
+            if root {
+                let _ = std::fs::remove_file(&tmp);
+            }
+            Err(Error::Runtime(format!("checkpoint {name}: {n} other rank(s) could not write their rows")))
+        }
+        (Ok(()), _) if root => super::publish(dir, &name, &tmp, Ok(()), keep).map(Some),
+        (Ok(()), _) => Ok(None),
+    }
+}
+
+/// The collective part: the file, its attributes and datasets, and this rank's rows.
+fn write_file(
+    path: &Path,
+    ck: &Checkpoint,
+    parts: &[GlobalState],
+    model: &Model,
+    list: &[(Entity, usize, &'static ColumnInfo)],
+    sums: &[u64],
+) -> Result<()> {
+    // SAFETY: MPI is initialised (this runs on a rank); HDF5 duplicates the communicator.
+    let comm = unsafe { mpi::ffi::RSMPI_COMM_WORLD };
+    let f = hdf5::File::with_options()
+        .with_fapl(|p| p.mpio(comm, None))
+        .create(path)
+        .map_err(|e| h5(path, "create (MPI-IO)", e))?;
+    let w = Writer { path };
+    w.meta(&f, ck)?;
+    let mut group: Option<(Entity, hdf5::Group)> = None;
+    for (&(e, k, info), &sum) in list.iter().zip(sums) {
+        if group.as_ref().map(|g| g.0) != Some(e) {
+            let name = e.group();
+            group = Some((e, f.create_group(name).map_err(|er| h5(path, name, er))?));
+        }
+        let Some((_, g)) = &group else { continue };
+        let rows = GlobalState::count(model, e);
+        let at = format!("{}/{}", e.group(), info.name);
+        let ds = w.dataset(g, e.group(), info, rows, dataset_hash(&at, rows, info.lanes, sum))?;
+        // This rank's rows by global id, then one hyperslab per run of consecutive ids.
+        let lanes: Vec<Vec<f64>> = parts.iter().map(|p| p.sets()[e.index()].column(k).to_lanes()).collect();
+        let mut order: Vec<(u32, usize, usize)> = Vec::new();
+        for (pi, p) in parts.iter().enumerate() {
+            let set = p.sets()[e.index()];
+            order.extend(set.global()[..set.n_owned()].iter().enumerate().map(|(r, &g)| (g, pi, r)));
+        }
+        order.sort_unstable();
+        let l = info.lanes;
+        let mut start = 0;
+        while start < order.len() {
+            let mut end = start + 1;
+            while end < order.len() && order[end].0 == order[end - 1].0 + 1 {
+                end += 1;
+            }
+            let mut run = Vec::with_capacity((end - start) * l);
+            for &(_, pi, r) in &order[start..end] {
+                run.extend_from_slice(&lanes[pi][r * l..(r + 1) * l]);
+            }
+            let first = order[start].0 as usize;
+            let er = |er: hdf5::Error| h5(path, &at, er);
+            match info.scalar {
+                Scalar::F64 => {
+                    let a = ndarray::Array2::from_shape_vec((end - start, l), run)
+                        .map_err(|er| Error::Runtime(format!("{at}: {er}")))?;
+                    ds.write_slice(&a, (first..first + (end - start), ..)).map_err(er)?;
+                }
+                Scalar::U8 => {
+                    let bytes: Vec<u8> = run.iter().map(|&x| x as u8).collect();
+                    let a = ndarray::Array2::from_shape_vec((end - start, l), bytes)
+                        .map_err(|er| Error::Runtime(format!("{at}: {er}")))?;
+                    ds.write_slice(&a, (first..first + (end - start), ..)).map_err(er)?;
+                }
+            }
+            start = end;
+        }
+    }
+    // Every object of the file is closed before the file (collectively).
+    drop(group);
+    f.close().map_err(|e| h5(path, "close", e))
+}
