@@ -88,6 +88,20 @@ pub fn pkn(e: f64, nu: f64, eta: f64, h: f64, q: f64, l: f64, t: f64) -> (f64, f
     (length, p, w)
 }
 
+/// Nordgren's PKN solution without leak-off at the well (SPEC.md problem 3; Nordgren 1972), for the same
+/// inputs as [`pkn`] (`q` the total rate, `q_w = q/2` per wing) at time `t`: the width
+/// `w(0,t) = 2.5·[(1−ν)·η·q_w²·t/(G·H)]^{1/5}` and the net pressure of that width in the PKN's
+/// plane-strain elliptic section, `p = G·w/((1−ν)·H)` (m, Pa). It is the solution whose length `pkn`
+/// already uses. Eq 4.6 is the Perkins–Kern width, which carries the whole rate `q_w` to the tip (no fluid
+/// stored on the way). At Nordgren's length, eq 4.6 gives a width about 9 % above Nordgren's for ν = 0.2
+/// (the ratio depends on ν alone).
+pub fn nordgren_well(e: f64, nu: f64, eta: f64, h: f64, q: f64, t: f64) -> (f64, f64) {
+    let g = e / (2.0 * (1.0 + nu));
+    let qw = q / 2.0;
+    let w = 2.5 * ((1.0 - nu) * eta * qw * qw * t / (g * h)).powf(0.2);
+    (w, g * w / ((1.0 - nu) * h))
+}
+
 /// Steady plug flow at rate `q` along a joint of width `w` between rock faces at `t_rock`, exchanging
 /// `h·(T_f − T_s)` with both faces: `T_f(x) = T_s + (T_in − T_s)·exp(−2·h·W·x/(ρ_f·c_f·Q))`.
 pub fn channel(x: f64, t_in: f64, t_rock: f64, h: f64, w: f64, rho_c: f64, q: f64) -> f64 {
@@ -118,6 +132,32 @@ pub fn erfc(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nordgren_and_the_perkins_kern_width_scale_alike_and_differ_by_a_factor_of_nu() {
+        // At Nordgren's length both widths go as q^{2/5}·t^{1/5}·H^{-1/5}, so their ratio depends on ν
+        // alone: an exponent written wrong in either shows here as a ratio that moves with q, t, H or E.
+        let nu = 0.2;
+        let ratio = |e: f64, h: f64, q: f64, t: f64| {
+            let (l, _, _) = pkn(e, nu, 1e-3, h, q, 1.0, t);
+            let (_, _, w46) = pkn(e, nu, 1e-3, h, q, l, t);
+            let (wn, pn) = nordgren_well(e, nu, 1e-3, h, q, t);
+            // The pressure is the elliptic section's: w = 2·p·H/E'.
+            let ep = e / (1.0 - nu * nu);
+            assert!((wn - 2.0 * pn * h / ep).abs() < 1e-12 * wn, "{wn} {pn}");
+            w46 / wn
+        };
+        let r0 = ratio(1e10, 20.0, 2e-3, 300.0);
+        for (e, h, q, t) in
+            [(3e10, 20.0, 2e-3, 300.0), (1e10, 50.0, 2e-3, 300.0), (1e10, 20.0, 0.1, 300.0), (1e10, 20.0, 2e-3, 1e5)]
+        {
+            assert!((ratio(e, h, q, t) / r0 - 1.0).abs() < 1e-12, "ratio moves with the inputs");
+        }
+        // The problem's own numbers: Nordgren's well width at 300 s.
+        let (wn, _) = nordgren_well(1e10, 0.2, 1e-3, 20.0, 2e-3, 300.0);
+        assert!((wn - 7.759e-4).abs() < 1e-7, "{wn}");
+        assert!((r0 - 1.0897).abs() < 1e-3, "eq 4.6 over Nordgren at Nordgren's length: {r0}");
+    }
 
     #[test]
     fn the_cohesive_path_peaks_at_ft_and_unloads_at_the_decayed_stiffness() {

@@ -281,6 +281,23 @@ fn pkn(sc: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut Evalu
         pct,
     );
     c.at_most("length", format!("length at t = {t:.0} s"), l / ln - 1.0, format!("Nordgren: {ln:.2} m"), pct);
+    // Nordgren's own width and net pressure at the well (report only: the floors are eq 4.5, 4.6).
+    let (wg, pg) = closed::nordgren_well(e, nu, eta, h, q, t);
+    let above = closed::pkn(e, nu, eta, h, q, ln, t).2 / wg - 1.0;
+    c.at_most(
+        "width_nordgren",
+        format!("width at the well, t = {t:.0} s"),
+        w / wg - 1.0,
+        format!("Nordgren: {:.3} mm (eq 4.6 at Nordgren's length: {:+.1} %)", wg * 1e3, above * 100.0),
+        pct,
+    );
+    c.at_most(
+        "pressure_nordgren",
+        format!("net pressure at the well, t = {t:.0} s"),
+        p / pg - 1.0,
+        format!("Nordgren: {:.4} MPa (w·G/((1−ν)·H))", pg / 1e6),
+        pct,
+    );
     let s = summary(dir)?;
     c.at_most("balance", "fluid volume balance (relative)".into(), num(&s, "flow.balance")?, "0".into(), sci);
     if let Ok((_, fr)) = crate::io::plot::read_csv(&dir.join("fracture.csv")) {
