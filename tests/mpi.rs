@@ -1,7 +1,8 @@
 //! The MPI transport's contract (feature `mpi`; `.ci/run` runs `cargo test --features mpi --test mpi`):
 //! `mpirun -np 2` and `-np 3` give the `state_hash` and the `history.csv` bytes of `--threads 1` on the
 //! jointed box, the coarse hollow cylinder and the coarse PKN; ranks and threads mix (2 ranks × 2
-//! threads); checkpoints cross between ranks and threads both ways, bitwise; a rank that panics or
+//! threads); checkpoints cross between ranks and threads both ways, bitwise, and a job killed while
+//! its ranks write a checkpoint together restarts from the newest file to the same bits; a rank that panics or
 //! dies stops the job with a message naming it, a non-zero status and no hang.
 #![cfg(feature = "mpi")]
 
@@ -220,4 +221,75 @@ fn a_run_that_cannot_start_on_every_rank_says_why_and_exits() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "fails");
     assert!(err.contains("fewer than the 3 MPI ranks"), "{err}");
+}
+
+#[test]
+fn a_job_killed_while_its_ranks_write_checkpoints_restarts_bitwise() {
+    // The whole job — mpirun and both ranks — killed at once (a node lost, a scheduler's SIGKILL) at
+    // reproducible "random" moments while the ranks write a checkpoint every 20 steps together: the
+    // newest complete file reads back, and a restart from it on 2 ranks ends with the bits of an
+    // uninterrupted run.
+    let scenario = common::scenario_path("blocks_shear.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let whole = common::scratch("mpi-kill-whole");
+    ok(&granite(0, &args(scenario, &[], whole.to_str().expect("utf8"), &["--threads", "1"])));
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let (mut resumed, mut tried) = (0, 0);
+    for trial in 0..6 {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        let ms = 400 + (seed >> 33) % 1200;
+        let out = common::scratch(&format!("mpi-kill-{trial}"));
+        let o = out.to_str().expect("utf8");
+        let mut child = Command::new("mpirun")
+            .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", BIN, "run", scenario, "--out", o, "--quiet"])
+            .args(["--checkpoint-every", "20", "--checkpoint-keep", "2"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("spawn mpirun");
+        std::thread::sleep(Duration::from_millis(ms));
+        let finished = child.try_wait().expect("wait").is_some();
+        // SIGKILL to mpirun and its ranks (each in a process group of its own) in one `kill`.
+        let job = processes_naming(o);
+        let list: Vec<String> = job.iter().map(|p| p.to_string()).collect();
+        let _ = Command::new("sh").args(["-c", &format!("kill -KILL {} 2>/dev/null", list.join(" "))]).status();
+        let _ = child.wait();
+        let gone = Instant::now();
+        while job.iter().any(|p| Path::new(&format!("/proc/{p}")).exists()) {
+            assert!(gone.elapsed() < Duration::from_secs(20), "trial {trial}: killed ranks still run");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        if finished {
+            continue;
+        }
+        tried += 1;
+        let cks = granite::io::checkpoint::list(&out.join("checkpoints")).expect("list");
+        let tmp_left = std::fs::read_dir(out.join("checkpoints"))
+            .map(|d| d.filter_map(|e| e.ok()).any(|e| e.file_name().to_string_lossy().ends_with(".tmp")))
+            .unwrap_or(false);
+        eprintln!("trial {trial}: killed after {ms} ms, newest {:?}, interrupted write left: {tmp_left}", cks.last());
+        let Some(newest) = cks.last() else { continue };
+        granite::io::checkpoint::read(newest)
+            .unwrap_or_else(|e| panic!("trial {trial} ({ms} ms): the newest checkpoint is broken: {e}"));
+        ok(&granite(2, &args(scenario, &[], o, &["--restart", "latest"])));
+        assert_eq!(hash(&out), hash(&whole), "trial {trial} ({ms} ms): a different end state");
+        assert!(bytes(&out, "history.csv") == bytes(&whole, "history.csv"), "trial {trial}: history");
+        resumed += 1;
+    }
+    assert!(tried >= 3, "only {tried} of 6 kills caught the job running: the run is too short for the test");
+    assert!(resumed >= 3, "only {resumed} of {tried} kills left a checkpoint to resume from");
+}
+
+/// The pids of the processes whose command line contains `needle` (from `/proc`).
+fn processes_naming(needle: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").expect("/proc").flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
+            if String::from_utf8_lossy(&cmd).contains(needle) {
+                out.push(pid);
+            }
+        }
+    }
+    out
 }
