@@ -156,3 +156,25 @@ fn a_build_without_mpi_refuses_to_run_under_mpirun() {
     assert!(err.contains("built without MPI") && err.contains("--features mpi"), "{err}");
     assert!(!out.join("history.csv").exists(), "nothing written");
 }
+
+/// Commands that run in one process refuse under an MPI launcher (each rank would run them whole,
+/// writing the same files), in either build.
+#[test]
+fn serial_commands_refuse_under_mpirun() {
+    let scenario = common::scenario_path("cube_tension.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let out = common::scratch("cli-serial-under-mpi");
+    let o = out.to_str().expect("utf8");
+    for (args, name) in [
+        (vec!["check", scenario], "granite check"),
+        (vec!["validate", "--quick", "--out", o], "granite validate"),
+        (vec!["sweep", scenario, "--out", o, "--vary", "joints.0.lambda_u=1,3"], "granite sweep"),
+        (vec!["bench", "--memory", "--zones", "1000"], "granite bench --checkpoint"),
+    ] {
+        let r = granite().args(&args).env("OMPI_COMM_WORLD_SIZE", "2").output().expect("runs");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(name) && err.contains("without mpirun"), "{args:?}: {err}");
+    }
+    assert!(std::fs::read_dir(&out).expect("scratch").next().is_none(), "nothing written");
+}

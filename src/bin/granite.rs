@@ -307,10 +307,41 @@ fn default_pipe_signal() {
     }
 }
 
+/// Only `granite run` and the step-loop `granite bench` run on MPI ranks. Any other command started by
+/// an MPI launcher would run once per rank, each writing the same files: refused (exit 2), naming the
+/// command.
+fn refuse_serial_command_under_mpi(command: &Command) -> Option<ExitCode> {
+    let name = match command {
+        Command::Run { .. } => return None,
+        Command::Bench { checkpoint, thermal, memory, halo_projection, .. } => {
+            if !checkpoint && !thermal && !memory && halo_projection.is_empty() {
+                return None;
+            }
+            "bench --checkpoint/--thermal/--memory/--halo-projection"
+        }
+        Command::Sweep { .. } => "sweep",
+        Command::Plot { .. } => "plot",
+        Command::Validate { .. } => "validate",
+        Command::Inspect { .. } => "inspect",
+        Command::Check { .. } => "check",
+    };
+    if !granite::domain::launched_by_mpi() {
+        return None;
+    }
+    eprintln!(
+        "error: `granite {name}` runs in one process, and an MPI launcher would start it once per rank: run it \
+         without mpirun (under mpirun only `granite run` and the step-loop `granite bench` run on ranks)"
+    );
+    Some(ExitCode::from(2))
+}
+
 fn main() -> ExitCode {
     ignore_file_size_signal();
     default_pipe_signal();
     let cli = Cli::parse();
+    if let Some(code) = refuse_serial_command_under_mpi(&cli.command) {
+        return code;
+    }
     match cli.command {
         Command::Run {
             scenario: path,
