@@ -6,7 +6,7 @@
 //! physics indexes (`sub.gp.x[i]`), a static list of [`ColumnInfo`] and type-erased access to each column
 //! ([`ColumnSet`]). From those, once and for every column: cutting a subdomain out of the global state and
 //! gathering it back (`subdomain.rs`), the HDF5 datasets of a checkpoint with units and checksums
-//! (`io/checkpoint.rs`), `state_hash` (`io/summary.rs`), halo packing ([`pack`], [`unpack`]) and the memory
+//! (`io/checkpoint/`), `state_hash` (`io/summary.rs`), halo packing ([`pack`], [`unpack`]) and the memory
 //! report by column (`granite bench --memory`).
 //!
 //! Flags: [`CKPT`] — written to checkpoints and restored from them (the evolving state); [`HASH`] — part
