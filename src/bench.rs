@@ -101,15 +101,18 @@ apply = [
 /// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
 /// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
-    run_ranked(zones, steps, threads, None)?.ok_or_else(|| crate::Error::Runtime("no result".into()))
+    run_ranked(zones, steps, threads, None, false)?.ok_or_else(|| crate::Error::Runtime("no result".into()))
 }
 
 /// [`run`] on the ranks of an MPI job (`threads` per rank): the result on rank 0, `None` on the others.
+/// With `second_round`, every step also pays for a second exchange round
+/// ([`crate::physics::StageTimes::second_round`]).
 pub fn run_ranked(
     zones: usize,
     steps: u64,
     threads: usize,
     ranks: Option<std::sync::Arc<dyn crate::domain::Ranks>>,
+    second_round: bool,
 ) -> Result<Option<BenchResult>> {
     let text = scenario_text(zones, steps);
     let (sc, src) = scenario::load_str("bench", &text, &[])?;
@@ -121,6 +124,7 @@ pub fn run_ranked(
         progress: Progress::Off,
         checkpoints: crate::run::CheckpointPolicy::none(),
         ranks,
+        second_round,
         ..crate::run::RunOptions::threads(threads)
     };
     let summary = sim.run_ranked(&out, &opts);

@@ -165,6 +165,10 @@ enum Command {
         /// memory after building and after splitting.
         #[arg(long)]
         memory: bool,
+        /// Also time a second exchange round every step (x, v and temp sent again, unchanged): what the
+        /// extra round of a reverse exchange would cost (`stage_seconds.second_round`).
+        #[arg(long)]
+        second_round: bool,
     },
 }
 
@@ -431,6 +435,7 @@ fn main() -> ExitCode {
                 command_line,
                 ranks,
                 announce: !quiet,
+                second_round: false,
             };
             match sim.run_ranked(&out, &opts) {
                 Ok(None) => ExitCode::SUCCESS,
@@ -640,7 +645,7 @@ fn main() -> ExitCode {
                 Err(e) => fail(e),
             }
         }
-        Command::Bench { zones, steps, threads, halo_projection, checkpoint, thermal, memory } => {
+        Command::Bench { zones, steps, threads, halo_projection, checkpoint, thermal, memory, second_round } => {
             if memory {
                 let threads = match threads_arg(threads) {
                     Ok(t) => t,
@@ -679,7 +684,7 @@ fn main() -> ExitCode {
                     Err(c) => return c,
                 },
             };
-            match granite::bench::run_ranked(zones, steps, threads, ranks) {
+            match granite::bench::run_ranked(zones, steps, threads, ranks, second_round) {
                 Ok(Some(r)) => {
                     println!("{}", serde_json::to_string(&r).unwrap_or_default());
                     ExitCode::SUCCESS

@@ -39,6 +39,8 @@ pub struct MechSettings {
     /// Fluid–rock heat-transfer coefficient h (W/(m²·K), `flow.heat_transfer`), for the stable thermal
     /// step.
     pub fluid_heat_transfer: f64,
+    /// Time a second exchange round every mechanical step (`granite bench --second-round`).
+    pub second_round: bool,
 }
 
 /// One subdomain.
@@ -408,6 +410,7 @@ impl Subdomain {
                 mixed: physics & MIXED != 0,
                 kinetic_bodies: true,
                 fluid_heat_transfer: model.fluid.heat_transfer,
+                second_round: false,
             },
             step: state.step,
             time: state.time,

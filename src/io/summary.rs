@@ -361,7 +361,7 @@ pub struct SubdomainRecord {
 
 impl SubdomainRecord {
     /// Words of [`SubdomainRecord::to_words`].
-    pub const WORDS: usize = 11;
+    pub const WORDS: usize = 12;
 
     /// The record of a subdomain.
     pub fn of(s: &Subdomain) -> Self {
@@ -390,6 +390,7 @@ impl SubdomainRecord {
             t.blocks,
             t.halo,
             t.ghost_zones,
+            t.second_round,
         ]
     }
 
@@ -401,7 +402,13 @@ impl SubdomainRecord {
             gp: [n(1), n(2)],
             zones: [n(3), n(4)],
             sc: [n(5), n(6)],
-            timers: crate::physics::StageTimes { contacts: w[7], blocks: w[8], halo: w[9], ghost_zones: w[10] },
+            timers: crate::physics::StageTimes {
+                contacts: w[7],
+                blocks: w[8],
+                halo: w[9],
+                ghost_zones: w[10],
+                second_round: w[11],
+            },
         }
     }
 }

@@ -35,7 +35,19 @@ pub struct StageTimes {
     /// work that replaces a reverse exchange of partial forces; mechanical steps without the mixed
     /// discretisation).
     pub ghost_zones: f64,
+    /// A second exchange round after the forward one (`granite bench --second-round` only; absent
+    /// otherwise): x, v and temp sent again, unchanged, to the same neighbours — the measured price of the
+    /// extra message round a reverse exchange of partial forces would add.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub second_round: f64,
 }
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The fields of the probe round ([`StageTimes::second_round`]): the forward round's and the temperature.
+pub const SECOND_ROUND: Fields = Fields::of(Entity::Gridpoint, GridpointFields::COLUMNS, &["x", "v", "temp"]);
 
 /// One explicit step: ghost zones; then block by block the owned zones' forces, the gather into that
 /// block's gridpoints (with the contact forces of the previous step's end) and their integration; rigid
@@ -82,6 +94,12 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
     tm.contacts += (t4 - t3).as_secs_f64();
     tm.blocks += (t2 - t1).as_secs_f64();
     tm.halo += (t3 - t2).as_secs_f64();
+    if sub.settings.second_round {
+        // Values the ghosts already hold: the state is unchanged, only the round is paid for.
+        let t5 = Instant::now();
+        transport.exchange(sub, SECOND_ROUND);
+        sub.timers.second_round += t5.elapsed().as_secs_f64();
+    }
     sub.step += 1;
     sub.time += dt;
     ub

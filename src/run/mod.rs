@@ -119,6 +119,9 @@ pub struct RunOptions {
     pub ranks: Option<Arc<dyn Ranks>>,
     /// Say on stderr how the subdomains were placed on the MPI ranks (rank 0).
     pub announce: bool,
+    /// Time a second, state-neutral exchange round every mechanical step (`granite bench
+    /// --second-round`; `stage_seconds.second_round`).
+    pub second_round: bool,
 }
 
 impl RunOptions {
@@ -133,6 +136,7 @@ impl RunOptions {
             command_line: Vec::new(),
             ranks: None,
             announce: false,
+            second_round: false,
         }
     }
 }
@@ -528,7 +532,10 @@ impl Simulation {
         }
         let (_lock, resume, restart_record, mut hist, fields, _) = setup?;
         // The subdomains hold the state now; the run gathers it back at its end.
-        let (dec, subs) = self.decompose_on(threads * size, ranks)?;
+        let (dec, mut subs) = self.decompose_on(threads * size, ranks)?;
+        for s in &mut subs {
+            s.settings.second_round = opts.second_round;
+        }
         if let (Some(_), true, true) = (ranks, root, opts.announce) {
             let parts: Vec<String> = (0..size)
                 .map(|r| {
