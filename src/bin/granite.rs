@@ -202,10 +202,13 @@ fn fail(e: granite::Error) -> ExitCode {
 
 /// [`fail`], naming the MPI rank (when there is one) that reports the error.
 fn fail_on(e: granite::Error, rank: Option<usize>) -> ExitCode {
-    match rank {
-        Some(r) => eprintln!("error: rank {r}: {e}"),
-        None => eprintln!("error: {e}"),
-    }
+    // One write per message: under mpirun every rank's stderr goes through one pipe, and a line
+    // written piece by piece interleaves with another rank's.
+    let line = match rank {
+        Some(r) => format!("error: rank {r}: {e}\n"),
+        None => format!("error: {e}\n"),
+    };
+    granite::domain::say(&line);
     if e.is_input() {
         ExitCode::from(2)
     } else {

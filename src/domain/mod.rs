@@ -218,6 +218,13 @@ pub fn receive_parts(
     Ok(extra)
 }
 
+/// Writes `text` to stderr in one `write` (short lines stay whole when several MPI ranks share the
+/// launcher's stderr pipe; `eprintln!` writes a formatted line piece by piece).
+pub fn say(text: &str) {
+    use std::io::Write as _;
+    let _ = std::io::stderr().lock().write_all(text.as_bytes());
+}
+
 /// Whether an MPI launcher (`mpirun`, `srun`) started this process: the variables Open MPI, MPICH
 /// (PMI) and PMIx set in every rank.
 pub fn launched_by_mpi() -> bool {

@@ -174,7 +174,7 @@ impl Ranks for MpiRanks {
     }
 
     fn abort(&self, why: &str, code: i32) -> ! {
-        eprintln!("granite: {why}; stopping all {} ranks", self.size);
+        super::say(&format!("granite: {why}; stopping all {} ranks\n", self.size));
         Self::comm().abort(code)
     }
 }
