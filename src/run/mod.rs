@@ -1,6 +1,6 @@
 //! A run: builds the model from a scenario, splits it into subdomains, runs the stage schedule
-//! ([`schedule`]) on every subdomain through [`run_subdomains`], and writes `history.csv`,
-//! `summary.json` and `profile.csv`.
+//! ([`schedule`]) on every subdomain through [`run_subdomains`], and gathers the end state; the run's
+//! files — opened before the first step, written after the last — are `outputs`'.
 //!
 //! Every subdomain runs the same schedule (SPMD): it applies the stage's boundary conditions to its own
 //! entities, steps, and takes part in the reductions that decide equilibrium and give the history values.
@@ -8,17 +8,19 @@
 //! history is the same bits for any subdomain count. Subdomain 0 writes the files; I/O happens in the
 //! schedule, never inside the step.
 
+mod outputs;
 pub(crate) mod schedule;
 pub mod sweep;
+
+use outputs::Outputs;
 
 use crate::domain::plan::{self, Decomposition};
 use crate::domain::subdomain::{GlobalState, Lists};
 use crate::domain::{run_subdomains, Ranks, Reduction, Subdomain};
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
-use crate::io::history::HistoryWriter;
 use crate::io::scenario::{ApplyKind, Scenario, ScenarioSource, ScheduleEntry, StageKind};
-use crate::io::summary::{self, Counts, StageSummary, SubdomainSummary, Summary};
+use crate::io::summary::{self, Counts, StageSummary, Summary};
 use crate::model::{build, Model};
 use crate::physics::timestep;
 use std::path::Path;
@@ -402,24 +404,6 @@ impl Simulation {
         )
     }
 
-    /// The field writer of a run with `[output] fields` (`DIR/fields/`): new, or continued from the
-    /// state's step at a restart; and whether the starting state is to be written as a frame.
-    fn field_writer(&self, out: &Path, restart: bool) -> Result<(Option<crate::io::vtkhdf::FieldWriter>, bool)> {
-        use crate::io::vtkhdf::FieldWriter;
-        if self.scenario.output.fields.is_none() {
-            return Ok((None, false));
-        }
-        let dir = out.join("fields");
-        if !restart {
-            return Ok((Some(FieldWriter::create(&dir, &self.model)?), true));
-        }
-        let (w, note) = FieldWriter::resume(&dir, &self.model, self.state.step)?;
-        if let Some(why) = &note {
-            eprintln!("granite: note: fields: {why}");
-        }
-        Ok((Some(w), note.is_some()))
-    }
-
     /// Runs (or continues from a checkpoint) with all options.
     pub fn run_with(&mut self, out: &Path, opts: &RunOptions) -> Result<Summary> {
         self.run_ranked(out, opts)?
@@ -446,78 +430,10 @@ impl Simulation {
         let ranks = opts.ranks.as_deref();
         let (size, root) = ranks.map(|r| (r.size(), r.rank() == 0)).unwrap_or((1, true));
         let ckdir = out.join("checkpoints");
-        // Rank 0 owns the directory: only it creates, locks and writes files. Every rank reads the
-        // checkpoint it restarts from.
-        let mut setup = || -> Result<_> {
-            let lock = if root {
-                std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-                let lock = crate::io::lock::DirLock::acquire(out)?;
-                checkpoint::remove_temporaries(&ckdir);
-                Some(lock)
-            } else {
-                None
-            };
-            let mut resume = Resume { ratio: f64::NAN, ..Default::default() };
-            let mut restart_record = None;
-            let mut hist = None;
-            match &opts.restart {
-                None if root => hist = Some(HistoryWriter::create(&out.join("history.csv"), &self.columns())?),
-                None => {}
-                Some(file) => {
-                    let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
-                    let ck = checkpoint::read(&file)?;
-                    checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
-                    checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
-                    let entries = self.scenario.schedule().len();
-                    if ck.stage as usize > entries {
-                        return Err(Error::Runtime(format!(
-                            "{}: checkpoint at schedule entry {}, the scenario's schedule has {entries}",
-                            file.display(),
-                            ck.stage,
-                        )));
-                    }
-                    resume = Resume {
-                        position: ck.stage as usize,
-                        stage_step: ck.stage_step,
-                        stages_done: ck.stages_done.clone(),
-                        ratio: ck.ratio,
-                    };
-                    self.state = ck.state;
-                    if root {
-                        let w = HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step)?;
-                        let history = match w.started_at {
-                            None => "continued".to_string(),
-                            Some(step) => {
-                                let why = format!(
-                                    "started at step {step}: {} has no history.csv with these columns to continue",
-                                    out.display()
-                                );
-                                eprintln!("granite: note: history.csv {why}");
-                                why
-                            }
-                        };
-                        restart_record = Some(summary::RestartRecord {
-                            checkpoint: file.display().to_string(),
-                            step: self.state.step,
-                            history,
-                        });
-                        hist = Some(w);
-                    }
-                }
-            }
-            let (mut fields, mut fields_initial) = (None, false);
-            if root {
-                // The scenario as run (after --set overrides): `granite plot` reads its [reference] back.
-                let as_run = out.join("scenario.toml");
-                std::fs::write(&as_run, &self.scenario_text).map_err(|e| Error::io(&as_run, e))?;
-                (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
-            }
-            Ok((lock, resume, restart_record, hist, fields, fields_initial))
-        };
-        let setup = setup();
+        let setup = self.open_outputs(out, opts, root);
         // Every rank learns whether every rank could start, and rank 0's answer on the first field
         // frame (one reduction), before any of them waits for another.
-        let mut fields_initial = matches!(&setup, Ok(s) if s.5);
+        let mut fields_initial = matches!(&setup, Ok(o) if o.fields_initial);
         if let Some(r) = ranks {
             let mut red = Reduction {
                 any: setup.is_err(),
@@ -530,7 +446,7 @@ impl Simulation {
             }
             fields_initial = red.max > 0.0;
         }
-        let (_lock, resume, restart_record, mut hist, fields, _) = setup?;
+        let Outputs { lock: _lock, resume, restart_record, mut hist, fields, .. } = setup?;
         // The subdomains hold the state now; the run gathers it back at its end.
         let (dec, mut subs) = self.decompose_on(threads * size, ranks)?;
         for s in &mut subs {
@@ -614,69 +530,7 @@ impl Simulation {
         if let Some(h) = hist.as_mut() {
             h.flush()?;
         }
-        let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
-        let subdomains = SubdomainSummary::of(&dec, &records);
-        let stage_seconds = records.first().map(|s| s.timers).unwrap_or_default();
-        let summary = Summary {
-            scenario: self.scenario.name.clone(),
-            granite_version: env!("CARGO_PKG_VERSION").into(),
-            counts: self.counts(),
-            steps: self.state.step,
-            time: self.state.time,
-            timestep: self.state.dt,
-            wall_seconds: wall,
-            stepping_seconds: stepping,
-            stage_seconds,
-            failure_now,
-            failure_past,
-            joints: self.model.joints.iter().map(summary::JointSummary::of).collect(),
-            subdomains,
-            temperature: summary::TemperatureSummary::of(&self.model, &self.state),
-            thermal_time: self.state.thermal_time,
-            flow: summary::FlowSummary::of(&self.model, &self.state, self.scenario.output.fracture_profile.as_ref()),
-            heat: (physics_of(&self.scenario) & crate::domain::columns::HEAT != 0)
-                .then(|| summary::HeatSummary::of(&self.model, &self.state)),
-            stages,
-            state_hash: format!("{:016x}", summary::state_hash(&self.state)),
-            history_points: self
-                .scenario
-                .history
-                .iter()
-                .filter_map(|h| h.point.map(|p| (h, p)))
-                .map(|(h, p)| {
-                    let g = crate::io::history::nearest_gridpoint(&self.model, p);
-                    let x = self.model.gridpoints.pos[g as usize];
-                    let d = (x - crate::model::geometry::Vec3::new(p[0], p[1], p[2])).norm();
-                    summary::HistoryPoint {
-                        column: h.name.clone(),
-                        gridpoint: g,
-                        position: [x.x, x.y, x.z],
-                        distance: d,
-                    }
-                })
-                .collect(),
-            run: summary::RunRecord {
-                command_line: opts.command_line.clone(),
-                overrides: self.source.settings.clone(),
-                threads,
-                ranks: size,
-                restart: restart_record,
-            },
-        };
-        if let Some(spec) = &self.scenario.output.profile {
-            let t_ref = spec.reference_temperature.unwrap_or(self.scenario.thermal.initial_temperature);
-            let rows = crate::io::profile::rows(&self.model, &self.state, spec, t_ref);
-            crate::io::profile::write(&out.join("profile.csv"), &rows)?;
-        }
-        if let Some(spec) = &self.scenario.output.fracture_profile {
-            let axis = crate::io::scenario::axis(Some(spec.component.as_str())).unwrap_or(0);
-            let rows = crate::io::profile::fracture_rows(&self.model, &self.state, spec.point, axis);
-            crate::io::profile::write_fracture(&out.join("fracture.csv"), &rows)?;
-        }
-        let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
-        let path = out.join("summary.json");
-        std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
-        Ok(Some(summary))
+        self.finish(out, opts, &dec, &records, restart_record, stages, wall, stepping).map(Some)
     }
 
     /// The end of a run on MPI ranks: every rank streams its finished subdomains (records and owned

@@ -1,0 +1,199 @@
+//! The files of a run: what rank 0 opens before the first step (the output directory's lock, the
+//! history, the scenario as run, the field writer) and what every rank reads there (the checkpoint of a
+//! restart), and what rank 0 writes after the last one (`summary.json`, `profile.csv`,
+//! `fracture.csv`) from the gathered state.
+
+use super::{physics_of, RunOptions, Simulation};
+use crate::domain::plan::Decomposition;
+use crate::error::{Error, Result};
+use crate::io::checkpoint;
+use crate::io::history::HistoryWriter;
+use crate::io::summary::{self, StageSummary, SubdomainSummary, Summary};
+use std::path::Path;
+
+/// What a run opened before its first step.
+pub(super) struct Outputs {
+    /// The output directory's lock (rank 0).
+    pub lock: Option<crate::io::lock::DirLock>,
+    /// Where the schedule resumes.
+    pub resume: super::Resume,
+    /// The restart, for `summary.json` (rank 0).
+    pub restart_record: Option<summary::RestartRecord>,
+    /// `history.csv` (rank 0).
+    pub hist: Option<HistoryWriter>,
+    /// The field files (rank 0, with `[output] fields`).
+    pub fields: Option<crate::io::vtkhdf::FieldWriter>,
+    /// Whether the starting state is written as a field frame.
+    pub fields_initial: bool,
+}
+
+impl Simulation {
+    /// Opens the run's files in `out` (rank 0 alone: only it creates, locks and writes there) and, at a
+    /// restart, reads the checkpoint into the state (every rank).
+    pub(super) fn open_outputs(&mut self, out: &Path, opts: &RunOptions, root: bool) -> Result<Outputs> {
+        let ckdir = out.join("checkpoints");
+        // checkpoint it restarts from.
+        let lock = if root {
+            std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+            let lock = crate::io::lock::DirLock::acquire(out)?;
+            checkpoint::remove_temporaries(&ckdir);
+            Some(lock)
+        } else {
+            None
+        };
+        let mut resume = super::Resume { ratio: f64::NAN, ..Default::default() };
+        let mut restart_record = None;
+        let mut hist = None;
+        match &opts.restart {
+            None if root => hist = Some(HistoryWriter::create(&out.join("history.csv"), &self.columns())?),
+            None => {}
+            Some(file) => {
+                let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
+                let ck = checkpoint::read(&file)?;
+                checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
+                checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
+                let entries = self.scenario.schedule().len();
+                if ck.stage as usize > entries {
+                    return Err(Error::Runtime(format!(
+                        "{}: checkpoint at schedule entry {}, the scenario's schedule has {entries}",
+                        file.display(),
+                        ck.stage,
+                    )));
+                }
+                resume = super::Resume {
+                    position: ck.stage as usize,
+                    stage_step: ck.stage_step,
+                    stages_done: ck.stages_done.clone(),
+                    ratio: ck.ratio,
+                };
+                self.state = ck.state;
+                if root {
+                    let w = HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step)?;
+                    let history = match w.started_at {
+                        None => "continued".to_string(),
+                        Some(step) => {
+                            let why = format!(
+                                "started at step {step}: {} has no history.csv with these columns to continue",
+                                out.display()
+                            );
+                            eprintln!("granite: note: history.csv {why}");
+                            why
+                        }
+                    };
+                    restart_record = Some(summary::RestartRecord {
+                        checkpoint: file.display().to_string(),
+                        step: self.state.step,
+                        history,
+                    });
+                    hist = Some(w);
+                }
+            }
+        }
+        let (mut fields, mut fields_initial) = (None, false);
+        if root {
+            // The scenario as run (after --set overrides): `granite plot` reads its [reference] back.
+            let as_run = out.join("scenario.toml");
+            std::fs::write(&as_run, &self.scenario_text).map_err(|e| Error::io(&as_run, e))?;
+            (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
+        }
+        Ok(Outputs { lock, resume, restart_record, hist, fields, fields_initial })
+    }
+
+    /// The field writer of a run with `[output] fields` (`DIR/fields/`): new, or continued from the
+    /// state's step at a restart; and whether the starting state is to be written as a frame.
+    fn field_writer(&self, out: &Path, restart: bool) -> Result<(Option<crate::io::vtkhdf::FieldWriter>, bool)> {
+        use crate::io::vtkhdf::FieldWriter;
+        if self.scenario.output.fields.is_none() {
+            return Ok((None, false));
+        }
+        let dir = out.join("fields");
+        if !restart {
+            return Ok((Some(FieldWriter::create(&dir, &self.model)?), true));
+        }
+        let (w, note) = FieldWriter::resume(&dir, &self.model, self.state.step)?;
+        if let Some(why) = &note {
+            eprintln!("granite: note: fields: {why}");
+        }
+        Ok((Some(w), note.is_some()))
+    }
+
+    /// The end of a run on rank 0, from the gathered state: `summary.json` (returned too), and
+    /// `profile.csv` and `fracture.csv` when the scenario asks for them.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn finish(
+        &self,
+        out: &Path,
+        opts: &RunOptions,
+        dec: &Decomposition,
+        records: &[summary::SubdomainRecord],
+        restart_record: Option<summary::RestartRecord>,
+        stages: Vec<StageSummary>,
+        wall: f64,
+        stepping: f64,
+    ) -> Result<Summary> {
+        let (threads, size) = (opts.threads, opts.ranks.as_ref().map(|r| r.size()).unwrap_or(1));
+        let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
+        let subdomains = SubdomainSummary::of(dec, records);
+        let stage_seconds = records.first().map(|s| s.timers).unwrap_or_default();
+        let summary = Summary {
+            scenario: self.scenario.name.clone(),
+            granite_version: env!("CARGO_PKG_VERSION").into(),
+            counts: self.counts(),
+            steps: self.state.step,
+            time: self.state.time,
+            timestep: self.state.dt,
+            wall_seconds: wall,
+            stepping_seconds: stepping,
+            stage_seconds,
+            failure_now,
+            failure_past,
+            joints: self.model.joints.iter().map(summary::JointSummary::of).collect(),
+            subdomains,
+            temperature: summary::TemperatureSummary::of(&self.model, &self.state),
+            thermal_time: self.state.thermal_time,
+            flow: summary::FlowSummary::of(&self.model, &self.state, self.scenario.output.fracture_profile.as_ref()),
+            heat: (physics_of(&self.scenario) & crate::domain::columns::HEAT != 0)
+                .then(|| summary::HeatSummary::of(&self.model, &self.state)),
+            stages,
+            state_hash: format!("{:016x}", summary::state_hash(&self.state)),
+            history_points: self
+                .scenario
+                .history
+                .iter()
+                .filter_map(|h| h.point.map(|p| (h, p)))
+                .map(|(h, p)| {
+                    let g = crate::io::history::nearest_gridpoint(&self.model, p);
+                    let x = self.model.gridpoints.pos[g as usize];
+                    let d = (x - crate::model::geometry::Vec3::new(p[0], p[1], p[2])).norm();
+                    summary::HistoryPoint {
+                        column: h.name.clone(),
+                        gridpoint: g,
+                        position: [x.x, x.y, x.z],
+                        distance: d,
+                    }
+                })
+                .collect(),
+            run: summary::RunRecord {
+                command_line: opts.command_line.clone(),
+                overrides: self.source.settings.clone(),
+                threads,
+                ranks: size,
+                restart: restart_record,
+            },
+        };
+        if let Some(spec) = &self.scenario.output.profile {
+            let t_ref = spec.reference_temperature.unwrap_or(self.scenario.thermal.initial_temperature);
+            let rows = crate::io::profile::rows(&self.model, &self.state, spec, t_ref);
+            crate::io::profile::write(&out.join("profile.csv"), &rows)?;
+        }
+        if let Some(spec) = &self.scenario.output.fracture_profile {
+            let axis = crate::io::scenario::axis(Some(spec.component.as_str())).unwrap_or(0);
+            let rows = crate::io::profile::fracture_rows(&self.model, &self.state, spec.point, axis);
+            crate::io::profile::write_fracture(&out.join("fracture.csv"), &rows)?;
+        }
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
+        let path = out.join("summary.json");
+        std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
+        Ok(summary)
+    }
+}
