@@ -50,6 +50,31 @@ fn barycentric(p: &Vec3, t: [Vec3; 3], n: &Vec3) -> [f64; 3] {
 /// `(block, face)`.
 type FaceRef = (u32, u32);
 
+/// Whether face `x` is zoned clearly finer than face `y` (both deformable, over 1.5× the triangles per
+/// unit area): the finer face is then side a, whose gridpoints become the sub-contacts. Side a's nodal
+/// areas are the quadrature of the joint traction against side b's linear triangles: fine points on
+/// coarse triangles integrate a uniform traction exactly where the zonings nest, while coarse points on
+/// fine triangles load only the fine nodes next to them, and a uniform in-situ stress is then out of
+/// balance at every graded interface (the FTES model at 0.025 m inside 0.05 m softened 290 weak
+/// sub-contacts before any fluid came). Faces zoned alike keep the block order.
+fn finer(m: &Model, x: FaceRef, y: FaceRef) -> bool {
+    let density = |(b, f): FaceRef| {
+        let (b, f) = (b as usize, f as usize);
+        if m.blocks.rigid[b] {
+            return None;
+        }
+        let poly = &m.blocks.poly[b];
+        let face = &poly.faces[f];
+        let pts: Vec<Vec3> = face.verts.iter().map(|&k| poly.verts[k]).collect();
+        let (area, _) = geometry::polygon_area_centroid(&pts, &face.normal);
+        Some(m.blocks.face_tris[b][f].len() as f64 / area.abs())
+    };
+    match (density(x), density(y)) {
+        (Some(dx), Some(dy)) => dx > 1.5 * dy,
+        _ => false,
+    }
+}
+
 pub(super) fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
     let mut by_plane: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
     for (b, poly) in m.blocks.poly.iter().enumerate() {
@@ -76,7 +101,10 @@ pub(super) fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
                 qb.reverse();
                 let area = geometry::overlap_area(&qa, &qb, &na);
                 if area > (1e3 * eps).powi(2) {
-                    let (a, b) = if ba < bb { ((ba, fa), (bb, fb)) } else { ((bb, fb), (ba, fa)) };
+                    let (mut a, mut b) = if ba < bb { ((ba, fa), (bb, fb)) } else { ((bb, fb), (ba, fa)) };
+                    if finer(m, b, a) {
+                        std::mem::swap(&mut a, &mut b);
+                    }
                     pairs.push((a, b, area));
                 }
             }
