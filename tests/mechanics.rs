@@ -357,3 +357,72 @@ component = "z"
     assert!((dz - expect).abs() < 1e-3 * expect.abs(), "corner gridpoint dz {dz:e}");
     assert!(s.history_points.iter().any(|p| p.column == "corner_dz" && (p.position[2] - 1.0).abs() < 1e-12));
 }
+
+/// Graded zoning under a uniform in-situ stress: two blocks zoned 0.25 m and 0.125 m meet on a weak
+/// cohesive joint (Table 1's fracture set: 10 kPa tension, ~nm to full opening), with the boundary
+/// loads that hold the stress. The joint tractions must balance the zones' stress on both sides, so
+/// the model is at equilibrium at once and no sub-contact fails — whichever block is the finer one.
+/// (Coarse gridpoints on fine triangles, the former choice when the coarse block came first, left the
+/// fine side's nodes out of balance: the FTES model at 0.025 m in 0.05 m softened 290 sub-contacts.)
+#[test]
+fn graded_zoning_holds_a_uniform_in_situ_stress() {
+    for fine in [[-1.0, -1.0, 0.5, 2.0, 2.0, 2.0], [-1.0, -1.0, -1.0, 2.0, 2.0, 0.5]] {
+        let text = format!(
+            r#"name = "graded"
+[model]
+domain = {{ box = {{ lo = [0, 0, 0], hi = [1, 1, 1] }} }}
+zone_size = 0.25
+zone_regions = [{{ box = {fine:?}, zone_size = 0.125 }}]
+initial_stress = [-3.3333333333333333e5, -3.3333333333333333e5, -1e6, 0, 0, 0]
+cuts = [{{ joint = "weak", point = [0, 0, 0.5], normal = [0, 0, 1] }}]
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "weak"
+law = "cohesive"
+tension = 1e4
+cohesion = 1e5
+friction = 30
+lambda_u = 1.27
+[mechanics]
+density_scaling = true
+[[groups]]
+name = "x0"
+plane = {{ point = [0, 0, 0], normal = [1, 0, 0] }}
+[[groups]]
+name = "x1"
+plane = {{ point = [1, 0, 0], normal = [1, 0, 0] }}
+[[groups]]
+name = "y0"
+plane = {{ point = [0, 0, 0], normal = [0, 1, 0] }}
+[[groups]]
+name = "y1"
+plane = {{ point = [0, 1, 0], normal = [0, 1, 0] }}
+[[groups]]
+name = "bottom"
+plane = {{ point = [0, 0, 0], normal = [0, 0, 1] }}
+[[groups]]
+name = "top"
+plane = {{ point = [0, 0, 1], normal = [0, 0, 1] }}
+[[stages]]
+name = "confine"
+until = "equilibrium"
+apply = [
+  {{ group = "x0", kind = "fixed", components = ["x"] }},
+  {{ group = "x1", kind = "fixed", components = ["x"] }},
+  {{ group = "y0", kind = "fixed", components = ["y"] }},
+  {{ group = "y1", kind = "fixed", components = ["y"] }},
+  {{ group = "bottom", kind = "fixed", components = ["z"] }},
+  {{ group = "top", kind = "pressure", value = 1e6 }},
+]
+"#
+        );
+        let (_, s, _) = run(&text, &format!("graded-in-situ-{}", fine[2]));
+        assert!(s.counts.zones == 1728, "two zonings: {} zones", s.counts.zones);
+        let failed: usize = s.failure_past.values().sum();
+        assert_eq!(failed, 0, "fine block {fine:?}: failures {:?} after {} steps", s.failure_past, s.steps);
+        assert!(s.steps <= 50, "fine block {fine:?}: {} steps to equilibrium", s.steps);
+    }
+}
