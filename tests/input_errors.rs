@@ -158,6 +158,14 @@ fn thermal_inputs_are_checked() {
         Some(26),
         "convection needs `h`",
     );
+    // The temperature trigger of the relaxations: a finite change > 0 K, on thermal stages only.
+    for bad in ["0", "-1", "nan", "inf"] {
+        let set = format!("stages.0.relax_temperature={bad}");
+        expect_error("relax-t", &with_rock, &[&set], None, "stages.0.relax_temperature: relax_temperature (K)");
+    }
+    expect_error("relax-t-mech", BASE, &["stages.0.relax_temperature=1"], None, "relax_* keys belong to");
+    let (code, err) = check("relax-t-ok", &with_rock, &["stages.0.relax_temperature=0.5"]);
+    assert_eq!(code, 0, "{err}");
 }
 
 #[test]

@@ -6,7 +6,7 @@
 //! panic-injection hook of the tests. What a step *is* belongs to the stage kind, a small [`StageKind`]
 //! trait: [`Mechanical`] (explicit mechanical steps, stop at equilibrium) and [`Thermal`] (thermal steps
 //! with their own stable step, stop at a steady state, the mechanics relaxed under the thermal strains
-//! every `relax_every` steps and at the end) and [`Hydro`] (a mechanical step, then the fluid flow over
+//! every `relax_every` steps or whenever a zone has warmed or cooled by `relax_temperature`, and at the end) and [`Hydro`] (a mechanical step, then the fluid flow over
 //! an interval of fluid time).
 //!
 //! The schedule is the scenario's stages with each `[[cycles]]` group repeated
@@ -433,9 +433,18 @@ impl StageKind for Thermal<'_> {
     }
     fn between(&mut self, cx: &mut Cx, taken: u64, _limit: u64) -> Result<()> {
         self.failed()?;
-        match self.0.relax_every {
-            Some(every) if taken.is_multiple_of(every) => self.relax_now(cx),
-            _ => Ok(()),
+        let mut due = self.0.relax_every.is_some_and(|every| taken.is_multiple_of(every));
+        if let Some(limit) = self.0.relax_temperature.filter(|_| !due) {
+            // The largest pending zone temperature change over every subdomain (one reduction).
+            let mut r = Reduction { max: heat::largest_pending_change(cx.sub), ..Default::default() };
+            cx.t.reduce(&mut r);
+            cx.check_peers()?;
+            due = r.max >= limit;
+        }
+        if due {
+            self.relax_now(cx)
+        } else {
+            Ok(())
         }
     }
     fn end(&mut self, cx: &mut Cx) -> Result<()> {

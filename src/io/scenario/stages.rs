@@ -91,6 +91,10 @@ pub struct StageSpec {
     pub kind: StageKind,
     /// Thermal stages: relax the mechanics every this many thermal steps (default: only at the end).
     pub relax_every: Option<u64>,
+    /// Thermal stages: relax the mechanics whenever some zone's temperature has changed by this much (K)
+    /// since its thermal strain was last applied: a schedule set by the heating itself, the same on any
+    /// zoning (where `relax_every` counts steps, whose length falls with the zone size squared).
+    pub relax_temperature: Option<f64>,
     /// Thermal stages: unbalanced-force ratio of each relaxation, default `mechanics.equilibrium_ratio`.
     pub relax_ratio: Option<f64>,
     /// Thermal stages: step limit of each relaxation, default 1 000 000.

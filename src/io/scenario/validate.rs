@@ -354,7 +354,10 @@ impl Scenario {
                 _ => {}
             }
             if s.kind == StageKind::Mechanical
-                && (s.relax_every.is_some() || s.relax_ratio.is_some() || s.relax_max_steps.is_some())
+                && (s.relax_every.is_some()
+                    || s.relax_temperature.is_some()
+                    || s.relax_ratio.is_some()
+                    || s.relax_max_steps.is_some())
             {
                 return Err(PathError::new(p.clone(), "relax_* keys belong to kind = \"thermal\" stages"));
             }
@@ -369,6 +372,9 @@ impl Scenario {
             }
             if s.relax_every == Some(0) {
                 return Err(PathError::new(format!("{p}.relax_every"), "relax_every must be >= 1"));
+            }
+            if let Some(t) = s.relax_temperature {
+                positive(format!("{p}.relax_temperature"), t, "relax_temperature (K)")?;
             }
             if let Some(r) = s.ratio {
                 positive(format!("{p}.ratio"), r, "ratio")?;
