@@ -44,6 +44,7 @@ fn the_three_ftes_files_differ_only_where_they_say() {
 #[test]
 fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
     let sets = [
+        "model.zone_regions.0.zone_size=0.05",
         "stages.2.duration=43200",
         "stages.3.duration=43200",
         "stages.2.relax_every=100",
@@ -106,8 +107,10 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
 #[test]
 fn a_relaxation_that_stops_short_is_reported() {
     let sets = [
+        "model.zone_regions.0.zone_size=0.05",
         "stages.2.duration=2000",
         "stages.2.relax_every=10",
+        "stages.2.relax_temperature=1e9",
         "stages.2.relax_max_steps=20",
         "stages.3.duration=200",
         "stages.3.relax=false",
@@ -126,7 +129,12 @@ fn a_relaxation_that_stops_short_is_reported() {
 /// extends the fracture, more than heating to 50 °C, and the cooling after it adds less than the heating.
 #[test]
 fn heating_to_150c_extends_the_fracture_more_than_50c_and_cooling_adds_less() {
-    let sets = ["stages.2.duration=864000", "stages.3.duration=259200", "cycles.0.repeat=1"];
+    let sets = [
+        "model.zone_regions.0.zone_size=0.05",
+        "stages.2.duration=864000",
+        "stages.3.duration=259200",
+        "cycles.0.repeat=1",
+    ];
     let mut growth = Vec::new();
     for file in ["ftes_150c.toml", "ftes_50c.toml"] {
         let out = common::scratch(&format!("ftes-trend-{file}"));
@@ -140,4 +148,46 @@ fn heating_to_150c_extends_the_fracture_more_than_50c_and_cooling_adds_less() {
     }
     assert!(growth[0] >= 0.2, "heating to 150 °C extends the fracture: {} m", growth[0]);
     assert!(growth[0] > growth[1] + 0.1, "150 °C grows more than 50 °C: {growth:?}");
+}
+
+/// `relax_temperature`: a limit never reached changes nothing (the same bits as the file without the
+/// key); a smaller limit relaxes more often (each relaxation writes a history row) — early in a heating,
+/// when the zones at the fracture warm steadily, halving it at least doubles the relaxations.
+#[test]
+fn relax_temperature_relaxes_as_the_rock_warms() {
+    let text = std::fs::read_to_string(common::scenario_path("ftes_50c.toml")).expect("scenario");
+    let without: String =
+        text.lines().filter(|l| !l.starts_with("relax_temperature")).map(|l| l.to_string() + "\n").collect();
+    assert!(without.len() < text.len(), "the file relaxes by temperature");
+    let base = [
+        "model.zone_regions.0.zone_size=0.05",
+        "stages.2.duration=43200",
+        "stages.2.relax_every=1000000000",
+        "stages.2.record_every=1000000000",
+        "stages.3.duration=200",
+        "stages.3.relax=false",
+        "cycles.0.repeat=1",
+    ];
+    let run = |name: &str, extra: Option<&str>| {
+        let mut sets: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+        sets.extend(extra.map(String::from));
+        let (sc, src) = scenario::load_str("ftes_50c.toml", &without, &sets).expect("loads");
+        let out = common::scratch(&format!("ftes-relax-t-{name}"));
+        let s = Simulation::new(sc, &src).expect("builds").run_with(&out, &opts(2, None)).expect("run");
+        let history = std::fs::read_to_string(out.join("history.csv")).expect("history");
+        let rows = history.lines().filter(|l| l.split(',').nth(2) == Some("heat")).count();
+        (s, rows)
+    };
+    let (plain, plain_rows) = run("none", None);
+    let (never, never_rows) = run("never", Some("stages.2.relax_temperature=1000"));
+    assert_eq!(never.state_hash, plain.state_hash, "a limit never reached is a pure observer");
+    assert_eq!(never_rows, plain_rows);
+    let (one, one_rows) = run("1", Some("stages.2.relax_temperature=1"));
+    let (half, half_rows) = run("0.5", Some("stages.2.relax_temperature=0.5"));
+    eprintln!("heat rows: none {plain_rows}, 1 K {one_rows}, 0.5 K {half_rows}");
+    assert!(one_rows >= plain_rows + 2, "1 K relaxes during the heating: {one_rows} rows against {plain_rows}");
+    assert!(half_rows - plain_rows >= 2 * (one_rows - plain_rows), "0.5 K: {half_rows} rows, 1 K: {one_rows}");
+    for s in [&one, &half] {
+        assert_eq!(s.stages[2].end.relax_unconverged, 0);
+    }
 }

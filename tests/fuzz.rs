@@ -205,7 +205,9 @@ fn scenario_mutants_are_refused_in_one_positioned_line_or_accepted() {
     // Fluid heat and cycles: the FTES model (initial stress, fluid temperatures, heat parameters, cycles,
     // phase checkpoints), coarse.
     let ftes = std::fs::read_to_string(common::scenario_path("ftes_50c.toml")).expect("ftes");
-    bases.push(ftes.replace("zone_size = 0.05\n", "zone_size = 0.125\n"));
+    bases.push(
+        ftes.replace("zone_size = 0.05\n", "zone_size = 0.125\n").replace("zone_size = 0.025 }", "zone_size = 0.125 }"),
+    );
     let dir = common::scratch("fuzz-scenarios");
     let workers = 2;
     let tallies: Vec<Tally> = std::thread::scope(|s| {
