@@ -68,7 +68,9 @@ fn step_does_not_allocate() {
 /// injected at one node and held at another.
 fn fluid_steps_do_not_allocate() {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("ftes_50c.toml");
-    let (sc, src) = granite::io::scenario::load(&file, &[]).expect("loads");
+    // At 0.05 m throughout, where the 100 s thermal step below is stable (109 s).
+    let coarse = ["model.zone_regions.0.zone_size=0.05".to_string()];
+    let (sc, src) = granite::io::scenario::load(&file, &coarse).expect("loads");
     let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
     let f = sim.scenario.flow.clone();
     let (_, mut subs) = sim.decompose(1).expect("one subdomain");
