@@ -201,7 +201,7 @@ fn scenario_mutants_are_refused_in_one_positioned_line_or_accepted() {
     bases.push(bases[2].clone() + EXTRA_BASE);
     // Fluid: the PKN (flow, hydro stage, injection, zone and joint regions, fluid histories), coarse.
     let pkn = std::fs::read_to_string(common::scenario_path("pkn.toml")).expect("pkn");
-    bases.push(pkn.replace("zone_size = 4.0", "zone_size = 8.0").replace("zone_size = 1.0 }", "zone_size = 2.0 }"));
+    bases.push(pkn.replace("zone_size = 2.0\n", "zone_size = 8.0\n").replace("zone_size = 1.0 }", "zone_size = 2.0 }"));
     // Fluid heat and cycles: the FTES model (initial stress, fluid temperatures, heat parameters, cycles,
     // phase checkpoints), coarse.
     let ftes = std::fs::read_to_string(common::scenario_path("ftes_50c.toml")).expect("ftes");
