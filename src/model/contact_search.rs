@@ -63,10 +63,7 @@ fn finer(m: &Model, x: FaceRef, y: FaceRef) -> bool {
         if m.blocks.rigid[b] {
             return None;
         }
-        let poly = &m.blocks.poly[b];
-        let face = &poly.faces[f];
-        let pts: Vec<Vec3> = face.verts.iter().map(|&k| poly.verts[k]).collect();
-        let (area, _) = geometry::polygon_area_centroid(&pts, &face.normal);
+        let (area, _) = m.blocks.poly[b].face_area_centroid(f);
         Some(m.blocks.face_tris[b][f].len() as f64 / area.abs())
     };
     match (density(x), density(y)) {

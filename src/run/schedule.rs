@@ -6,8 +6,8 @@
 //! panic-injection hook of the tests. What a step *is* belongs to the stage kind, a small [`StageKind`]
 //! trait: [`Mechanical`] (explicit mechanical steps, stop at equilibrium) and [`Thermal`] (thermal steps
 //! with their own stable step, stop at a steady state, the mechanics relaxed under the thermal strains
-//! every `relax_every` steps or whenever a zone has warmed or cooled by `relax_temperature`, and at the end) and [`Hydro`] (a mechanical step, then the fluid flow over
-//! an interval of fluid time).
+//! every `relax_every` steps or whenever a zone has warmed or cooled by `relax_temperature`, and at the
+//! end) and [`Hydro`] (a mechanical step, then the fluid flow over an interval of fluid time).
 //!
 //! The schedule is the scenario's stages with each `[[cycles]]` group repeated
 //! ([`Scenario::schedule`]); a checkpoint records the schedule entry, the steps taken in it and its
@@ -369,7 +369,17 @@ impl<'s> Thermal<'s> {
         take_failure(&mut self.1, self.0)
     }
 
-    fn relax_now(&self, cx: &mut Cx) -> Result<()> {
+    /// The largest pending zone temperature change (K) over every subdomain (one reduction).
+    fn pending_change(cx: &mut Cx) -> Result<f64> {
+        let mut r = Reduction { max: heat::largest_pending_change(cx.sub), ..Default::default() };
+        cx.t.reduce(&mut r);
+        cx.check_peers()?;
+        Ok(r.max)
+    }
+
+    /// Relaxes the mechanics under the pending thermal strain; `pending` is its largest zone change when
+    /// the caller has reduced it already.
+    fn relax_now(&self, cx: &mut Cx, pending: Option<f64>) -> Result<()> {
         let stage = self.0;
         if !stage.relax {
             return Ok(());
@@ -377,11 +387,12 @@ impl<'s> Thermal<'s> {
         let n = match stage.thermal_increments {
             Some(n) => n,
             None => {
-                let mut r = Reduction { max: heat::largest_pending_change(cx.sub), ..Default::default() };
-                cx.t.reduce(&mut r);
-                cx.check_peers()?;
+                let change = match pending {
+                    Some(c) => c,
+                    None => Self::pending_change(cx)?,
+                };
                 let s = &cx.sub.settings;
-                let stress = 3.0 * s.elastic.bulk * s.thermal.expansion * r.max;
+                let stress = 3.0 * s.elastic.bulk * s.thermal.expansion * change;
                 let strength =
                     cx.sub.laws.iter().map(|l| l.tension()).filter(|&t| t > 0.0).fold(f64::INFINITY, f64::min);
                 thermal_increments(stress, strength)
@@ -433,23 +444,24 @@ impl StageKind for Thermal<'_> {
     }
     fn between(&mut self, cx: &mut Cx, taken: u64, _limit: u64) -> Result<()> {
         self.failed()?;
-        let mut due = self.0.relax_every.is_some_and(|every| taken.is_multiple_of(every));
-        if let Some(limit) = self.0.relax_temperature.filter(|_| !due) {
-            // The largest pending zone temperature change over every subdomain (one reduction).
-            let mut r = Reduction { max: heat::largest_pending_change(cx.sub), ..Default::default() };
-            cx.t.reduce(&mut r);
-            cx.check_peers()?;
-            due = r.max >= limit;
+        if self.0.relax_every.is_some_and(|every| taken.is_multiple_of(every)) {
+            return self.relax_now(cx, None);
         }
-        if due {
-            self.relax_now(cx)
-        } else {
-            Ok(())
+        match self.0.relax_temperature {
+            Some(limit) => {
+                let change = Self::pending_change(cx)?;
+                if change >= limit {
+                    self.relax_now(cx, Some(change))
+                } else {
+                    Ok(())
+                }
+            }
+            None => Ok(()),
         }
     }
     fn end(&mut self, cx: &mut Cx) -> Result<()> {
         self.failed()?;
-        self.relax_now(cx)
+        self.relax_now(cx, None)
     }
     fn target(&self, cx: &Cx) -> (f64, &'static str) {
         (self.0.ratio.unwrap_or(cx.sh.scenario.thermal.steady_ratio), "steady")
