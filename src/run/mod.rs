@@ -8,6 +8,7 @@
 //! history is the same bits for any subdomain count. Subdomain 0 writes the files; I/O happens in the
 //! schedule, never inside the step.
 
+mod kinds;
 mod outputs;
 pub(crate) mod schedule;
 pub mod sweep;

@@ -1,0 +1,273 @@
+//! The stage kinds of the schedule (`run::schedule`): what one step of a stage is, and what happens
+//! before, between and after its steps — [`Mechanical`] (explicit mechanical steps, stop at
+//! equilibrium), [`Thermal`] (thermal steps at their own stable step, the flow solved implicitly over
+//! each where there is a network, the mechanics relaxed under the thermal strains every `relax_every`
+//! steps, whenever a zone has warmed or cooled by `relax_temperature`, and at the end) and [`Hydro`] (a
+//! mechanical step, then the fluid flow over an interval of fluid time). The loop that steps them,
+//! measures, records and checkpoints is [`super::schedule::run_stage`].
+
+use super::schedule::Cx;
+use crate::domain::Reduction;
+use crate::error::{Error, Result};
+use crate::io::scenario::StageSpec;
+use crate::physics::{heat, loads, Unbalance};
+
+/// A failure a stage kind kept from a step (steps return no error), reported with the stage's name.
+fn take_failure(error: &mut Option<String>, stage: &StageSpec) -> Result<()> {
+    match error.take() {
+        Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", stage.name))),
+        None => Ok(()),
+    }
+}
+
+/// A kind of stage: what one step does, and what happens before, between and after the steps. The
+/// schedule's loop ([`run_stage`]) does the rest.
+pub(crate) trait StageKind {
+    /// Before the first step; `resumed` when continuing mid-stage from a checkpoint (state that the
+    /// checkpoint holds, such as the thermal step, must then not be computed again).
+    fn begin(&mut self, cx: &mut Cx, resumed: bool) -> Result<()>;
+    /// Step `taken` (from 0) of the stage; with `measure`, this subdomain's part of the unbalance.
+    fn step(&mut self, cx: &mut Cx, taken: u64, measure: bool) -> Unbalance;
+    /// After step `taken` of `limit` (not after the last).
+    fn between(&mut self, _cx: &mut Cx, _taken: u64, _limit: u64) -> Result<()> {
+        Ok(())
+    }
+    /// After the last step.
+    fn end(&mut self, _cx: &mut Cx) -> Result<()> {
+        Ok(())
+    }
+    /// The ratio that ends an `until` stage, and the word `summary.json` reports for it.
+    fn target(&self, cx: &Cx) -> (f64, &'static str);
+    /// The steps of a stage that runs for `duration` seconds (after [`StageKind::begin`]; `resumed` when
+    /// continuing inside it, whose step the checkpoint holds).
+    fn steps_for(&mut self, cx: &mut Cx, duration: f64, resumed: bool) -> Result<u64>;
+}
+
+/// `ceil(duration/dt)`, refused when it is not a sane count.
+fn step_count(duration: f64, dt: f64, stage: &StageSpec) -> Result<u64> {
+    let n = (duration / dt).ceil();
+    if !(1.0..=1e12).contains(&n) {
+        return Err(Error::Runtime(format!(
+            "stage '{}': duration {duration:e} s at a step of {dt:e} s is {n:e} steps",
+            stage.name
+        )));
+    }
+    Ok(n as u64)
+}
+
+/// Mechanical steps.
+pub(crate) struct Mechanical<'s>(pub &'s StageSpec);
+
+impl StageKind for Mechanical<'_> {
+    fn begin(&mut self, _cx: &mut Cx, _resumed: bool) -> Result<()> {
+        Ok(())
+    }
+    fn step(&mut self, cx: &mut Cx, taken: u64, measure: bool) -> Unbalance {
+        if cx.loads.ramping(taken) || (taken > 0 && cx.loads.ramping(taken - 1)) {
+            loads::rebuild(cx.sh.model, cx.sub, &mut cx.loads, taken);
+        }
+        crate::physics::step(cx.sub, &mut *cx.t, measure)
+    }
+    fn target(&self, cx: &Cx) -> (f64, &'static str) {
+        (self.0.ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio), "equilibrium")
+    }
+    fn steps_for(&mut self, cx: &mut Cx, duration: f64, _resumed: bool) -> Result<u64> {
+        step_count(duration, cx.sub.settings.dt, self.0)
+    }
+}
+
+/// Unbalanced-force ratio each intermediate thermal-strain increment is relaxed to (the last one goes to
+/// the stage's `relax_ratio`).
+const INTERMEDIATE_RATIO: f64 = 1e-3;
+
+/// Increments of a thermal strain whose largest zone stress change is `stress` (Pa) against the smallest
+/// joint tensile strength `strength` (Pa, infinite without joints): a tenth of the strength per
+/// increment, 1 to 1000.
+pub(crate) fn thermal_increments(stress: f64, strength: f64) -> u64 {
+    let n = (stress / (0.1 * strength)).ceil();
+    if n.is_finite() {
+        n.clamp(1.0, 1000.0) as u64
+    } else {
+        1
+    }
+}
+
+/// Thermal steps, with the mechanics relaxed under the thermal strains; in a model with a flow network,
+/// each thermal step first runs the fluid over it (`physics::flow::implicit_flow_step`: pressures, flow
+/// and fluid heat, exchanging with the rock that the thermal step then conducts).
+pub(crate) struct Thermal<'s>(pub &'s StageSpec, Option<String>);
+
+impl<'s> Thermal<'s> {
+    pub(crate) fn new(stage: &'s StageSpec) -> Self {
+        Self(stage, None)
+    }
+    fn failed(&mut self) -> Result<()> {
+        take_failure(&mut self.1, self.0)
+    }
+
+    /// The largest pending zone temperature change (K) over every subdomain (one reduction).
+    fn pending_change(cx: &mut Cx) -> Result<f64> {
+        let mut r = Reduction { max: heat::largest_pending_change(cx.sub), ..Default::default() };
+        cx.t.reduce(&mut r);
+        cx.check_peers()?;
+        Ok(r.max)
+    }
+
+    /// Relaxes the mechanics under the pending thermal strain; `pending` is its largest zone change when
+    /// the caller has reduced it already.
+    fn relax_now(&self, cx: &mut Cx, pending: Option<f64>) -> Result<()> {
+        let stage = self.0;
+        if !stage.relax {
+            return Ok(());
+        }
+        let n = match stage.thermal_increments {
+            Some(n) => n,
+            None => {
+                let change = match pending {
+                    Some(c) => c,
+                    None => Self::pending_change(cx)?,
+                };
+                let s = &cx.sub.settings;
+                let stress = 3.0 * s.elastic.bulk * s.thermal.expansion * change;
+                let strength =
+                    cx.sub.laws.iter().map(|l| l.tension()).filter(|&t| t > 0.0).fold(f64::INFINITY, f64::min);
+                thermal_increments(stress, strength)
+            }
+        };
+        let target = stage.relax_ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio);
+        for parts in (1..=n).rev() {
+            heat::apply_thermal_strain(cx.sub, &mut *cx.t, parts);
+            // An intermediate increment needs its transient damped, not a converged equilibrium.
+            let ratio = if parts > 1 { target.max(INTERMEDIATE_RATIO) } else { target };
+            let (_, reached) = cx.relax(ratio, stage.relax_max_steps.unwrap_or(1_000_000))?;
+            if reached.is_nan() || reached >= ratio {
+                cx.unconverged += 1;
+            }
+        }
+        cx.row(stage)
+    }
+}
+
+impl StageKind for Thermal<'_> {
+    /// The stable thermal step, reduced over subdomains (capacity scaling if enabled).
+    fn begin(&mut self, cx: &mut Cx, resumed: bool) -> Result<()> {
+        if resumed {
+            // The checkpoint holds this stage's thermal step and the capacities scaled for it.
+            return Ok(());
+        }
+        cx.ratio = f64::NAN;
+        let th = &cx.sh.scenario.thermal;
+        let dt = heat::stage_thermal_step(cx.sub, th.safety, th.capacity_scaling, &mut *cx.t);
+        cx.check_peers()?;
+        let Some(dt) = dt else {
+            return Err(Error::Runtime(format!(
+                "stage '{}': nothing conducts heat (no deformable block, or rock.conductivity = 0)",
+                self.0.name
+            )));
+        };
+        cx.sub.settings.dt_th = dt;
+        Ok(())
+    }
+    fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
+        if !cx.sh.model.flow.pos.is_empty() {
+            let dt = cx.sub.settings.dt_th;
+            if let Err(e) = crate::physics::flow::implicit_flow_step(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, dt) {
+                self.1 = Some(e);
+            }
+            crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+        }
+        heat::thermal_step(cx.sub, &mut *cx.t, measure)
+    }
+    fn between(&mut self, cx: &mut Cx, taken: u64, _limit: u64) -> Result<()> {
+        self.failed()?;
+        if self.0.relax_every.is_some_and(|every| taken.is_multiple_of(every)) {
+            return self.relax_now(cx, None);
+        }
+        match self.0.relax_temperature {
+            Some(limit) => {
+                let change = Self::pending_change(cx)?;
+                if change >= limit {
+                    self.relax_now(cx, Some(change))
+                } else {
+                    Ok(())
+                }
+            }
+            None => Ok(()),
+        }
+    }
+    fn end(&mut self, cx: &mut Cx) -> Result<()> {
+        self.failed()?;
+        self.relax_now(cx, None)
+    }
+    fn target(&self, cx: &Cx) -> (f64, &'static str) {
+        (self.0.ratio.unwrap_or(cx.sh.scenario.thermal.steady_ratio), "steady")
+    }
+    /// Whole steps of at most the stable thermal step: the step is shortened to `duration/n`, so that the
+    /// stage ends exactly at its duration (a resumed stage has that step already).
+    fn steps_for(&mut self, cx: &mut Cx, duration: f64, resumed: bool) -> Result<u64> {
+        if resumed {
+            // The checkpoint's step is duration/n already: n is its ratio, rounded (never ceil of n + ε).
+            return Ok((duration / cx.sub.settings.dt_th).round() as u64);
+        }
+        let n = step_count(duration, cx.sub.settings.dt_th, self.0)?;
+        cx.sub.settings.dt_th = duration / n as f64;
+        Ok(n)
+    }
+}
+
+/// Coupled hydro-mechanical steps (`physics::flow`): a mechanical step with the fluid pressures on the
+/// joints, then the flow over the interval, then the contact forces rebuilt with the new pressures
+/// (what a restart from that point rebuilds too).
+pub(crate) struct Hydro<'s> {
+    stage: &'s StageSpec,
+    /// Fluid time per step (s): `flow_interval`, or `duration/n` for a duration stage.
+    interval: f64,
+    /// A flow failure of the last step, reported after it.
+    error: Option<String>,
+}
+
+impl<'s> Hydro<'s> {
+    pub(crate) fn new(stage: &'s StageSpec) -> Self {
+        Self { stage, interval: stage.flow_interval.unwrap_or(0.0), error: None }
+    }
+    fn failed(&mut self) -> Result<()> {
+        take_failure(&mut self.error, self.stage)
+    }
+}
+
+impl StageKind for Hydro<'_> {
+    fn begin(&mut self, cx: &mut Cx, _resumed: bool) -> Result<()> {
+        if cx.sh.model.flow.pos.is_empty() {
+            return Err(Error::Runtime(format!(
+                "stage '{}' is hydro but no joint carries fluid (set `flow = true` on a joint)",
+                self.stage.name
+            )));
+        }
+        Ok(())
+    }
+    fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
+        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure);
+        let heat = cx.sub.physics & crate::domain::columns::HEAT != 0;
+        match crate::physics::flow::flow_interval(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, self.interval, heat) {
+            Ok(_) => cx.sub.flow_time += self.interval,
+            Err(e) => self.error = Some(e),
+        }
+        crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+        ub
+    }
+    fn between(&mut self, _cx: &mut Cx, _taken: u64, _limit: u64) -> Result<()> {
+        self.failed()
+    }
+    fn end(&mut self, _cx: &mut Cx) -> Result<()> {
+        self.failed()
+    }
+    fn target(&self, cx: &Cx) -> (f64, &'static str) {
+        (self.stage.ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio), "equilibrium")
+    }
+    /// Whole intervals of at most `flow_interval`: the interval is shortened to `duration/n`.
+    fn steps_for(&mut self, _cx: &mut Cx, duration: f64, _resumed: bool) -> Result<u64> {
+        let n = step_count(duration, self.interval, self.stage)?;
+        self.interval = duration / n as f64;
+        Ok(n)
+    }
+}
