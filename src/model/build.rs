@@ -5,7 +5,7 @@
 //! returned as [`PathError`]s so that the caller can point at the scenario line.
 
 use super::geometry::{self, Plane, Polyhedron, Vec3, BOUNDARY_PLANE};
-use super::mesh::zone_block;
+use super::mesh::{zone_block, Zoning};
 use super::*;
 use crate::io::scenario::{PathError, Scenario};
 use std::collections::HashMap;
@@ -155,9 +155,10 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             .map(|r| r.zone_size)
             .unwrap_or(sc.model.zone_size.unwrap_or(size))
     };
+    let zoning = sc.model.zoning.unwrap_or(if sc.model.voronoi.is_some() { Zoning::Delaunay } else { Zoning::Refine });
     if !rigid {
         let target = sc.model.zone_size.unwrap_or(size);
-        let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, zone_of(b))).sum();
+        let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, zone_of(b), zoning)).sum();
         if estimate > sc.model.max_zones as f64 {
             return Err(PathError::new(
                 "model.zone_size",
@@ -168,8 +169,15 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             ));
         }
     }
+    // Zoned in parallel, block by block (collected in block order: the same model on any core count).
+    let mut meshes: Vec<Option<super::mesh::BlockMesh>> = if rigid {
+        vec![None; blocks.len()]
+    } else {
+        use rayon::prelude::*;
+        blocks.par_iter().map(|poly| Some(zone_block(poly, zone_of(poly), zoning))).collect()
+    };
     // Gridpoints and zones, block by block.
-    for poly in &blocks {
+    for (poly, mesh) in blocks.iter().zip(meshes.iter_mut()) {
         let b = m.blocks.poly.len() as u32;
         let gp0 = m.gridpoints.pos.len() as u32;
         m.blocks.gp_start.push(gp0);
@@ -200,7 +208,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             m.blocks.face_tris.push(tris);
         } else {
             m.blocks.body.push(NONE);
-            let mesh = zone_block(poly, zone_of(poly));
+            let mesh = mesh.take().unwrap_or_default();
             for p in &mesh.nodes {
                 m.gridpoints.pos.push(*p);
                 m.gridpoints.block.push(b);

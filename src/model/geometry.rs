@@ -399,46 +399,76 @@ pub fn voronoi_cells(
     eps: f64,
     mut pair_id: impl FnMut(usize, usize) -> u32,
 ) -> Vec<Option<Polyhedron>> {
+    use rayon::prelude::*;
+    debug_assert!(domain.faces.iter().all(|f| is_boundary(f.plane_id)), "a Voronoi domain has boundary faces only");
     let grid = SeedGrid::new(seeds);
-    let mut cells = Vec::with_capacity(seeds.len());
+    // Cells in parallel, each face's plane id the index of its bisector in the cell's list of bisectors
+    // tried; then the ids are handed out serially in that order, cell after cell, which is the order of
+    // the one-thread loop: the same ids, so the same model, on any core count.
+    let made: Vec<(Option<Polyhedron>, Vec<(usize, usize)>)> =
+        (0..seeds.len()).into_par_iter().map(|i| voronoi_cell(domain, seeds, &grid, i, eps)).collect();
+    made.into_iter()
+        .map(|(cell, tried)| {
+            let ids: Vec<u32> = tried.iter().map(|&(i, j)| pair_id(i, j)).collect();
+            cell.map(|mut c| {
+                for f in &mut c.faces {
+                    if !is_boundary(f.plane_id) {
+                        f.plane_id = ids[f.plane_id as usize];
+                    }
+                }
+                c
+            })
+        })
+        .collect()
+}
+
+/// The Voronoi cell of seed `i` (see [`voronoi_cells`]), its faces' plane ids indices into the bisectors
+/// tried, which are returned with it as seed pairs `(min, max)`.
+fn voronoi_cell(
+    domain: &Polyhedron,
+    seeds: &[Vec3],
+    grid: &SeedGrid,
+    i: usize,
+    eps: f64,
+) -> (Option<Polyhedron>, Vec<(usize, usize)>) {
+    let p = &seeds[i];
+    let mut tried = Vec::new();
     let mut shell: Vec<(f64, usize)> = Vec::new();
-    for (i, p) in seeds.iter().enumerate() {
-        let mut cell = Some(domain.clone());
-        let mut inner = -1.0f64;
-        'shells: for k in 0.. {
-            let outer = grid.h * k as f64;
-            shell.clear();
-            grid.within(p, k, |j| {
-                let d2 = (seeds[j] - p).norm_squared();
-                let d = d2.sqrt();
-                if j != i && d > inner && d <= outer {
-                    shell.push((d2, j));
-                }
-            });
-            shell.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            for &(d2, j) in shell.iter() {
-                let Some(c) = cell.as_ref() else { break 'shells };
-                let reach = c.verts.iter().map(|v| (v - p).norm()).fold(0.0, f64::max);
-                if d2.sqrt() > 2.0 * reach + eps {
-                    break 'shells;
-                }
-                let q = seeds[j];
-                let plane = Plane::through((p + q) * 0.5, q - p);
-                let id = pair_id(i.min(j), i.max(j));
-                cell = c.clip(&plane, id, eps);
+    let mut cell = Some(domain.clone());
+    let mut inner = -1.0f64;
+    'shells: for k in 0.. {
+        let outer = grid.h * k as f64;
+        shell.clear();
+        grid.within(p, k, |j| {
+            let d2 = (seeds[j] - p).norm_squared();
+            let d = d2.sqrt();
+            if j != i && d > inner && d <= outer {
+                shell.push((d2, j));
             }
-            let Some(c) = cell.as_ref() else { break };
+        });
+        shell.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(d2, j) in shell.iter() {
+            let Some(c) = cell.as_ref() else { break 'shells };
             let reach = c.verts.iter().map(|v| (v - p).norm()).fold(0.0, f64::max);
-            // Every seed beyond this shell is farther than `outer`: none can cut once outer passes the
-            // reach (the full sort would stop at the next seed), or once the shell holds the whole grid.
-            if outer > 2.0 * reach + eps || k > grid.span {
-                break;
+            if d2.sqrt() > 2.0 * reach + eps {
+                break 'shells;
             }
-            inner = outer;
+            let q = seeds[j];
+            let plane = Plane::through((p + q) * 0.5, q - p);
+            let id = tried.len() as u32;
+            tried.push((i.min(j), i.max(j)));
+            cell = c.clip(&plane, id, eps);
         }
-        cells.push(cell);
+        let Some(c) = cell.as_ref() else { break };
+        let reach = c.verts.iter().map(|v| (v - p).norm()).fold(0.0, f64::max);
+        // Every seed beyond this shell is farther than `outer`: none can cut once outer passes the
+        // reach (the full sort would stop at the next seed), or once the shell holds the whole grid.
+        if outer > 2.0 * reach + eps || k > grid.span {
+            break;
+        }
+        inner = outer;
     }
-    cells
+    (cell, tried)
 }
 
 /// Seeds binned on a uniform grid.

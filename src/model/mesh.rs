@@ -16,6 +16,7 @@
 //! a positive entry across every face diagonal and undershot a 20 K step by 0.5 K.
 
 use super::geometry::{Polyhedron, Vec3};
+pub use crate::io::scenario::Zoning;
 use std::collections::HashMap;
 
 /// The zoning of one block, in block-local node numbers.
@@ -46,9 +47,14 @@ pub fn level_for(longest: f64, target: f64) -> u32 {
 
 /// The number of zones [`zone_block`] would make, without making them (to refuse a zone size that would
 /// exhaust memory before trying).
-pub fn estimate_zones(poly: &Polyhedron, target: f64) -> f64 {
+/// Exact for structured and refined zonings; for the Delaunay zoning 1.5× the count of ideal tetrahedra
+/// (it makes 0.87–1.3× that count on Voronoi cells).
+pub fn estimate_zones(poly: &Polyhedron, target: f64, zoning: Zoning) -> f64 {
     if let Some(n) = hex_counts(poly, target) {
         return 6.0 * (n[0] * n[1] * n[2]) as f64;
+    }
+    if zoning == Zoning::Delaunay {
+        return (1.5 * poly.volume() * 6.0 * std::f64::consts::SQRT_2 / target.powi(3)).ceil().max(1.0);
     }
     let m = coarse(poly);
     let longest = m
@@ -71,10 +77,14 @@ fn hex_counts(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
 }
 
 /// Zones `poly` at edge length `target` (m): structured (see [`structured_hex`]) when the block is a
-/// hexahedron, else centroid fans refined until no coarse edge halved `level` times exceeds `target`.
-pub fn zone_block(poly: &Polyhedron, target: f64) -> BlockMesh {
+/// hexahedron, else by `zoning`: Delaunay ([`super::tetmesh`]) or centroid fans refined until no coarse
+/// edge halved `level` times exceeds `target`.
+pub fn zone_block(poly: &Polyhedron, target: f64, zoning: Zoning) -> BlockMesh {
     if let Some(m) = structured_hex(poly, target) {
         return m;
+    }
+    if zoning == Zoning::Delaunay {
+        return super::tetmesh::zone(poly, target);
     }
     let mut m = coarse(poly);
     let longest = m
@@ -401,7 +411,7 @@ mod tests {
     use crate::model::geometry::Plane;
 
     fn check(poly: &Polyhedron, target: f64) -> BlockMesh {
-        let m = zone_block(poly, target);
+        let m = zone_block(poly, target, Zoning::Refine);
         let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
         assert!((v - poly.volume()).abs() < 1e-10 * poly.volume().max(1.0), "{v} vs {}", poly.volume());
         assert!(m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
@@ -430,11 +440,11 @@ mod tests {
         assert_eq!(check(&slab, 0.1).tets.len(), 6 * 10);
         // Blocks that are not hexahedra use refined centroid fans.
         let prism = Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 5);
-        let r = zone_block(&prism, 0.5);
+        let r = zone_block(&prism, 0.5, Zoning::Refine);
         assert!(!r.tets.is_empty());
         // The estimate used to refuse huge zonings is the exact count.
-        assert_eq!(estimate_zones(&prism, 0.5), r.tets.len() as f64);
-        assert_eq!(estimate_zones(&b, 0.3), m.tets.len() as f64);
+        assert_eq!(estimate_zones(&prism, 0.5, Zoning::Refine), r.tets.len() as f64);
+        assert_eq!(estimate_zones(&b, 0.3, Zoning::Refine), m.tets.len() as f64);
         let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
@@ -448,8 +458,8 @@ mod tests {
         let a = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.25, 0.15, 0.25));
         let b = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.25, 0.15000000000000002, 0.25));
         assert_eq!(hex_counts(&a, 0.05), hex_counts(&b, 0.05));
-        assert_eq!(zone_block(&a, 0.05).tets.len(), zone_block(&b, 0.05).tets.len());
-        assert_eq!(zone_block(&b, 0.05).tets.len(), 6 * 25 * 3 * 5);
+        assert_eq!(zone_block(&a, 0.05, Zoning::Refine).tets.len(), zone_block(&b, 0.05, Zoning::Refine).tets.len());
+        assert_eq!(zone_block(&b, 0.05, Zoning::Refine).tets.len(), 6 * 25 * 3 * 5);
     }
 
     /// The assembled conduction matrix `Σ V·∇N_i·∇N_j` of a structured brick (unequal cell sides) has no
@@ -529,7 +539,7 @@ mod quality_tests {
     fn quality_of_known_zonings() {
         // A cube in Kuhn tetrahedra: smallest dihedral angle 45°, every zone alike (ratio 1).
         let cube = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
-        let m = zone_block(&cube, 0.25);
+        let m = zone_block(&cube, 0.25, Zoning::Refine);
         let q = quality(&m.nodes, &m.tets, 0.25, 1.0);
         assert!((q.min_dihedral - 45.0).abs() < 1e-9, "{q:?}");
         assert!((q.step_ratio - 1.0).abs() < 1e-12, "{q:?}");

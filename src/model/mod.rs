@@ -7,10 +7,12 @@
 
 pub mod build;
 mod contact_search;
+mod delaunay;
 pub mod flow;
 pub mod geometry;
 pub mod joints;
 pub mod mesh;
+pub mod tetmesh;
 
 use crate::laws::elastic::Elastic;
 use crate::laws::joint::{CohesiveParams, CoulombParams};

@@ -214,6 +214,11 @@ pub struct ModelSpec {
     pub rigid: bool,
     /// Target tetrahedron edge length (m) for deformable blocks; required unless `rigid`.
     pub zone_size: Option<f64>,
+    /// How blocks that are not hexahedra are zoned: `"delaunay"` (well-spaced points, Delaunay
+    /// tetrahedra, slivers repaired: zones near `zone_size` whatever the block's shape) or `"refine"`
+    /// (centroid fans refined until the longest coarse edge is `zone_size`). Default: `"delaunay"` in a
+    /// model with `voronoi`, else `"refine"`. Hexahedral blocks are always zoned structured.
+    pub zoning: Option<Zoning>,
     /// Single planar cuts.
     #[serde(default)]
     pub cuts: Vec<CutSpec>,
@@ -245,6 +250,16 @@ pub struct ModelSpec {
     /// part of the model (a layer), the rest of the plane glued.
     #[serde(default)]
     pub joint_regions: Vec<JointRegionSpec>,
+}
+
+/// The zoning of non-hexahedral blocks (`model.zoning`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Zoning {
+    /// `model::tetmesh`: Delaunay tetrahedra of well-spaced points, slivers repaired.
+    Delaunay,
+    /// Centroid fans with red refinement (`model::mesh`).
+    Refine,
 }
 
 /// A box of the model zoned at its own size.

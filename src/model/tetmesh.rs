@@ -1,0 +1,405 @@
+//! Quality zoning of a convex polyhedron that is not a hexahedron (Voronoi cells, wedges, cut blocks):
+//! well-spaced points on the block's vertices, edges and faces and on a body-centred cubic lattice inside,
+//! their Delaunay tetrahedralization ([`super::delaunay`]), then the flat tetrahedra of coplanar face
+//! points removed.
+//!
+//! Why this and not the centroid fans with red refinement it replaces: refinement is driven by the
+//! longest coarse edge and keeps every coarse sliver's shape (200 Voronoi cells at 1 m: 87× the ideal
+//! zone count, smallest dihedral angle 0.00°), whereas here every zone is made near the target edge `h`
+//! whatever the block's shape — the count follows the volume, and short features are absorbed:
+//!
+//! - Block vertices closer than `MERGE·h` to an earlier kept vertex are not used (short Voronoi edges and
+//!   tiny faces disappear from the zoning). The zoned volume is the hull of the points kept, inside the
+//!   block and within `MERGE·h` of its surface; a surface triangle within `MERGE·h` of a block face is
+//!   assigned to that face (so contacts keep their area), others are free surface.
+//! - Points are accepted in the order vertices, edge points, face points, lattice points, each only if it
+//!   is at least `SEPARATION·h` from every point accepted before; face points keep `INSET·h` from their
+//!   face's edges, lattice points `INSET·h` from every face.
+//!
+//! Two blocks sharing a face zone it independently (their gridpoints need not pair): the node-to-face
+//! sub-contacts of `contact_search` join them, as they join blocks zoned at different sizes. Lengths in m.
+
+use super::delaunay::tetrahedralize;
+use super::geometry::{plane_basis, Polyhedron, Vec3};
+use super::mesh::BlockMesh;
+use std::collections::HashMap;
+
+/// Block vertices within this many target edges of a kept vertex are merged into it.
+pub const MERGE: f64 = 0.3;
+/// Smallest distance between two points of the zoning, in target edges.
+const SEPARATION: f64 = 0.5;
+/// Distance of face points from their face's edges, and of lattice points from the faces, in target edges.
+const INSET: f64 = 0.45;
+/// Body-centred cubic lattice spacing, in target edges: with it the interior zones have about the volume
+/// of the regular tetrahedron of edge `h` (a BCC cell of side `a` holds 12 zones of volume a³/12).
+const LATTICE: f64 = 1.12;
+
+/// Uniform grid of accepted points, for the separation test.
+struct Spacing {
+    cell: f64,
+    bins: HashMap<[i64; 3], Vec<u32>>,
+}
+
+impl Spacing {
+    fn key(&self, p: &Vec3) -> [i64; 3] {
+        [p.x, p.y, p.z].map(|c| (c / self.cell).floor() as i64)
+    }
+
+    fn clear_of(&self, pts: &[Vec3], p: &Vec3, r: f64) -> bool {
+        let k = self.key(p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = self.bins.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        if v.iter().any(|&i| (pts[i as usize] - p).norm_squared() < r * r) {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    fn add(&mut self, pts: &mut Vec<Vec3>, p: Vec3) {
+        let k = self.key(&p);
+        self.bins.entry(k).or_default().push(pts.len() as u32);
+        pts.push(p);
+    }
+}
+
+/// Where a point of the zoning lies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Kind {
+    /// A block vertex.
+    Vertex,
+    /// On a block edge.
+    Edge,
+    /// Inside a block face.
+    Face,
+    /// Inside the block.
+    Lattice,
+}
+
+/// The points of the zoning of `poly` at target edge `h`, block vertices first, with their kinds.
+pub fn points(poly: &Polyhedron, h: f64) -> (Vec<Vec3>, Vec<Kind>) {
+    let sep = SEPARATION * h;
+    let mut grid = Spacing { cell: sep.max(MERGE * h), bins: HashMap::new() };
+    let mut pts = Vec::new();
+    let mut kinds = Vec::new();
+    for v in &poly.verts {
+        if grid.clear_of(&pts, v, MERGE * h) {
+            grid.add(&mut pts, *v);
+            kinds.push(Kind::Vertex);
+        }
+    }
+    let mut accept = |pts: &mut Vec<Vec3>, p: Vec3, kind: Kind| {
+        if grid.clear_of(pts, &p, sep) {
+            grid.add(pts, p);
+            kinds.push(kind);
+        }
+    };
+    // Edges, each once, divided into segments of about h (points on an edge with a merged end keep
+    // their separation from the vertex it merged into).
+    let mut edges: Vec<(usize, usize)> = poly
+        .faces
+        .iter()
+        .flat_map(|f| (0..f.verts.len()).map(move |k| (f.verts[k], f.verts[(k + 1) % f.verts.len()])))
+        .map(|(a, b)| (a.min(b), a.max(b)))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    for &(a, b) in &edges {
+        let (pa, pb) = (poly.verts[a], poly.verts[b]);
+        let n = ((pb - pa).norm() / h).round().max(1.0) as usize;
+        for k in 1..n {
+            accept(&mut pts, pa + (pb - pa) * (k as f64 / n as f64), Kind::Edge);
+        }
+    }
+    // Faces: a triangular lattice of side h in the face's plane, from its centroid.
+    for f in &poly.faces {
+        let poly_pts: Vec<Vec3> = f.verts.iter().map(|&i| poly.verts[i]).collect();
+        let (_, c) = super::geometry::polygon_area_centroid(&poly_pts, &f.normal);
+        let (e1, e2) = plane_basis(&f.normal);
+        // In-plane inward normals of the edges, with their offsets.
+        let sides: Vec<(Vec3, f64)> = (0..poly_pts.len())
+            .map(|k| {
+                let (a, b) = (poly_pts[k], poly_pts[(k + 1) % poly_pts.len()]);
+                let inward = f.normal.cross(&(b - a)).normalize();
+                (inward, inward.dot(&a))
+            })
+            .collect();
+        let reach = poly_pts.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+        let m = (reach / h).ceil() as i64 + 1;
+        let row = 0.75f64.sqrt() * h;
+        for j in -m..=m {
+            for i in -m..=m {
+                let p = c + e1 * ((i as f64 + 0.5 * j as f64) * h) + e2 * (j as f64 * row);
+                if sides.iter().all(|(n, o)| n.dot(&p) - o >= INSET * h) {
+                    accept(&mut pts, p, Kind::Face);
+                }
+            }
+        }
+    }
+    // Inside: a body-centred cubic lattice from the centroid.
+    let a = LATTICE * h;
+    let (lo, hi) = poly.bounds();
+    let c = poly.centroid();
+    let planes: Vec<(Vec3, f64)> =
+        poly.faces.iter().map(|f| (f.normal, f.normal.dot(&poly.verts[f.verts[0]]))).collect();
+    let range = |l: f64, u: f64, o: f64, s: f64| ((l - o) / a - s).floor() as i64..=((u - o) / a - s).ceil() as i64;
+    for s in [0.0, 0.5] {
+        for k in range(lo.z, hi.z, c.z, s) {
+            for j in range(lo.y, hi.y, c.y, s) {
+                for i in range(lo.x, hi.x, c.x, s) {
+                    let p = c + Vec3::new(i as f64 + s, j as f64 + s, k as f64 + s) * a;
+                    if planes.iter().all(|(n, o)| o - n.dot(&p) >= INSET * h) {
+                        accept(&mut pts, p, Kind::Lattice);
+                    }
+                }
+            }
+        }
+    }
+    (pts, kinds)
+}
+
+fn volume6(p: &[Vec3], t: &[u32; 4]) -> f64 {
+    let [a, b, c, d] = t.map(|i| p[i as usize]);
+    (b - a).dot(&(c - a).cross(&(d - a)))
+}
+
+/// Smallest dihedral angle (degrees) of tetrahedron `t`.
+fn min_dihedral(p: &[Vec3], t: &[u32; 4]) -> f64 {
+    let q = t.map(|i| p[i as usize]);
+    let n = FACES.map(|f| (q[f[1]] - q[f[0]]).cross(&(q[f[2]] - q[f[0]])));
+    let mut worst = 180.0f64;
+    for i in 0..4 {
+        for j in i + 1..4 {
+            let c = -n[i].dot(&n[j]) / (n[i].norm() * n[j].norm());
+            worst = worst.min(if c.is_finite() { c.clamp(-1.0, 1.0).acos().to_degrees() } else { 0.0 });
+        }
+    }
+    worst
+}
+
+/// Outward faces of a positive tetrahedron, by corner triple.
+const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+
+/// Zones below this smallest dihedral angle (degrees) are repaired: a lattice or face point of theirs
+/// is removed and the block retriangulated, then those left on the surface peeled off.
+pub const REPAIR_BELOW: f64 = 10.0;
+const ROUNDS: usize = 24;
+
+/// Zones `poly` at target edge `h` (see the module doc).
+pub fn zone(poly: &Polyhedron, h: f64) -> BlockMesh {
+    let (mut nodes, mut kinds) = points(poly, h);
+    let planes: Vec<(Vec3, f64)> =
+        poly.faces.iter().map(|f| (f.normal, f.normal.dot(&poly.verts[f.verts[0]]))).collect();
+    let scale = poly.radius().max(h);
+    let on = |p: &Vec3, f: usize, tol: f64| (planes[f].0.dot(p) - planes[f].1).abs() <= tol;
+    let flat = 1e-9 * scale;
+    let triangulate = |nodes: &[Vec3]| {
+        let mut tets = tetrahedralize(nodes);
+        // Four points of one face (coplanar up to round-off) make a flat tetrahedron on the hull: drop it.
+        tets.retain(|t| {
+            volume6(nodes, t) > 1e-6 * h * h * h
+                || !(0..planes.len()).any(|f| t.iter().all(|&v| on(&nodes[v as usize], f, flat)))
+        });
+        tets
+    };
+    let mut tets = triangulate(&nodes);
+    for _ in 0..ROUNDS {
+        let mut drop = vec![false; nodes.len()];
+        for t in &tets {
+            if min_dihedral(&nodes, t) < REPAIR_BELOW {
+                // The corner latest in the order lattice, face (ties: the highest index).
+                if let Some(&v) =
+                    t.iter().filter(|&&v| kinds[v as usize] >= Kind::Face).max_by_key(|&&v| (kinds[v as usize], v))
+                {
+                    drop[v as usize] = true;
+                }
+            }
+        }
+        if !drop.iter().any(|&d| d) {
+            break;
+        }
+        let mut k = 0;
+        nodes.retain(|_| {
+            k += 1;
+            !drop[k - 1]
+        });
+        let mut k = 0;
+        kinds.retain(|_| {
+            k += 1;
+            !drop[k - 1]
+        });
+        tets = triangulate(&nodes);
+    }
+    // Peel: a poor zone with a face on the surface and every corner on the block's surface goes.
+    let on_surface: Vec<bool> = nodes.iter().map(|p| (0..planes.len()).any(|f| on(p, f, flat))).collect();
+    loop {
+        let mut count: HashMap<[u32; 3], u32> = HashMap::new();
+        for t in &tets {
+            for f in FACES {
+                let mut key = f.map(|k| t[k]);
+                key.sort_unstable();
+                *count.entry(key).or_insert(0) += 1;
+            }
+        }
+        let before = tets.len();
+        tets.retain(|t| {
+            let exposed = FACES.iter().any(|f| {
+                let mut key = f.map(|k| t[k]);
+                key.sort_unstable();
+                count[&key] == 1
+            });
+            !(exposed && t.iter().all(|&v| on_surface[v as usize]) && min_dihedral(&nodes, t) < REPAIR_BELOW)
+        });
+        if tets.len() == before {
+            break;
+        }
+    }
+    // Surface: faces of one tetrahedron only, assigned to the block face they lie nearest to.
+    let mut count: HashMap<[u32; 3], ([u32; 3], u32)> = HashMap::new();
+    for t in &tets {
+        for f in FACES {
+            let tri = f.map(|k| t[k]);
+            let mut key = tri;
+            key.sort_unstable();
+            count.entry(key).or_insert((tri, 0)).1 += 1;
+        }
+    }
+    let mut face_tris = vec![Vec::new(); poly.faces.len()];
+    let mut surface: Vec<[u32; 3]> = count.into_values().filter(|&(_, n)| n == 1).map(|(t, _)| t).collect();
+    surface.sort_unstable();
+    for tri in surface {
+        let p = tri.map(|v| nodes[v as usize]);
+        let normal = (p[1] - p[0]).cross(&(p[2] - p[0])).normalize();
+        // The face it lies nearest to, within MERGE·h and facing the same way (within 60°).
+        let best = (0..planes.len())
+            .filter(|&f| normal.dot(&planes[f].0) > 0.5)
+            .map(|f| (p.iter().map(|q| (planes[f].0.dot(q) - planes[f].1).abs()).fold(0.0, f64::max), f))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((d, f)) = best {
+            if d <= MERGE * h {
+                face_tris[f].push(tri);
+            }
+        }
+    }
+    // Unused points (none expected) would be gridpoints without mass: compact.
+    let mut used = vec![u32::MAX; nodes.len()];
+    let mut kept = Vec::with_capacity(nodes.len());
+    for t in &tets {
+        for &v in t {
+            if used[v as usize] == u32::MAX {
+                used[v as usize] = kept.len() as u32;
+                kept.push(nodes[v as usize]);
+            }
+        }
+    }
+    let remap = |v: u32| used[v as usize];
+    BlockMesh {
+        nodes: kept,
+        tets: tets.iter().map(|t| t.map(remap)).collect(),
+        face_tris: face_tris.into_iter().map(|ts| ts.into_iter().map(|t| t.map(remap)).collect()).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::geometry::{polygon_area_centroid, voronoi_cells, SplitMix64};
+    use crate::model::mesh::{quality, zone_block, Zoning};
+
+    fn tri_area(m: &BlockMesh, t: &[u32; 3]) -> f64 {
+        let p = t.map(|v| m.nodes[v as usize]);
+        0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
+    }
+
+    /// Issue 11's bound on the zoning of Voronoi cells: 300 random cells in a unit cube, at 3 and 5 target
+    /// edges per cell size (the paper's specimen has about 4.5). Measured (2026-12-16): smallest dihedral
+    /// angle 4.95° and 1.75°, smallest/median zone step 0.120 and 0.078, 0.87 and 0.91 of the ideal count,
+    /// 99.61 % and 99.88 % of the volume and 99.65 % and 99.76 % of the face area zoned. The refined
+    /// centroid fans made 0.00°, a step ratio of 0.000 and 30–90× the ideal count on such cells.
+    #[test]
+    fn delaunay_zoning_of_voronoi_cells_is_bounded() {
+        let domain = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
+        let mut rng = SplitMix64(11);
+        let seeds: Vec<Vec3> = (0..300).map(|_| Vec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64())).collect();
+        let cells: Vec<Polyhedron> =
+            voronoi_cells(&domain, &seeds, 1e-9, |i, j| (i * 1000 + j) as u32).into_iter().flatten().collect();
+        assert_eq!(cells.len(), 300);
+        for h in [0.05, 0.03] {
+            let (mut nodes, mut tets) = (Vec::new(), Vec::new());
+            let (mut volume, mut zoned, mut area, mut area_zoned) = (0.0, 0.0, 0.0, 0.0);
+            for c in &cells {
+                let m = zone_block(c, h, Zoning::Delaunay);
+                let base = nodes.len() as u32;
+                for t in &m.tets {
+                    let v = volume6(&m.nodes, t) / 6.0;
+                    assert!(v > 0.0, "negative zone");
+                    zoned += v;
+                    tets.push(t.map(|k| k + base));
+                }
+                nodes.extend(m.nodes.iter().copied());
+                volume += c.volume();
+                for (f, tris) in c.faces.iter().zip(&m.face_tris) {
+                    let pts: Vec<Vec3> = f.verts.iter().map(|&i| c.verts[i]).collect();
+                    area += polygon_area_centroid(&pts, &f.normal).0;
+                    area_zoned += tris.iter().map(|t| tri_area(&m, t)).sum::<f64>();
+                    // Every surface triangle assigned to a face faces out through it.
+                    for t in tris {
+                        let p = t.map(|v| m.nodes[v as usize]);
+                        assert!((p[1] - p[0]).cross(&(p[2] - p[0])).dot(&f.normal) > 0.0, "inward surface triangle");
+                    }
+                }
+            }
+            let q = quality(&nodes, &tets, h, volume);
+            eprintln!(
+                "h = {h}: {} zones, {q:?}, volume {:.5}, face area {:.5}",
+                tets.len(),
+                zoned / volume,
+                area_zoned / area
+            );
+            assert!(q.min_dihedral >= 1.5, "h = {h}: {q:?}");
+            assert!(q.step_ratio >= 0.06, "h = {h}: {q:?}");
+            assert!((0.7..=1.5).contains(&q.count_ratio), "h = {h}: {q:?}");
+            assert!(zoned / volume >= 0.995 && zoned / volume <= 1.0 + 1e-12, "h = {h}: volume {}", zoned / volume);
+            assert!(
+                area_zoned / area >= 0.995 && area_zoned / area <= 1.0 + 1e-9,
+                "h = {h}: area {}",
+                area_zoned / area
+            );
+        }
+        // The refined fans on the same cells, for the record.
+        let (mut nodes, mut tets, mut volume) = (Vec::new(), Vec::new(), 0.0);
+        for c in cells.iter().take(60) {
+            let m = zone_block(c, 0.05, Zoning::Refine);
+            let base = nodes.len() as u32;
+            tets.extend(m.tets.iter().map(|t| t.map(|k| k + base)));
+            nodes.extend(m.nodes.iter().copied());
+            volume += c.volume();
+        }
+        let q = quality(&nodes, &tets, 0.05, volume);
+        assert!(q.min_dihedral < 1.0 && q.count_ratio > 10.0, "the refined fans were expected to be poor: {q:?}");
+    }
+
+    /// Blocks of simple shapes: every zone positive, the volume filled exactly where no vertex merges.
+    #[test]
+    fn delaunay_zoning_fills_simple_blocks() {
+        let prism = Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 7);
+        let cube = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
+        let (wedge, _) =
+            cube.split(&crate::model::geometry::Plane::through(Vec3::repeat(0.5), Vec3::new(1.0, 1.0, 0.3)), 0, 1e-9);
+        for (name, b) in [("prism", prism), ("wedge", wedge.expect("a wedge"))] {
+            for h in [0.3, 0.1] {
+                let m = zone(&b, h);
+                let v: f64 = m.tets.iter().map(|t| volume6(&m.nodes, t) / 6.0).sum();
+                assert!(m.tets.iter().all(|t| volume6(&m.nodes, t) > 0.0), "{name}");
+                assert!((v - b.volume()).abs() < 1e-9 * b.volume(), "{name} at {h}: {v} of {}", b.volume());
+                let q = quality(&m.nodes, &m.tets, h, b.volume());
+                assert!(q.min_dihedral > 5.0, "{name} at {h}: {q:?}");
+            }
+        }
+    }
+}
