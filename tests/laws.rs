@@ -272,3 +272,33 @@ fn coulomb_keeps_peak_friction_after_tension_until_it_slips() {
     assert!(max_tau <= peak * (1.0 + 1e-12) && max_tau > peak - 1e11 * 1e-8, "peak {max_tau} vs {peak}");
     assert!((st.tau[0] - residual).abs() < 1e-6 * residual, "residual after slip {}", st.tau[0]);
 }
+
+/// A bond broken by slip with dilation, then pulled open: the faces touch (compression) only while the
+/// opening is below the dilation, as in the Coulomb law's `min(0, k_n·(u − u_dil))`, and past it the joint
+/// carries nothing — no compression, no shear. (Before, the cohesive law kept `−k_n·u_dil` whatever the
+/// opening, so an open crack pushed its blocks apart, its shear then saw a confinement, slipped and
+/// dilated more: a Voronoi specimen pulled apart read −800 MPa at its platen.)
+#[test]
+fn dilated_broken_joint_pulled_open_carries_nothing() {
+    let p = table1(CriticalOpening::Lambda(3.0));
+    let mut st = JointState::default();
+    st = p.update(&st, &JointIncrement { du_n: -5e6 / p.kn, ds: [0.0, 0.0] }).1;
+    for _ in 0..20000 {
+        st = p.update(&st, &JointIncrement { du_n: 0.0, ds: [1e-8, 0.0] }).1;
+    }
+    assert!(st.broken && st.u_dil > 0.0, "{st:?}");
+    let u_dil = st.u_dil;
+    // Open to half the dilation: still in contact, compressed by k_n·(u − u_dil).
+    let to = |st: &JointState, u: f64| p.update(st, &JointIncrement { du_n: u - st.u_n, ds: [0.0, 0.0] });
+    let (tr, half) = to(&st, 0.5 * u_dil);
+    assert!((tr.sigma_n - p.kn * (0.5 * u_dil - u_dil)).abs() < 1e-6 * p.kn * u_dil, "{tr:?}");
+    // Past the dilation: free.
+    let (tr, open) = to(&half, 2.0 * u_dil);
+    assert_eq!(tr.sigma_n, 0.0, "{tr:?}");
+    assert_eq!(tr.tau, [0.0, 0.0], "{tr:?}");
+    // Sheared further while open: no slip, no more dilation.
+    let (tr, after) = p.update(&open, &JointIncrement { du_n: 0.0, ds: [1e-6, 0.0] });
+    assert_eq!((tr.sigma_n, tr.tau), (0.0, [0.0, 0.0]));
+    assert_eq!(after.u_dil, u_dil);
+    assert_eq!(after.now & flags::SLIP, 0);
+}

@@ -217,7 +217,13 @@ impl CohesiveParams {
         let on_envelope = delta >= old.delta_m && delta > self.u_p;
         let delta_m = old.delta_m.max(delta);
         let mut sigma = self.normal(u, delta, delta_m, on_envelope, old.broken);
-        let sigma_before = if old.u_dil > 0.0 { (sigma - self.kn * old.u_dil).min(0.0) } else { sigma };
+        // Dilation (only after slip, so the bond is broken): the faces touch while u < u_dil, with the
+        // compressive stiffness below u = 0 and k_n above (as the Coulomb law's min(0, k_n·(u − u_dil))).
+        let dilated = |sigma: f64, u_dil: f64| {
+            let elastic = if u >= 0.0 { self.kn * u } else { sigma };
+            (elastic - self.kn * u_dil).min(0.0)
+        };
+        let sigma_before = if old.u_dil > 0.0 { dilated(sigma, old.u_dil) } else { sigma };
         let sh = self.shear().update(old, inc, s, sigma_before);
         let broken = old.broken || sh.first_failure;
         if sh.first_failure {
@@ -225,7 +231,7 @@ impl CohesiveParams {
         }
         let u_dil = old.u_dil + sh.du_dil;
         if u_dil > 0.0 {
-            sigma = (sigma - self.kn * u_dil).min(0.0);
+            sigma = dilated(sigma, u_dil);
         }
         let d = if broken { 1.0 } else { ((delta_m - self.u_p) / (self.u_c - self.u_p)).clamp(0.0, 1.0) };
         let open = d >= 1.0 && sigma >= 0.0;
