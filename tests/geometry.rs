@@ -7,6 +7,10 @@ use granite::io::scenario;
 use granite::model::{build, Model};
 
 fn model(geometry: &str, rigid: bool) -> Model {
+    model_with(geometry, rigid, &[])
+}
+
+fn model_with(geometry: &str, rigid: bool, sets: &[&str]) -> Model {
     let text = format!(
         r#"name = "g"
 [model]
@@ -28,11 +32,18 @@ name = "s"
 steps = 1
 "#
     );
-    let (sc, src) = scenario::load_str("g.toml", &text, &[]).expect("loads");
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (sc, src) = scenario::load_str("g.toml", &text, &sets).expect("loads");
     build::build(&sc).map_err(|e| src.locate(&e)).expect("builds")
 }
 
 fn check(m: &Model) {
+    check_zoned(m, 1e-9);
+}
+
+/// `zoned`: the largest fraction of a block's volume its zones may miss (the Delaunay zoning merges block
+/// vertices closer than 0.3 zone sizes, and its zones fill the hull of the points kept).
+fn check_zoned(m: &Model, zoned: f64) {
     let vol: f64 = m.blocks.poly.iter().map(|p| p.volume()).sum();
     assert!((vol - m.domain_volume).abs() < 1e-9 * m.domain_volume, "blocks {vol} vs domain {}", m.domain_volume);
     for b in 0..m.blocks.poly.len() {
@@ -42,7 +53,8 @@ fn check(m: &Model) {
         let z0 = m.blocks.zone_start[b] as usize;
         let z1 = m.blocks.zone_start[b + 1] as usize;
         let zv: f64 = m.zones.volume[z0..z1].iter().sum();
-        assert!((zv - m.blocks.poly[b].volume()).abs() < 1e-9 * zv, "block {b}");
+        let v = m.blocks.poly[b].volume();
+        assert!(zv <= v * (1.0 + 1e-9) && zv >= v * (1.0 - zoned), "block {b}: zones {zv} of {v}");
         assert!(m.zones.volume[z0..z1].iter().all(|&v| v > 0.0));
     }
     assert!(!m.contacts.a.is_empty());
@@ -103,11 +115,25 @@ fn voronoi_cells_of_a_prism() {
     let m = model(
         r#"domain = { prism = { center = [0, 0, 0], radius = 0.5, height = 1.0, sides = 12 } }
 voronoi = { joint = "j", cells = 25, rng_seed = 7 }
-cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]"#,
+cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]
+zoning = "refine""#,
         false,
     );
     assert!(m.blocks.poly.len() >= 25);
     check(&m);
+    // The Delaunay zoning (the default with voronoi), at about 3 zones across a cell: the whole volume
+    // within 1 %, each block's within 10 % (a block smaller than the zone size, cut off by the plane, loses
+    // the most: 4.5 % here).
+    let m = model_with(
+        r#"domain = { prism = { center = [0, 0, 0], radius = 0.5, height = 1.0, sides = 12 } }
+voronoi = { joint = "j", cells = 25, rng_seed = 7 }
+cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]"#,
+        false,
+        &["model.zone_size=0.1"],
+    );
+    check_zoned(&m, 0.10);
+    let zoned: f64 = m.zones.volume.iter().sum();
+    assert!(zoned >= 0.99 * m.domain_volume, "zoned {zoned} of {}", m.domain_volume);
 }
 
 #[test]
