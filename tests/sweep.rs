@@ -68,3 +68,59 @@ fn a_bad_vary_is_refused() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("lambda_u must be >= 1"), "{err}");
 }
+
+/// The paper-resolution specimen's file (`voronoi_tension.toml`, deformable blocks, Delaunay zoning) cut
+/// down to 60 cells at 5 cm zones and a ten times faster pull: a brittle λ_u softens more steeply than a
+/// ductile one, the peak lies below the joints' f_t, and a swept run is the same bits on 1 thread.
+#[test]
+fn deformable_specimen_softens_with_lambda_u_and_is_bitwise() {
+    let scenario = common::scenario_path("voronoi_tension.toml");
+    let out = common::scratch("sweep-deformable");
+    let sets = [
+        "model.voronoi.cells=60",
+        "model.zone_size=0.05",
+        "groups.0.blocks_in_box=[-1,-1,-1,1,1,0.15]",
+        "groups.1.blocks_in_box=[-1,-1,0.85,1,1,2]",
+        "stages.0.steps=2500",
+        "stages.0.record_every=10",
+        "stages.0.apply.1.z=1.5e-7",
+    ];
+    let mut args = vec![
+        "sweep",
+        scenario.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--vary",
+        "joints.0.lambda_u=3,100",
+        "--threads",
+        "2",
+    ];
+    for s in &sets {
+        args.extend_from_slice(&["--set", s]);
+    }
+    let (code, err) = granite(&args);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("sweep.csv")).expect("sweep.csv");
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    let num = |r: &Vec<&str>, k: usize| r[k].parse::<f64>().expect("number");
+    for r in &rows {
+        eprintln!("λ_u = {}: peak {} Pa at strain {}, post-peak slope {} ({})", r[0], r[1], r[2], r[3], r[4]);
+        assert!(num(r, 1) > 1e6 && num(r, 1) < 10e6, "peak {} Pa", r[1]);
+        assert_eq!(r[4], "half", "the stress halves after the peak");
+        assert!(num(r, 3) < 0.0);
+    }
+    assert!(
+        num(&rows[0], 3) < num(&rows[1], 3),
+        "λ_u = 3 softens more steeply than 100: {} vs {}",
+        rows[0][3],
+        rows[1][3]
+    );
+    let mut one_sets: Vec<&str> = sets.to_vec();
+    one_sets.push("joints.0.lambda_u=3");
+    let (_, one) = common::run_threads(&scenario, &one_sets, &common::scratch("sweep-deformable-one"), 1);
+    let swept: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("lambda_u=3/summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(swept["state_hash"], one.state_hash.as_str());
+}

@@ -50,7 +50,7 @@ pub fn level_for(longest: f64, target: f64) -> u32 {
 /// Exact for structured and refined zonings; for the Delaunay zoning 1.5× the count of ideal tetrahedra
 /// (it makes 0.87–1.3× that count on Voronoi cells).
 pub fn estimate_zones(poly: &Polyhedron, target: f64, zoning: Zoning) -> f64 {
-    if let Some(n) = hex_counts(poly, target) {
+    if let Some(n) = hex_counts(poly, target).filter(|_| zoning == Zoning::Refine || is_box(poly)) {
         return 6.0 * (n[0] * n[1] * n[2]) as f64;
     }
     if zoning == Zoning::Delaunay {
@@ -80,7 +80,7 @@ fn hex_counts(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
 /// hexahedron, else by `zoning`: Delaunay ([`super::tetmesh`]) or centroid fans refined until no coarse
 /// edge halved `level` times exceeds `target`.
 pub fn zone_block(poly: &Polyhedron, target: f64, zoning: Zoning) -> BlockMesh {
-    if let Some(m) = structured_hex(poly, target) {
+    if let Some(m) = structured(poly, target, zoning) {
         return m;
     }
     if zoning == Zoning::Delaunay {
@@ -97,6 +97,31 @@ pub fn zone_block(poly: &Polyhedron, target: f64, zoning: Zoning) -> BlockMesh {
         m = refine(&m);
     }
     m
+}
+
+/// Whether every corner of every face is a right angle (a rectangular box, in any orientation).
+fn is_box(poly: &Polyhedron) -> bool {
+    poly.faces.len() == 6
+        && poly.faces.iter().all(|f| {
+            let n = f.verts.len();
+            n == 4
+                && (0..n).all(|k| {
+                    let (a, b, c) =
+                        (poly.verts[f.verts[k]], poly.verts[f.verts[(k + 1) % n]], poly.verts[f.verts[(k + 2) % n]]);
+                    let (u, v) = (b - a, c - b);
+                    u.dot(&v).abs() <= 1e-6 * u.norm() * v.norm()
+                })
+        })
+}
+
+/// The structured zoning where it applies: any hexahedron with `Refine`, only rectangular boxes with
+/// `Delaunay` (a Voronoi cell that happens to be a hexahedron is a distorted one, whose structured cells
+/// are slivers: 2.8° in a 400-cell specimen).
+fn structured(poly: &Polyhedron, target: f64, zoning: Zoning) -> Option<BlockMesh> {
+    if zoning == Zoning::Delaunay && !is_box(poly) {
+        return None;
+    }
+    structured_hex(poly, target)
 }
 
 const EDGES: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
