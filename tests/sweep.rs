@@ -70,8 +70,9 @@ fn a_bad_vary_is_refused() {
 }
 
 /// The paper-resolution specimen's file (`voronoi_tension.toml`, deformable blocks, Delaunay zoning) cut
-/// down to 60 cells at 5 cm zones and a ten times faster pull: a brittle λ_u softens more steeply than a
-/// ductile one, the peak lies below the joints' f_t, and a swept run is the same bits on 1 thread.
+/// down to 60 cells at 5 cm zones and a pull twice as fast: a brittle λ_u softens more steeply than a
+/// ductile one, the peak lies below the joints' f_t and after the start's transient (at a ten times faster
+/// pull the first rows, not the bonds, made the peak), and a swept run is the same bits on 1 thread.
 #[test]
 fn deformable_specimen_softens_with_lambda_u_and_is_bitwise() {
     let scenario = common::scenario_path("voronoi_tension.toml");
@@ -81,9 +82,9 @@ fn deformable_specimen_softens_with_lambda_u_and_is_bitwise() {
         "model.zone_size=0.05",
         "groups.0.blocks_in_box=[-1,-1,-1,1,1,0.15]",
         "groups.1.blocks_in_box=[-1,-1,0.85,1,1,2]",
-        "stages.0.steps=2500",
-        "stages.0.record_every=10",
-        "stages.0.apply.1.z=1.5e-7",
+        "stages.0.steps=8000",
+        "stages.0.record_every=20",
+        "stages.0.apply.1.z=3e-8",
     ];
     let mut args = vec![
         "sweep",
@@ -107,6 +108,9 @@ fn deformable_specimen_softens_with_lambda_u_and_is_bitwise() {
     for r in &rows {
         eprintln!("λ_u = {}: peak {} Pa at strain {}, post-peak slope {} ({})", r[0], r[1], r[2], r[3], r[4]);
         assert!(num(r, 1) > 1e6 && num(r, 1) < 10e6, "peak {} Pa", r[1]);
+        // The start's transient (1.3 MPa in the first rows) is not the peak: λ_u = 3 peaks at 2.5 MPa
+        // near a strain of 3e-5, λ_u = 100 at 7.4 MPa near 1.1e-4 (measured 2026-12-16).
+        assert!(num(r, 2) > 1e-5, "peak at strain {}: the start's transient", r[2]);
         assert_eq!(r[4], "half", "the stress halves after the peak");
         assert!(num(r, 3) < 0.0);
     }
