@@ -405,7 +405,7 @@ pub fn voronoi_cells(
     // Cells in parallel, each face's plane id the index of its bisector in the cell's list of bisectors
     // tried; then the ids are handed out serially in that order, cell after cell, which is the order of
     // the one-thread loop: the same ids, so the same model, on any core count.
-    let made: Vec<(Option<Polyhedron>, Vec<(usize, usize)>)> =
+    let made: Vec<CellAndBisectors> =
         (0..seeds.len()).into_par_iter().map(|i| voronoi_cell(domain, seeds, &grid, i, eps)).collect();
     made.into_iter()
         .map(|(cell, tried)| {
@@ -422,15 +422,12 @@ pub fn voronoi_cells(
         .collect()
 }
 
+/// A Voronoi cell (if not empty) with the seed pairs `(min, max)` of the bisectors tried in making it.
+type CellAndBisectors = (Option<Polyhedron>, Vec<(usize, usize)>);
+
 /// The Voronoi cell of seed `i` (see [`voronoi_cells`]), its faces' plane ids indices into the bisectors
 /// tried, which are returned with it as seed pairs `(min, max)`.
-fn voronoi_cell(
-    domain: &Polyhedron,
-    seeds: &[Vec3],
-    grid: &SeedGrid,
-    i: usize,
-    eps: f64,
-) -> (Option<Polyhedron>, Vec<(usize, usize)>) {
+fn voronoi_cell(domain: &Polyhedron, seeds: &[Vec3], grid: &SeedGrid, i: usize, eps: f64) -> CellAndBisectors {
     let p = &seeds[i];
     let mut tried = Vec::new();
     let mut shell: Vec<(f64, usize)> = Vec::new();
