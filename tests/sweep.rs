@@ -14,7 +14,12 @@ fn granite(args: &[&str]) -> (i32, String) {
 
 /// `granite sweep` of the coarse specimen into `out`, varying `vary`, with `extra` arguments.
 fn sweep(out: &std::path::Path, vary: &str, extra: &[&str]) -> (i32, String) {
-    let scenario = common::scenario_path("voronoi_tension_coarse.toml");
+    sweep_file("voronoi_tension_coarse.toml", out, vary, extra)
+}
+
+/// `granite sweep` of scenario `file` into `out`, varying `vary`, with `extra` arguments.
+fn sweep_file(file: &str, out: &std::path::Path, vary: &str, extra: &[&str]) -> (i32, String) {
+    let scenario = common::scenario_path(file);
     let mut args =
         vec!["sweep", scenario.to_str().expect("utf8"), "--out", out.to_str().expect("utf8"), "--vary", vary];
     args.extend_from_slice(extra);
@@ -86,20 +91,11 @@ fn deformable_specimen_softens_with_lambda_u_and_is_bitwise() {
         "stages.0.record_every=20",
         "stages.0.apply.1.z=3e-8",
     ];
-    let mut args = vec![
-        "sweep",
-        scenario.to_str().expect("utf8"),
-        "--out",
-        out.to_str().expect("utf8"),
-        "--vary",
-        "joints.0.lambda_u=3,100",
-        "--threads",
-        "2",
-    ];
+    let mut extra = vec!["--threads", "2"];
     for s in &sets {
-        args.extend_from_slice(&["--set", s]);
+        extra.extend_from_slice(&["--set", s]);
     }
-    let (code, err) = granite(&args);
+    let (code, err) = sweep_file("voronoi_tension.toml", &out, "joints.0.lambda_u=3,100", &extra);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(out.join("sweep.csv")).expect("sweep.csv");
     let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
