@@ -31,7 +31,8 @@ pub struct BlockMesh {
     pub face_tris: Vec<Vec<[u32; 3]>>,
 }
 
-fn tet_volume(p: &[Vec3], t: &[u32; 4]) -> f64 {
+/// Signed volume of tetrahedron `t` over `p` (positive for a right-handed corner order).
+pub(super) fn tet_volume(p: &[Vec3], t: &[u32; 4]) -> f64 {
     let (a, b, c, d) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize], p[t[3] as usize]);
     (b - a).dot(&(c - a).cross(&(d - a))) / 6.0
 }
@@ -512,6 +513,37 @@ mod tests {
     }
 }
 
+/// Outward-ish (unnormalised) normals of the faces opposite each corner of tetrahedron `t`.
+fn face_normals(nodes: &[Vec3], t: &[u32; 4]) -> [Vec3; 4] {
+    let p = t.map(|i| nodes[i as usize]);
+    [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]].map(|f| (p[f[1]] - p[f[0]]).cross(&(p[f[2]] - p[f[0]])))
+}
+
+/// The smallest dihedral angle (degrees) between faces of normals `n` (a degenerate face skipped).
+fn dihedral_of(n: &[Vec3; 4]) -> f64 {
+    let mut worst = f64::INFINITY;
+    for i in 0..4 {
+        for j in i + 1..4 {
+            let c = -n[i].dot(&n[j]) / (n[i].norm() * n[j].norm());
+            if c.is_finite() {
+                worst = worst.min(c.clamp(-1.0, 1.0).acos().to_degrees());
+            }
+        }
+    }
+    worst
+}
+
+/// Smallest dihedral angle (degrees) of tetrahedron `t` over `nodes`: 70.5° for a regular one, towards 0
+/// for a sliver (0 for a flat one).
+pub fn min_dihedral(nodes: &[Vec3], t: &[u32; 4]) -> f64 {
+    let d = dihedral_of(&face_normals(nodes, t));
+    if d.is_finite() {
+        d
+    } else {
+        0.0
+    }
+}
+
 /// Shape quality of a zoning (issue 11): what limits the time step and the accuracy of the zones.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quality {
@@ -530,21 +562,11 @@ pub fn quality(nodes: &[Vec3], tets: &[[u32; 4]], h: f64, volume: f64) -> Qualit
     let mut min_dihedral = f64::INFINITY;
     let mut heights = Vec::with_capacity(tets.len());
     for t in tets {
-        let p = t.map(|i| nodes[i as usize]);
-        // Outward-ish face normals (unnormalised) of the faces opposite each corner.
-        let faces = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
-        let n: Vec<Vec3> = faces.iter().map(|f| (p[f[1]] - p[f[0]]).cross(&(p[f[2]] - p[f[0]]))).collect();
+        let n = face_normals(nodes, t);
         let area_max = n.iter().map(|v| 0.5 * v.norm()).fold(0.0, f64::max);
         let v = tet_volume(nodes, t).abs();
         heights.push(if area_max > 0.0 { 3.0 * v / area_max } else { 0.0 });
-        for i in 0..4 {
-            for j in i + 1..4 {
-                let c = -n[i].dot(&n[j]) / (n[i].norm() * n[j].norm());
-                if c.is_finite() {
-                    min_dihedral = min_dihedral.min(c.clamp(-1.0, 1.0).acos().to_degrees());
-                }
-            }
-        }
+        min_dihedral = min_dihedral.min(dihedral_of(&n));
     }
     heights.sort_by(f64::total_cmp);
     let median = heights.get(heights.len() / 2).copied().unwrap_or(f64::NAN);

@@ -20,8 +20,9 @@
 //! sub-contacts of `contact_search` join them, as they join blocks zoned at different sizes. Lengths in m.
 
 use super::delaunay::tetrahedralize;
-use super::geometry::{plane_basis, Polyhedron, Vec3};
-use super::mesh::BlockMesh;
+use super::geometry::{plane_basis, Plane, Polyhedron, Vec3};
+use super::mesh::{min_dihedral, tet_volume, BlockMesh};
+use super::tet_faces;
 use std::collections::HashMap;
 
 /// Block vertices within this many target edges of a kept vertex are merged into it.
@@ -145,15 +146,14 @@ pub fn points(poly: &Polyhedron, h: f64) -> (Vec<Vec3>, Vec<Kind>) {
     let a = LATTICE * h;
     let (lo, hi) = poly.bounds();
     let c = poly.centroid();
-    let planes: Vec<(Vec3, f64)> =
-        poly.faces.iter().map(|f| (f.normal, f.normal.dot(&poly.verts[f.verts[0]]))).collect();
+    let planes = face_planes(poly);
     let range = |l: f64, u: f64, o: f64, s: f64| ((l - o) / a - s).floor() as i64..=((u - o) / a - s).ceil() as i64;
     for s in [0.0, 0.5] {
         for k in range(lo.z, hi.z, c.z, s) {
             for j in range(lo.y, hi.y, c.y, s) {
                 for i in range(lo.x, hi.x, c.x, s) {
                     let p = c + Vec3::new(i as f64 + s, j as f64 + s, k as f64 + s) * a;
-                    if planes.iter().all(|(n, o)| o - n.dot(&p) >= INSET * h) {
+                    if planes.iter().all(|pl| -pl.distance(&p) >= INSET * h) {
                         accept(&mut pts, p, Kind::Lattice);
                     }
                 }
@@ -163,27 +163,24 @@ pub fn points(poly: &Polyhedron, h: f64) -> (Vec<Vec3>, Vec<Kind>) {
     (pts, kinds)
 }
 
-fn volume6(p: &[Vec3], t: &[u32; 4]) -> f64 {
-    let [a, b, c, d] = t.map(|i| p[i as usize]);
-    (b - a).dot(&(c - a).cross(&(d - a)))
-}
+/// Outward faces of a positive tetrahedron, opposite corners 0 to 3 (the order of `model::tet_faces`).
+const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
 
-/// Smallest dihedral angle (degrees) of tetrahedron `t`.
-fn min_dihedral(p: &[Vec3], t: &[u32; 4]) -> f64 {
-    let q = t.map(|i| p[i as usize]);
-    let n = FACES.map(|f| (q[f[1]] - q[f[0]]).cross(&(q[f[2]] - q[f[0]])));
-    let mut worst = 180.0f64;
-    for i in 0..4 {
-        for j in i + 1..4 {
-            let c = -n[i].dot(&n[j]) / (n[i].norm() * n[j].norm());
-            worst = worst.min(if c.is_finite() { c.clamp(-1.0, 1.0).acos().to_degrees() } else { 0.0 });
+/// How many of `tets` share each face, by its sorted corners (1: a surface face).
+fn face_counts(tets: &[[u32; 4]]) -> HashMap<[u32; 3], u32> {
+    let mut count = HashMap::with_capacity(2 * tets.len());
+    for t in tets {
+        for key in tet_faces(*t) {
+            *count.entry(key).or_insert(0) += 1;
         }
     }
-    worst
+    count
 }
 
-/// Outward faces of a positive tetrahedron, by corner triple.
-const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+/// Each face's plane (outward normal, offset).
+fn face_planes(poly: &Polyhedron) -> Vec<Plane> {
+    poly.faces.iter().map(|f| Plane::through(poly.verts[f.verts[0]], f.normal)).collect()
+}
 
 /// Zones below this smallest dihedral angle (degrees) are repaired: a lattice or face point of theirs
 /// is removed and the block retriangulated, then those left on the surface peeled off.
@@ -193,16 +190,15 @@ const ROUNDS: usize = 24;
 /// Zones `poly` at target edge `h` (see the module doc).
 pub fn zone(poly: &Polyhedron, h: f64) -> BlockMesh {
     let (mut nodes, mut kinds) = points(poly, h);
-    let planes: Vec<(Vec3, f64)> =
-        poly.faces.iter().map(|f| (f.normal, f.normal.dot(&poly.verts[f.verts[0]]))).collect();
+    let planes = face_planes(poly);
     let scale = poly.radius().max(h);
-    let on = |p: &Vec3, f: usize, tol: f64| (planes[f].0.dot(p) - planes[f].1).abs() <= tol;
+    let on = |p: &Vec3, f: usize, tol: f64| planes[f].distance(p).abs() <= tol;
     let flat = 1e-9 * scale;
     let triangulate = |nodes: &[Vec3]| {
         let mut tets = tetrahedralize(nodes);
         // Four points of one face (coplanar up to round-off) make a flat tetrahedron on the hull: drop it.
         tets.retain(|t| {
-            volume6(nodes, t) > 1e-6 * h * h * h
+            tet_volume(nodes, t) > 1e-6 * h * h * h / 6.0
                 || !(0..planes.len()).any(|f| t.iter().all(|&v| on(&nodes[v as usize], f, flat)))
         });
         tets
@@ -238,47 +234,33 @@ pub fn zone(poly: &Polyhedron, h: f64) -> BlockMesh {
     // Peel: a poor zone with a face on the surface and every corner on the block's surface goes.
     let on_surface: Vec<bool> = nodes.iter().map(|p| (0..planes.len()).any(|f| on(p, f, flat))).collect();
     loop {
-        let mut count: HashMap<[u32; 3], u32> = HashMap::new();
-        for t in &tets {
-            for f in FACES {
-                let mut key = f.map(|k| t[k]);
-                key.sort_unstable();
-                *count.entry(key).or_insert(0) += 1;
-            }
-        }
+        let count = face_counts(&tets);
         let before = tets.len();
         tets.retain(|t| {
-            let exposed = FACES.iter().any(|f| {
-                let mut key = f.map(|k| t[k]);
-                key.sort_unstable();
-                count[&key] == 1
-            });
+            let exposed = tet_faces(*t).iter().any(|key| count[key] == 1);
             !(exposed && t.iter().all(|&v| on_surface[v as usize]) && min_dihedral(&nodes, t) < REPAIR_BELOW)
         });
         if tets.len() == before {
             break;
         }
     }
-    // Surface: faces of one tetrahedron only, assigned to the block face they lie nearest to.
-    let mut count: HashMap<[u32; 3], ([u32; 3], u32)> = HashMap::new();
-    for t in &tets {
-        for f in FACES {
-            let tri = f.map(|k| t[k]);
-            let mut key = tri;
-            key.sort_unstable();
-            count.entry(key).or_insert((tri, 0)).1 += 1;
-        }
-    }
+    // Surface: faces of one tetrahedron only (outward), assigned to the block face they lie nearest to.
+    let count = face_counts(&tets);
+    let mut surface: Vec<[u32; 3]> = tets
+        .iter()
+        .flat_map(|t| tet_faces(*t).into_iter().zip(FACES).map(move |(key, f)| (key, f.map(|k| t[k]))))
+        .filter(|(key, _)| count[key] == 1)
+        .map(|(_, tri)| tri)
+        .collect();
     let mut face_tris = vec![Vec::new(); poly.faces.len()];
-    let mut surface: Vec<[u32; 3]> = count.into_values().filter(|&(_, n)| n == 1).map(|(t, _)| t).collect();
     surface.sort_unstable();
     for tri in surface {
         let p = tri.map(|v| nodes[v as usize]);
         let normal = (p[1] - p[0]).cross(&(p[2] - p[0])).normalize();
         // The face it lies nearest to, within MERGE·h and facing the same way (within 60°).
         let best = (0..planes.len())
-            .filter(|&f| normal.dot(&planes[f].0) > 0.5)
-            .map(|f| (p.iter().map(|q| (planes[f].0.dot(q) - planes[f].1).abs()).fold(0.0, f64::max), f))
+            .filter(|&f| normal.dot(&planes[f].normal) > 0.5)
+            .map(|f| (p.iter().map(|q| planes[f].distance(q).abs()).fold(0.0, f64::max), f))
             .min_by(|a, b| a.0.total_cmp(&b.0));
         if let Some((d, f)) = best {
             if d <= MERGE * h {
@@ -320,7 +302,7 @@ mod tests {
     /// edges per cell size (the paper's specimen has about 4.5). Measured (2026-12-16): smallest dihedral
     /// angle 4.95° and 1.75°, smallest/median zone step 0.120 and 0.078, 0.87 and 0.91 of the ideal count,
     /// 99.61 % and 99.88 % of the volume and 99.65 % and 99.76 % of the face area zoned. The refined
-    /// centroid fans made 0.00°, a step ratio of 0.000 and 30–90× the ideal count on such cells.
+    /// centroid fans on 60 of these cells at h = 0.05: 0.035°, a step ratio of 0.002, 88× the ideal count.
     #[test]
     fn delaunay_zoning_of_voronoi_cells_is_bounded() {
         let domain = Polyhedron::cuboid(Vec3::zeros(), Vec3::repeat(1.0));
@@ -336,7 +318,7 @@ mod tests {
                 let m = zone_block(c, h, Zoning::Delaunay);
                 let base = nodes.len() as u32;
                 for t in &m.tets {
-                    let v = volume6(&m.nodes, t) / 6.0;
+                    let v = tet_volume(&m.nodes, t);
                     assert!(v > 0.0, "negative zone");
                     zoned += v;
                     tets.push(t.map(|k| k + base));
@@ -381,6 +363,7 @@ mod tests {
             volume += c.volume();
         }
         let q = quality(&nodes, &tets, 0.05, volume);
+        eprintln!("refined fans, 60 cells at h = 0.05: {} zones, {q:?}", tets.len());
         assert!(q.min_dihedral < 1.0 && q.count_ratio > 10.0, "the refined fans were expected to be poor: {q:?}");
     }
 
@@ -394,8 +377,8 @@ mod tests {
         for (name, b) in [("prism", prism), ("wedge", wedge.expect("a wedge"))] {
             for h in [0.3, 0.1] {
                 let m = zone(&b, h);
-                let v: f64 = m.tets.iter().map(|t| volume6(&m.nodes, t) / 6.0).sum();
-                assert!(m.tets.iter().all(|t| volume6(&m.nodes, t) > 0.0), "{name}");
+                let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
+                assert!(m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0), "{name}");
                 assert!((v - b.volume()).abs() < 1e-9 * b.volume(), "{name} at {h}: {v} of {}", b.volume());
                 let q = quality(&m.nodes, &m.tets, h, b.volume());
                 assert!(q.min_dihedral > 5.0, "{name} at {h}: {q:?}");
