@@ -131,8 +131,9 @@ pub fn sweep(opts: &SweepOptions) -> Result<Vec<SweepRow>> {
             );
         }
         rows.push(row);
+        // Rewritten after every run, so a sweep stopped part-way keeps the rows it finished.
+        write_csv(&opts.out.join("sweep.csv"), &rows)?;
     }
-    write_csv(&opts.out.join("sweep.csv"), &rows)?;
     Ok(rows)
 }
 
