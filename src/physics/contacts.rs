@@ -29,7 +29,11 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
     range: std::ops::Range<usize>,
     law: F,
 ) {
+    let end = range.end;
     for k in range {
+        if k + PREFETCH_AHEAD < end {
+            prefetch_velocities(sc, v, k + PREFETCH_AHEAD);
+        }
         let t = sc.target[k];
         let w = sc.weight[k];
         let vb = v[t[0] as usize] * w[0] + v[t[1] as usize] * w[1] + v[t[2] as usize] * w[2];
@@ -41,6 +45,31 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
         let total = tr.sigma_n - pressure(sc, p, k);
         sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
     }
+}
+
+/// How many sub-contacts ahead the loop asks for the velocities it will read.
+const PREFETCH_AHEAD: usize = 8;
+
+/// Asks the cache for the velocities of sub-contact `k`'s gridpoint and target corners. The zone stage
+/// has just streamed the whole model through the cache, and the targets lie on another block, so
+/// without it two thirds of this stage's time in the paper's Voronoi specimen was waiting on these
+/// loads. A hint only: no effect on any value.
+#[inline(always)]
+fn prefetch_velocities(sc: &SubContactFields, v: &[Vec3], k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let t = sc.target[k];
+        for g in [sc.node[k], t[0], t[1], t[2]] {
+            if let Some(x) = v.get(g as usize) {
+                // SAFETY: a prefetch reads nothing and faults on no address; the pointer is in bounds.
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((x as *const Vec3).cast())
+                };
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (sc, v, k);
 }
 
 /// The fluid pressure on sub-contact `k` (Pa; 0 without a flow node).
