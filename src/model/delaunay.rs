@@ -54,7 +54,9 @@ struct Tri<'a> {
     cavity: Vec<u32>,
     stack: Vec<u32>,
     boundary: Vec<(u32, usize)>,
-    edges: HashMap<(u32, u32), (u32, usize)>,
+    /// Open faces through the new point while a cavity is filled, keyed by their edge: a short list (the
+    /// cavity boundary's open edges), searched linearly — a hash map cost a tenth of the zoning.
+    edges: Vec<((u32, u32), (u32, usize))>,
     rng: u64,
 }
 
@@ -206,11 +208,12 @@ impl<'a> Tri<'a> {
                     _ => (f[0], f[1]),
                 };
                 let key = (u.min(w), u.max(w));
-                if let Some((ot, om)) = self.edges.remove(&key) {
+                if let Some(at) = self.edges.iter().position(|e| e.0 == key) {
+                    let (ot, om) = self.edges.swap_remove(at).1;
                     self.nbr[nt as usize][m] = ot;
                     self.nbr[ot as usize][om] = nt;
                 } else {
-                    self.edges.insert(key, (nt, m));
+                    self.edges.push((key, (nt, m)));
                 }
             }
             if !f.contains(&INF) {
@@ -261,7 +264,7 @@ pub fn tetrahedralize(points: &[Vec3]) -> Vec<[u32; 4]> {
         cavity: Vec::new(),
         stack: Vec::new(),
         boundary: Vec::new(),
-        edges: HashMap::new(),
+        edges: Vec::new(),
         rng: 0x2545_F491_4F6C_DD1D,
     };
     tri.alloc(first);
@@ -285,12 +288,75 @@ pub fn tetrahedralize(points: &[Vec3]) -> Vec<[u32; 4]> {
         }
     }
     let used = [a, b, c, d];
-    for i in 0..n {
-        if !used.contains(&i) {
-            tri.insert(i as u32);
+    for i in insertion_order(points) {
+        if !used.contains(&(i as usize)) {
+            tri.insert(i);
         }
     }
-    (0..tri.tets.len()).filter(|&t| tri.alive[t] && !tri.tets[t].contains(&INF)).map(|t| tri.tets[t]).collect()
+    let mut tets: Vec<[u32; 4]> = (0..tri.tets.len())
+        .filter(|&t| tri.alive[t] && !tri.tets[t].contains(&INF))
+        .map(|t| canonical(tri.tets[t]))
+        .collect();
+    tets.sort_unstable();
+    tets
+}
+
+/// The points in Z order (Morton order of their positions on a 2^21 grid over their bounding box, ties
+/// by index). Neighbours in space are inserted one after another, so each walk from the last new
+/// tetrahedron is short; and a lattice's sub-lattices are interleaved: inserted one sub-lattice after
+/// the other, every cube of the first was cospherical until the second filled it, and the exact
+/// arithmetic of those in-sphere tests was two thirds of the zoning.
+fn insertion_order(points: &[Vec3]) -> Vec<u32> {
+    let (mut lo, mut hi) = (points[0], points[0]);
+    for p in points {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let spread = hi - lo;
+    let cells = f64::from(1u32 << 21) - 1.0;
+    let spread_bits = |x: u64| {
+        // The 21 bits of x spread to every third bit.
+        let mut x = x & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f_0000_0000_ffff;
+        x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        (x | x << 2) & 0x1249_2492_4924_9249
+    };
+    let key = |p: &Vec3| {
+        let q = |a: usize| {
+            if spread[a] > 0.0 {
+                (((p[a] - lo[a]) / spread[a]) * cells) as u64
+            } else {
+                0
+            }
+        };
+        spread_bits(q(0)) | spread_bits(q(1)) << 1 | spread_bits(q(2)) << 2
+    };
+    let mut order: Vec<(u64, u32)> = points.iter().enumerate().map(|(i, p)| (key(p), i as u32)).collect();
+    order.sort_unstable();
+    order.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Tetrahedron `t` with its smallest corner first and the smallest of the rest second, by an even
+/// permutation (the same orientation): the output is then sorted, so it does not depend on the order
+/// in which the cavities happened to free and reuse slots.
+fn canonical(t: [u32; 4]) -> [u32; 4] {
+    let m = (0..4).min_by_key(|&i| t[i]).unwrap_or(0);
+    let [a, b, c, d] = match m {
+        0 => t,
+        1 => [t[1], t[0], t[3], t[2]],
+        2 => [t[2], t[3], t[0], t[1]],
+        _ => [t[3], t[2], t[1], t[0]],
+    };
+    // A cyclic turn of the last three is even too.
+    if b <= c && b <= d {
+        [a, b, c, d]
+    } else if c <= d {
+        [a, c, d, b]
+    } else {
+        [a, d, b, c]
+    }
 }
 
 #[cfg(test)]
