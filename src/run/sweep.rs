@@ -182,7 +182,11 @@ fn write_csv(path: &Path, rows: &[SweepRow]) -> Result<()> {
         }
         text.push_str(&format!(",{}\n", r.dir.display()));
     }
-    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+    // Written beside and renamed over: it is rewritten after every run, and a sweep killed while writing
+    // must keep the rows of the last complete write.
+    let tmp = path.with_extension("csv.tmp");
+    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 #[cfg(test)]
