@@ -62,6 +62,10 @@ column_set! {
         zone_start: Vec<u32>,
         /// `zone·4 + corner` entries contributing to each gridpoint, by zone global id.
         zone_csr: Vec<u32>,
+        /// The same entries as `zone_csr`, as `slot·4 + corner` into the flattened staging buffers
+        /// (`ZoneFields::force`, `ZoneFields::heat`) of the gridpoint's block chunk: the gathers index
+        /// them directly instead of recomputing the slot of every entry.
+        stage_csr: Vec<u32>,
         /// CSR offsets into `sc_csr`.
         sc_start: Vec<u32>,
         /// `(sub-contact, factor)` entries: the gridpoint receives `factor·force(sub-contact)`.

@@ -506,6 +506,16 @@ impl Subdomain {
         let staged = zones.chunk_cap + zones.global.len() - zones.n_owned;
         zones.force = vec![[[0.0; 3]; 4]; staged];
         zones.heat = if physics & HEAT != 0 { vec![[0.0; 4]; staged] } else { Vec::new() };
+        let gp = &mut sub.gp;
+        let mut stage_csr = vec![0u32; gp.zone_csr.len()];
+        for (zr, gr) in &sub.chunks {
+            let entries = gp.zone_start[gr.start] as usize..gp.zone_start[gr.end] as usize;
+            for i in entries {
+                let e = gp.zone_csr[i];
+                stage_csr[i] = (zones.slot((e / 4) as usize, zr.start) * 4) as u32 + e % 4;
+            }
+        }
+        gp.stage_csr = stage_csr;
         sub
     }
 
@@ -550,7 +560,7 @@ impl Subdomain {
             }
         }
         let gp = &mut self.gp;
-        (gp.zone_start, gp.zone_csr, gp.sc_start, gp.sc_csr) = Default::default();
+        (gp.zone_start, gp.zone_csr, gp.stage_csr, gp.sc_start, gp.sc_csr) = Default::default();
         self.zones.force = Vec::new();
         self.zones.heat = Vec::new();
         (self.flow.pipe_start, self.flow.pipes, self.flow.cond, self.flow.pvol, self.flow.by_global) =
@@ -584,7 +594,7 @@ impl Subdomain {
         out.push((
             "gridpoints",
             "csr",
-            (gp.zone_start.capacity() + gp.zone_csr.capacity() + gp.sc_start.capacity()) * 4
+            (gp.zone_start.capacity() + gp.zone_csr.capacity() + gp.stage_csr.capacity() + gp.sc_start.capacity()) * 4
                 + gp.sc_csr.capacity() * 16,
         ));
         out

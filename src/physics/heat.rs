@@ -89,21 +89,21 @@ pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance
     }
 }
 
-/// Net heat flow of the owned gridpoints `range` of the block chunk whose owned zones start at
-/// `chunk_start`, gathered in global-id order (W).
+/// Net heat flow of the owned gridpoints `range` of one block chunk (its zones' flows staged, indexed by
+/// `stage_csr`), gathered in global-id order (W).
 pub fn gather_heat(
     gp: &mut GridpointFields,
     zones: &ZoneFields,
     sc: &SubContactFields,
     measure: bool,
     range: std::ops::Range<usize>,
-    chunk_start: usize,
 ) {
+    let zh = zones.heat.as_flattened();
     for g in range {
         let mut q = gp.heat_load[g] + gp.conv_ht[g] - gp.conv_h[g] * gp.temp[g];
         let mut mag = if measure { q.abs() } else { 0.0 };
-        for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
-            let c = zones.heat[zones.slot((e / 4) as usize, chunk_start)][(e % 4) as usize];
+        for &e in &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+            let c = zh[e as usize];
             q += c;
             if measure {
                 mag += c.abs();
@@ -166,7 +166,7 @@ pub fn thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut 
     compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {
         compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, zr.clone());
-        gather_heat(&mut sub.gp, &sub.zones, &sub.sc, measure, gr.clone(), zr.start);
+        gather_heat(&mut sub.gp, &sub.zones, &sub.sc, measure, gr.clone());
         integrate_temperature(&mut sub.gp, gr, dt, measure, &mut ub);
     }
     transport.exchange(sub, crate::physics::TEMPERATURE);

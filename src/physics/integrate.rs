@@ -40,9 +40,9 @@ impl Unbalance {
 }
 
 /// Sums zone corner forces, sub-contact forces, applied loads and gravity into `gp.force` for the owned
-/// gridpoints `range` of the block chunk whose owned zones start at `chunk_start` (their forces staged
-/// for that chunk), in the fixed order of the gather lists. With `measure`, also the sum of the
-/// contribution magnitudes into `gp.scale`.
+/// gridpoints `range` of one block chunk (its zones' forces staged, indexed by `stage_csr`), in the
+/// fixed order of the gather lists. With `measure`, also the sum of the contribution magnitudes into
+/// `gp.scale`.
 pub fn gather_forces(
     gp: &mut GridpointFields,
     zones: &ZoneFields,
@@ -50,14 +50,13 @@ pub fn gather_forces(
     gravity: Vec3,
     measure: bool,
     range: std::ops::Range<usize>,
-    chunk_start: usize,
 ) {
-    let zf = &zones.force;
+    let zf = zones.force.as_flattened();
     for g in range {
         let mut f = gp.load[g] + gravity * gp.real_mass[g];
         let mut mag = if measure { f.norm() } else { 0.0 };
-        for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
-            let c = zf[zones.slot((e / 4) as usize, chunk_start)][(e % 4) as usize];
+        for &e in &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+            let c = zf[e as usize];
             let c = Vec3::new(c[0], c[1], c[2]);
             f += c;
             if measure {

@@ -71,7 +71,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, n_owned_zones..nz);
         for (zr, gr) in sub.chunks.iter().cloned() {
             zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, zr.clone());
-            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone(), zr.start);
+            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
             integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
         }
     } else {
@@ -79,7 +79,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         sub.timers.ghost_zones += t1.elapsed().as_secs_f64();
         for (zr, gr) in sub.chunks.iter().cloned() {
             zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, zr.clone());
-            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone(), zr.start);
+            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
             integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
         }
     }
