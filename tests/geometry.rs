@@ -148,3 +148,81 @@ voronoi = { joint = "j", cells = 12, rng_seed = 3 }"#,
     let nv: usize = m.blocks.poly.iter().map(|p| p.verts.len()).sum();
     assert_eq!(m.gridpoints.pos.len(), nv);
 }
+
+/// The fraction of the interior face area (each block face not on the domain boundary) that the
+/// contacts cover, and the largest face area left uncovered by more than 1e-6 of it. The cuts of
+/// `random_planes` end at the block they divide, so neighbours meet on partly overlapping faces; an
+/// overlap with no gridpoint of either face inside the other has no sub-contact and is not covered.
+fn faces_covered(m: &Model) -> (f64, f64) {
+    let mut covered: std::collections::HashMap<(u32, u32), f64> = Default::default();
+    for c in 0..m.contacts.a.len() {
+        *covered.entry(m.contacts.a[c]).or_default() += m.contacts.area[c];
+        *covered.entry(m.contacts.b[c]).or_default() += m.contacts.area[c];
+    }
+    let (mut total, mut got_total, mut worst) = (0.0, 0.0, 0.0f64);
+    for (b, poly) in m.blocks.poly.iter().enumerate() {
+        for (f, face) in poly.faces.iter().enumerate() {
+            if granite::model::geometry::is_boundary(face.plane_id) {
+                continue;
+            }
+            let area = poly.face_area_centroid(f).0;
+            let got = covered.get(&(b as u32, f as u32)).copied().unwrap_or(0.0);
+            assert!(got <= area * (1.0 + 1e-6), "block {b} face {f}: contacts cover {got} of {area} m2");
+            if got < area * (1.0 - 1e-6) {
+                worst = worst.max(area);
+            }
+            total += area;
+            got_total += got;
+        }
+    }
+    (got_total / total, worst)
+}
+
+#[test]
+fn random_planes_subdivide_a_prism() {
+    let geometry = r#"domain = { prism = { center = [0, 0, 0], radius = 0.5, height = 1.0, sides = 12 } }
+random_planes = { joint = "j", blocks = 150, rng_seed = 11 }"#;
+    // Contacts cover the interior faces but for overlaps that hold no gridpoint of either face: measured
+    // 99.987 % deformable at 5 cm zones (the largest face short of full is 0.11 m², short by 1e-3 of
+    // it), 99.06 % rigid (only the face vertices are contact points).
+    let m = model_with(geometry, false, &["model.zone_size=0.05"]);
+    let (covered, _) = faces_covered(&m);
+    assert!(covered > 0.999, "deformable: contacts cover {covered} of the interior faces");
+    let (c, i) = granite::model::contact_coverage(&m);
+    assert!((c / i - covered).abs() < 1e-9, "the check's coverage {} against {covered}", c / i);
+    let m = model(geometry, true);
+    let (covered, _) = faces_covered(&m);
+    assert!(covered > 0.985, "rigid: contacts cover {covered} of the interior faces");
+    assert_eq!(m.blocks.poly.len(), 150);
+    check(&m);
+    // Sizes and shapes stay close to one another (the largest block is always the one cut, compactly):
+    // measured largest/smallest volume 3.13, smallest equivalent/largest diameter 0.359.
+    let vols: Vec<f64> = m.blocks.poly.iter().map(|p| p.volume()).collect();
+    let (vmin, vmax) = vols.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+    assert!(vmax / vmin < 5.0, "volumes {vmin:.3e}..{vmax:.3e} m3");
+    for (b, p) in m.blocks.poly.iter().enumerate() {
+        // Equivalent-sphere diameter against the largest vertex distance: 1 for a ball, 0.55 for a cube.
+        let mut diameter: f64 = 0.0;
+        for (i, x) in p.verts.iter().enumerate() {
+            for y in &p.verts[i + 1..] {
+                diameter = diameter.max((x - y).norm());
+            }
+        }
+        let d_eq = (6.0 * p.volume() / std::f64::consts::PI).cbrt();
+        assert!(d_eq / diameter > 0.33, "block {b}: equivalent diameter {d_eq} of {diameter}");
+    }
+    // The seed decides the blocks, and only the seed.
+    let same = model(geometry, true);
+    assert_eq!(format!("{:?}", m.blocks.poly), format!("{:?}", same.blocks.poly));
+    let other = model(&geometry.replace("rng_seed = 11", "rng_seed = 12"), true);
+    assert_ne!(format!("{:?}", m.blocks.poly), format!("{:?}", other.blocks.poly));
+    // Deformable: the Delaunay zoning (the default here too) fills the blocks, and the faces stay covered.
+    let m = model_with(
+        &geometry.replace("blocks = 150", "blocks = 40"),
+        false,
+        &["model.zone_size=0.1"],
+    );
+    check_zoned(&m, 0.10);
+    let (covered, _) = faces_covered(&m);
+    assert!(covered > 0.999, "40 blocks at 0.1 m zones: contacts cover {covered} of the interior faces");
+}

@@ -582,6 +582,13 @@ fn main() -> ExitCode {
                             q.min_dihedral, q.step_ratio, q.count_ratio
                         );
                     }
+                    let (covered, interior) = granite::model::contact_coverage(&sim.model);
+                    if interior > 0.0 {
+                        println!(
+                            "  contacts: cover {:.3} % of the {interior:.4e} m² of block faces inside the domain",
+                            100.0 * covered / interior
+                        );
+                    }
                     for j in &sim.model.joints {
                         let js = granite::io::summary::JointSummary::of(j);
                         let openings = match (js.u_p, js.u_c) {

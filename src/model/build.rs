@@ -86,6 +86,22 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         blocks = cells.into_iter().flatten().collect();
     }
 
+    if let Some(r) = &sc.model.random_planes {
+        if r.blocks <= blocks.len() {
+            return Err(PathError::new(
+                "model.random_planes.blocks",
+                format!("the domain is already {} blocks: ask for more", blocks.len()),
+            ));
+        }
+        let mut rng = geometry::SplitMix64(r.rng_seed);
+        let joint = joint_index[r.joint.as_str()];
+        blocks = geometry::random_subdivision(blocks, r.blocks, &mut rng, eps, || {
+            plane_joint.push(joint);
+            plane_joint.len() as u32 - 1
+        })
+        .map_err(|m| PathError::new("model.random_planes", m))?;
+    }
+
     for (i, c) in sc.model.cuts.iter().enumerate() {
         let plane = Plane::through(v3(c.point), plane_normal(c.normal, c.dip, c.dip_direction));
         let id = plane_joint.len() as u32;
@@ -155,7 +171,8 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
             .map(|r| r.zone_size)
             .unwrap_or(sc.model.zone_size.unwrap_or(size))
     };
-    let zoning = sc.model.zoning.unwrap_or(if sc.model.voronoi.is_some() { Zoning::Delaunay } else { Zoning::Refine });
+    let generated = sc.model.voronoi.is_some() || sc.model.random_planes.is_some();
+    let zoning = sc.model.zoning.unwrap_or(if generated { Zoning::Delaunay } else { Zoning::Refine });
     if !rigid {
         let target = sc.model.zone_size.unwrap_or(size);
         let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, zone_of(b), zoning)).sum();

@@ -110,15 +110,24 @@ pub(super) fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
     pairs.sort_by_key(|p| (p.0, p.1));
     // Each pair's sub-contacts depend only on the model as built so far: found in parallel, appended in
     // the pairs' order (the same model on any core count).
-    let found: Vec<Option<Vec<SubRow>>> = {
+    // A partial overlap (faces of blocks cut one at a time, `model.random_planes`) may hold none of side
+    // a's gridpoints but some of side b's: the pair is then taken the other way round.
+    let found: Vec<Option<(FaceRef, FaceRef, Vec<SubRow>)>> = {
         let m = &*m;
-        pairs.par_iter().map(|&(a, b, area)| contact_rows(m, a, b, area, eps)).collect()
+        pairs
+            .par_iter()
+            .map(|&(a, b, area)| {
+                contact_rows(m, a, b, area, eps)
+                    .map(|r| (a, b, r))
+                    .or_else(|| contact_rows(m, b, a, area, eps).map(|r| (b, a, r)))
+            })
+            .collect()
     };
     // The pool's threads start on first use and allocate as they start: make every one of them run a job
     // now, so that none is still starting (allocating) once the step loop runs, which allocates nothing.
     rayon::broadcast(|_| ());
-    for ((a, b, area), rows) in pairs.into_iter().zip(found) {
-        let Some(rows) = rows else { continue };
+    for ((_, _, area), found) in pairs.into_iter().zip(found) {
+        let Some((a, b, rows)) = found else { continue };
         let pa = &m.blocks.poly[a.0 as usize];
         let n = pa.faces[a.1 as usize].normal;
         let pid = pa.faces[a.1 as usize].plane_id;
@@ -141,6 +150,23 @@ pub(super) fn find_contacts(m: &mut Model, plane_joint: &[u32], eps: f64) {
         m.contacts.joint.push(plane_joint[pid as usize]);
     }
     m.contacts.sub_start.push(m.subcontacts.node.len() as u32);
+}
+
+/// `(covered, interior)`: the area of block faces inside the domain (not on its boundary) that contacts
+/// cover, and their whole area (m², each face counted once, so twice the joint area). Faces made by one
+/// plane meet whole in a Voronoi tessellation or across persistent cuts; blocks cut one at a time
+/// (`model.random_planes`) meet on partial overlaps, and an overlap that holds no gridpoint of either face
+/// gets no contact.
+pub fn coverage(m: &Model) -> (f64, f64) {
+    let interior: f64 = m
+        .blocks
+        .poly
+        .iter()
+        .flat_map(|p| {
+            (0..p.faces.len()).filter(|&f| !geometry::is_boundary(p.faces[f].plane_id)).map(|f| p.face_area_centroid(f).0)
+        })
+        .sum();
+    (2.0 * m.contacts.area.iter().sum::<f64>(), interior)
 }
 
 /// One sub-contact of a contact as found: side a's gridpoint, side b's triangle and weights, area share.

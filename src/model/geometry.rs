@@ -383,6 +383,93 @@ impl SplitMix64 {
     }
 }
 
+/// Subdivides `blocks` by randomly oriented planes until there are `target` of them (the paper's "an
+/// initial intact block subdivided by a set of randomly oriented joint planes … similar to a Voronoi
+/// tessellation"): the largest block (lowest index among equals) is cut, by a plane of uniformly random
+/// orientation through its centroid shifted by up to ±10 % of its width along the normal. Each cut ends
+/// at the block it divides, so neighbours meet on partly overlapping faces (node-to-face contacts handle
+/// them) and block sizes stay within a small factor of one another, unlike persistent planes, whose
+/// crossings leave wedges of any size.
+///
+/// To keep blocks compact, a normal is drawn again (up to 64 draws, else the widest drawn) until the
+/// block's width along it is at least 0.7 of its largest vertex-to-vertex distance, and a cut that leaves
+/// a piece under 5 % of the block's volume is drawn again. Each cut's faces get the plane id `new_plane()`.
+pub fn random_subdivision(
+    mut blocks: Vec<Polyhedron>,
+    target: usize,
+    rng: &mut SplitMix64,
+    eps: f64,
+    mut new_plane: impl FnMut() -> u32,
+) -> Result<Vec<Polyhedron>, String> {
+    const DRAWS: usize = 64;
+    let mut volume: Vec<f64> = blocks.iter().map(|b| b.volume()).collect();
+    while blocks.len() < target {
+        let mut k = 0;
+        for (i, &v) in volume.iter().enumerate() {
+            if v > volume[k] {
+                k = i;
+            }
+        }
+        let b = &blocks[k];
+        let (vol, c) = b.volume_centroid();
+        let mut diameter: f64 = 0.0;
+        for (i, p) in b.verts.iter().enumerate() {
+            for q in &b.verts[i + 1..] {
+                diameter = diameter.max((p - q).norm());
+            }
+        }
+        let width = |n: &Vec3| {
+            let (lo, hi) = b.verts.iter().map(|v| n.dot(v)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                (l.min(x), h.max(x))
+            });
+            hi - lo
+        };
+        // The cut's plane id: every pass of this loop either makes the cut or returns.
+        let id = new_plane();
+        let mut parts = None;
+        let mut widest: Option<(f64, Vec3)> = None;
+        for draw in 0..DRAWS {
+            let n = if draw + 1 < DRAWS {
+                let z = 2.0 * rng.next_f64() - 1.0;
+                let phi = std::f64::consts::TAU * rng.next_f64();
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let n = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+                let w = width(&n);
+                if widest.map(|(bw, _)| w > bw).unwrap_or(true) {
+                    widest = Some((w, n));
+                }
+                if w < 0.7 * diameter {
+                    continue;
+                }
+                n
+            } else {
+                match widest {
+                    Some((_, n)) => n,
+                    None => break,
+                }
+            };
+            let shift = (rng.next_f64() - 0.5) * 0.2 * width(&n);
+            let plane = Plane { normal: n, offset: n.dot(&c) + shift };
+            if let (Some(a), Some(p)) = b.split(&plane, id, eps) {
+                let (va, vp) = (a.volume(), p.volume());
+                if va >= 0.05 * vol && vp >= 0.05 * vol {
+                    parts = Some((a, p, va, vp));
+                    break;
+                }
+            }
+        }
+        let Some((a, p, va, vp)) = parts else {
+            return Err(format!(
+                "block {k} (volume {vol:.3e} m3) could not be cut into two parts of at least 5 % of it in {DRAWS} draws"
+            ));
+        };
+        (blocks[k], volume[k]) = (a, va);
+        blocks.push(p);
+        volume.push(vp);
+    }
+    Ok(blocks)
+}
+
 /// Voronoi cells of `seeds` inside the convex `domain`, by clipping the domain with the bisector planes of
 /// the nearest seeds, in order of distance (then index), until no farther seed can cut the cell
 /// (distance > twice the cell's radius). The bisector of seeds i < j gets the plane id `pair_id(i, j)`

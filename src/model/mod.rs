@@ -7,6 +7,7 @@
 
 pub mod build;
 mod contact_search;
+pub use contact_search::coverage as contact_coverage;
 mod delaunay;
 pub mod flow;
 pub mod geometry;

@@ -228,6 +228,9 @@ pub struct ModelSpec {
     /// Voronoi tessellation of the domain (applied before the cuts and joint sets, which then cut the
     /// cells).
     pub voronoi: Option<VoronoiSpec>,
+    /// Subdivision of the domain by randomly oriented planes (instead of `voronoi`; applied before the
+    /// cuts and joint sets).
+    pub random_planes: Option<RandomPlanesSpec>,
     /// Gravity acceleration (m/s²).
     #[serde(default)]
     pub gravity: [f64; 3],
@@ -393,6 +396,20 @@ pub struct VoronoiSpec {
     pub joint: String,
     /// Number of seed points (cells), ≥ 2.
     pub cells: usize,
+    /// Seed of the deterministic generator.
+    #[serde(default = "one")]
+    pub rng_seed: u64,
+}
+
+/// Blocks made by cutting the largest block by a randomly oriented plane until there are `blocks`
+/// ([`crate::model::geometry::random_subdivision`]).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomPlanesSpec {
+    /// Joint definition of the cut faces.
+    pub joint: String,
+    /// Number of blocks, ≥ 2.
+    pub blocks: usize,
     /// Seed of the deterministic generator.
     #[serde(default = "one")]
     pub rng_seed: u64,

@@ -77,6 +77,14 @@ impl Scenario {
                 ));
             }
         }
+        if let Some(r) = &self.model.random_planes {
+            if r.blocks as u64 > MAX_CELLS.min(self.model.max_zones) {
+                return Err(PathError::new(
+                    "model.random_planes.blocks",
+                    format!("blocks must be <= {} (model.max_zones bounds it too)", MAX_CELLS.min(self.model.max_zones)),
+                ));
+            }
+        }
         if let Some(p) = &self.output.profile {
             coordinate("output.profile.center".into(), &p.center)?;
             if p.bins > MAX_BINS {
@@ -269,6 +277,18 @@ impl Scenario {
             check_joint("model.voronoi.joint".into(), &v.joint)?;
             if v.cells < 2 {
                 return Err(PathError::new("model.voronoi.cells", "cells must be >= 2"));
+            }
+        }
+        if let Some(r) = &self.model.random_planes {
+            if self.model.voronoi.is_some() {
+                return Err(PathError::new(
+                    "model.random_planes",
+                    "give either voronoi or random_planes: both fill the domain with blocks",
+                ));
+            }
+            check_joint("model.random_planes.joint".into(), &r.joint)?;
+            if r.blocks < 2 {
+                return Err(PathError::new("model.random_planes.blocks", "blocks must be >= 2"));
             }
         }
         let mut group_names: Vec<&str> = self.groups.iter().map(|g| g.name.as_str()).collect();
