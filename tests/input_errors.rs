@@ -270,6 +270,37 @@ steps = 1
 }
 
 #[test]
+fn random_planes_are_checked() {
+    let text = r#"name = "r"
+[model]
+domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }
+zone_size = 0.2
+random_planes = { blocks = 10, joint = "f" }
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "f"
+law = "cohesive"
+tension = 10e6
+cohesion = 20e6
+friction = 50
+[[stages]]
+name = "s"
+steps = 1
+"#;
+    let (code, err) = check("random-planes", text, &[]);
+    assert_eq!(code, 0, "{err}");
+    let with_voronoi = text.replace("[rock]", "voronoi = { cells = 10, joint = \"f\" }\n[rock]");
+    expect_error("random-and-voronoi", &with_voronoi, &[], Some(5), "either voronoi or random_planes");
+    expect_error("random-one", text, &["model.random_planes.blocks=1"], None, "blocks must be >= 2");
+    expect_error("random-many", text, &["model.random_planes.blocks=2000000"], None, "blocks must be <= 1000000");
+    expect_error("random-joint", &text.replace("joint = \"f\" }", "joint = \"g\" }"), &[], Some(5), "g");
+    expect_error("random-key", &text.replace("blocks = 10,", "blocks = 10, cells = 4,"), &[], Some(5), "unknown field `cells`");
+}
+
+#[test]
 fn sizes_and_extents_are_bounded_before_anything_is_built() {
     let cyl = std::fs::read_to_string(common::scenario_path("cylinder_cycles.toml")).expect("scenario");
     expect_error("sectors", &cyl, &["model.domain.annulus.sectors=4294967297"], None, "sectors must be <= 100000");
