@@ -282,6 +282,52 @@ quantity = "unbalanced_ratio"
     assert!(ratio.iter().all(|r| r.is_finite() && *r < 10.0), "{ratio:?}");
 }
 
+/// The same pull on blocks cut by random planes: their faces meet on partial overlaps (node-to-face
+/// contacts across them), and the run loads the joints into softening and stays bounded.
+#[test]
+fn random_planes_specimen_is_pulled_into_softening() {
+    let text = r#"name = "rp"
+[model]
+domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }
+zone_size = 0.1
+random_planes = { joint = "g", blocks = 60, rng_seed = 5 }
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "g"
+law = "cohesive"
+tension = 10e6
+cohesion = 20e6
+friction = 50
+lambda_u = 30
+[mechanics]
+density_scaling = true
+[[groups]]
+name = "bottom"
+box = [-1, -1, -0.001, 1, 1, 0.001]
+[[groups]]
+name = "top"
+box = [-1, -1, 0.999, 1, 1, 1.001]
+[[stages]]
+name = "pull"
+steps = 1500
+record_every = 100
+apply = [{ group = "bottom", kind = "fixed" }, { group = "top", kind = "velocity", x = 0, y = 0, z = 2e-7 }]
+[[history]]
+name = "ratio"
+quantity = "unbalanced_ratio"
+"#;
+    let (sim, s, out) = run(text, "random-planes");
+    assert_eq!(sim.model.blocks.poly.len(), 60);
+    let (covered, interior) = granite::model::contact_coverage(&sim.model);
+    assert!(covered > 0.99 * interior, "contacts cover {covered} of {interior} m2");
+    assert!(s.failure_past["tension_load"] > 0, "joints are loaded into softening: {:?}", s.failure_past);
+    let ratio = common::column(&out, "ratio");
+    assert!(ratio.iter().all(|r| r.is_finite() && *r < 10.0), "{ratio:?}");
+}
+
 #[test]
 fn a_traction_and_a_pressure_on_one_group_add_and_free_removes_both() {
     // 1 MPa pressure plus an upward traction of 0.4 MPa on the top: the net compression is 0.6 MPa, so
