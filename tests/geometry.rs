@@ -217,11 +217,7 @@ random_planes = { joint = "j", blocks = 150, rng_seed = 11 }"#;
     let other = model(&geometry.replace("rng_seed = 11", "rng_seed = 12"), true);
     assert_ne!(format!("{:?}", m.blocks.poly), format!("{:?}", other.blocks.poly));
     // Deformable: the Delaunay zoning (the default here too) fills the blocks, and the faces stay covered.
-    let m = model_with(
-        &geometry.replace("blocks = 150", "blocks = 40"),
-        false,
-        &["model.zone_size=0.1"],
-    );
+    let m = model_with(&geometry.replace("blocks = 150", "blocks = 40"), false, &["model.zone_size=0.1"]);
     check_zoned(&m, 0.10);
     let (covered, _) = faces_covered(&m);
     assert!(covered > 0.999, "40 blocks at 0.1 m zones: contacts cover {covered} of the interior faces");

@@ -162,3 +162,42 @@ fn a_fifo_in_place_of_a_checkpoint_is_refused_without_blocking() {
     assert_eq!(code, Some(1));
     assert!(err.contains("no valid checkpoint"), "{err}");
 }
+
+#[test]
+fn a_killed_run_leaves_its_history_rows() {
+    // The rows of a run killed mid-stage are on disk up to about a second before its death, each whole
+    // and the same bits as those of a run that finished.
+    let reference = common::scratch("killed-ref");
+    let o = granite()
+        .args(["run", &scen("blocks_shear.toml"), "--out"])
+        .arg(&reference)
+        .args(["--quiet", "--no-checkpoints", "--set", "stages.1.steps=4000"])
+        .output();
+    assert!(o.expect("runs").status.success());
+    let want = std::fs::read_to_string(reference.join("history.csv")).expect("history");
+    let out = common::scratch("killed");
+    let mut child = granite()
+        .args(["run", &scen("blocks_shear.toml"), "--out"])
+        .arg(&out)
+        .args(["--quiet", "--no-checkpoints", "--set", "stages.1.steps=100000000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let path = out.join("history.csv");
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&path).map(|h| h.lines().count()).unwrap_or(0) < 40 {
+        assert!(start.elapsed().as_secs() < 60, "no history rows after 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    child.kill().expect("kill");
+    let _ = child.wait();
+    let got = std::fs::read_to_string(&path).expect("history");
+    assert!(got.ends_with('\n'), "the last row is whole: {:?}", got.lines().last());
+    let rows: Vec<&str> = got.lines().collect();
+    assert!(rows.len() >= 40, "{} lines", rows.len());
+    // The rows both have, i.e. those before the reference run's final one.
+    let common_rows: Vec<&str> = want.lines().collect();
+    let n = rows.len().min(common_rows.len() - 1);
+    assert_eq!(rows[..n], common_rows[..n]);
+}

@@ -297,7 +297,13 @@ steps = 1
     expect_error("random-one", text, &["model.random_planes.blocks=1"], None, "blocks must be >= 2");
     expect_error("random-many", text, &["model.random_planes.blocks=2000000"], None, "blocks must be <= 1000000");
     expect_error("random-joint", &text.replace("joint = \"f\" }", "joint = \"g\" }"), &[], Some(5), "g");
-    expect_error("random-key", &text.replace("blocks = 10,", "blocks = 10, cells = 4,"), &[], Some(5), "unknown field `cells`");
+    expect_error(
+        "random-key",
+        &text.replace("blocks = 10,", "blocks = 10, cells = 4,"),
+        &[],
+        Some(5),
+        "unknown field `cells`",
+    );
 }
 
 #[test]

@@ -18,9 +18,21 @@ pub struct HistoryWriter {
     /// file, or other columns), so the file starts at that step.
     pub started_at: Option<u64>,
     path: PathBuf,
-    out: std::io::BufWriter<std::fs::File>,
+    out: std::fs::File,
+    /// Whole rows not yet written to the file.
+    pending: String,
     line: String,
+    /// When `pending` last went to the file.
+    flushed: std::time::Instant,
 }
+
+/// Rows go to the file once this long has passed since the last write (or [`FLUSH_BYTES`] are pending),
+/// so that a run that is killed, or read while it runs (`--quiet`, output redirected, a sweep), leaves
+/// its rows up to about a second before, at one write per second at most. Only whole rows are written,
+/// so the file ends with a whole row unless the process dies inside that write.
+const FLUSH_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
+/// Pending bytes that are written whatever the time.
+const FLUSH_BYTES: usize = 1 << 16;
 
 impl HistoryWriter {
     /// Creates the file and writes the header.
@@ -29,8 +41,10 @@ impl HistoryWriter {
         let mut w = Self {
             started_at: None,
             path: path.to_path_buf(),
-            out: std::io::BufWriter::new(f),
+            out: f,
+            pending: String::with_capacity(2 * FLUSH_BYTES),
             line: String::with_capacity(256),
+            flushed: std::time::Instant::now(),
         };
         let mut header = String::from("step,time,stage");
         for c in columns {
@@ -38,7 +52,7 @@ impl HistoryWriter {
             header.push_str(c);
         }
         header.push('\n');
-        w.out.write_all(header.as_bytes()).map_err(|e| Error::io(&w.path, e))?;
+        w.pending.push_str(&header);
         Ok(w)
     }
 
@@ -58,14 +72,17 @@ impl HistoryWriter {
                 .join(",");
             if header == expect {
                 w.started_at = None;
-                for l in lines {
+                // A last line without its newline is a row cut by the death of the run that wrote it.
+                let whole = if old.ends_with('\n') { usize::MAX } else { old.lines().count().saturating_sub(2) };
+                for l in lines.take(whole) {
                     let step: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
                     match step {
                         Some(s) if s <= upto => {
-                            w.out
-                                .write_all(l.as_bytes())
-                                .and_then(|_| w.out.write_all(b"\n"))
-                                .map_err(|e| Error::io(&w.path, e))?;
+                            w.pending.push_str(l);
+                            w.pending.push('\n');
+                            if w.pending.len() >= FLUSH_BYTES {
+                                w.flush()?;
+                            }
                         }
                         _ => break,
                     }
@@ -84,12 +101,27 @@ impl HistoryWriter {
             let _ = write!(self.line, ",{v}");
         }
         self.line.push('\n');
-        self.out.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e))
+        self.pending.push_str(&self.line);
+        if self.pending.len() >= FLUSH_BYTES || self.flushed.elapsed() >= FLUSH_EVERY {
+            self.flush()?;
+        }
+        Ok(())
     }
 
     /// Flushes to disk.
     pub fn flush(&mut self) -> Result<()> {
-        self.out.flush().map_err(|e| Error::io(&self.path, e))
+        self.flushed = std::time::Instant::now();
+        let r = self.out.write_all(self.pending.as_bytes()).and_then(|_| self.out.flush());
+        self.pending.clear();
+        r.map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+impl Drop for HistoryWriter {
+    /// Writes what is pending (a run that ends by an error keeps its rows; errors here have nowhere to
+    /// go, and the normal end flushes first).
+    fn drop(&mut self) {
+        let _ = self.flush();
     }
 }
 
@@ -492,5 +524,31 @@ impl Recorder {
             );
         }
         ratio
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A history cut inside a row (its writer killed during a write) resumes without the cut row.
+    #[test]
+    fn a_cut_last_row_is_dropped_on_resume() {
+        let dir = std::env::temp_dir().join(format!("granite-history-cut-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("history.csv");
+        let cols = vec!["a".to_string()];
+        std::fs::write(&path, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n3,3,s,0.1").expect("write");
+        drop(HistoryWriter::resume(&path, &cols, 10).expect("resume"));
+        let text = std::fs::read_to_string(&path).expect("read");
+        assert_eq!(text, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n");
+        // Whole, it is kept up to the checkpoint's step.
+        std::fs::write(&path, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n3,3,s,0.1\n").expect("write");
+        let mut w = HistoryWriter::resume(&path, &cols, 2).expect("resume");
+        w.row(3, 3.0, "t", &[7.0]).expect("row");
+        w.flush().expect("flush");
+        let text = std::fs::read_to_string(&path).expect("read");
+        assert_eq!(text, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n3,3,t,7\n");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -163,7 +163,9 @@ pub fn coverage(m: &Model) -> (f64, f64) {
         .poly
         .iter()
         .flat_map(|p| {
-            (0..p.faces.len()).filter(|&f| !geometry::is_boundary(p.faces[f].plane_id)).map(|f| p.face_area_centroid(f).0)
+            (0..p.faces.len())
+                .filter(|&f| !geometry::is_boundary(p.faces[f].plane_id))
+                .map(|f| p.face_area_centroid(f).0)
         })
         .sum();
     (2.0 * m.contacts.area.iter().sum::<f64>(), interior)

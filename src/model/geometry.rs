@@ -419,9 +419,11 @@ pub fn random_subdivision(
             }
         }
         let width = |n: &Vec3| {
-            let (lo, hi) = b.verts.iter().map(|v| n.dot(v)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                (l.min(x), h.max(x))
-            });
+            let (lo, hi) = b
+                .verts
+                .iter()
+                .map(|v| n.dot(v))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x), h.max(x)));
             hi - lo
         };
         // The cut's plane id: every pass of this loop either makes the cut or returns.

@@ -81,7 +81,10 @@ impl Scenario {
             if r.blocks as u64 > MAX_CELLS.min(self.model.max_zones) {
                 return Err(PathError::new(
                     "model.random_planes.blocks",
-                    format!("blocks must be <= {} (model.max_zones bounds it too)", MAX_CELLS.min(self.model.max_zones)),
+                    format!(
+                        "blocks must be <= {} (model.max_zones bounds it too)",
+                        MAX_CELLS.min(self.model.max_zones)
+                    ),
                 ));
             }
         }
