@@ -402,14 +402,29 @@ pub fn random_subdivision(
     mut new_plane: impl FnMut() -> u32,
 ) -> Result<Vec<Polyhedron>, String> {
     const DRAWS: usize = 64;
-    let mut volume: Vec<f64> = blocks.iter().map(|b| b.volume()).collect();
-    while blocks.len() < target {
-        let mut k = 0;
-        for (i, &v) in volume.iter().enumerate() {
-            if v > volume[k] {
-                k = i;
-            }
+    /// A block's volume, ordered (volumes are finite and positive), then the lower index first.
+    struct Largest(f64, std::cmp::Reverse<usize>);
+    impl PartialEq for Largest {
+        fn eq(&self, o: &Self) -> bool {
+            self.cmp(o).is_eq()
         }
+    }
+    impl Eq for Largest {}
+    impl PartialOrd for Largest {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Largest {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&o.0).then(self.1.cmp(&o.1))
+        }
+    }
+    // A heap, not a scan per cut: a million blocks must not take 10^12 comparisons.
+    let mut heap: std::collections::BinaryHeap<Largest> =
+        blocks.iter().enumerate().map(|(i, b)| Largest(b.volume(), std::cmp::Reverse(i))).collect();
+    while blocks.len() < target {
+        let Some(Largest(_, std::cmp::Reverse(k))) = heap.pop() else { break };
         let b = &blocks[k];
         let (vol, c) = b.volume_centroid();
         let mut diameter: f64 = 0.0;
@@ -465,9 +480,10 @@ pub fn random_subdivision(
                 "block {k} (volume {vol:.3e} m3) could not be cut into two parts of at least 5 % of it in {DRAWS} draws"
             ));
         };
-        (blocks[k], volume[k]) = (a, va);
+        blocks[k] = a;
+        heap.push(Largest(va, std::cmp::Reverse(k)));
+        heap.push(Largest(vp, std::cmp::Reverse(blocks.len())));
         blocks.push(p);
-        volume.push(vp);
     }
     Ok(blocks)
 }
