@@ -1,7 +1,7 @@
 //! State columns, declared once.
 //!
 //! Every per-entity array of a subdomain — gridpoint positions, zone stresses, sub-contact joint states,
-//! rigid-body rotations, and the constants and scratch beside them — is one line of a [`column_set!`]
+//! rigid-body rotations, and the constants and scratch beside them — is one line of a [`column_set!`](crate::column_set)
 //! table: name, element type, unit, flags, the physics that needs it. The table generates the struct the
 //! physics indexes (`sub.gp.x[i]`), a static list of [`ColumnInfo`] and type-erased access to each column
 //! ([`ColumnSet`]). From those, once and for every column: cutting a subdomain out of the global state and

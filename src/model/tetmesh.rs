@@ -1,6 +1,6 @@
 //! Quality zoning of a convex polyhedron that is not a hexahedron (Voronoi cells, wedges, cut blocks):
 //! well-spaced points on the block's vertices, edges and faces and on a body-centred cubic lattice inside,
-//! their Delaunay tetrahedralization ([`super::delaunay`]), then the flat tetrahedra of coplanar face
+//! their Delaunay tetrahedralization (`model::delaunay`), then the flat tetrahedra of coplanar face
 //! points removed.
 //!
 //! Why this and not the centroid fans with red refinement it replaces: refinement is driven by the

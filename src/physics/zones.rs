@@ -10,7 +10,7 @@
 //! volumetric locking and the zone-to-zone scatter of constant-strain tetrahedra; it needs the nodal values
 //! of ghost gridpoints, one more forward exchange of a scalar per step.
 //!
-//! On x86-64 processors with AVX the zone loop runs a 4-wide kernel ([`avx`]) that does, lane by lane,
+//! On x86-64 processors with AVX the zone loop runs a 4-wide kernel (`zones::avx`) that does, lane by lane,
 //! the same IEEE operations in the same order as the scalar code (no fused multiply-add, no reordered
 //! sums), so the results are the same bits on any processor; a test holds the two to bitwise equality.
 

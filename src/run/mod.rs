@@ -1,5 +1,5 @@
 //! A run: builds the model from a scenario, splits it into subdomains, runs the stage schedule
-//! ([`schedule`]) on every subdomain through [`run_subdomains`], and gathers the end state; the run's
+//! (`run::schedule`) on every subdomain through [`run_subdomains`], and gathers the end state; the run's
 //! files — opened before the first step, written after the last — are `outputs`'.
 //!
 //! Every subdomain runs the same schedule (SPMD): it applies the stage's boundary conditions to its own
