@@ -245,13 +245,14 @@ fn cycles_and_load_combinations_are_checked() {
     assert_eq!(code, 0, "{err}");
 }
 
-#[test]
-fn voronoi_of_an_annulus_is_refused() {
-    let text = r#"name = "v"
+/// A scenario whose domain and block generator are the given `[model]` lines 3 and 5.
+fn generated(domain: &str, blocks: &str) -> String {
+    format!(
+        r#"name = "v"
 [model]
-domain = { annulus = { center = [0, 0, 0], inner = 1.0, outer = 2.0, height = 0.1, from = 0, to = 90, sectors = 4, joint = "f" } }
+{domain}
 zone_size = 0.2
-voronoi = { cells = 10, joint = "f" }
+{blocks}
 [rock]
 density = 2700
 young = 50e9
@@ -265,37 +266,31 @@ friction = 50
 [[stages]]
 name = "s"
 steps = 1
-"#;
-    expect_error("voronoi-annulus", text, &[], Some(5), "cannot tessellate an annulus");
+"#
+    )
+}
+
+#[test]
+fn voronoi_of_an_annulus_is_refused() {
+    let text = generated(
+        r#"domain = { annulus = { center = [0, 0, 0], inner = 1.0, outer = 2.0, height = 0.1, from = 0, to = 90, sectors = 4, joint = "f" } }"#,
+        r#"voronoi = { cells = 10, joint = "f" }"#,
+    );
+    expect_error("voronoi-annulus", &text, &[], Some(5), "cannot tessellate an annulus");
 }
 
 #[test]
 fn random_planes_are_checked() {
-    let text = r#"name = "r"
-[model]
-domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }
-zone_size = 0.2
-random_planes = { blocks = 10, joint = "f" }
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-[[joints]]
-name = "f"
-law = "cohesive"
-tension = 10e6
-cohesion = 20e6
-friction = 50
-[[stages]]
-name = "s"
-steps = 1
-"#;
-    let (code, err) = check("random-planes", text, &[]);
+    let text = generated(
+        "domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }",
+        r#"random_planes = { blocks = 10, joint = "f" }"#,
+    );
+    let (code, err) = check("random-planes", &text, &[]);
     assert_eq!(code, 0, "{err}");
     let with_voronoi = text.replace("[rock]", "voronoi = { cells = 10, joint = \"f\" }\n[rock]");
     expect_error("random-and-voronoi", &with_voronoi, &[], Some(5), "either voronoi or random_planes");
-    expect_error("random-one", text, &["model.random_planes.blocks=1"], None, "blocks must be >= 2");
-    expect_error("random-many", text, &["model.random_planes.blocks=2000000"], None, "blocks must be <= 1000000");
+    expect_error("random-one", &text, &["model.random_planes.blocks=1"], None, "blocks must be >= 2");
+    expect_error("random-many", &text, &["model.random_planes.blocks=2000000"], None, "blocks must be <= 1000000");
     expect_error("random-joint", &text.replace("joint = \"f\" }", "joint = \"g\" }"), &[], Some(5), "g");
     expect_error(
         "random-key",

@@ -237,16 +237,15 @@ joint = "j"
     assert_eq!(s.failure_now["slip"], 0);
 }
 
-/// Voronoi blocks have sliver zones (a face with a 36 µm edge here) whose mode the stable-step bound fits
-/// tightly; with local damping amplifying opposing forces by 1 + α the step must allow for it, or the run
-/// grows without bound within a few hundred steps (the regression this guards).
-#[test]
-fn voronoi_specimen_with_sliver_zones_stays_stable() {
-    let text = r#"name = "vor"
+/// A 12-sided prism of deformable blocks made by `blocks` (a `[model]` line), with cohesive joints,
+/// pulled from the top at 2e-7 m per step for 1 500 steps, its bottom held.
+fn pulled_prism(name: &str, blocks: &str, zone_size: f64) -> String {
+    format!(
+        r#"name = "{name}"
 [model]
-domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }
-zone_size = 0.3
-voronoi = { joint = "g", cells = 60, rng_seed = 5 }
+domain = {{ prism = {{ center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 }} }}
+zone_size = {zone_size}
+{blocks}
 [rock]
 density = 2700
 young = 50e9
@@ -270,12 +269,21 @@ box = [-1, -1, 0.999, 1, 1, 1.001]
 name = "pull"
 steps = 1500
 record_every = 100
-apply = [{ group = "bottom", kind = "fixed" }, { group = "top", kind = "velocity", x = 0, y = 0, z = 2e-7 }]
+apply = [{{ group = "bottom", kind = "fixed" }}, {{ group = "top", kind = "velocity", x = 0, y = 0, z = 2e-7 }}]
 [[history]]
 name = "ratio"
 quantity = "unbalanced_ratio"
-"#;
-    let (sim, s, out) = run(text, "voronoi");
+"#
+    )
+}
+
+/// Voronoi blocks have sliver zones (a face with a 36 µm edge here) whose mode the stable-step bound fits
+/// tightly; with local damping amplifying opposing forces by 1 + α the step must allow for it, or the run
+/// grows without bound within a few hundred steps (the regression this guards).
+#[test]
+fn voronoi_specimen_with_sliver_zones_stays_stable() {
+    let text = pulled_prism("vor", r#"voronoi = { joint = "g", cells = 60, rng_seed = 5 }"#, 0.3);
+    let (sim, s, out) = run(&text, "voronoi");
     assert_eq!(sim.model.blocks.poly.len(), 60);
     assert!(s.failure_past["tension_load"] > 0, "joints are loaded into softening: {:?}", s.failure_past);
     let ratio = common::column(&out, "ratio");
@@ -286,40 +294,8 @@ quantity = "unbalanced_ratio"
 /// contacts across them), and the run loads the joints into softening and stays bounded.
 #[test]
 fn random_planes_specimen_is_pulled_into_softening() {
-    let text = r#"name = "rp"
-[model]
-domain = { prism = { center = [0, 0, 0], radius = 0.25, height = 1.0, sides = 12 } }
-zone_size = 0.1
-random_planes = { joint = "g", blocks = 60, rng_seed = 5 }
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-[[joints]]
-name = "g"
-law = "cohesive"
-tension = 10e6
-cohesion = 20e6
-friction = 50
-lambda_u = 30
-[mechanics]
-density_scaling = true
-[[groups]]
-name = "bottom"
-box = [-1, -1, -0.001, 1, 1, 0.001]
-[[groups]]
-name = "top"
-box = [-1, -1, 0.999, 1, 1, 1.001]
-[[stages]]
-name = "pull"
-steps = 1500
-record_every = 100
-apply = [{ group = "bottom", kind = "fixed" }, { group = "top", kind = "velocity", x = 0, y = 0, z = 2e-7 }]
-[[history]]
-name = "ratio"
-quantity = "unbalanced_ratio"
-"#;
-    let (sim, s, out) = run(text, "random-planes");
+    let text = pulled_prism("rp", r#"random_planes = { joint = "g", blocks = 60, rng_seed = 5 }"#, 0.1);
+    let (sim, s, out) = run(&text, "random-planes");
     assert_eq!(sim.model.blocks.poly.len(), 60);
     let (covered, interior) = granite::model::contact_coverage(&sim.model);
     assert!(covered > 0.99 * interior, "contacts cover {covered} of {interior} m2");

@@ -55,6 +55,13 @@ fn strain_increment(z: &ZoneFields, v: &[Vec3], dt: f64, k: usize) -> [f64; 6] {
             l[a][2] += vi[a] * gi[2];
         }
     }
+    symmetric_part(&l, dt)
+}
+
+/// `sym(l)·Δt` as `[xx, yy, zz, xy, yz, zx]` from the velocity gradient rows `l[a][b] = ∂v_a/∂x_b`
+/// (the first three of each row: the AVX kernel's rows carry a padding lane).
+#[inline(always)]
+fn symmetric_part<const N: usize>(l: &[[f64; N]; 3], dt: f64) -> [f64; 6] {
     [
         l[0][0] * dt,
         l[1][1] * dt,
@@ -150,7 +157,7 @@ fn mixed_stress(z: &mut ZoneFields, ev: &[f64], elastic: &Elastic, k: usize) {
 /// compiler does not vectorise the array-of-structures layout on its own (nor may it, keeping the bits).
 #[cfg(target_arch = "x86_64")]
 mod avx {
-    use super::{Elastic, Vec3, ZoneFields};
+    use super::{symmetric_part, Elastic, Vec3, ZoneFields};
     use std::arch::x86_64::*;
 
     /// Velocity gradient rows `l[a][·]` of zone `k`, times nothing yet (see [`super::strain_increment`]).
@@ -192,14 +199,7 @@ mod avx {
     #[target_feature(enable = "avx")]
     fn strain_increment(z: &ZoneFields, v: &[Vec3], dt: f64, k: usize) -> [f64; 6] {
         let l = gradient_rows(z, v, k);
-        [
-            l[0][0] * dt,
-            l[1][1] * dt,
-            l[2][2] * dt,
-            0.5 * (l[0][1] + l[1][0]) * dt,
-            0.5 * (l[1][2] + l[2][1]) * dt,
-            0.5 * (l[2][0] + l[0][2]) * dt,
-        ]
+        symmetric_part(&l, dt)
     }
 
     /// The corner forces of zone `k`, as [`super::corner_forces`].
