@@ -95,7 +95,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         }
         let mut rng = geometry::SplitMix64(r.rng_seed);
         let joint = joint_index[r.joint.as_str()];
-        blocks = geometry::random_subdivision(blocks, r.blocks, &mut rng, eps, || {
+        blocks = super::subdivide::random_subdivision(blocks, r.blocks, &mut rng, eps, || {
             plane_joint.push(joint);
             plane_joint.len() as u32 - 1
         })

@@ -13,6 +13,7 @@ pub mod flow;
 pub mod geometry;
 pub mod joints;
 pub mod mesh;
+pub mod subdivide;
 pub mod tetmesh;
 
 use crate::laws::elastic::Elastic;

@@ -402,7 +402,7 @@ pub struct VoronoiSpec {
 }
 
 /// Blocks made by cutting the largest block by a randomly oriented plane until there are `blocks`
-/// ([`crate::model::geometry::random_subdivision`]).
+/// ([`crate::model::subdivide::random_subdivision`]).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomPlanesSpec {
