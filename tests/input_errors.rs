@@ -364,3 +364,14 @@ fn durations_are_checked() {
     expect_error("duration-scaled", &with_duration, &["mechanics.density_scaling=true"], None, "needs physical time");
     expect_error("duration-negative", &with_duration, &["stages.0.duration=-1"], None, "duration (s) must be");
 }
+
+#[test]
+fn large_strain_is_refused_where_it_does_not_reach() {
+    let (code, err) = check("large-ok", BASE, &["mechanics.large_strain=true"]);
+    assert_eq!(code, 0, "{err}");
+    let both = ["mechanics.large_strain=true", "mechanics.mixed=true"];
+    expect_error("large-mixed", BASE, &both, None, "cannot yet be combined with mixed");
+    let rigid = ["mechanics.large_strain=true", "model.rigid=true"];
+    expect_error("large-rigid", BASE, &rigid, None, "large_strain is for deformable blocks");
+    expect_error("large-type", BASE, &["mechanics.large_strain=1"], None, "large_strain");
+}

@@ -12,7 +12,7 @@
 //! Flags: [`CKPT`] — written to checkpoints and restored from them (the evolving state); [`HASH`] — part
 //! of `state_hash` (always also checkpointed: a restart restores everything the hash sees); [`HALO`] — may
 //! be named in a halo exchange; [`CONST`] — built from the model, identical in every run of it; [`SCRATCH`] —
-//! rewritten every step before it is read. A column's physics ([`ALWAYS`], [`HEAT`], [`MIXED`]) says when it
+//! rewritten every step before it is read. A column's physics ([`ALWAYS`], [`HEAT`], [`MIXED`], [`LARGE`]) says when it
 //! is allocated: a run without heat holds no heat scratch.
 //!
 //! Values travel as *lanes*: every element type is a fixed number of `f64` lanes ([`Lanes`]); `u8`, `bool`
@@ -73,6 +73,8 @@ pub const ALWAYS: u8 = 0;
 pub const HEAT: u8 = 1;
 /// Needed by the mixed discretisation.
 pub const MIXED: u8 = 2;
+/// Needed by the large-strain formulation (`mechanics.large_strain`).
+pub const LARGE: u8 = 4;
 
 /// Storage type of a column's lanes in a checkpoint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -94,7 +96,7 @@ pub struct ColumnInfo {
     pub doc: &'static str,
     /// [`CKPT`], [`HASH`], [`HALO`], [`CONST`], [`SCRATCH`].
     pub flags: u8,
-    /// Physics that needs it ([`ALWAYS`], or any of [`HEAT`], [`MIXED`]: allocated when one is used).
+    /// Physics that needs it ([`ALWAYS`], or any of [`HEAT`], [`MIXED`], [`LARGE`]: allocated when one is used).
     pub physics: u8,
     /// Lanes per element.
     pub lanes: usize,

@@ -5,7 +5,7 @@
 //!
 //! [`GlobalState`]: super::state::GlobalState
 
-use super::columns::{Entity, ALWAYS, CONST, HALO, HEAT, MIXED, SCRATCH, STATE};
+use super::columns::{Entity, ALWAYS, CONST, HALO, HEAT, LARGE, MIXED, SCRATCH, STATE};
 use crate::column_set;
 use crate::laws::joint::JointState;
 use crate::model::geometry::Vec3;
@@ -113,8 +113,12 @@ column_set! {
             weight: [f64; 3], "-", CONST, ALWAYS;
             /// Area share.
             area: f64, "m^2", CONST, ALWAYS;
-            /// Contact frame `[n, t1, t2]`, n out of side a.
+            /// Contact frame `[n, t1, t2]`, n out of side a, in the reference configuration.
             frame: [Vec3; 3], "-", CONST, ALWAYS;
+            /// Unit normal of the target triangle (side b) in the reference configuration: with
+            /// `mechanics.large_strain` the frame turns by the rotation that takes it to the triangle's
+            /// current normal (`physics::contacts::current_frame`).
+            tri_n0: Vec3, "-", CONST, LARGE;
             /// Joint definition of each sub-contact.
             joint: u32, "-", CONST, ALWAYS;
             /// Joint history: u_n, s1, s2 (m), sigma_n, tau1, tau2 (Pa), delta_m, u_dil (m), broken, now, past.

@@ -10,7 +10,7 @@
 //! subdomain out of the [`GlobalState`], gathering it back, checkpoints, `state_hash` and halo packing all
 //! follow from those tables.
 
-use super::columns::{ColumnSet, Entity, Rows, CKPT, HEAT, MIXED, SCRATCH};
+use super::columns::{ColumnSet, Entity, Rows, CKPT, HEAT, LARGE, MIXED, SCRATCH};
 pub use super::fields::{BodyFields, FlowFields, GridpointFields, SubContactFields, ZoneFields};
 pub use super::state::{GlobalState, OwnedState};
 use crate::laws::elastic::Elastic;
@@ -34,6 +34,9 @@ pub struct MechSettings {
     pub dt_th: f64,
     /// Mixed discretisation of the volumetric strain.
     pub mixed: bool,
+    /// Large-strain formulation (`mechanics.large_strain`): zone gradients and volumes from the current
+    /// positions with a Jaumann rotation of the stress, contact frames turned with their target triangles.
+    pub large_strain: bool,
     /// Kinetic damping of free rigid bodies (`mechanics.body_damping = "kinetic"`).
     pub kinetic_bodies: bool,
     /// Fluid–rock heat-transfer coefficient h (W/(m²·K), `flow.heat_transfer`), for the stable thermal
@@ -75,7 +78,7 @@ pub struct Subdomain {
     pub step: u64,
     /// Time (s).
     pub time: f64,
-    /// Physics whose columns are allocated ([`HEAT`], [`MIXED`]).
+    /// Physics whose columns are allocated ([`HEAT`], [`MIXED`], [`LARGE`]).
     pub physics: u8,
     /// Wall time per stage (scratch).
     pub timers: crate::physics::StageTimes,
@@ -259,7 +262,7 @@ impl Subdomain {
     }
 
     /// Subdomain `id` holding `lists`, without its checkpointed columns (see [`Subdomain::distribute`]):
-    /// global ids, constants built from the model, scratch of the physics `physics` ([`HEAT`], [`MIXED`])
+    /// global ids, constants built from the model, scratch of the physics `physics` ([`HEAT`], [`MIXED`], [`LARGE`])
     /// allocated zeroed, gather lists, block chunks, and the clocks of `state`. Local order: owned
     /// entities by global id, then ghosts by global id (sub-contacts: by joint definition, then global
     /// id, within each of the two ranges). Gather lists are sorted by the contributor's global id.
@@ -315,6 +318,9 @@ impl Subdomain {
             sc.weight.push(ms.weight[k]);
             sc.area.push(ms.area[k]);
             sc.frame.push([n, t1, t2]);
+            if physics & LARGE != 0 {
+                sc.tri_n0.push(crate::physics::contacts::triangle_normal(&model.gridpoints.pos, ms.target[k]));
+            }
             sc.joint.push(model.contacts.joint[c]);
         }
         let sc_ids: Vec<u32> = owned_sc.iter().chain(&ghost_sc).copied().collect();
@@ -408,6 +414,7 @@ impl Subdomain {
                 thermal: model.thermal,
                 dt_th: state.dt_th,
                 mixed: physics & MIXED != 0,
+                large_strain: physics & LARGE != 0,
                 kinetic_bodies: true,
                 fluid_heat_transfer: model.fluid.heat_transfer,
                 second_round: false,

@@ -10,6 +10,13 @@
 //! carries the total normal traction `σ_n − p` (tension positive, `p` pushes the faces apart), so its
 //! force is `A·((σ_n − p)·n + τ1·t1 + τ2·t2)`. Without a flow node `p = 0` (the same bits as before).
 //!
+//! Large strain (`mechanics.large_strain`): the frame is not fixed but turned, every step, by the smallest
+//! rotation that takes the reference normal of the sub-contact's target triangle (side b, `tri_n0`) to its
+//! current normal ([`current_frame`]); the stored shear components ride with it (the traction turns
+//! with the faces, as 3DEC rotates the shear force onto the current plane). The frame is a function of
+//! the current positions, so it is not state: a restart, which restores the positions, rebuilds it. The
+//! target point and the area stay those of the start (no new contact search).
+//!
 //! When: at the end of a mechanical step, from the velocities that step produced (the motion it just
 //! made), so that after every step the joint states describe the same positions as the gridpoints — a
 //! history row is one state. The forces stay in the scratch buffer for the next step's gather; at the start
@@ -21,9 +28,11 @@ use crate::model::geometry::Vec3;
 use crate::model::JointLaw;
 
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
     sc: &mut SubContactFields,
     v: &[Vec3],
+    x: Option<&[Vec3]>,
     p: &[f64],
     dt: f64,
     range: std::ops::Range<usize>,
@@ -38,13 +47,46 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
         let w = sc.weight[k];
         let vb = v[t[0] as usize] * w[0] + v[t[1] as usize] * w[1] + v[t[2] as usize] * w[2];
         let du = (vb - v[sc.node[k] as usize]) * dt;
-        let [n, t1, t2] = sc.frame[k];
+        let [n, t1, t2] = match x {
+            None => sc.frame[k],
+            Some(x) => current_frame(sc, x, k),
+        };
         let inc = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
         let (tr, new) = law(&sc.state[k], &inc);
         sc.state[k] = new;
         let total = tr.sigma_n - pressure(sc, p, k);
         sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
     }
+}
+
+/// Unit normal `(x1 − x0) × (x2 − x0)` of the triangle `t` (indices into `x`), or zero if degenerate.
+pub fn triangle_normal(x: &[Vec3], t: [u32; 3]) -> Vec3 {
+    let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+    let m = (b - a).cross(&(c - a));
+    let len = m.norm();
+    if len > 0.0 {
+        m / len
+    } else {
+        Vec3::zeros()
+    }
+}
+
+/// The frame of sub-contact `k` at the positions `x` (large strain): the reference frame turned by the
+/// smallest rotation taking the target triangle's reference normal to its current one (Rodrigues:
+/// `R·y = c·y + w × y + w·(w·y)/(1 + c)`, `w = m0 × m`, `c = m0·m`). A triangle turned by half a turn or
+/// more, or degenerate, keeps the reference frame (it cannot be told apart from a mirror).
+#[inline(always)]
+pub fn current_frame(sc: &SubContactFields, x: &[Vec3], k: usize) -> [Vec3; 3] {
+    let m0 = sc.tri_n0[k];
+    let m = triangle_normal(x, sc.target[k]);
+    let c = m0.dot(&m);
+    let f = sc.frame[k];
+    if c <= -1.0 + 1e-9 || m == Vec3::zeros() {
+        return f;
+    }
+    let w = m0.cross(&m);
+    let r = 1.0 / (1.0 + c);
+    f.map(|y| y * c + w.cross(&y) + w * (w.dot(&y) * r))
 }
 
 /// How many sub-contacts ahead the loop asks for the velocities it will read.
@@ -82,14 +124,21 @@ fn pressure(sc: &SubContactFields, p: &[f64], k: usize) -> f64 {
 }
 
 /// Updates every sub-contact's joint state and writes its force on side a, with the fluid pressures `p`
-/// of the local flow nodes.
-pub fn compute_contact_forces(sc: &mut SubContactFields, laws: &[JointLaw], v: &[Vec3], p: &[f64], dt: f64) {
+/// of the local flow nodes; with `x` (the current positions, large strain) in the current frames.
+pub fn compute_contact_forces(
+    sc: &mut SubContactFields,
+    laws: &[JointLaw],
+    v: &[Vec3],
+    x: Option<&[Vec3]>,
+    p: &[f64],
+    dt: f64,
+) {
     for b in 0..sc.batches.len() {
         let (j, s, e) = sc.batches[b];
         let range = s as usize..e as usize;
         match laws[j as usize] {
-            JointLaw::Cohesive(l) => run_batch(sc, v, p, dt, range, |o, i| l.update(o, i)),
-            JointLaw::Coulomb(l) => run_batch(sc, v, p, dt, range, |o, i| l.update(o, i)),
+            JointLaw::Cohesive(l) => run_batch(sc, v, x, p, dt, range, |o, i| l.update(o, i)),
+            JointLaw::Coulomb(l) => run_batch(sc, v, x, p, dt, range, |o, i| l.update(o, i)),
         }
     }
 }
@@ -98,11 +147,42 @@ pub fn compute_contact_forces(sc: &mut SubContactFields, laws: &[JointLaw], v: &
 /// [`compute_contact_forces`] wrote, rebuilt at the start of a run or restart (the same arithmetic, so the
 /// same bits), with the fluid pressures `p` as they are now (after a flow interval, so that the next
 /// step pushes with the new pressures, as a restart from that point does).
-pub fn refresh_contact_forces(sc: &mut SubContactFields, p: &[f64]) {
+pub fn refresh_contact_forces(sc: &mut SubContactFields, x: Option<&[Vec3]>, p: &[f64]) {
     for k in 0..sc.node.len() {
-        let [n, t1, t2] = sc.frame[k];
+        let [n, t1, t2] = match x {
+            None => sc.frame[k],
+            Some(x) => current_frame(sc, x, k),
+        };
         let st = &sc.state[k];
         let total = st.sigma_n - pressure(sc, p, k);
         sc.force[k] = (n * total + t1 * st.tau[0] + t2 * st.tau[1]) * sc.area[k];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The frame follows its target triangle: turned by a rotation about an axis in the triangle's plane it
+    /// is the reference frame turned by the same rotation; unmoved it is the reference frame, bit for bit.
+    #[test]
+    fn the_frame_turns_with_its_target_triangle() {
+        let x0 = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.3, 0.0, 0.0), Vec3::new(0.1, 0.2, 0.0)];
+        let n = Vec3::new(0.0, 0.0, -1.0);
+        let (t1, t2) = crate::model::geometry::plane_basis(&n);
+        let mut sc = SubContactFields::default();
+        sc.target.push([0, 1, 2]);
+        sc.frame.push([n, t1, t2]);
+        sc.tri_n0.push(triangle_normal(&x0, [0, 1, 2]));
+        assert_eq!(current_frame(&sc, &x0, 0), [n, t1, t2]);
+        let axis = nalgebra::Unit::new_normalize(Vec3::new(1.0, -2.0, 0.0));
+        for angle in [1e-4, 0.3, 1.2] {
+            let r = nalgebra::Rotation3::from_axis_angle(&axis, angle);
+            let x: Vec<Vec3> = x0.iter().map(|p| r * p + Vec3::new(5.0, 1.0, -2.0)).collect();
+            let got = current_frame(&sc, &x, 0);
+            for (g, w) in got.iter().zip([n, t1, t2]) {
+                assert!((g - r * w).norm() < 1e-14, "angle {angle}: {g:?} against {:?}", r * w);
+            }
+        }
     }
 }

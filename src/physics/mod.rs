@@ -9,8 +9,8 @@ pub mod loads;
 pub mod timestep;
 pub mod zones;
 
-use crate::domain::subdomain::GridpointFields;
 use crate::domain::subdomain::Subdomain;
+use crate::domain::subdomain::{GridpointFields, ZoneFields};
 use crate::domain::{Entity, Fields, Transport};
 pub use integrate::Unbalance;
 use std::time::Instant;
@@ -49,6 +49,13 @@ fn is_zero(x: &f64) -> bool {
 /// The fields of the probe round ([`StageTimes::second_round`]): the forward round's and the temperature.
 pub const SECOND_ROUND: Fields = Fields::of(Entity::Gridpoint, GridpointFields::COLUMNS, &["x", "v", "temp"]);
 
+/// The contact forces on side a from the stored tractions and the current fluid pressures (and, with
+/// large strain, the current frames): [`contacts::refresh_contact_forces`] on the subdomain.
+pub fn refresh_contact_forces(sub: &mut Subdomain) {
+    let x = sub.settings.large_strain.then_some(sub.gp.x.as_slice());
+    contacts::refresh_contact_forces(&mut sub.sc, x, &sub.flow.p);
+}
+
 /// One explicit step: ghost zones; then block by block the owned zones' forces, the gather into that
 /// block's gridpoints (with the contact forces of the previous step's end) and their integration; rigid
 /// bodies; forward halo (kinematics of ghosts); then the joint laws on the motion just made, which give
@@ -75,10 +82,18 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
             integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
         }
     } else {
-        zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, n_owned_zones..nz);
+        let large = sub.settings.large_strain;
+        let zone_forces = |z: &mut ZoneFields, gp: &GridpointFields, range: std::ops::Range<usize>| {
+            if large {
+                zones::zone_forces_large(z, &gp.x, &gp.v, &elastic, dt, range);
+            } else {
+                zones::compute_zone_forces(z, &gp.v, &elastic, dt, range);
+            }
+        };
+        zone_forces(&mut sub.zones, &sub.gp, n_owned_zones..nz);
         sub.timers.ghost_zones += t1.elapsed().as_secs_f64();
         for (zr, gr) in sub.chunks.iter().cloned() {
-            zones::compute_zone_forces(&mut sub.zones, &sub.gp.v, &elastic, dt, zr.clone());
+            zone_forces(&mut sub.zones, &sub.gp, zr.clone());
             integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
             integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
         }
@@ -88,7 +103,8 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
     let t2 = Instant::now();
     transport.exchange(sub, KINEMATICS);
     let t3 = Instant::now();
-    contacts::compute_contact_forces(&mut sub.sc, &sub.laws, &sub.gp.v, &sub.flow.p, dt);
+    let x = sub.settings.large_strain.then_some(sub.gp.x.as_slice());
+    contacts::compute_contact_forces(&mut sub.sc, &sub.laws, &sub.gp.v, x, &sub.flow.p, dt);
     let t4 = Instant::now();
     let tm = &mut sub.timers;
     tm.contacts += (t4 - t3).as_secs_f64();

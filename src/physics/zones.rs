@@ -1,8 +1,13 @@
 //! Zone stage: strain increments from gridpoint velocities, the elastic stress update, and corner forces.
 //!
 //! Constant-strain tetrahedra, small strain: `Δε = sym(Σ_i ∇N_i ⊗ v_i)·Δt`, `Δσ = λ·tr(Δε)·I + 2G·Δε`
-//! (tension positive), corner force `f_i = −V·σ·∇N_i` (N). Reference gradients are used throughout
-//! (small-displacement formulation; large rotations of deformable blocks are not yet corrected).
+//! (tension positive), corner force `f_i = −V·σ·∇N_i` (N). By default the reference gradients and volumes
+//! are used throughout (small-displacement formulation).
+//!
+//! Large strain (`mechanics.large_strain`, [`zone_forces_large`]): `∇N_i` and `V` from the mid-step corner
+//! positions every step, and the stress carried with the material's spin before the increment is added —
+//! the Jaumann rate, `σ ← Q·σ·Qᵀ + Δσ(Δε)` with `Q` the Cayley rotation of `ω = skew(Σ_i v_i ⊗ ∇N_i)·Δt` —
+//! so that a block turned as a whole keeps its stress, turned with it, and gains none (to rounding).
 //!
 //! Optional mixed discretisation (`mechanics.mixed = true`, after 3DEC's nodal mixed discretisation):
 //! each zone's volumetric strain increment is replaced by the mean over its corners of the volume-weighted
@@ -38,6 +43,72 @@ pub fn zone_forces_scalar(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt:
         elastic.add_increment(&mut z.stress[k], &de);
         corner_forces(z, k, start);
     }
+}
+
+/// Large-strain zone loop of [`compute_zone_forces`] (portable code only). For each zone: gradients and
+/// volume at the mid-step positions `x − ½·Δt·v` (the configuration halfway through the motion the
+/// velocities `v` made, so that a rigid rotation gives an exactly skew velocity gradient and no strain), the
+/// stress turned through the step's spin, the elastic increment, and the corner forces with the same
+/// gradients (half a step behind the positions: an error of the order of one step's motion against the
+/// zone size, which does not accumulate). A zone degenerate there keeps its reference gradients and volume.
+pub fn zone_forces_large(
+    z: &mut ZoneFields,
+    x: &[Vec3],
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    range: std::ops::Range<usize>,
+) {
+    let start = range.start;
+    for k in range {
+        let nodes = z.nodes[k];
+        let mid = nodes.map(|n| x[n as usize] - v[n as usize] * (0.5 * dt));
+        let (vol, g) =
+            crate::model::tetrahedron(mid).map(|(vol, g)| (vol.abs(), g)).unwrap_or((z.volume[k], z.grad[k]));
+        let mut l = [[0.0f64; 3]; 3];
+        for c in 0..4 {
+            let vi = v[nodes[c] as usize];
+            for a in 0..3 {
+                for b in 0..3 {
+                    l[a][b] += vi[a] * g[c][b];
+                }
+            }
+        }
+        let s = &mut z.stress[k];
+        *s = rotate_with_spin(s, &l, dt);
+        elastic.add_increment(s, &symmetric_part(&l, dt));
+        let s = *s;
+        let slot = z.slot(k, start);
+        let f = &mut z.force[slot];
+        for c in 0..4 {
+            let gi = g[c];
+            f[c][0] = -vol * (s[0] * gi[0] + s[3] * gi[1] + s[5] * gi[2]);
+            f[c][1] = -vol * (s[3] * gi[0] + s[1] * gi[1] + s[4] * gi[2]);
+            f[c][2] = -vol * (s[5] * gi[0] + s[4] * gi[1] + s[2] * gi[2]);
+        }
+    }
+}
+
+/// The stress `s` (`[xx, yy, zz, xy, yz, zx]`) turned through the spin of one step, `ω = ½(l − lᵀ)·Δt`
+/// (`l[a][b] = ∂v_a/∂x_b`): `Q·s·Qᵀ` with the Cayley rotation `Q = (I − ω/2)⁻¹(I + ω/2)` (Hughes and
+/// Winget 1980), an exact rotation whatever the step, which to first order is the Jaumann update
+/// `s + ω·s − s·ω`. For the skew `S = ω/2` with axial vector `a`, `Q = I + 2/(1 + |a|²)·(S + S²)`.
+fn rotate_with_spin(s: &[f64; 6], l: &[[f64; 3]; 3], dt: f64) -> [f64; 6] {
+    let h = |a: usize, b: usize| 0.25 * (l[a][b] - l[b][a]) * dt;
+    let sk = [[0.0, h(0, 1), h(0, 2)], [h(1, 0), 0.0, h(1, 2)], [h(2, 0), h(2, 1), 0.0]];
+    let a2 = sk[2][1] * sk[2][1] + sk[0][2] * sk[0][2] + sk[1][0] * sk[1][0];
+    let f = 2.0 / (1.0 + a2);
+    let mul = |p: &[[f64; 3]; 3], q: &[[f64; 3]; 3]| -> [[f64; 3]; 3] {
+        std::array::from_fn(|i| std::array::from_fn(|j| p[i][0] * q[0][j] + p[i][1] * q[1][j] + p[i][2] * q[2][j]))
+    };
+    let sk2 = mul(&sk, &sk);
+    let q: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| f64::from(u8::from(i == j)) + f * (sk[i][j] + sk2[i][j])));
+    let m = [[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]];
+    let qm = mul(&q, &m);
+    let r: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| qm[i][0] * q[j][0] + qm[i][1] * q[j][1] + qm[i][2] * q[j][2]));
+    [r[0][0], r[1][1], r[2][2], 0.5 * (r[0][1] + r[1][0]), 0.5 * (r[1][2] + r[2][1]), 0.5 * (r[2][0] + r[0][2])]
 }
 
 /// Strain increment `Δε = sym(∇v)·Δt` of zone `k` (`[xx, yy, zz, xy, yz, zx]`, tensor shear).
@@ -272,6 +343,50 @@ mod avx {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A stressed zone turned as a whole by 90° about an oblique axis, in 300 steps whose velocities are
+    /// the chords of the exact rotation: with large strain its stress is the initial one turned (to
+    /// rounding); the small-strain loop leaves it unturned and adds a spurious strain.
+    #[test]
+    fn a_zone_turned_as_a_whole_keeps_its_stress_turned_with_it() {
+        let x0 =
+            [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.1, 0.0), Vec3::new(0.2, 0.9, 0.1), Vec3::new(0.1, 0.3, 1.1)];
+        let (vol, grad) = crate::model::tetrahedron(x0).expect("a tetrahedron");
+        let s0 = [-5e6, 1e6, 2e6, 0.5e6, -0.3e6, 0.8e6];
+        let zone = || ZoneFields {
+            nodes: vec![[0, 1, 2, 3]],
+            grad: vec![grad],
+            volume: vec![vol],
+            stress: vec![s0],
+            n_owned: 1,
+            chunk_cap: 1,
+            force: vec![[[0.0; 3]; 4]],
+            ..Default::default()
+        };
+        let (mut large, mut small) = (zone(), zone());
+        let axis = nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 3.0));
+        let (steps, dt) = (300, 1e-3);
+        let elastic = Elastic::from_young_poisson(50e9, 0.25);
+        let at = |n: usize| {
+            let r = nalgebra::Rotation3::from_axis_angle(&axis, std::f64::consts::FRAC_PI_2 * n as f64 / steps as f64);
+            x0.map(|p| r * p)
+        };
+        for n in 1..=steps {
+            let (before, now) = (at(n - 1), at(n));
+            let v: Vec<Vec3> = (0..4).map(|c| (now[c] - before[c]) / dt).collect();
+            zone_forces_large(&mut large, &now, &v, &elastic, dt, 0..1);
+            zone_forces_scalar(&mut small, &v, &elastic, dt, 0..1);
+        }
+        let r = nalgebra::Rotation3::from_axis_angle(&axis, std::f64::consts::FRAC_PI_2).into_inner();
+        let m = |s: &[f64; 6]| nalgebra::Matrix3::new(s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2]);
+        let want = r * m(&s0) * r.transpose();
+        let err = |s: &[f64; 6]| (m(s) - want).abs().max() / 5e6;
+        assert!(err(&large.stress[0]) < 1e-10, "large strain: {:e} of |σ|", err(&large.stress[0]));
+        assert!(err(&small.stress[0]) > 0.1, "small strain should miss it: {:e}", err(&small.stress[0]));
+        // The corner forces of a zone in equilibrium sum to zero.
+        let sum: [f64; 3] = std::array::from_fn(|a| large.force[0].iter().map(|f| f[a]).sum::<f64>());
+        assert!(sum.iter().all(|f| f.abs() < 1e-9 * 5e6), "{sum:?}");
+    }
 
     /// Zones with random corners, gradients, volumes and stresses, and velocities that include signed
     /// zeros, subnormals and widely scaled values: the AVX kernel gives the scalar code's bits.

@@ -174,7 +174,7 @@ impl StageKind for Thermal<'_> {
             if let Err(e) = crate::physics::flow::implicit_flow_step(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, dt) {
                 self.1 = Some(e);
             }
-            crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+            crate::physics::refresh_contact_forces(cx.sub);
         }
         heat::thermal_step(cx.sub, &mut *cx.t, measure)
     }
@@ -252,7 +252,7 @@ impl StageKind for Hydro<'_> {
             Ok(_) => cx.sub.flow_time += self.interval,
             Err(e) => self.error = Some(e),
         }
-        crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+        crate::physics::refresh_contact_forces(cx.sub);
         ub
     }
     fn between(&mut self, _cx: &mut Cx, _taken: u64, _limit: u64) -> Result<()> {

@@ -202,9 +202,9 @@ pub fn max_threads() -> usize {
     (MAX_THREADS_PER_CORE * cores).max(64)
 }
 
-/// The physics a scenario uses, as column-allocation flags (`domain::columns::HEAT`, `MIXED`).
+/// The physics a scenario uses, as column-allocation flags (`domain::columns::HEAT`, `MIXED`, `LARGE`).
 pub fn physics_of(scenario: &Scenario) -> u8 {
-    use crate::domain::columns::{HEAT, MIXED};
+    use crate::domain::columns::{HEAT, LARGE, MIXED};
     let heat = scenario.stages.iter().any(|s| {
         s.kind == StageKind::Thermal
             || s.apply.iter().any(|a| {
@@ -214,7 +214,9 @@ pub fn physics_of(scenario: &Scenario) -> u8 {
                 )
             })
     });
-    (if heat { HEAT } else { 0 }) | (if scenario.mechanics.mixed { MIXED } else { 0 })
+    (if heat { HEAT } else { 0 })
+        | (if scenario.mechanics.mixed { MIXED } else { 0 })
+        | (if scenario.mechanics.large_strain { LARGE } else { 0 })
 }
 
 impl Simulation {

@@ -388,7 +388,7 @@ pub(crate) fn drive(
     };
     cx.progress.show &= cx.sub.id == 0;
     // The contact forces of the next step, from the stored joint tractions (a restart continues exactly).
-    crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+    crate::physics::refresh_contact_forces(cx.sub);
     // Boundary conditions of the entries before the resumed one, as they were applied then.
     for e in sh.schedule.iter().take(sh.resume.position) {
         loads::apply_stage(sh.model, &sh.scenario.stages[e.stage], cx.sub, &cx.groups, &mut cx.loads, 0, true);
@@ -407,7 +407,7 @@ pub(crate) fn drive(
         if !sh.model.flow.pos.is_empty() {
             // Held pressures and sources set by the owners, seen by the ghosts; the joints feel them.
             cx.t.exchange(cx.sub, crate::physics::flow::FLOW_STATE);
-            crate::physics::contacts::refresh_contact_forces(&mut cx.sub.sc, &cx.sub.flow.p);
+            crate::physics::refresh_contact_forces(cx.sub);
         }
         let (taken, ended_by) = match stage.kind {
             crate::io::scenario::StageKind::Mechanical => run_stage(&mut cx, stage, &mut Mechanical(stage), resume)?,

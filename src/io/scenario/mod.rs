@@ -531,6 +531,11 @@ pub struct MechanicsSpec {
     pub equilibrium_ratio: f64,
     /// Mixed discretisation of the volumetric strain (nodal averaging, after 3DEC), default false.
     pub mixed: bool,
+    /// Large-strain formulation, default false (small displacements): zone shape-function gradients and
+    /// volumes from the current positions every step with a Jaumann rotation of the stress, and contact
+    /// frames turned with the current orientation of their target triangles. Contacts are not searched
+    /// again: each sub-contact keeps its target point, so sliding must stay small against the zones.
+    pub large_strain: bool,
     /// Damping of free rigid bodies: `kinetic` (default: local damping, and the velocities reset when
     /// the body's kinetic energy passes a peak) or `local` (local damping only).
     pub body_damping: BodyDamping,
@@ -556,6 +561,7 @@ impl Default for MechanicsSpec {
             density_scaling: false,
             equilibrium_ratio: 1e-5,
             mixed: false,
+            large_strain: false,
             body_damping: BodyDamping::Kinetic,
         }
     }

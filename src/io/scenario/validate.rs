@@ -235,6 +235,20 @@ impl Scenario {
             positive("mechanics.timestep".into(), t, "timestep (s)")?;
         }
         positive("mechanics.equilibrium_ratio".into(), m.equilibrium_ratio, "equilibrium_ratio")?;
+        if m.large_strain && m.mixed {
+            return Err(PathError::new(
+                "mechanics.large_strain",
+                "large_strain cannot yet be combined with mixed = true (the mixed passes use the reference \
+                 gradients); set one of them to false",
+            ));
+        }
+        if m.large_strain && self.model.rigid {
+            return Err(PathError::new(
+                "mechanics.large_strain",
+                "large_strain is for deformable blocks: rigid blocks still turn by small rotations (set \
+                 model.rigid = false with a zone_size, or large_strain = false)",
+            ));
+        }
         let joint_names: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
         for (i, j) in self.joints.iter().enumerate() {
             if joint_names[..i].contains(&j.name.as_str()) {
