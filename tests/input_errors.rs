@@ -373,5 +373,5 @@ fn large_strain_is_refused_where_it_does_not_reach() {
     expect_error("large-mixed", BASE, &both, None, "cannot yet be combined with mixed");
     let rigid = ["mechanics.large_strain=true", "model.rigid=true"];
     expect_error("large-rigid", BASE, &rigid, None, "large_strain is for deformable blocks");
-    expect_error("large-type", BASE, &["mechanics.large_strain=1"], None, "large_strain");
+    expect_error("large-type", BASE, &["mechanics.large_strain=1"], None, "expected a boolean");
 }

@@ -402,3 +402,31 @@ fn restart_in_the_middle_of_an_injection_is_bitwise() {
     assert!(ck.state.flow_time > 0.0, "fluid time in the checkpoint");
     assert!(ck.state.flow.wet.iter().filter(|&&w| w == 1).count() > 11, "the fracture grew before the checkpoint");
 }
+
+#[test]
+fn restart_under_large_strain_is_bitwise_and_a_switch_of_formulation_is_refused() {
+    // The frames and zone gradients of the large-strain formulation follow from the positions: they are not
+    // checkpointed, and a restart must rebuild them to the bit, on any thread count.
+    let sets = ["mechanics.large_strain=true"];
+    contract_mid_stage("blocks_shear.toml", &sets, 400, |ck| ck.stage_step > 0, &[1, 3]);
+    let path = common::scenario_path("blocks_shear.toml");
+    let small = sim(&path).run(&common::scratch("large-vs-small"), granite::run::Progress::Off, 1).expect("runs");
+    let large =
+        sim_with(&path, &sets).run(&common::scratch("large-ref"), granite::run::Progress::Off, 1).expect("runs");
+    assert_ne!(large.state_hash, small.state_hash, "large strain changes the motion");
+    let (a, b) = (
+        common::column(&common::scratch_path("large-ref"), "strong_shear"),
+        common::column(&common::scratch_path("large-vs-small"), "strong_shear"),
+    );
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let peak = b.iter().map(|y| y.abs()).fold(0.0, f64::max);
+    assert!(worst < 0.05 * peak, "small motions: the two formulations agree closely ({worst} of {peak})");
+    // A checkpoint of one formulation does not continue under the other.
+    let first = common::scratch_path("mfirst-blocks_shear.toml");
+    let ck = checkpoint::list(&first.join("checkpoints")).expect("list")[0].clone();
+    let out = common::scratch("large-switch");
+    let (p, c, o) = (path.to_str().expect("utf8"), ck.to_str().expect("utf8"), out.to_str().expect("utf8"));
+    let (code, err) = granite(&["run", p, "--out", o, "--quiet", "--restart", c]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("mechanics.large_strain: checkpoint true, scenario false"), "{err}");
+}
