@@ -79,13 +79,7 @@ pub fn zone_forces_large(
         elastic.add_increment(s, &symmetric_part(&l, dt));
         let s = *s;
         let slot = z.slot(k, start);
-        let f = &mut z.force[slot];
-        for c in 0..4 {
-            let gi = g[c];
-            f[c][0] = -vol * (s[0] * gi[0] + s[3] * gi[1] + s[5] * gi[2]);
-            f[c][1] = -vol * (s[3] * gi[0] + s[1] * gi[1] + s[4] * gi[2]);
-            f[c][2] = -vol * (s[5] * gi[0] + s[4] * gi[1] + s[2] * gi[2]);
-        }
+        stage_corner_forces(&mut z.force[slot], &s, &g, vol);
     }
 }
 
@@ -151,7 +145,12 @@ fn corner_forces(z: &mut ZoneFields, k: usize, chunk_start: usize) {
     let g = z.grad[k];
     let vol = z.volume[k];
     let slot = z.slot(k, chunk_start);
-    let f = &mut z.force[slot];
+    stage_corner_forces(&mut z.force[slot], &s, &g, vol);
+}
+
+/// `f_i = −V·σ·∇N_i` for the four corners, into one staging slot.
+#[inline(always)]
+fn stage_corner_forces(f: &mut [[f64; 3]; 4], s: &[f64; 6], g: &[[f64; 3]; 4], vol: f64) {
     for c in 0..4 {
         let gi = g[c];
         f[c][0] = -vol * (s[0] * gi[0] + s[3] * gi[1] + s[5] * gi[2]);
