@@ -409,17 +409,17 @@ fn restart_under_large_strain_is_bitwise_and_a_switch_of_formulation_is_refused(
     // checkpointed, and a restart must rebuild them to the bit, on any thread count.
     let sets = ["mechanics.large_strain=true"];
     contract_mid_stage("blocks_shear.toml", &sets, 400, |ck| ck.stage_step > 0, &[1, 3]);
+    // Against small strain: the same scenario, its shear history different but close (small motions).
     let path = common::scenario_path("blocks_shear.toml");
-    let small = sim(&path).run(&common::scratch("large-vs-small"), granite::run::Progress::Off, 1).expect("runs");
-    let large =
-        sim_with(&path, &sets).run(&common::scratch("large-ref"), granite::run::Progress::Off, 1).expect("runs");
-    assert_ne!(large.state_hash, small.state_hash, "large strain changes the motion");
+    sim(&path).run(&common::scratch("large-vs-small"), granite::run::Progress::Off, 1).expect("runs");
     let (a, b) = (
-        common::column(&common::scratch_path("large-ref"), "strong_shear"),
+        common::column(&common::scratch_path("mref-blocks_shear.toml"), "strong_shear"),
         common::column(&common::scratch_path("large-vs-small"), "strong_shear"),
     );
     let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
     let peak = b.iter().map(|y| y.abs()).fold(0.0, f64::max);
+    eprintln!("large against small strain, strong joint shear: worst {worst:.6e} of peak {peak:.6e}");
+    assert!(worst > 0.0, "large strain changes the motion");
     assert!(worst < 0.05 * peak, "small motions: the two formulations agree closely ({worst} of {peak})");
     // A checkpoint of one formulation does not continue under the other.
     let first = common::scratch_path("mfirst-blocks_shear.toml");

@@ -65,15 +65,7 @@ pub fn zone_forces_large(
         let mid = nodes.map(|n| x[n as usize] - v[n as usize] * (0.5 * dt));
         let (vol, g) =
             crate::model::tetrahedron(mid).map(|(vol, g)| (vol.abs(), g)).unwrap_or((z.volume[k], z.grad[k]));
-        let mut l = [[0.0f64; 3]; 3];
-        for c in 0..4 {
-            let vi = v[nodes[c] as usize];
-            for a in 0..3 {
-                for b in 0..3 {
-                    l[a][b] += vi[a] * g[c][b];
-                }
-            }
-        }
+        let l = velocity_gradient(v, nodes, &g);
         let s = &mut z.stress[k];
         *s = rotate_with_spin(s, &l, dt);
         elastic.add_increment(s, &symmetric_part(&l, dt));
@@ -108,8 +100,13 @@ fn rotate_with_spin(s: &[f64; 6], l: &[[f64; 3]; 3], dt: f64) -> [f64; 6] {
 /// Strain increment `Δε = sym(∇v)·Δt` of zone `k` (`[xx, yy, zz, xy, yz, zx]`, tensor shear).
 #[inline(always)]
 fn strain_increment(z: &ZoneFields, v: &[Vec3], dt: f64, k: usize) -> [f64; 6] {
-    let nodes = z.nodes[k];
-    let g = &z.grad[k];
+    symmetric_part(&velocity_gradient(v, z.nodes[k], &z.grad[k]), dt)
+}
+
+/// Velocity gradient `l[a][b] = Σ_c v_c[a]·∇N_c[b]` of a zone with corners `nodes` and gradients `g`
+/// (summed over the corners in order, so every caller gets the same bits).
+#[inline(always)]
+fn velocity_gradient(v: &[Vec3], nodes: [u32; 4], g: &[[f64; 3]; 4]) -> [[f64; 3]; 3] {
     let mut l = [[0.0f64; 3]; 3];
     for c in 0..4 {
         let vi = v[nodes[c] as usize];
@@ -120,7 +117,7 @@ fn strain_increment(z: &ZoneFields, v: &[Vec3], dt: f64, k: usize) -> [f64; 6] {
             l[a][2] += vi[a] * gi[2];
         }
     }
-    symmetric_part(&l, dt)
+    l
 }
 
 /// `sym(l)·Δt` as `[xx, yy, zz, xy, yz, zx]` from the velocity gradient rows `l[a][b] = ∂v_a/∂x_b`
