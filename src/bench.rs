@@ -3,8 +3,8 @@
 //! bottom fixed and the top pressed down slowly so that every contact carries load.
 
 use crate::error::Result;
-use crate::io::scenario;
 use crate::run::{Progress, Simulation};
+use crate::scenario;
 use std::time::Instant;
 
 /// Result of one benchmark run, printed as JSON.
@@ -27,7 +27,7 @@ pub struct BenchResult {
     /// zones × steps / seconds.
     pub zone_steps_per_s: f64,
     /// Seconds per stage of the step over the timed steps (subdomain 0).
-    pub stage_seconds: crate::physics::StageTimes,
+    pub stage_seconds: crate::domain::timers::StageTimes,
     /// Load imbalance (max/mean work).
     pub imbalance: f64,
     /// Ghost over owned gridpoints.
@@ -106,7 +106,7 @@ pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
 
 /// [`run`] on the ranks of an MPI job (`threads` per rank): the result on rank 0, `None` on the others.
 /// With `second_round`, every step also pays for a second exchange round
-/// ([`crate::physics::StageTimes::second_round`]).
+/// ([`crate::domain::timers::StageTimes::second_round`]).
 pub fn run_ranked(
     zones: usize,
     steps: u64,

@@ -15,6 +15,7 @@ pub mod laws;
 pub mod model;
 pub mod physics;
 pub mod run;
+pub mod scenario;
 pub mod validate;
 
 pub use error::{Error, Result};

@@ -8,8 +8,8 @@
 //! `GRANITE_PYTHON` names another interpreter). Without it these tests fail and say so.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+use granite::scenario;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -2,8 +2,8 @@
 //! balance, pressure acting on the joint, bitwise results on any subdomain count and across a restart.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{Progress, Simulation};
+use granite::scenario;
 
 /// A 1 m cube of two blocks joined by a horizontal joint at z = 0.5 that carries fluid.
 fn channel(extra_stages: &str, fixed_blocks: bool, extra: &str) -> String {

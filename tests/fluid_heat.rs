@@ -3,8 +3,8 @@
 //! results on any subdomain count.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{Progress, Simulation};
+use granite::scenario;
 
 /// `scenarios/fluid_channel.toml` (its comment says what it is) with its injection rate as `RATE`.
 fn channel() -> String {

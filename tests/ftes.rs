@@ -4,8 +4,9 @@
 //! paper's Fig. 8 on a shortened schedule.
 
 mod common;
-use granite::io::{checkpoint, scenario};
+use granite::io::checkpoint;
 use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+use granite::scenario;
 
 fn sim(file: &str, sets: &[&str]) -> Simulation {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

@@ -3,8 +3,8 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use granite::io::scenario;
 use granite::model::{build, Model};
+use granite::scenario;
 
 fn model(geometry: &str, rigid: bool) -> Model {
     model_with(geometry, rigid, &[])

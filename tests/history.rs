@@ -3,8 +3,8 @@
 //! the same on 1 and 3 subdomains; `cycle` counts the repetitions of a `[[cycles]]` group.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{Progress, Simulation};
+use granite::scenario;
 
 const EXTRA: &str = r#"
 [[history]]

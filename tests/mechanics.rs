@@ -4,8 +4,8 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
-use granite::io::scenario;
 use granite::run::{Progress, Simulation};
+use granite::scenario;
 
 fn column_text(cut: &str, joint_law: &str) -> String {
     format!(

@@ -36,7 +36,7 @@ fn step_does_not_allocate() {
     for (name, sets) in [("cube_tension.toml", vec![]), ("cube_tension_rigid.toml", vec![])] {
         let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name);
         let sets: Vec<String> = sets;
-        let (sc, src) = granite::io::scenario::load(&file, &sets).expect("loads");
+        let (sc, src) = granite::scenario::load(&file, &sets).expect("loads");
         let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
         let (_, mut subs) = sim.decompose(1).expect("one subdomain");
         let sub = &mut subs[0];
@@ -70,7 +70,7 @@ fn fluid_steps_do_not_allocate() {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("ftes_50c.toml");
     // At 0.05 m throughout, where the 100 s thermal step below is stable (109 s).
     let coarse = ["model.zone_regions.0.zone_size=0.05".to_string()];
-    let (sc, src) = granite::io::scenario::load(&file, &coarse).expect("loads");
+    let (sc, src) = granite::scenario::load(&file, &coarse).expect("loads");
     let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
     let f = sim.scenario.flow.clone();
     let (_, mut subs) = sim.decompose(1).expect("one subdomain");
@@ -100,7 +100,7 @@ fn fluid_steps_do_not_allocate() {
 /// Allocations of a whole run of `file` with `sets`, on `threads` subdomains, recording every step.
 fn allocations_of_run(file: &str, sets: &[String], threads: usize) -> usize {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file);
-    let (sc, src) = granite::io::scenario::load(&path, sets).expect("loads");
+    let (sc, src) = granite::scenario::load(&path, sets).expect("loads");
     let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
     let out = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("no-alloc-{}", std::process::id()));
     let before = ALLOCS.load(Ordering::SeqCst);

@@ -4,8 +4,8 @@
 //! released velocity as asked.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
+use granite::scenario;
 
 /// A 1 m box cut at z = 0.5 (or a thin slab, the upper block 2 cm high), lower block fixed; stage
 /// `press` applies a 2 MPa step pressure on top, stage `shear` a traction `shear` (Pa, along x).

@@ -4,8 +4,9 @@
 //! newest checkpoint that loads and continues to the same end state.
 
 mod common;
-use granite::io::{checkpoint, scenario};
+use granite::io::checkpoint;
 use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+use granite::scenario;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

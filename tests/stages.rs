@@ -2,8 +2,8 @@
 //! restart inside the changed stage, recorded in `summary.json`, and located when they name no joint.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
+use granite::scenario;
 
 fn text(change: &str) -> String {
     std::fs::read_to_string(common::scenario_path("blocks_shear.toml")).expect("scenario")

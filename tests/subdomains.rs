@@ -3,8 +3,8 @@
 //! and sheared until joints fail. Failures and bad thread counts end cleanly.
 
 mod common;
-use granite::io::scenario;
 use granite::run::{Progress, Simulation};
+use granite::scenario;
 use std::process::Command;
 
 #[test]

@@ -4,8 +4,9 @@
 //! temperatures are in the checkpoint.
 
 mod common;
-use granite::io::{checkpoint, scenario};
+use granite::io::checkpoint;
 use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+use granite::scenario;
 
 /// The plane-strain closed form (`validate::closed`) for the scenario's rock: `(T, σ_r, σ_θ, σ_z)`.
 fn closed_form(r: f64, a: f64, b: f64, ta: f64) -> [f64; 4] {

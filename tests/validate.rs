@@ -67,7 +67,7 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
     f[4] = format!("{}", f[4].parse::<f64>().expect("number") + 0.002 * 10e6);
     rows[5000] = f.join(",");
     std::fs::write(&path, rows.join("\n") + "\n").expect("write");
-    let (sc, _) = granite::io::scenario::load(&rigid.join("scenario.toml"), &[]).expect("scenario.toml");
+    let (sc, _) = granite::scenario::load(&rigid.join("scenario.toml"), &[]).expect("scenario.toml");
     let p = granite::validate::PROBLEMS.iter().find(|p| p.scenario == "cube_tension_rigid.toml").expect("listed");
     let ev = granite::validate::evaluate(&sc, &rigid, p.quick_floors).expect("evaluates");
     let failed: Vec<&str> = ev.checks.iter().filter(|c| !c.pass).map(|c| c.metric.as_str()).collect();

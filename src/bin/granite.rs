@@ -1,8 +1,8 @@
 //! The granite command line: `run`, `check`, `bench`.
 
 use clap::{Parser, Subcommand};
-use granite::io::scenario;
 use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
+use granite::scenario;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -19,6 +19,7 @@ pub mod plan;
 pub mod state;
 pub mod subdomain;
 pub mod threads;
+pub mod timers;
 
 pub use columns::{Entity, Fields};
 pub use exact::ExactSum;

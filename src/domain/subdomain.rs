@@ -81,7 +81,7 @@ pub struct Subdomain {
     /// Physics whose columns are allocated ([`HEAT`], [`MIXED`], [`LARGE`]).
     pub physics: u8,
     /// Wall time per stage (scratch).
-    pub timers: crate::physics::StageTimes,
+    pub timers: crate::domain::timers::StageTimes,
     /// Owned work in block order: `(zones, gridpoints)` local ranges of one block each. A block's zones
     /// act only on its own gridpoints, so each chunk's zone forces can be gathered while still in cache.
     pub chunks: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)>,
@@ -319,7 +319,7 @@ impl Subdomain {
             sc.area.push(ms.area[k]);
             sc.frame.push([n, t1, t2]);
             if physics & LARGE != 0 {
-                sc.tri_n0.push(crate::physics::contacts::triangle_normal(&model.gridpoints.pos, ms.target[k]));
+                sc.tri_n0.push(crate::model::geometry::triangle_normal(&model.gridpoints.pos, ms.target[k]));
             }
             sc.joint.push(model.contacts.joint[c]);
         }

@@ -4,11 +4,11 @@
 
 use crate::domain::{ExactSum, Reduction, Subdomain, Transport, REDUCE_SLOTS};
 use crate::error::{Error, Result};
-use crate::io::scenario::{Quantity, Scenario};
 use crate::laws::joint::{flags, JointState};
 use crate::model::Model;
 use crate::physics::loads::LocalGroups;
 use crate::physics::Unbalance;
+use crate::scenario::{Quantity, Scenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -264,10 +264,10 @@ impl Recorder {
                 },
                 joint: h.joint.as_deref().and_then(|j| model.joint(j)).map(|j| j as u32),
                 group: h.group.as_deref().and_then(|g| model.group(g)),
-                component: crate::io::scenario::axis(h.component.as_deref()).unwrap_or(2),
+                component: crate::scenario::axis(h.component.as_deref()).unwrap_or(2),
                 bit: flags::NAMES.iter().position(|n| Some(*n) == h.flag.as_deref()).unwrap_or(0) as u32,
                 origin: h.point.map(|p| crate::model::geometry::Vec3::new(p[0], p[1], p[2])).unwrap_or_default(),
-                axis: crate::io::scenario::axis(h.component.as_deref()),
+                axis: crate::scenario::axis(h.component.as_deref()),
             })
             .collect();
         let n = columns.len();

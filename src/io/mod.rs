@@ -6,6 +6,5 @@ pub mod history;
 pub mod lock;
 pub mod plot;
 pub mod profile;
-pub mod scenario;
 pub mod summary;
 pub mod vtkhdf;

@@ -8,8 +8,8 @@
 
 use crate::domain::subdomain::GlobalState;
 use crate::error::{Error, Result};
-use crate::io::scenario::ProfileSpec;
 use crate::model::Model;
+use crate::scenario::ProfileSpec;
 use std::io::Write;
 use std::path::Path;
 

@@ -35,7 +35,7 @@ pub struct StageSummary {
     pub cycle: u64,
     /// Joint properties this stage changed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub joints: Vec<crate::io::scenario::JointChangeSpec>,
+    pub joints: Vec<crate::scenario::JointChangeSpec>,
     /// Steps taken in the stage.
     pub steps: u64,
     /// `steps`, `equilibrium` or `max_steps`.
@@ -162,7 +162,7 @@ impl FlowSummary {
     pub fn of(
         model: &crate::model::Model,
         state: &crate::domain::subdomain::GlobalState,
-        profile: Option<&crate::io::scenario::FractureProfileSpec>,
+        profile: Option<&crate::scenario::FractureProfileSpec>,
     ) -> Option<Self> {
         use crate::domain::ExactSum;
         let f = &state.flow;
@@ -193,7 +193,7 @@ impl FlowSummary {
             max_pressure: f.p.iter().fold(f64::NEG_INFINITY, |m, &p| m.max(p)),
             well: profile.and_then(|fp| {
                 let n = crate::io::history::nearest_flow_node(model, fp.point)? as usize;
-                let axis = crate::io::scenario::axis(Some(fp.component.as_str()));
+                let axis = crate::scenario::axis(Some(fp.component.as_str()));
                 let origin = crate::model::geometry::Vec3::new(fp.point[0], fp.point[1], fp.point[2]);
                 let length =
                     crate::physics::flow::fracture_reach(model, f, (0..f.p.len()).map(|k| (k, k)), origin, axis);
@@ -339,7 +339,7 @@ pub struct SubdomainSummary {
     /// Ghost over owned gridpoints, over all subdomains.
     pub halo_fraction: f64,
     /// Time in each stage of the step, per subdomain (s): where the imbalance goes.
-    pub stage_seconds: Vec<crate::physics::StageTimes>,
+    pub stage_seconds: Vec<crate::domain::timers::StageTimes>,
 }
 
 /// What the summary reports of one subdomain: its id, owned and total (owned + ghost) counts of
@@ -356,7 +356,7 @@ pub struct SubdomainRecord {
     /// Sub-contacts owned and held.
     pub sc: [usize; 2],
     /// Wall seconds per stage of the step.
-    pub timers: crate::physics::StageTimes,
+    pub timers: crate::domain::timers::StageTimes,
 }
 
 impl SubdomainRecord {
@@ -402,7 +402,7 @@ impl SubdomainRecord {
             gp: [n(1), n(2)],
             zones: [n(3), n(4)],
             sc: [n(5), n(6)],
-            timers: crate::physics::StageTimes {
+            timers: crate::domain::timers::StageTimes {
                 contacts: w[7],
                 blocks: w[8],
                 halo: w[9],
@@ -503,7 +503,7 @@ pub struct Summary {
     /// Wall-clock seconds inside the step loop of subdomain 0.
     pub stepping_seconds: f64,
     /// Time in each stage of the step, subdomain 0 (s).
-    pub stage_seconds: crate::physics::StageTimes,
+    pub stage_seconds: crate::domain::timers::StageTimes,
     /// Sub-contacts with each failure flag set now.
     pub failure_now: std::collections::BTreeMap<String, usize>,
     /// Sub-contacts with each failure flag ever set.

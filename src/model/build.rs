@@ -7,7 +7,7 @@
 use super::geometry::{self, Plane, Polyhedron, Vec3, BOUNDARY_PLANE};
 use super::mesh::{zone_block, Zoning};
 use super::*;
-use crate::io::scenario::{PathError, Scenario};
+use crate::scenario::{PathError, Scenario};
 use std::collections::HashMap;
 
 /// Relative tolerance of geometric tests (times the domain size).
@@ -273,7 +273,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     build_groups(&mut m, sc)?;
     for (i, st) in sc.stages.iter().enumerate() {
         for (k, a) in st.apply.iter().enumerate() {
-            use crate::io::scenario::ApplyKind::{FluidFree, FluidPressure, Injection};
+            use crate::scenario::ApplyKind::{FluidFree, FluidPressure, Injection};
             if !matches!(a.kind, Injection | FluidPressure | FluidFree) {
                 continue;
             }
@@ -387,7 +387,8 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
         m.groups.push(Group { name: g.name.clone(), gridpoints, bodies, faces });
     }
     if sc.model.domain.annulus.is_some() {
-        for (name, id) in ANNULUS_SURFACES {
+        for (k, name) in crate::scenario::ANNULUS_SURFACES.into_iter().enumerate() {
+            let id = annulus_plane(k);
             let mut faces = Vec::new();
             let mut gridpoints = Vec::new();
             for (blk, tris) in m.blocks.face_tris.iter().enumerate() {
@@ -416,21 +417,17 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
     Ok(())
 }
 
-/// The named surfaces of an annulus domain and the plane ids of their faces: groups of these names exist
-/// in every annulus model, selecting exactly the faces that make each surface (no distance tolerance).
-pub const ANNULUS_SURFACES: [(&str, u32); 6] = [
-    ("annulus_inner", geometry::NAMED_BOUNDARY),
-    ("annulus_outer", geometry::NAMED_BOUNDARY + 1),
-    ("annulus_bottom", geometry::NAMED_BOUNDARY + 2),
-    ("annulus_top", geometry::NAMED_BOUNDARY + 3),
-    ("annulus_start", geometry::NAMED_BOUNDARY + 4),
-    ("annulus_end", geometry::NAMED_BOUNDARY + 5),
-];
+/// The plane id of the faces of the annulus surface named `scenario::ANNULUS_SURFACES[k]`: groups of
+/// those names exist in every annulus model, selecting exactly the faces that make each surface (no
+/// distance tolerance).
+const fn annulus_plane(k: usize) -> u32 {
+    geometry::NAMED_BOUNDARY + k as u32
+}
 
 /// The blocks of an annulus sector: each angular sector is a box clipped by its outer and inner chord
 /// planes and its two radial planes; the radial planes between sectors carry the joint.
 fn annulus_blocks(
-    a: &crate::io::scenario::AnnulusSpec,
+    a: &crate::scenario::AnnulusSpec,
     plane_joint: &mut Vec<u32>,
     joint_index: &HashMap<&str, u32>,
     eps: f64,
@@ -442,8 +439,8 @@ fn annulus_blocks(
     let joint = a.joint.as_deref().and_then(|j| joint_index.get(j).copied());
     // Plane ids of the radial planes between sectors 1..n; the first and last are named boundaries.
     let mut radial = vec![BOUNDARY_PLANE; n + 1];
-    radial[0] = ANNULUS_SURFACES[4].1;
-    radial[n] = ANNULUS_SURFACES[5].1;
+    radial[0] = annulus_plane(4);
+    radial[n] = annulus_plane(5);
     for slot in radial.iter_mut().take(n).skip(1) {
         *slot = plane_joint.len() as u32;
         plane_joint.push(joint.unwrap_or(0));
@@ -456,8 +453,8 @@ fn annulus_blocks(
         let half = 0.5 * (t1 - t0);
         let m = Vec3::new(tm.cos(), tm.sin(), 0.0);
         let planes = [
-            (Plane { normal: m, offset: m.dot(&c) + a.outer * half.cos() }, ANNULUS_SURFACES[1].1),
-            (Plane { normal: -m, offset: -(m.dot(&c) + a.inner * half.cos()) }, ANNULUS_SURFACES[0].1),
+            (Plane { normal: m, offset: m.dot(&c) + a.outer * half.cos() }, annulus_plane(1)),
+            (Plane { normal: -m, offset: -(m.dot(&c) + a.inner * half.cos()) }, annulus_plane(0)),
             (Plane::through(c, Vec3::new(t0.sin(), -t0.cos(), 0.0)), radial[k]),
             (Plane::through(c, Vec3::new(-t1.sin(), t1.cos(), 0.0)), radial[k + 1]),
         ];
@@ -470,7 +467,7 @@ fn annulus_blocks(
                 // The slab's ends: bottom and top of the annulus.
                 for f in &mut b.faces {
                     if f.plane_id == BOUNDARY_PLANE && f.normal.z.abs() > 0.999 {
-                        f.plane_id = if f.normal.z < 0.0 { ANNULUS_SURFACES[2].1 } else { ANNULUS_SURFACES[3].1 };
+                        f.plane_id = if f.normal.z < 0.0 { annulus_plane(2) } else { annulus_plane(3) };
                     }
                 }
                 out.push(b)

@@ -166,7 +166,7 @@ pub fn group_nodes(m: &Model, g: usize) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::scenario;
+    use crate::scenario;
 
     fn model(text: &str) -> Model {
         let (sc, _) = scenario::load_str("flow.toml", text, &[]).expect("loads");

@@ -530,6 +530,18 @@ impl SeedGrid {
     }
 }
 
+/// Unit normal `(x1 − x0) × (x2 − x0)` of the triangle `t` (indices into `x`), or zero if degenerate.
+pub fn triangle_normal(x: &[Vec3], t: [u32; 3]) -> Vec3 {
+    let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+    let m = (b - a).cross(&(c - a));
+    let len = m.norm();
+    if len > 0.0 {
+        m / len
+    } else {
+        Vec3::zeros()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

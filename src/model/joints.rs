@@ -4,8 +4,8 @@
 //! (degrees) in the scenario.
 
 use super::*;
-use crate::io::scenario::{LawKind, PathError, PlaneKind, Scenario};
 use crate::laws::joint::cohesive::{CohesiveInput, CriticalOpening};
+use crate::scenario::{LawKind, PathError, PlaneKind, Scenario};
 use std::collections::HashMap;
 
 /// Smallest zone width normal to a contact face: `3V/A` of the tetrahedra with a face on it (deformable),
@@ -67,7 +67,7 @@ pub(super) fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathErr
 fn resolve_law(
     m: &Model,
     sc: &Scenario,
-    j: &crate::io::scenario::JointSpec,
+    j: &crate::scenario::JointSpec,
     dz: f64,
     p: &str,
 ) -> Result<JointLaw, PathError> {
@@ -145,7 +145,7 @@ fn resolve_law(
 /// The joint laws each stage sets (`stages.N.joints`): the definition as the scenario gives it with every
 /// change of this and earlier stages applied, resolved like the definitions themselves.
 fn resolve_stage_laws(m: &mut Model, sc: &Scenario, dz: &[f64]) -> Result<(), PathError> {
-    let mut current: Vec<crate::io::scenario::JointSpec> = sc.joints.clone();
+    let mut current: Vec<crate::scenario::JointSpec> = sc.joints.clone();
     for (s, stage) in sc.stages.iter().enumerate() {
         let mut laws = Vec::new();
         for (k, c) in stage.joints.iter().enumerate() {

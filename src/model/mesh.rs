@@ -16,7 +16,7 @@
 //! a positive entry across every face diagonal and undershot a 20 K step by 0.5 K.
 
 use super::geometry::{Polyhedron, Vec3};
-pub use crate::io::scenario::Zoning;
+pub use crate::scenario::Zoning;
 use std::collections::HashMap;
 
 /// The zoning of one block, in block-local node numbers.

@@ -258,7 +258,7 @@ pub struct Model {
     /// Flow network on the joints that carry fluid (empty when none does).
     pub flow: flow::FlowNetwork,
     /// The fluid and its solver settings.
-    pub fluid: crate::io::scenario::FlowSpec,
+    pub fluid: crate::scenario::FlowSpec,
     /// In-situ stress the run starts from, `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive).
     pub initial_stress: [f64; 6],
 }

@@ -24,7 +24,7 @@
 
 use crate::domain::subdomain::SubContactFields;
 use crate::laws::joint::{JointIncrement, JointState, Traction};
-use crate::model::geometry::Vec3;
+use crate::model::geometry::{triangle_normal, Vec3};
 use crate::model::JointLaw;
 
 #[inline(always)]
@@ -56,18 +56,6 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
         sc.state[k] = new;
         let total = tr.sigma_n - pressure(sc, p, k);
         sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
-    }
-}
-
-/// Unit normal `(x1 − x0) × (x2 − x0)` of the triangle `t` (indices into `x`), or zero if degenerate.
-pub fn triangle_normal(x: &[Vec3], t: [u32; 3]) -> Vec3 {
-    let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
-    let m = (b - a).cross(&(c - a));
-    let len = m.norm();
-    if len > 0.0 {
-        m / len
-    } else {
-        Vec3::zeros()
     }
 }
 

@@ -37,7 +37,7 @@
 
 use crate::domain::subdomain::FlowFields;
 use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
-use crate::io::scenario::FlowSpec;
+use crate::scenario::FlowSpec;
 
 /// Pressures, apertures, wet flags, fill and aperture change, refreshed at the ghosts at the start of
 /// each interval (then every subdomain steps the whole network alike).

@@ -35,7 +35,7 @@
 
 use super::flow::DRY;
 use crate::domain::subdomain::{FlowFields, SubContactFields};
-use crate::io::scenario::FlowSpec;
+use crate::scenario::FlowSpec;
 
 /// Most Gauss–Seidel sweeps of one solve.
 pub const MAX_SWEEPS: usize = 500;

@@ -17,9 +17,9 @@
 
 use crate::domain::subdomain::GridpointFields;
 use crate::domain::Subdomain;
-use crate::io::scenario::{ApplyKind, StageSpec};
 use crate::model::geometry::Vec3;
 use crate::model::Model;
+use crate::scenario::{ApplyKind, StageSpec};
 
 /// A boundary triangle corner held here: `(local gridpoint, block, face, triangle area)`.
 type Corner = (usize, u32, u32, f64);

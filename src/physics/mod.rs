@@ -22,31 +22,7 @@ pub const TEMPERATURE: Fields = Fields::of(Entity::Gridpoint, GridpointFields::C
 /// The nodal volumetric means of the mixed discretisation.
 pub const NODAL_STRAIN: Fields = Fields::of(Entity::Gridpoint, GridpointFields::COLUMNS, &["ev"]);
 
-/// Wall seconds spent in each stage of the step, accumulated (scratch, not state).
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct StageTimes {
-    /// Contact forces.
-    pub contacts: f64,
-    /// Zone forces, gather and integration, block by block (and rigid bodies).
-    pub blocks: f64,
-    /// Halo exchange (forward), including waiting for neighbours.
-    pub halo: f64,
-    /// Of `blocks`: the ghost zones, computed here for the owned gridpoints they touch (the redundant
-    /// work that replaces a reverse exchange of partial forces; mechanical steps without the mixed
-    /// discretisation).
-    pub ghost_zones: f64,
-    /// A second exchange round after the forward one (`granite bench --second-round` only; absent
-    /// otherwise): x, v and temp sent again, unchanged, to the same neighbours — the measured price of the
-    /// extra message round a reverse exchange of partial forces would add.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub second_round: f64,
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
-}
-
-/// The fields of the probe round ([`StageTimes::second_round`]): the forward round's and the temperature.
+/// The fields of the probe round ([`StageTimes::second_round`](crate::domain::timers::StageTimes::second_round)): the forward round's and the temperature.
 pub const SECOND_ROUND: Fields = Fields::of(Entity::Gridpoint, GridpointFields::COLUMNS, &["x", "v", "temp"]);
 
 /// The contact forces on side a from the stored tractions and the current fluid pressures (and, with

@@ -6,11 +6,11 @@
 //! mechanical step, then the fluid flow over an interval of fluid time). The loop that steps them,
 //! measures, records and checkpoints is [`super::schedule::run_stage`].
 
-use super::schedule::Cx;
+use super::cx::Cx;
 use crate::domain::Reduction;
 use crate::error::{Error, Result};
-use crate::io::scenario::StageSpec;
 use crate::physics::{heat, loads, Unbalance};
+use crate::scenario::StageSpec;
 
 /// A failure a stage kind kept from a step (steps return no error), reported with the stage's name.
 fn take_failure(error: &mut Option<String>, stage: &StageSpec) -> Result<()> {
@@ -22,7 +22,7 @@ fn take_failure(error: &mut Option<String>, stage: &StageSpec) -> Result<()> {
 
 /// A kind of stage: what one step does, and what happens before, between and after the steps. The
 /// schedule's loop ([`run_stage`]) does the rest.
-pub(crate) trait StageKind {
+pub(crate) trait StageStepper {
     /// Before the first step; `resumed` when continuing mid-stage from a checkpoint (state that the
     /// checkpoint holds, such as the thermal step, must then not be computed again).
     fn begin(&mut self, cx: &mut Cx, resumed: bool) -> Result<()>;
@@ -38,7 +38,7 @@ pub(crate) trait StageKind {
     }
     /// The ratio that ends an `until` stage, and the word `summary.json` reports for it.
     fn target(&self, cx: &Cx) -> (f64, &'static str);
-    /// The steps of a stage that runs for `duration` seconds (after [`StageKind::begin`]; `resumed` when
+    /// The steps of a stage that runs for `duration` seconds (after [`StageStepper::begin`]; `resumed` when
     /// continuing inside it, whose step the checkpoint holds).
     fn steps_for(&mut self, cx: &mut Cx, duration: f64, resumed: bool) -> Result<u64>;
 }
@@ -58,7 +58,7 @@ fn step_count(duration: f64, dt: f64, stage: &StageSpec) -> Result<u64> {
 /// Mechanical steps.
 pub(crate) struct Mechanical<'s>(pub &'s StageSpec);
 
-impl StageKind for Mechanical<'_> {
+impl StageStepper for Mechanical<'_> {
     fn begin(&mut self, _cx: &mut Cx, _resumed: bool) -> Result<()> {
         Ok(())
     }
@@ -148,7 +148,7 @@ impl<'s> Thermal<'s> {
     }
 }
 
-impl StageKind for Thermal<'_> {
+impl StageStepper for Thermal<'_> {
     /// The stable thermal step, reduced over subdomains (capacity scaling if enabled).
     fn begin(&mut self, cx: &mut Cx, resumed: bool) -> Result<()> {
         if resumed {
@@ -235,7 +235,7 @@ impl<'s> Hydro<'s> {
     }
 }
 
-impl StageKind for Hydro<'_> {
+impl StageStepper for Hydro<'_> {
     fn begin(&mut self, cx: &mut Cx, _resumed: bool) -> Result<()> {
         if cx.sh.model.flow.pos.is_empty() {
             return Err(Error::Runtime(format!(

@@ -8,6 +8,7 @@
 //! history is the same bits for any subdomain count. Subdomain 0 writes the files; I/O happens in the
 //! schedule, never inside the step.
 
+mod cx;
 mod kinds;
 mod outputs;
 pub(crate) mod schedule;
@@ -20,10 +21,10 @@ use crate::domain::subdomain::{GlobalState, Lists};
 use crate::domain::{run_subdomains, Ranks, Reduction, Subdomain};
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
-use crate::io::scenario::{ApplyKind, Scenario, ScenarioSource, ScheduleEntry, StageKind};
 use crate::io::summary::{self, Counts, StageSummary, Summary};
 use crate::model::{build, Model};
 use crate::physics::timestep;
+use crate::scenario::{ApplyKind, Scenario, ScenarioSource, ScheduleEntry, StageKind};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -297,7 +298,7 @@ impl Simulation {
     /// the fixed step. The same bits for any split (`physics::timestep`).
     fn set_timestep(&mut self, subs: &mut [Subdomain], ranks: Option<&dyn Ranks>) -> Result<f64> {
         let m = &self.scenario.mechanics;
-        let locate = |msg: String| self.source.locate(&crate::io::scenario::PathError::new("mechanics", msg));
+        let locate = |msg: String| self.source.locate(&crate::scenario::PathError::new("mechanics", msg));
         let mut local = Ok(f64::INFINITY);
         for sub in subs.iter_mut() {
             local = local.and_then(|d: f64| {
@@ -386,7 +387,7 @@ impl Simulation {
                 let l = &dec.lists[p];
                 let mut s = Subdomain::skeleton(&self.model, &self.state, l, p as u32, damping, physics);
                 s.settings.kinetic_bodies =
-                    self.scenario.mechanics.body_damping == crate::io::scenario::BodyDamping::Kinetic;
+                    self.scenario.mechanics.body_damping == crate::scenario::BodyDamping::Kinetic;
                 s
             })
             .collect();

@@ -187,7 +187,7 @@ impl Simulation {
             crate::io::profile::write(&out.join("profile.csv"), &rows)?;
         }
         if let Some(spec) = &self.scenario.output.fracture_profile {
-            let axis = crate::io::scenario::axis(Some(spec.component.as_str())).unwrap_or(0);
+            let axis = crate::scenario::axis(Some(spec.component.as_str())).unwrap_or(0);
             let rows = crate::io::profile::fracture_rows(&self.model, &self.state, spec.point, axis);
             crate::io::profile::write_fracture(&out.join("fracture.csv"), &rows)?;
         }

@@ -4,7 +4,7 @@
 use super::{closed, Checks, Evaluation, Floors};
 use crate::error::{Error, Result};
 use crate::io::plot::{Figure, Panel, Series};
-use crate::io::scenario::{ApplyKind, ReferenceSpec, Scenario};
+use crate::scenario::{ApplyKind, ReferenceSpec, Scenario};
 use std::path::Path;
 
 fn pct(v: f64) -> String {

@@ -2,7 +2,7 @@
 //! closed form (`closed`) or the paper's numbers — over the whole range the run covers, one table of
 //! checks (problem, metric, granite, reference, floor, pass), figures, and `docs/validation.md`.
 //!
-//! A scenario says which reference it is (`[reference]`, `io::scenario::ReferenceSpec`); [`evaluate`]
+//! A scenario says which reference it is (`[reference]`, `scenario::ReferenceSpec`); [`evaluate`]
 //! measures a finished run directory against it, so `granite plot` overlays the same closed forms on
 //! any run of such a scenario. The problems and their floors are the table [`PROBLEMS`]; floors come
 //! from the issues and README (the paper's accuracy where it gives one), and `--quick` runs coarse
@@ -332,7 +332,7 @@ fn run_problem(
     floors: Floors,
 ) -> Result<(String, Evaluation, f64, bool)> {
     use crate::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
-    let (sc, src) = crate::io::scenario::load(&opts.scenarios.join(p.scenario), sets)?;
+    let (sc, src) = crate::scenario::load(&opts.scenarios.join(p.scenario), sets)?;
     let dir = opts.out.join(&sc.name);
     let t0 = std::time::Instant::now();
     let reused = opts.reuse && finished_run_of(&dir, &src.text);

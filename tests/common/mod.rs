@@ -1,8 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use granite::io::scenario;
 use granite::run::{Progress, Simulation};
+use granite::scenario;
 use std::path::{Path, PathBuf};
 
 /// A fresh scratch directory under the target directory.

@@ -11,9 +11,9 @@
 use crate::domain::columns::{Column, ColumnInfo, Entity, Scalar, CKPT};
 use crate::domain::subdomain::GlobalState;
 use crate::error::{Error, Result};
-use crate::io::scenario::Scenario;
 use crate::io::summary::StageSummary;
 use crate::model::Model;
+use crate::scenario::Scenario;
 use hdf5::types::VarLenUnicode;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -539,7 +539,7 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) ->
 /// resolved value is compared and the first difference named. With `force`, stages appended after the
 /// checkpoint's and a changed `[output]` are accepted; nothing else (the `description` is free text, the `reference` a comparison).
 pub fn check_same_scenario(path: &Path, ck: &Checkpoint, current: &Scenario, force: bool) -> Result<()> {
-    let (then, _) = crate::io::scenario::load_str("checkpoint", &ck.scenario_text, &[]).map_err(|e| {
+    let (then, _) = crate::scenario::load_str("checkpoint", &ck.scenario_text, &[]).map_err(|e| {
         Error::Runtime(format!("{}: the checkpoint's scenario text does not load: {e}", path.display()))
     })?;
     let value = |s: &Scenario| serde_json::to_value(s).map_err(|e| Error::Runtime(e.to_string()));

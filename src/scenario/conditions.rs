@@ -4,7 +4,7 @@
 
 use super::validate::positive;
 use super::*;
-use crate::io::scenario::source::PathError;
+use crate::scenario::source::PathError;
 
 impl Scenario {
     /// `[flow]`, hydro stages and the joints that carry fluid.

@@ -305,6 +305,11 @@ pub struct DomainSpec {
     pub annulus: Option<AnnulusSpec>,
 }
 
+/// The named surfaces of an annulus domain, in the order of their plane ids (`model::build`): a group
+/// of each name exists in every annulus model (inner, outer, bottom, top, and the two radial ends).
+pub const ANNULUS_SURFACES: [&str; 6] =
+    ["annulus_inner", "annulus_outer", "annulus_bottom", "annulus_top", "annulus_start", "annulus_end"];
+
 /// A hollow-cylinder sector: `sectors` convex blocks between radii `inner` and `outer` (their curved
 /// faces are chords of the circles through their corners) from angle `from` to `to` (deg, from +x toward
 /// +y), height `height` above `center`; neighbouring blocks share a radial face with joint `joint`.

@@ -347,7 +347,7 @@ impl Scenario {
             }
         }
         if self.model.domain.annulus.is_some() {
-            group_names.extend(crate::model::build::ANNULUS_SURFACES.iter().map(|s| s.0));
+            group_names.extend(super::ANNULUS_SURFACES);
         }
         let check_group = |path: String, name: &str| {
             if group_names.contains(&name) {
