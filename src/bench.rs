@@ -158,7 +158,7 @@ pub fn halo_projection(zones: usize, parts: &[usize]) -> Result<Vec<serde_json::
     let mut out = Vec::new();
     for &p in parts {
         let start = Instant::now();
-        let dec = crate::domain::plan::decompose(&sim.model, p).map_err(crate::Error::Runtime)?;
+        let dec = crate::domain::plan::decompose(&sim.model, p)?;
         let owned_zones: usize = dec.lists.iter().map(|l| l.owned_zones.len()).sum();
         let ghost_zones: usize = dec.lists.iter().map(|l| l.ghost_zones.len()).sum();
         // What a reverse exchange of partial forces would send instead of computing the ghost zones:

@@ -29,6 +29,48 @@ pub enum Error {
     Runtime(String),
 }
 
+/// What the physics or the model's decomposition could not do, as data: the library turns it into an
+/// input error located at the scenario key it concerns (`mechanics`), or a run error naming the stage.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum Failure {
+    /// A gridpoint that moves has no mass (a block with no zones).
+    #[error("gridpoint {gridpoint} has no mass")]
+    Massless {
+        /// Its global id.
+        gridpoint: u32,
+    },
+    /// No zone and no contact: no stable step.
+    #[error("nothing in the model is stiff: no zones and no contacts")]
+    NothingStiff,
+    /// `mechanics.timestep` is above the stable step.
+    #[error("mechanics.timestep = {fixed:e} s is above the stable step {stable:e} s")]
+    StepAboveStable {
+        /// The step asked for (s).
+        fixed: f64,
+        /// The stable step (s).
+        stable: f64,
+    },
+    /// A flow interval would take more than `physics::flow::MAX_SUBSTEPS` explicit sub-steps.
+    #[error(
+        "a flow interval of {interval:e} s needs {substeps:e} flow sub-steps (stable step {stable:e} s); shorten \
+         `flow_interval`, or lower flow.bulk_modulus"
+    )]
+    FlowSubsteps {
+        /// The interval (s).
+        interval: f64,
+        /// The sub-steps it needs.
+        substeps: f64,
+        /// The stable flow step (s).
+        stable: f64,
+    },
+    /// The implicit pressure solve of a thermal step diverged.
+    #[error("the implicit flow solve gave non-finite pressures")]
+    FlowSolve,
+    /// METIS could not split the model.
+    #[error("{0}")]
+    Partition(#[from] partition::PartitionError),
+}
+
 impl Error {
     /// An I/O error on `path`.
     pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
@@ -38,6 +80,12 @@ impl Error {
     /// Whether this is an input error (exit code 2).
     pub fn is_input(&self) -> bool {
         matches!(self, Error::Input { .. })
+    }
+}
+
+impl From<Failure> for Error {
+    fn from(f: Failure) -> Self {
+        Error::Runtime(f.to_string())
     }
 }
 

@@ -18,4 +18,4 @@ pub mod run;
 pub mod scenario;
 pub mod validate;
 
-pub use error::{Error, Result};
+pub use error::{Error, Failure, Result};

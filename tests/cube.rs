@@ -6,8 +6,8 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
+use granite::laws::joint::JointLaw;
 use granite::laws::joint::{flags, JointIncrement, JointState};
-use granite::model::JointLaw;
 
 fn check(file: &str, tol_of_ft: f64) {
     let out = common::scratch(file);

@@ -375,3 +375,35 @@ fn large_strain_is_refused_where_it_does_not_reach() {
     expect_error("large-rigid", BASE, &rigid, None, "large_strain is for deformable blocks");
     expect_error("large-type", BASE, &["mechanics.large_strain=1"], None, "expected a boolean");
 }
+
+/// Joint laws are read key by key (`scenario::JointSpec`): a key of another law, a word a key does not
+/// take, a value of the wrong type and an unknown key are each refused at their own line, whatever the
+/// order of `law` and the key in the table.
+#[test]
+fn joint_keys_are_refused_at_their_own_line() {
+    let coulomb = BASE.replace("law = \"cohesive\"", "law = \"coulomb\"").replace("lambda_u = 3", "cohesion_res = 1e6");
+    expect_error(
+        "other-law",
+        &coulomb.replace("cohesion_res = 1e6", "c1 = 3"),
+        &[],
+        Some(16),
+        "belongs to law \"cohesive\"",
+    );
+    // The law after the key: still the key's line.
+    let late = BASE.replace("law = \"cohesive\"\n", "").replace("lambda_u = 3", "lambda_u = 3\nlaw = \"coulomb\"");
+    expect_error("law-last", &late, &[], Some(15), "`lambda_u` belongs to law \"cohesive\", not \"coulomb\"");
+    expect_error(
+        "plane-word",
+        &BASE.replace("lambda_u = 3", "toughness_plane = \"plane\""),
+        &[],
+        Some(16),
+        "unknown variant `plane`, expected `strain` or `stress`",
+    );
+    expect_error("plane-type", &BASE.replace("lambda_u = 3", "toughness_plane = 3"), &[], Some(16), "invalid type");
+    expect_error("c1-type", &BASE.replace("lambda_u = 3", "c1 = \"three\""), &[], Some(16), "invalid type");
+    expect_error("set-other-law", &coulomb, &["joints.0.k_ic=1e6"], None, "--set joints.0.k_ic");
+    expect_error("bad-law", &BASE.replace("law = \"cohesive\"", "law = \"elastic\""), &[], Some(12), "unknown variant");
+    expect_error("both", &BASE.replace("lambda_u = 3", "lambda_u = 3\nk_ic = 1e6"), &[], Some(17), "not both");
+    let (code, err) = check("coulomb-ok", &coulomb, &[]);
+    assert_eq!(code, 0, "{err}");
+}

@@ -23,11 +23,11 @@ const LAYERS: &[(&str, &[&str])] = &[
 ];
 
 /// Names at the crate root that stand for a folder: the column macros are `domain`'s, `Result` and
-/// `Error` are `error`'s.
+/// `Error` and `Failure` are `error`'s.
 fn folder_of_root_name(name: &str) -> &str {
     match name {
         "column_set" | "column_sets" | "column_set_mut" => "domain",
-        "Result" | "Error" => "error",
+        "Result" | "Error" | "Failure" => "error",
         other => other,
     }
 }

@@ -63,8 +63,8 @@ fn step_does_not_allocate() {
     }
 }
 
-/// The fluid: explicit flow intervals carrying heat (hydro stages) and implicit flow steps with the
-/// fluid heat and the rock's thermal step (thermal stages), on the FTES model with its strip wet, water
+/// The fluid: hydro steps (a mechanical step, an explicit flow interval carrying heat) and thermal steps
+/// (an implicit flow step with the fluid heat, then the rock's conduction), on the FTES model with its strip wet, water
 /// injected at one node and held at another.
 fn fluid_steps_do_not_allocate() {
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join("ftes_50c.toml");
@@ -72,20 +72,18 @@ fn fluid_steps_do_not_allocate() {
     let coarse = ["model.zone_regions.0.zone_size=0.05".to_string()];
     let (sc, src) = granite::scenario::load(&file, &coarse).expect("loads");
     let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
-    let f = sim.scenario.flow.clone();
     let (_, mut subs) = sim.decompose(1).expect("one subdomain");
     let sub = &mut subs[0];
     let mut t = granite::domain::Serial;
     let n = sub.flow.p.len();
-    sub.flow.wet.fill(granite::physics::flow::WET);
+    sub.flow.wet.fill(granite::physics::coupling::WET);
     sub.flow.q_src[0] = 1e-7;
     sub.flow.t_in[0] = 323.15;
     (sub.flow.pfix[n - 1], sub.flow.pfix_val[n - 1]) = (true, 0.0);
     sub.settings.dt_th = 100.0;
     let mut work = |sub: &mut granite::domain::Subdomain| {
-        granite::physics::flow::flow_interval(sub, &mut t, &f, 1e-3, true).expect("interval");
-        granite::physics::flow::implicit_flow_step(sub, &mut t, &f, 100.0).expect("implicit step");
-        granite::physics::heat::thermal_step(sub, &mut t, true);
+        granite::physics::hydro_step(sub, &mut t, 1e-3, true).1.expect("interval");
+        granite::physics::thermal_step(sub, &mut t, true).1.expect("implicit step");
     };
     work(sub);
     let before = ALLOCS.load(Ordering::SeqCst);

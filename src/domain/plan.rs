@@ -113,13 +113,12 @@ pub fn graph(model: &Model) -> CsrGraph {
 }
 
 /// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1).
-pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
+pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error::Failure> {
     let nz = model.zones.nodes.len();
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
-    let part =
-        if nparts == 1 { vec![0u32; nv] } else { partition::kway(&graph(model), nparts).map_err(|e| e.to_string())? };
+    let part = if nparts == 1 { vec![0u32; nv] } else { partition::kway(&graph(model), nparts)? };
     let anchor = anchors(model);
     let ng = model.gridpoints.pos.len();
     let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
@@ -181,7 +180,7 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
         }
         cost[p] = (zones.len() + scs.len()) as u64;
     }
-    let halo = HaloPlan::build(&gp_owner, nparts, &reads).map_err(|e| e.to_string())?;
+    let halo = HaloPlan::build(&gp_owner, nparts, &reads)?;
     for (p, l) in lists.iter_mut().enumerate() {
         l.ghost_gp = halo.parts[p].ghosts.clone();
     }
@@ -196,7 +195,7 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, String> {
     }
     let all: Vec<u32> = (0..fn_owner.len() as u32).collect();
     let fn_reads: Vec<Vec<u32>> = vec![all; nparts];
-    let fhalo = HaloPlan::build(&fn_owner, nparts, &fn_reads).map_err(|e| e.to_string())?;
+    let fhalo = HaloPlan::build(&fn_owner, nparts, &fn_reads)?;
     for (p, l) in lists.iter_mut().enumerate() {
         l.ghost_fn = fhalo.parts[p].ghosts.clone();
     }

@@ -14,10 +14,11 @@ use super::columns::{ColumnSet, Entity, Rows, CKPT, HEAT, LARGE, MIXED, SCRATCH}
 pub use super::fields::{BodyFields, FlowFields, GridpointFields, SubContactFields, ZoneFields};
 pub use super::state::{GlobalState, OwnedState};
 use crate::laws::elastic::Elastic;
+use crate::laws::joint::JointLaw;
 use crate::model::geometry::{plane_basis, Vec3};
-use crate::model::{JointLaw, Model};
+use crate::model::Model;
 
-/// Constant settings of the mechanical step.
+/// Constant settings of the steps, from the model (the one road by which physics reads settings).
 #[derive(Clone, Debug)]
 pub struct MechSettings {
     /// Local damping coefficient.
@@ -39,9 +40,10 @@ pub struct MechSettings {
     pub large_strain: bool,
     /// Kinetic damping of free rigid bodies (`mechanics.body_damping = "kinetic"`).
     pub kinetic_bodies: bool,
-    /// Fluid–rock heat-transfer coefficient h (W/(m²·K), `flow.heat_transfer`), for the stable thermal
-    /// step.
-    pub fluid_heat_transfer: f64,
+    /// The fluid in the joints and its solver (`[flow]`, `Model::fluid`).
+    pub fluid: crate::scenario::FlowSpec,
+    /// The thermal solver (`[thermal]`, `Model::heat_solver`): safety factor, capacity scaling.
+    pub heat_solver: crate::scenario::ThermalSpec,
     /// Time a second exchange round every mechanical step (`granite bench --second-round`).
     pub second_round: bool,
 }
@@ -416,7 +418,8 @@ impl Subdomain {
                 mixed: physics & MIXED != 0,
                 large_strain: physics & LARGE != 0,
                 kinetic_bodies: true,
-                fluid_heat_transfer: model.fluid.heat_transfer,
+                fluid: model.fluid,
+                heat_solver: model.heat_solver,
                 second_round: false,
             },
             step: state.step,

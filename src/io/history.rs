@@ -413,7 +413,7 @@ impl Recorder {
                             Quantity::FluidInjected => fl.injected[l],
                             Quantity::FluidOutflow => fl.outflow[l],
                             Quantity::FluidStored => fl.stored[l],
-                            _ => f64::from(u8::from(fl.wet[l] == crate::physics::flow::WET)),
+                            _ => f64::from(u8::from(fl.wet[l] == crate::physics::coupling::WET)),
                         })
                     };
                     match col.group {

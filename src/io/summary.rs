@@ -96,7 +96,7 @@ pub struct JointSummary {
 impl JointSummary {
     /// From a resolved joint definition.
     pub fn of(j: &crate::model::JointDef) -> Self {
-        use crate::model::JointLaw;
+        use crate::laws::joint::JointLaw;
         match j.law {
             JointLaw::Cohesive(p) => Self {
                 name: j.name.clone(),
@@ -183,7 +183,7 @@ impl FlowSummary {
         Some(FlowSummary {
             nodes: f.p.len(),
             pipes: model.flow.pipes.len(),
-            wet: f.wet.iter().filter(|&&w| w == crate::physics::flow::WET).count(),
+            wet: f.wet.iter().filter(|&&w| w == crate::physics::coupling::WET).count(),
             flow_time: state.flow_time,
             injected: inj.value(),
             stored: sto.value(),
@@ -246,7 +246,7 @@ impl HeatSummary {
             it.for_each(|x| s.add(x));
             s.value()
         };
-        let rc = crate::physics::fluid_heat::capacity(&model.fluid);
+        let rc = crate::physics::coupling::capacity(&model.fluid);
         let rock_stored = sum(&mut (0..gp.temp.len()).map(|g| gp.capacity[g] * (gp.temp[g] - gp.t0[g])));
         let boundary = sum(&mut gp.heat_bc.iter().copied());
         let exchanged = sum(&mut f.heat_x.iter().copied());

@@ -27,8 +27,9 @@
 
 use crate::domain::subdomain::GlobalState;
 use crate::error::{Error, Result};
+use crate::laws::joint::JointLaw;
 use crate::model::geometry::Vec3;
-use crate::model::{JointLaw, Model, NONE};
+use crate::model::{Model, NONE};
 use hdf5::types::FixedAscii;
 use std::path::{Path, PathBuf};
 

@@ -266,7 +266,8 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         }
     }
     super::joints::resolve_joints(&mut m, sc)?;
-    m.fluid = sc.flow.clone();
+    m.fluid = sc.flow;
+    m.heat_solver = sc.thermal;
     m.initial_stress = sc.model.initial_stress.unwrap_or([0.0; 6]);
     let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();
     m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false));

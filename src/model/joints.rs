@@ -4,8 +4,8 @@
 //! (degrees) in the scenario.
 
 use super::*;
-use crate::laws::joint::cohesive::{CohesiveInput, CriticalOpening};
-use crate::scenario::{LawKind, PathError, PlaneKind, Scenario};
+use crate::laws::joint::spec::{KeyValue, RockInput};
+use crate::scenario::{JointSpec, PathError, Scenario};
 use std::collections::HashMap;
 
 /// Smallest zone width normal to a contact face: `3V/A` of the tetrahedra with a face on it (deformable),
@@ -64,88 +64,15 @@ pub(super) fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathErr
 
 /// The law of joint definition `j` (errors at path `p`): its stiffness from eq 2.9 with the smallest
 /// adjoining zone height `dz` unless given, its strengths, and for the cohesive law the openings.
-fn resolve_law(
-    m: &Model,
-    sc: &Scenario,
-    j: &crate::scenario::JointSpec,
-    dz: f64,
-    p: &str,
-) -> Result<JointLaw, PathError> {
-    let e = sc.rock.young;
-    let nu = sc.rock.poisson;
-    {
-        let kn = match j.kn {
-            Some(k) => k,
-            None => {
-                if !dz.is_finite() {
-                    // No contact uses this joint; any positive value does.
-                    1.0
-                } else {
-                    j.kn_factor.unwrap_or(5.0) * m.elastic.p_modulus() / dz
-                }
-            }
-        };
-        let tension = j.tension.unwrap_or(0.0);
-        let law = match j.law {
-            LawKind::Cohesive => {
-                let critical = match (j.lambda_u, j.k_ic) {
-                    (Some(l), _) => CriticalOpening::Lambda(l),
-                    (None, k) => {
-                        let k = k.unwrap_or(1.5e6);
-                        if k.is_nan() || k <= 0.0 {
-                            return Err(PathError::new(
-                                format!("{p}.k_ic"),
-                                format!("k_ic must be > 0 Pa·m^0.5 (got {k})"),
-                            ));
-                        }
-                        let e_prime = match j.toughness_plane.unwrap_or(PlaneKind::Strain) {
-                            PlaneKind::Strain => e / (1.0 - nu * nu),
-                            PlaneKind::Stress => e,
-                        };
-                        CriticalOpening::FractureEnergy(k * k / e_prime)
-                    }
-                };
-                let input = CohesiveInput {
-                    kn,
-                    ks: j.ks,
-                    tension,
-                    cohesion: j.cohesion.unwrap_or(0.0),
-                    friction_deg: j.friction.unwrap_or(0.0),
-                    cohesion_res: j.cohesion_res.unwrap_or(0.0),
-                    friction_res_deg: j.friction_res.or(j.friction).unwrap_or(0.0),
-                    dilation_deg: j.dilation.unwrap_or(0.0),
-                    shear_crit: j.shear_crit,
-                    c1: j.c1.unwrap_or(3.0),
-                    c2: j.c2.unwrap_or(8.0),
-                    critical,
-                };
-                JointLaw::Cohesive(
-                    CohesiveParams::resolve(&input).map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
-                )
-            }
-            LawKind::Coulomb => JointLaw::Coulomb(
-                CoulombParams::resolve(
-                    kn,
-                    j.ks,
-                    tension,
-                    j.cohesion.unwrap_or(0.0),
-                    j.friction.unwrap_or(0.0),
-                    j.cohesion_res.unwrap_or(0.0),
-                    j.friction_res.or(j.friction).unwrap_or(0.0),
-                    j.dilation.unwrap_or(0.0),
-                    j.shear_crit,
-                )
-                .map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?,
-            ),
-        };
-        Ok(law)
-    }
+fn resolve_law(m: &Model, sc: &Scenario, j: &JointSpec, dz: f64, p: &str) -> Result<JointLaw, PathError> {
+    let rock = RockInput { young: sc.rock.young, poisson: sc.rock.poisson, p_modulus: m.elastic.p_modulus() };
+    j.law.resolve(&rock, dz).map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))
 }
 
 /// The joint laws each stage sets (`stages.N.joints`): the definition as the scenario gives it with every
 /// change of this and earlier stages applied, resolved like the definitions themselves.
 fn resolve_stage_laws(m: &mut Model, sc: &Scenario, dz: &[f64]) -> Result<(), PathError> {
-    let mut current: Vec<crate::scenario::JointSpec> = sc.joints.clone();
+    let mut current: Vec<JointSpec> = sc.joints.clone();
     for (s, stage) in sc.stages.iter().enumerate() {
         let mut laws = Vec::new();
         for (k, c) in stage.joints.iter().enumerate() {
@@ -154,19 +81,11 @@ fn resolve_stage_laws(m: &mut Model, sc: &Scenario, dz: &[f64]) -> Result<(), Pa
                 return Err(PathError::new(format!("{p}.name"), format!("no joint named '{}'", c.name)));
             };
             let j = &mut current[i];
-            for (dst, v) in [
-                (&mut j.kn, c.kn),
-                (&mut j.ks, c.ks),
-                (&mut j.tension, c.tension),
-                (&mut j.cohesion, c.cohesion),
-                (&mut j.friction, c.friction),
-                (&mut j.cohesion_res, c.cohesion_res),
-                (&mut j.friction_res, c.friction_res),
-                (&mut j.dilation, c.dilation),
-            ] {
-                if v.is_some() {
-                    *dst = v;
-                }
+            for (key, v) in c.values() {
+                // Every key of a change is one every law takes.
+                j.law
+                    .set(key, &KeyValue::Number(v))
+                    .map_err(|_| PathError::new(format!("{p}.{key}"), "not a joint key"))?;
             }
             laws.push((i as u32, resolve_law(m, sc, j, dz[i], &p)?));
         }

@@ -17,44 +17,11 @@ pub mod subdivide;
 pub mod tetmesh;
 
 use crate::laws::elastic::Elastic;
-use crate::laws::joint::{CohesiveParams, CoulombParams};
+use crate::laws::joint::JointLaw;
 use geometry::{Polyhedron, Vec3};
 
 /// Sentinel for "no rigid body" / "no entity".
 pub const NONE: u32 = u32::MAX;
-
-/// A joint law with its resolved parameters; one per joint definition, selected once per batch.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum JointLaw {
-    /// The paper's cohesive crack model.
-    Cohesive(CohesiveParams),
-    /// Coulomb slip with residual strength.
-    Coulomb(CoulombParams),
-}
-
-impl JointLaw {
-    /// Normal stiffness (Pa/m), for the time step.
-    pub fn kn(&self) -> f64 {
-        match self {
-            JointLaw::Cohesive(p) => p.kn,
-            JointLaw::Coulomb(p) => p.kn,
-        }
-    }
-    /// Shear stiffness (Pa/m).
-    pub fn ks(&self) -> f64 {
-        match self {
-            JointLaw::Cohesive(p) => p.ks,
-            JointLaw::Coulomb(p) => p.ks,
-        }
-    }
-    /// Tensile strength f_t (Pa).
-    pub fn tension(&self) -> f64 {
-        match self {
-            JointLaw::Cohesive(p) => p.tension,
-            JointLaw::Coulomb(p) => p.tension,
-        }
-    }
-}
 
 /// A joint definition after resolution.
 #[derive(Clone, Debug)]
@@ -257,8 +224,10 @@ pub struct Model {
     pub thermal: ThermalRock,
     /// Flow network on the joints that carry fluid (empty when none does).
     pub flow: flow::FlowNetwork,
-    /// The fluid and its solver settings.
+    /// The fluid and its solver settings (`[flow]`).
     pub fluid: crate::scenario::FlowSpec,
+    /// The thermal solver settings (`[thermal]`).
+    pub heat_solver: crate::scenario::ThermalSpec,
     /// In-situ stress the run starts from, `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive).
     pub initial_stress: [f64; 6],
 }

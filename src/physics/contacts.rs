@@ -23,9 +23,9 @@
 //! of a run (or a restart) they are rebuilt from the stored tractions by [`refresh_contact_forces`].
 
 use crate::domain::subdomain::SubContactFields;
+use crate::laws::joint::JointLaw;
 use crate::laws::joint::{JointIncrement, JointState, Traction};
 use crate::model::geometry::{triangle_normal, Vec3};
-use crate::model::JointLaw;
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]

@@ -35,8 +35,10 @@
 //! filling node its inflow (stored), and held-pressure nodes count what leaves through them (out); pipe
 //! flows cancel pairwise.
 
+use super::coupling::{broken, face_temperatures, DRY, FILLING, WET};
 use crate::domain::subdomain::FlowFields;
 use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
+use crate::error::Failure;
 use crate::scenario::FlowSpec;
 
 /// Pressures, apertures, wet flags, fill and aperture change, refreshed at the ghosts at the start of
@@ -48,14 +50,6 @@ pub const FLOW_STATE: Fields =
 /// [`FLOW_STATE`] and the face temperatures of each node's primary sub-contact (thermal stages).
 pub const FLOW_STATE_HEAT: Fields =
     Fields::of(Entity::FlowNode, FlowFields::COLUMNS, &["p", "b", "wet", "fill", "dv", "mf", "ta", "tb"]);
-
-/// A node without fluid that flows.
-pub const DRY: u8 = 0;
-/// A node full of fluid whose pressure evolves.
-pub const WET: u8 = 1;
-/// A node filling at the dry pressure (the fluid front): it takes what its wet neighbours send until
-/// its volume is full, then turns wet.
-pub const FILLING: u8 = 2;
 
 /// Most sub-steps one interval may take before the run is stopped (the interval is far too long for
 /// the stable flow step).
@@ -82,18 +76,6 @@ pub fn fracture_reach(
         }
     }
     reach
-}
-
-/// Whether a sub-contact's joint has broken for the fluid (crack flow): it has been on the tensile
-/// envelope (`tension_load`), fully open or slipping, or it is softened and its faces are apart now. A
-/// closed joint softened only by the shear part of the effective displacement (under compression,
-/// `δ = |s|`: with Table 1's weak set, `u_c − u_p` is under a nanometre, which any shear noise exceeds) has
-/// not: fluid does not enter a joint that the confining stress holds shut.
-#[inline]
-pub fn broken(st: &crate::laws::joint::JointState) -> bool {
-    use crate::laws::joint::flags;
-    st.past & (flags::TENSION_LOAD | flags::TENSION_OPEN | flags::SLIP) != 0
-        || (st.past & flags::TENSION_SOFT != 0 && st.u_n > 0.0)
 }
 
 /// Hydraulic aperture from the normal opening `u_n` (m).
@@ -124,7 +106,7 @@ fn refresh_network(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, fac
         fl.dv[i] = fl.area[i] * (b - fl.b[i]);
         fl.b[i] = b;
         if faces {
-            (fl.ta[i], fl.tb[i]) = super::fluid_heat::face_temperatures(sc, k, &sub.gp.temp);
+            (fl.ta[i], fl.tb[i]) = face_temperatures(sc, k, &sub.gp.temp);
         }
         if fl.wet[i] == DRY {
             let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
@@ -168,16 +150,12 @@ fn conductances(fl: &mut FlowFields, f: &FlowSpec) -> f64 {
 }
 
 /// The flow over one interval of `interval` seconds after a mechanical step: new apertures and wet
-/// nodes, then sub-steps to the interval; with `heat`, the fluid temperatures carried over it (no
-/// exchange with the rock, see `physics::fluid_heat`). Returns the sub-steps taken, or an error when the
-/// interval would need more than [`MAX_SUBSTEPS`] (every subdomain returns the same).
-pub fn flow_interval(
-    sub: &mut Subdomain,
-    t: &mut dyn Transport,
-    f: &FlowSpec,
-    interval: f64,
-    heat: bool,
-) -> Result<u64, String> {
+/// nodes, then sub-steps to the interval; with `heat`, each pipe's volume kept in `pvol` for the fluid
+/// heat (`physics::hydro_step` carries it). Returns the sub-steps taken, or an error when the interval
+/// would need more than [`MAX_SUBSTEPS`] (every subdomain returns the same).
+pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, interval: f64, heat: bool) -> Result<u64, Failure> {
+    let fluid = sub.settings.fluid;
+    let f = &fluid;
     refresh_network(sub, t, f, false);
     let fl = &mut sub.flow;
     // Every node is held here (owned or ghost, refreshed just now): the sub-steps run on the whole
@@ -188,11 +166,7 @@ pub fn flow_interval(
     t.reduce(&mut r);
     let n = if r.max > 0.0 { (interval * r.max / f.safety).ceil().max(1.0) } else { 1.0 };
     if n.is_nan() || n > MAX_SUBSTEPS as f64 {
-        return Err(format!(
-            "a flow interval of {interval:e} s needs {n:e} flow sub-steps (stable step {:e} s); shorten \
-             `flow_interval`, or lower flow.bulk_modulus",
-            f.safety / r.max
-        ));
+        return Err(Failure::FlowSubsteps { interval, substeps: n, stable: f.safety / r.max });
     }
     let n = n as u64;
     let dt = interval / n as f64;
@@ -234,9 +208,6 @@ pub fn flow_interval(
             }
         }
     }
-    if heat {
-        super::fluid_heat::fluid_heat(fl, f, interval, false);
-    }
     Ok(n)
 }
 
@@ -245,7 +216,7 @@ pub fn flow_interval(
 pub fn seed(fl: &mut FlowFields, i: usize, volume: f64, f: &FlowSpec) {
     fl.seeded[i] += volume;
     fl.mf[i] += volume;
-    fl.heat_seed[i] += super::fluid_heat::capacity(f) * volume * fl.tf[i];
+    fl.heat_seed[i] += super::coupling::capacity(f) * volume * fl.tf[i];
     fl.wet[i] = WET;
 }
 
@@ -272,9 +243,12 @@ const SOLVE_TOLERANCE: f64 = 1e-14;
 /// with held and filling nodes at their pressure (a thermal step is hours of fluid time against the
 /// milliseconds of the explicit flow step, and the flow is at steady state within it). The matrix is
 /// symmetric positive definite (an M-matrix); conjugate gradients with the Jacobi preconditioner, every
-/// sum in a node's own pipe order or in global-id order, so every subdomain gets the same bits. Then
-/// the fluid heat over the step, with the exchange to the rock. Returns the iterations taken.
-pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSpec, dt: f64) -> Result<u64, String> {
+/// sum in a node's own pipe order or in global-id order, so every subdomain gets the same bits. Each
+/// pipe's volume is left in `pvol` for the fluid heat (`physics::thermal_step`). Returns the iterations
+/// taken.
+pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64) -> Result<u64, Failure> {
+    let fluid = sub.settings.fluid;
+    let f = &fluid;
     refresh_network(sub, t, f, true);
     let fl = &mut sub.flow;
     conductances(fl, f);
@@ -355,7 +329,7 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
     }
     if rows.iter().any(|&i| !x[i as usize].is_finite()) {
         fl.work = w;
-        return Err("the implicit flow solve gave non-finite pressures".into());
+        return Err(Failure::FlowSolve);
     }
     // Pipe volumes from the new pressures (antisymmetric to the bit), then each node's balance.
     for i in 0..n {
@@ -382,6 +356,5 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, f: &FlowSp
         }
     }
     fl.work = w;
-    super::fluid_heat::fluid_heat(fl, f, dt, true);
     Ok(iter)
 }

@@ -29,31 +29,17 @@
 //! network from the same values in the same order, so the temperatures are bitwise independent of the
 //! subdomain count. Balance (J): `Σρc·M·T = heat_in + heat_seed − heat_out − heat_x`.
 //!
-//! Hydro stages (`physics::flow::flow_interval`) carry heat with the fluid but exchange none with the rock
-//! (the rock does not conduct in them: they are seconds to minutes of a hydraulic fracture); thermal
-//! stages with a flow network run the fluid implicitly at the thermal step and exchange.
+//! Hydro steps (`physics::hydro_step`) carry heat with the fluid but exchange none with the rock (the
+//! rock does not conduct in them: they are seconds to minutes of a hydraulic fracture); thermal steps
+//! with a flow network (`physics::thermal_step`) run the fluid implicitly at the thermal step and
+//! exchange.
 
-use super::flow::DRY;
-use crate::domain::subdomain::{FlowFields, SubContactFields};
+use super::coupling::{capacity, DRY, FILLING};
+use crate::domain::subdomain::FlowFields;
 use crate::scenario::FlowSpec;
 
 /// Most Gauss–Seidel sweeps of one solve.
 pub const MAX_SWEEPS: usize = 500;
-
-/// Volumetric heat capacity of the fluid ρ_f·c_f (J/(m³·K)).
-#[inline]
-pub fn capacity(f: &FlowSpec) -> f64 {
-    f.density * f.specific_heat
-}
-
-/// Face temperatures of sub-contact `k` (K): side a's gridpoint, side b's barycentric point. The rock's
-/// exchange and the fluid's use this one expression, so they agree to the bit.
-#[inline]
-pub fn face_temperatures(sc: &SubContactFields, k: usize, temp: &[f64]) -> (f64, f64) {
-    let (t, w) = (sc.target[k], sc.weight[k]);
-    let tb = temp[t[0] as usize] * w[0] + temp[t[1] as usize] * w[1] + temp[t[2] as usize] * w[2];
-    (temp[sc.node[k] as usize], tb)
-}
 
 /// The fluid temperatures after an interval `dt` whose pipe volumes are in `fl.pvol` (the sources inject
 /// `q_src·dt`, held pressures pass what the pipes imply); with `exchange`, heat goes to and from the
@@ -99,7 +85,7 @@ pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) ->
         }
         fl.hx[i] = if exchange {
             let v = fl.area[i] * fl.b[i];
-            let part = if fl.wet[i] == super::flow::FILLING { (fl.fill[i] / v).clamp(0.0, 1.0) } else { 1.0 };
+            let part = if fl.wet[i] == FILLING { (fl.fill[i] / v).clamp(0.0, 1.0) } else { 1.0 };
             f.heat_transfer * fl.area[i] * part
         } else {
             0.0

@@ -73,7 +73,7 @@ pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance
     for k in 0..sc.node.len() {
         let h = conductance[sc.joint[k] as usize];
         let open = sc.state[k].now & flags::TENSION_OPEN != 0;
-        let (ta, tb) = crate::physics::fluid_heat::face_temperatures(sc, k, temp);
+        let (ta, tb) = super::coupling::face_temperatures(sc, k, temp);
         let q = if open || h == 0.0 { 0.0 } else { h * sc.area[k] * (tb - ta) };
         let (mut qa, mut qb) = (q, -q);
         if sc.fprimary[k] {
@@ -195,7 +195,7 @@ fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
             r += 2.0 * h * sub.sc.area[s] * w.abs();
             if sub.sc.fprimary[s] {
                 // The fluid's exchange, at most h·A of the node.
-                r += sub.settings.fluid_heat_transfer * sub.flow.area[sub.sc.fnode[s] as usize] * w.abs();
+                r += sub.settings.fluid.heat_transfer * sub.flow.area[sub.sc.fnode[s] as usize] * w.abs();
             }
         }
         out.push(r);
@@ -222,15 +222,12 @@ pub fn local_thermal_step(sub: &Subdomain, safety: f64) -> (f64, crate::domain::
     (safety * dt, sum, n)
 }
 
-/// The thermal step of a thermal stage: the exact minimum over subdomains of their stable steps, or with
-/// `capacity_scaling` the mean of every gridpoint's own step (capacities then raised to be stable at it);
-/// `None` when nothing conducts. Every subdomain calls it (one reduction).
-pub fn stage_thermal_step<T: Transport + ?Sized>(
-    sub: &mut Subdomain,
-    safety: f64,
-    capacity_scaling: bool,
-    transport: &mut T,
-) -> Option<f64> {
+/// The thermal step of a thermal stage: the exact minimum over subdomains of their stable steps (times
+/// `thermal.safety`), or with `thermal.capacity_scaling` the mean of every gridpoint's own step
+/// (capacities then raised to be stable at it); `None` when nothing conducts. Every subdomain calls it
+/// (one reduction).
+pub fn stage_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T) -> Option<f64> {
+    let (safety, capacity_scaling) = (sub.settings.heat_solver.safety, sub.settings.heat_solver.capacity_scaling);
     let (dt_local, sum, n) = local_thermal_step(sub, safety);
     let mut r =
         crate::domain::Reduction { max: if dt_local.is_finite() { 1.0 / dt_local } else { 0.0 }, ..Default::default() };

@@ -232,7 +232,7 @@ pub fn apply_stage(
                     let l = l as usize;
                     match a.kind {
                         ApplyKind::Injection | ApplyKind::FluidPressure => {
-                            if fl.wet[l] != crate::physics::flow::WET && !replay {
+                            if fl.wet[l] != crate::physics::coupling::WET && !replay {
                                 // Made wet at once: it starts with the fluid its volume holds.
                                 let volume = fl.area[l] * fl.b[l] - fl.fill[l];
                                 crate::physics::flow::seed(fl, l, volume, &model.fluid);

@@ -1,6 +1,7 @@
 //! The stages of a mechanical step, each one module; [`step`] lists them in order.
 
 pub mod contacts;
+pub mod coupling;
 pub mod flow;
 pub mod fluid_heat;
 pub mod heat;
@@ -95,4 +96,49 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
     sub.step += 1;
     sub.time += dt;
     ub
+}
+
+/// One thermal step (thermal stages). In a model with a flow network — every subdomain holds all its
+/// nodes — the fluid first runs over the step: pressures by backward Euler (`flow::implicit_flow_step`),
+/// the fluid heat with its exchange to the faces (`fluid_heat::fluid_heat`), the contact forces rebuilt
+/// with the new pressures; then the rock conducts (`heat::thermal_step`), taking the exchange the fluid
+/// left in `flow.hx`. A flow failure is returned beside the unbalance (the same on every subdomain); the
+/// rock's step is taken in any case, so every subdomain keeps to the same sequence of exchanges.
+pub fn thermal_step(
+    sub: &mut Subdomain,
+    transport: &mut dyn Transport,
+    measure: bool,
+) -> (Unbalance, Result<(), crate::error::Failure>) {
+    let mut result = Ok(());
+    if !sub.flow.global.is_empty() {
+        let dt = sub.settings.dt_th;
+        result = flow::implicit_flow_step(sub, transport, dt).map(|_| {
+            fluid_heat::fluid_heat(&mut sub.flow, &sub.settings.fluid, dt, true);
+        });
+        refresh_contact_forces(sub);
+    }
+    (heat::thermal_step(sub, transport, measure), result)
+}
+
+/// One hydro-mechanical step (hydro stages, the staggered scheme of `physics::flow`): a mechanical step
+/// with the fluid pressures on the joints, then the flow over `interval` seconds of fluid time and, in a
+/// run with heat, the heat the fluid carries over it (no exchange with the rock); then the contact forces
+/// rebuilt with the new pressures (what a restart from that point rebuilds too). The fluid clock advances
+/// only when the flow succeeded; a failure is returned beside the unbalance.
+pub fn hydro_step(
+    sub: &mut Subdomain,
+    transport: &mut dyn Transport,
+    interval: f64,
+    measure: bool,
+) -> (Unbalance, Result<(), crate::error::Failure>) {
+    let ub = step(sub, transport, measure);
+    let heat = sub.physics & crate::domain::columns::HEAT != 0;
+    let result = flow::flow_interval(sub, transport, interval, heat).map(|_| {
+        if heat {
+            fluid_heat::fluid_heat(&mut sub.flow, &sub.settings.fluid, interval, false);
+        }
+        sub.flow_time += interval;
+    });
+    refresh_contact_forces(sub);
+    (ub, result)
 }

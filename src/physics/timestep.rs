@@ -11,6 +11,7 @@
 //! `(1+α)·k_i/(4·safety²)`, which makes `Δt = 1 s`.
 
 use crate::domain::subdomain::Subdomain;
+use crate::error::Failure;
 use crate::model::NONE;
 
 /// Stiffness bounds (N/m) of the owned gridpoints, each summed over its zones by zone id, then over its
@@ -58,7 +59,7 @@ pub fn gridpoint_stiffness(sub: &Subdomain) -> Vec<f64> {
 /// bodies (s; infinite when it holds nothing stiff), with the inertial masses of its owned entities
 /// density-scaled first when `density_scaling`. The model's step is the minimum over subdomains (exact),
 /// then [`choose`]. Errors when a mobile gridpoint has no mass (a block with no zones).
-pub fn local_stable_step(sub: &mut Subdomain, safety: f64, density_scaling: bool) -> Result<f64, String> {
+pub fn local_stable_step(sub: &mut Subdomain, safety: f64, density_scaling: bool) -> Result<f64, Failure> {
     // Local damping multiplies a force that opposes the motion by (1 + α): the stable step must hold for
     // that stiffer system too, or a mode the Gershgorin bound fits tightly (a sliver zone) grows.
     let amplify = 1.0 + sub.settings.damping;
@@ -72,7 +73,7 @@ pub fn local_stable_step(sub: &mut Subdomain, safety: f64, density_scaling: bool
             sub.gp.mass[g] = k[g] / (4.0 * safety * safety);
         }
         if sub.gp.mass[g] <= 0.0 {
-            return Err(format!("gridpoint {} has no mass", sub.gp.global[g]));
+            return Err(Failure::Massless { gridpoint: sub.gp.global[g] });
         }
         dt = dt.min(2.0 * (sub.gp.mass[g] / k[g]).sqrt());
     }
@@ -101,15 +102,13 @@ pub fn local_stable_step(sub: &mut Subdomain, safety: f64, density_scaling: bool
 
 /// The time step from the minimum `dt_min` of the subdomains' stable steps: `safety·dt_min`, or the
 /// `fixed` step when it is not above that. Errors when nothing is stiff or `fixed` is too large.
-pub fn choose(dt_min: f64, safety: f64, fixed: Option<f64>) -> Result<f64, String> {
+pub fn choose(dt_min: f64, safety: f64, fixed: Option<f64>) -> Result<f64, Failure> {
     if !dt_min.is_finite() {
-        return Err("nothing in the model is stiff: no zones and no contacts".into());
+        return Err(Failure::NothingStiff);
     }
     let stable = safety * dt_min;
     match fixed {
-        Some(t) if t > stable * (1.0 + 1e-12) => {
-            Err(format!("mechanics.timestep = {t:e} s is above the stable step {stable:e} s"))
-        }
+        Some(t) if t > stable * (1.0 + 1e-12) => Err(Failure::StepAboveStable { fixed: t, stable }),
         Some(t) => Ok(t),
         None => Ok(stable),
     }

@@ -8,12 +8,12 @@
 
 use super::cx::Cx;
 use crate::domain::Reduction;
-use crate::error::{Error, Result};
+use crate::error::{Error, Failure, Result};
 use crate::physics::{heat, loads, Unbalance};
 use crate::scenario::StageSpec;
 
 /// A failure a stage kind kept from a step (steps return no error), reported with the stage's name.
-fn take_failure(error: &mut Option<String>, stage: &StageSpec) -> Result<()> {
+fn take_failure(error: &mut Option<Failure>, stage: &StageSpec) -> Result<()> {
     match error.take() {
         Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", stage.name))),
         None => Ok(()),
@@ -92,10 +92,10 @@ pub(crate) fn thermal_increments(stress: f64, strength: f64) -> u64 {
     }
 }
 
-/// Thermal steps, with the mechanics relaxed under the thermal strains; in a model with a flow network,
-/// each thermal step first runs the fluid over it (`physics::flow::implicit_flow_step`: pressures, flow
-/// and fluid heat, exchanging with the rock that the thermal step then conducts).
-pub(crate) struct Thermal<'s>(pub &'s StageSpec, Option<String>);
+/// Thermal steps (`physics::thermal_step`: in a model with a flow network the fluid first runs over each,
+/// exchanging with the rock that the step then conducts), with the mechanics relaxed under the thermal
+/// strains.
+pub(crate) struct Thermal<'s>(pub &'s StageSpec, Option<Failure>);
 
 impl<'s> Thermal<'s> {
     pub(crate) fn new(stage: &'s StageSpec) -> Self {
@@ -156,8 +156,7 @@ impl StageStepper for Thermal<'_> {
             return Ok(());
         }
         cx.ratio = f64::NAN;
-        let th = &cx.sh.scenario.thermal;
-        let dt = heat::stage_thermal_step(cx.sub, th.safety, th.capacity_scaling, &mut *cx.t);
+        let dt = heat::stage_thermal_step(cx.sub, &mut *cx.t);
         cx.check_peers()?;
         let Some(dt) = dt else {
             return Err(Error::Runtime(format!(
@@ -169,14 +168,11 @@ impl StageStepper for Thermal<'_> {
         Ok(())
     }
     fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
-        if !cx.sh.model.flow.pos.is_empty() {
-            let dt = cx.sub.settings.dt_th;
-            if let Err(e) = crate::physics::flow::implicit_flow_step(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, dt) {
-                self.1 = Some(e);
-            }
-            crate::physics::refresh_contact_forces(cx.sub);
+        let (ub, result) = crate::physics::thermal_step(cx.sub, &mut *cx.t, measure);
+        if let Err(e) = result {
+            self.1 = Some(e);
         }
-        heat::thermal_step(cx.sub, &mut *cx.t, measure)
+        ub
     }
     fn between(&mut self, cx: &mut Cx, taken: u64, _limit: u64) -> Result<()> {
         self.failed()?;
@@ -215,15 +211,14 @@ impl StageStepper for Thermal<'_> {
     }
 }
 
-/// Coupled hydro-mechanical steps (`physics::flow`): a mechanical step with the fluid pressures on the
-/// joints, then the flow over the interval, then the contact forces rebuilt with the new pressures
-/// (what a restart from that point rebuilds too).
+/// Coupled hydro-mechanical steps (`physics::hydro_step`): a mechanical step with the fluid pressures on
+/// the joints, then the flow over the interval, then the contact forces rebuilt with the new pressures.
 pub(crate) struct Hydro<'s> {
     stage: &'s StageSpec,
     /// Fluid time per step (s): `flow_interval`, or `duration/n` for a duration stage.
     interval: f64,
     /// A flow failure of the last step, reported after it.
-    error: Option<String>,
+    error: Option<Failure>,
 }
 
 impl<'s> Hydro<'s> {
@@ -246,13 +241,10 @@ impl StageStepper for Hydro<'_> {
         Ok(())
     }
     fn step(&mut self, cx: &mut Cx, _taken: u64, measure: bool) -> Unbalance {
-        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure);
-        let heat = cx.sub.physics & crate::domain::columns::HEAT != 0;
-        match crate::physics::flow::flow_interval(cx.sub, &mut *cx.t, &cx.sh.scenario.flow, self.interval, heat) {
-            Ok(_) => cx.sub.flow_time += self.interval,
-            Err(e) => self.error = Some(e),
+        let (ub, result) = crate::physics::hydro_step(cx.sub, &mut *cx.t, self.interval, measure);
+        if let Err(e) = result {
+            self.error = Some(e);
         }
-        crate::physics::refresh_contact_forces(cx.sub);
         ub
     }
     fn between(&mut self, _cx: &mut Cx, _taken: u64, _limit: u64) -> Result<()> {

@@ -207,7 +207,7 @@ pub fn max_threads() -> usize {
 pub fn physics_of(scenario: &Scenario) -> u8 {
     use crate::domain::columns::{HEAT, LARGE, MIXED};
     let heat = scenario.stages.iter().any(|s| {
-        s.kind == StageKind::Thermal
+        s.kind.rules().conducts
             || s.apply.iter().any(|a| {
                 matches!(
                     a.kind,
@@ -260,7 +260,6 @@ impl Simulation {
         let sub = &mut subs[0];
         let groups = loads::LocalGroups::of(&self.model, sub);
         let mut current = loads::Loads::new(self.model.groups.len());
-        let th = &self.scenario.thermal;
         let mut out = Vec::new();
         for e in self.scenario.schedule() {
             let stage = &self.scenario.stages[e.stage];
@@ -268,9 +267,7 @@ impl Simulation {
             let (kind, step) = match stage.kind {
                 StageKind::Mechanical => ("mechanical", dt),
                 StageKind::Thermal => {
-                    let step =
-                        heat::stage_thermal_step(sub, th.safety, th.capacity_scaling, &mut crate::domain::Serial)
-                            .unwrap_or(f64::INFINITY);
+                    let step = heat::stage_thermal_step(sub, &mut crate::domain::Serial).unwrap_or(f64::INFINITY);
                     ("thermal", step)
                 }
                 StageKind::Hydro => ("hydro", stage.flow_interval.unwrap_or(f64::NAN)),
@@ -298,8 +295,9 @@ impl Simulation {
     /// the fixed step. The same bits for any split (`physics::timestep`).
     fn set_timestep(&mut self, subs: &mut [Subdomain], ranks: Option<&dyn Ranks>) -> Result<f64> {
         let m = &self.scenario.mechanics;
-        let locate = |msg: String| self.source.locate(&crate::scenario::PathError::new("mechanics", msg));
-        let mut local = Ok(f64::INFINITY);
+        let locate =
+            |f: crate::Failure| self.source.locate(&crate::scenario::PathError::new("mechanics", f.to_string()));
+        let mut local: Result<f64> = Ok(f64::INFINITY);
         for sub in subs.iter_mut() {
             local = local.and_then(|d: f64| {
                 Ok(d.min(timestep::local_stable_step(sub, m.safety, m.density_scaling).map_err(locate)?))
@@ -360,7 +358,7 @@ impl Simulation {
         let dec = if parts <= 1 {
             Decomposition { lists: vec![Lists::whole(&self.model)], halos: Vec::new(), cost: vec![0], requested: parts }
         } else {
-            plan::decompose(&self.model, parts).map_err(Error::Runtime)?
+            plan::decompose(&self.model, parts)?
         };
         let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
         if dec.len() < size {

@@ -62,21 +62,21 @@ impl Scenario {
         }
         for (i, s) in self.stages.iter().enumerate() {
             let p = format!("stages.{i}");
-            match (s.kind, s.flow_interval) {
-                (StageKind::Hydro, Some(t)) => positive(format!("{p}.flow_interval"), t, "flow_interval (s)")?,
-                (StageKind::Hydro, None) => {
+            match (s.kind.rules().flows, s.flow_interval) {
+                (true, Some(t)) => positive(format!("{p}.flow_interval"), t, "flow_interval (s)")?,
+                (true, None) => {
                     return Err(PathError::new(
                         p,
                         "hydro stages need `flow_interval` (s): the fluid time of one step (a mechanical step, \
                          then the flow over it)",
                     ))
                 }
-                (_, Some(_)) => {
+                (false, Some(_)) => {
                     return Err(PathError::new(format!("{p}.flow_interval"), "flow_interval is for kind = \"hydro\""))
                 }
-                _ => {}
+                (false, None) => {}
             }
-            if s.kind == StageKind::Hydro && !carries {
+            if s.kind.rules().flows && !carries {
                 return Err(PathError::new(
                     format!("{p}.kind"),
                     "a hydro stage needs a joint that carries fluid: set `flow = true` on a [[joints]] entry",

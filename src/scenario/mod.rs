@@ -19,6 +19,8 @@ pub use reference::ReferenceSpec;
 pub use source::{load, load_str, PathError, ScenarioSource};
 pub use stages::*;
 
+use crate::laws::joint::spec::{KeyKind, KeyValue, SetError};
+use crate::laws::joint::{LawKind, LawSpec};
 use serde::{Deserialize, Serialize};
 
 /// A whole scenario.
@@ -67,7 +69,7 @@ pub struct Scenario {
 }
 
 /// Thermal solver settings (explicit conduction, see `physics::heat`).
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ThermalSpec {
     /// Initial temperature of every gridpoint (K), default 293.15.
@@ -88,7 +90,7 @@ impl Default for ThermalSpec {
 }
 
 /// The fluid in the joints and its solver (`physics::flow`, `model::flow`).
-#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct FlowSpec {
     /// Fluid bulk modulus K_w (Pa), default 2e9 (Table 1). A smaller value lengthens the explicit flow
@@ -453,70 +455,95 @@ pub struct RockSpec {
     pub expansion: f64,
 }
 
-/// Joint law selector.
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum LawKind {
-    /// The paper's cohesive crack model.
-    Cohesive,
-    /// Coulomb slip with residual strength and brittle tension.
-    Coulomb,
-}
-
-/// A joint definition. Names are the public contract of SPEC.md / the issue.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+/// A joint definition: a name, a law with its keys (`law = "cohesive"` or `"coulomb"`; each law's keys and
+/// defaults are in its own file of `laws::joint`), and what belongs to the joint whatever its law.
+///
+/// Read by hand rather than as a serde-tagged enum: serde buffers a tagged table before it knows the
+/// variant, and TOML's spans are lost with the buffer (every error inside a joint would point at its
+/// `[[joints]]` line). Here each value is read as its key says, where it stands, so a wrong type is
+/// reported at the value; a key no law takes, or one of another law, is kept in `stray` and refused by
+/// [`Scenario::validate`] at its own line.
+#[derive(Clone, Debug, Serialize)]
 pub struct JointSpec {
     /// Name referenced by cuts, joint sets and Voronoi.
     pub name: String,
-    /// `cohesive` or `coulomb`.
-    pub law: LawKind,
-    /// Normal stiffness (Pa/m); default eq 2.9: `N·max((K + 4G/3)/Δz_min)`.
-    pub kn: Option<f64>,
-    /// Shear stiffness (Pa/m); default `kn/10`.
-    pub ks: Option<f64>,
-    /// N of eq 2.9 (-), default 5.
-    pub kn_factor: Option<f64>,
-    /// Tensile strength f_t (Pa). Required.
-    pub tension: Option<f64>,
-    /// Cohesion c (Pa). Required.
-    pub cohesion: Option<f64>,
-    /// Friction angle φ (deg). Required.
-    pub friction: Option<f64>,
-    /// Residual cohesion (Pa), default 0.
-    pub cohesion_res: Option<f64>,
-    /// Residual friction angle (deg), default `friction`.
-    pub friction_res: Option<f64>,
-    /// Dilation angle ψ (deg), default 0.
-    pub dilation: Option<f64>,
-    /// Critical shear displacement s_c (m); cohesive default `5·u_c`.
-    pub shear_crit: Option<f64>,
+    /// The law and its keys.
+    #[serde(flatten)]
+    pub law: LawSpec,
     /// Heat conductance of the closed joint (W/(m²·K)); default `k^T/Δz_min`, one zone layer.
     pub conductance: Option<f64>,
-    /// Softening constant c1, default 3 (cohesive only).
-    pub c1: Option<f64>,
-    /// Softening constant c2, default 8 (cohesive only).
-    pub c2: Option<f64>,
-    /// `u_c = lambda_u·u_p`, ≥ 1 (cohesive only; exclusive with `k_ic`).
-    pub lambda_u: Option<f64>,
-    /// Fracture toughness K_IC (Pa·m^0.5) giving `u_c = u_p + C(c1,c2)·G_IC/f_t`; default 1.5e6 (Table 1)
-    /// when `lambda_u` is not given (cohesive only).
-    pub k_ic: Option<f64>,
-    /// `strain` (default, `G_IC = (1−ν²)K_IC²/E`) or `stress` (`G_IC = K_IC²/E`), eq 2.17.
-    pub toughness_plane: Option<PlaneKind>,
     /// The joint carries fluid: flow nodes on its sub-contacts (`[flow]`), default false.
-    #[serde(default)]
     pub flow: bool,
+    /// Keys the law refused: `(key, why)`, in file order (reported by validation).
+    #[serde(skip)]
+    pub stray: Vec<(String, String)>,
 }
 
-/// Plane strain or plane stress, for G_IC (eq 2.17).
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum PlaneKind {
-    /// Plane strain.
-    Strain,
-    /// Plane stress.
-    Stress,
+/// The keys of a joint table that are the joint's, not its law's.
+const JOINT_KEYS: [&str; 4] = ["name", "law", "conductance", "flow"];
+
+/// A key of a joint table as read: a value of the kind some law gives the key, or a key no law takes.
+enum JointEntry {
+    Value(KeyValue),
+    Unknown,
+}
+
+impl<'de> Deserialize<'de> for JointSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = JointSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a joint table (name, law and the law's keys)")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> std::result::Result<JointSpec, A::Error> {
+                let (mut name, mut law, mut conductance, mut flow) = (None, None, None, false);
+                let mut entries: Vec<(String, JointEntry)> = Vec::new();
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "name" => name = Some(map.next_value::<String>()?),
+                        "law" => law = Some(map.next_value::<LawKind>()?),
+                        "conductance" => conductance = Some(map.next_value::<f64>()?),
+                        "flow" => flow = map.next_value::<bool>()?,
+                        _ => {
+                            let entry = match LawSpec::kind_of(&key) {
+                                Some(KeyKind::Number(_)) => JointEntry::Value(KeyValue::Number(map.next_value()?)),
+                                Some(KeyKind::Word(_)) => JointEntry::Value(KeyValue::Word(map.next_value()?)),
+                                None => {
+                                    map.next_value::<serde::de::IgnoredAny>()?;
+                                    JointEntry::Unknown
+                                }
+                            };
+                            entries.push((key, entry));
+                        }
+                    }
+                }
+                let name = name.ok_or_else(|| serde::de::Error::missing_field("name"))?;
+                let mut law = LawSpec::new(law.ok_or_else(|| serde::de::Error::missing_field("law"))?);
+                let mut stray = Vec::new();
+                for (key, entry) in entries {
+                    let why = match entry {
+                        JointEntry::Unknown => {
+                            let keys: Vec<&str> = JOINT_KEYS.into_iter().chain(law.keys().map(|(k, _)| *k)).collect();
+                            format!("unknown field `{key}`, expected one of {}", keys.join(", "))
+                        }
+                        JointEntry::Value(v) => match law.set(&key, &v) {
+                            Ok(()) => continue,
+                            Err(SetError::Refused(why)) => why,
+                            Err(SetError::NotOfThisLaw) => format!(
+                                "`{key}` belongs to law \"{}\", not \"{}\"",
+                                LawSpec::law_of(&key).unwrap_or("?"),
+                                law.name()
+                            ),
+                        },
+                    };
+                    stray.push((key, why));
+                }
+                Ok(JointSpec { name, law, conductance, flow, stray })
+            }
+        }
+        d.deserialize_map(Visit)
+    }
 }
 
 /// Mechanical solver settings.

@@ -140,6 +140,24 @@ pub struct JointChangeSpec {
     pub dilation: Option<f64>,
 }
 
+impl JointChangeSpec {
+    /// The keys this change gives, with their values (each a key of every law, `laws::joint::spec`).
+    pub fn values(&self) -> impl Iterator<Item = (&'static str, f64)> {
+        [
+            ("kn", self.kn),
+            ("ks", self.ks),
+            ("tension", self.tension),
+            ("cohesion", self.cohesion),
+            ("friction", self.friction),
+            ("cohesion_res", self.cohesion_res),
+            ("friction_res", self.friction_res),
+            ("dilation", self.dilation),
+        ]
+        .into_iter()
+        .filter_map(|(k, v)| v.map(|v| (k, v)))
+    }
+}
+
 /// What a stage steps.
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -152,6 +170,56 @@ pub enum StageKind {
     /// Coupled hydro-mechanical steps: a mechanical step with the fluid pressure on the joints, then
     /// the flow over `flow_interval` (`physics::flow`). `duration` is in fluid time.
     Hydro,
+}
+
+/// What a kind of stage takes and does, for validation and for the run: every kind says each in one
+/// exhaustive `match` ([`StageKind::rules`]), so a new kind is asked for all of them by the compiler.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct KindRules {
+    /// The `until` it stops on.
+    pub until: Until,
+    /// It conducts heat: needs `rock.conductivity` and `rock.heat_capacity`, allocates the heat columns.
+    pub conducts: bool,
+    /// It relaxes the mechanics between its steps: takes `relax_*` and `thermal_increments`.
+    pub relaxes: bool,
+    /// It runs the fluid over an interval each step: needs `flow_interval` and a joint that carries fluid.
+    pub flows: bool,
+    /// Its boundary conditions may ramp (`apply.N.ramp`).
+    pub ramps: bool,
+    /// Its `duration` is mechanical time (refused with density scaling, whose time is fictitious).
+    pub mechanical_time: bool,
+}
+
+impl StageKind {
+    /// The rules of this kind.
+    pub fn rules(self) -> KindRules {
+        match self {
+            StageKind::Mechanical => KindRules {
+                until: Until::Equilibrium,
+                conducts: false,
+                relaxes: false,
+                flows: false,
+                ramps: true,
+                mechanical_time: true,
+            },
+            StageKind::Thermal => KindRules {
+                until: Until::Steady,
+                conducts: true,
+                relaxes: true,
+                flows: false,
+                ramps: false,
+                mechanical_time: false,
+            },
+            StageKind::Hydro => KindRules {
+                until: Until::Equilibrium,
+                conducts: false,
+                relaxes: false,
+                flows: true,
+                ramps: false,
+                mechanical_time: false,
+            },
+        }
+    }
 }
 
 /// Stage end condition.

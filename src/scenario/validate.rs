@@ -167,7 +167,7 @@ impl Scenario {
             return Err(PathError::new("thermal.safety", "safety must be in (0, 1]"));
         }
         positive("thermal.steady_ratio".into(), th.steady_ratio, "steady_ratio")?;
-        let thermal_used = self.stages.iter().any(|s| s.kind == StageKind::Thermal);
+        let thermal_used = self.stages.iter().any(|s| s.kind.rules().conducts);
         if thermal_used && (self.rock.conductivity.is_none() || self.rock.heat_capacity.is_none()) {
             return Err(PathError::new(
                 "rock",
@@ -367,7 +367,7 @@ impl Scenario {
             }
             if let Some(d) = s.duration {
                 positive(format!("{p}.duration"), d, "duration (s)")?;
-                if s.kind == StageKind::Mechanical && self.mechanics.density_scaling {
+                if s.kind.rules().mechanical_time && self.mechanics.density_scaling {
                     return Err(PathError::new(
                         format!("{p}.duration"),
                         "a mechanical stage's duration needs physical time; with mechanics.density_scaling the time \
@@ -375,22 +375,21 @@ impl Scenario {
                     ));
                 }
             }
-            match (s.kind, s.until) {
-                (StageKind::Mechanical | StageKind::Hydro, Some(Until::Steady)) => {
-                    return Err(PathError::new(
-                        format!("{p}.until"),
-                        "until = \"steady\" is for kind = \"thermal\" stages; mechanical stages use \"equilibrium\"",
-                    ))
-                }
-                (StageKind::Thermal, Some(Until::Equilibrium)) => {
-                    return Err(PathError::new(
-                        format!("{p}.until"),
-                        "thermal stages run until = \"steady\"; their mechanics always relaxes to equilibrium",
-                    ))
+            match s.until {
+                Some(u) if u != s.kind.rules().until => {
+                    let why = match u {
+                        Until::Steady => {
+                            "until = \"steady\" is for kind = \"thermal\" stages; mechanical stages use \"equilibrium\""
+                        }
+                        Until::Equilibrium => {
+                            "thermal stages run until = \"steady\"; their mechanics always relaxes to equilibrium"
+                        }
+                    };
+                    return Err(PathError::new(format!("{p}.until"), why));
                 }
                 _ => {}
             }
-            if s.kind == StageKind::Mechanical
+            if !s.kind.rules().relaxes
                 && (s.relax_every.is_some()
                     || s.relax_temperature.is_some()
                     || s.relax_ratio.is_some()
@@ -401,7 +400,7 @@ impl Scenario {
             if s.thermal_increments == Some(0) || s.thermal_increments.is_some_and(|n| n > 1000) {
                 return Err(PathError::new(format!("{p}.thermal_increments"), "thermal_increments must be 1 to 1000"));
             }
-            if s.kind != StageKind::Thermal && s.thermal_increments.is_some() {
+            if !s.kind.rules().relaxes && s.thermal_increments.is_some() {
                 return Err(PathError::new(
                     format!("{p}.thermal_increments"),
                     "thermal_increments is for kind = \"thermal\"",
@@ -421,7 +420,7 @@ impl Scenario {
             }
             for (k, a) in s.apply.iter().enumerate() {
                 let ap = format!("{p}.apply.{k}");
-                if a.ramp.is_some() && s.kind != StageKind::Mechanical {
+                if a.ramp.is_some() && !s.kind.rules().ramps {
                     return Err(PathError::new(format!("{ap}.ramp"), "ramps are for kind = \"mechanical\" stages"));
                 }
                 check_group(format!("{ap}.group"), &a.group)?;
@@ -626,35 +625,14 @@ fn orientation(
 
 impl JointSpec {
     fn validate(&self, p: &str) -> std::result::Result<(), PathError> {
-        for (k, v) in [("tension", self.tension), ("cohesion", self.cohesion), ("friction", self.friction)] {
-            if v.is_none() {
-                return Err(PathError::new(
-                    p.to_string(),
-                    format!("joint '{}' needs `{k}` ({})", self.name, unit_of(k)),
-                ));
-            }
+        if let Some((key, why)) = self.stray.first() {
+            return Err(PathError::new(format!("{p}.{key}"), why.clone()));
         }
-        if self.law == LawKind::Coulomb {
-            for (k, v) in [
-                ("c1", self.c1.is_some()),
-                ("c2", self.c2.is_some()),
-                ("lambda_u", self.lambda_u.is_some()),
-                ("k_ic", self.k_ic.is_some()),
-            ] {
-                if v {
-                    return Err(PathError::new(
-                        format!("{p}.{k}"),
-                        format!("`{k}` belongs to law \"cohesive\", not \"coulomb\""),
-                    ));
-                }
-            }
+        if let Some(k) = self.law.slip().missing() {
+            return Err(PathError::new(p.to_string(), format!("joint '{}' needs `{k}` ({})", self.name, unit_of(k))));
         }
-        if self.lambda_u.is_some() && self.k_ic.is_some() {
-            return Err(PathError::new(format!("{p}.k_ic"), "give either `lambda_u` or `k_ic`, not both"));
-        }
-        if let Some(f) = self.kn_factor {
-            positive(format!("{p}.kn_factor"), f, "kn_factor")?;
-        }
+        self.law.check().map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))?;
+        positive(format!("{p}.kn_factor"), self.law.slip().kn_factor, "kn_factor")?;
         Ok(())
     }
 }

@@ -140,9 +140,12 @@ fn cohesive_cube(
 ) -> Result<()> {
     let s = summary(dir)?;
     let joint = sc.joints.first().ok_or_else(|| Error::Runtime("cohesive_cube: the scenario has no joint".into()))?;
-    let ft = joint.tension.unwrap_or(f64::NAN);
+    let crate::laws::joint::LawSpec::Cohesive(spec) = &joint.law else {
+        return Err(Error::Runtime("cohesive_cube: the scenario's first joint is not cohesive".into()));
+    };
+    let ft = spec.slip.tension.unwrap_or(f64::NAN);
     let (kn, up, uc) = (num(&s, "joints.0.kn")?, num(&s, "joints.0.u_p")?, num(&s, "joints.0.u_c")?);
-    let mut law = closed::CohesivePath::new(kn, ft, up, uc, joint.c1.unwrap_or(3.0), joint.c2.unwrap_or(8.0));
+    let mut law = closed::CohesivePath::new(kn, ft, up, uc, spec.c1, spec.c2);
     let (head, rows) = history(dir)?;
     let (iu, is) = (column(&head, opening)?, column(&head, stress)?);
     let imposed = imposed_opening(sc, &rows, num(&s, "timestep")?, group, normal)?;

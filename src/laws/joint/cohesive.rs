@@ -20,7 +20,133 @@
 //!
 //! Units: Pa, m, Pa/m; tension and opening positive.
 
+use super::spec::{number, KeyKind, KeyValue, RockInput, SetError, SlipSpec};
 use super::{check_range, flags, JointIncrement, JointState, ParamError, ShearParams, Traction};
+use serde::{Deserialize, Serialize};
+
+/// Fracture toughness K_IC (Pa·m^0.5) of Table 1, the cohesive law's `k_ic` when neither it nor
+/// `lambda_u` is given.
+pub const K_IC_TABLE1: f64 = 1.5e6;
+
+/// Plane strain or plane stress, for G_IC (eq 2.17).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum PlaneKind {
+    /// Plane strain: `G_IC = (1−ν²)K_IC²/E`.
+    #[default]
+    Strain,
+    /// Plane stress: `G_IC = K_IC²/E`.
+    Stress,
+}
+
+/// The cohesive law as a scenario gives it (`law = "cohesive"`): the shared keys and its own, each
+/// default held here once.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CohesiveSpec {
+    /// Stiffnesses and the Coulomb shear part; `shear_crit` defaults to `5·u_c` here.
+    #[serde(flatten)]
+    pub slip: SlipSpec,
+    /// Softening constant c1 (-), default 3.
+    pub c1: f64,
+    /// Softening constant c2 (-), default 8.
+    pub c2: f64,
+    /// `u_c = lambda_u·u_p`, ≥ 1 (exclusive with `k_ic`).
+    pub lambda_u: Option<f64>,
+    /// Fracture toughness K_IC (Pa·m^0.5) giving `u_c = u_p + C(c1,c2)·G_IC/f_t`; [`K_IC_TABLE1`] when
+    /// `lambda_u` is not given.
+    pub k_ic: Option<f64>,
+    /// How G_IC follows from K_IC (eq 2.17), default plane strain.
+    pub toughness_plane: PlaneKind,
+}
+
+impl Default for CohesiveSpec {
+    fn default() -> Self {
+        Self {
+            slip: SlipSpec::default(),
+            c1: 3.0,
+            c2: 8.0,
+            lambda_u: None,
+            k_ic: None,
+            toughness_plane: PlaneKind::Strain,
+        }
+    }
+}
+
+impl CohesiveSpec {
+    /// The keys of this law besides the shared ones.
+    pub const KEYS: &'static [(&'static str, KeyKind)] = &[
+        ("c1", KeyKind::Number("-")),
+        ("c2", KeyKind::Number("-")),
+        ("lambda_u", KeyKind::Number("-")),
+        ("k_ic", KeyKind::Number("Pa·m^0.5")),
+        ("toughness_plane", KeyKind::Word(&["strain", "stress"])),
+    ];
+
+    /// Sets `key`.
+    pub fn set(&mut self, key: &str, v: &KeyValue) -> Result<(), SetError> {
+        match key {
+            "c1" => self.c1 = number(key, v)?,
+            "c2" => self.c2 = number(key, v)?,
+            "lambda_u" => self.lambda_u = Some(number(key, v)?),
+            "k_ic" => self.k_ic = Some(number(key, v)?),
+            "toughness_plane" => {
+                self.toughness_plane = match v {
+                    KeyValue::Word(w) if w == "strain" => PlaneKind::Strain,
+                    KeyValue::Word(w) if w == "stress" => PlaneKind::Stress,
+                    KeyValue::Word(w) => {
+                        return Err(SetError::Refused(format!("unknown variant `{w}`, expected `strain` or `stress`")))
+                    }
+                    KeyValue::Number(x) => {
+                        return Err(SetError::Refused(format!("`toughness_plane` takes `strain` or `stress`, not {x}")))
+                    }
+                }
+            }
+            _ => return self.slip.set(key, v),
+        }
+        Ok(())
+    }
+
+    /// `lambda_u` and `k_ic` are exclusive.
+    pub fn check(&self) -> Result<(), ParamError> {
+        if self.lambda_u.is_some() && self.k_ic.is_some() {
+            return Err(ParamError { key: "k_ic", allowed: "give either `lambda_u` or `k_ic`, not both".into() });
+        }
+        Ok(())
+    }
+
+    /// The parameters, against the rock and the smallest zone height `dz` on the joint's faces.
+    pub fn resolve(&self, rock: &RockInput, dz: f64) -> Result<CohesiveParams, ParamError> {
+        let s = &self.slip;
+        let critical = match (self.lambda_u, self.k_ic) {
+            (Some(l), _) => CriticalOpening::Lambda(l),
+            (None, k) => {
+                let k = k.unwrap_or(K_IC_TABLE1);
+                if k.is_nan() || k <= 0.0 {
+                    return Err(ParamError { key: "k_ic", allowed: format!("k_ic must be > 0 Pa·m^0.5 (got {k})") });
+                }
+                let e_prime = match self.toughness_plane {
+                    PlaneKind::Strain => rock.young / (1.0 - rock.poisson * rock.poisson),
+                    PlaneKind::Stress => rock.young,
+                };
+                CriticalOpening::FractureEnergy(k * k / e_prime)
+            }
+        };
+        CohesiveParams::resolve(&CohesiveInput {
+            kn: s.normal_stiffness(rock.p_modulus, dz),
+            ks: s.ks,
+            tension: s.tension.unwrap_or(0.0),
+            cohesion: s.cohesion.unwrap_or(0.0),
+            friction_deg: s.friction.unwrap_or(0.0),
+            cohesion_res: s.cohesion_res,
+            friction_res_deg: s.friction_res(),
+            dilation_deg: s.dilation,
+            shear_crit: s.shear_crit,
+            c1: self.c1,
+            c2: self.c2,
+            critical,
+        })
+    }
+}
 
 /// Resolved parameters of the cohesive law. All derived values (`u_p`, `u_c`) are filled in.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -8,7 +8,44 @@
 //! slip also breaks the bond. Dilation (eq 2.14) while slipping below `s_c`: `σ_n = min(0, k_n·(u − u_dil))`.
 //! An open broken joint (no compression) carries no shear. Units: Pa, m, Pa/m.
 
+use super::spec::{KeyKind, KeyValue, RockInput, SetError, SlipSpec};
 use super::{check_range, flags, JointIncrement, JointState, ParamError, ShearParams, Traction};
+use serde::Serialize;
+
+/// The Coulomb slip law as a scenario gives it (`law = "coulomb"`): the shared keys only
+/// (`shear_crit` infinite unless given; required with `dilation > 0`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CoulombSpec {
+    /// Stiffnesses and the Coulomb shear part.
+    #[serde(flatten)]
+    pub slip: SlipSpec,
+}
+
+impl CoulombSpec {
+    /// The keys of this law besides the shared ones: none.
+    pub const KEYS: &'static [(&'static str, KeyKind)] = &[];
+
+    /// Sets `key`.
+    pub fn set(&mut self, key: &str, v: &KeyValue) -> Result<(), SetError> {
+        self.slip.set(key, v)
+    }
+
+    /// The parameters, against the rock and the smallest zone height `dz` on the joint's faces.
+    pub fn resolve(&self, rock: &RockInput, dz: f64) -> Result<CoulombParams, ParamError> {
+        let s = &self.slip;
+        CoulombParams::resolve(
+            s.normal_stiffness(rock.p_modulus, dz),
+            s.ks,
+            s.tension.unwrap_or(0.0),
+            s.cohesion.unwrap_or(0.0),
+            s.friction.unwrap_or(0.0),
+            s.cohesion_res,
+            s.friction_res(),
+            s.dilation,
+            s.shear_crit,
+        )
+    }
+}
 
 /// Resolved parameters of the Coulomb slip law.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -10,9 +10,11 @@
 
 pub mod cohesive;
 pub mod coulomb;
+pub mod spec;
 
 pub use cohesive::CohesiveParams;
 pub use coulomb::CoulombParams;
+pub use spec::{JointLaw, LawKind, LawSpec};
 
 /// Failure-state bits of a sub-contact. The same bits are used for the *now* and the *past* masks.
 pub mod flags {
