@@ -15,6 +15,11 @@
 //! rewritten every step before it is read. A column's physics ([`ALWAYS`], [`HEAT`], [`MIXED`], [`LARGE`]) says when it
 //! is allocated: a run without heat holds no heat scratch.
 //!
+//! A declaration may also say the name under which field frames write the column (`frame = "..."`)
+//! and, for the evolving state, its value at the start of a run (`init = Init::...`, default zero): a
+//! new column that is checkpointed, hashed, halo-exchanged and visualised is its declaration line and a
+//! row in each of `docs/checkpoint.md` and `docs/fields.md` (tests hold both pages to the tables).
+//!
 //! Values travel as *lanes*: every element type is a fixed number of `f64` lanes ([`Lanes`]); `u8`, `bool`
 //! and `u32` convert exactly. Checkpoints store `u8` columns as `u8` datasets, all others as `f64`.
 
@@ -85,6 +90,26 @@ pub enum Scalar {
     U8,
 }
 
+/// The value a checkpointed column starts a run with ([`GlobalState::initial`](super::state::GlobalState::initial)).
+#[derive(Clone, Copy, Debug)]
+pub enum Init {
+    /// The default of its type (zero, false).
+    Zero,
+    /// The run's initial temperature, `thermal.initial_temperature` (K), in every lane.
+    Temperature,
+    /// Rows built from the model, as lanes in global order.
+    Model(fn(&crate::model::Model) -> Vec<f64>),
+}
+
+/// The lanes of `rows`, in order: what an [`Init::Model`] function returns.
+pub fn lanes_of<T: Lanes>(rows: &[T]) -> Vec<f64> {
+    let mut out = vec![0.0; rows.len() * T::LANES];
+    for (k, x) in rows.iter().enumerate() {
+        x.put(&mut out[k * T::LANES..]);
+    }
+    out
+}
+
 /// The declaration of one column.
 #[derive(Clone, Copy, Debug)]
 pub struct ColumnInfo {
@@ -104,6 +129,11 @@ pub struct ColumnInfo {
     pub scalar: Scalar,
     /// Bytes per element in memory.
     pub bytes: usize,
+    /// The array name under which field frames (`io::vtkhdf`, `docs/fields.md`) write the column as it
+    /// is, lane by lane; `None`: not written (or written only through a derived array).
+    pub frame: Option<&'static str>,
+    /// Its value at the start of a run (checkpointed columns).
+    pub init: Init,
 }
 
 impl ColumnInfo {
@@ -482,7 +512,8 @@ macro_rules! column_set {
         $(#[$smeta:meta])*
         pub struct $name:ident($entity:expr) {
             columns {
-                $( $(#[doc = $doc:literal])* $col:ident : $ty:ty, $unit:literal, $flags:expr, $phys:expr; )*
+                $( $(#[doc = $doc:literal])* $col:ident : $ty:ty, $unit:literal, $flags:expr, $phys:expr
+                    $(, frame = $frame:literal)? $(, init = $init:expr)?; )*
             }
             $( $(#[$fmeta:meta])* $field:ident : $fty:ty, )*
         }
@@ -510,6 +541,18 @@ macro_rules! column_set {
                     lanes: <$ty as $crate::domain::columns::Lanes>::LANES,
                     scalar: <$ty as $crate::domain::columns::Lanes>::SCALAR,
                     bytes: std::mem::size_of::<$ty>(),
+                    frame: {
+                        #[allow(unused_variables)]
+                        let f: Option<&'static str> = None;
+                        $( let f = Some($frame); )?
+                        f
+                    },
+                    init: {
+                        #[allow(unused_variables)]
+                        let i = $crate::domain::columns::Init::Zero;
+                        $( let i = $init; )?
+                        i
+                    },
                 }, )*
             ];
         }
@@ -557,7 +600,7 @@ mod tests {
         pub struct ProbeFields(Entity::Zone) {
             columns {
                 /// Pressure.
-                p: f64, "Pa", STATE | HALO, ALWAYS;
+                p: f64, "Pa", STATE | HALO, ALWAYS, frame = "pressure", init = Init::Temperature;
                 /// A staging vector.
                 q: nalgebra::Vector3<f64>, "m", SCRATCH, HEAT;
                 /// History of a joint.
@@ -574,6 +617,8 @@ mod tests {
         assert_eq!(c.iter().map(|c| c.name).collect::<Vec<_>>(), ["p", "q", "j"]);
         assert_eq!((c[0].unit, c[0].lanes, c[2].lanes, c[1].bytes), ("Pa", 1, 11, 24));
         assert_eq!(c[0].doc.trim(), "Pressure.");
+        assert_eq!((c[0].frame, c[1].frame), (Some("pressure"), None));
+        assert!(matches!((c[0].init, c[2].init), (Init::Temperature, Init::Zero)));
         assert!(c[0].has(CKPT) && c[0].has(HASH) && !c[1].has(CKPT) && !c[1].allocated(ALWAYS));
         const PJ: Fields = Fields::of(Entity::Zone, ProbeFields::COLUMNS, &["j", "p"]);
         assert_eq!(PJ.mask, 0b101);

@@ -1,11 +1,13 @@
 //! The per-entity columns, declared once: one [`column_set!`] table per entity kind (name, type, unit,
 //! flags, physics; see [`columns`](super::columns)). Cutting subdomains out of the [`GlobalState`]
 //! (`subdomain.rs`), gathering them back, checkpoints, `state_hash` and halo packing all follow from
-//! these tables. Adding a column is one line here (plus a `docs/checkpoint.md` row if checkpointed).
+//! these tables, and so do the state a run starts from (`init`) and the arrays field frames write
+//! (`frame`). Adding a column is one line here (plus a `docs/checkpoint.md` row if checkpointed, a
+//! `docs/fields.md` row if written to frames).
 //!
 //! [`GlobalState`]: super::state::GlobalState
 
-use super::columns::{Entity, ALWAYS, CONST, HALO, HEAT, LARGE, MIXED, SCRATCH, STATE};
+use super::columns::{lanes_of, Entity, Init, ALWAYS, CONST, HALO, HEAT, LARGE, MIXED, SCRATCH, STATE};
 use crate::column_set;
 use crate::laws::joint::JointState;
 use crate::model::geometry::Vec3;
@@ -15,11 +17,11 @@ column_set! {
     pub struct GridpointFields(Entity::Gridpoint) {
         columns {
             /// Position.
-            x: Vec3, "m", STATE | HALO, ALWAYS;
+            x: Vec3, "m", STATE | HALO, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.pos));
             /// Velocity at the half step.
-            v: Vec3, "m/s", STATE | HALO, ALWAYS;
+            v: Vec3, "m/s", STATE | HALO, ALWAYS, frame = "velocity";
             /// Inertial mass, density-scaled if enabled; 0 for rigid-block vertices.
-            mass: f64, "kg", STATE, ALWAYS;
+            mass: f64, "kg", STATE, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.mass));
             /// Real mass, for gravity.
             real_mass: f64, "kg", CONST, ALWAYS;
             /// Local rigid body of the gridpoint, or `NONE`.
@@ -35,9 +37,9 @@ column_set! {
             /// Sum of force magnitudes, for the unbalanced-force ratio.
             scale: f64, "N", SCRATCH, ALWAYS;
             /// Temperature.
-            temp: f64, "K", STATE | HALO, ALWAYS;
+            temp: f64, "K", STATE | HALO, ALWAYS, frame = "temperature", init = Init::Temperature;
             /// Lumped heat capacity, capacity-scaled if enabled.
-            capacity: f64, "J/K", STATE, ALWAYS;
+            capacity: f64, "J/K", STATE, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.capacity));
             /// Temperature held (thermal boundary condition).
             tfix: bool, "-", STATE, ALWAYS;
             /// Held temperature.
@@ -49,7 +51,7 @@ column_set! {
             /// Convection: sum of h·A shares times T_ext.
             conv_ht: f64, "W", STATE, ALWAYS;
             /// Temperature at the start of the run (the reference of the heat balance).
-            t0: f64, "K", STATE, ALWAYS;
+            t0: f64, "K", STATE, ALWAYS, init = Init::Temperature;
             /// Heat that entered through the thermal boundary conditions (held temperature, heat flux,
             /// convection) so far.
             heat_bc: f64, "J", STATE, ALWAYS;
@@ -84,9 +86,10 @@ column_set! {
             /// Volume.
             volume: f64, "m^3", CONST, ALWAYS;
             /// Stress `[xx, yy, zz, xy, yz, zx]`, tension positive.
-            stress: [f64; 6], "Pa", STATE, ALWAYS;
+            stress: [f64; 6], "Pa", STATE, ALWAYS, frame = "stress",
+                init = Init::Model(|m| lanes_of(&vec![m.initial_stress; m.zones.nodes.len()]));
             /// Zone temperature when thermal strains were last applied.
-            t_ref: f64, "K", STATE, ALWAYS;
+            t_ref: f64, "K", STATE, ALWAYS, init = Init::Temperature;
             /// Strain increments (mixed discretisation), or ΔT of the thermal strain.
             de: [f64; 6], "-", SCRATCH, HEAT | MIXED;
         }
@@ -122,7 +125,7 @@ column_set! {
             /// Joint definition of each sub-contact.
             joint: u32, "-", CONST, ALWAYS;
             /// Joint history: u_n, s1, s2 (m), sigma_n, tau1, tau2 (Pa), delta_m, u_dil (m), broken, now, past.
-            state: JointState, "m|Pa|-", STATE, ALWAYS;
+            state: JointState, "m|Pa|-", STATE, ALWAYS, init = Init::Model(super::state::initial_joint_states);
             /// Force on side a.
             force: Vec3, "N", SCRATCH, ALWAYS;
             /// Heat flow into side a (conduction across the joint, and from the fluid).
@@ -145,7 +148,7 @@ column_set! {
     pub struct BodyFields(Entity::Body) {
         columns {
             /// Centroid position.
-            x: Vec3, "m", STATE, ALWAYS;
+            x: Vec3, "m", STATE, ALWAYS, init = Init::Model(|m| lanes_of(&m.bodies.centroid));
             /// Velocity.
             v: Vec3, "m/s", STATE, ALWAYS;
             /// Angular velocity.
@@ -153,11 +156,14 @@ column_set! {
             /// Accumulated rotation vector, small-rotation bookkeeping.
             rot: Vec3, "rad", STATE, ALWAYS;
             /// Inertial mass.
-            mass: f64, "kg", STATE, ALWAYS;
+            mass: f64, "kg", STATE, ALWAYS, init = Init::Model(|m| lanes_of(&m.bodies.mass));
             /// Real mass, for gravity.
             real_mass: f64, "kg", CONST, ALWAYS;
             /// Inverse inertia tensor, world frame, constant (small rotations).
-            inv_inertia: nalgebra::Matrix3<f64>, "1/(kg*m^2)", STATE, ALWAYS;
+            inv_inertia: nalgebra::Matrix3<f64>, "1/(kg*m^2)", STATE, ALWAYS, init = Init::Model(|m| {
+                let inv = |i: &nalgebra::Matrix3<f64>| i.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
+                lanes_of(&m.bodies.inertia.iter().map(inv).collect::<Vec<_>>())
+            });
             /// Local gridpoints (vertices) of each body: `gp_range[b].0..gp_range[b].1`.
             gp_range: (u32, u32), "-", CONST, ALWAYS;
             /// Translation components held (bit mask); any held body also has its rotation held.
@@ -180,9 +186,13 @@ column_set! {
             /// Local primary sub-contact (its normal opening gives the aperture); `NONE` for ghosts.
             primary: u32, "-", CONST, ALWAYS;
             /// Fluid pressure.
-            p: f64, "Pa", STATE | HALO, ALWAYS;
+            p: f64, "Pa", STATE | HALO, ALWAYS, frame = "pressure",
+                init = Init::Model(|m| vec![m.fluid.dry_pressure; m.flow.pos.len()]);
             /// Hydraulic aperture of the last flow interval, `b_0 + u_n` clipped to `[b_res, b_max]`.
-            b: f64, "m", STATE | HALO, ALWAYS;
+            b: f64, "m", STATE | HALO, ALWAYS, frame = "aperture", init = Init::Model(|m| {
+                let f = &m.fluid;
+                vec![f.aperture_zero.clamp(f.residual_aperture, f.max_aperture); m.flow.pos.len()]
+            });
             /// 0 dry, 1 wet (full, its pressure evolves), 2 filling at the dry pressure (`physics::flow`).
             wet: u8, "-", STATE | HALO, ALWAYS;
             /// Fluid a filling node holds.
@@ -206,9 +216,9 @@ column_set! {
             /// Net flow into the node of this sub-step (pipes and source).
             q: f64, "m^3/s", SCRATCH, ALWAYS;
             /// Fluid temperature (`physics::fluid_heat`).
-            tf: f64, "K", STATE, ALWAYS;
+            tf: f64, "K", STATE, ALWAYS, frame = "fluid_temperature", init = Init::Temperature;
             /// Temperature of fluid entering at the node: injected, or drawn in at a held pressure.
-            t_in: f64, "K", STATE, ALWAYS;
+            t_in: f64, "K", STATE, ALWAYS, init = Init::Temperature;
             /// Fluid content the heat equation carries (its heat is `ρ_f·c_f·mf·tf`).
             mf: f64, "m^3", STATE | HALO, ALWAYS;
             /// Heat (enthalpy from 0 K) that entered at the node: injected, or drawn in at a held pressure.

@@ -2,7 +2,7 @@
 //! from and gathered back into, what a checkpoint stores and what `state_hash` hashes. Its columns are
 //! the checkpointed columns of the tables in `fields.rs`.
 
-use super::columns::{ColumnSet, Entity, CKPT};
+use super::columns::{lanes_of, ColumnSet, Entity, Init, CKPT};
 use super::subdomain::{BodyFields, FlowFields, GridpointFields, SubContactFields, Subdomain, ZoneFields};
 use crate::model::Model;
 
@@ -61,50 +61,26 @@ impl GlobalState {
         }
     }
 
-    /// The state before the first step: reference positions, at rest, real masses, nothing held, every
-    /// temperature `t0`; every other checkpointed column at its default (zero).
+    /// The state before the first step: every checkpointed column at its declared initial value
+    /// (`init` in `domain::fields`: reference positions, real masses, the in-situ stress, every
+    /// temperature `t0`, ...), the rest at its default (zero: at rest, nothing held).
     pub fn initial(model: &Model, t0: f64) -> Self {
         let mut g = Self::sized(model);
-        g.gp.x.clone_from(&model.gridpoints.pos);
-        g.gp.mass.clone_from(&model.gridpoints.mass);
-        g.gp.capacity.clone_from(&model.gridpoints.capacity);
-        g.gp.temp.fill(t0);
-        g.gp.t0.fill(t0);
-        g.flow.tf.fill(t0);
-        g.flow.t_in.fill(t0);
-        g.zones.t_ref.fill(t0);
-        g.bodies.x.clone_from(&model.bodies.centroid);
-        g.bodies.mass.clone_from(&model.bodies.mass);
-        g.zones.stress.fill(model.initial_stress);
-        if model.initial_stress != [0.0; 6] {
-            g.in_situ_joints(model);
-        }
-        g.flow.p.fill(model.fluid.dry_pressure);
-        for (b, _) in g.flow.b.iter_mut().zip(&model.flow.pos) {
-            *b = model.fluid.aperture_zero.clamp(model.fluid.residual_aperture, model.fluid.max_aperture);
-        }
-        for (inv, i) in g.bodies.inv_inertia.iter_mut().zip(&model.bodies.inertia) {
-            *inv = i.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
+        for e in Entity::ALL {
+            let set = g.set_mut(e);
+            for (k, c) in set.infos().iter().enumerate() {
+                if !c.has(CKPT) {
+                    continue;
+                }
+                let col = set.column_mut(k);
+                match c.init {
+                    Init::Zero => {}
+                    Init::Temperature => col.set_lanes(&vec![t0; col.len() * c.lanes]),
+                    Init::Model(f) => col.set_lanes(&f(model)),
+                }
+            }
         }
         g
-    }
-
-    /// Every sub-contact carries the in-situ traction `σ·n` on its plane: normal and shear stress in its
-    /// frame, with the elastic displacements `σ_n/k_n`, `τ/k_s` that its law maps back to them.
-    fn in_situ_joints(&mut self, model: &Model) {
-        let [xx, yy, zz, xy, yz, zx] = model.initial_stress;
-        let s = nalgebra::Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz);
-        for (k, st) in self.sc.state.iter_mut().enumerate() {
-            let c = model.subcontacts.contact[k] as usize;
-            let n = model.contacts.normal[c];
-            let (t1, t2) = crate::model::geometry::plane_basis(&n);
-            let t = s * n;
-            let law = &model.joints[model.contacts.joint[c] as usize].law;
-            st.sigma_n = n.dot(&t);
-            st.tau = [t1.dot(&t), t2.dot(&t)];
-            st.u_n = st.sigma_n / law.kn();
-            st.s = [st.tau[0] / law.ks(), st.tau[1] / law.ks()];
-        }
     }
 
     /// A state of the model's size with every checkpointed column at its default, to be filled.
@@ -166,4 +142,28 @@ impl GlobalState {
         }
         g
     }
+}
+
+/// The joint states a run starts from (lanes, global order): at rest, or, under an in-situ stress, every
+/// sub-contact carrying the traction `σ·n` on its plane — normal and shear stress in its frame, with
+/// the elastic displacements `σ_n/k_n`, `τ/k_s` that its law maps back to them.
+pub(super) fn initial_joint_states(model: &Model) -> Vec<f64> {
+    let mut states = vec![crate::laws::joint::JointState::default(); model.subcontacts.node.len()];
+    if model.initial_stress == [0.0; 6] {
+        return lanes_of(&states);
+    }
+    let [xx, yy, zz, xy, yz, zx] = model.initial_stress;
+    let s = nalgebra::Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz);
+    for (k, st) in states.iter_mut().enumerate() {
+        let c = model.subcontacts.contact[k] as usize;
+        let n = model.contacts.normal[c];
+        let (t1, t2) = crate::model::geometry::plane_basis(&n);
+        let t = s * n;
+        let law = &model.joints[model.contacts.joint[c] as usize].law;
+        st.sigma_n = n.dot(&t);
+        st.tau = [t1.dot(&t), t2.dot(&t)];
+        st.u_n = st.sigma_n / law.kn();
+        st.s = [st.tau[0] / law.ks(), st.tau[1] / law.ks()];
+    }
+    lanes_of(&states)
 }

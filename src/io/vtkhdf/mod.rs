@@ -3,7 +3,8 @@
 //!
 //! - `DIR/fields/blocks.vtkhdf`: the zoned blocks as an unstructured grid — one tetrahedron per zone
 //!   and, for rigid blocks, one polygon per face. Points are the gridpoints at their current positions.
-//!   Point data: `displacement` (m, from the reference position), `velocity` (m/s), `temperature` (K).
+//!   Point data: `displacement` (m, from the reference position), then the gridpoint columns declared
+//!   with `frame = "..."` in `domain::fields` (`velocity` m/s, `temperature` K).
 //!   Cell data: `stress` (Pa, tension positive, VTK's symmetric-tensor order xx, yy, zz, xy, yz, xz),
 //!   `principal_stress` (Pa, σ1 ≥ σ2 ≥ σ3, tension positive), `block` (block id). Rigid faces carry NaN
 //!   stresses (a rigid block has none).
@@ -27,11 +28,13 @@
 
 use crate::domain::subdomain::GlobalState;
 use crate::error::{Error, Result};
-use crate::laws::joint::JointLaw;
 use crate::model::geometry::Vec3;
-use crate::model::{Model, NONE};
+use crate::model::Model;
+use frames::{blocks_fixed, blocks_frame, blocks_layout, joints_fixed, joints_frame, joints_layout};
 use hdf5::types::FixedAscii;
 use std::path::{Path, PathBuf};
+
+mod frames;
 
 /// VTK cell types used.
 const VTK_TETRA: u8 = 10;
@@ -83,230 +86,6 @@ impl Layout {
         }
         out
     }
-}
-
-/// The blocks' grid: gridpoints as points, zones as tetrahedra, rigid faces as polygons.
-fn blocks_layout(model: &Model) -> Layout {
-    let n = model.gridpoints.pos.len();
-    let mut l = Layout {
-        stencil_start: (0..=n as u32).collect(),
-        stencil: (0..n as u32).map(|g| (g, 1.0)).collect(),
-        reference: model.gridpoints.pos.clone(),
-        connectivity: Vec::new(),
-        offsets: vec![0],
-        types: Vec::new(),
-    };
-    for z in &model.zones.nodes {
-        l.connectivity.extend(z.iter().map(|&g| i64::from(g)));
-        l.offsets.push(l.connectivity.len() as i64);
-        l.types.push(VTK_TETRA);
-    }
-    for (b, poly) in model.blocks.poly.iter().enumerate() {
-        if !model.blocks.rigid[b] {
-            continue;
-        }
-        let g0 = i64::from(model.blocks.gp_start[b]);
-        for face in &poly.faces {
-            l.connectivity.extend(face.verts.iter().map(|&v| g0 + v as i64));
-            l.offsets.push(l.connectivity.len() as i64);
-            l.types.push(VTK_POLYGON);
-        }
-    }
-    l
-}
-
-/// Rigid blocks of the model in cell order (after the zones), with their face counts.
-fn rigid_faces(model: &Model) -> impl Iterator<Item = (usize, usize)> + '_ {
-    (0..model.blocks.poly.len()).filter(|&b| model.blocks.rigid[b]).map(move |b| (b, model.blocks.poly[b].faces.len()))
-}
-
-/// The joints' grid: one polygon per sub-contact (see the module doc).
-fn joints_layout(model: &Model) -> Layout {
-    let mut l = Layout {
-        stencil_start: vec![0],
-        stencil: Vec::new(),
-        reference: Vec::new(),
-        connectivity: Vec::new(),
-        offsets: vec![0],
-        types: Vec::new(),
-    };
-    let pos = &model.gridpoints.pos;
-    let push_point = |l: &mut Layout, terms: &[(u32, f64)]| {
-        let p = terms.iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * pos[g as usize]);
-        l.stencil.extend_from_slice(terms);
-        l.stencil_start.push(l.stencil.len() as u32);
-        l.reference.push(p);
-        l.connectivity.push(l.points() as i64 - 1);
-    };
-    for (k, &g) in model.subcontacts.node.iter().enumerate() {
-        let c = model.subcontacts.contact[k] as usize;
-        let (b, f) = model.contacts.a[c];
-        let (b, f) = (b as usize, f as usize);
-        if model.blocks.rigid[b] {
-            // Vertex v of the face polygon: [v, mid(v, next), centroid, mid(prev, v)].
-            let face = &model.blocks.poly[b].faces[f];
-            let g0 = model.blocks.gp_start[b];
-            let verts: Vec<u32> = face.verts.iter().map(|&v| g0 + v as u32).collect();
-            let m = verts.len();
-            let i = verts.iter().position(|&v| v == g).unwrap_or(0);
-            let (next, prev) = (verts[(i + 1) % m], verts[(i + m - 1) % m]);
-            let pts: Vec<Vec3> = verts.iter().map(|&v| pos[v as usize]).collect();
-            let (area, _) = crate::model::geometry::polygon_area_centroid(&pts, &face.normal);
-            let centroid_terms = centroid_weights(&verts, &pts, area, &face.normal);
-            push_point(&mut l, &[(g, 1.0)]);
-            push_point(&mut l, &[(g, 0.5), (next, 0.5)]);
-            push_point(&mut l, &centroid_terms);
-            push_point(&mut l, &[(prev, 0.5), (g, 0.5)]);
-        } else {
-            // The triangles at g, chained counter-clockwise: each is (g, u, w) with u before w. An open
-            // fan (g on the face's rim) starts at the triangle whose u no other triangle ends with.
-            let fan: Vec<(u32, u32)> = model.blocks.face_tris[b][f]
-                .iter()
-                .filter_map(|t| {
-                    let i = t.iter().position(|&v| v == g)?;
-                    Some((t[(i + 1) % 3], t[(i + 2) % 3]))
-                })
-                .collect();
-            let first = fan.iter().position(|&(u, _)| !fan.iter().any(|&(_, w)| w == u));
-            let open = first.is_some();
-            let mut order: Vec<usize> = Vec::with_capacity(fan.len());
-            let mut cur = first.unwrap_or(0);
-            while !fan.is_empty() && order.len() < fan.len() && !order.contains(&cur) {
-                order.push(cur);
-                match fan.iter().position(|&(u, _)| u == fan[cur].1) {
-                    Some(next) => cur = next,
-                    None => break,
-                }
-            }
-            if open || order.is_empty() {
-                push_point(&mut l, &[(g, 1.0)]);
-            }
-            if let Some(&t0) = order.first() {
-                push_point(&mut l, &[(g, 0.5), (fan[t0].0, 0.5)]);
-            }
-            for (j, &t) in order.iter().enumerate() {
-                let (u, w) = fan[t];
-                push_point(&mut l, &[(g, 1.0 / 3.0), (u, 1.0 / 3.0), (w, 1.0 / 3.0)]);
-                if open || j + 1 < order.len() {
-                    push_point(&mut l, &[(g, 0.5), (w, 0.5)]);
-                }
-            }
-        }
-        l.offsets.push(l.connectivity.len() as i64);
-        l.types.push(VTK_POLYGON);
-    }
-    l
-}
-
-/// Weights of the face vertices whose combination is the polygon's area centroid (the fan triangles
-/// about vertex 0, each weighted by its area, the centroid of each a third of its corners).
-fn centroid_weights(verts: &[u32], pts: &[Vec3], area: f64, n: &Vec3) -> Vec<(u32, f64)> {
-    let m = verts.len();
-    let mut w = vec![0.0; m];
-    if area.abs() > 0.0 {
-        for k in 1..m.saturating_sub(1) {
-            let a = 0.5 * (pts[k] - pts[0]).cross(&(pts[k + 1] - pts[0])).dot(n) / area;
-            for i in [0, k, k + 1] {
-                w[i] += a / 3.0;
-            }
-        }
-    }
-    if w.iter().sum::<f64>().abs() < 0.5 {
-        // Degenerate polygon (no area): the plain vertex mean.
-        w.fill(1.0 / m as f64);
-    }
-    verts.iter().copied().zip(w).collect()
-}
-
-/// Principal stresses (σ1 ≥ σ2 ≥ σ3) of `[xx, yy, zz, xy, yz, zx]`.
-pub fn principal(s: &[f64; 6]) -> [f64; 3] {
-    let m = nalgebra::Matrix3::new(s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2]);
-    let e = m.symmetric_eigenvalues();
-    let mut v = [e[0], e[1], e[2]];
-    v.sort_by(|a, b| b.total_cmp(a));
-    v
-}
-
-fn blocks_frame(model: &Model, st: &GlobalState, l: &Layout) -> Vec<Array> {
-    let mut disp = Vec::with_capacity(3 * l.points());
-    for (x, r) in st.gp.x.iter().zip(&l.reference) {
-        let d = x - r;
-        disp.extend_from_slice(&[d.x, d.y, d.z]);
-    }
-    let vel: Vec<f64> = st.gp.v.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
-    let rigid: usize = rigid_faces(model).map(|(_, n)| n).sum();
-    let mut stress: Vec<f64> = st.zones.stress.iter().flat_map(|s| *s).collect();
-    stress.resize(stress.len() + 6 * rigid, f64::NAN);
-    let mut princ: Vec<f64> = st.zones.stress.iter().flat_map(principal).collect();
-    princ.resize(princ.len() + 3 * rigid, f64::NAN);
-    vec![
-        Array { name: "displacement", lanes: 3, data: Data::F64(disp) },
-        Array { name: "velocity", lanes: 3, data: Data::F64(vel) },
-        Array { name: "temperature", lanes: 1, data: Data::F64(st.gp.temp.clone()) },
-        Array { name: "stress", lanes: 6, data: Data::F64(stress) },
-        Array { name: "principal_stress", lanes: 3, data: Data::F64(princ) },
-    ]
-}
-
-fn blocks_fixed(model: &Model) -> Vec<Array> {
-    let mut block: Vec<i32> = model.zones.block.iter().map(|&b| b as i32).collect();
-    for (b, n) in rigid_faces(model) {
-        block.extend(std::iter::repeat_n(b as i32, n));
-    }
-    vec![Array { name: "block", lanes: 1, data: Data::I32(block) }]
-}
-
-fn joints_frame(model: &Model, st: &GlobalState) -> Vec<Array> {
-    let n = st.sc.state.len();
-    let (mut un, mut us, mut sn, mut ts, mut dmg) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    let (mut now, mut ever) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    let (mut p, mut b, mut tf) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-    for (k, s) in st.sc.state.iter().enumerate() {
-        un.push(s.u_n);
-        us.push(s.s[0].hypot(s.s[1]));
-        sn.push(s.sigma_n);
-        ts.push(s.tau[0].hypot(s.tau[1]));
-        let c = model.subcontacts.contact[k] as usize;
-        dmg.push(match &model.joints[model.contacts.joint[c] as usize].law {
-            JointLaw::Cohesive(q) => s.damage(q.u_p, q.u_c),
-            JointLaw::Coulomb(_) => f64::from(u8::from(s.broken)),
-        });
-        now.push(s.now);
-        ever.push(s.past);
-        let node = model.flow.of_sub.get(k).copied().unwrap_or(NONE);
-        let at = |v: &[f64]| if node == NONE { f64::NAN } else { v[node as usize] };
-        p.push(at(&st.flow.p));
-        b.push(at(&st.flow.b));
-        tf.push(at(&st.flow.tf));
-    }
-    vec![
-        Array { name: "opening", lanes: 1, data: Data::F64(un) },
-        Array { name: "shear_displacement", lanes: 1, data: Data::F64(us) },
-        Array { name: "normal_stress", lanes: 1, data: Data::F64(sn) },
-        Array { name: "shear_stress", lanes: 1, data: Data::F64(ts) },
-        Array { name: "damage", lanes: 1, data: Data::F64(dmg) },
-        Array { name: "state_now", lanes: 1, data: Data::U8(now) },
-        Array { name: "state_ever", lanes: 1, data: Data::U8(ever) },
-        Array { name: "pressure", lanes: 1, data: Data::F64(p) },
-        Array { name: "aperture", lanes: 1, data: Data::F64(b) },
-        Array { name: "fluid_temperature", lanes: 1, data: Data::F64(tf) },
-    ]
-}
-
-fn joints_fixed(model: &Model) -> Vec<Array> {
-    let joint = model.subcontacts.contact.iter().map(|&c| model.contacts.joint[c as usize] as i32).collect();
-    let contact = model.subcontacts.contact.iter().map(|&c| c as i32).collect();
-    vec![
-        Array { name: "joint", lanes: 1, data: Data::I32(joint) },
-        Array { name: "contact", lanes: 1, data: Data::I32(contact) },
-        Array { name: "area", lanes: 1, data: Data::F64(model.subcontacts.area.clone()) },
-    ]
 }
 
 /// One open VTKHDF file of the pair.
@@ -587,9 +366,8 @@ impl FieldWriter {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let st = GlobalState::initial(model, 0.0);
         let bl = blocks_layout(model);
-        let blocks_arrays = blocks_frame(model, &st, &bl);
-        let (bp, bc) = blocks_arrays.split_at(3);
-        let blocks = File::create(&dir.join("blocks.vtkhdf"), bl, &blocks_fixed(model), bp, bc)?;
+        let (bp, bc) = blocks_frame(model, &st, &bl);
+        let blocks = File::create(&dir.join("blocks.vtkhdf"), bl, &blocks_fixed(model), &bp, &bc)?;
         let joints = File::create(
             &dir.join("joints.vtkhdf"),
             joints_layout(model),
@@ -647,9 +425,8 @@ impl FieldWriter {
         if self.last_step == Some(st.step) {
             return Ok(());
         }
-        let arrays = blocks_frame(model, st, &self.blocks.layout);
-        let (p, c) = arrays.split_at(3);
-        self.blocks.frame(st, p, c).map_err(|e| h5(&self.blocks.path, e))?;
+        let (p, c) = blocks_frame(model, st, &self.blocks.layout);
+        self.blocks.frame(st, &p, &c).map_err(|e| h5(&self.blocks.path, e))?;
         self.joints.frame(st, &[], &joints_frame(model, st)).map_err(|e| h5(&self.joints.path, e))?;
         self.last_step = Some(st.step);
         Ok(())
