@@ -25,78 +25,10 @@ fn cores() -> usize {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario: writes DIR/history.csv and DIR/summary.json.
-    Run {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Output directory (created if missing).
-        #[arg(long)]
-        out: PathBuf,
-        /// Override a scenario value by its dotted TOML path, e.g. joints.0.tension=5e6 (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Subdomains, one thread each (default: the number of cores). More than the model can hold
-        /// are clamped to its zones + rigid blocks; summary.json reports both numbers.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Also write a checkpoint every N steps (`500`) or every T wall seconds (`30s`); checkpoints are
-        /// always written at the end of each stage, into DIR/checkpoints/.
-        #[arg(long, value_name = "N|Ts")]
-        checkpoint_every: Option<String>,
-        /// How many checkpoints to keep (the newest).
-        #[arg(long, default_value_t = 3)]
-        checkpoint_keep: usize,
-        /// Write field frames for ParaView every N steps into DIR/fields/ (the same as
-        /// `--set output.fields.every=N`; `[output] fields` in the scenario says more).
-        #[arg(long, value_name = "N")]
-        fields_every: Option<u64>,
-        /// Do not write checkpoints.
-        #[arg(long)]
-        no_checkpoints: bool,
-        /// Continue from a checkpoint file, or `latest` for the newest valid one in DIR/checkpoints/.
-        /// The thread count may differ from the run that wrote it.
-        #[arg(long, value_name = "FILE.h5|latest")]
-        restart: Option<PathBuf>,
-        /// With --restart: also accept a scenario that appends stages or changes [output] (any other
-        /// difference from the checkpoint's scenario is still refused).
-        #[arg(long, requires = "restart")]
-        restart_force: bool,
-        /// Do not show the first line and the progress display (the final summary line stays).
-        #[arg(long)]
-        quiet: bool,
-        /// Print nothing but errors.
-        #[arg(long)]
-        silent: bool,
-        /// For tests of failure handling: panic in subdomain SUB when it reaches step STEP.
-        #[arg(long, value_name = "SUB:STEP", hide = true)]
-        inject_panic: Option<String>,
-        /// For tests of failure handling: with --inject-panic, end the process there (abort) instead.
-        #[arg(long, requires = "inject_panic", hide = true)]
-        inject_abort: bool,
-    },
+    Run(RunArgs),
     /// Run a scenario once per value of one key and summarise the stress–strain curves in DIR/sweep.csv
     /// (value, peak stress, strain at peak, post-peak slope, failure counts; see `granite::run::sweep`).
-    Sweep {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Output directory: one run per value in DIR/<key>=<value>/, and DIR/sweep.csv.
-        #[arg(long)]
-        out: PathBuf,
-        /// The dotted key and its values, e.g. joints.0.lambda_u=1,3,10,30,100,500.
-        #[arg(long, value_name = "KEY=V1,V2,...")]
-        vary: String,
-        /// Overrides applied to every run (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Subdomains per run (default: the number of cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// History column of the stress.
-        #[arg(long, default_value = "stress")]
-        stress: String,
-        /// History column of the strain.
-        #[arg(long, default_value = "strain")]
-        strain: String,
-    },
+    Sweep(SweepArgs),
     /// Write PNG charts of a run directory into DIR/plots/: every history column against time,
     /// profile.csv and fracture.csv, and the closed form overlaid when the scenario is a reference problem.
     Plot {
@@ -105,71 +37,159 @@ enum Command {
     },
     /// Run every reference problem, print the table (problem, metric, granite, reference, floor, pass),
     /// write it with figures to docs/validation.md; exit 1 if any floor fails.
-    Validate {
-        /// Coarse variants with the tests' floors (a few minutes); the table goes to OUT/validation.md
-        /// unless --doc says otherwise.
-        #[arg(long)]
-        quick: bool,
-        /// Directory of the runs (default out/validate or out/validate-quick).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Where the Markdown table goes (figures into validation/ beside it); default docs/validation.md
-        /// (full) or OUT/validation.md (--quick).
-        #[arg(long)]
-        doc: Option<PathBuf>,
-        /// Directory of the scenario files.
-        #[arg(long, default_value = "scenarios")]
-        scenarios: PathBuf,
-        /// Subdomains per run (default: the number of cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Measure the runs already in OUT again where one finished there with the same scenario text,
-        /// instead of running them again.
-        #[arg(long)]
-        reuse: bool,
-    },
+    Validate(ValidateArgs),
     /// Print the metadata and dataset sizes of a checkpoint (and verify its checksums).
     Inspect {
         /// Checkpoint file.
         file: PathBuf,
     },
     /// Validate a scenario (and build its model) without stepping.
-    Check {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Overrides, as for `run`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-    },
+    Check(CheckArgs),
     /// Time the step loop on a generated assembly; prints one JSON object.
-    Bench {
-        /// Minimum number of zones.
-        #[arg(long, default_value_t = 200_000)]
-        zones: usize,
-        /// Steps to time.
-        #[arg(long, default_value_t = 100)]
-        steps: u64,
-        /// Subdomains, one thread each (default: the number of cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Partition only: print the halo fraction at each of these subdomain counts (comma-separated).
-        #[arg(long, value_delimiter = ',')]
-        halo_projection: Vec<usize>,
-        /// Time a checkpoint write and read of the assembly instead (and compare with a step).
-        #[arg(long)]
-        checkpoint: bool,
-        /// Time thermal steps instead (one thread).
-        #[arg(long)]
-        thermal: bool,
-        /// Report memory instead: bytes per zone by column over the subdomains, and the peak resident
-        /// memory after building and after splitting.
-        #[arg(long)]
-        memory: bool,
-        /// Also time a second exchange round every step (x, v and temp sent again, unchanged): what the
-        /// extra round of a reverse exchange would cost (`stage_seconds.second_round`).
-        #[arg(long)]
-        second_round: bool,
-    },
+    Bench(BenchArgs),
+}
+
+/// The options of `granite run`.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Override a scenario value by its dotted TOML path, e.g. joints.0.tension=5e6 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Subdomains, one thread each (default: the number of cores). More than the model can hold
+    /// are clamped to its zones + rigid blocks; summary.json reports both numbers.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Also write a checkpoint every N steps (`500`) or every T wall seconds (`30s`); checkpoints are
+    /// always written at the end of each stage, into DIR/checkpoints/.
+    #[arg(long, value_name = "N|Ts")]
+    checkpoint_every: Option<String>,
+    /// How many checkpoints to keep (the newest).
+    #[arg(long, default_value_t = 3)]
+    checkpoint_keep: usize,
+    /// Write field frames for ParaView every N steps into DIR/fields/ (the same as
+    /// `--set output.fields.every=N`; `[output] fields` in the scenario says more).
+    #[arg(long, value_name = "N")]
+    fields_every: Option<u64>,
+    /// Do not write checkpoints.
+    #[arg(long)]
+    no_checkpoints: bool,
+    /// Continue from a checkpoint file, or `latest` for the newest valid one in DIR/checkpoints/.
+    /// The thread count may differ from the run that wrote it.
+    #[arg(long, value_name = "FILE.h5|latest")]
+    restart: Option<PathBuf>,
+    /// With --restart: also accept a scenario that appends stages or changes [output] (any other
+    /// difference from the checkpoint's scenario is still refused).
+    #[arg(long, requires = "restart")]
+    restart_force: bool,
+    /// Do not show the first line and the progress display (the final summary line stays).
+    #[arg(long)]
+    quiet: bool,
+    /// Print nothing but errors.
+    #[arg(long)]
+    silent: bool,
+    /// For tests of failure handling: panic in subdomain SUB when it reaches step STEP.
+    #[arg(long, value_name = "SUB:STEP", hide = true)]
+    inject_panic: Option<String>,
+    /// For tests of failure handling: with --inject-panic, end the process there (abort) instead.
+    #[arg(long, requires = "inject_panic", hide = true)]
+    inject_abort: bool,
+}
+
+/// The options of `granite sweep`.
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Output directory: one run per value in DIR/<key>=<value>/, and DIR/sweep.csv.
+    #[arg(long)]
+    out: PathBuf,
+    /// The dotted key and its values, e.g. joints.0.lambda_u=1,3,10,30,100,500.
+    #[arg(long, value_name = "KEY=V1,V2,...")]
+    vary: String,
+    /// Overrides applied to every run (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Subdomains per run (default: the number of cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// History column of the stress.
+    #[arg(long, default_value = "stress")]
+    stress: String,
+    /// History column of the strain.
+    #[arg(long, default_value = "strain")]
+    strain: String,
+}
+
+/// The options of `granite validate`.
+#[derive(clap::Args)]
+struct ValidateArgs {
+    /// Coarse variants with the tests' floors (a few minutes); the table goes to OUT/validation.md
+    /// unless --doc says otherwise.
+    #[arg(long)]
+    quick: bool,
+    /// Directory of the runs (default out/validate or out/validate-quick).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Where the Markdown table goes (figures into validation/ beside it); default docs/validation.md
+    /// (full) or OUT/validation.md (--quick).
+    #[arg(long)]
+    doc: Option<PathBuf>,
+    /// Directory of the scenario files.
+    #[arg(long, default_value = "scenarios")]
+    scenarios: PathBuf,
+    /// Subdomains per run (default: the number of cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Measure the runs already in OUT again where one finished there with the same scenario text,
+    /// instead of running them again.
+    #[arg(long)]
+    reuse: bool,
+}
+
+/// The options of `granite check`.
+#[derive(clap::Args)]
+struct CheckArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Overrides, as for `run`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+/// The options of `granite bench`.
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Minimum number of zones.
+    #[arg(long, default_value_t = 200_000)]
+    zones: usize,
+    /// Steps to time.
+    #[arg(long, default_value_t = 100)]
+    steps: u64,
+    /// Subdomains, one thread each (default: the number of cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Partition only: print the halo fraction at each of these subdomain counts (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    halo_projection: Vec<usize>,
+    /// Time a checkpoint write and read of the assembly instead (and compare with a step).
+    #[arg(long)]
+    checkpoint: bool,
+    /// Time thermal steps instead (one thread).
+    #[arg(long)]
+    thermal: bool,
+    /// Report memory instead: bytes per zone by column over the subdomains, and the peak resident
+    /// memory after building and after splitting.
+    #[arg(long)]
+    memory: bool,
+    /// Also time a second exchange round every step (x, v and temp sent again, unchanged): what the
+    /// extra round of a reverse exchange would cost (`stage_seconds.second_round`).
+    #[arg(long)]
+    second_round: bool,
 }
 
 /// `granite plot DIR`: the run's charts, and its reference's figures and checks when it has one.
@@ -319,18 +339,18 @@ fn default_pipe_signal() {
 /// command.
 fn refuse_serial_command_under_mpi(command: &Command) -> Option<ExitCode> {
     let name = match command {
-        Command::Run { .. } => return None,
-        Command::Bench { checkpoint, thermal, memory, halo_projection, .. } => {
-            if !checkpoint && !thermal && !memory && halo_projection.is_empty() {
+        Command::Run(_) => return None,
+        Command::Bench(b) => {
+            if !b.checkpoint && !b.thermal && !b.memory && b.halo_projection.is_empty() {
                 return None;
             }
             "bench --checkpoint/--thermal/--memory/--halo-projection"
         }
-        Command::Sweep { .. } => "sweep",
+        Command::Sweep(_) => "sweep",
         Command::Plot { .. } => "plot",
-        Command::Validate { .. } => "validate",
+        Command::Validate(_) => "validate",
         Command::Inspect { .. } => "inspect",
-        Command::Check { .. } => "check",
+        Command::Check(_) => "check",
     };
     if !granite::domain::launched_by_mpi() {
         return None;
@@ -350,194 +370,13 @@ fn main() -> ExitCode {
         return code;
     }
     match cli.command {
-        Command::Run {
-            scenario: path,
-            out,
-            set,
-            threads,
-            checkpoint_every,
-            checkpoint_keep,
-            fields_every,
-            no_checkpoints,
-            restart,
-            restart_force,
-            quiet,
-            silent,
-            inject_panic,
-            inject_abort,
-        } => {
-            // Under an MPI launcher (feature `mpi`): P ranks × --threads (default 1 per rank)
-            // subdomains; rank 0 writes the files and prints, the others print only their errors.
-            let mpi = MpiJob::start();
-            let ranks = mpi.ranks();
-            let rank = ranks.as_ref().map(|r| r.rank());
-            let root = rank.is_none_or(|r| r == 0);
-            let (quiet, silent) = (quiet || silent || !root, silent || !root);
-            let threads = match (threads, &ranks) {
-                (None, Some(_)) => 1,
-                _ => match threads_arg(threads) {
-                    Ok(t) => t,
-                    Err(c) => return c,
-                },
-            };
-            let inject_panic = match inject_panic.as_deref().map(parse_injection) {
-                None => None,
-                Some(Ok(x)) => Some(x),
-                Some(Err(m)) => {
-                    eprintln!("error: --inject-panic {m}");
-                    return ExitCode::from(2);
-                }
-            };
-            let mut checkpoints = if no_checkpoints { CheckpointPolicy::none() } else { CheckpointPolicy::default() };
-            if let Some(v) = checkpoint_every {
-                match CheckpointPolicy::parse_every(&v) {
-                    Ok((n, t)) => {
-                        checkpoints.every_steps = n;
-                        checkpoints.every_seconds = t;
-                    }
-                    Err(m) => {
-                        eprintln!("error: --checkpoint-every {m}");
-                        return ExitCode::from(2);
-                    }
-                }
-            }
-            if checkpoint_keep == 0 {
-                eprintln!("error: --checkpoint-keep: must be at least 1");
-                return ExitCode::from(2);
-            }
-            checkpoints.keep = checkpoint_keep;
-            let mut set = set;
-            if let Some(n) = fields_every {
-                set.push(format!("output.fields.every={n}"));
-            }
-            let (sc, src) = match scenario::load(&path, &set) {
-                Ok(x) => x,
-                Err(e) => return fail_on(e, rank),
-            };
-            let mut sim = match Simulation::new(sc, &src) {
-                Ok(s) => s,
-                Err(e) => return fail_on(e, rank),
-            };
-            (sim.inject_panic, sim.inject_abort) = (inject_panic, inject_abort);
-            let c = sim.counts();
-            if !quiet {
-                eprintln!(
-                    "granite: '{}': {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts",
-                    sim.scenario.name, c.blocks, c.zones, c.gridpoints, c.contacts, c.subcontacts,
-                );
-            }
-            // The progress line redraws itself with '\r': only for a terminal, not a log file or a pipe.
-            let progress = if quiet || !std::io::stderr().is_terminal() { Progress::Off } else { Progress::Stderr };
-            let command_line = std::env::args().collect();
-            let opts = RunOptions {
-                progress,
-                threads,
-                checkpoints,
-                restart,
-                restart_force,
-                command_line,
-                ranks,
-                announce: !quiet,
-                second_round: false,
-            };
-            match sim.run_ranked(&out, &opts) {
-                Ok(None) => ExitCode::SUCCESS,
-                Ok(Some(s)) => {
-                    if !silent {
-                        eprintln!(
-                            "granite: {} steps (mechanical dt {:.3e} s) on {} subdomain(s){} in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})",
-                            s.steps,
-                            s.timestep,
-                            s.subdomains.count,
-                            if s.run.ranks > 1 {
-                                format!(" ({} MPI ranks × {} thread(s))", s.run.ranks, s.run.threads)
-                            } else {
-                                String::new()
-                            },
-                            s.wall_seconds,
-                            out.display(),
-                            s.state_hash
-                        );
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => fail_on(e, rank),
-            }
-        }
-        Command::Sweep { scenario, out, vary, set, threads, stress, strain } => {
-            let threads = match threads_arg(threads) {
-                Ok(t) => t,
-                Err(c) => return c,
-            };
-            let (key, values) = match granite::run::sweep::parse_vary(&vary) {
-                Ok(kv) => kv,
-                Err(m) => {
-                    eprintln!("error: --vary {m}");
-                    return ExitCode::from(2);
-                }
-            };
-            let opts = granite::run::sweep::SweepOptions {
-                scenario,
-                out: out.clone(),
-                key,
-                values,
-                sets: set,
-                threads,
-                stress,
-                strain,
-                progress: true,
-            };
-            match granite::run::sweep::sweep(&opts) {
-                Ok(rows) => {
-                    eprintln!("granite sweep: {} runs; wrote {}", rows.len(), out.join("sweep.csv").display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => fail(e),
-            }
-        }
+        Command::Run(args) => run_command(args),
+        Command::Sweep(args) => sweep_command(args),
         Command::Plot { dir } => match plot(&dir) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(e),
         },
-        Command::Validate { quick, out, doc, scenarios, threads, reuse } => {
-            let threads = match threads_arg(threads) {
-                Ok(t) => t,
-                Err(c) => return c,
-            };
-            let out = out.unwrap_or_else(|| PathBuf::from(if quick { "out/validate-quick" } else { "out/validate" }));
-            // A full run into the default docs/validation.md also fills README.md's table.
-            let readme = (!quick && doc.is_none()).then(|| PathBuf::from("README.md"));
-            let doc =
-                doc.unwrap_or_else(
-                    || if quick { out.join("validation.md") } else { PathBuf::from("docs/validation.md") },
-                );
-            let opts = granite::validate::Options {
-                scenarios,
-                out,
-                doc: doc.clone(),
-                quick,
-                threads,
-                reuse,
-                readme,
-                progress: std::io::stderr().is_terminal(),
-            };
-            match granite::validate::run(&opts) {
-                Ok(checks) => {
-                    print!("{}", granite::validate::markdown(&checks));
-                    let failed = checks.iter().filter(|c| !c.pass).count();
-                    eprintln!(
-                        "granite validate: {failed} check(s) below their floor; table and figures in {}",
-                        doc.display()
-                    );
-                    if failed > 0 {
-                        ExitCode::from(1)
-                    } else {
-                        ExitCode::SUCCESS
-                    }
-                }
-                Err(e) => fail(e),
-            }
-        }
+        Command::Validate(args) => validate_command(args),
         Command::Inspect { file } => match granite::io::checkpoint::inspect(&file) {
             Ok(text) => {
                 print!("{text}");
@@ -545,163 +384,355 @@ fn main() -> ExitCode {
             }
             Err(e) => fail(e),
         },
-        Command::Check { scenario: path, set } => {
-            let (sc, src) = match scenario::load(&path, &set) {
-                Ok(x) => x,
-                Err(e) => return fail(e),
-            };
-            match Simulation::new(sc, &src).and_then(|mut sim| {
-                let dt = sim.timestep()?;
-                let plan = sim.plan()?;
-                Ok((sim, dt, plan))
-            }) {
-                Ok((sim, dt, plan)) => {
-                    let c = sim.counts();
-                    println!(
-                        "{}: ok: {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts, dt = {:.3e} s",
-                        path.display(),
-                        c.blocks,
-                        c.zones,
-                        c.gridpoints,
-                        c.contacts,
-                        c.subcontacts,
-                        dt
-                    );
-                    if let (false, Some(h)) = (sim.model.zones.nodes.is_empty(), sim.scenario.model.zone_size) {
-                        let m = &sim.model;
-                        let volume: f64 = (0..m.blocks.poly.len())
-                            .filter(|&b| !m.blocks.rigid[b])
-                            .map(|b| m.blocks.poly[b].volume())
-                            .sum();
-                        let q = granite::model::mesh::quality(&m.gridpoints.pos, &m.zones.nodes, h, volume);
-                        let graded =
-                            if sim.scenario.model.zone_regions.is_empty() { "" } else { " (graded: the base size)" };
-                        println!(
-                            "  zones: smallest dihedral angle {:.2}°, smallest/median zone step {:.3}, {:.2}× the zones of \
-                             ideal tetrahedra of edge {h} m{graded}",
-                            q.min_dihedral, q.step_ratio, q.count_ratio
-                        );
-                    }
-                    let (covered, interior) = granite::model::contact_coverage(&sim.model);
-                    if interior > 0.0 {
-                        println!(
-                            "  contacts: cover {:.3} % of the {interior:.4e} m² of block faces inside the domain",
-                            100.0 * covered / interior
-                        );
-                    }
-                    for j in &sim.model.joints {
-                        let js = granite::io::summary::JointSummary::of(j);
-                        let openings = match (js.u_p, js.u_c) {
-                            (Some(p), Some(c)) => format!(", u_p = {p:.4e} m, u_c = {c:.4e} m"),
-                            _ => String::new(),
-                        };
-                        println!(
-                            "  joint '{}': {}, kn = {:.4e} Pa/m, ks = {:.4e} Pa/m{openings}",
-                            js.name, js.law, js.kn, js.ks
-                        );
-                    }
-                    let m = &sim.model;
-                    if !m.flow.pos.is_empty() {
-                        let area: f64 = m.flow.area.iter().sum();
-                        println!(
-                            "  flow: {} nodes, {} pipes, {:.6e} m² of joints carrying fluid",
-                            m.flow.pos.len(),
-                            m.flow.pipes.len(),
-                            area
-                        );
-                    }
-                    for g in &m.groups {
-                        let area: f64 = g
-                            .faces
-                            .iter()
-                            .map(|&(_, _, t)| {
-                                let p = t.map(|k| m.gridpoints.pos[k as usize]);
-                                0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
-                            })
-                            .sum::<f64>()
-                            + 0.0; // an empty sum is -0
+        Command::Check(args) => check_command(args),
+        Command::Bench(args) => bench_command(args),
+    }
+}
 
-                        let mut blocks: Vec<u32> =
-                            g.gridpoints.iter().map(|&k| m.gridpoints.block[k as usize]).collect();
-                        blocks.dedup();
-                        blocks.sort_unstable();
-                        blocks.dedup();
-                        println!(
-                            "  group '{}': {} gridpoints of {} blocks, {} boundary triangles ({:.6e} m²), {} rigid blocks",
-                            g.name,
-                            g.gridpoints.len(),
-                            blocks.len(),
-                            g.faces.len(),
-                            area,
-                            g.bodies.len()
-                        );
-                    }
-                    for p in &plan {
-                        let cycle = if p.cycle > 0 { format!(" (cycle {})", p.cycle) } else { String::new() };
-                        let step = if p.step.is_finite() {
-                            format!("step {:.4e} s", p.step)
-                        } else {
-                            "nothing conducts heat".to_string()
-                        };
-                        let steps = match (p.steps, p.duration) {
-                            (Some(n), Some(d)) => format!(", {n} steps for {d} s"),
-                            (Some(n), None) => format!(", {n} steps ({:.4e} s)", n as f64 * p.step),
-                            _ => ", until its condition".to_string(),
-                        };
-                        println!("  stage '{}'{cycle}: {}, {step}{steps}", p.name, p.kind);
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => fail(e),
+/// `granite run`.
+fn run_command(args: RunArgs) -> ExitCode {
+    let RunArgs {
+        scenario: path,
+        out,
+        set,
+        threads,
+        checkpoint_every,
+        checkpoint_keep,
+        fields_every,
+        no_checkpoints,
+        restart,
+        restart_force,
+        quiet,
+        silent,
+        inject_panic,
+        inject_abort,
+    } = args;
+    // Under an MPI launcher (feature `mpi`): P ranks × --threads (default 1 per rank)
+    // subdomains; rank 0 writes the files and prints, the others print only their errors.
+    let mpi = MpiJob::start();
+    let ranks = mpi.ranks();
+    let rank = ranks.as_ref().map(|r| r.rank());
+    let root = rank.is_none_or(|r| r == 0);
+    let (quiet, silent) = (quiet || silent || !root, silent || !root);
+    let threads = match (threads, &ranks) {
+        (None, Some(_)) => 1,
+        _ => match threads_arg(threads) {
+            Ok(t) => t,
+            Err(c) => return c,
+        },
+    };
+    let inject_panic = match inject_panic.as_deref().map(parse_injection) {
+        None => None,
+        Some(Ok(x)) => Some(x),
+        Some(Err(m)) => {
+            eprintln!("error: --inject-panic {m}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut checkpoints = if no_checkpoints { CheckpointPolicy::none() } else { CheckpointPolicy::default() };
+    if let Some(v) = checkpoint_every {
+        match CheckpointPolicy::parse_every(&v) {
+            Ok((n, t)) => {
+                checkpoints.every_steps = n;
+                checkpoints.every_seconds = t;
+            }
+            Err(m) => {
+                eprintln!("error: --checkpoint-every {m}");
+                return ExitCode::from(2);
             }
         }
-        Command::Bench { zones, steps, threads, halo_projection, checkpoint, thermal, memory, second_round } => {
-            if memory {
-                let threads = match threads_arg(threads) {
-                    Ok(t) => t,
-                    Err(c) => return c,
-                };
-                return print_json(granite::bench::memory_bench(zones, threads));
+    }
+    if checkpoint_keep == 0 {
+        eprintln!("error: --checkpoint-keep: must be at least 1");
+        return ExitCode::from(2);
+    }
+    checkpoints.keep = checkpoint_keep;
+    let mut set = set;
+    if let Some(n) = fields_every {
+        set.push(format!("output.fields.every={n}"));
+    }
+    let (sc, src) = match scenario::load(&path, &set) {
+        Ok(x) => x,
+        Err(e) => return fail_on(e, rank),
+    };
+    let mut sim = match Simulation::new(sc, &src) {
+        Ok(s) => s,
+        Err(e) => return fail_on(e, rank),
+    };
+    (sim.inject_panic, sim.inject_abort) = (inject_panic, inject_abort);
+    let c = sim.counts();
+    if !quiet {
+        eprintln!(
+            "granite: '{}': {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts",
+            sim.scenario.name, c.blocks, c.zones, c.gridpoints, c.contacts, c.subcontacts,
+        );
+    }
+    // The progress line redraws itself with '\r': only for a terminal, not a log file or a pipe.
+    let progress = if quiet || !std::io::stderr().is_terminal() { Progress::Off } else { Progress::Stderr };
+    let command_line = std::env::args().collect();
+    let opts = RunOptions {
+        progress,
+        threads,
+        checkpoints,
+        restart,
+        restart_force,
+        command_line,
+        ranks,
+        announce: !quiet,
+        second_round: false,
+    };
+    match sim.run_ranked(&out, &opts) {
+        Ok(None) => ExitCode::SUCCESS,
+        Ok(Some(s)) => {
+            if !silent {
+                eprintln!(
+                    "granite: {} steps (mechanical dt {:.3e} s) on {} subdomain(s){} in {:.2} s; wrote {}/history.csv and summary.json (state_hash {})",
+                    s.steps,
+                    s.timestep,
+                    s.subdomains.count,
+                    if s.run.ranks > 1 {
+                        format!(" ({} MPI ranks × {} thread(s))", s.run.ranks, s.run.threads)
+                    } else {
+                        String::new()
+                    },
+                    s.wall_seconds,
+                    out.display(),
+                    s.state_hash
+                );
             }
-            if thermal {
-                return print_json(granite::bench::thermal_bench(zones, steps));
-            }
-            if checkpoint {
-                return print_json(granite::bench::checkpoint_bench(zones));
-            }
-            if !halo_projection.is_empty() {
-                if halo_projection.contains(&0) {
-                    eprintln!("error: --halo-projection: subdomain counts must be at least 1");
-                    return ExitCode::from(2);
-                }
-                return match granite::bench::halo_projection(zones, &halo_projection) {
-                    Ok(rows) => {
-                        for r in rows {
-                            println!("{r}");
-                        }
-                        ExitCode::SUCCESS
-                    }
-                    Err(e) => fail(e),
-                };
-            }
-            // Under an MPI launcher: the same run on every rank, `--threads` (default 1) per rank.
-            let mpi = MpiJob::start();
-            let ranks = mpi.ranks();
-            let threads = match (threads, &ranks) {
-                (None, Some(_)) => 1,
-                _ => match threads_arg(threads) {
-                    Ok(t) => t,
-                    Err(c) => return c,
-                },
-            };
-            match granite::bench::run_ranked(zones, steps, threads, ranks, second_round) {
-                Ok(Some(r)) => {
-                    println!("{}", serde_json::to_string(&r).unwrap_or_default());
-                    ExitCode::SUCCESS
-                }
-                Ok(None) => ExitCode::SUCCESS,
-                Err(e) => fail(e),
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail_on(e, rank),
+    }
+}
+
+/// `granite sweep`.
+fn sweep_command(args: SweepArgs) -> ExitCode {
+    let SweepArgs { scenario, out, vary, set, threads, stress, strain } = args;
+    let threads = match threads_arg(threads) {
+        Ok(t) => t,
+        Err(c) => return c,
+    };
+    let (key, values) = match granite::run::sweep::parse_vary(&vary) {
+        Ok(kv) => kv,
+        Err(m) => {
+            eprintln!("error: --vary {m}");
+            return ExitCode::from(2);
+        }
+    };
+    let opts = granite::run::sweep::SweepOptions {
+        scenario,
+        out: out.clone(),
+        key,
+        values,
+        sets: set,
+        threads,
+        stress,
+        strain,
+        progress: true,
+    };
+    match granite::run::sweep::sweep(&opts) {
+        Ok(rows) => {
+            eprintln!("granite sweep: {} runs; wrote {}", rows.len(), out.join("sweep.csv").display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
+    }
+}
+
+/// `granite validate`.
+fn validate_command(args: ValidateArgs) -> ExitCode {
+    let ValidateArgs { quick, out, doc, scenarios, threads, reuse } = args;
+    let threads = match threads_arg(threads) {
+        Ok(t) => t,
+        Err(c) => return c,
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from(if quick { "out/validate-quick" } else { "out/validate" }));
+    // A full run into the default docs/validation.md also fills README.md's table.
+    let readme = (!quick && doc.is_none()).then(|| PathBuf::from("README.md"));
+    let doc =
+        doc.unwrap_or_else(|| if quick { out.join("validation.md") } else { PathBuf::from("docs/validation.md") });
+    let opts = granite::validate::Options {
+        scenarios,
+        out,
+        doc: doc.clone(),
+        quick,
+        threads,
+        reuse,
+        readme,
+        progress: std::io::stderr().is_terminal(),
+    };
+    match granite::validate::run(&opts) {
+        Ok(checks) => {
+            print!("{}", granite::validate::markdown(&checks));
+            let failed = checks.iter().filter(|c| !c.pass).count();
+            eprintln!("granite validate: {failed} check(s) below their floor; table and figures in {}", doc.display());
+            if failed > 0 {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
             }
         }
+        Err(e) => fail(e),
+    }
+}
+
+/// `granite check`.
+fn check_command(args: CheckArgs) -> ExitCode {
+    let CheckArgs { scenario: path, set } = args;
+    let (sc, src) = match scenario::load(&path, &set) {
+        Ok(x) => x,
+        Err(e) => return fail(e),
+    };
+    match Simulation::new(sc, &src).and_then(|mut sim| {
+        let dt = sim.timestep()?;
+        let plan = sim.plan()?;
+        Ok((sim, dt, plan))
+    }) {
+        Ok((sim, dt, plan)) => {
+            let c = sim.counts();
+            println!(
+                "{}: ok: {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts, dt = {:.3e} s",
+                path.display(),
+                c.blocks,
+                c.zones,
+                c.gridpoints,
+                c.contacts,
+                c.subcontacts,
+                dt
+            );
+            if let (false, Some(h)) = (sim.model.zones.nodes.is_empty(), sim.scenario.model.zone_size) {
+                let m = &sim.model;
+                let volume: f64 =
+                    (0..m.blocks.poly.len()).filter(|&b| !m.blocks.rigid[b]).map(|b| m.blocks.poly[b].volume()).sum();
+                let q = granite::model::quality::quality(&m.gridpoints.pos, &m.zones.nodes, h, volume);
+                let graded = if sim.scenario.model.zone_regions.is_empty() { "" } else { " (graded: the base size)" };
+                println!(
+                    "  zones: smallest dihedral angle {:.2}°, smallest/median zone step {:.3}, {:.2}× the zones of \
+                     ideal tetrahedra of edge {h} m{graded}",
+                    q.min_dihedral, q.step_ratio, q.count_ratio
+                );
+            }
+            let (covered, interior) = granite::model::contact_coverage(&sim.model);
+            if interior > 0.0 {
+                println!(
+                    "  contacts: cover {:.3} % of the {interior:.4e} m² of block faces inside the domain",
+                    100.0 * covered / interior
+                );
+            }
+            for j in &sim.model.joints {
+                let js = granite::io::summary::JointSummary::of(j);
+                let openings = match (js.u_p, js.u_c) {
+                    (Some(p), Some(c)) => format!(", u_p = {p:.4e} m, u_c = {c:.4e} m"),
+                    _ => String::new(),
+                };
+                println!(
+                    "  joint '{}': {}, kn = {:.4e} Pa/m, ks = {:.4e} Pa/m{openings}",
+                    js.name, js.law, js.kn, js.ks
+                );
+            }
+            let m = &sim.model;
+            if !m.flow.pos.is_empty() {
+                let area: f64 = m.flow.area.iter().sum();
+                println!(
+                    "  flow: {} nodes, {} pipes, {:.6e} m² of joints carrying fluid",
+                    m.flow.pos.len(),
+                    m.flow.pipes.len(),
+                    area
+                );
+            }
+            for g in &m.groups {
+                let area: f64 = g
+                    .faces
+                    .iter()
+                    .map(|&(_, _, t)| {
+                        let p = t.map(|k| m.gridpoints.pos[k as usize]);
+                        0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
+                    })
+                    .sum::<f64>()
+                    + 0.0; // an empty sum is -0
+
+                let mut blocks: Vec<u32> = g.gridpoints.iter().map(|&k| m.gridpoints.block[k as usize]).collect();
+                blocks.dedup();
+                blocks.sort_unstable();
+                blocks.dedup();
+                println!(
+                    "  group '{}': {} gridpoints of {} blocks, {} boundary triangles ({:.6e} m²), {} rigid blocks",
+                    g.name,
+                    g.gridpoints.len(),
+                    blocks.len(),
+                    g.faces.len(),
+                    area,
+                    g.bodies.len()
+                );
+            }
+            for p in &plan {
+                let cycle = if p.cycle > 0 { format!(" (cycle {})", p.cycle) } else { String::new() };
+                let step = if p.step.is_finite() {
+                    format!("step {:.4e} s", p.step)
+                } else {
+                    "nothing conducts heat".to_string()
+                };
+                let steps = match (p.steps, p.duration) {
+                    (Some(n), Some(d)) => format!(", {n} steps for {d} s"),
+                    (Some(n), None) => format!(", {n} steps ({:.4e} s)", n as f64 * p.step),
+                    _ => ", until its condition".to_string(),
+                };
+                println!("  stage '{}'{cycle}: {}, {step}{steps}", p.name, p.kind);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
+    }
+}
+
+/// `granite bench`.
+fn bench_command(args: BenchArgs) -> ExitCode {
+    let BenchArgs { zones, steps, threads, halo_projection, checkpoint, thermal, memory, second_round } = args;
+    if memory {
+        let threads = match threads_arg(threads) {
+            Ok(t) => t,
+            Err(c) => return c,
+        };
+        return print_json(granite::bench::memory_bench(zones, threads));
+    }
+    if thermal {
+        return print_json(granite::bench::thermal_bench(zones, steps));
+    }
+    if checkpoint {
+        return print_json(granite::bench::checkpoint_bench(zones));
+    }
+    if !halo_projection.is_empty() {
+        if halo_projection.contains(&0) {
+            eprintln!("error: --halo-projection: subdomain counts must be at least 1");
+            return ExitCode::from(2);
+        }
+        return match granite::bench::halo_projection(zones, &halo_projection) {
+            Ok(rows) => {
+                for r in rows {
+                    println!("{r}");
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(e),
+        };
+    }
+    // Under an MPI launcher: the same run on every rank, `--threads` (default 1) per rank.
+    let mpi = MpiJob::start();
+    let ranks = mpi.ranks();
+    let threads = match (threads, &ranks) {
+        (None, Some(_)) => 1,
+        _ => match threads_arg(threads) {
+            Ok(t) => t,
+            Err(c) => return c,
+        },
+    };
+    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round) {
+        Ok(Some(r)) => {
+            println!("{}", serde_json::to_string(&r).unwrap_or_default());
+            ExitCode::SUCCESS
+        }
+        Ok(None) => ExitCode::SUCCESS,
+        Err(e) => fail(e),
     }
 }

@@ -16,6 +16,7 @@ pub mod fields;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 pub mod plan;
+mod skeleton;
 pub mod state;
 pub mod subdomain;
 pub mod threads;

@@ -26,8 +26,8 @@ fn plane_normal(normal: Option<[f64; 3]>, dip: Option<f64>, dip_dir: Option<f64>
 }
 
 /// Builds the model. The scenario must have passed [`Scenario::validate`].
-pub fn build(sc: &Scenario) -> Result<Model, PathError> {
-    let d = &sc.model.domain;
+pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
+    let d = &scenario.model.domain;
     let domain = match (&d.cuboid, &d.prism, &d.annulus) {
         (Some(b), _, _) => Polyhedron::cuboid(v3(b.lo), v3(b.hi)),
         (None, Some(p), _) => Polyhedron::prism(v3(p.center), p.radius, p.height, p.sides),
@@ -43,7 +43,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     let domain_volume = domain.volume();
     let eps = if d.annulus.is_some() { REL_EPS * d.annulus.as_ref().map(|a| a.outer).unwrap_or(1.0) } else { eps };
     let joint_index: HashMap<&str, u32> =
-        sc.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i as u32)).collect();
+        scenario.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i as u32)).collect();
 
     // Plane id → joint definition.
     let mut plane_joint: Vec<u32> = Vec::new();
@@ -54,9 +54,9 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         domain_volume = blocks.iter().map(|b| b.volume()).sum();
     }
 
-    if let Some(v) = &sc.model.voronoi {
+    if let Some(v) = &scenario.model.voronoi {
         let (lo, hi) = domain.bounds();
-        let mut rng = geometry::SplitMix64(v.rng_seed);
+        let mut rng = rng::SplitMix64(v.rng_seed);
         let mut seeds = Vec::with_capacity(v.cells);
         let mut tries = 0usize;
         while seeds.len() < v.cells {
@@ -76,7 +76,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         }
         let joint = joint_index[v.joint.as_str()];
         let mut pair_ids: HashMap<(usize, usize), u32> = HashMap::new();
-        let cells = geometry::voronoi_cells(&domain, &seeds, eps, |i, j| {
+        let cells = voronoi::voronoi_cells(&domain, &seeds, eps, |i, j| {
             let n = plane_joint.len() as u32;
             *pair_ids.entry((i, j)).or_insert_with(|| {
                 plane_joint.push(joint);
@@ -86,14 +86,14 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         blocks = cells.into_iter().flatten().collect();
     }
 
-    if let Some(r) = &sc.model.random_planes {
+    if let Some(r) = &scenario.model.random_planes {
         if r.blocks <= blocks.len() {
             return Err(PathError::new(
                 "model.random_planes.blocks",
                 format!("the domain is already {} blocks: ask for more", blocks.len()),
             ));
         }
-        let mut rng = geometry::SplitMix64(r.rng_seed);
+        let mut rng = rng::SplitMix64(r.rng_seed);
         let joint = joint_index[r.joint.as_str()];
         blocks = super::subdivide::random_subdivision(blocks, r.blocks, &mut rng, eps, || {
             plane_joint.push(joint);
@@ -102,7 +102,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         .map_err(|m| PathError::new("model.random_planes", m))?;
     }
 
-    for (i, c) in sc.model.cuts.iter().enumerate() {
+    for (i, c) in scenario.model.cuts.iter().enumerate() {
         let plane = Plane::through(v3(c.point), plane_normal(c.normal, c.dip, c.dip_direction));
         let id = plane_joint.len() as u32;
         plane_joint.push(joint_index[c.joint.as_str()]);
@@ -116,7 +116,7 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         }
         blocks = next;
     }
-    for (i, s) in sc.model.joint_sets.iter().enumerate() {
+    for (i, s) in scenario.model.joint_sets.iter().enumerate() {
         let n = plane_normal(s.normal, s.dip, s.dip_direction);
         let o = n.dot(&v3(s.origin));
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -148,40 +148,47 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
         }
     }
 
-    let elastic = crate::laws::elastic::Elastic::from_young_poisson(sc.rock.young, sc.rock.poisson);
-    let rho = sc.rock.density;
-    let rigid = sc.model.rigid;
+    let elastic = crate::laws::elastic::Elastic::from_young_poisson(scenario.rock.young, scenario.rock.poisson);
+    let rho = scenario.rock.density;
+    let rigid = scenario.model.rigid;
     let thermal = ThermalRock {
-        conductivity: sc.rock.conductivity.unwrap_or(0.0),
-        rho_c: rho * sc.rock.heat_capacity.unwrap_or(0.0),
-        expansion: sc.rock.expansion,
+        conductivity: scenario.rock.conductivity.unwrap_or(0.0),
+        rho_c: rho * scenario.rock.heat_capacity.unwrap_or(0.0),
+        expansion: scenario.rock.expansion,
     };
     let rho_c = thermal.rho_c;
-    let mut m =
-        Model { elastic, density: rho, gravity: v3(sc.model.gravity), domain_volume, thermal, ..Default::default() };
+    let mut m = Model {
+        elastic,
+        density: rho,
+        gravity: v3(scenario.model.gravity),
+        domain_volume,
+        thermal,
+        ..Default::default()
+    };
 
     // The zone size of each block: that of the first zone region holding its centroid, else zone_size.
     let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] && p[k] <= b[k + 3]);
     let zone_of = |poly: &Polyhedron| {
         let c = poly.centroid();
-        sc.model
+        scenario
+            .model
             .zone_regions
             .iter()
             .find(|r| in_box(&r.cuboid, &c))
             .map(|r| r.zone_size)
-            .unwrap_or(sc.model.zone_size.unwrap_or(size))
+            .unwrap_or(scenario.model.zone_size.unwrap_or(size))
     };
-    let generated = sc.model.voronoi.is_some() || sc.model.random_planes.is_some();
-    let zoning = sc.model.zoning.unwrap_or(if generated { Zoning::Delaunay } else { Zoning::Refine });
+    let generated = scenario.model.voronoi.is_some() || scenario.model.random_planes.is_some();
+    let zoning = scenario.model.zoning.unwrap_or(if generated { Zoning::Delaunay } else { Zoning::Refine });
     if !rigid {
-        let target = sc.model.zone_size.unwrap_or(size);
+        let target = scenario.model.zone_size.unwrap_or(size);
         let estimate: f64 = blocks.iter().map(|b| super::mesh::estimate_zones(b, zone_of(b), zoning)).sum();
-        if estimate > sc.model.max_zones as f64 {
+        if estimate > scenario.model.max_zones as f64 {
             return Err(PathError::new(
                 "model.zone_size",
                 format!(
                     "zone_size = {target} m would make about {estimate:.3e} zones, more than model.max_zones = {} (raise it, or use a larger zone_size)",
-                    sc.model.max_zones
+                    scenario.model.max_zones
                 ),
             ));
         }
@@ -261,18 +268,18 @@ pub fn build(sc: &Scenario) -> Result<Model, PathError> {
     for c in 0..m.contacts.a.len() {
         let (b, f) = m.contacts.a[c];
         let centre = m.blocks.poly[b as usize].face_area_centroid(f as usize).1;
-        if let Some(r) = sc.model.joint_regions.iter().find(|r| in_box(&r.cuboid, &centre)) {
+        if let Some(r) = scenario.model.joint_regions.iter().find(|r| in_box(&r.cuboid, &centre)) {
             m.contacts.joint[c] = joint_index[r.joint.as_str()];
         }
     }
-    super::joints::resolve_joints(&mut m, sc)?;
-    m.fluid = sc.flow;
-    m.heat_solver = sc.thermal;
-    m.initial_stress = sc.model.initial_stress.unwrap_or([0.0; 6]);
+    super::joints::resolve_joints(&mut m, scenario)?;
+    m.fluid = scenario.flow;
+    m.heat_solver = scenario.thermal;
+    m.initial_stress = scenario.model.initial_stress.unwrap_or([0.0; 6]);
     let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();
     m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false));
-    build_groups(&mut m, sc)?;
-    for (i, st) in sc.stages.iter().enumerate() {
+    build_groups(&mut m, scenario)?;
+    for (i, st) in scenario.stages.iter().enumerate() {
         for (k, a) in st.apply.iter().enumerate() {
             use crate::scenario::ApplyKind::{FluidFree, FluidPressure, Injection};
             if !matches!(a.kind, Injection | FluidPressure | FluidFree) {
@@ -328,8 +335,8 @@ fn split_all(
     Ok((out, cut_any))
 }
 
-fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
-    for (i, g) in sc.groups.iter().enumerate() {
+fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
+    for (i, g) in scenario.groups.iter().enumerate() {
         let size = m.domain_volume.cbrt();
         let tol = 1e-6 * size;
         let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
@@ -387,7 +394,7 @@ fn build_groups(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
         }
         m.groups.push(Group { name: g.name.clone(), gridpoints, bodies, faces });
     }
-    if sc.model.domain.annulus.is_some() {
+    if scenario.model.domain.annulus.is_some() {
         for (k, name) in crate::scenario::ANNULUS_SURFACES.into_iter().enumerate() {
             let id = annulus_plane(k);
             let mut faces = Vec::new();

@@ -362,7 +362,7 @@ fn canonical(t: [u32; 4]) -> [u32; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::geometry::SplitMix64;
+    use crate::model::rng::SplitMix64;
 
     fn volume(p: &[Vec3], t: &[u32; 4]) -> f64 {
         let [a, b, c, d] = t.map(|i| p[i as usize]);

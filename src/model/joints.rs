@@ -29,23 +29,23 @@ fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3
     w
 }
 
-pub(super) fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathError> {
+pub(super) fn resolve_joints(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
     let mut tet_of_tri: HashMap<[u32; 3], u32> = HashMap::new();
     for (z, n) in m.zones.nodes.iter().enumerate() {
         for key in tet_faces(*n) {
             tet_of_tri.insert(key, z as u32);
         }
     }
-    let mut dz = vec![f64::INFINITY; sc.joints.len()];
+    let mut dz = vec![f64::INFINITY; scenario.joints.len()];
     for c in 0..m.contacts.a.len() {
         let j = m.contacts.joint[c] as usize;
         for (b, f) in [m.contacts.a[c], m.contacts.b[c]] {
             dz[j] = dz[j].min(min_zone_width(m, b, f, &tet_of_tri));
         }
     }
-    for (i, j) in sc.joints.iter().enumerate() {
+    for (i, j) in scenario.joints.iter().enumerate() {
         let p = format!("joints.{i}");
-        let law = resolve_law(m, sc, j, dz[i], &p)?;
+        let law = resolve_law(m, scenario, j, dz[i], &p)?;
         let conductance = match j.conductance {
             Some(h) if h >= 0.0 && h.is_finite() => h,
             Some(h) => {
@@ -59,25 +59,26 @@ pub(super) fn resolve_joints(m: &mut Model, sc: &Scenario) -> Result<(), PathErr
         };
         m.joints.push(JointDef { name: j.name.clone(), law, conductance, flow: j.flow });
     }
-    resolve_stage_laws(m, sc, &dz)
+    resolve_stage_laws(m, scenario, &dz)
 }
 
 /// The law of joint definition `j` (errors at path `p`): its stiffness from eq 2.9 with the smallest
 /// adjoining zone height `dz` unless given, its strengths, and for the cohesive law the openings.
-fn resolve_law(m: &Model, sc: &Scenario, j: &JointSpec, dz: f64, p: &str) -> Result<JointLaw, PathError> {
-    let rock = RockInput { young: sc.rock.young, poisson: sc.rock.poisson, p_modulus: m.elastic.p_modulus() };
+fn resolve_law(m: &Model, scenario: &Scenario, j: &JointSpec, dz: f64, p: &str) -> Result<JointLaw, PathError> {
+    let rock =
+        RockInput { young: scenario.rock.young, poisson: scenario.rock.poisson, p_modulus: m.elastic.p_modulus() };
     j.law.resolve(&rock, dz).map_err(|e| PathError::new(format!("{p}.{}", e.key), e.allowed))
 }
 
 /// The joint laws each stage sets (`stages.N.joints`): the definition as the scenario gives it with every
 /// change of this and earlier stages applied, resolved like the definitions themselves.
-fn resolve_stage_laws(m: &mut Model, sc: &Scenario, dz: &[f64]) -> Result<(), PathError> {
-    let mut current: Vec<JointSpec> = sc.joints.clone();
-    for (s, stage) in sc.stages.iter().enumerate() {
+fn resolve_stage_laws(m: &mut Model, scenario: &Scenario, dz: &[f64]) -> Result<(), PathError> {
+    let mut current: Vec<JointSpec> = scenario.joints.clone();
+    for (s, stage) in scenario.stages.iter().enumerate() {
         let mut laws = Vec::new();
         for (k, c) in stage.joints.iter().enumerate() {
             let p = format!("stages.{s}.joints.{k}");
-            let Some(i) = sc.joints.iter().position(|j| j.name == c.name) else {
+            let Some(i) = scenario.joints.iter().position(|j| j.name == c.name) else {
                 return Err(PathError::new(format!("{p}.name"), format!("no joint named '{}'", c.name)));
             };
             let j = &mut current[i];
@@ -87,7 +88,7 @@ fn resolve_stage_laws(m: &mut Model, sc: &Scenario, dz: &[f64]) -> Result<(), Pa
                     .set(key, &KeyValue::Number(v))
                     .map_err(|_| PathError::new(format!("{p}.{key}"), "not a joint key"))?;
             }
-            laws.push((i as u32, resolve_law(m, sc, j, dz[i], &p)?));
+            laws.push((i as u32, resolve_law(m, scenario, j, dz[i], &p)?));
         }
         m.stage_laws.push(laws);
     }

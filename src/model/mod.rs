@@ -13,8 +13,11 @@ pub mod flow;
 pub mod geometry;
 pub mod joints;
 pub mod mesh;
+pub mod quality;
+pub mod rng;
 pub mod subdivide;
 pub mod tetmesh;
+pub mod voronoi;
 
 use crate::laws::elastic::Elastic;
 use crate::laws::joint::JointLaw;

@@ -2,7 +2,8 @@
 //! paper's "an initial intact block subdivided by a set of randomly oriented joint planes". Geometry only
 //! (no units beyond those of the coordinates, m); the cut faces get plane ids from the caller.
 
-use super::geometry::{Plane, Polyhedron, SplitMix64, Vec3};
+use super::geometry::{Plane, Polyhedron, Vec3};
+use super::rng::SplitMix64;
 
 /// Subdivides `blocks` by randomly oriented planes until there are `target` of them (the paper's "an
 /// initial intact block subdivided by a set of randomly oriented joint planes … similar to a Voronoi

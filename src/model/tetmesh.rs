@@ -21,7 +21,8 @@
 
 use super::delaunay::tetrahedralize;
 use super::geometry::{plane_basis, Plane, Polyhedron, Vec3};
-use super::mesh::{min_dihedral, tet_volume, BlockMesh};
+use super::mesh::{tet_volume, BlockMesh};
+use super::quality::min_dihedral;
 use super::tet_faces;
 use std::collections::HashMap;
 
@@ -290,8 +291,11 @@ pub fn zone(poly: &Polyhedron, h: f64) -> BlockMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::geometry::{polygon_area_centroid, voronoi_cells, SplitMix64};
-    use crate::model::mesh::{quality, zone_block, Zoning};
+    use crate::model::geometry::polygon_area_centroid;
+    use crate::model::mesh::{zone_block, Zoning};
+    use crate::model::quality::quality;
+    use crate::model::rng::SplitMix64;
+    use crate::model::voronoi::voronoi_cells;
 
     fn tri_area(m: &BlockMesh, t: &[u32; 3]) -> f64 {
         let p = t.map(|v| m.nodes[v as usize]);

@@ -106,10 +106,10 @@ pub fn sweep(opts: &SweepOptions) -> Result<Vec<SweepRow>> {
     for (i, value) in opts.values.iter().enumerate() {
         let mut sets = opts.sets.clone();
         sets.push(format!("{}={value}", opts.key));
-        let (sc, src) = crate::scenario::load(&opts.scenario, &sets)?;
+        let (scenario, src) = crate::scenario::load(&opts.scenario, &sets)?;
         let dir = opts.out.join(dir_name(&opts.key, value));
         let t0 = std::time::Instant::now();
-        let mut sim = Simulation::new(sc, &src)?;
+        let mut sim = Simulation::new(scenario, &src)?;
         let ro = RunOptions {
             progress: Progress::Off,
             checkpoints: CheckpointPolicy::none(),

@@ -32,9 +32,23 @@ pub(super) fn coordinate(path: String, v: &[f64]) -> std::result::Result<(), Pat
 }
 
 impl Scenario {
-    /// Checks values that do not need the geometry. Geometry-dependent checks (empty blocks, empty groups,
-    /// derived stiffness) are made by the model builder.
+    /// Checks values that do not need the geometry, section by section in file order: the model and
+    /// materials, the mechanics, the joints and what names them, the groups, the stages, the cycles,
+    /// the histories. Geometry-dependent checks (empty blocks, empty groups, derived stiffness) are made
+    /// by the model builder.
     pub fn validate(&self) -> std::result::Result<(), PathError> {
+        self.check_model()?;
+        self.check_mechanics()?;
+        let joints = self.check_joints()?;
+        let groups = self.check_groups()?;
+        let names = Names { joints, groups };
+        self.check_stages(&names)?;
+        self.check_cycles()?;
+        self.check_history(&names)
+    }
+
+    /// The domain, the cuts and generators, the outputs' geometry, the rock and the thermal settings.
+    fn check_model(&self) -> std::result::Result<(), PathError> {
         let d = &self.model.domain;
         if let Some(b) = &d.cuboid {
             coordinate("model.domain.box.lo".into(), &b.lo)?;
@@ -224,6 +238,11 @@ impl Scenario {
                 format!("poisson must be in (-1, 0.5) (got {})", self.rock.poisson),
             ));
         }
+        Ok(())
+    }
+
+    /// The mechanical solver settings.
+    fn check_mechanics(&self) -> std::result::Result<(), PathError> {
         let m = &self.mechanics;
         if !(0.0..1.0).contains(&m.damping) {
             return Err(PathError::new("mechanics.damping", format!("damping must be in [0, 1) (got {})", m.damping)));
@@ -249,6 +268,11 @@ impl Scenario {
                  model.rigid = false with a zone_size, or large_strain = false)",
             ));
         }
+        Ok(())
+    }
+
+    /// The joint definitions, and every reference to one from the model; returns their names.
+    fn check_joints(&self) -> std::result::Result<Vec<&str>, PathError> {
         let joint_names: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
         for (i, j) in self.joints.iter().enumerate() {
             if joint_names[..i].contains(&j.name.as_str()) {
@@ -259,13 +283,7 @@ impl Scenario {
             }
             j.validate(&format!("joints.{i}"))?;
         }
-        let check_joint = |path: String, name: &str| {
-            if joint_names.contains(&name) {
-                Ok(())
-            } else {
-                Err(PathError::new(path, format!("no joint named '{name}'; defined: {}", joint_list(&joint_names))))
-            }
-        };
+        let check_joint = |path: String, name: &str| named(path, name, &joint_names, "joint");
         for (i, r) in self.model.joint_regions.iter().enumerate() {
             check_joint(format!("model.joint_regions.{i}.joint"), &r.joint)?;
             coordinate(format!("model.joint_regions.{i}.box"), &r.cuboid)?;
@@ -308,6 +326,11 @@ impl Scenario {
                 return Err(PathError::new("model.random_planes.blocks", "blocks must be >= 2"));
             }
         }
+        Ok(joint_names)
+    }
+
+    /// The groups (and the surfaces an annulus names); returns every group name.
+    fn check_groups(&self) -> std::result::Result<Vec<&str>, PathError> {
         let mut group_names: Vec<&str> = self.groups.iter().map(|g| g.name.as_str()).collect();
         for (i, g) in self.groups.iter().enumerate() {
             if g.name.starts_with("annulus_") {
@@ -349,13 +372,11 @@ impl Scenario {
         if self.model.domain.annulus.is_some() {
             group_names.extend(super::ANNULUS_SURFACES);
         }
-        let check_group = |path: String, name: &str| {
-            if group_names.contains(&name) {
-                Ok(())
-            } else {
-                Err(PathError::new(path, format!("no group named '{name}'; defined: {}", joint_list(&group_names))))
-            }
-        };
+        Ok(group_names)
+    }
+
+    /// The stages: what each runs for, the keys of its kind, its loads.
+    fn check_stages(&self, names: &Names) -> std::result::Result<(), PathError> {
         if self.stages.is_empty() {
             return Err(PathError::new("stages", "at least one [[stages]] is required"));
         }
@@ -423,7 +444,7 @@ impl Scenario {
                 if a.ramp.is_some() && !s.kind.rules().ramps {
                     return Err(PathError::new(format!("{ap}.ramp"), "ramps are for kind = \"mechanical\" stages"));
                 }
-                check_group(format!("{ap}.group"), &a.group)?;
+                names.group(format!("{ap}.group"), &a.group)?;
                 a.validate(&ap)?;
                 // Loads of one kind on one group replace each other across stages; within one stage two
                 // of the same kind would leave it to the order of the entries: refused.
@@ -444,6 +465,11 @@ impl Scenario {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The `[[cycles]]` groups: existing stages in order, not overlapping.
+    fn check_cycles(&self) -> std::result::Result<(), PathError> {
         let mut covered = vec![false; self.stages.len()];
         for (i, c) in self.cycles.iter().enumerate() {
             let p = format!("cycles.{i}");
@@ -474,6 +500,11 @@ impl Scenario {
             }
             covered[f..=l].iter_mut().for_each(|x| *x = true);
         }
+        Ok(())
+    }
+
+    /// The history columns: the joints, groups and components they name.
+    fn check_history(&self, names: &Names) -> std::result::Result<(), PathError> {
         for (i, h) in self.history.iter().enumerate() {
             let p = format!("history.{i}");
             if let Some(f) = h.scale {
@@ -487,12 +518,12 @@ impl Scenario {
             use Quantity::*;
             match h.quantity {
                 JointOpening | JointStress | JointShear | JointShearStress => match &h.joint {
-                    Some(j) => check_joint(format!("{p}.joint"), j)?,
+                    Some(j) => names.joint(format!("{p}.joint"), j)?,
                     None => return Err(PathError::new(p, "joint quantities need `joint`")),
                 },
                 Displacement => {
                     match &h.group {
-                        Some(g) => check_group(format!("{p}.group"), g)?,
+                        Some(g) => names.group(format!("{p}.group"), g)?,
                         None => return Err(PathError::new(p, "displacement needs `group`")),
                     }
                     match h.component.as_deref() {
@@ -507,7 +538,7 @@ impl Scenario {
                 }
                 FailedNow | FailedPast => {
                     if let Some(j) = &h.joint {
-                        check_joint(format!("{p}.joint"), j)?;
+                        names.joint(format!("{p}.joint"), j)?;
                     }
                     match h.flag.as_deref() {
                         Some(f) if crate::laws::joint::flags::NAMES.contains(&f) => {}
@@ -538,11 +569,11 @@ impl Scenario {
                 },
                 FluidInjected | FluidOutflow | FluidStored | WetNodes => {
                     if let Some(g) = &h.group {
-                        check_group(format!("{p}.group"), g)?;
+                        names.group(format!("{p}.group"), g)?;
                     }
                 }
                 Temperature => match &h.group {
-                    Some(g) => check_group(format!("{p}.group"), g)?,
+                    Some(g) => names.group(format!("{p}.group"), g)?,
                     None => return Err(PathError::new(p, "temperature needs `group`")),
                 },
                 ZoneStress => {
@@ -573,7 +604,7 @@ impl Scenario {
                         }
                     } else {
                         match &h.group {
-                            Some(g) => check_group(format!("{p}.group"), g)?,
+                            Some(g) => names.group(format!("{p}.group"), g)?,
                             None => return Err(PathError::new(p, "this quantity needs `group`")),
                         }
                     }
@@ -587,6 +618,30 @@ impl Scenario {
             }
         }
         Ok(())
+    }
+}
+
+/// The joint and group names a scenario defines, for the checks of what refers to them.
+struct Names<'a> {
+    joints: Vec<&'a str>,
+    groups: Vec<&'a str>,
+}
+
+impl Names<'_> {
+    fn joint(&self, path: String, name: &str) -> std::result::Result<(), PathError> {
+        named(path, name, &self.joints, "joint")
+    }
+    fn group(&self, path: String, name: &str) -> std::result::Result<(), PathError> {
+        named(path, name, &self.groups, "group")
+    }
+}
+
+/// `name` is one of `names` (of kind `what`), or an error at `path` listing them.
+fn named(path: String, name: &str, names: &[&str], what: &str) -> std::result::Result<(), PathError> {
+    if names.contains(&name) {
+        Ok(())
+    } else {
+        Err(PathError::new(path, format!("no {what} named '{name}'; defined: {}", joint_list(names))))
     }
 }
 

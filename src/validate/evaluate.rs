@@ -59,40 +59,42 @@ fn column(head: &[String], name: &str) -> Result<usize> {
         .ok_or_else(|| Error::Runtime(format!("history.csv has no column '{name}' (the [reference] names it)")))
 }
 
-/// Measures the run in `dir` of scenario `sc` against its `[reference]`, with the floors `floors`.
-pub fn evaluate(sc: &Scenario, dir: &Path, floors: Floors) -> Result<Evaluation> {
-    let Some(reference) = &sc.reference else {
+/// Measures the run in `dir` of scenario `scenario` against its `[reference]`, with the floors `floors`.
+pub fn evaluate(scenario: &Scenario, dir: &Path, floors: Floors) -> Result<Evaluation> {
+    let Some(reference) = &scenario.reference else {
         return Ok(Evaluation::default());
     };
-    let mut c = Checks { problem: &sc.name, floors, out: Vec::new() };
+    let mut c = Checks { problem: &scenario.name, floors, out: Vec::new() };
     let mut ev = Evaluation::default();
     match reference {
         ReferenceSpec::CohesiveCube { group, normal, opening, stress } => {
-            cohesive_cube(sc, dir, group, *normal, opening, stress, &mut c, &mut ev)?
+            cohesive_cube(scenario, dir, group, *normal, opening, stress, &mut c, &mut ev)?
         }
-        ReferenceSpec::HollowCylinder { a, b, delta_t } => hollow_cylinder(sc, dir, *a, *b, *delta_t, &mut c, &mut ev)?,
-        ReferenceSpec::Pkn { height, rate } => pkn(sc, dir, *height, *rate, &mut c, &mut ev)?,
+        ReferenceSpec::HollowCylinder { a, b, delta_t } => {
+            hollow_cylinder(scenario, dir, *a, *b, *delta_t, &mut c, &mut ev)?
+        }
+        ReferenceSpec::Pkn { height, rate } => pkn(scenario, dir, *height, *rate, &mut c, &mut ev)?,
         ReferenceSpec::FluidChannel { width, rate, t_in, t_rock } => {
-            fluid_channel(sc, dir, *width, *rate, *t_in, *t_rock, &mut c, &mut ev)?
+            fluid_channel(scenario, dir, *width, *rate, *t_in, *t_rock, &mut c, &mut ev)?
         }
         ReferenceSpec::ConductionSteady { length, t0, flux, h, t_ext, at, columns } => {
-            let k = sc.rock.conductivity.unwrap_or(f64::NAN);
+            let k = scenario.rock.conductivity.unwrap_or(f64::NAN);
             let q = match (flux, h, t_ext) {
                 (Some(q), _, _) => *q,
                 (None, Some(h), Some(te)) => (te - t0) / (length / k + 1.0 / h),
                 _ => return Err(Error::Runtime("conduction_steady: give flux, or h and t_ext".into())),
             };
             let exact = move |x: f64, _t: f64| t0 + q * x / k;
-            bar(sc, dir, at, columns, &exact, "T = T_0 + q·x/k", "1D steady", &mut c, &mut ev)?
+            bar(scenario, dir, at, columns, &exact, "T = T_0 + q·x/k", "1D steady", &mut c, &mut ev)?
         }
         ReferenceSpec::ConductionStep { t0, delta_t, at, columns } => {
-            let kappa = sc.rock.conductivity.unwrap_or(f64::NAN)
-                / (sc.rock.density * sc.rock.heat_capacity.unwrap_or(f64::NAN));
+            let kappa = scenario.rock.conductivity.unwrap_or(f64::NAN)
+                / (scenario.rock.density * scenario.rock.heat_capacity.unwrap_or(f64::NAN));
             let exact = move |x: f64, t: f64| t0 + delta_t * closed::erfc(x / (2.0 * (kappa * t).sqrt()));
-            bar(sc, dir, at, columns, &exact, "T = T_0 + ΔT·erfc(x/(2√(κt)))", "1D transient", &mut c, &mut ev)?
+            bar(scenario, dir, at, columns, &exact, "T = T_0 + ΔT·erfc(x/(2√(κt)))", "1D transient", &mut c, &mut ev)?
         }
         ReferenceSpec::FtesPaper { lengths, injection, heating, cooling } => {
-            ftes(&sc.name, dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
+            ftes(&scenario.name, dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
         }
     }
     ev.checks = c.out;
@@ -102,7 +104,7 @@ pub fn evaluate(sc: &Scenario, dir: &Path, floors: Floors) -> Result<Evaluation>
 /// The opening imposed on `group` up to each history row: `Σ Δsteps·dt·(v·n)`, with `v` the velocity
 /// the stages give the group (a stage that does not name it keeps the last one).
 fn imposed_opening(
-    sc: &Scenario,
+    scenario: &Scenario,
     rows: &crate::io::history::Rows,
     dt: f64,
     group: &str,
@@ -110,7 +112,7 @@ fn imposed_opening(
 ) -> Result<Vec<f64>> {
     let mut rate = 0.0;
     let mut by_stage = std::collections::HashMap::new();
-    for st in &sc.stages {
+    for st in &scenario.stages {
         for a in st.apply.iter().filter(|a| a.group == group && a.kind == ApplyKind::Velocity) {
             rate = [a.x, a.y, a.z].iter().zip(n).map(|(v, n)| v.unwrap_or(0.0) * n).sum();
         }
@@ -129,7 +131,7 @@ fn imposed_opening(
 
 #[allow(clippy::too_many_arguments)]
 fn cohesive_cube(
-    sc: &Scenario,
+    scenario: &Scenario,
     dir: &Path,
     group: &str,
     normal: [f64; 3],
@@ -139,7 +141,8 @@ fn cohesive_cube(
     ev: &mut Evaluation,
 ) -> Result<()> {
     let s = summary(dir)?;
-    let joint = sc.joints.first().ok_or_else(|| Error::Runtime("cohesive_cube: the scenario has no joint".into()))?;
+    let joint =
+        scenario.joints.first().ok_or_else(|| Error::Runtime("cohesive_cube: the scenario has no joint".into()))?;
     let crate::laws::joint::LawSpec::Cohesive(spec) = &joint.law else {
         return Err(Error::Runtime("cohesive_cube: the scenario's first joint is not cohesive".into()));
     };
@@ -148,7 +151,7 @@ fn cohesive_cube(
     let mut law = closed::CohesivePath::new(kn, ft, up, uc, spec.c1, spec.c2);
     let (head, rows) = history(dir)?;
     let (iu, is) = (column(&head, opening)?, column(&head, stress)?);
-    let imposed = imposed_opening(sc, &rows, num(&s, "timestep")?, group, normal)?;
+    let imposed = imposed_opening(scenario, &rows, num(&s, "timestep")?, group, normal)?;
     let (mut worst_s, mut worst_u) = (0.0f64, 0.0f64);
     let mut curve = Vec::with_capacity(rows.len());
     for ((vals, _), &u) in rows.iter().zip(&imposed) {
@@ -181,9 +184,9 @@ fn cohesive_cube(
     );
     let recorded = rows.iter().map(|(v, _)| (v[iu] * 1e6, v[is] / 1e6)).collect();
     ev.figures.push(Figure {
-        file: format!("{}.png", sc.name),
+        file: format!("{}.png", scenario.name),
         panels: vec![Panel {
-            title: format!("{}: joint stress vs opening", sc.name),
+            title: format!("{}: joint stress vs opening", scenario.name),
             x: "opening u_n (µm)".into(),
             y: "normal stress σ_n (MPa)".into(),
             series: vec![
@@ -199,7 +202,7 @@ fn cohesive_cube(
 }
 
 fn hollow_cylinder(
-    sc: &Scenario,
+    scenario: &Scenario,
     dir: &Path,
     a: f64,
     b: f64,
@@ -207,7 +210,7 @@ fn hollow_cylinder(
     c: &mut Checks,
     ev: &mut Evaluation,
 ) -> Result<()> {
-    let (e, nu, alpha) = (sc.rock.young, sc.rock.poisson, sc.rock.expansion);
+    let (e, nu, alpha) = (scenario.rock.young, scenario.rock.poisson, scenario.rock.expansion);
     let (head, rows) = crate::io::plot::read_csv(&dir.join("profile.csv"))?;
     if head.len() != 5 || rows.is_empty() {
         return Err(Error::Runtime(format!(
@@ -256,16 +259,16 @@ fn hollow_cylinder(
             ],
         })
         .collect();
-    ev.figures.push(Figure { file: format!("{}.png", sc.name), panels });
+    ev.figures.push(Figure { file: format!("{}.png", scenario.name), panels });
     Ok(())
 }
 
-fn pkn(sc: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut Evaluation) -> Result<()> {
-    let (e, nu, eta) = (sc.rock.young, sc.rock.poisson, sc.flow.viscosity);
+fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut Evaluation) -> Result<()> {
+    let (e, nu, eta) = (scenario.rock.young, scenario.rock.poisson, scenario.flow.viscosity);
     let (head, rows) = history(dir)?;
     let last = rows.last().ok_or_else(|| Error::Runtime("history.csv has no rows".into()))?;
     let get = |n: &str| column(&head, n).map(|i| last.0[i]);
-    let confining = sc.output.fracture_profile.as_ref().map(|f| f.confining_stress).unwrap_or(0.0);
+    let confining = scenario.output.fracture_profile.as_ref().map(|f| f.confining_stress).unwrap_or(0.0);
     let (l, p, w, t) = (get("length")?, get("p_well")? - confining, get("b_well")?, get("t_flow")?);
     let (ln, pn, wn) = closed::pkn(e, nu, eta, h, q, l, t);
     let at = format!("at the well, t = {t:.0} s, L = {l:.2} m");
@@ -307,7 +310,7 @@ fn pkn(sc: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut Evalu
         let shape = |x: f64| if x < l { (1.0 - x / l).powf(0.25) } else { 0.0 };
         let xs: Vec<f64> = (0..=200).map(|k| l * k as f64 / 200.0).collect();
         ev.figures.push(Figure {
-            file: format!("{}.png", sc.name),
+            file: format!("{}.png", scenario.name),
             panels: vec![
                 Panel {
                     title: "width along the fracture".into(),
@@ -341,7 +344,7 @@ fn pkn(sc: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut Evalu
 
 #[allow(clippy::too_many_arguments)]
 fn fluid_channel(
-    sc: &Scenario,
+    scenario: &Scenario,
     dir: &Path,
     w: f64,
     q: f64,
@@ -350,8 +353,8 @@ fn fluid_channel(
     c: &mut Checks,
     ev: &mut Evaluation,
 ) -> Result<()> {
-    let rho_c = sc.flow.density * sc.flow.specific_heat;
-    let hx = sc.flow.heat_transfer;
+    let rho_c = scenario.flow.density * scenario.flow.specific_heat;
+    let hx = scenario.flow.heat_transfer;
     let (_, rows) = crate::io::plot::read_csv(&dir.join("fracture.csv"))?;
     if rows.is_empty() {
         return Err(Error::Runtime("fluid_channel: fracture.csv has no rows".into()));
@@ -376,7 +379,7 @@ fn fluid_channel(
     c.at_most("balance", "fluid heat balance (relative)".into(), num(&s, "heat.fluid_balance")?, "0".into(), sci);
     let x1 = rows[0][0] + span;
     ev.figures.push(Figure {
-        file: format!("{}.png", sc.name),
+        file: format!("{}.png", scenario.name),
         panels: vec![Panel {
             title: "fluid temperature along the channel".into(),
             x: "x (m)".into(),
@@ -400,7 +403,7 @@ fn fluid_channel(
 /// the run's thermal time.
 #[allow(clippy::too_many_arguments)]
 fn bar(
-    sc: &Scenario,
+    scenario: &Scenario,
     dir: &Path,
     at: &[f64],
     columns: &[String],
@@ -411,7 +414,7 @@ fn bar(
     ev: &mut Evaluation,
 ) -> Result<()> {
     if at.len() != columns.len() || at.is_empty() {
-        return Err(Error::Runtime(format!("{}: [reference] needs as many `at` as `columns`", sc.name)));
+        return Err(Error::Runtime(format!("{}: [reference] needs as many `at` as `columns`", scenario.name)));
     }
     let (head, rows) = history(dir)?;
     let last = rows.last().ok_or_else(|| Error::Runtime("history.csv has no rows".into()))?;
@@ -427,7 +430,7 @@ fn bar(
     c.at_most("T", format!("T, max |Δ| ({over})"), worst, formula.into(), kelvin_fine);
     let x1 = at.iter().copied().fold(0.0, f64::max);
     ev.figures.push(Figure {
-        file: format!("{}.png", sc.name),
+        file: format!("{}.png", scenario.name),
         panels: vec![Panel {
             title: format!("{what}: temperature along the bar"),
             x: "x (m)".into(),
