@@ -1,8 +1,9 @@
 //! granite: a thermo-hydro-mechanical distinct element simulator for fractured crystalline rock.
 //!
-//! Rooms (see ARCHITECTURE.md): `model` (sets, geometry, zoning, contacts), `laws` (pure constitutive
-//! kernels), `physics` (the stages of a step), `domain` (subdomains and transports), `io` (scenarios,
-//! histories, summaries), `run` (the staged schedule).
+//! Layers, lowest first (ARCHITECTURE.md; `tests/layers.rs` holds each to importing only those below
+//! it): `error`, `laws` (pure constitutive kernels and their scenario specs), `scenario` (the schema),
+//! `model` (sets, geometry, zoning, contacts), `domain` (columns, subdomains, transports), `physics`
+//! (the steps), `io` (outputs), `run` (the staged schedule), `validate` and `bench`.
 #![warn(missing_docs)]
 // Struct-of-arrays columns are walked by one index into several arrays at once.
 #![allow(clippy::needless_range_loop)]

@@ -43,6 +43,7 @@ fn the_three_ftes_files_differ_only_where_they_say() {
 /// and a restart from the checkpoint at the end of the first heating — on 1 and 3 threads — that ends
 /// in the same state and history as the uninterrupted run on 2.
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored (README, Tests)"]
 fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
     let sets = [
         "model.zone_regions.0.zone_size=0.05",
@@ -129,6 +130,7 @@ fn a_relaxation_that_stops_short_is_reported() {
 /// Fig. 8's trends on a shortened schedule (one heating of 10 days, one cooling of 3): heating to 150 °C
 /// extends the fracture, more than heating to 50 °C, and the cooling after it adds less than the heating.
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored (README, Tests)"]
 fn heating_to_150c_extends_the_fracture_more_than_50c_and_cooling_adds_less() {
     let sets = [
         "model.zone_regions.0.zone_size=0.05",
@@ -155,6 +157,7 @@ fn heating_to_150c_extends_the_fracture_more_than_50c_and_cooling_adds_less() {
 /// key); a smaller limit relaxes more often (each relaxation writes a history row) — early in a heating,
 /// when the zones at the fracture warm steadily, halving it at least doubles the relaxations.
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored (README, Tests)"]
 fn relax_temperature_relaxes_as_the_rock_warms() {
     let text = std::fs::read_to_string(common::scenario_path("ftes_50c.toml")).expect("scenario");
     let without: String =

@@ -491,7 +491,9 @@ pub fn bytes_by_column(set: &dyn ColumnSet) -> Vec<(&'static str, usize)> {
 }
 
 /// Declares the columns of one entity kind: generates the struct (fields `global`, `n_owned`, one `Vec`
-/// per column, then the extra fields), its `COLUMNS` table and its [`ColumnSet`] implementation.
+/// per column, then the extra fields), its `COLUMNS` table and its [`ColumnSet`] implementation. Each
+/// column is `name: type, unit, flags, physics`, optionally followed by `, frame = "array name"` and
+/// `, init = Init::...` (in that order).
 ///
 /// ```ignore
 /// column_set! {
@@ -499,7 +501,9 @@ pub fn bytes_by_column(set: &dyn ColumnSet) -> Vec<(&'static str, usize)> {
 ///     pub struct GridpointFields(Entity::Gridpoint) {
 ///         columns {
 ///             /// Position.
-///             x: Vec3, "m", STATE | HALO, ALWAYS;
+///             x: Vec3, "m", STATE | HALO, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.pos));
+///             /// Temperature: written to field frames as `temperature`, starting at the initial one.
+///             temp: f64, "K", STATE | HALO, ALWAYS, frame = "temperature", init = Init::Temperature;
 ///         }
 ///         /// CSR offsets.
 ///         zone_start: Vec<u32>,

@@ -107,7 +107,7 @@ pub struct FlowSpec {
     pub residual_aperture: f64,
     /// Largest hydraulic aperture b_max (m), default 0.01.
     pub max_aperture: f64,
-    /// "Crack flow": fluid enters only nodes whose sub-contact has broken (`physics::flow::broken`) and
+    /// "Crack flow": fluid enters only nodes whose sub-contact has broken (`physics::coupling::broken`) and
     /// that touch a wet node or a source; default true. `false`: every node is wet from the start.
     pub crack_flow: bool,
     /// Pressure of dry nodes and initial pressure of every node (Pa), default 0.
