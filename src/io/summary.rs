@@ -71,6 +71,27 @@ pub struct PhaseEnd {
     pub relax_unconverged: u64,
 }
 
+/// Where the wall time of one schedule entry went, on subdomain 0 (`summary.json` `phase_profile`):
+/// a profile of this process, not state — a restarted run profiles only the entries it ran, from where
+/// it resumed.
+#[derive(Clone, Debug, Serialize)]
+pub struct PhaseProfile {
+    /// Stage name.
+    pub stage: String,
+    /// Repetition of its `[[cycles]]` group (0 outside any).
+    pub cycle: u64,
+    /// Steps of the stage's own loop (thermal steps in a thermal stage).
+    pub steps: u64,
+    /// Relaxations of the mechanics (thermal stages), and the mechanical steps they took in all.
+    pub relaxations: u64,
+    /// See `relaxations`.
+    pub relax_steps: u64,
+    /// Wall seconds of the entry.
+    pub wall_seconds: f64,
+    /// Its timers (see `stage_seconds`).
+    pub seconds: crate::domain::timers::StageTimes,
+}
+
 fn nan_for_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
     let v: Option<f64> = serde::Deserialize::deserialize(d)?;
     Ok(v.unwrap_or(f64::NAN))
@@ -361,7 +382,7 @@ pub struct SubdomainRecord {
 
 impl SubdomainRecord {
     /// Words of [`SubdomainRecord::to_words`].
-    pub const WORDS: usize = 12;
+    pub const WORDS: usize = 7 + crate::domain::timers::StageTimes::N;
 
     /// The record of a subdomain.
     pub fn of(s: &Subdomain) -> Self {
@@ -374,11 +395,11 @@ impl SubdomainRecord {
         }
     }
 
-    /// As words (counts exactly, as `u64` bit patterns).
+    /// As words (counts exactly, as `u64` bit patterns; then the timers).
     pub fn to_words(&self) -> [f64; Self::WORDS] {
         let w = |n: usize| f64::from_bits(n as u64);
-        let t = &self.timers;
-        [
+        let mut out = [0.0; Self::WORDS];
+        out[..7].copy_from_slice(&[
             w(self.id),
             w(self.gp[0]),
             w(self.gp[1]),
@@ -386,12 +407,9 @@ impl SubdomainRecord {
             w(self.zones[1]),
             w(self.sc[0]),
             w(self.sc[1]),
-            t.contacts,
-            t.blocks,
-            t.halo,
-            t.ghost_zones,
-            t.second_round,
-        ]
+        ]);
+        out[7..].copy_from_slice(&self.timers.to_words());
+        out
     }
 
     /// The record of [`SubdomainRecord::to_words`].
@@ -402,13 +420,7 @@ impl SubdomainRecord {
             gp: [n(1), n(2)],
             zones: [n(3), n(4)],
             sc: [n(5), n(6)],
-            timers: crate::domain::timers::StageTimes {
-                contacts: w[7],
-                blocks: w[8],
-                halo: w[9],
-                ghost_zones: w[10],
-                second_round: w[11],
-            },
+            timers: crate::domain::timers::StageTimes::from_words(&w[7..]),
         }
     }
 }
@@ -524,6 +536,8 @@ pub struct Summary {
     pub joints: Vec<JointSummary>,
     /// Stages.
     pub stages: Vec<StageSummary>,
+    /// Where each entry's wall time went ([`PhaseProfile`]; this process's entries only).
+    pub phase_profile: Vec<PhaseProfile>,
     /// Hash of the complete evolving state, 16 hex digits (see [`state_hash`]).
     pub state_hash: String,
     /// How the run was made.

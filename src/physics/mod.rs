@@ -112,12 +112,20 @@ pub fn thermal_step(
     let mut result = Ok(());
     if !sub.flow.global.is_empty() {
         let dt = sub.settings.dt_th;
-        result = flow::implicit_flow_step(sub, transport, dt).map(|_| {
+        let t0 = Instant::now();
+        result = flow::implicit_flow_step(sub, transport, dt).map(|_| ());
+        let t1 = Instant::now();
+        sub.timers.flow += t1.duration_since(t0).as_secs_f64();
+        if result.is_ok() {
             fluid_heat::fluid_heat(&mut sub.flow, &sub.settings.fluid, dt, true);
-        });
+            sub.timers.fluid_heat += t1.elapsed().as_secs_f64();
+        }
         refresh_contact_forces(sub);
     }
-    (heat::thermal_step(sub, transport, measure), result)
+    let t2 = Instant::now();
+    let ub = heat::thermal_step(sub, transport, measure);
+    sub.timers.conduction += t2.elapsed().as_secs_f64();
+    (ub, result)
 }
 
 /// One hydro-mechanical step (hydro stages, the staggered scheme of `physics::flow`): a mechanical step
@@ -133,12 +141,17 @@ pub fn hydro_step(
 ) -> (Unbalance, Result<(), crate::error::Failure>) {
     let ub = step(sub, transport, measure);
     let heat = sub.physics & crate::domain::columns::HEAT != 0;
-    let result = flow::flow_interval(sub, transport, interval, heat).map(|_| {
+    let t0 = Instant::now();
+    let result = flow::flow_interval(sub, transport, interval, heat).map(|_| ());
+    let t1 = Instant::now();
+    sub.timers.flow += t1.duration_since(t0).as_secs_f64();
+    if result.is_ok() {
         if heat {
             fluid_heat::fluid_heat(&mut sub.flow, &sub.settings.fluid, interval, false);
+            sub.timers.fluid_heat += t1.elapsed().as_secs_f64();
         }
         sub.flow_time += interval;
-    });
+    }
     refresh_contact_forces(sub);
     (ub, result)
 }

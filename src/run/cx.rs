@@ -35,6 +35,13 @@ pub(crate) struct Cx<'a, 'b> {
     pub(super) progress: Progress,
     /// Relaxations of the running entry that reached their step limit above their target ratio.
     pub unconverged: u64,
+    /// Relaxations of the running entry, and the mechanical steps they took (profile, not state).
+    pub relaxations: u64,
+    /// See `relaxations`.
+    pub relax_steps_taken: u64,
+    /// The wall-clock profile of each entry run by this process (not state: a restarted run profiles
+    /// only what it ran).
+    pub profile: Vec<crate::io::summary::PhaseProfile>,
 }
 
 /// The progress line on stderr (subdomain 0, runs longer than a second).
@@ -71,6 +78,14 @@ impl Cx<'_, '_> {
 
     /// Measures a row and the ratio (see [`Recorder::measure`]); refuses a non-finite ratio.
     pub fn measure(&mut self, ub: &Unbalance) -> Result<f64> {
+        let t = Instant::now();
+        let r = self.measure_now(ub);
+        self.sub.timers.measure += t.elapsed().as_secs_f64();
+        r
+    }
+
+    /// [`Cx::measure`] without its timer.
+    fn measure_now(&mut self, ub: &Unbalance) -> Result<f64> {
         let ratio = self.rec.measure(self.sh.model, self.sub, &self.groups, &mut *self.t, ub, self.entry.cycle);
         self.check_peers()?;
         if !ratio.is_finite() {
@@ -109,6 +124,14 @@ impl Cx<'_, '_> {
 
     /// Writes the last measured row (subdomain 0).
     pub fn row(&mut self, stage: &StageSpec) -> Result<()> {
+        let t = Instant::now();
+        let r = self.write_row(stage);
+        self.sub.timers.output += t.elapsed().as_secs_f64();
+        r
+    }
+
+    /// [`Cx::row`] without its timer.
+    fn write_row(&mut self, stage: &StageSpec) -> Result<()> {
         match self.hist.as_deref_mut() {
             Some(h) => h.row(self.sub.step, self.sub.time, &stage.name, &self.rec.values),
             None => Ok(()),
@@ -118,6 +141,18 @@ impl Cx<'_, '_> {
     /// Mechanical steps until the unbalanced-force ratio is below `target` (checked every 10 steps) or
     /// `max` steps. Returns the steps taken and the last ratio.
     pub fn relax(&mut self, target: f64, max: u64) -> Result<(u64, f64)> {
+        let t = Instant::now();
+        let r = self.relax_steps(target, max);
+        self.sub.timers.relaxation += t.elapsed().as_secs_f64();
+        if let Ok((n, _)) = r {
+            self.relaxations += 1;
+            self.relax_steps_taken += n;
+        }
+        r
+    }
+
+    /// [`Cx::relax`] without its timer.
+    fn relax_steps(&mut self, target: f64, max: u64) -> Result<(u64, f64)> {
         let mut ratio = f64::NAN;
         let mut n = 0;
         while n < max {
@@ -143,6 +178,14 @@ impl Cx<'_, '_> {
     /// writes the file; under MPI every rank writes its own rows into it (parallel HDF5), so no rank holds
     /// the whole state. Returns the file (on subdomain 0).
     pub fn checkpoint(&mut self, position: usize, stage_step: u64, cycle: u64) -> Result<Option<std::path::PathBuf>> {
+        let t = Instant::now();
+        let r = self.write_checkpoint(position, stage_step, cycle);
+        self.sub.timers.checkpoints += t.elapsed().as_secs_f64();
+        r
+    }
+
+    /// [`Cx::checkpoint`] without its timer.
+    fn write_checkpoint(&mut self, position: usize, stage_step: u64, cycle: u64) -> Result<Option<std::path::PathBuf>> {
         if let Some(h) = self.hist.as_deref_mut() {
             h.flush()?;
         }
@@ -185,6 +228,14 @@ impl Cx<'_, '_> {
     /// Gathers the state on subdomain 0 and appends it to the field files there (every subdomain calls
     /// this at the same step).
     pub fn fields_frame(&mut self) -> Result<()> {
+        let t = Instant::now();
+        let r = self.write_frame();
+        self.sub.timers.output += t.elapsed().as_secs_f64();
+        r
+    }
+
+    /// [`Cx::fields_frame`] without its timer.
+    fn write_frame(&mut self) -> Result<()> {
         // Every subdomain takes part in the gather, though only rank 0's subdomain 0 holds the writer.
         if self.sh.scenario.output.fields.is_none() {
             return Ok(());

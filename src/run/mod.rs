@@ -488,15 +488,13 @@ impl Simulation {
         });
         // A panic is the root cause; the peers only report that it stopped.
         let mut subs_done = Vec::new();
-        let mut stages = Vec::new();
-        let mut stepping = 0.0;
+        let mut driven = None;
         let mut first_err: Option<Error> = None;
         for o in outcomes {
             match o {
-                Ok((s, (st, w))) => {
+                Ok((s, d)) => {
                     if s.id == 0 {
-                        stages = st;
-                        stepping = w;
+                        driven = Some(d);
                     }
                     subs_done.push(s);
                 }
@@ -532,7 +530,8 @@ impl Simulation {
         if let Some(h) = hist.as_mut() {
             h.flush()?;
         }
-        self.finish(out, opts, &dec, &records, restart_record, stages, wall, stepping).map(Some)
+        let driven = driven.unwrap_or(schedule::Driven { stages: Vec::new(), stepping: 0.0, profile: Vec::new() });
+        self.finish(out, opts, &dec, &records, restart_record, driven, wall).map(Some)
     }
 
     /// The end of a run on MPI ranks: every rank streams its finished subdomains (records and owned

@@ -8,7 +8,7 @@ use crate::domain::plan::Decomposition;
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
 use crate::io::history::HistoryWriter;
-use crate::io::summary::{self, StageSummary, SubdomainSummary, Summary};
+use crate::io::summary::{self, SubdomainSummary, Summary};
 use std::path::Path;
 
 /// What a run opened before its first step.
@@ -127,9 +127,8 @@ impl Simulation {
         dec: &Decomposition,
         records: &[summary::SubdomainRecord],
         restart_record: Option<summary::RestartRecord>,
-        stages: Vec<StageSummary>,
+        driven: super::schedule::Driven,
         wall: f64,
-        stepping: f64,
     ) -> Result<Summary> {
         let (threads, size) = (opts.threads, opts.ranks.as_ref().map(|r| r.size()).unwrap_or(1));
         let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
@@ -143,7 +142,7 @@ impl Simulation {
             time: self.state.time,
             timestep: self.state.dt,
             wall_seconds: wall,
-            stepping_seconds: stepping,
+            stepping_seconds: driven.stepping,
             stage_seconds,
             failure_now,
             failure_past,
@@ -154,7 +153,8 @@ impl Simulation {
             flow: summary::FlowSummary::of(&self.model, &self.state, self.scenario.output.fracture_profile.as_ref()),
             heat: (physics_of(&self.scenario) & crate::domain::columns::HEAT != 0)
                 .then(|| summary::HeatSummary::of(&self.model, &self.state)),
-            stages,
+            stages: driven.stages,
+            phase_profile: driven.profile,
             state_hash: format!("{:016x}", summary::state_hash(&self.state)),
             history_points: self
                 .scenario

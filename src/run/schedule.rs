@@ -16,7 +16,7 @@ use super::Shared;
 use crate::domain::{Subdomain, Transport};
 use crate::error::{Error, Result};
 use crate::io::history::{HistoryWriter, Recorder};
-use crate::io::summary::StageSummary;
+use crate::io::summary::{PhaseProfile, StageSummary};
 use crate::physics::loads::{self, Loads, LocalGroups};
 use crate::scenario::{ScheduleEntry, StageSpec};
 use std::time::Instant;
@@ -104,15 +104,15 @@ fn keep_phase(file: &std::path::Path, position: usize, stage: &str, cycle: u64) 
         .map_err(|e| Error::Runtime(format!("phase checkpoint {}: {e}", target.display())))
 }
 
-/// Runs the schedule on one subdomain from where `sh.resume` says. Returns the stage summaries and the
-/// wall seconds.
+/// Runs the schedule on one subdomain from where `sh.resume` says. Returns the stage summaries, the
+/// wall seconds and the profile of each entry ([`Driven`]).
 pub(crate) fn drive(
     sh: &Shared,
     sub: &mut Subdomain,
     t: &mut dyn Transport,
     hist: Option<&mut HistoryWriter>,
     progress: super::Progress,
-) -> Result<(Vec<StageSummary>, f64)> {
+) -> Result<Driven> {
     let start = Instant::now();
     let groups = LocalGroups::of(sh.model, sub);
     let first_step = sub.step;
@@ -131,6 +131,9 @@ pub(crate) fn drive(
         position: 0,
         last_checkpoint: start,
         unconverged: 0,
+        relaxations: 0,
+        relax_steps_taken: 0,
+        profile: Vec::new(),
         progress: Progress { show: progress == super::Progress::Stderr, start, last: start, first_step, shown: false },
     };
     cx.progress.show &= cx.sub.id == 0;
@@ -147,6 +150,7 @@ pub(crate) fn drive(
     for position in sh.resume.position..sh.schedule.len() {
         let entry = sh.schedule[position];
         (cx.entry, cx.position) = (entry, position);
+        let (entry_start, timers_start) = (Instant::now(), cx.sub.timers);
         let stage = &sh.scenario.stages[entry.stage];
         let resume = if position == sh.resume.position { sh.resume.stage_step } else { 0 };
         loads::apply_stage(sh.model, stage, cx.sub, &cx.groups, &mut cx.loads, resume, resume > 0);
@@ -192,9 +196,26 @@ pub(crate) fn drive(
                 keep_phase(&file, position, &stage.name, entry.cycle)?;
             }
         }
+        cx.profile.push(PhaseProfile {
+            stage: stage.name.clone(),
+            cycle: entry.cycle,
+            steps: taken - resume,
+            relaxations: std::mem::take(&mut cx.relaxations),
+            relax_steps: std::mem::take(&mut cx.relax_steps_taken),
+            wall_seconds: entry_start.elapsed().as_secs_f64(),
+            seconds: cx.sub.timers.since(&timers_start),
+        });
     }
     if cx.progress.shown {
         eprintln!();
     }
-    Ok((cx.stages, start.elapsed().as_secs_f64()))
+    Ok(Driven { stages: cx.stages, stepping: start.elapsed().as_secs_f64(), profile: cx.profile })
+}
+
+/// What one subdomain's schedule returns: the stage summaries, the wall seconds of stepping, and the
+/// profile of each entry it ran.
+pub(crate) struct Driven {
+    pub stages: Vec<StageSummary>,
+    pub stepping: f64,
+    pub profile: Vec<PhaseProfile>,
 }
