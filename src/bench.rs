@@ -1,15 +1,32 @@
-//! The generated benchmark assembly of `granite bench` and `cargo bench`: a box cut by three orthogonal
+//! The generated benchmark assemblies of `granite bench` and `cargo bench`: a box cut by three orthogonal
 //! joint sets into unit blocks, zoned structurally, 5 × 5 × 5 cells of 6 tetrahedra (750 zones per block),
-//! bottom fixed and the top pressed down slowly so that every contact carries load.
+//! bottom fixed and the top pressed down slowly so that every contact carries load; or
+//! (`--single-block`) one jointless cube of n³ cells, the zone work alone, comparable with the serial C
+//! kernel `../shared/bench/tet4.c` (which zones its cells into 12 tetrahedra about a centre node).
 
 use crate::error::Result;
 use crate::run::{Progress, Simulation};
 use crate::scenario;
 use std::time::Instant;
 
+/// Which assembly a benchmark steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Assembly {
+    /// Unit blocks cut by three joint sets (zones, contacts and sub-contacts).
+    Blocks,
+    /// One deformable cube without joints (zones only).
+    SingleBlock,
+}
+
 /// Result of one benchmark run, printed as JSON.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct BenchResult {
+    /// The assembly stepped.
+    pub assembly: Assembly,
+    /// The zone kernel this processor runs: `avx` (4 zones per vector, detected at run time) or
+    /// `portable`.
+    pub zone_kernel: &'static str,
     /// Blocks.
     pub blocks: usize,
     /// Zones.
@@ -98,10 +115,57 @@ apply = [
     )
 }
 
+/// The scenario text of one jointless cube of `n³` structured cells (6 tetrahedra each), `n` the
+/// smallest for at least `zones` zones, bottom fixed and the top pressed down slowly.
+pub fn single_block_text(zones: usize, steps: u64) -> String {
+    let mut n = 1usize;
+    while 6 * n * n * n < zones {
+        n += 1;
+    }
+    format!(
+        r#"name = "bench-single-block"
+[model]
+domain = {{ box = {{ lo = [0, 0, 0], hi = [{n}, {n}, {n}] }} }}
+zone_size = 1.0
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[groups]]
+name = "bottom"
+box = [-1, -1, -0.001, {b}, {b}, 0.001]
+[[groups]]
+name = "top"
+box = [-1, -1, {t0}, {b}, {b}, {t1}]
+[[stages]]
+name = "press"
+steps = {steps}
+record_every = {steps}
+apply = [
+  {{ group = "bottom", kind = "fixed" }},
+  {{ group = "top", kind = "velocity", z = -1e-3 }},
+]
+"#,
+        b = n + 1,
+        t0 = n as f64 - 0.001,
+        t1 = n as f64 + 0.001,
+    )
+}
+
+/// The zone kernel [`crate::physics::zones::compute_zone_forces`] takes on this processor.
+pub fn zone_kernel() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        return "avx";
+    }
+    "portable"
+}
+
 /// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
 /// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
-    run_ranked(zones, steps, threads, None, false)?.ok_or_else(|| crate::Error::Runtime("no result".into()))
+    run_ranked(zones, steps, threads, None, false, Assembly::Blocks)?
+        .ok_or_else(|| crate::Error::Runtime("no result".into()))
 }
 
 /// [`run`] on the ranks of an MPI job (`threads` per rank): the result on rank 0, `None` on the others.
@@ -113,8 +177,12 @@ pub fn run_ranked(
     threads: usize,
     ranks: Option<std::sync::Arc<dyn crate::domain::Ranks>>,
     second_round: bool,
+    assembly: Assembly,
 ) -> Result<Option<BenchResult>> {
-    let text = scenario_text(zones, steps);
+    let text = match assembly {
+        Assembly::Blocks => scenario_text(zones, steps),
+        Assembly::SingleBlock => single_block_text(zones, steps),
+    };
     let (sc, src) = scenario::load_str("bench", &text, &[])?;
     let mut sim = Simulation::new(sc, &src)?;
     let c = sim.counts();
@@ -132,6 +200,8 @@ pub fn run_ranked(
     let Some(summary) = summary? else { return Ok(None) };
     let seconds = summary.stepping_seconds;
     Ok(Some(BenchResult {
+        assembly,
+        zone_kernel: zone_kernel(),
         blocks: c.blocks,
         zones: c.zones,
         gridpoints: c.gridpoints,

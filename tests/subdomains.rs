@@ -129,3 +129,27 @@ fn mixed_discretisation_is_bitwise_equal_on_1_and_3_subdomains() {
     assert_ne!(s1.state_hash, plain.state_hash, "the option changes the mechanics");
     assert_eq!(std::fs::read(a.join("history.csv")).ok(), std::fs::read(b.join("history.csv")).ok());
 }
+
+/// `granite bench --single-block` steps one jointless cube of n³ cells (6 zones each, the smallest n
+/// for the zones asked) and says so, with the zone kernel the processor takes; it splits into subdomains
+/// like the jointed assembly.
+#[test]
+fn the_single_block_bench_is_one_cube_of_zones_only() {
+    let bench = |threads: &str| -> serde_json::Value {
+        let o = Command::new(env!("CARGO_BIN_EXE_granite"))
+            .args(["bench", "--single-block", "--zones", "1300", "--steps", "3", "--threads", threads])
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).expect("one JSON object")
+    };
+    let r = bench("1");
+    assert_eq!(r["assembly"], "single_block");
+    // 6·6³ = 1296 < 1300 ≤ 6·7³ = 2058 zones; (7 + 1)³ gridpoints; no contact.
+    assert_eq!(
+        (r["zones"].as_u64(), r["gridpoints"].as_u64(), r["subcontacts"].as_u64()),
+        (Some(2058), Some(512), Some(0))
+    );
+    assert!(matches!(r["zone_kernel"].as_str(), Some("avx" | "portable")), "{r}");
+    assert_eq!(bench("2")["threads"], 2);
+}

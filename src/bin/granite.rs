@@ -190,6 +190,10 @@ struct BenchArgs {
     /// extra round of a reverse exchange would cost (`stage_seconds.second_round`).
     #[arg(long)]
     second_round: bool,
+    /// Step one jointless cube of n³ cells instead of the jointed blocks: the zone work alone, as the
+    /// serial C kernel `../shared/bench/tet4.c` does it.
+    #[arg(long)]
+    single_block: bool,
 }
 
 /// `granite plot DIR`: the run's charts, and its reference's figures and checks when it has one.
@@ -688,7 +692,8 @@ fn check_command(args: CheckArgs) -> ExitCode {
 
 /// `granite bench`.
 fn bench_command(args: BenchArgs) -> ExitCode {
-    let BenchArgs { zones, steps, threads, halo_projection, checkpoint, thermal, memory, second_round } = args;
+    let BenchArgs { zones, steps, threads, halo_projection, checkpoint, thermal, memory, second_round, single_block } =
+        args;
     if memory {
         let threads = match threads_arg(threads) {
             Ok(t) => t,
@@ -727,7 +732,8 @@ fn bench_command(args: BenchArgs) -> ExitCode {
             Err(c) => return c,
         },
     };
-    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round) {
+    let assembly = if single_block { granite::bench::Assembly::SingleBlock } else { granite::bench::Assembly::Blocks };
+    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round, assembly) {
         Ok(Some(r)) => {
             println!("{}", serde_json::to_string(&r).unwrap_or_default());
             ExitCode::SUCCESS
