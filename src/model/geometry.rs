@@ -369,6 +369,10 @@ pub fn overlap_area(a: &[Vec3], b: &[Vec3], n: &Vec3) -> f64 {
 }
 
 /// Unit normal `(x1 − x0) × (x2 − x0)` of the triangle `t` (indices into `x`), or zero if degenerate.
+/// Inline: the contact loop of `physics::contacts` calls it (large strain) and was laid out around it
+/// when it lived there; called across modules, it left a call in that loop and the small-strain path
+/// 45 % slower (measured, benches/README.md).
+#[inline]
 pub fn triangle_normal(x: &[Vec3], t: [u32; 3]) -> Vec3 {
     let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
     let m = (b - a).cross(&(c - a));

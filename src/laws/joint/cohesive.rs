@@ -334,7 +334,10 @@ impl CohesiveParams {
         t * (u / delta)
     }
 
-    /// The kernel: new tractions and state after the increment `inc` from state `old`.
+    /// The kernel: new tractions and state after the increment `inc` from state `old`. Inlined into
+    /// the contact loop of every codegen unit (`physics::contacts`): the law is chosen once per batch
+    /// and this is its innermost call.
+    #[inline]
     pub fn update(&self, old: &JointState, inc: &JointIncrement) -> (Traction, JointState) {
         let u = old.u_n + inc.du_n;
         let s = [old.s[0] + inc.ds[0], old.s[1] + inc.ds[1]];

@@ -106,6 +106,7 @@ pub(crate) struct ShearResult {
 }
 
 impl ShearParams {
+    #[inline]
     pub(crate) fn update(&self, old: &JointState, inc: &JointIncrement, s_new: [f64; 2], sigma_n: f64) -> ShearResult {
         let trial = [old.tau[0] + self.ks * inc.ds[0], old.tau[1] + self.ks * inc.ds[1]];
         let mag = (trial[0] * trial[0] + trial[1] * trial[1]).sqrt();
