@@ -72,28 +72,48 @@ pub fn dims_for(zones: usize) -> [usize; 3] {
 /// The scenario text of the benchmark assembly.
 pub fn scenario_text(zones: usize, steps: u64) -> String {
     let [nx, ny, nz] = dims_for(zones);
-    format!(
-        r#"name = "bench"
-[model]
-domain = {{ box = {{ lo = [0, 0, 0], hi = [{nx}, {ny}, {nz}] }} }}
-zone_size = 0.2
-joint_sets = [
-  {{ joint = "j", origin = [0, 0, 0], normal = [1, 0, 0], spacing = 1.0 }},
-  {{ joint = "j", origin = [0, 0, 0], normal = [0, 1, 0], spacing = 1.0 }},
-  {{ joint = "j", origin = [0, 0, 0], normal = [0, 0, 1], spacing = 1.0 }},
+    let joints = r#"joint_sets = [
+  { joint = "j", origin = [0, 0, 0], normal = [1, 0, 0], spacing = 1.0 },
+  { joint = "j", origin = [0, 0, 0], normal = [0, 1, 0], spacing = 1.0 },
+  { joint = "j", origin = [0, 0, 0], normal = [0, 0, 1], spacing = 1.0 },
 ]
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-[[joints]]
+"#;
+    let law = r#"[[joints]]
 name = "j"
 law = "cohesive"
 tension = 10e6
 cohesion = 20e6
 friction = 50
 lambda_u = 3
-[[groups]]
+"#;
+    pressed_box("bench", [nx, ny, nz], 0.2, joints, law, steps)
+}
+
+/// The scenario text of one jointless cube of `n³` structured cells (6 tetrahedra each), `n` the
+/// smallest for at least `zones` zones, bottom fixed and the top pressed down slowly.
+pub fn single_block_text(zones: usize, steps: u64) -> String {
+    let mut n = 1usize;
+    while 6 * n * n * n < zones {
+        n += 1;
+    }
+    pressed_box("bench-single-block", [n, n, n], 1.0, "", "", steps)
+}
+
+/// A box `[0, dims]` zoned at `zone_size`, with the `[model]` lines `model_extra` (joint sets) and
+/// the `[[joints]]` tables `joints`, its bottom fixed and its top pressed down at 1 mm/s for `steps`
+/// steps (one history row at the end): both benchmark assemblies.
+fn pressed_box(name: &str, dims: [usize; 3], zone_size: f64, model_extra: &str, joints: &str, steps: u64) -> String {
+    let [nx, ny, nz] = dims;
+    format!(
+        r#"name = "{name}"
+[model]
+domain = {{ box = {{ lo = [0, 0, 0], hi = [{nx}, {ny}, {nz}] }} }}
+zone_size = {zone_size:?}
+{model_extra}[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+{joints}[[groups]]
 name = "bottom"
 box = [-1, -1, -0.001, {bx}, {by}, 0.001]
 [[groups]]
@@ -112,43 +132,6 @@ apply = [
         by = ny + 1,
         ztop0 = nz as f64 - 0.001,
         ztop1 = nz as f64 + 0.001,
-    )
-}
-
-/// The scenario text of one jointless cube of `n³` structured cells (6 tetrahedra each), `n` the
-/// smallest for at least `zones` zones, bottom fixed and the top pressed down slowly.
-pub fn single_block_text(zones: usize, steps: u64) -> String {
-    let mut n = 1usize;
-    while 6 * n * n * n < zones {
-        n += 1;
-    }
-    format!(
-        r#"name = "bench-single-block"
-[model]
-domain = {{ box = {{ lo = [0, 0, 0], hi = [{n}, {n}, {n}] }} }}
-zone_size = 1.0
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-[[groups]]
-name = "bottom"
-box = [-1, -1, -0.001, {b}, {b}, 0.001]
-[[groups]]
-name = "top"
-box = [-1, -1, {t0}, {b}, {b}, {t1}]
-[[stages]]
-name = "press"
-steps = {steps}
-record_every = {steps}
-apply = [
-  {{ group = "bottom", kind = "fixed" }},
-  {{ group = "top", kind = "velocity", z = -1e-3 }},
-]
-"#,
-        b = n + 1,
-        t0 = n as f64 - 0.001,
-        t1 = n as f64 + 0.001,
     )
 }
 

@@ -4,6 +4,7 @@
 
 use super::Shared;
 use crate::domain::subdomain::GlobalState;
+use crate::domain::timers::StageTimes;
 use crate::domain::{Reduction, Subdomain, Transport};
 use crate::error::{Error, Result};
 use crate::io::checkpoint::{self, Checkpoint};
@@ -68,6 +69,14 @@ impl Progress {
 }
 
 impl Cx<'_, '_> {
+    /// Runs `f`, adding its wall time to the timer `which` of this subdomain (`domain::timers`).
+    fn timed<R>(&mut self, which: fn(&mut StageTimes) -> &mut f64, f: impl FnOnce(&mut Self) -> R) -> R {
+        let start = Instant::now();
+        let r = f(self);
+        *which(&mut self.sub.timers) += start.elapsed().as_secs_f64();
+        r
+    }
+
     /// Stops when a peer has failed.
     pub fn check_peers(&self) -> Result<()> {
         match self.t.failure() {
@@ -78,10 +87,7 @@ impl Cx<'_, '_> {
 
     /// Measures a row and the ratio (see [`Recorder::measure`]); refuses a non-finite ratio.
     pub fn measure(&mut self, ub: &Unbalance) -> Result<f64> {
-        let t = Instant::now();
-        let r = self.measure_now(ub);
-        self.sub.timers.measure += t.elapsed().as_secs_f64();
-        r
+        self.timed(|t| &mut t.measure, |cx| cx.measure_now(ub))
     }
 
     /// [`Cx::measure`] without its timer.
@@ -124,10 +130,7 @@ impl Cx<'_, '_> {
 
     /// Writes the last measured row (subdomain 0).
     pub fn row(&mut self, stage: &StageSpec) -> Result<()> {
-        let t = Instant::now();
-        let r = self.write_row(stage);
-        self.sub.timers.output += t.elapsed().as_secs_f64();
-        r
+        self.timed(|t| &mut t.output, |cx| cx.write_row(stage))
     }
 
     /// [`Cx::row`] without its timer.
@@ -141,9 +144,7 @@ impl Cx<'_, '_> {
     /// Mechanical steps until the unbalanced-force ratio is below `target` (checked every 10 steps) or
     /// `max` steps. Returns the steps taken and the last ratio.
     pub fn relax(&mut self, target: f64, max: u64) -> Result<(u64, f64)> {
-        let t = Instant::now();
-        let r = self.relax_steps(target, max);
-        self.sub.timers.relaxation += t.elapsed().as_secs_f64();
+        let r = self.timed(|t| &mut t.relaxation, |cx| cx.relax_steps(target, max));
         if let Ok((n, _)) = r {
             self.relaxations += 1;
             self.relax_steps_taken += n;
@@ -178,10 +179,7 @@ impl Cx<'_, '_> {
     /// writes the file; under MPI every rank writes its own rows into it (parallel HDF5), so no rank holds
     /// the whole state. Returns the file (on subdomain 0).
     pub fn checkpoint(&mut self, position: usize, stage_step: u64, cycle: u64) -> Result<Option<std::path::PathBuf>> {
-        let t = Instant::now();
-        let r = self.write_checkpoint(position, stage_step, cycle);
-        self.sub.timers.checkpoints += t.elapsed().as_secs_f64();
-        r
+        self.timed(|t| &mut t.checkpoints, |cx| cx.write_checkpoint(position, stage_step, cycle))
     }
 
     /// [`Cx::checkpoint`] without its timer.
@@ -228,10 +226,7 @@ impl Cx<'_, '_> {
     /// Gathers the state on subdomain 0 and appends it to the field files there (every subdomain calls
     /// this at the same step).
     pub fn fields_frame(&mut self) -> Result<()> {
-        let t = Instant::now();
-        let r = self.write_frame();
-        self.sub.timers.output += t.elapsed().as_secs_f64();
-        r
+        self.timed(|t| &mut t.output, |cx| cx.write_frame())
     }
 
     /// [`Cx::fields_frame`] without its timer.
