@@ -24,9 +24,6 @@ pub enum Assembly {
 pub struct BenchResult {
     /// The assembly stepped.
     pub assembly: Assembly,
-    /// The zone kernel this processor runs: `avx` (4 zones per vector, detected at run time) or
-    /// `portable`.
-    pub zone_kernel: &'static str,
     /// Blocks.
     pub blocks: usize,
     /// Zones.
@@ -135,15 +132,6 @@ apply = [
     )
 }
 
-/// The zone kernel [`crate::physics::zones::compute_zone_forces`] takes on this processor.
-pub fn zone_kernel() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        return "avx";
-    }
-    "portable"
-}
-
 /// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
 /// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
@@ -184,7 +172,6 @@ pub fn run_ranked(
     let seconds = summary.stepping_seconds;
     Ok(Some(BenchResult {
         assembly,
-        zone_kernel: zone_kernel(),
         blocks: c.blocks,
         zones: c.zones,
         gridpoints: c.gridpoints,

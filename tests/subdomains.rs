@@ -150,6 +150,5 @@ fn the_single_block_bench_is_one_cube_of_zones_only() {
         (r["zones"].as_u64(), r["gridpoints"].as_u64(), r["subcontacts"].as_u64()),
         (Some(2058), Some(512), Some(0))
     );
-    assert!(matches!(r["zone_kernel"].as_str(), Some("avx" | "portable")), "{r}");
     assert_eq!(bench("2")["threads"], 2);
 }

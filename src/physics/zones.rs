@@ -15,9 +15,11 @@
 //! volumetric locking and the zone-to-zone scatter of constant-strain tetrahedra; it needs the nodal values
 //! of ghost gridpoints, one more forward exchange of a scalar per step.
 //!
-//! On x86-64 processors with AVX the zone loop runs a 4-wide kernel (`zones::avx`) that does, lane by lane,
-//! the same IEEE operations in the same order as the scalar code (no fused multiply-add, no reordered
-//! sums), so the results are the same bits on any processor; a test holds the two to bitwise equality.
+//! One portable loop for every processor: no fused multiply-add, no reordered sums (Rust contracts no
+//! floating-point operations), so the results are the same bits on any processor. A 4-wide AVX kernel of
+//! the same operations (one zone per call, one tensor row per vector) ran 1.5–2× slower than this loop on
+//! the bench and on the 1 cm Voronoi specimen on this project's machine (issue 37, benches/README.md) and
+//! was removed.
 
 use crate::domain::subdomain::ZoneFields;
 use crate::laws::elastic::Elastic;
@@ -26,17 +28,6 @@ use crate::model::geometry::Vec3;
 /// Updates the stresses of the zones `range` and stages their corner forces (`ZoneFields::slot`: owned
 /// zones of one block chunk, or ghost zones).
 pub fn compute_zone_forces(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt: f64, range: std::ops::Range<usize>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX, the only requirement of the kernel.
-        unsafe { avx::zone_forces(z, v, elastic, dt, range) };
-        return;
-    }
-    zone_forces_scalar(z, v, elastic, dt, range);
-}
-
-/// The portable zone loop of [`compute_zone_forces`] (the reference of the AVX kernel).
-pub fn zone_forces_scalar(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt: f64, range: std::ops::Range<usize>) {
     let start = range.start;
     for k in range {
         let de = strain_increment(z, v, dt, k);
@@ -120,10 +111,10 @@ fn velocity_gradient(v: &[Vec3], nodes: [u32; 4], g: &[[f64; 3]; 4]) -> [[f64; 3
     l
 }
 
-/// `sym(l)·Δt` as `[xx, yy, zz, xy, yz, zx]` from the velocity gradient rows `l[a][b] = ∂v_a/∂x_b`
-/// (the first three of each row: the AVX kernel's rows carry a padding lane).
+/// `sym(l)·Δt` as `[xx, yy, zz, xy, yz, zx]` from the velocity gradient rows `l[a][b] = ∂v_a/∂x_b`.
+
 #[inline(always)]
-fn symmetric_part<const N: usize>(l: &[[f64; N]; 3], dt: f64) -> [f64; 6] {
+fn symmetric_part(l: &[[f64; 3]; 3], dt: f64) -> [f64; 6] {
     [
         l[0][0] * dt,
         l[1][1] * dt,
@@ -158,12 +149,6 @@ fn stage_corner_forces(f: &mut [[f64; 3]; 4], s: &[f64; 6], g: &[[f64; 3]; 4], v
 
 /// Mixed discretisation, pass 1: the strain increments of the zones `range`, kept for pass 3.
 pub fn compute_strains(z: &mut ZoneFields, v: &[Vec3], dt: f64, range: std::ops::Range<usize>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX.
-        unsafe { avx::strains(z, v, dt, range) };
-        return;
-    }
     for k in range {
         z.de[k] = strain_increment(z, v, dt, k);
     }
@@ -191,12 +176,6 @@ pub fn nodal_volumetric(
 /// Mixed discretisation, pass 3: each zone's volumetric strain increment replaced by the mean of its
 /// corners' nodal values (deviatoric part kept), then the stress update and corner forces.
 pub fn apply_mixed_strains(z: &mut ZoneFields, ev: &[f64], elastic: &Elastic, range: std::ops::Range<usize>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX.
-        unsafe { avx::mixed(z, ev, elastic, range) };
-        return;
-    }
     let start = range.start;
     for k in range {
         mixed_stress(z, ev, elastic, k);
@@ -215,125 +194,6 @@ fn mixed_stress(z: &mut ZoneFields, ev: &[f64], elastic: &Elastic, k: usize) {
     d[1] += shift;
     d[2] += shift;
     elastic.add_increment(&mut z.stress[k], &d);
-}
-
-/// The 4-wide kernel of the zone loop. Each vector holds one row or column of a 3×3 tensor (the fourth
-/// lane is padding and never stored), and every lane sees exactly the scalar code's operation sequence:
-/// the velocity gradient rows accumulate `0 + v₀g₀ + v₁g₁ + v₂g₂ + v₃g₃` corner by corner, and each corner
-/// force is `(−V)·((σ₀·g_x + σ₁·g_y) + σ₂·g_z)` with σ's columns. Written with intrinsics because the
-/// compiler does not vectorise the array-of-structures layout on its own (nor may it, keeping the bits).
-#[cfg(target_arch = "x86_64")]
-mod avx {
-    use super::{symmetric_part, Elastic, Vec3, ZoneFields};
-    use std::arch::x86_64::*;
-
-    /// Velocity gradient rows `l[a][·]` of zone `k`, times nothing yet (see [`super::strain_increment`]).
-    #[inline]
-    #[target_feature(enable = "avx")]
-    fn gradient_rows(z: &ZoneFields, v: &[Vec3], k: usize) -> [[f64; 4]; 3] {
-        let nodes = z.nodes[k];
-        let g: *const f64 = z.grad[k].as_ptr().cast();
-        let last = _mm256_setr_epi64x(-1, -1, -1, 0);
-        let (mut r0, mut r1, mut r2) = (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
-        for c in 0..4 {
-            let vi = &v[nodes[c] as usize];
-            // SAFETY: corners 0..2 read 4 of the zone's 12 gradient values from 3c (at most index 9 < 12);
-            // corner 3 reads its 3 values with a masked load.
-            let gi = unsafe {
-                if c < 3 {
-                    _mm256_loadu_pd(g.add(3 * c))
-                } else {
-                    _mm256_maskload_pd(g.add(9), last)
-                }
-            };
-            let (v0, v1, v2) = (_mm256_broadcast_sd(&vi[0]), _mm256_broadcast_sd(&vi[1]), _mm256_broadcast_sd(&vi[2]));
-            r0 = _mm256_add_pd(r0, _mm256_mul_pd(v0, gi));
-            r1 = _mm256_add_pd(r1, _mm256_mul_pd(v1, gi));
-            r2 = _mm256_add_pd(r2, _mm256_mul_pd(v2, gi));
-        }
-        let mut l = [[0.0f64; 4]; 3];
-        // SAFETY: each row is 4 f64s.
-        unsafe {
-            _mm256_storeu_pd(l[0].as_mut_ptr(), r0);
-            _mm256_storeu_pd(l[1].as_mut_ptr(), r1);
-            _mm256_storeu_pd(l[2].as_mut_ptr(), r2);
-        }
-        l
-    }
-
-    /// The strain increment of zone `k`, as [`super::strain_increment`].
-    #[inline]
-    #[target_feature(enable = "avx")]
-    fn strain_increment(z: &ZoneFields, v: &[Vec3], dt: f64, k: usize) -> [f64; 6] {
-        let l = gradient_rows(z, v, k);
-        symmetric_part(&l, dt)
-    }
-
-    /// The corner forces of zone `k`, as [`super::corner_forces`].
-    #[inline]
-    #[target_feature(enable = "avx")]
-    fn corner_forces(z: &mut ZoneFields, k: usize, chunk_start: usize) {
-        let s = z.stress[k];
-        let g: *const f64 = z.grad[k].as_ptr().cast();
-        let nv = _mm256_set1_pd(-z.volume[k]);
-        let col0 = _mm256_setr_pd(s[0], s[3], s[5], 0.0);
-        let col1 = _mm256_setr_pd(s[3], s[1], s[4], 0.0);
-        let col2 = _mm256_setr_pd(s[5], s[4], s[2], 0.0);
-        let slot = z.slot(k, chunk_start);
-        let f: *mut f64 = z.force[slot].as_mut_ptr().cast();
-        let last = _mm256_setr_epi64x(-1, -1, -1, 0);
-        for c in 0..4 {
-            // SAFETY: reads the zone's own 12 gradient values; corners 0..2 store 4 lanes from 3c into the
-            // slot's 12 values (the fourth lane lands on the next corner's first, rewritten right after),
-            // corner 3 stores 3 lanes with a mask.
-            unsafe {
-                let (gx, gy, gz) = (
-                    _mm256_broadcast_sd(&*g.add(3 * c)),
-                    _mm256_broadcast_sd(&*g.add(3 * c + 1)),
-                    _mm256_broadcast_sd(&*g.add(3 * c + 2)),
-                );
-                let sum = _mm256_add_pd(
-                    _mm256_add_pd(_mm256_mul_pd(col0, gx), _mm256_mul_pd(col1, gy)),
-                    _mm256_mul_pd(col2, gz),
-                );
-                let fc = _mm256_mul_pd(nv, sum);
-                if c < 3 {
-                    _mm256_storeu_pd(f.add(3 * c), fc);
-                } else {
-                    _mm256_maskstore_pd(f.add(9), last, fc);
-                }
-            }
-        }
-    }
-
-    /// [`super::compute_strains`] in 4-wide vectors.
-    #[target_feature(enable = "avx")]
-    pub fn strains(z: &mut ZoneFields, v: &[Vec3], dt: f64, range: std::ops::Range<usize>) {
-        for k in range {
-            z.de[k] = strain_increment(z, v, dt, k);
-        }
-    }
-
-    /// [`super::apply_mixed_strains`] with the 4-wide corner forces.
-    #[target_feature(enable = "avx")]
-    pub fn mixed(z: &mut ZoneFields, ev: &[f64], elastic: &Elastic, range: std::ops::Range<usize>) {
-        let start = range.start;
-        for k in range {
-            super::mixed_stress(z, ev, elastic, k);
-            corner_forces(z, k, start);
-        }
-    }
-
-    /// [`super::zone_forces_scalar`] in 4-wide vectors.
-    #[target_feature(enable = "avx")]
-    pub fn zone_forces(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt: f64, range: std::ops::Range<usize>) {
-        let start = range.start;
-        for k in range {
-            let de = strain_increment(z, v, dt, k);
-            elastic.add_increment(&mut z.stress[k], &de);
-            corner_forces(z, k, start);
-        }
-    }
 }
 
 #[cfg(test)]
@@ -371,7 +231,7 @@ mod tests {
             let (before, now) = (at(n - 1), at(n));
             let v: Vec<Vec3> = (0..4).map(|c| (now[c] - before[c]) / dt).collect();
             zone_forces_large(&mut large, &now, &v, &elastic, dt, 0..1);
-            zone_forces_scalar(&mut small, &v, &elastic, dt, 0..1);
+            compute_zone_forces(&mut small, &v, &elastic, dt, 0..1);
         }
         let r = nalgebra::Rotation3::from_axis_angle(&axis, std::f64::consts::FRAC_PI_2).into_inner();
         let m = |s: &[f64; 6]| nalgebra::Matrix3::new(s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2]);
@@ -382,78 +242,5 @@ mod tests {
         // The corner forces of a zone in equilibrium sum to zero.
         let sum: [f64; 3] = std::array::from_fn(|a| large.force[0].iter().map(|f| f[a]).sum::<f64>());
         assert!(sum.iter().all(|f| f.abs() < 1e-9 * 5e6), "{sum:?}");
-    }
-
-    /// Zones with random corners, gradients, volumes and stresses, and velocities that include signed
-    /// zeros, subnormals and widely scaled values: the AVX kernel gives the scalar code's bits.
-    #[test]
-    #[cfg(target_arch = "x86_64")]
-    fn avx_kernel_is_bitwise_the_scalar_one() {
-        if !std::arch::is_x86_feature_detected!("avx") {
-            eprintln!("no AVX here: nothing to compare");
-            return;
-        }
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
-        let val = |r: u64| -> f64 {
-            match r % 8 {
-                0 => 0.0,
-                1 => -0.0,
-                2 => f64::MIN_POSITIVE * 0.25 * ((r >> 8) % 7) as f64,
-                _ => {
-                    let m = ((r >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
-                    m * 10f64.powi(((r >> 3) % 24) as i32 - 12)
-                }
-            }
-        };
-        let (nz, ng) = (257usize, 101usize);
-        let v: Vec<Vec3> = (0..ng).map(|_| Vec3::new(val(rnd()), val(rnd()), val(rnd()))).collect();
-        let mut z = ZoneFields::default();
-        for _ in 0..nz {
-            z.nodes.push([0, 1, 2, 3].map(|_| (rnd() % ng as u64) as u32));
-            z.grad.push([[0.0; 3]; 4].map(|_| [0.0; 3].map(|_| val(rnd()))));
-            z.volume.push(val(rnd()).abs());
-            z.stress.push([0.0; 6].map(|_| val(rnd()) * 1e6));
-        }
-        z.n_owned = nz;
-        z.chunk_cap = nz;
-        z.force = vec![[[f64::NAN; 3]; 4]; nz];
-        let elastic = Elastic::from_young_poisson(60e9, 0.25);
-        let mut a = z.clone();
-        zone_forces_scalar(&mut z, &v, &elastic, 1.3e-7, 0..nz);
-        // SAFETY: AVX was detected above.
-        unsafe { avx::zone_forces(&mut a, &v, &elastic, 1.3e-7, 0..nz) };
-        let bits = |x: &ZoneFields| -> Vec<u64> {
-            x.stress.iter().flatten().chain(x.force.iter().flatten().flatten()).map(|f| f.to_bits()).collect()
-        };
-        let (want, got) = (bits(&z), bits(&a));
-        let first = want.iter().zip(&got).position(|(w, g)| w != g);
-        assert_eq!(first, None, "first differing value (stresses, then corner forces)");
-
-        // The mixed discretisation's passes 1 and 3, from the state just reached.
-        let ev: Vec<f64> = (0..ng).map(|_| val(rnd())).collect();
-        z.de = vec![[f64::NAN; 6]; nz];
-        let mut a = z.clone();
-        for k in 0..nz {
-            z.de[k] = strain_increment(&z, &v, 1.3e-7, k);
-            mixed_stress(&mut z, &ev, &elastic, k);
-            corner_forces(&mut z, k, 0);
-        }
-        // SAFETY: AVX was detected above.
-        unsafe {
-            avx::strains(&mut a, &v, 1.3e-7, 0..nz);
-            avx::mixed(&mut a, &ev, &elastic, 0..nz);
-        }
-        let de_bits = |x: &ZoneFields| -> Vec<u64> { x.de.iter().flatten().map(|f| f.to_bits()).collect() };
-        assert_eq!(de_bits(&z), de_bits(&a), "strain increments");
-        let (want, got) = (bits(&z), bits(&a));
-        let first = want.iter().zip(&got).position(|(w, g)| w != g);
-        assert_eq!(first, None, "mixed: first differing value (stresses, then corner forces)");
-        assert!(z.force.iter().flatten().flatten().all(|f| !f.is_nan()), "every corner force written");
     }
 }
