@@ -283,8 +283,10 @@ pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
     }))
 }
 
-/// Thermal step throughput on the bench assembly of at least `zones` zones (one thread): the top held
-/// hotter than the bottom, `steps` explicit thermal steps timed.
+/// Thermal throughput on the bench assembly of at least `zones` zones (one thread): the top held 60 K
+/// hotter than the rest, the same simulated time run twice — `steps` explicit steps at the stable step,
+/// and implicit steps at `thermal.step_factor` (default 10) times it — each as simulated seconds per wall
+/// second, with the largest gap between their mean and extreme temperatures at the end.
 pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
     let mut text = scenario_text(zones, steps);
     text = text.replace("[rock]\n", "[rock]\nconductivity = 2.5\nheat_capacity = 1000\nexpansion = 8e-6\n");
@@ -299,23 +301,49 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
         "steps = 1\nrecord_every = 1\napply = [\n",
         1,
     );
-    let (sc, src) = scenario::load_str("thermal-bench", &text, &[])?;
-    let mut sim = Simulation::new(sc, &src)?;
-    let c = sim.counts();
-    let out = std::env::temp_dir().join(format!("granite-thbench-{}", std::process::id()));
-    let t0 = Instant::now();
-    let summary = sim.run(&out, Progress::Off, 1);
-    let wall = t0.elapsed().as_secs_f64();
-    let _ = std::fs::remove_dir_all(&out);
-    let summary = summary?;
+    let factor = crate::scenario::ThermalSpec::default().step_factor;
+    let implicit_steps = ((steps as f64 / factor).round() as u64).max(1);
+    let run = |scheme: &str, n: u64| -> Result<serde_json::Value> {
+        let text = text.replace(&format!("kind = \"thermal\"\nrelax = false\nsteps = {steps}"), &format!("kind = \"thermal\"\nrelax = false\nsteps = {n}"));
+        let sets = [format!("thermal.scheme={scheme}")];
+        let (sc, src) = scenario::load_str("thermal-bench", &text, &sets)?;
+        let mut sim = Simulation::new(sc, &src)?;
+        let c = sim.counts();
+        let out = std::env::temp_dir().join(format!("granite-thbench-{}-{scheme}", std::process::id()));
+        let t0 = Instant::now();
+        let summary = sim.run(&out, Progress::Off, 1);
+        let wall = t0.elapsed().as_secs_f64();
+        let _ = std::fs::remove_dir_all(&out);
+        let summary = summary?;
+        let heat = summary.phase_profile.iter().find(|p| p.stage == "heat");
+        Ok(serde_json::json!({
+            "zones": c.zones,
+            "gridpoints": c.gridpoints,
+            "thermal_steps": n,
+            "thermal_timestep": sim.state.thermal_time / n as f64,
+            "seconds": wall,
+            "simulated_seconds_per_wall_second": sim.state.thermal_time / wall,
+            "iterations": heat.map(|p| p.thermal_iterations),
+            "temperature": summary.temperature,
+        }))
+    };
+    let explicit = run("explicit", steps)?;
+    let implicit = run("implicit", implicit_steps)?;
+    let gap = ["min", "max", "mean"]
+        .iter()
+        .map(|k| {
+            let t = |r: &serde_json::Value| r["temperature"][k].as_f64().unwrap_or(f64::NAN);
+            (t(&explicit) - t(&implicit)).abs()
+        })
+        .fold(0.0f64, f64::max);
+    let speed = |r: &serde_json::Value| r["simulated_seconds_per_wall_second"].as_f64().unwrap_or(f64::NAN);
     Ok(serde_json::json!({
-        "zones": c.zones,
-        "gridpoints": c.gridpoints,
-        "thermal_steps": steps,
-        "seconds": wall,
-        "zone_steps_per_s": c.zones as f64 * steps as f64 / wall,
-        "thermal_timestep": sim.state.thermal_time / steps as f64,
-        "temperature": summary.temperature,
+        "zones": explicit["zones"],
+        "gridpoints": explicit["gridpoints"],
+        "explicit": explicit,
+        "implicit": implicit,
+        "implicit_speedup": speed(&implicit) / speed(&explicit),
+        "temperature_gap_kelvin": gap,
     }))
 }
 

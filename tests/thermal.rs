@@ -135,7 +135,7 @@ fn heat_flux_and_convection_boundaries() {
 
 /// Transient conduction with the physical heat capacity (no scaling): a bar at 300 K whose end is raised
 /// to 310 K follows the semi-infinite solution `T = 300 + 10·erfc(x / (2·sqrt(κ·t)))` while the far end is
-/// still undisturbed; this checks the explicit scheme's stable step and the lumped capacity.
+/// still undisturbed; this checks the implicit scheme's step (ten explicit stable steps) and the lumped capacity.
 #[test]
 fn transient_conduction_follows_erfc() {
     let out = common::scratch("transient");
@@ -184,7 +184,7 @@ fn a_thermal_stage_runs_for_its_duration_and_restarts_inside_it() {
     assert!((end - 2000.0).abs() < 1e-9 * 2000.0, "the stage ends at its duration: {end}");
     // A restart inside it (the shortened step comes from the checkpoint).
     let first = common::scratch("duration-first");
-    let checkpoints = CheckpointPolicy { every_steps: Some(1500), keep: 50, ..Default::default() };
+    let checkpoints = CheckpointPolicy { every_steps: Some(n / 2), keep: 50, ..Default::default() };
     let o = RunOptions { threads: 2, checkpoints, ..RunOptions::threads(2) };
     Simulation::new(sc.clone(), &src).expect("builds").run_with(&first, &o).expect("runs");
     let ck = checkpoint::list(&first.join("checkpoints"))

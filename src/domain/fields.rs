@@ -57,6 +57,16 @@ column_set! {
             heat_bc: f64, "J", STATE, ALWAYS;
             /// Net heat flow of this thermal step.
             heat: f64, "W", SCRATCH, HEAT;
+            /// Implicit conduction (`physics::implicit_heat`): the temperature increment of the step.
+            cg_x: f64, "K", SCRATCH, HEAT;
+            /// Implicit conduction: the residual heat flow of the linear system.
+            cg_r: f64, "W", SCRATCH, HEAT;
+            /// Implicit conduction: the search direction (ghosts need it for the product).
+            cg_p: f64, "K", SCRATCH | HALO, HEAT;
+            /// Implicit conduction: the system matrix times the search direction.
+            cg_q: f64, "W", SCRATCH, HEAT;
+            /// Implicit conduction: the diagonal of the system matrix (the preconditioner).
+            cg_d: f64, "W/K", SCRATCH, HEAT;
             /// Nodal mean volumetric strain increment (mixed discretisation), or of ΔT.
             ev: f64, "-", SCRATCH | HALO, HEAT | MIXED;
         }

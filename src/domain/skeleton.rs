@@ -203,6 +203,7 @@ impl Subdomain {
             time: state.time,
             physics,
             timers: Default::default(),
+            thermal_iterations: 0,
             chunks: Vec::new(),
         };
         // Scratch zeroed, for every declared column of the physics in use.

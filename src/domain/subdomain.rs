@@ -74,6 +74,9 @@ pub struct Subdomain {
     pub conductance: Vec<f64>,
     /// Simulated time of the thermal steps (s).
     pub thermal_time: f64,
+    /// Iterations of the implicit conduction's solves so far (`physics::implicit_heat`; a count for the
+    /// profile, not state).
+    pub thermal_iterations: u64,
     /// Step settings.
     pub settings: MechSettings,
     /// Steps taken.

@@ -86,6 +86,10 @@ pub struct PhaseProfile {
     pub relaxations: u64,
     /// See `relaxations`.
     pub relax_steps: u64,
+    /// Thermal step (s; thermal stages, else 0).
+    pub thermal_step: f64,
+    /// Iterations of the implicit conduction's solves in all (`thermal.scheme = "implicit"`).
+    pub thermal_iterations: u64,
     /// Wall seconds of the entry.
     pub wall_seconds: f64,
     /// Its timers (see `stage_seconds`).

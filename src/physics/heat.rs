@@ -69,14 +69,22 @@ pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::o
 /// fluid's `h_x·(T_f − T_a)`; into side b's points (`heat_b`, shared by the weights), the opposite of
 /// the conduction plus the fluid's `h_x·(T_f − T_b)`. The fluid exchanges through the primary
 /// sub-contact of each wet flow node (`physics::fluid_heat`, with the node's `hx` and `tf` of this step).
-pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance: &[f64], fl: &FlowFields) {
+/// Without `fluid`, only the conduction across the joints (the part linear in `temp`, which the implicit
+/// scheme's matrix holds; the fluid's exchange stays with the step's start in its right-hand side).
+pub fn compute_contact_heat(
+    sc: &mut SubContactFields,
+    temp: &[f64],
+    conductance: &[f64],
+    fl: &FlowFields,
+    fluid: bool,
+) {
     for k in 0..sc.node.len() {
         let h = conductance[sc.joint[k] as usize];
         let open = sc.state[k].now & flags::TENSION_OPEN != 0;
         let (ta, tb) = super::coupling::face_temperatures(sc, k, temp);
         let q = if open || h == 0.0 { 0.0 } else { h * sc.area[k] * (tb - ta) };
         let (mut qa, mut qb) = (q, -q);
-        if sc.fprimary[k] {
+        if fluid && sc.fprimary[k] {
             let n = sc.fnode[k] as usize;
             let hx = fl.hx[n];
             if hx > 0.0 {
@@ -87,6 +95,43 @@ pub fn compute_contact_heat(sc: &mut SubContactFields, temp: &[f64], conductance
         sc.heat[k] = qa;
         sc.heat_b[k] = qb;
     }
+}
+
+/// `q` plus the staged zone flows and the sub-contact flows into gridpoint `g`, in gather order, and
+/// (with `measure`) the sum of their magnitudes with `|q|`.
+#[inline(always)]
+pub(crate) fn sum_flows(
+    gp: &GridpointFields,
+    zh: &[f64],
+    sc: &SubContactFields,
+    g: usize,
+    mut q: f64,
+    measure: bool,
+) -> (f64, f64) {
+    let mut mag = if measure { q.abs() } else { 0.0 };
+    for &e in &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+        let c = zh[e as usize];
+        q += c;
+        if measure {
+            mag += c.abs();
+        }
+    }
+    for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
+        // Side a has factor 1, side b's points minus their weight.
+        let c = if w > 0.0 { sc.heat[s as usize] * w } else { -w * sc.heat_b[s as usize] };
+        q += c;
+        if measure {
+            mag += c.abs();
+        }
+    }
+    (q, mag)
+}
+
+/// The heat the boundary conditions give gridpoint `g` at temperature `t` (W): applied flux and
+/// convection.
+#[inline(always)]
+pub(crate) fn boundary_heat(gp: &GridpointFields, g: usize, t: f64) -> f64 {
+    gp.heat_load[g] + gp.conv_ht[g] - gp.conv_h[g] * t
 }
 
 /// Net heat flow of the owned gridpoints `range` of one block chunk (its zones' flows staged, indexed by
@@ -100,23 +145,7 @@ pub fn gather_heat(
 ) {
     let zh = zones.heat.as_flattened();
     for g in range {
-        let mut q = gp.heat_load[g] + gp.conv_ht[g] - gp.conv_h[g] * gp.temp[g];
-        let mut mag = if measure { q.abs() } else { 0.0 };
-        for &e in &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
-            let c = zh[e as usize];
-            q += c;
-            if measure {
-                mag += c.abs();
-            }
-        }
-        for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
-            // Side a has factor 1, side b's points minus their weight.
-            let c = if w > 0.0 { sc.heat[s as usize] * w } else { -w * sc.heat_b[s as usize] };
-            q += c;
-            if measure {
-                mag += c.abs();
-            }
-        }
+        let (q, mag) = sum_flows(gp, zh, sc, g, boundary_heat(gp, g, gp.temp[g]), measure);
         gp.heat[g] = q;
         if measure {
             gp.scale[g] = mag;
@@ -138,7 +167,7 @@ pub fn integrate_temperature(
         if gp.body[g] != NONE {
             continue;
         }
-        let boundary = gp.heat_load[g] + gp.conv_ht[g] - gp.conv_h[g] * gp.temp[g];
+        let boundary = boundary_heat(gp, g, gp.temp[g]);
         if gp.tfix[g] {
             let t = gp.tfix_val[g];
             gp.heat_bc[g] += gp.capacity[g] * (t - gp.temp[g]) - dt * (gp.heat[g] - boundary);
@@ -161,7 +190,7 @@ pub fn thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut 
     let dt = sub.settings.dt_th;
     let k = sub.settings.thermal.conductivity;
     let mut ub = Unbalance::default();
-    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow);
+    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, true);
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
     compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {
@@ -224,8 +253,10 @@ pub fn local_thermal_step(sub: &Subdomain, safety: f64) -> (f64, crate::domain::
 
 /// The thermal step of a thermal stage: the exact minimum over subdomains of their stable steps (times
 /// `thermal.safety`), or with `thermal.capacity_scaling` the mean of every gridpoint's own step
-/// (capacities then raised to be stable at it); `None` when nothing conducts. Every subdomain calls it
-/// (one reduction).
+/// (capacities then raised to be stable at it); with the implicit scheme that times
+/// `thermal.step_factor`, at most `thermal.safety` times the fluid exchange's limit
+/// (`implicit_heat::exchange_limit`). `None` when nothing conducts. Every subdomain calls it (one or two
+/// reductions).
 pub fn stage_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T) -> Option<f64> {
     let (safety, capacity_scaling) = (sub.settings.heat_solver.safety, sub.settings.heat_solver.capacity_scaling);
     let (dt_local, sum, n) = local_thermal_step(sub, safety);
@@ -242,6 +273,17 @@ pub fn stage_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport:
         // Every gridpoint stable at the mean of their own steps: far fewer steps to a steady state.
         dt = safety * r.sums[0].value() / r.sums[1].value().max(1.0);
         scale_capacities(sub, dt, safety);
+    }
+    let solver = sub.settings.heat_solver;
+    if solver.scheme == crate::scenario::ThermalScheme::Implicit {
+        // A multiple of the stable step, within the lagged fluid exchange's own limit.
+        let limit = super::implicit_heat::exchange_limit(sub);
+        let mut r = crate::domain::Reduction { max: if limit.is_finite() { 1.0 / limit } else { 0.0 }, ..Default::default() };
+        transport.reduce(&mut r);
+        dt *= solver.step_factor;
+        if r.max > 0.0 {
+            dt = dt.min(safety / r.max);
+        }
     }
     Some(dt)
 }

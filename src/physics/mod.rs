@@ -5,6 +5,7 @@ pub mod coupling;
 pub mod flow;
 pub mod fluid_heat;
 pub mod heat;
+pub mod implicit_heat;
 pub mod integrate;
 pub mod loads;
 pub mod timestep;
@@ -98,7 +99,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
     ub
 }
 
-/// One thermal step (thermal stages). In a model with a flow network — every subdomain holds all its
+/// One thermal step (thermal stages; the conduction explicit or implicit by `thermal.scheme`). In a model with a flow network — every subdomain holds all its
 /// nodes — the fluid first runs over the step: pressures by backward Euler (`flow::implicit_flow_step`),
 /// the fluid heat with its exchange to the faces (`fluid_heat::fluid_heat`), the contact forces rebuilt
 /// with the new pressures; then the rock conducts (`heat::thermal_step`), taking the exchange the fluid
@@ -123,7 +124,14 @@ pub fn thermal_step(
         refresh_contact_forces(sub);
     }
     let t2 = Instant::now();
-    let ub = heat::thermal_step(sub, transport, measure);
+    let ub = match sub.settings.heat_solver.scheme {
+        crate::scenario::ThermalScheme::Explicit => heat::thermal_step(sub, transport, measure),
+        crate::scenario::ThermalScheme::Implicit => {
+            let (ub, iterations) = implicit_heat::implicit_thermal_step(sub, transport, measure);
+            sub.thermal_iterations += iterations;
+            ub
+        }
+    };
     sub.timers.conduction += t2.elapsed().as_secs_f64();
     (ub, result)
 }

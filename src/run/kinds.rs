@@ -10,7 +10,7 @@ use super::cx::Cx;
 use crate::domain::Reduction;
 use crate::error::{Error, Failure, Result};
 use crate::physics::{heat, loads, Unbalance};
-use crate::scenario::StageSpec;
+use crate::scenario::{StageSpec, Until};
 
 /// A failure a stage kind kept from a step (steps return no error), reported with the stage's name.
 fn take_failure(error: &mut Option<Failure>, stage: &StageSpec) -> Result<()> {
@@ -120,9 +120,24 @@ impl<'s> Thermal<'s> {
         if !stage.relax {
             return Ok(());
         }
-        let n = match stage.thermal_increments {
-            Some(n) => n,
-            None => {
+        let n = match (stage.thermal_increments, stage.relax_temperature) {
+            // A step that warmed a zone by more than twice `relax_temperature` (long implicit steps) has
+            // its change entered in proportionally more increments, so that none exceeds what the given
+            // count makes of a change just over the limit (at most 2·limit/n per increment).
+            (Some(n), Some(limit)) => {
+                let change = match pending {
+                    Some(c) => c,
+                    None => Self::pending_change(cx)?,
+                };
+                let times = (change / limit).floor();
+                if times > 1.0 {
+                    (n as f64 * times).min(1000.0) as u64
+                } else {
+                    n
+                }
+            }
+            (Some(n), None) => n,
+            (None, _) => {
                 let change = match pending {
                     Some(c) => c,
                     None => Self::pending_change(cx)?,
@@ -151,6 +166,13 @@ impl<'s> Thermal<'s> {
 impl StageStepper for Thermal<'_> {
     /// The stable thermal step, reduced over subdomains (capacity scaling if enabled).
     fn begin(&mut self, cx: &mut Cx, resumed: bool) -> Result<()> {
+        // An implicit solve leaves a residual heat flow of up to its tolerance: a stage run to a steady
+        // ratio solves to a tenth of that ratio, or the ratio would never be reached.
+        let spec = cx.sh.model.heat_solver;
+        cx.sub.settings.heat_solver.tolerance = match self.0.until {
+            Some(Until::Steady) => spec.tolerance.min(0.1 * self.target(cx).0),
+            _ => spec.tolerance,
+        };
         if resumed {
             // The checkpoint holds this stage's thermal step and the capacities scaled for it.
             return Ok(());

@@ -150,7 +150,7 @@ pub(crate) fn drive(
     for position in sh.resume.position..sh.schedule.len() {
         let entry = sh.schedule[position];
         (cx.entry, cx.position) = (entry, position);
-        let (entry_start, timers_start) = (Instant::now(), cx.sub.timers);
+        let (entry_start, timers_start, iterations_start) = (Instant::now(), cx.sub.timers, cx.sub.thermal_iterations);
         let stage = &sh.scenario.stages[entry.stage];
         let resume = if position == sh.resume.position { sh.resume.stage_step } else { 0 };
         loads::apply_stage(sh.model, stage, cx.sub, &cx.groups, &mut cx.loads, resume, resume > 0);
@@ -202,6 +202,8 @@ pub(crate) fn drive(
             steps: taken - resume,
             relaxations: std::mem::take(&mut cx.relaxations),
             relax_steps: std::mem::take(&mut cx.relax_steps_taken),
+            thermal_step: if stage.kind.rules().conducts { cx.sub.settings.dt_th } else { 0.0 },
+            thermal_iterations: cx.sub.thermal_iterations - iterations_start,
             wall_seconds: entry_start.elapsed().as_secs_f64(),
             seconds: cx.sub.timers.since(&timers_start),
         });

@@ -69,7 +69,7 @@ pub struct Scenario {
     pub reference: Option<ReferenceSpec>,
 }
 
-/// Thermal solver settings (explicit conduction, see `physics::heat`).
+/// Thermal solver settings (`physics::heat`, `physics::implicit_heat`).
 #[derive(Clone, Copy, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ThermalSpec {
@@ -82,11 +82,38 @@ pub struct ThermalSpec {
     /// Scale every heat capacity so that each gridpoint has the same stable step: reaches a steady state
     /// sooner; transients are then not physical. For `until = "steady"` runs.
     pub capacity_scaling: bool,
+    /// Time integration of the conduction: `"implicit"` (backward Euler, the default) or `"explicit"`
+    /// (forward Euler at the stable step).
+    pub scheme: ThermalScheme,
+    /// Implicit scheme: the thermal step as a multiple of the explicit stable step (≥ 1), default 10.
+    pub step_factor: f64,
+    /// Implicit scheme: the solve stops when the largest residual heat flow at a gridpoint is at most this
+    /// times the mean summed magnitude of the flows at a gridpoint, (0, 1e-3], default 1e-10.
+    pub tolerance: f64,
+}
+
+/// Time integration of the heat conduction (`thermal.scheme`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ThermalScheme {
+    /// Forward Euler at the stable step (`physics::heat`).
+    Explicit,
+    /// Backward Euler at `step_factor` times the stable step (`physics::implicit_heat`).
+    #[default]
+    Implicit,
 }
 
 impl Default for ThermalSpec {
     fn default() -> Self {
-        Self { initial_temperature: 293.15, safety: 0.8, steady_ratio: 1e-6, capacity_scaling: false }
+        Self {
+            initial_temperature: 293.15,
+            safety: 0.8,
+            steady_ratio: 1e-6,
+            capacity_scaling: false,
+            scheme: ThermalScheme::Implicit,
+            step_factor: 10.0,
+            tolerance: 1e-10,
+        }
     }
 }
 

@@ -181,6 +181,18 @@ impl Scenario {
             return Err(PathError::new("thermal.safety", "safety must be in (0, 1]"));
         }
         positive("thermal.steady_ratio".into(), th.steady_ratio, "steady_ratio")?;
+        if !(th.step_factor >= 1.0 && th.step_factor.is_finite()) {
+            return Err(PathError::new(
+                "thermal.step_factor",
+                format!("step_factor must be a finite number ≥ 1 (got {})", th.step_factor),
+            ));
+        }
+        if !(th.tolerance > 0.0 && th.tolerance <= 1e-3) {
+            return Err(PathError::new(
+                "thermal.tolerance",
+                format!("tolerance must be in (0, 1e-3] (got {})", th.tolerance),
+            ));
+        }
         let thermal_used = self.stages.iter().any(|s| s.kind.rules().conducts);
         if thermal_used && (self.rock.conductivity.is_none() || self.rock.heat_capacity.is_none()) {
             return Err(PathError::new(
