@@ -304,7 +304,10 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
     let factor = crate::scenario::ThermalSpec::default().step_factor;
     let implicit_steps = ((steps as f64 / factor).round() as u64).max(1);
     let run = |scheme: &str, n: u64| -> Result<serde_json::Value> {
-        let text = text.replace(&format!("kind = \"thermal\"\nrelax = false\nsteps = {steps}"), &format!("kind = \"thermal\"\nrelax = false\nsteps = {n}"));
+        let text = text.replace(
+            &format!("kind = \"thermal\"\nrelax = false\nsteps = {steps}"),
+            &format!("kind = \"thermal\"\nrelax = false\nsteps = {n}"),
+        );
         let sets = [format!("thermal.scheme={scheme}")];
         let (sc, src) = scenario::load_str("thermal-bench", &text, &sets)?;
         let mut sim = Simulation::new(sc, &src)?;

@@ -89,27 +89,31 @@ fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
     let file = common::scenario_path("hollow_cylinder_tm.toml");
     let sets =
         ["model.zone_size=0.2", "model.domain.annulus.sectors=4", "stages.0.ratio=1e-6", "stages.0.relax_ratio=1e-5"];
-    let mut first: Option<(String, Vec<u8>, Vec<u8>)> = None;
-    for t in [1usize, 2, 3] {
-        let out = common::scratch(&format!("thermal-{t}"));
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let (sc, src) = scenario::load(&file, &sets).expect("loads");
-        let mut sim = Simulation::new(sc, &src).expect("builds");
-        let opts = RunOptions { threads: t, checkpoints: CheckpointPolicy::default(), ..RunOptions::threads(t) };
-        let s = sim.run_with(&out, &opts).expect("runs");
-        let hist = std::fs::read(out.join("history.csv")).expect("history");
-        let prof = std::fs::read(out.join("profile.csv")).expect("profile");
-        let clock = *common::column(&out, "thermal_time").last().expect("row");
-        assert_eq!(clock, s.thermal_time, "the thermal clock is counted once on {t} subdomains");
-        let ck = checkpoint::read(&checkpoint::latest(&out.join("checkpoints")).expect("checkpoint")).expect("reads");
-        assert_eq!(ck.state.gp.temp, sim.state.gp.temp, "temperatures checkpointed");
-        assert_eq!(ck.state.zones.t_ref, sim.state.zones.t_ref);
-        assert!(ck.state.thermal_time > 0.0);
-        match &first {
-            None => first = Some((s.state_hash.clone(), hist, prof)),
-            Some((h, hh, pp)) => {
-                assert_eq!(&s.state_hash, h, "{t} subdomains");
-                assert!(hh == &hist && pp == &prof, "outputs differ on {t} subdomains");
+    for scheme in ["explicit", "implicit"] {
+        let mut first: Option<(String, Vec<u8>, Vec<u8>)> = None;
+        for t in [1usize, 2, 3] {
+            let out = common::scratch(&format!("thermal-{scheme}-{t}"));
+            let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            sets.push(format!("thermal.scheme={scheme}"));
+            let (sc, src) = scenario::load(&file, &sets).expect("loads");
+            let mut sim = Simulation::new(sc, &src).expect("builds");
+            let opts = RunOptions { threads: t, checkpoints: CheckpointPolicy::default(), ..RunOptions::threads(t) };
+            let s = sim.run_with(&out, &opts).expect("runs");
+            let hist = std::fs::read(out.join("history.csv")).expect("history");
+            let prof = std::fs::read(out.join("profile.csv")).expect("profile");
+            let clock = *common::column(&out, "thermal_time").last().expect("row");
+            assert_eq!(clock, s.thermal_time, "the thermal clock is counted once on {t} subdomains");
+            let ck =
+                checkpoint::read(&checkpoint::latest(&out.join("checkpoints")).expect("checkpoint")).expect("reads");
+            assert_eq!(ck.state.gp.temp, sim.state.gp.temp, "temperatures checkpointed");
+            assert_eq!(ck.state.zones.t_ref, sim.state.zones.t_ref);
+            assert!(ck.state.thermal_time > 0.0);
+            match &first {
+                None => first = Some((s.state_hash.clone(), hist, prof)),
+                Some((h, hh, pp)) => {
+                    assert_eq!(&s.state_hash, h, "{scheme}: {t} subdomains");
+                    assert!(hh == &hist && pp == &prof, "{scheme}: outputs differ on {t} subdomains");
+                }
             }
         }
     }
@@ -135,7 +139,7 @@ fn heat_flux_and_convection_boundaries() {
 
 /// Transient conduction with the physical heat capacity (no scaling): a bar at 300 K whose end is raised
 /// to 310 K follows the semi-infinite solution `T = 300 + 10·erfc(x / (2·sqrt(κ·t)))` while the far end is
-/// still undisturbed; this checks the implicit scheme's step (ten explicit stable steps) and the lumped capacity.
+/// still undisturbed; this checks the explicit scheme's stable step and the lumped capacity.
 #[test]
 fn transient_conduction_follows_erfc() {
     let out = common::scratch("transient");
@@ -150,6 +154,41 @@ fn transient_conduction_follows_erfc() {
         assert!((got - expect).abs() < 0.1, "{col}: {got} vs {expect}");
     }
     assert!(10.0 * erfc(1.0 / (2.0 * (kappa * t).sqrt())) < 1e-3, "the far end is still undisturbed");
+}
+
+/// The implicit scheme (backward Euler) on the same bar at 5 and 10 explicit stable steps: each within
+/// 0.05 K of the erfc solution, both lagging the explicit run by an amount that doubles with the step
+/// (first order in Δt: measured 0.0118 and 0.0217 K at x = 0.1 m), and the rock's heat balance closed.
+#[test]
+fn implicit_conduction_converges_at_first_order_to_the_explicit() {
+    let kappa = 2.5 / (2700.0 * 1000.0);
+    let erfc = granite::validate::closed::erfc;
+    let cols = [("T_x0100", 0.1), ("T_x0150", 0.15), ("T_x0200", 0.2)];
+    let run = |sets: &[&str]| {
+        let out = common::scratch(&format!("implicit-{}", sets.join("-")));
+        let (_, s) = common::run(&common::scenario_path("conduction_step.toml"), sets, &out);
+        let t: Vec<f64> = cols.iter().map(|(c, _)| *common::column(&out, c).last().expect("row")).collect();
+        (s, t)
+    };
+    let (se, explicit) = run(&["thermal.scheme=explicit"]);
+    let (s5, t5) = run(&["thermal.scheme=implicit", "thermal.step_factor=5"]);
+    let (s10, t10) = run(&["thermal.scheme=implicit", "thermal.step_factor=10"]);
+    let ends = (se.thermal_time, s10.thermal_time);
+    assert!((ends.0 - ends.1).abs() < 1e-12 * ends.0, "both schemes end at the stage's duration: {ends:?}");
+    for s in [&s5, &s10] {
+        let balance = s.heat.as_ref().expect("heat balance").rock_balance;
+        assert!(balance.abs() <= 1e-10, "rock heat balance {balance}");
+    }
+    for (i, (col, x)) in cols.iter().enumerate() {
+        let exact = 300.0 + 10.0 * erfc(x / (2.0 * (kappa * se.thermal_time).sqrt()));
+        let (d5, d10) = (t5[i] - explicit[i], t10[i] - explicit[i]);
+        eprintln!("{col}: erfc {exact:.4}, explicit {:.4}, implicit x5 {d5:+.4}, x10 {d10:+.4} K", explicit[i]);
+        for t in [t5[i], t10[i]] {
+            assert!((t - exact).abs() < 0.05, "{col}: {t} vs erfc {exact}");
+        }
+        assert!(d5 < 0.0 && d10 < 0.0, "backward Euler lags the heating: {d5} {d10}");
+        assert!((1.6..2.4).contains(&(d10 / d5)), "{col}: first order in the step: {d10} / {d5}");
+    }
 }
 
 /// `cylinder_cycles.toml` with its heating stage run for `duration` seconds, once.

@@ -278,7 +278,8 @@ pub fn stage_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport:
     if solver.scheme == crate::scenario::ThermalScheme::Implicit {
         // A multiple of the stable step, within the lagged fluid exchange's own limit.
         let limit = super::implicit_heat::exchange_limit(sub);
-        let mut r = crate::domain::Reduction { max: if limit.is_finite() { 1.0 / limit } else { 0.0 }, ..Default::default() };
+        let mut r =
+            crate::domain::Reduction { max: if limit.is_finite() { 1.0 / limit } else { 0.0 }, ..Default::default() };
         transport.reduce(&mut r);
         dt *= solver.step_factor;
         if r.max > 0.0 {

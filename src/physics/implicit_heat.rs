@@ -1,5 +1,5 @@
 //! Implicit heat conduction: one backward-Euler step of `physics::heat`'s lumped system, solved by a
-//! Jacobi-preconditioned conjugate gradient (`[thermal] scheme = "implicit"`, the default).
+//! Jacobi-preconditioned conjugate gradient (`[thermal] scheme = "implicit"`; the default is explicit).
 //!
 //! With `C` the lumped capacities (J/K), `K` the conduction matrix (W/K: zones, closed joints,
 //! convection) and `q(T) = b − K·T` the net heat flow of `physics::heat` (W, the fluid's exchange and the
@@ -32,8 +32,8 @@
 //! `Σ C·ΔT − boundary − exchange = −Δt·Σ r`.
 
 use super::heat::{boundary_heat, compute_contact_heat, compute_zone_heat, sum_flows};
-use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
 use crate::domain::subdomain::GridpointFields;
+use crate::domain::{Entity, Fields, Reduction, Subdomain, Transport};
 use crate::model::NONE;
 use crate::physics::Unbalance;
 
@@ -190,7 +190,7 @@ pub fn implicit_thermal_step<T: Transport + ?Sized>(
         let gp = &sub.gp;
         let (pq, _) = reduce_dot(transport, gp, &gp.cg_p, &gp.cg_q, None);
         iterations += 1;
-        if !(pq > 0.0) {
+        if pq.is_nan() || pq <= 0.0 {
             break;
         }
         let alpha = rz / pq;

@@ -112,7 +112,6 @@ fn velocity_gradient(v: &[Vec3], nodes: [u32; 4], g: &[[f64; 3]; 4]) -> [[f64; 3
 }
 
 /// `sym(l)·Δt` as `[xx, yy, zz, xy, yz, zx]` from the velocity gradient rows `l[a][b] = ∂v_a/∂x_b`.
-
 #[inline(always)]
 fn symmetric_part(l: &[[f64; 3]; 3], dt: f64) -> [f64; 6] {
     [

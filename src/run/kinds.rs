@@ -149,7 +149,19 @@ impl<'s> Thermal<'s> {
                 thermal_increments(stress, strength)
             }
         };
-        let target = stage.relax_ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio);
+        let mechanics = &cx.sh.scenario.mechanics;
+        let target = stage.relax_ratio.unwrap_or(mechanics.equilibrium_ratio);
+        let damping = cx.sub.settings.damping;
+        cx.sub.settings.damping = mechanics.relaxation_damping.unwrap_or(damping);
+        let relaxed = self.relax_increments(cx, n, target);
+        cx.sub.settings.damping = damping;
+        relaxed?;
+        cx.row(stage)
+    }
+
+    /// The pending thermal strain entered in `n` increments, each relaxed (the last to `target`).
+    fn relax_increments(&self, cx: &mut Cx, n: u64, target: f64) -> Result<()> {
+        let stage = self.0;
         for parts in (1..=n).rev() {
             heat::apply_thermal_strain(cx.sub, &mut *cx.t, parts);
             // An intermediate increment needs its transient damped, not a converged equilibrium.
@@ -159,7 +171,7 @@ impl<'s> Thermal<'s> {
                 cx.unconverged += 1;
             }
         }
-        cx.row(stage)
+        Ok(())
     }
 }
 

@@ -82,8 +82,8 @@ pub struct ThermalSpec {
     /// Scale every heat capacity so that each gridpoint has the same stable step: reaches a steady state
     /// sooner; transients are then not physical. For `until = "steady"` runs.
     pub capacity_scaling: bool,
-    /// Time integration of the conduction: `"implicit"` (backward Euler, the default) or `"explicit"`
-    /// (forward Euler at the stable step).
+    /// Time integration of the conduction: `"explicit"` (forward Euler at the stable step, the default)
+    /// or `"implicit"` (backward Euler at `step_factor` stable steps; benches/README.md says when it pays).
     pub scheme: ThermalScheme,
     /// Implicit scheme: the thermal step as a multiple of the explicit stable step (≥ 1), default 10.
     pub step_factor: f64,
@@ -97,9 +97,9 @@ pub struct ThermalSpec {
 #[serde(rename_all = "lowercase")]
 pub enum ThermalScheme {
     /// Forward Euler at the stable step (`physics::heat`).
+    #[default]
     Explicit,
     /// Backward Euler at `step_factor` times the stable step (`physics::implicit_heat`).
-    #[default]
     Implicit,
 }
 
@@ -110,7 +110,7 @@ impl Default for ThermalSpec {
             safety: 0.8,
             steady_ratio: 1e-6,
             capacity_scaling: false,
-            scheme: ThermalScheme::Implicit,
+            scheme: ThermalScheme::Explicit,
             step_factor: 10.0,
             tolerance: 1e-10,
         }
@@ -489,6 +489,10 @@ pub struct RockSpec {
 pub struct MechanicsSpec {
     /// Local non-viscous damping coefficient in [0, 1), default 0.8.
     pub damping: f64,
+    /// Local damping of the relaxations of thermal stages (the mechanics brought to equilibrium under a
+    /// thermal-strain increment) in [0, 1), default `damping`. Those relaxations are quasi-static: less
+    /// damping reaches their equilibrium in fewer steps (benches/README.md, issue 29).
+    pub relaxation_damping: Option<f64>,
     /// Safety factor on the stable time step in (0, 1], default 0.8.
     pub safety: f64,
     /// Fixed time step (s) instead of the automatic one (refused if above the stable step).
@@ -525,6 +529,7 @@ impl Default for MechanicsSpec {
     fn default() -> Self {
         Self {
             damping: 0.8,
+            relaxation_damping: None,
             safety: 0.8,
             timestep: None,
             density_scaling: false,

@@ -259,6 +259,12 @@ impl Scenario {
         if !(0.0..1.0).contains(&m.damping) {
             return Err(PathError::new("mechanics.damping", format!("damping must be in [0, 1) (got {})", m.damping)));
         }
+        if let Some(d) = m.relaxation_damping.filter(|d| !(0.0..1.0).contains(d)) {
+            return Err(PathError::new(
+                "mechanics.relaxation_damping",
+                format!("relaxation_damping must be in [0, 1) (got {d})"),
+            ));
+        }
         if !(m.safety > 0.0 && m.safety <= 1.0) {
             return Err(PathError::new("mechanics.safety", format!("safety must be in (0, 1] (got {})", m.safety)));
         }
