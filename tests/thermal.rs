@@ -86,6 +86,7 @@ fn another_geometry_set_on_the_command_line() {
 
 #[test]
 fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
+    // Both conduction schemes; the implicit one with the kinetic damping of the relaxations.
     let file = common::scenario_path("hollow_cylinder_tm.toml");
     let sets =
         ["model.zone_size=0.2", "model.domain.annulus.sectors=4", "stages.0.ratio=1e-6", "stages.0.relax_ratio=1e-5"];
@@ -95,6 +96,10 @@ fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
             let out = common::scratch(&format!("thermal-{scheme}-{t}"));
             let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
             sets.push(format!("thermal.scheme={scheme}"));
+            if scheme == "implicit" {
+                // With it, the relaxation's kinetic damping (a reduction of the kinetic energy every step).
+                sets.extend(["mechanics.relaxation_kinetic=true".into(), "mechanics.relaxation_damping=0.3".into()]);
+            }
             let (sc, src) = scenario::load(&file, &sets).expect("loads");
             let mut sim = Simulation::new(sc, &src).expect("builds");
             let opts = RunOptions { threads: t, checkpoints: CheckpointPolicy::default(), ..RunOptions::threads(t) };

@@ -198,6 +198,8 @@ impl Subdomain {
                 fluid: model.fluid,
                 heat_solver: model.heat_solver,
                 second_round: false,
+                kinetic_relaxation: false,
+                reset_velocities: false,
             },
             step: state.step,
             time: state.time,

@@ -46,6 +46,13 @@ pub struct MechSettings {
     pub heat_solver: crate::scenario::ThermalSpec,
     /// Time a second exchange round every mechanical step (`granite bench --second-round`).
     pub second_round: bool,
+    /// Kinetic damping of the deformable gridpoints in a relaxation (`mechanics.relaxation_kinetic`,
+    /// set by the thermal stages for their relaxations): every velocity starts again from rest after
+    /// each peak of the model's kinetic energy.
+    pub kinetic_relaxation: bool,
+    /// The next step starts every free gridpoint velocity from rest (set at a kinetic-energy peak,
+    /// cleared by the step; never set between steps that a checkpoint separates).
+    pub reset_velocities: bool,
 }
 
 /// One subdomain.

@@ -96,11 +96,15 @@ pub fn integrate_gridpoints(
     alpha: f64,
     dt: f64,
     measure: bool,
+    reset: bool,
     ub: &mut Unbalance,
 ) {
     for g in range {
         if gp.body[g] != NONE {
             continue;
+        }
+        if reset {
+            gp.v[g] = Vec3::zeros();
         }
         let f = gp.force[g];
         let m = gp.mass[g];
@@ -122,6 +126,19 @@ pub fn integrate_gridpoints(
             ub.count += 1;
         }
     }
+}
+
+/// Twice the kinetic energy `Σ m·|v|²` of the owned deformable gridpoints (J, with the inertial masses:
+/// density-scaled ones under `mechanics.density_scaling`), an exact sum for the kinetic damping of the
+/// relaxations.
+pub fn kinetic_energy(gp: &GridpointFields) -> ExactSum {
+    let mut e = ExactSum::default();
+    for g in 0..gp.n_owned {
+        if gp.body[g] == NONE {
+            e.add(gp.mass[g] * gp.v[g].norm_squared());
+        }
+    }
+    e
 }
 
 /// Integrates the owned rigid bodies from their vertices' gathered forces, then moves the vertices.

@@ -43,6 +43,7 @@ pub fn refresh_contact_forces(sub: &mut Subdomain) {
 pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measure: bool) -> Unbalance {
     let dt = sub.settings.dt;
     let (alpha, gravity, elastic) = (sub.settings.damping, sub.settings.gravity, sub.settings.elastic);
+    let reset = std::mem::take(&mut sub.settings.reset_velocities);
     let mut ub = Unbalance::default();
     let t1 = Instant::now();
     let (n_owned_zones, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
@@ -57,7 +58,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         for (zr, gr) in sub.chunks.iter().cloned() {
             zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, zr.clone());
             integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
-            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
+            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
         }
     } else {
         let large = sub.settings.large_strain;
@@ -73,7 +74,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         for (zr, gr) in sub.chunks.iter().cloned() {
             zone_forces(&mut sub.zones, &sub.gp, zr.clone());
             integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
-            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, &mut ub);
+            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
         }
     }
     let kinetic = sub.settings.kinetic_bodies;

@@ -156,11 +156,26 @@ impl Cx<'_, '_> {
     fn relax_steps(&mut self, target: f64, max: u64) -> Result<(u64, f64)> {
         let mut ratio = f64::NAN;
         let mut n = 0;
+        let mut energy = 0.0;
         while n < max {
             let measure = (n + 1).is_multiple_of(10) || n + 1 == max;
             let ub = crate::physics::step(self.sub, &mut *self.t, measure);
             n += 1;
             self.check_peers()?;
+            if self.sub.settings.kinetic_relaxation {
+                // Kinetic damping: past a peak of the kinetic energy (the model's, an exact sum, so the
+                // same step on every subdomain) the next step starts from rest.
+                let mut r = crate::domain::Reduction::default();
+                r.sums[0] = crate::physics::integrate::kinetic_energy(&self.sub.gp);
+                self.t.reduce(&mut r);
+                let e = r.sums[0].value();
+                if e < energy {
+                    self.sub.settings.reset_velocities = true;
+                    energy = 0.0;
+                } else {
+                    energy = e;
+                }
+            }
             if measure {
                 ratio = self.measure(&ub)?;
                 if ratio < target {

@@ -153,8 +153,11 @@ impl<'s> Thermal<'s> {
         let target = stage.relax_ratio.unwrap_or(mechanics.equilibrium_ratio);
         let damping = cx.sub.settings.damping;
         cx.sub.settings.damping = mechanics.relaxation_damping.unwrap_or(damping);
+        cx.sub.settings.kinetic_relaxation = mechanics.relaxation_kinetic;
         let relaxed = self.relax_increments(cx, n, target);
         cx.sub.settings.damping = damping;
+        cx.sub.settings.kinetic_relaxation = false;
+        cx.sub.settings.reset_velocities = false;
         relaxed?;
         cx.row(stage)
     }

@@ -493,6 +493,9 @@ pub struct MechanicsSpec {
     /// thermal-strain increment) in [0, 1), default `damping`. Those relaxations are quasi-static: less
     /// damping reaches their equilibrium in fewer steps (benches/README.md, issue 29).
     pub relaxation_damping: Option<f64>,
+    /// Kinetic damping in the relaxations of thermal stages, default false: besides the local damping,
+    /// every gridpoint velocity starts again from rest after each peak of the model's kinetic energy.
+    pub relaxation_kinetic: bool,
     /// Safety factor on the stable time step in (0, 1], default 0.8.
     pub safety: f64,
     /// Fixed time step (s) instead of the automatic one (refused if above the stable step).
@@ -530,6 +533,7 @@ impl Default for MechanicsSpec {
         Self {
             damping: 0.8,
             relaxation_damping: None,
+            relaxation_kinetic: false,
             safety: 0.8,
             timestep: None,
             density_scaling: false,
