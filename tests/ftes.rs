@@ -110,7 +110,7 @@ fn phases_are_recorded_and_a_restart_from_a_middle_phase_is_bitwise() {
 fn a_relaxation_that_stops_short_is_reported() {
     let sets = [
         "model.zone_regions.0.zone_size=0.05",
-        "stages.2.duration=20000",
+        "stages.2.duration=2000",
         "stages.2.relax_every=10",
         "stages.2.relax_temperature=1e9",
         "stages.2.relax_max_steps=20",
@@ -122,8 +122,7 @@ fn a_relaxation_that_stops_short_is_reported() {
     let out = common::scratch("ftes-relax-short");
     let s = sim("ftes_50c.toml", &sets).run_with(&out, &opts(1, None)).expect("run");
     let heat = &s.stages[2];
-    // 20000 s at ~1090 s (ten stable steps): 19 steps, a relaxation after steps 10 and at the end, 2
-    // increments each.
+    // 2000 s at ~109 s: 19 steps, a relaxation after steps 10 and at the end, 2 increments each.
     assert_eq!(heat.end.relax_unconverged, 4, "{heat:?}");
     assert_eq!(s.stages[3].end.relax_unconverged, 0);
 }

@@ -2,7 +2,8 @@
 //! before, between and after its steps — [`Mechanical`] (explicit mechanical steps, stop at
 //! equilibrium), [`Thermal`] (thermal steps at their own stable step, the flow solved implicitly over
 //! each where there is a network, the mechanics relaxed under the thermal strains every `relax_every`
-//! steps, whenever a zone has warmed or cooled by `relax_temperature`, and at the end) and [`Hydro`] (a
+//! steps, whenever a zone has warmed or cooled by `relax_temperature`, and at the end, with the
+//! relaxations' own damping, `mechanics.relaxation_damping` and `relaxation_kinetic`) and [`Hydro`] (a
 //! mechanical step, then the fluid flow over an interval of fluid time). The loop that steps them,
 //! measures, records and checkpoints is [`super::schedule::run_stage`].
 
