@@ -5,7 +5,10 @@
 //! non-viscous damping, α = 0.8 by default). Rigid bodies: the same on the centroid force and on the moment
 //! about the centroid (`ω += I⁻¹·M_damped·Δt`, small rotations), then their vertices follow:
 //! `v_g = v + ω × (x_g − x_c)`. A held component keeps its prescribed velocity; a held rigid body also has
-//! its rotation held. Forces in N, velocities in m/s.
+//! its rotation held. Forces in N, velocities in m/s. Kinetic damping of a relaxation
+//! (`mechanics.relaxation_kinetic`): the step after a peak of the model's kinetic energy
+//! ([`kinetic_energy`], reduced by the caller) starts every free gridpoint from `v = 0` before the update,
+//! after the zones have taken the strain of the last step's motion, so stress and positions stay consistent.
 
 use crate::domain::subdomain::{BodyFields, GridpointFields, SubContactFields, ZoneFields};
 use crate::domain::ExactSum;
@@ -89,7 +92,8 @@ fn damped(f: f64, v: f64, alpha: f64) -> f64 {
     }
 }
 
-/// Integrates the deformable owned gridpoints `range` (rigid vertices are skipped: their body moves them).
+/// Integrates the deformable owned gridpoints `range` (rigid vertices are skipped: their body moves them);
+/// with `reset`, from rest (kinetic damping).
 pub fn integrate_gridpoints(
     gp: &mut GridpointFields,
     range: std::ops::Range<usize>,
