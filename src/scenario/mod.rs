@@ -1,6 +1,6 @@
 //! Scenario files (TOML): the schema (here; the joint definitions, read key by key, in `joints.rs`),
 //! loading with `--set` overrides and locating bad values by path (`source.rs`), the stages and their
-//! schedule (`stages.rs`), and the checks of values (`validate.rs`; those of stage conditions and the
+//! schedule (`stages.rs`), and the checks of values (`validate.rs`, the schedule's in `validate/schedule.rs`; those of stage conditions and the
 //! fluid in `conditions.rs`).
 //!
 //! The structs map one to one onto the TOML (`deny_unknown_fields`); `scenarios/README.md` documents the

@@ -1,0 +1,251 @@
+//! Checks of the schedule: the stages (what each runs for, the keys of its kind, its loads), the
+//! cycles and the histories, reported by path like the rest of [`super`].
+
+use super::*;
+
+impl Scenario {
+    /// The stages: what each runs for, the keys of its kind, its loads.
+    pub(super) fn check_stages(&self, names: &Names) -> std::result::Result<(), PathError> {
+        if self.stages.is_empty() {
+            return Err(PathError::new("stages", "at least one [[stages]] is required"));
+        }
+        for (i, s) in self.stages.iter().enumerate() {
+            let p = format!("stages.{i}");
+            match (s.steps, s.until, s.duration) {
+                (Some(_), None, None) | (None, Some(_), None) | (None, None, Some(_)) => {}
+                _ => return Err(PathError::new(p.clone(), "give exactly one of `steps`, `until` or `duration`")),
+            }
+            if let Some(d) = s.duration {
+                positive(format!("{p}.duration"), d, "duration (s)")?;
+                if s.kind.rules().mechanical_time && self.mechanics.density_scaling {
+                    return Err(PathError::new(
+                        format!("{p}.duration"),
+                        "a mechanical stage's duration needs physical time; with mechanics.density_scaling the time \
+                         step is a fictitious 1 s: give `steps`",
+                    ));
+                }
+            }
+            match s.until {
+                Some(u) if u != s.kind.rules().until => {
+                    let why = match u {
+                        Until::Steady => {
+                            "until = \"steady\" is for kind = \"thermal\" stages; mechanical stages use \"equilibrium\""
+                        }
+                        Until::Equilibrium => {
+                            "thermal stages run until = \"steady\"; their mechanics always relaxes to equilibrium"
+                        }
+                    };
+                    return Err(PathError::new(format!("{p}.until"), why));
+                }
+                _ => {}
+            }
+            if !s.kind.rules().relaxes
+                && (s.relax_every.is_some()
+                    || s.relax_temperature.is_some()
+                    || s.relax_ratio.is_some()
+                    || s.relax_max_steps.is_some())
+            {
+                return Err(PathError::new(p.clone(), "relax_* keys belong to kind = \"thermal\" stages"));
+            }
+            if s.thermal_increments == Some(0) || s.thermal_increments.is_some_and(|n| n > 1000) {
+                return Err(PathError::new(format!("{p}.thermal_increments"), "thermal_increments must be 1 to 1000"));
+            }
+            if !s.kind.rules().relaxes && s.thermal_increments.is_some() {
+                return Err(PathError::new(
+                    format!("{p}.thermal_increments"),
+                    "thermal_increments is for kind = \"thermal\"",
+                ));
+            }
+            if s.relax_every == Some(0) {
+                return Err(PathError::new(format!("{p}.relax_every"), "relax_every must be >= 1"));
+            }
+            if let Some(t) = s.relax_temperature {
+                positive(format!("{p}.relax_temperature"), t, "relax_temperature (K)")?;
+            }
+            if let Some(r) = s.ratio {
+                positive(format!("{p}.ratio"), r, "ratio")?;
+            }
+            if s.record_every == 0 {
+                return Err(PathError::new(format!("{p}.record_every"), "record_every must be >= 1"));
+            }
+            for (k, a) in s.apply.iter().enumerate() {
+                let ap = format!("{p}.apply.{k}");
+                if a.ramp.is_some() && !s.kind.rules().ramps {
+                    return Err(PathError::new(format!("{ap}.ramp"), "ramps are for kind = \"mechanical\" stages"));
+                }
+                names.group(format!("{ap}.group"), &a.group)?;
+                a.validate(&ap)?;
+                // Loads of one kind on one group replace each other across stages; within one stage two
+                // of the same kind would leave it to the order of the entries: refused.
+                let load = matches!(
+                    a.kind,
+                    ApplyKind::Traction | ApplyKind::Pressure | ApplyKind::HeatFlux | ApplyKind::Convection
+                );
+                if let Some(j) = s.apply[..k].iter().position(|b| load && b.group == a.group && b.kind == a.kind) {
+                    return Err(PathError::new(
+                        format!("{ap}.kind"),
+                        format!(
+                            "group '{}' already has a {:?} load in this stage (apply.{j}); give one per group and \
+                             kind (a traction and a pressure on one group add)",
+                            a.group, a.kind
+                        )
+                        .to_lowercase(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The `[[cycles]]` groups: existing stages in order, not overlapping.
+    pub(super) fn check_cycles(&self) -> std::result::Result<(), PathError> {
+        let mut covered = vec![false; self.stages.len()];
+        for (i, c) in self.cycles.iter().enumerate() {
+            let p = format!("cycles.{i}");
+            let find = |key: &str, name: &str| -> std::result::Result<usize, PathError> {
+                let hits: Vec<usize> =
+                    self.stages.iter().enumerate().filter(|(_, s)| s.name == name).map(|(k, _)| k).collect();
+                match hits[..] {
+                    [k] => Ok(k),
+                    [] => Err(PathError::new(format!("{p}.{key}"), format!("no stage named '{name}'"))),
+                    _ => Err(PathError::new(
+                        format!("{p}.{key}"),
+                        format!("stage name '{name}' is used {} times; a cycle needs unique names", hits.len()),
+                    )),
+                }
+            };
+            let (f, l) = (find("first", &c.first)?, find("last", &c.last)?);
+            if l < f {
+                return Err(PathError::new(
+                    format!("{p}.last"),
+                    format!("stage '{}' comes before '{}' in the file", c.last, c.first),
+                ));
+            }
+            if c.repeat == 0 {
+                return Err(PathError::new(format!("{p}.repeat"), "repeat must be >= 1"));
+            }
+            if covered[f..=l].iter().any(|&x| x) {
+                return Err(PathError::new(p, "cycles must not overlap"));
+            }
+            covered[f..=l].iter_mut().for_each(|x| *x = true);
+        }
+        Ok(())
+    }
+
+    /// The history columns: the joints, groups and components they name.
+    pub(super) fn check_history(&self, names: &Names) -> std::result::Result<(), PathError> {
+        for (i, h) in self.history.iter().enumerate() {
+            let p = format!("history.{i}");
+            if let Some(f) = h.scale {
+                if !f.is_finite() || f == 0.0 {
+                    return Err(PathError::new(
+                        format!("{p}.scale"),
+                        format!("scale must be finite and non-zero (got {f})"),
+                    ));
+                }
+            }
+            use Quantity::*;
+            match h.quantity {
+                JointOpening | JointStress | JointShear | JointShearStress => match &h.joint {
+                    Some(j) => names.joint(format!("{p}.joint"), j)?,
+                    None => return Err(PathError::new(p, "joint quantities need `joint`")),
+                },
+                Displacement => {
+                    match &h.group {
+                        Some(g) => names.group(format!("{p}.group"), g)?,
+                        None => return Err(PathError::new(p, "displacement needs `group`")),
+                    }
+                    match h.component.as_deref() {
+                        Some("x" | "y" | "z") => {}
+                        _ => {
+                            return Err(PathError::new(
+                                format!("{p}.component"),
+                                "component must be \"x\", \"y\" or \"z\"",
+                            ))
+                        }
+                    }
+                }
+                FailedNow | FailedPast => {
+                    if let Some(j) = &h.joint {
+                        names.joint(format!("{p}.joint"), j)?;
+                    }
+                    match h.flag.as_deref() {
+                        Some(f) if crate::laws::joint::flags::NAMES.contains(&f) => {}
+                        _ => {
+                            return Err(PathError::new(
+                                format!("{p}.flag"),
+                                "flag must be one of tension_load, tension_soft, tension_open, slip",
+                            ))
+                        }
+                    }
+                }
+                UnbalancedRatio | ThermalTime | Cycle | FlowTime => {}
+                FractureLength => {
+                    match &h.point {
+                        Some(x) => coordinate(format!("{p}.point"), x)?,
+                        None => return Err(PathError::new(p, "fracture_length needs `point` = [x, y, z] (the well)")),
+                    }
+                    if !matches!(h.component.as_deref(), None | Some("x" | "y" | "z")) {
+                        return Err(PathError::new(
+                            format!("{p}.component"),
+                            "component must be \"x\", \"y\" or \"z\"",
+                        ));
+                    }
+                }
+                FluidPressure | FluidAperture | FluidTemperature => match &h.point {
+                    Some(x) => coordinate(format!("{p}.point"), x)?,
+                    None => return Err(PathError::new(p, "point quantities need `point` = [x, y, z]")),
+                },
+                FluidInjected | FluidOutflow | FluidStored | WetNodes => {
+                    if let Some(g) = &h.group {
+                        names.group(format!("{p}.group"), g)?;
+                    }
+                }
+                Temperature => match &h.group {
+                    Some(g) => names.group(format!("{p}.group"), g)?,
+                    None => return Err(PathError::new(p, "temperature needs `group`")),
+                },
+                ZoneStress => {
+                    match &h.cuboid {
+                        Some(b) => coordinate(format!("{p}.box"), b)?,
+                        None => {
+                            return Err(PathError::new(
+                                p,
+                                "zone_stress needs `box` = [xmin, ymin, zmin, xmax, ymax, zmax]",
+                            ))
+                        }
+                    }
+                    const STRESS: [&str; 10] =
+                        ["xx", "yy", "zz", "xy", "yz", "zx", "mean", "von_mises", "max_principal", "min_principal"];
+                    if !h.component.as_deref().is_some_and(|c| STRESS.contains(&c)) {
+                        return Err(PathError::new(
+                            format!("{p}.component"),
+                            "component must be one of xx, yy, zz, xy, yz, zx, mean, von_mises, max_principal, min_principal",
+                        ));
+                    }
+                }
+                Reaction | BlockDisplacement | BlockRotation | PointDisplacement | PointVelocity | PointTemperature => {
+                    let point = matches!(h.quantity, PointDisplacement | PointVelocity | PointTemperature);
+                    if point {
+                        match &h.point {
+                            Some(x) => coordinate(format!("{p}.point"), x)?,
+                            None => return Err(PathError::new(p, "point quantities need `point` = [x, y, z]")),
+                        }
+                    } else {
+                        match &h.group {
+                            Some(g) => names.group(format!("{p}.group"), g)?,
+                            None => return Err(PathError::new(p, "this quantity needs `group`")),
+                        }
+                    }
+                    if h.quantity != PointTemperature && !matches!(h.component.as_deref(), Some("x" | "y" | "z")) {
+                        return Err(PathError::new(
+                            format!("{p}.component"),
+                            "component must be \"x\", \"y\" or \"z\"",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
