@@ -101,7 +101,8 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
 }
 
 /// One thermal step (thermal stages; the conduction explicit or implicit by `thermal.scheme`). In a
-/// model with a flow network — every subdomain holds all its nodes — the fluid first runs over the step: pressures by backward Euler (`flow::implicit_flow_step`),
+/// model with a flow network — every subdomain holds all its nodes — the fluid first runs over the step:
+/// pressures by backward Euler (`flow::implicit_flow_step`),
 /// the fluid heat with its exchange to the faces (`fluid_heat::fluid_heat`), the contact forces rebuilt
 /// with the new pressures; then the rock conducts (`heat::thermal_step`), taking the exchange the fluid
 /// left in `flow.hx`. A flow failure is returned beside the unbalance (the same on every subdomain); the

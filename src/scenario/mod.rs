@@ -1,7 +1,7 @@
 //! Scenario files (TOML): the schema (here; the joint definitions, read key by key, in `joints.rs`),
 //! loading with `--set` overrides and locating bad values by path (`source.rs`), the stages and their
-//! schedule (`stages.rs`), and the checks of values (`validate.rs`, the schedule's in `validate/schedule.rs`; those of stage conditions and the
-//! fluid in `conditions.rs`).
+//! schedule (`stages.rs`), and the checks of values (`validate.rs`, the schedule's in
+//! `validate/schedule.rs`; those of stage conditions and the fluid in `conditions.rs`).
 //!
 //! The structs map one to one onto the TOML (`deny_unknown_fields`); `scenarios/README.md` documents the
 //! schema with units. Loading is in three steps: the text is parsed into an editable document and the
