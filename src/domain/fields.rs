@@ -57,15 +57,17 @@ column_set! {
             heat_bc: f64, "J", STATE, ALWAYS;
             /// Net heat flow of this thermal step.
             heat: f64, "W", SCRATCH, HEAT;
-            /// Implicit conduction (`physics::implicit_heat`): the temperature increment of the step.
+            /// Implicit conduction (`physics::implicit_heat`): the temperature increment of the step;
+            /// RKL2 (`physics::rkl_heat`, all the `cg_` columns but `cg_r` are its scratch): `Y_{j−2}`.
             cg_x: f64, "K", SCRATCH, HEAT;
             /// Implicit conduction: the residual heat flow of the linear system.
             cg_r: f64, "W", SCRATCH, HEAT;
-            /// Implicit conduction: the search direction (ghosts need it for the product).
+            /// Implicit conduction: the search direction (ghosts need it for the product); RKL2: `Y_{j−1}`.
             cg_p: f64, "K", SCRATCH | HALO, HEAT;
-            /// Implicit conduction: the system matrix times the search direction.
+            /// Implicit conduction: the system matrix times the search direction; RKL2: `Y_j` (K).
             cg_q: f64, "W", SCRATCH, HEAT;
-            /// Implicit conduction: the diagonal of the system matrix (the preconditioner).
+            /// Implicit conduction: the diagonal of the system matrix (the preconditioner); RKL2: `Δt·M(Y_0)`
+            /// (K).
             cg_d: f64, "W/K", SCRATCH, HEAT;
             /// Nodal mean volumetric strain increment (mixed discretisation), or of ΔT.
             ev: f64, "-", SCRATCH | HALO, HEAT | MIXED;

@@ -68,15 +68,17 @@ pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::o
 /// Heat flows of every sub-contact (W): into side a, `h·A·(T_b − T_a)` across a closed joint plus the
 /// fluid's `h_x·(T_f − T_a)`; into side b's points (`heat_b`, shared by the weights), the opposite of
 /// the conduction plus the fluid's `h_x·(T_f − T_b)`. The fluid exchanges through the primary
-/// sub-contact of each wet flow node (`physics::fluid_heat`, with the node's `hx` and `tf` of this step).
-/// Without `fluid`, only the conduction across the joints (the part linear in `temp`, which the implicit
-/// scheme's matrix holds; the fluid's exchange stays with the step's start in its right-hand side).
+/// sub-contact of each wet flow node (`physics::fluid_heat`, with the node's `hx` and `tf` of this step),
+/// its face temperatures taken from `fluid` — the step's start, which the fluid's own step used, while the
+/// conduction takes `temp` (the same array in the explicit step; a stage's temperatures in
+/// `physics::rkl_heat`). Without `fluid`, only the conduction across the joints (the part linear in
+/// `temp`, which the implicit scheme's matrix holds; the fluid's exchange stays in its right-hand side).
 pub fn compute_contact_heat(
     sc: &mut SubContactFields,
     temp: &[f64],
     conductance: &[f64],
     fl: &FlowFields,
-    fluid: bool,
+    fluid: Option<&[f64]>,
 ) {
     for k in 0..sc.node.len() {
         let h = conductance[sc.joint[k] as usize];
@@ -84,12 +86,13 @@ pub fn compute_contact_heat(
         let (ta, tb) = super::coupling::face_temperatures(sc, k, temp);
         let q = if open || h == 0.0 { 0.0 } else { h * sc.area[k] * (tb - ta) };
         let (mut qa, mut qb) = (q, -q);
-        if fluid && sc.fprimary[k] {
+        if let Some(face) = fluid.filter(|_| sc.fprimary[k]) {
             let n = sc.fnode[k] as usize;
             let hx = fl.hx[n];
             if hx > 0.0 {
-                qa += hx * (fl.tf[n] - ta);
-                qb += hx * (fl.tf[n] - tb);
+                let (fa, fb) = if std::ptr::eq(face, temp) { (ta, tb) } else { super::coupling::face_temperatures(sc, k, face) };
+                qa += hx * (fl.tf[n] - fa);
+                qb += hx * (fl.tf[n] - fb);
             }
         }
         sc.heat[k] = qa;
@@ -190,7 +193,7 @@ pub fn thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut 
     let dt = sub.settings.dt_th;
     let k = sub.settings.thermal.conductivity;
     let mut ub = Unbalance::default();
-    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, true);
+    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, Some(&sub.gp.temp));
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
     compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {
@@ -253,7 +256,7 @@ pub fn local_thermal_step(sub: &Subdomain, safety: f64) -> (f64, crate::domain::
 
 /// The thermal step of a thermal stage: the exact minimum over subdomains of their stable steps (times
 /// `thermal.safety`), or with `thermal.capacity_scaling` the mean of every gridpoint's own step
-/// (capacities then raised to be stable at it); with the implicit scheme that times
+/// (capacities then raised to be stable at it); with the implicit and RKL2 schemes that times
 /// `thermal.step_factor`, at most `thermal.safety` times the fluid exchange's limit
 /// (`implicit_heat::exchange_limit`). `None` when nothing conducts. Every subdomain calls it (one or two
 /// reductions).
@@ -275,7 +278,7 @@ pub fn stage_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport:
         scale_capacities(sub, dt, safety);
     }
     let solver = sub.settings.heat_solver;
-    if solver.scheme == crate::scenario::ThermalScheme::Implicit {
+    if solver.scheme != crate::scenario::ThermalScheme::Explicit {
         // A multiple of the stable step, within the lagged fluid exchange's own limit.
         let limit = super::implicit_heat::exchange_limit(sub);
         let mut r =

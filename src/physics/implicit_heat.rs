@@ -104,7 +104,7 @@ pub fn exchange_limit(sub: &Subdomain) -> f64 {
 /// flows of the temperatures `p` without their sources, in gather order.
 fn product(sub: &mut Subdomain, dt: f64) {
     let k = sub.settings.thermal.conductivity;
-    compute_contact_heat(&mut sub.sc, &sub.gp.cg_p, &sub.conductance, &sub.flow, false);
+    compute_contact_heat(&mut sub.sc, &sub.gp.cg_p, &sub.conductance, &sub.flow, None);
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
     compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, n_owned..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {
@@ -151,7 +151,7 @@ pub fn implicit_thermal_step<T: Transport + ?Sized>(
     let tol = sub.settings.heat_solver.tolerance;
     // The right-hand side q(T), with the magnitudes that scale the stop: the explicit gather.
     let k = sub.settings.thermal.conductivity;
-    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, true);
+    compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, Some(&sub.gp.temp));
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
     compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
     for (zr, gr) in sub.chunks.iter().cloned() {

@@ -8,6 +8,7 @@ pub mod heat;
 pub mod implicit_heat;
 pub mod integrate;
 pub mod loads;
+pub mod rkl_heat;
 pub mod timestep;
 pub mod zones;
 
@@ -100,7 +101,7 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
     ub
 }
 
-/// One thermal step (thermal stages; the conduction explicit or implicit by `thermal.scheme`). In a
+/// One thermal step (thermal stages; the conduction explicit, implicit or RKL2 by `thermal.scheme`). In a
 /// model with a flow network — every subdomain holds all its nodes — the fluid first runs over the step:
 /// pressures by backward Euler (`flow::implicit_flow_step`),
 /// the fluid heat with its exchange to the faces (`fluid_heat::fluid_heat`), the contact forces rebuilt
@@ -133,6 +134,7 @@ pub fn thermal_step(
             sub.thermal_iterations += iterations;
             ub
         }
+        crate::scenario::ThermalScheme::Rkl2 => rkl_heat::rkl_thermal_step(sub, transport, measure),
     };
     sub.timers.conduction += t2.elapsed().as_secs_f64();
     (ub, result)

@@ -82,10 +82,13 @@ pub struct ThermalSpec {
     /// Scale every heat capacity so that each gridpoint has the same stable step: reaches a steady state
     /// sooner; transients are then not physical. For `until = "steady"` runs.
     pub capacity_scaling: bool,
-    /// Time integration of the conduction: `"explicit"` (forward Euler at the stable step, the default)
-    /// or `"implicit"` (backward Euler at `step_factor` stable steps; benches/README.md says when it pays).
+    /// Time integration of the conduction: `"explicit"` (forward Euler at the stable step, the default),
+    /// `"implicit"` (backward Euler at `step_factor` stable steps) or `"rkl2"` (super-steps of
+    /// `step_factor` stable steps in about `2·sqrt(step_factor)` explicit stages); benches/README.md says
+    /// when each pays.
     pub scheme: ThermalScheme,
-    /// Implicit scheme: the thermal step as a multiple of the explicit stable step (≥ 1), default 10.
+    /// Implicit and RKL2 schemes: the thermal step as a multiple of the explicit stable step (≥ 1, at most
+    /// 1e4), default 10.
     pub step_factor: f64,
     /// Implicit scheme: the solve stops when the largest residual heat flow at a gridpoint is at most this
     /// times the mean summed magnitude of the flows at a gridpoint, (0, 1e-3], default 1e-10.
@@ -101,6 +104,8 @@ pub enum ThermalScheme {
     Explicit,
     /// Backward Euler at `step_factor` times the stable step (`physics::implicit_heat`).
     Implicit,
+    /// Runge–Kutta–Legendre super-steps of `step_factor` stable steps (`physics::rkl_heat`).
+    Rkl2,
 }
 
 impl Default for ThermalSpec {

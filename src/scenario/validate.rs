@@ -183,10 +183,10 @@ impl Scenario {
             return Err(PathError::new("thermal.safety", "safety must be in (0, 1]"));
         }
         positive("thermal.steady_ratio".into(), th.steady_ratio, "steady_ratio")?;
-        if !(th.step_factor >= 1.0 && th.step_factor.is_finite()) {
+        if !(1.0..=1e4).contains(&th.step_factor) {
             return Err(PathError::new(
                 "thermal.step_factor",
-                format!("step_factor must be a finite number ≥ 1 (got {})", th.step_factor),
+                format!("step_factor must be a number in [1, 1e4] (got {})", th.step_factor),
             ));
         }
         if !(th.tolerance > 0.0 && th.tolerance <= 1e-3) {
