@@ -415,11 +415,14 @@ fn solver_settings_are_checked() {
     expect_error("step-factor-nan", BASE, &["thermal.step_factor=nan"], None, "thermal.step_factor");
     expect_error("tolerance", BASE, &["thermal.tolerance=0.1"], None, "thermal.tolerance");
     expect_error("tolerance-zero", BASE, &["thermal.tolerance=0"], None, "thermal.tolerance");
-    expect_error("scheme", BASE, &["thermal.scheme=crank"], None, "expected `explicit` or `implicit`");
+    expect_error("scheme", BASE, &["thermal.scheme=crank"], None, "expected one of `explicit`, `implicit`, `rkl2`");
+    expect_error("step-factor-huge", BASE, &["thermal.step_factor=1e9"], None, "thermal.step_factor");
     expect_error("relax-damping", BASE, &["mechanics.relaxation_damping=1"], None, "mechanics.relaxation_damping");
     expect_error("relax-damping-neg", BASE, &["mechanics.relaxation_damping=-0.1"], None, "relaxation_damping");
     expect_error("relax-kinetic", BASE, &["mechanics.relaxation_kinetic=3"], None, "expected a boolean");
     let ok = ["thermal.scheme=implicit", "thermal.step_factor=30", "mechanics.relaxation_damping=0.3"];
     let (code, err) = check("solver-ok", BASE, &[ok[0], ok[1], ok[2], "mechanics.relaxation_kinetic=true"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = check("solver-rkl2", BASE, &["thermal.scheme=rkl2", "thermal.step_factor=40"]);
     assert_eq!(code, 0, "{err}");
 }

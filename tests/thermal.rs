@@ -86,11 +86,11 @@ fn another_geometry_set_on_the_command_line() {
 
 #[test]
 fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
-    // Both conduction schemes; the implicit one with the kinetic damping of the relaxations.
+    // The three conduction schemes; the implicit one with the kinetic damping of the relaxations.
     let file = common::scenario_path("hollow_cylinder_tm.toml");
     let sets =
         ["model.zone_size=0.2", "model.domain.annulus.sectors=4", "stages.0.ratio=1e-6", "stages.0.relax_ratio=1e-5"];
-    for scheme in ["explicit", "implicit"] {
+    for scheme in ["explicit", "implicit", "rkl2"] {
         let mut first: Option<(String, Vec<u8>, Vec<u8>)> = None;
         for t in [1usize, 2, 3] {
             let out = common::scratch(&format!("thermal-{scheme}-{t}"));
@@ -196,6 +196,38 @@ fn implicit_conduction_converges_at_first_order_to_the_explicit() {
     }
 }
 
+/// RKL2 super-steps (`physics::rkl_heat`) on the same bar at 10 and 40 explicit stable steps: within
+/// 0.01 K of the explicit run at every probe (measured at most 0.0021 and 0.0049 K; backward Euler at 10
+/// steps: 0.022 K), within 0.05 K of erfc, the stage's duration reached, the rock's heat balance closed.
+#[test]
+fn rkl2_super_steps_follow_the_explicit_run() {
+    let kappa = 2.5 / (2700.0 * 1000.0);
+    let erfc = granite::validate::closed::erfc;
+    let cols = [("T_x0050", 0.05), ("T_x0100", 0.1), ("T_x0150", 0.15), ("T_x0200", 0.2), ("T_x0300", 0.3)];
+    let run = |sets: &[&str]| {
+        let out = common::scratch(&format!("rkl2-{}", sets.join("-")));
+        let (_, s) = common::run(&common::scenario_path("conduction_step.toml"), sets, &out);
+        let t: Vec<f64> = cols.iter().map(|(c, _)| *common::column(&out, c).last().expect("row")).collect();
+        (s, t)
+    };
+    let (se, explicit) = run(&["thermal.scheme=explicit"]);
+    for factor in [10.0, 40.0] {
+        let set = format!("thermal.step_factor={factor}");
+        let (s, t) = run(&["thermal.scheme=rkl2", &set]);
+        assert!((s.thermal_time - se.thermal_time).abs() < 1e-12 * se.thermal_time, "ends at the duration");
+        assert_eq!(s.stages[0].steps as f64, (se.stages[0].steps as f64 / factor).ceil(), "x{factor}: steps");
+        let balance = s.heat.as_ref().expect("heat balance").rock_balance;
+        assert!(balance.abs() <= 1e-10, "x{factor}: rock heat balance {balance}");
+        for (i, (col, x)) in cols.iter().enumerate() {
+            let exact = 300.0 + 10.0 * erfc(x / (2.0 * (kappa * se.thermal_time).sqrt()));
+            let d = t[i] - explicit[i];
+            eprintln!("x{factor} {col}: erfc {exact:.4}, explicit {:.4}, rkl2 {d:+.5} K", explicit[i]);
+            assert!(d.abs() < 0.01, "x{factor} {col}: {} vs explicit {}", t[i], explicit[i]);
+            assert!((t[i] - exact).abs() < 0.05, "x{factor} {col}: {} vs erfc {exact}", t[i]);
+        }
+    }
+}
+
 /// `cylinder_cycles.toml` with its heating stage run for `duration` seconds, once.
 fn duration_text(duration: f64) -> String {
     std::fs::read_to_string(common::scenario_path("cylinder_cycles.toml"))
@@ -250,8 +282,9 @@ fn a_thermal_stage_runs_for_its_duration_and_restarts_inside_it() {
 /// cells, where the former 12-tetrahedra zoning dipped 0.51 K below the initial temperature after one
 /// step); within 1 mK on a coarse 6-sector annulus, whose trapezoidal cells (corner angles 90 ± 7.5°)
 /// leave small positive conductances (measured: 0.15 mK below after 3 steps; the former zoning 0.22 K).
-#[test]
-fn temperatures_stay_within_the_initial_and_boundary_values() {
+/// The box and the coarse annulus of the maximum-principle tests, held hot and cold on two faces, run
+/// `steps` thermal steps with the extra settings `sets`: the lowest and highest temperature reached.
+fn held_transient(what: &str, steps: u32, sets: &[&str]) -> (f64, f64) {
     let annulus = concat!(
         r#"domain = { annulus = { center = [0, 0, 0], inner = 0.5, outer = 2.0, height = 0.2, "#,
         r#"from = 0, to = 90, sectors = 6, joint = "glue" } }"#,
@@ -259,13 +292,10 @@ fn temperatures_stay_within_the_initial_and_boundary_values() {
     );
     let cube = r#"domain = { box = { lo = [0, 0, 0], hi = [1, 0.6, 0.4] } }
 zone_size = 0.2"#;
-    for (what, model, hot, cold, tol) in
-        [("box", cube, "x0", "x1", 1e-9), ("annulus", annulus, "annulus_inner", "annulus_outer", 1e-3)]
-    {
-        let mut worst = (f64::INFINITY, f64::NEG_INFINITY);
-        for steps in [1u32, 2, 3, 5, 8, 13, 40] {
-            let text = format!(
-                r#"name = "dmp"
+    let (model, hot, cold) =
+        if what == "box" { (cube, "x0", "x1") } else { (annulus, "annulus_inner", "annulus_outer") };
+    let text = format!(
+        r#"name = "dmp"
 [model]
 {model}
 [rock]
@@ -299,17 +329,50 @@ apply = [
   {{ group = "{cold}", kind = "temperature", value = 293.15 }},
 ]
 "#
-            );
-            let (sc, src) = scenario::load_str("dmp.toml", &text, &[]).expect("loads");
-            let mut sim = Simulation::new(sc, &src).expect("builds");
-            let out = common::scratch(&format!("dmp-{what}-{steps}"));
-            let s = sim.run(&out, granite::run::Progress::Off, 2).expect("runs");
-            assert!(s.temperature.max > 293.15 + 1e-3, "{what}: heat entered after {steps} steps");
-            worst = (worst.0.min(s.temperature.min), worst.1.max(s.temperature.max));
+    );
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (sc, src) = scenario::load_str("dmp.toml", &text, &sets).expect("loads");
+    let mut sim = Simulation::new(sc, &src).expect("builds");
+    let out = common::scratch(&format!("dmp-{what}-{steps}-{}", sets.join("-")));
+    let s = sim.run(&out, granite::run::Progress::Off, 2).expect("runs");
+    assert!(s.temperature.max > 293.15 + 1e-3, "{what}: heat entered after {steps} steps");
+    (s.temperature.min, s.temperature.max)
+}
+
+/// The discrete maximum principle (`physics::heat`): with every source at or above the initial 293.15 K
+/// and the walls held at 293.15 K and 313.15 K, no gridpoint leaves [293.15, 313.15] K at any step of
+/// the transient, with physical (not scaled) capacities. Exactly on a box held hot on one face (rectangular
+/// cells, where the former 12-tetrahedra zoning dipped 0.51 K below the initial temperature after one
+/// step); within 1 mK on a coarse 6-sector annulus, whose trapezoidal cells (corner angles 90 ± 7.5°)
+/// leave small positive conductances (measured: 0.15 mK below after 3 steps; the former zoning 0.22 K).
+#[test]
+fn temperatures_stay_within_the_initial_and_boundary_values() {
+    for (what, tol) in [("box", 1e-9), ("annulus", 1e-3)] {
+        let mut worst = (f64::INFINITY, f64::NEG_INFINITY);
+        for steps in [1u32, 2, 3, 5, 8, 13, 40] {
+            let (lo, hi) = held_transient(what, steps, &[]);
+            worst = (worst.0.min(lo), worst.1.max(hi));
         }
         eprintln!("{what}: temperatures within [{:.6}, {:.6}] K over the transient", worst.0, worst.1);
         assert!(worst.0 >= 293.15 - tol, "{what}: undershoot to {} K", worst.0);
         assert!(worst.1 <= 313.15 + tol, "{what}: overshoot to {} K", worst.1);
+    }
+}
+
+/// RKL2 super-steps keep no discrete maximum principle (`physics::rkl_heat`): how far the box's
+/// temperatures leave [293.15, 313.15] K in the first super-steps after the hot face is raised by 20 K,
+/// at 10 and 40 stable steps a super-step. A bound, not zero (measured: see the eprintln).
+#[test]
+fn rkl2_overshoot_of_a_sharp_front_is_bounded() {
+    for factor in ["10", "40"] {
+        let set = format!("thermal.step_factor={factor}");
+        let mut worst = (f64::INFINITY, f64::NEG_INFINITY);
+        for steps in [1u32, 2, 3, 5] {
+            let (lo, hi) = held_transient("box", steps, &["thermal.scheme=rkl2", &set]);
+            worst = (worst.0.min(lo), worst.1.max(hi));
+        }
+        eprintln!("rkl2 x{factor}: temperatures within [{:.6}, {:.6}] K", worst.0, worst.1);
+        assert!(worst.0 >= 293.15 - 0.5 && worst.1 <= 313.15 + 0.5, "rkl2 x{factor}: {worst:?}");
     }
 }
 
