@@ -251,6 +251,7 @@ pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
         cycle: 0,
         ratio: 0.0,
         stages_done: vec![],
+        history: None,
         state: sim.state.clone(),
     };
     let dir = std::env::temp_dir().join(format!("granite-ckbench-{}", std::process::id()));

@@ -222,6 +222,21 @@ fn damaged_and_foreign_checkpoints_are_refused() {
         refused(&ap, "metadata checksum mismatch");
     }
 
+    // A metadata string (a u8 dataset under meta/, never a variable-length attribute) edited: the
+    // metadata checksum catches it.
+    for name in ["scenario_name", "scenario_text", "stages_done"] {
+        let tp = dir.join(format!("text-{name}.h5"));
+        std::fs::copy(&good, &tp).expect("copy");
+        {
+            let f = hdf5::File::open_rw(&tp).expect("open");
+            let d = f.dataset(&format!("meta/{name}")).expect("meta string");
+            let mut b = d.read_raw::<u8>().expect("read");
+            b[0] ^= 1;
+            d.write_raw(&b).expect("edit");
+        }
+        refused(&tp, "metadata checksum mismatch");
+    }
+
     // A dataset's shape damaged in its header (rows 2^56): refused from the stored byte count, before
     // anything of that size is allocated.
     let rows = (zones as u64).to_le_bytes();

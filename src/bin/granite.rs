@@ -366,10 +366,36 @@ fn refuse_serial_command_under_mpi(command: &Command) -> Option<ExitCode> {
     Some(ExitCode::from(2))
 }
 
+/// A command-line error in one line (clap's first line, with its tip folded in) and exit code 2; help
+/// and version requests print as clap prints them.
+fn command_line_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(2)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    let text = e.render().to_string();
+    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let first = lines.first().copied().unwrap_or("error: bad command line");
+    let tip = lines.iter().find(|l| l.starts_with("tip:")).map(|t| format!(" ({t})")).unwrap_or_default();
+    eprintln!("{first}{tip}; see granite --help");
+    ExitCode::from(2)
+}
+
 fn main() -> ExitCode {
     ignore_file_size_signal();
     default_pipe_signal();
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => return command_line_error(e),
+    };
     if let Some(code) = refuse_serial_command_under_mpi(&cli.command) {
         return code;
     }
@@ -457,6 +483,12 @@ fn run_command(args: RunArgs) -> ExitCode {
     }
     let (sc, src) = match scenario::load(&path, &set) {
         Ok(x) => x,
+        // The flag's own value is named as the flag, not as the override it became.
+        Err(granite::error::Error::Input { location, message })
+            if location.starts_with("--set output.fields.every") =>
+        {
+            return fail_on(granite::error::Error::Input { location: "--fields-every".into(), message }, rank)
+        }
         Err(e) => return fail_on(e, rank),
     };
     let mut sim = match Simulation::new(sc, &src) {

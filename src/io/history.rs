@@ -24,6 +24,21 @@ pub struct HistoryWriter {
     line: String,
     /// When `pending` last went to the file.
     flushed: std::time::Instant,
+    /// Data rows in the file so far (kept and new).
+    rows: u64,
+    /// The xxh3-64 of every byte of the file so far (header and rows), updated as rows are added.
+    digest: xxhash_rust::xxh3::Xxh3,
+}
+
+/// What a checkpoint records of the history written up to it ([`HistoryWriter::record`]): the data
+/// rows and the xxh3-64 digest of the file's bytes through the last of them. A restart keeps the old
+/// file only when the rows it keeps have exactly this count and digest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HistoryRecord {
+    /// Data rows (the header not counted).
+    pub rows: u64,
+    /// xxh3-64 of the header and those rows, as written.
+    pub digest: u64,
 }
 
 /// Rows go to the file once this long has passed since the last write (or [`FLUSH_BYTES`] are pending),
@@ -45,6 +60,8 @@ impl HistoryWriter {
             pending: String::with_capacity(2 * FLUSH_BYTES),
             line: String::with_capacity(256),
             flushed: std::time::Instant::now(),
+            rows: 0,
+            digest: xxhash_rust::xxh3::Xxh3::new(),
         };
         let mut header = String::from("step,time,stage");
         for c in columns {
@@ -52,44 +69,89 @@ impl HistoryWriter {
             header.push_str(c);
         }
         header.push('\n');
-        w.pending.push_str(&header);
+        w.push(&header, false);
         Ok(w)
     }
 
     /// Continues a history after a restart from step `upto`: the rows of an existing file up to that
     /// step are kept (later ones were written after the checkpoint by the interrupted run), then new rows
-    /// follow. Without an existing file (or with other columns) a new one is started.
-    pub fn resume(path: &Path, columns: &[String], upto: u64) -> Result<Self> {
-        let old = std::fs::read_to_string(path).ok();
+    /// follow. Without an existing file (or with other columns) a new one is started. With `expect` (the
+    /// checkpoint's [`HistoryRecord`]), the kept rows must be exactly the ones the checkpoint saw: a file
+    /// cut, shortened or edited before the checkpoint's step is not continued — it is moved aside to
+    /// `history.csv.damaged` (nothing is deleted) and a new file starts at `upto`; `damaged` then says so.
+    pub fn resume(path: &Path, columns: &[String], upto: u64, expect: Option<HistoryRecord>) -> Result<Resumed> {
+        let old = if path.exists() { Some(crate::io::read_regular_text(path)?) } else { None };
         let mut w = Self::create(path, columns)?;
         w.started_at = Some(upto);
+        let mut damaged = None;
         if let Some(old) = old {
             let mut lines = old.lines();
             let header = lines.next().unwrap_or("");
-            let expect = std::iter::once("step,time,stage".to_string())
+            let expect_header = std::iter::once("step,time,stage".to_string())
                 .chain(columns.iter().cloned())
                 .collect::<Vec<_>>()
                 .join(",");
-            if header == expect {
-                w.started_at = None;
+            if header == expect_header {
                 // A last line without its newline is a row cut by the death of the run that wrote it.
                 let whole = if old.ends_with('\n') { usize::MAX } else { old.lines().count().saturating_sub(2) };
+                let mut kept = Vec::new();
                 for l in lines.take(whole) {
                     let step: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
                     match step {
-                        Some(s) if s <= upto => {
-                            w.pending.push_str(l);
+                        Some(s) if s <= upto => kept.push(l),
+                        _ => break,
+                    }
+                }
+                let mut probe = xxhash_rust::xxh3::Xxh3::new();
+                probe.update(header.as_bytes());
+                probe.update(b"\n");
+                for l in &kept {
+                    probe.update(l.as_bytes());
+                    probe.update(b"\n");
+                }
+                let found = HistoryRecord { rows: kept.len() as u64, digest: probe.digest() };
+                match expect {
+                    Some(e) if e != found => {
+                        damaged = Some(format!(
+                            "holds {} row(s) up to step {upto} where the checkpoint saw {}{}",
+                            found.rows,
+                            e.rows,
+                            if found.rows == e.rows { " with other contents" } else { "" }
+                        ));
+                    }
+                    _ => {
+                        w.started_at = None;
+                        for l in kept {
+                            w.push(l, true);
                             w.pending.push('\n');
+                            w.digest.update(b"\n");
                             if w.pending.len() >= FLUSH_BYTES {
                                 w.flush()?;
                             }
                         }
-                        _ => break,
                     }
                 }
             }
+            if damaged.is_some() {
+                let aside = path.with_extension("csv.damaged");
+                std::fs::write(&aside, &old).map_err(|e| Error::io(&aside, e))?;
+            }
         }
-        Ok(w)
+        Ok(Resumed { writer: w, damaged })
+    }
+
+    /// Appends `text` to what is pending and to the digest (`row`: it is a data row).
+    fn push(&mut self, text: &str, row: bool) {
+        self.pending.push_str(text);
+        self.digest.update(text.as_bytes());
+        if row {
+            self.rows += 1;
+        }
+    }
+
+    /// The rows written so far and their digest, for a checkpoint.
+    pub fn record(&self) -> HistoryRecord {
+        HistoryRecord { rows: self.rows, digest: self.digest.digest() }
     }
 
     /// Writes one row.
@@ -102,6 +164,8 @@ impl HistoryWriter {
         }
         self.line.push('\n');
         self.pending.push_str(&self.line);
+        self.digest.update(self.line.as_bytes());
+        self.rows += 1;
         if self.pending.len() >= FLUSH_BYTES || self.flushed.elapsed() >= FLUSH_EVERY {
             self.flush()?;
         }
@@ -125,16 +189,34 @@ impl Drop for HistoryWriter {
     }
 }
 
+/// [`HistoryWriter::resume`]'s result: the writer, and why the old file was not continued when it was
+/// damaged (moved to `history.csv.damaged`).
+pub struct Resumed {
+    /// The writer (continuing the old rows, or a new file).
+    pub writer: HistoryWriter,
+    /// Set when the old file did not hold the checkpoint's rows.
+    pub damaged: Option<String>,
+}
+
 /// Rows of a history file: the numbers (NaN in the `stage` column) and the stage name.
 pub type Rows = Vec<(Vec<f64>, String)>;
 
 /// Reads a history file back: header and rows.
 pub fn read(path: &Path) -> Result<(Vec<String>, Rows)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::io::read_regular_text(path)?;
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap_or("").split(',').map(String::from).collect();
     let mut rows = Vec::new();
     for (n, l) in lines.enumerate() {
+        let fields = l.split(',').count();
+        if fields != header.len() {
+            return Err(Error::Runtime(format!(
+                "{}:{}: {fields} fields where the header has {} (a row cut or damaged)",
+                path.display(),
+                n + 2,
+                header.len()
+            )));
+        }
         let mut vals = Vec::new();
         let mut stage = String::new();
         for (i, f) in l.split(',').enumerate() {
@@ -539,16 +621,65 @@ mod tests {
         let path = dir.join("history.csv");
         let cols = vec!["a".to_string()];
         std::fs::write(&path, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n3,3,s,0.1").expect("write");
-        drop(HistoryWriter::resume(&path, &cols, 10).expect("resume"));
+        drop(HistoryWriter::resume(&path, &cols, 10, None).expect("resume"));
         let text = std::fs::read_to_string(&path).expect("read");
         assert_eq!(text, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n");
         // Whole, it is kept up to the checkpoint's step.
         std::fs::write(&path, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n3,3,s,0.1\n").expect("write");
-        let mut w = HistoryWriter::resume(&path, &cols, 2).expect("resume");
+        let mut w = HistoryWriter::resume(&path, &cols, 2, None).expect("resume").writer;
         w.row(3, 3.0, "t", &[7.0]).expect("row");
         w.flush().expect("flush");
         let text = std::fs::read_to_string(&path).expect("read");
         assert_eq!(text, "step,time,stage,a\n1,1,s,0.5\n2,2,s,0.25\n3,3,t,7\n");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A history damaged before the checkpoint's step (a row missing, a value changed, the rows cut
+    /// short) is not continued: the old file is moved aside whole and a new one starts (issue 36).
+    #[test]
+    fn a_damaged_history_is_moved_aside_not_continued() {
+        let dir = std::env::temp_dir().join(format!("granite-history-damaged-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("history.csv");
+        let cols = vec!["a".to_string()];
+        let mut w = HistoryWriter::create(&path, &cols).expect("create");
+        for k in 1..=6u64 {
+            w.row(k, k as f64, "s", &[0.5 * k as f64]).expect("row");
+        }
+        w.flush().expect("flush");
+        let at4 = {
+            // The record a checkpoint at step 4 would have taken: the same writer up to row 4.
+            let mut v = HistoryWriter::create(&dir.join("probe.csv"), &cols).expect("create");
+            for k in 1..=4u64 {
+                v.row(k, k as f64, "s", &[0.5 * k as f64]).expect("row");
+            }
+            v.record()
+        };
+        drop(w);
+        let intact = std::fs::read_to_string(&path).expect("read");
+        let r = HistoryWriter::resume(&path, &cols, 4, Some(at4)).expect("resume");
+        assert!(r.damaged.is_none() && r.writer.started_at.is_none(), "an intact file is continued");
+        assert_eq!(r.writer.record(), at4, "its record is the checkpoint's");
+        drop(r);
+        let mut lines: Vec<&str> = intact.lines().collect();
+        for (what, text) in [
+            ("row 2 missing", {
+                lines.remove(2);
+                lines.join("\n") + "\n"
+            }),
+            ("a value changed", intact.replace("3,3,s,1.5", "3,3,s,1.6")),
+            ("cut after row 2", intact.lines().take(3).collect::<Vec<_>>().join("\n") + "\n"),
+            ("header only", "step,time,stage,a\n".to_string()),
+        ] {
+            std::fs::write(&path, &text).expect("write");
+            let r = HistoryWriter::resume(&path, &cols, 4, Some(at4)).expect("resume");
+            assert!(r.damaged.is_some(), "{what}: refused to continue");
+            assert_eq!(r.writer.started_at, Some(4), "{what}: a new file from the checkpoint");
+            drop(r);
+            assert_eq!(std::fs::read_to_string(&path).expect("read"), "step,time,stage,a\n", "{what}");
+            let aside = std::fs::read_to_string(dir.join("history.csv.damaged")).expect("kept aside");
+            assert_eq!(aside, text, "{what}: the old file kept whole");
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

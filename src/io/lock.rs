@@ -54,7 +54,12 @@ impl DirLock {
             match attempt {
                 Ok(file) => {
                     if let Some(mut f) = file {
-                        f.write_all(me.as_bytes()).and_then(|_| f.sync_all()).map_err(|e| Error::io(&path, e))?;
+                        if let Err(e) = f.write_all(me.as_bytes()).and_then(|_| f.sync_all()) {
+                            // A full disk: neither our file nor an empty lock is left behind.
+                            let _ = std::fs::remove_file(&tmp);
+                            let _ = std::fs::remove_file(&path);
+                            return Err(Error::io(&path, e));
+                        }
                     }
                     let _ = std::fs::remove_file(&tmp);
                     return Ok(DirLock { path });

@@ -6,6 +6,9 @@ use crate::error::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
+/// Most points a line series draws (a history of a million rows is decimated to this).
+pub const MAX_LINE_POINTS: usize = 20_000;
+
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Style {
@@ -20,15 +23,34 @@ pub enum Style {
 pub struct Series {
     /// Legend text.
     pub name: String,
-    /// `(x, y)` points; non-finite ones are skipped.
+    /// `(x, y)` points; non-finite ones (and beyond ±1e300) are skipped.
     pub points: Vec<(f64, f64)>,
     /// Line or dots.
     pub style: Style,
 }
 
 impl Series {
-    /// A line series.
+    /// A line series; beyond [`MAX_LINE_POINTS`] points, each run of consecutive points is kept as its
+    /// lowest and highest (in order), so that peaks survive the decimation.
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        let points = if points.len() <= MAX_LINE_POINTS {
+            points
+        } else {
+            let run = points.len().div_ceil(MAX_LINE_POINTS / 2);
+            let mut thin = Vec::with_capacity(MAX_LINE_POINTS + 1);
+            for chunk in points.chunks(run) {
+                let finite = || chunk.iter().enumerate().filter(|(_, p)| drawable(p.0) && drawable(p.1));
+                let lo = finite().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).map(|(i, _)| i);
+                let hi = finite().max_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).map(|(i, _)| i);
+                if let (Some(lo), Some(hi)) = (lo, hi) {
+                    thin.push(chunk[lo.min(hi)]);
+                    if lo != hi {
+                        thin.push(chunk[lo.max(hi)]);
+                    }
+                }
+            }
+            thin
+        };
         Self { name: name.into(), points, style: Style::Line }
     }
     /// A dot series, thinned to at most `max` evenly spaced points (every point when fewer).
@@ -75,18 +97,26 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Whether a value can be drawn: finite and within ±1e300 (the chart's tick arithmetic on values near
+/// `f64::MAX` overflows and never ends); others are left out like NaN.
+fn drawable(v: f64) -> bool {
+    v.is_finite() && v.abs() <= 1e300
+}
+
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) =
-        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        values.filter(|&v| drawable(v)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    if hi - lo <= 1e-12 * lo.abs().max(hi.abs()) {
+    // Halves first: the span of values near ±f64::MAX overflows.
+    let half = hi / 2.0 - lo / 2.0;
+    if half <= 0.5e-12 * lo.abs().max(hi.abs()) {
         let pad = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
-        return (lo - pad, hi + pad);
+        return ((lo - pad).max(-f64::MAX), (hi + pad).min(f64::MAX));
     }
-    let pad = 0.05 * (hi - lo);
-    (lo - pad, hi + pad)
+    let pad = 0.1 * half;
+    ((lo - pad).max(-f64::MAX), (hi + pad).min(f64::MAX))
 }
 
 /// A tick label with as many decimals as the axis span needs (scientific beyond 1e5 or below 1e-3).
@@ -140,8 +170,7 @@ pub fn write(dir: &Path, fig: &Figure) -> Result<()> {
             .map_err(|e| fail(e.to_string()))?;
         for (i, s) in panel.series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
-            let pts: Vec<(f64, f64)> =
-                s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| drawable(p.0) && drawable(p.1)).collect();
             match s.style {
                 Style::Line => chart
                     .draw_series(LineSeries::new(pts, color.stroke_width(2)))
@@ -167,15 +196,33 @@ pub fn write(dir: &Path, fig: &Figure) -> Result<()> {
     root.present().map_err(|e| fail(e.to_string()))
 }
 
-/// Reads a CSV file of numbers with a header row (non-numeric fields read as NaN).
+/// Reads a CSV file of numbers with a header row (non-numeric fields read as NaN). A row with another
+/// number of fields than the header (a history cut mid-line, a ragged row) is skipped, and how many were
+/// is said on stderr in one line.
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::io::read_regular_text(path)?;
     let mut lines = text.lines();
     let head: Vec<String> = lines.next().unwrap_or("").split(',').map(str::to_string).collect();
+    let mut skipped = 0usize;
     let rows = lines
         .filter(|l| !l.trim().is_empty())
-        .map(|l| l.split(',').map(|v| v.trim().parse().unwrap_or(f64::NAN)).collect())
+        .filter_map(|l| {
+            let row: Vec<f64> = l.split(',').map(|v| v.trim().parse().unwrap_or(f64::NAN)).collect();
+            if row.len() == head.len() {
+                Some(row)
+            } else {
+                skipped += 1;
+                None
+            }
+        })
         .collect();
+    if skipped > 0 {
+        eprintln!(
+            "granite: note: {}: {skipped} row(s) skipped (not {} fields: cut or ragged)",
+            path.display(),
+            head.len()
+        );
+    }
     Ok((head, rows))
 }
 
@@ -197,6 +244,11 @@ fn axis(column: &str) -> String {
     }
 }
 
+/// Field `k` of a row, NaN when the row has no such field.
+fn cell(row: &[f64], k: usize) -> f64 {
+    row.get(k).copied().unwrap_or(f64::NAN)
+}
+
 /// The figures of a run directory: one per history column against time (`history-<column>.png`),
 /// `profile.png` and `fracture.png` when those files exist.
 pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
@@ -207,7 +259,7 @@ pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
         if ["step", "time", "stage"].contains(&name.as_str()) {
             continue;
         }
-        let pts = rows.iter().map(|r| (r[time], r[k])).collect();
+        let pts = rows.iter().map(|r| (cell(r, time), cell(r, k))).collect();
         figs.push(Figure {
             file: format!("history-{name}.png"),
             panels: vec![Panel {
@@ -232,7 +284,7 @@ pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
                 title: name.clone(),
                 x: axis(x),
                 y: axis(name),
-                series: vec![Series::dots(name.clone(), rows.iter().map(|r| (r[0], r[k])).collect(), 5000)],
+                series: vec![Series::dots(name.clone(), rows.iter().map(|r| (cell(r, 0), cell(r, k))).collect(), 5000)],
             })
             .collect();
         figs.push(Figure { file: file.replace(".csv", ".png"), panels });

@@ -548,6 +548,16 @@ pub struct Summary {
     pub run: RunRecord,
     /// The gridpoints the point history columns record.
     pub history_points: Vec<HistoryPoint>,
+    /// The files of the run directory this run wrote or continued (`scenario.toml`, `history.csv`,
+    /// `profile.csv`, `fracture.csv`), each with the xxh3-64 digest of its bytes as 16 hex digits
+    /// ([`file_digest`]): `granite validate --reuse` reuses a run only while every one still matches.
+    pub outputs: std::collections::BTreeMap<String, String>,
+}
+
+/// The xxh3-64 digest of the regular file at `path`, as 16 hex digits (`Summary::outputs`).
+pub fn file_digest(path: &std::path::Path) -> crate::error::Result<String> {
+    let bytes = crate::io::read_regular(path)?;
+    Ok(format!("{:016x}", xxhash_rust::xxh3::xxh3_64(&bytes)))
 }
 
 /// Failure-flag counts `(now, past)` over the sub-contacts of a state (in global order: each once).

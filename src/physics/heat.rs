@@ -90,7 +90,8 @@ pub fn compute_contact_heat(
             let n = sc.fnode[k] as usize;
             let hx = fl.hx[n];
             if hx > 0.0 {
-                let (fa, fb) = if std::ptr::eq(face, temp) { (ta, tb) } else { super::coupling::face_temperatures(sc, k, face) };
+                let (fa, fb) =
+                    if std::ptr::eq(face, temp) { (ta, tb) } else { super::coupling::face_temperatures(sc, k, face) };
                 qa += hx * (fl.tf[n] - fa);
                 qb += hx * (fl.tf[n] - fb);
             }

@@ -81,7 +81,8 @@ impl Coefficients {
         assert!(s >= 2, "RKL2 needs two stages at least");
         let w1 = 4.0 / (s * s + s - 2) as f64;
         let b = |j: usize| if j <= 2 { 1.0 / 3.0 } else { (j * j + j - 2) as f64 / (2.0 * (j * (j + 1)) as f64) };
-        let (mut mu, mut nu, mut mu_t, mut gamma_t) = (vec![0.0; s + 1], vec![0.0; s + 1], vec![0.0; s + 1], vec![0.0; s + 1]);
+        let (mut mu, mut nu, mut mu_t, mut gamma_t) =
+            (vec![0.0; s + 1], vec![0.0; s + 1], vec![0.0; s + 1], vec![0.0; s + 1]);
         mu_t[1] = b(1) * w1;
         for j in 2..=s {
             let jf = j as f64;
@@ -209,7 +210,8 @@ mod tests {
         let co = Coefficients::new(s);
         let (y0, mut y2, mut y1) = (1.0, 1.0, 1.0 - co.mu_t[1] * z);
         for j in 2..=s {
-            let y = co.mu[j] * y1 + co.nu[j] * y2 + (1.0 - co.mu[j] - co.nu[j]) * y0 - co.mu_t[j] * z * y1
+            let y = co.mu[j] * y1 + co.nu[j] * y2 + (1.0 - co.mu[j] - co.nu[j]) * y0
+                - co.mu_t[j] * z * y1
                 - co.gamma_t[j] * z * y0;
             (y2, y1) = (y1, y);
         }

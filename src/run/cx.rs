@@ -43,6 +43,8 @@ pub(crate) struct Cx<'a, 'b> {
     /// The wall-clock profile of each entry run by this process (not state: a restarted run profiles
     /// only what it ran).
     pub profile: Vec<crate::io::summary::PhaseProfile>,
+    /// The history record of the checkpoint being written (`Checkpoint::history`).
+    pub history: Option<crate::io::history::HistoryRecord>,
 }
 
 /// The progress line on stderr (subdomain 0, runs longer than a second).
@@ -202,6 +204,21 @@ impl Cx<'_, '_> {
         if let Some(h) = self.hist.as_deref_mut() {
             h.flush()?;
         }
+        // The history's record, from the subdomain that writes it to every other (ranks write the
+        // metadata collectively): rows and the digest's two halves, exact in the sums.
+        let mut r = Reduction::default();
+        if let Some(h) = self.hist.as_deref() {
+            let rec = h.record();
+            r.sums[0].add(rec.rows as f64);
+            r.sums[1].add((rec.digest >> 32) as f64);
+            r.sums[2].add((rec.digest & 0xffff_ffff) as f64);
+            r.any = true;
+        }
+        self.t.reduce(&mut r);
+        self.history = r.any.then(|| crate::io::history::HistoryRecord {
+            rows: r.sums[0].value() as u64,
+            digest: (r.sums[1].value() as u64) << 32 | r.sums[2].value() as u64,
+        });
         let sh = self.sh;
         #[cfg(feature = "mpi")]
         if let Some(ranks) = self.t.ranks().cloned() {
@@ -234,6 +251,7 @@ impl Cx<'_, '_> {
             cycle,
             ratio: self.ratio,
             stages_done: self.stages.clone(),
+            history: self.history,
             state,
         }
     }

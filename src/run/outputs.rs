@@ -36,6 +36,10 @@ impl Simulation {
         let lock = if root {
             std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
             let lock = crate::io::lock::DirLock::acquire(out)?;
+            // A FIFO or a device in place of an output would block the run's first write for ever.
+            for file in ["scenario.toml", "history.csv", "summary.json", "profile.csv", "fracture.csv"] {
+                crate::io::ensure_regular_or_absent(&out.join(file))?;
+            }
             checkpoint::remove_temporaries(&ckdir);
             Some(lock)
         } else {
@@ -68,10 +72,21 @@ impl Simulation {
                 };
                 self.state = ck.state;
                 if root {
-                    let w = HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step)?;
-                    let history = match w.started_at {
-                        None => "continued".to_string(),
-                        Some(step) => {
+                    let resumed =
+                        HistoryWriter::resume(&out.join("history.csv"), &self.columns(), self.state.step, ck.history)?;
+                    let w = resumed.writer;
+                    let history = match (w.started_at, resumed.damaged) {
+                        (None, _) => "continued".to_string(),
+                        (Some(step), Some(damaged)) => {
+                            let why = format!(
+                                "started at step {step}: {}/history.csv {damaged} (damaged); the old file is kept as \
+                                 history.csv.damaged",
+                                out.display()
+                            );
+                            eprintln!("granite: warning: history.csv {why}");
+                            why
+                        }
+                        (Some(step), None) => {
                             let why = format!(
                                 "started at step {step}: {} has no history.csv with these columns to continue",
                                 out.display()
@@ -134,7 +149,7 @@ impl Simulation {
         let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
         let subdomains = SubdomainSummary::of(dec, records);
         let stage_seconds = records.first().map(|s| s.timers).unwrap_or_default();
-        let summary = Summary {
+        let mut summary = Summary {
             scenario: self.scenario.name.clone(),
             granite_version: env!("CARGO_PKG_VERSION").into(),
             counts: self.counts(),
@@ -180,6 +195,7 @@ impl Simulation {
                 ranks: size,
                 restart: restart_record,
             },
+            outputs: Default::default(),
         };
         if let Some(spec) = &self.scenario.output.profile {
             let t_ref = spec.reference_temperature.unwrap_or(self.scenario.thermal.initial_temperature);
@@ -190,6 +206,12 @@ impl Simulation {
             let axis = crate::scenario::axis(Some(spec.component.as_str())).unwrap_or(0);
             let rows = crate::io::profile::fracture_rows(&self.model, &self.state, spec.point, axis);
             crate::io::profile::write_fracture(&out.join("fracture.csv"), &rows)?;
+        }
+        for file in ["scenario.toml", "history.csv", "profile.csv", "fracture.csv"] {
+            let path = out.join(file);
+            if path.exists() {
+                summary.outputs.insert(file.to_string(), summary::file_digest(&path)?);
+            }
         }
         let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
         let path = out.join("summary.json");

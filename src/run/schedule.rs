@@ -134,6 +134,7 @@ pub(crate) fn drive(
         relaxations: 0,
         relax_steps_taken: 0,
         profile: Vec::new(),
+        history: None,
         progress: Progress { show: progress == super::Progress::Stderr, start, last: start, first_step, shown: false },
     };
     cx.progress.show &= cx.sub.id == 0;

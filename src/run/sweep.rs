@@ -101,13 +101,29 @@ fn dir_name(key: &str, value: &str) -> String {
 /// Runs the sweep and writes `sweep.csv`; returns its rows.
 pub fn sweep(opts: &SweepOptions) -> Result<Vec<SweepRow>> {
     use super::{CheckpointPolicy, Progress, RunOptions, Simulation};
-    std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
-    let mut rows = Vec::new();
-    for (i, value) in opts.values.iter().enumerate() {
+    // Every value is loaded and checked, and every directory name told apart, before the first run.
+    let mut loaded = Vec::with_capacity(opts.values.len());
+    let mut names: std::collections::BTreeMap<String, &str> = Default::default();
+    for value in &opts.values {
         let mut sets = opts.sets.clone();
         sets.push(format!("{}={value}", opts.key));
         let (scenario, src) = crate::scenario::load(&opts.scenario, &sets)?;
-        let dir = opts.out.join(dir_name(&opts.key, value));
+        let name = dir_name(&opts.key, value);
+        if let Some(other) = names.insert(name.clone(), value) {
+            return Err(Error::Input {
+                location: format!("--vary {}", opts.key),
+                message: format!(
+                    "the values '{other}' and '{value}' would both run in {}: give values that differ in letters, \
+                     digits or '=-_.+'",
+                    opts.out.join(&name).display()
+                ),
+            });
+        }
+        loaded.push((scenario, src, opts.out.join(name)));
+    }
+    std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
+    let mut rows = Vec::new();
+    for (i, (value, (scenario, src, dir))) in opts.values.iter().zip(loaded).enumerate() {
         let t0 = std::time::Instant::now();
         let mut sim = Simulation::new(scenario, &src)?;
         let ro = RunOptions {

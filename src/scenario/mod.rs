@@ -11,6 +11,7 @@
 //! [`ScenarioSource::locate`] turns back into file:line:column.
 
 mod conditions;
+mod fixed;
 mod joints;
 mod reference;
 mod source;
@@ -211,6 +212,7 @@ pub struct FieldsSpec {
 #[serde(deny_unknown_fields)]
 pub struct FractureProfileSpec {
     /// A point of the line (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub point: [f64; 3],
     /// The line's direction: "x", "y" or "z".
     pub component: String,
@@ -226,6 +228,7 @@ pub struct FractureProfileSpec {
 #[serde(deny_unknown_fields)]
 pub struct ProfileSpec {
     /// A point of the axis (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub center: [f64; 3],
     /// Temperature subtracted in the `T` column (K), default `thermal.initial_temperature`.
     pub reference_temperature: Option<f64>,
@@ -268,6 +271,7 @@ pub struct ModelSpec {
     pub random_planes: Option<RandomPlanesSpec>,
     /// Gravity acceleration (m/s²).
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub gravity: [f64; 3],
     /// Largest number of zones the model may have (a zone size that would need more is refused before
     /// meshing), default 20 000 000: a mechanical run holds about 0.4 kB per zone (414 MB peak measured for
@@ -277,6 +281,7 @@ pub struct ModelSpec {
     /// In-situ stress `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive) the run starts from: every zone
     /// holds it, and every joint carries its traction on the joint's plane (normal and shear stress with
     /// the matching elastic displacements). Give the boundary loads that hold it.
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub initial_stress: Option<[f64; 6]>,
     /// Graded zoning: blocks whose centroid lies in a region's box take its `zone_size` (the first region
     /// that holds it); others `zone_size`. Blocks of different sizes meet through node-to-face
@@ -306,6 +311,7 @@ pub enum Zoning {
 pub struct ZoneRegionSpec {
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m).
     #[serde(rename = "box")]
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub cuboid: [f64; 6],
     /// Target edge length there (m).
     pub zone_size: f64,
@@ -317,6 +323,7 @@ pub struct ZoneRegionSpec {
 pub struct JointRegionSpec {
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m).
     #[serde(rename = "box")]
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub cuboid: [f64; 6],
     /// Joint definition of the contacts there.
     pub joint: String,
@@ -352,6 +359,7 @@ pub const ANNULUS_SURFACES: [&str; 6] =
 #[serde(deny_unknown_fields)]
 pub struct AnnulusSpec {
     /// Centre of the bottom (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub center: [f64; 3],
     /// Inner radius (m) > 0.
     pub inner: f64,
@@ -375,8 +383,10 @@ pub struct AnnulusSpec {
 #[serde(deny_unknown_fields)]
 pub struct BoxSpec {
     /// Lower corner (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub lo: [f64; 3],
     /// Upper corner (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub hi: [f64; 3],
 }
 
@@ -385,6 +395,7 @@ pub struct BoxSpec {
 #[serde(deny_unknown_fields)]
 pub struct PrismSpec {
     /// Centre of the bottom face (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub center: [f64; 3],
     /// Circumradius (m).
     pub radius: f64,
@@ -401,8 +412,10 @@ pub struct CutSpec {
     /// Joint definition of the faces this cut makes.
     pub joint: String,
     /// A point of the plane (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub point: [f64; 3],
     /// Plane normal (any length > 0).
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub normal: Option<[f64; 3]>,
     /// Dip (deg), with `dip_direction`.
     pub dip: Option<f64>,
@@ -417,8 +430,10 @@ pub struct JointSetSpec {
     /// Joint definition of the faces.
     pub joint: String,
     /// One plane of the set passes through this point (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub origin: [f64; 3],
     /// Plane normal.
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub normal: Option<[f64; 3]>,
     /// Dip (deg).
     pub dip: Option<f64>,
@@ -560,10 +575,12 @@ pub struct GroupSpec {
     pub name: String,
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m).
     #[serde(rename = "box")]
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub cuboid: Option<[f64; 6]>,
     /// A plane selection.
     pub plane: Option<PlaneGroupSpec>,
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m) for block centroids.
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub blocks_in_box: Option<[f64; 6]>,
     /// Points at `radius` from an axis, within `tolerance`.
     pub cylinder: Option<CylinderGroupSpec>,
@@ -574,9 +591,11 @@ pub struct GroupSpec {
 #[serde(deny_unknown_fields)]
 pub struct CylinderGroupSpec {
     /// A point of the axis (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub center: [f64; 3],
     /// Axis direction, default z.
     #[serde(default = "z_axis")]
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub axis: [f64; 3],
     /// Radius (m).
     pub radius: f64,
@@ -594,8 +613,10 @@ fn z_axis() -> [f64; 3] {
 #[serde(deny_unknown_fields)]
 pub struct PlaneGroupSpec {
     /// A point of the plane (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub point: [f64; 3],
     /// Its normal.
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
     pub normal: [f64; 3],
     /// Distance (m), default 1e-6.
     #[serde(default = "default_tol")]
@@ -688,9 +709,11 @@ pub struct HistorySpec {
     /// "tension_load", "tension_soft", "tension_open" or "slip", for `failed_*`.
     pub flag: Option<String>,
     /// A point (m), for `point_*`: the nearest gridpoint is recorded (reported in `summary.json`).
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub point: Option<[f64; 3]>,
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` (m), for `zone_stress`: the zones whose centroid lies in it.
     #[serde(rename = "box")]
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub cuboid: Option<[f64; 6]>,
     /// Factor the measured value is multiplied by in `history.csv` (a unit change, or force to stress:
     /// `1/area`), default 1.

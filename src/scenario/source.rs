@@ -15,6 +15,8 @@ pub struct ScenarioSource {
     pub overrides: Vec<String>,
     /// The `--set KEY=VALUE` arguments as given.
     pub settings: Vec<String>,
+    /// The file's own text (before overrides): positions in messages are the file's lines.
+    pub file_text: String,
 }
 
 /// An input error found by path before the location is known.
@@ -34,9 +36,9 @@ impl PathError {
 }
 
 impl ScenarioSource {
-    /// Byte offset → `line:column` (1-based).
+    /// Byte offset into the file's own text → `line:column` (1-based).
     fn line_col(&self, offset: usize) -> (usize, usize) {
-        let before = &self.text[..offset.min(self.text.len())];
+        let before = &self.file_text[..offset.min(self.file_text.len())];
         let line = before.matches('\n').count() + 1;
         let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
         (line, col)
@@ -49,7 +51,7 @@ impl ScenarioSource {
             return Error::Input { location: format!("--set {k}"), message: e.message.clone() };
         }
         let offset =
-            toml_edit::ImDocument::parse(self.text.clone()).ok().and_then(|doc| span_of(doc.as_table(), &e.path));
+            toml_edit::ImDocument::parse(self.file_text.clone()).ok().and_then(|doc| span_of(doc.as_table(), &e.path));
         let location = match offset {
             Some(o) => {
                 let (l, c) = self.line_col(o);
@@ -238,7 +240,7 @@ fn set_in_table_path(
 /// Reads a scenario file, applies overrides, deserialises and validates it.
 pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<(Scenario, ScenarioSource)> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::io::read_regular(path)?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let ok = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
@@ -255,6 +257,21 @@ pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<(Scenario, S
 
 /// As [`load`], from text.
 pub fn load_str(file: &str, text: &str, overrides: &[String]) -> Result<(Scenario, ScenarioSource)> {
+    let (final_text, keys) = apply_overrides(file, text, overrides)?;
+    let source = ScenarioSource {
+        file: file.to_string(),
+        text: final_text,
+        overrides: keys,
+        settings: overrides.to_vec(),
+        file_text: text.to_string(),
+    };
+    let scenario: Scenario = toml::from_str(&source.text).map_err(|e| deserialize_error(file, text, overrides, &e))?;
+    scenario.validate().map_err(|e| source.locate(&e))?;
+    Ok((scenario, source))
+}
+
+/// The text with the overrides applied (the text itself without any) and the keys they set.
+fn apply_overrides(file: &str, text: &str, overrides: &[String]) -> Result<(String, Vec<String>)> {
     let mut doc: toml_edit::DocumentMut =
         text.parse().map_err(|e: toml_edit::TomlError| syntax_error(file, text, e.span(), e.message()))?;
     let mut keys = Vec::new();
@@ -266,35 +283,73 @@ pub fn load_str(file: &str, text: &str, overrides: &[String]) -> Result<(Scenari
         let parsed: toml_edit::Value = value.parse().unwrap_or_else(|_| toml_edit::Value::from(value));
         if !kv.contains('=') || parts.iter().any(|p| p.is_empty()) {
             return Err(Error::Input {
-                location: format!("--set {kv}"),
+                location: format!("--set {}", shown(kv)),
                 message: "expected KEY=VALUE with a dotted KEY such as joints.0.tension".into(),
             });
         }
         let key = set_in_table_path(&mut doc, &parts, parsed, k.trim())
-            .map_err(|m| Error::Input { location: format!("--set {kv}"), message: m })?;
+            .map_err(|m| Error::Input { location: format!("--set {}", shown(kv)), message: m })?;
         keys.push(key);
     }
-    let final_text = if overrides.is_empty() { text.to_string() } else { doc.to_string() };
-    let source =
-        ScenarioSource { file: file.to_string(), text: final_text, overrides: keys, settings: overrides.to_vec() };
-    let scenario: Scenario = toml::from_str(&source.text).map_err(|e| {
-        let msg = e.message().to_string();
-        match e.span() {
-            Some(span) => {
-                let (l, c) = source.line_col(span.start);
-                let loc = format!("{file}:{l}:{c}");
-                // Attribute to an override when the error sits on a line an override produced.
-                Error::Input { location: loc, message: msg }
-            }
-            None => Error::Input { location: file.to_string(), message: msg },
+    Ok((if overrides.is_empty() { text.to_string() } else { doc.to_string() }, keys))
+}
+
+/// The input error of a scenario that parsed but did not deserialise. Without overrides, at the file's
+/// line and column. With them, the final text is toml_edit's rewrite, whose lines are not the file's: the
+/// overrides are applied one by one to the file's text, and the first after which the same error appears
+/// is named (`--set KEY=VALUE`); when the file alone has it, the file's own position is given.
+fn deserialize_error(file: &str, text: &str, overrides: &[String], e: &toml::de::Error) -> Error {
+    let msg = e.message().to_string();
+    let at_file = |err: &toml::de::Error| match err.span() {
+        Some(span) => {
+            let s = ScenarioSource {
+                file: file.into(),
+                text: text.into(),
+                overrides: vec![],
+                settings: vec![],
+                file_text: text.into(),
+            };
+            let (l, c) = s.line_col(span.start);
+            format!("{file}:{l}:{c}")
         }
-    })?;
-    scenario.validate().map_err(|e| source.locate(&e))?;
-    Ok((scenario, source))
+        None => file.to_string(),
+    };
+    if overrides.is_empty() {
+        return Error::Input { location: at_file(e), message: msg };
+    }
+    if let Err(base) = toml::from_str::<Scenario>(text) {
+        if base.message() == msg {
+            return Error::Input { location: at_file(&base), message: msg };
+        }
+    }
+    for k in 1..=overrides.len() {
+        let fails = match apply_overrides(file, text, &overrides[..k]) {
+            Ok((t, _)) => toml::from_str::<Scenario>(&t).err().is_some_and(|err| err.message() == msg),
+            Err(_) => false,
+        };
+        if fails {
+            return Error::Input { location: format!("--set {}", shown(&overrides[k - 1])), message: msg };
+        }
+    }
+    Error::Input {
+        location: format!("--set {}", overrides.iter().map(|o| shown(o)).collect::<Vec<_>>().join(" ")),
+        message: msg,
+    }
+}
+
+/// An override as the user typed it, control characters (a newline) escaped so that it stays on one line.
+fn shown(kv: &str) -> String {
+    kv.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn syntax_error(file: &str, text: &str, span: Option<std::ops::Range<usize>>, msg: &str) -> Error {
-    let s = ScenarioSource { file: file.into(), text: text.into(), overrides: vec![], settings: vec![] };
+    let s = ScenarioSource {
+        file: file.into(),
+        text: text.into(),
+        overrides: vec![],
+        settings: vec![],
+        file_text: text.into(),
+    };
     let location = match span {
         Some(sp) => {
             let (l, c) = s.line_col(sp.start);

@@ -28,13 +28,23 @@ fn kelvin(v: f64) -> String {
 fn mpa(v: f64) -> String {
     format!("{:.3} MPa", v / 1e6)
 }
+/// The larger of two deviations, NaN when either is: a NaN anywhere a metric reads fails its row
+/// (`f64::max` would drop it).
+fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
 fn metres(v: f64) -> String {
     format!("{v:.3} m")
 }
 
 pub(super) fn summary(dir: &Path) -> Result<serde_json::Value> {
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let text = crate::io::read_regular_text(&path)?;
     serde_json::from_str(&text).map_err(|e| Error::Runtime(format!("{}: {e}", path.display())))
 }
 
@@ -156,8 +166,8 @@ fn cohesive_cube(
     let mut curve = Vec::with_capacity(rows.len());
     for ((vals, _), &u) in rows.iter().zip(&imposed) {
         let law_s = law.stress(u);
-        worst_s = worst_s.max((vals[is] - law_s).abs());
-        worst_u = worst_u.max((vals[iu] - u).abs());
+        worst_s = worse(worst_s, (vals[is] - law_s).abs());
+        worst_u = worse(worst_u, (vals[iu] - u).abs());
         curve.push((u, law_s));
     }
     let (lo, hi) = imposed.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &u| (a.min(u), b.max(u)));
@@ -222,7 +232,7 @@ fn hollow_cylinder(
     for r in &rows {
         let ex = closed::hollow_cylinder(r[0], a, b, ta, e, nu, alpha);
         for i in 0..4 {
-            worst[i] = worst[i].max((r[i + 1] - ex[i]).abs());
+            worst[i] = worse(worst[i], (r[i + 1] - ex[i]).abs());
         }
     }
     let over = format!("{} rows, r = {:.3}…{:.3} m", rows.len(), rows[0][0], rows[rows.len() - 1][0]);
@@ -423,7 +433,7 @@ fn bar(
     let mut pts = Vec::new();
     for (x, col) in at.iter().zip(columns) {
         let v = last.0[column(&head, col)?];
-        worst = worst.max((v - exact(*x, t)).abs());
+        worst = worse(worst, (v - exact(*x, t)).abs());
         pts.push((*x, v));
     }
     let over = format!("{} points, x = {}…{} m, t = {t:.0} s", at.len(), at[0], at[at.len() - 1]);
@@ -495,7 +505,7 @@ fn ftes(
         let l = length(st);
         if st["name"] == cooling {
             if let (Some(a), Some(b)) = (prev, l) {
-                worst = worst.max(b - a);
+                worst = worse(worst, b - a);
             }
         }
         prev = l;

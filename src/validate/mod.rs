@@ -359,7 +359,7 @@ pub const README_END: &str = "<!-- validation end -->";
 
 /// Replaces the block between the marks in `path` by `table`; a file without both marks is refused.
 fn replace_block(path: &Path, table: &str) -> Result<()> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::io::read_regular_text(path)?;
     let (Some(a), Some(b)) = (text.find(README_BEGIN), text.find(README_END)) else {
         return Err(Error::Runtime(format!(
             "{}: no {README_BEGIN} … {README_END} block for the table",
@@ -373,15 +373,24 @@ fn replace_block(path: &Path, table: &str) -> Result<()> {
     std::fs::write(path, new).map_err(|e| Error::io(path, e))
 }
 
-/// Whether `dir` holds a finished run of exactly `text` (its `scenario.toml`, and a `summary.json`
-/// written after its last step).
+/// Whether `dir` holds a finished, intact run of exactly `text`: its `scenario.toml` is `text`, and its
+/// `summary.json` lists a digest for the scenario and the history (`Summary::outputs`) and every file it
+/// lists still has its digest — a history cut or edited since, or a profile truncated, is run again.
 fn finished_run_of(dir: &Path, text: &str) -> bool {
-    let same = std::fs::read_to_string(dir.join("scenario.toml")).is_ok_and(|t| t == text);
-    let done = match (std::fs::metadata(dir.join("summary.json")), std::fs::metadata(dir.join("scenario.toml"))) {
-        (Ok(s), Ok(t)) => s.modified().ok() >= t.modified().ok(),
-        _ => false,
-    };
-    same && done
+    let same = std::fs::metadata(dir.join("scenario.toml")).is_ok_and(|m| m.is_file())
+        && std::fs::read_to_string(dir.join("scenario.toml")).is_ok_and(|t| t == text);
+    if !same {
+        return false;
+    }
+    let Ok(summary) = evaluate::summary(dir) else { return false };
+    let Some(outputs) = summary.get("outputs").and_then(|o| o.as_object()) else { return false };
+    if !outputs.contains_key("scenario.toml") || !outputs.contains_key("history.csv") {
+        return false;
+    }
+    outputs.iter().all(|(file, digest)| {
+        let safe = !file.contains('/') && !file.contains('\\') && file != ".." && !file.is_empty();
+        safe && crate::io::summary::file_digest(&dir.join(file)).is_ok_and(|d| Some(d.as_str()) == digest.as_str())
+    })
 }
 
 /// Name, scenario file, overrides, wall seconds, reused, figure files.

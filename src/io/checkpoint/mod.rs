@@ -21,7 +21,7 @@ use std::str::FromStr;
 /// Format name stored in every checkpoint.
 pub const FORMAT: &str = "granite-checkpoint";
 /// Version of the layout; a reader refuses any other.
-pub const FORMAT_VERSION: u32 = 6;
+pub const FORMAT_VERSION: u32 = 7;
 
 /// A checkpoint: where the schedule stands and the whole state.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,6 +44,10 @@ pub struct Checkpoint {
     pub ratio: f64,
     /// Summaries of the stages already finished.
     pub stages_done: Vec<StageSummary>,
+    /// The history rows written up to this checkpoint and their digest (attributes `history_rows`,
+    /// `history_xxh3`; absent in files written before them): a restart continues `history.csv` only
+    /// when it still holds exactly these rows.
+    pub history: Option<crate::io::history::HistoryRecord>,
     /// The state.
     pub state: GlobalState,
 }
@@ -106,6 +110,10 @@ fn meta_hash(ck: &Checkpoint, stages_json: &str) -> u64 {
     for v in [st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, ck.ratio] {
         h.update(&v.to_bits().to_le_bytes());
     }
+    if let Some(r) = ck.history {
+        h.update(&r.rows.to_le_bytes());
+        h.update(&r.digest.to_le_bytes());
+    }
     h.digest()
 }
 
@@ -164,16 +172,19 @@ impl Writer<'_> {
     fn attr_f64(&self, f: &hdf5::File, name: &str, v: f64) -> Result<()> {
         f.new_attr::<f64>().create(name).and_then(|a| a.write_scalar(&v)).map_err(|e| h5(self.path, name, e))
     }
-    fn attr_str(&self, f: &hdf5::File, name: &str, v: &str) -> Result<()> {
-        let s =
-            VarLenUnicode::from_str(v).map_err(|e| Error::Runtime(format!("{}: {name}: {e}", self.path.display())))?;
-        f.new_attr::<VarLenUnicode>()
-            .shape(())
-            .create(name)
-            .and_then(|a| a.write_scalar(&s))
-            .map_err(|e| h5(self.path, name, e))
+    /// A string of the metadata as the u8 dataset `meta/name` (UTF-8 bytes, shape (len)): not a
+    /// variable-length attribute, whose bytes live in HDF5's global heap, where one damaged length makes
+    /// the library copy past its buffer and crash the reader (issue 36).
+    fn text(&self, g: &hdf5::Group, name: &str, v: &str) -> Result<()> {
+        let at = format!("{TEXT_GROUP}/{name}");
+        let e = |e: hdf5::Error| h5(self.path, &at, e);
+        let ds = g.new_dataset::<u8>().shape([v.len()]).create(name).map_err(e)?;
+        ds.write_raw(v.as_bytes()).map_err(e)
     }
 }
+
+/// The group of the metadata strings (`Writer::text`).
+const TEXT_GROUP: &str = "meta";
 
 /// Writes `ck` into `dir` atomically as `ckpt-<step>.h5` and keeps the newest `keep` checkpoints there.
 pub fn write(dir: &Path, ck: &Checkpoint, keep: usize) -> Result<PathBuf> {
@@ -278,14 +289,15 @@ impl Writer<'_> {
     /// The root attributes: format, versions, scenario, clocks, schedule position and their checksum.
     fn meta(&self, f: &hdf5::File, ck: &Checkpoint) -> Result<()> {
         let (w, path) = (self, self.path);
-        w.attr_str(f, "format", FORMAT)?;
+        let g = f.create_group(TEXT_GROUP).map_err(|e| h5(path, TEXT_GROUP, e))?;
+        w.text(&g, "format", FORMAT)?;
         f.new_attr::<u32>()
             .create("format_version")
             .and_then(|a| a.write_scalar(&FORMAT_VERSION))
             .map_err(|e| h5(path, "format_version", e))?;
-        w.attr_str(f, "granite_version", &ck.granite_version)?;
-        w.attr_str(f, "scenario_name", &ck.scenario_name)?;
-        w.attr_str(f, "scenario_text", &ck.scenario_text)?;
+        w.text(&g, "granite_version", &ck.granite_version)?;
+        w.text(&g, "scenario_name", &ck.scenario_name)?;
+        w.text(&g, "scenario_text", &ck.scenario_text)?;
         w.attr_u64(f, "model_fingerprint", ck.model_fingerprint)?;
         let st = &ck.state;
         w.attr_u64(f, "step", st.step)?;
@@ -299,7 +311,11 @@ impl Writer<'_> {
         w.attr_u64(f, "cycle", ck.cycle)?;
         w.attr_f64(f, "ratio", ck.ratio)?;
         let stages = serde_json::to_string(&ck.stages_done).map_err(|e| Error::Runtime(e.to_string()))?;
-        w.attr_str(f, "stages_done", &stages)?;
+        w.text(&g, "stages_done", &stages)?;
+        if let Some(r) = ck.history {
+            w.attr_u64(f, "history_rows", r.rows)?;
+            w.attr_u64(f, "history_xxh3", r.digest)?;
+        }
         w.attr_u64(f, "meta_xxh3", meta_hash(ck, &stages))
     }
 }
@@ -321,12 +337,23 @@ impl Reader<'_> {
     fn attr_f64(&self, n: &str) -> Result<f64> {
         self.f.attr(n).and_then(|a| a.read_scalar::<f64>()).map_err(|e| self.bad(format!("{n}: {e}")))
     }
-    fn attr_str(&self, n: &str) -> Result<String> {
-        self.f
-            .attr(n)
-            .and_then(|a| a.read_scalar::<VarLenUnicode>())
-            .map(|s| s.as_str().to_string())
-            .map_err(|e| self.bad(format!("{n}: {e}")))
+    /// A metadata string (`Writer::text`), its size checked against the file before it is read.
+    fn text(&self, n: &str) -> Result<String> {
+        let at = format!("{TEXT_GROUP}/{n}");
+        let ds = self.f.dataset(&at).map_err(|e| self.bad(format!("{at}: {e}")))?;
+        let len = match ds.shape()[..] {
+            [len] => len as u64,
+            _ => return Err(self.bad(format!("{at} is not a string (shape {:?})", ds.shape()))),
+        };
+        if len != ds.storage_size() || len > self.len {
+            return Err(self.bad(format!("{at} has {len} bytes but stores {} (damaged)", ds.storage_size())));
+        }
+        let bytes =
+            if len == 0 { Vec::new() } else { ds.read_raw::<u8>().map_err(|e| self.bad(format!("{at}: {e}")))? };
+        if bytes.len() as u64 != len {
+            return Err(self.bad(format!("{at}: {} bytes read, {len} stored", bytes.len())));
+        }
+        String::from_utf8(bytes).map_err(|_| self.bad(format!("{at}: not UTF-8 (damaged)")))
     }
     /// Reads dataset `group/name` of a declared column as lanes and verifies its shape and checksum.
     fn column(&self, group: &str, info: &ColumnInfo) -> Result<Vec<f64>> {
@@ -390,10 +417,8 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
     })?;
     let len = path.metadata().map(|m| m.len()).unwrap_or(0);
     let r = Reader { path, f, len };
-    let format = r.attr_str("format")?;
-    if format != FORMAT {
-        return Err(r.bad(format!("format is '{format}'")));
-    }
+    // The version first (a fixed-size attribute): older files keep their strings where this reader does
+    // not look for them.
     let version: u32 =
         r.f.attr("format_version").and_then(|a| a.read_scalar()).map_err(|e| r.bad(format!("format_version: {e}")))?;
     if version != FORMAT_VERSION {
@@ -402,6 +427,10 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
              start, or continue with the granite that wrote it)",
             path.display()
         )));
+    }
+    let format = r.text("format")?;
+    if format != FORMAT {
+        return Err(r.bad(format!("format is '{format}'")));
     }
     let mut state = GlobalState {
         step: r.attr_u64("step")?,
@@ -434,19 +463,27 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         }
         set.set_global(Vec::new(), rows.unwrap_or(0));
     }
-    let stages_json = r.attr_str("stages_done")?;
+    let stages_json = r.text("stages_done")?;
     let stages_done: Vec<StageSummary> =
         serde_json::from_str(&stages_json).map_err(|e| r.bad(format!("stages_done: {e}")))?;
     let ck = Checkpoint {
-        granite_version: r.attr_str("granite_version")?,
-        scenario_name: r.attr_str("scenario_name")?,
-        scenario_text: r.attr_str("scenario_text")?,
+        granite_version: r.text("granite_version")?,
+        scenario_name: r.text("scenario_name")?,
+        scenario_text: r.text("scenario_text")?,
         model_fingerprint: r.attr_u64("model_fingerprint")?,
         stage: r.attr_u64("stage")?,
         stage_step: r.attr_u64("stage_step")?,
         cycle: r.attr_u64("cycle")?,
         ratio: r.attr_f64("ratio")?,
         stages_done,
+        history: match (r.f.attr("history_rows").is_ok(), r.f.attr("history_xxh3").is_ok()) {
+            (true, true) => Some(crate::io::history::HistoryRecord {
+                rows: r.attr_u64("history_rows")?,
+                digest: r.attr_u64("history_xxh3")?,
+            }),
+            (false, false) => None,
+            _ => return Err(r.bad("history_rows and history_xxh3 come together".to_string())),
+        },
         state,
     };
     if r.attr_u64("meta_xxh3")? != meta_hash(&ck, &stages_json) {
@@ -575,7 +612,6 @@ pub fn check_same_scenario(path: &Path, ck: &Checkpoint, current: &Scenario, for
 /// A human-readable description: metadata and dataset sizes.
 pub fn inspect(path: &Path) -> Result<String> {
     let ck = read(path)?;
-    let f = hdf5::File::open(path).map_err(|e| h5(path, "open", e))?;
     let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     let mut out = String::new();
     use std::fmt::Write as _;
@@ -610,20 +646,22 @@ pub fn inspect(path: &Path) -> Result<String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    for g in Entity::ALL.map(|e| e.group()) {
-        if let Ok(grp) = f.group(g) {
-            for n in grp.member_names().unwrap_or_default() {
-                if let Ok(d) = grp.dataset(&n) {
-                    let unit = d.attr("unit").and_then(|a| a.read_scalar::<VarLenUnicode>()).map(|u| u.to_string());
-                    let _ = writeln!(
-                        out,
-                        "  /{g}/{n}: {:?} {} [{}]",
-                        d.shape(),
-                        if d.dtype().map(|t| t.size()).unwrap_or(8) == 1 { "u8" } else { "f64" },
-                        unit.unwrap_or_default()
-                    );
-                }
+    // Only what `read` verified is shown: the declared columns with the rows read, never attributes or
+    // members of the file that no checksum covers (a damaged unit string crashed HDF5, issue 36).
+    let mut state = ck.state;
+    for e in Entity::ALL {
+        let g = e.group();
+        let set = state.set_mut(e);
+        for (k, info) in set.infos().iter().enumerate() {
+            if !info.has(CKPT) {
+                continue;
             }
+            let rows = set.column(k).len();
+            let kind = match info.scalar {
+                Scalar::F64 => "f64",
+                Scalar::U8 => "u8",
+            };
+            let _ = writeln!(out, "  /{g}/{}: [{rows}, {}] {kind} [{}]", info.name, info.lanes, info.unit);
         }
     }
     let _ = writeln!(out, "  {} bytes, all checksums verified", bytes);
