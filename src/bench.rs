@@ -286,8 +286,9 @@ pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
 
 /// Thermal throughput on the bench assembly of at least `zones` zones (one thread): the top held 60 K
 /// hotter than the rest, the same simulated time run twice — `steps` explicit steps at the stable step,
-/// and implicit steps at `thermal.step_factor` (default 10) times it — each as simulated seconds per wall
-/// second, with the largest gap between their mean and extreme temperatures at the end.
+/// and implicit and RKL2 steps at `thermal.step_factor` (default 10) times it — each as simulated seconds
+/// per wall second, with the largest gap between their mean and extreme temperatures and the explicit
+/// run's at the end.
 pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
     let mut text = scenario_text(zones, steps);
     text = text.replace("[rock]\n", "[rock]\nconductivity = 2.5\nheat_capacity = 1000\nexpansion = 8e-6\n");
@@ -333,13 +334,17 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
     };
     let explicit = run("explicit", steps)?;
     let implicit = run("implicit", implicit_steps)?;
-    let gap = ["min", "max", "mean"]
-        .iter()
-        .map(|k| {
-            let t = |r: &serde_json::Value| r["temperature"][k].as_f64().unwrap_or(f64::NAN);
-            (t(&explicit) - t(&implicit)).abs()
-        })
-        .fold(0.0f64, f64::max);
+    let rkl2 = run("rkl2", implicit_steps)?;
+    let gap_to = |other: &serde_json::Value| {
+        ["min", "max", "mean"]
+            .iter()
+            .map(|k| {
+                let t = |r: &serde_json::Value| r["temperature"][k].as_f64().unwrap_or(f64::NAN);
+                (t(&explicit) - t(other)).abs()
+            })
+            .fold(0.0f64, f64::max)
+    };
+    let gap = gap_to(&implicit);
     let speed = |r: &serde_json::Value| r["simulated_seconds_per_wall_second"].as_f64().unwrap_or(f64::NAN);
     Ok(serde_json::json!({
         "zones": explicit["zones"],
@@ -348,6 +353,10 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
         "implicit": implicit,
         "implicit_speedup": speed(&implicit) / speed(&explicit),
         "temperature_gap_kelvin": gap,
+        "rkl2_stages": crate::physics::rkl_heat::stages(factor),
+        "rkl2_speedup": speed(&rkl2) / speed(&explicit),
+        "rkl2_temperature_gap_kelvin": gap_to(&rkl2),
+        "rkl2": rkl2,
     }))
 }
 

@@ -101,3 +101,19 @@ fn one_line(message: &str) -> String {
 
 /// Result with the library's error.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// Refuses anything at `path` that is not a regular file (or a link to one) before it is opened: a FIFO,
+/// a socket or a device would block the read or never end it (issue 36). An input error naming the path.
+pub fn ensure_regular(path: &std::path::Path) -> Result<()> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(m) => {
+            let what = if m.is_dir() { "a directory" } else { "a FIFO, socket or device" };
+            Err(Error::Input {
+                location: path.display().to_string(),
+                message: format!("is {what}, not a regular file; granite reads regular files only"),
+            })
+        }
+        Err(e) => Err(Error::io(path, e)),
+    }
+}

@@ -204,5 +204,5 @@ fn bad_fields_input_is_refused_with_its_location() {
         .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("output.fields.every"));
+    assert!(String::from_utf8_lossy(&o.stderr).starts_with("error: --fields-every"), "named as the flag");
 }

@@ -118,6 +118,8 @@ fn a_relaxation_that_stops_short_is_reported() {
         "stages.3.relax=false",
         "cycles.0.repeat=1",
         "stages.1.duration=1",
+        // The explicit step (~109 s), so that a relaxation falls after step 10 and at the end.
+        "thermal.scheme=explicit",
     ];
     let out = common::scratch("ftes-relax-short");
     let s = sim("ftes_50c.toml", &sets).run_with(&out, &opts(1, None)).expect("run");

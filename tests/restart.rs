@@ -234,7 +234,8 @@ fn damaged_and_foreign_checkpoints_are_refused() {
             b[0] ^= 1;
             d.write_raw(&b).expect("edit");
         }
-        refused(&tp, "metadata checksum mismatch");
+        // The JSON of stages_done may fail to parse before its checksum is compared.
+        refused(&tp, if name == "stages_done" { "stages_done" } else { "metadata checksum mismatch" });
     }
 
     // A dataset's shape damaged in its header (rows 2^56): refused from the stored byte count, before

@@ -12,21 +12,7 @@ pub mod vtkhdf;
 use crate::error::{Error, Result};
 use std::path::Path;
 
-/// Refuses anything at `path` that is not a regular file (or a link to one) before it is opened: a FIFO,
-/// a socket or a device would block the read or never end it (issue 36). An input error naming the path.
-pub fn ensure_regular(path: &Path) -> Result<()> {
-    match std::fs::metadata(path) {
-        Ok(m) if m.is_file() => Ok(()),
-        Ok(m) => {
-            let what = if m.is_dir() { "a directory" } else { "a FIFO, socket or device" };
-            Err(Error::Input {
-                location: path.display().to_string(),
-                message: format!("is {what}, not a regular file; granite reads regular files only"),
-            })
-        }
-        Err(e) => Err(Error::io(path, e)),
-    }
-}
+pub use crate::error::ensure_regular;
 
 /// [`ensure_regular`] for a file about to be written: nothing there is fine too.
 pub fn ensure_regular_or_absent(path: &Path) -> Result<()> {

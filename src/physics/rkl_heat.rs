@@ -106,14 +106,34 @@ impl Coefficients {
     }
 }
 
+thread_local! {
+    /// The coefficients of the last stage count used on this thread: a step allocates nothing.
+    static CACHE: std::cell::RefCell<Option<std::rc::Rc<Coefficients>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// [`Coefficients::new`]`(s)`, computed once per thread and stage count.
+fn coefficients(s: usize) -> std::rc::Rc<Coefficients> {
+    CACHE.with(|cache| {
+        let mut cache = cache.borrow_mut();
+        match &*cache {
+            Some(c) if c.mu.len() == s + 1 => c.clone(),
+            _ => {
+                let c = std::rc::Rc::new(Coefficients::new(s));
+                *cache = Some(c.clone());
+                c
+            }
+        }
+    })
+}
+
 /// One RKL2 super-step of the rock's conduction (see the module doc), then the forward halo of the
 /// temperatures. Returns this subdomain's part of the heat unbalance at the step's start (with
 /// `measure`).
 pub fn rkl_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measure: bool) -> Unbalance {
     let dt = sub.settings.dt_th;
     let k = sub.settings.thermal.conductivity;
-    let s = stages(sub.settings.heat_solver.step_factor);
-    let co = Coefficients::new(s);
+    let co = coefficients(stages(sub.settings.heat_solver.step_factor));
+    let s = co.mu.len() - 1;
     let mut ub = Unbalance::default();
     // Stage 0: the explicit step's flows at Y_0 = T, the fluid's exchange with them.
     compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, Some(&sub.gp.temp));

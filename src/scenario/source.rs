@@ -240,7 +240,8 @@ fn set_in_table_path(
 /// Reads a scenario file, applies overrides, deserialises and validates it.
 pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<(Scenario, ScenarioSource)> {
     let file = path.display().to_string();
-    let bytes = crate::io::read_regular(path)?;
+    crate::error::ensure_regular(path)?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let ok = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
