@@ -426,6 +426,9 @@ fn arrays_and_command_line_values_are_named_where_they_came_from() {
         assert!(err.starts_with(&format!("error: {expect}")) && err.trim_end().lines().count() == 1, "{set}: {err}");
         assert!(err.contains("exactly"), "{set}: says the length: {err}");
     }
+    let (code, err) = check(&["--set", "rock.young=5e-324"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.starts_with("error: --set rock.young: young must be in"), "a subnormal modulus, named: {err}");
     let (code, err) = check(&["--set", "model.zone_size=\n0.1x"]);
     assert_eq!(code, Some(2), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "a newline in a value stays on one line: {err}");

@@ -73,6 +73,26 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
     let failed: Vec<&str> = ev.checks.iter().filter(|c| !c.pass).map(|c| c.metric.as_str()).collect();
     assert_eq!(failed.len(), 1, "{failed:?}");
     assert!(failed[0].contains("σ_n vs the law"), "{failed:?}");
+
+    // `--reuse` measures an earlier run again only while its outputs are the bytes its summary.json
+    // digested (issue 36): the edited history is run again (and passes), the untouched runs are reused;
+    // a profile cut short is run again too.
+    let profile = cyl.join("profile.csv");
+    let p = std::fs::read_to_string(&profile).expect("profile");
+    std::fs::write(&profile, &p[..p.len() / 2]).expect("cut");
+    let edited = std::fs::read(&path).expect("history");
+    let args = ["validate", "--quick", "--reuse", "--threads", "2", "--out", out.to_str().expect("utf8"), "--doc"];
+    let (code, table, err) = granite(&[&args[..], &[doc.to_str().expect("utf8")]].concat());
+    assert_eq!(code, 0, "{table}\n{err}");
+    let text = std::fs::read_to_string(&doc).expect("validation.md");
+    let row = |name: &str| {
+        text.lines().find(|l| l.starts_with(&format!("| {name} | `scenarios/"))).unwrap_or_default().to_string()
+    };
+    for name in ["cube_tension_rigid", "hollow_cylinder_tm"] {
+        assert!(!row(name).contains("--reuse"), "{name}: damaged, so run again: {}", row(name));
+    }
+    assert!(row("cube_tension").contains("--reuse"), "an intact run is reused: {}", row("cube_tension"));
+    assert_ne!(std::fs::read(&path).expect("history"), edited, "the rigid cube's history was written anew");
 }
 
 /// A problem whose run fails is a failed row of the table (the others still run) and validate exits 1;

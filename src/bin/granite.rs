@@ -491,6 +491,19 @@ fn run_command(args: RunArgs) -> ExitCode {
         }
         Err(e) => return fail_on(e, rank),
     };
+    if sc.reference.is_some() && !silent {
+        // `[reference]` states the closed form's own parameters (an injection rate, a duration): an
+        // override of the stages it describes does not change them (issue 36).
+        for kv in &set {
+            let key = kv.split_once('=').map(|(k, _)| k.trim()).unwrap_or(kv);
+            if key.starts_with("stages.") && ["rate", "value", "duration"].iter().any(|w| key.contains(w)) {
+                eprintln!(
+                    "granite: note: --set {key} changes a stage the scenario's [reference] describes; `plot` and \
+                     `validate` compare with [reference] as written (set reference.* to match)"
+                );
+            }
+        }
+    }
     let mut sim = match Simulation::new(sc, &src) {
         Ok(s) => s,
         Err(e) => return fail_on(e, rank),

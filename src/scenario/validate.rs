@@ -246,6 +246,13 @@ impl Scenario {
         }
         positive("rock.density".into(), self.rock.density, "density (kg/m3)")?;
         positive("rock.young".into(), self.rock.young, "young (Pa)")?;
+        if !(1.0..=1e15).contains(&self.rock.young) {
+            // Beyond, the stiffnesses derived from it (joints, stable step) leave f64's range.
+            return Err(PathError::new(
+                "rock.young",
+                format!("young must be in [1, 1e15] Pa (got {:e})", self.rock.young),
+            ));
+        }
         if !(self.rock.poisson > -1.0 && self.rock.poisson < 0.5) {
             return Err(PathError::new(
                 "rock.poisson",
