@@ -290,7 +290,9 @@ fn random_planes_are_checked() {
     let with_voronoi = text.replace("[rock]", "voronoi = { cells = 10, joint = \"f\" }\n[rock]");
     expect_error("random-and-voronoi", &with_voronoi, &[], Some(5), "either voronoi or random_planes");
     expect_error("random-one", &text, &["model.random_planes.blocks=1"], None, "blocks must be >= 2");
-    expect_error("random-many", &text, &["model.random_planes.blocks=2000000"], None, "blocks must be <= 1000000");
+    expect_error("random-many", &text, &["model.random_planes.blocks=2000000"], None, "blocks must be <= 200000");
+    // One past the cap is refused (issue 36: at the former cap of 10⁶ the cuts alone took minutes).
+    expect_error("random-max", &text, &["model.random_planes.blocks=200001"], None, "blocks must be <= 200000");
     expect_error("random-joint", &text.replace("joint = \"f\" }", "joint = \"g\" }"), &[], Some(5), "g");
     expect_error(
         "random-key",

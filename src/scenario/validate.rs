@@ -20,6 +20,10 @@ pub const EXTENT_LIMIT: f64 = 1e7;
 pub const MAX_SECTORS: usize = 100_000;
 /// Most Voronoi cells (each is a block).
 pub const MAX_CELLS: u64 = 1_000_000;
+/// Most blocks `model.random_planes` makes: each cut searches the largest block, so the build grows
+/// faster than the count (measured by `granite check` with coarse zones on this 2-core machine: 50 000
+/// blocks 5 s, 100 000 12 s; 10⁶ would take minutes before a single step).
+pub const MAX_RANDOM_BLOCKS: u64 = 200_000;
 /// Most radial bins of a profile.
 pub const MAX_BINS: usize = 100_000;
 
@@ -94,12 +98,12 @@ impl Scenario {
             }
         }
         if let Some(r) = &self.model.random_planes {
-            if r.blocks as u64 > MAX_CELLS.min(self.model.max_zones) {
+            if r.blocks as u64 > MAX_RANDOM_BLOCKS.min(self.model.max_zones) {
                 return Err(PathError::new(
                     "model.random_planes.blocks",
                     format!(
                         "blocks must be <= {} (model.max_zones bounds it too)",
-                        MAX_CELLS.min(self.model.max_zones)
+                        MAX_RANDOM_BLOCKS.min(self.model.max_zones)
                     ),
                 ));
             }
