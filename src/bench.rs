@@ -286,7 +286,8 @@ pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
 
 /// Thermal throughput on the bench assembly of at least `zones` zones (one thread): the top held 60 K
 /// hotter than the rest, the same simulated time run twice — `steps` explicit steps at the stable step,
-/// and implicit and RKL2 steps at `thermal.step_factor` (default 10) times it — each as simulated seconds
+/// implicit steps at `thermal.step_factor` (default 10) times it and RKL2 steps at 20 times it (the FTES
+/// files' choice) — each as simulated seconds
 /// per wall second, with the largest gap between their mean and extreme temperatures and the explicit
 /// run's at the end.
 pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
@@ -305,12 +306,12 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
     );
     let factor = crate::scenario::ThermalSpec::default().step_factor;
     let implicit_steps = ((steps as f64 / factor).round() as u64).max(1);
-    let run = |scheme: &str, n: u64| -> Result<serde_json::Value> {
+    let run = |scheme: &str, n: u64, factor: f64| -> Result<serde_json::Value> {
         let text = text.replace(
             &format!("kind = \"thermal\"\nrelax = false\nsteps = {steps}"),
             &format!("kind = \"thermal\"\nrelax = false\nsteps = {n}"),
         );
-        let sets = [format!("thermal.scheme={scheme}")];
+        let sets = [format!("thermal.scheme={scheme}"), format!("thermal.step_factor={factor}")];
         let (sc, src) = scenario::load_str("thermal-bench", &text, &sets)?;
         let mut sim = Simulation::new(sc, &src)?;
         let c = sim.counts();
@@ -332,9 +333,11 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
             "temperature": summary.temperature,
         }))
     };
-    let explicit = run("explicit", steps)?;
-    let implicit = run("implicit", implicit_steps)?;
-    let rkl2 = run("rkl2", implicit_steps)?;
+    let explicit = run("explicit", steps, factor)?;
+    let implicit = run("implicit", implicit_steps, factor)?;
+    // RKL2 at the FTES files' 20 stable steps a super-step.
+    let rkl2_factor = 20.0;
+    let rkl2 = run("rkl2", ((steps as f64 / rkl2_factor).round() as u64).max(1), rkl2_factor)?;
     let gap_to = |other: &serde_json::Value| {
         ["min", "max", "mean"]
             .iter()
@@ -353,7 +356,8 @@ pub fn thermal_bench(zones: usize, steps: u64) -> Result<serde_json::Value> {
         "implicit": implicit,
         "implicit_speedup": speed(&implicit) / speed(&explicit),
         "temperature_gap_kelvin": gap,
-        "rkl2_stages": crate::physics::rkl_heat::stages(factor),
+        "rkl2_step_factor": rkl2_factor,
+        "rkl2_stages": crate::physics::rkl_heat::stages(rkl2_factor),
         "rkl2_speedup": speed(&rkl2) / speed(&explicit),
         "rkl2_temperature_gap_kelvin": gap_to(&rkl2),
         "rkl2": rkl2,
