@@ -20,7 +20,7 @@ fn leftovers(dir: &Path) -> Vec<String> {
         if let Ok(rd) = std::fs::read_dir(&d) {
             for e in rd.flatten() {
                 let n = e.file_name().to_string_lossy().to_string();
-                if n.ends_with(".tmp") || n == ".granite.lock" {
+                if n.ends_with(".tmp") || n.starts_with(".granite.lock") {
                     v.push(n);
                 }
             }
@@ -127,6 +127,23 @@ fn a_checkpoint_that_cannot_be_written_fails_in_one_line_and_leaves_nothing() {
     let o = o.expect("runs");
     assert!(left.is_empty(), "{left:?}");
     assert_one_line_failure(o, "no space left on device", &full);
+    // Field frames on a full disk (issue 36): one line with the system's reason, not HDF5's stack.
+    let fields = common::scratch("full-fields");
+    let mounted = Command::new("mount").args(["-t", "tmpfs", "-o", "size=300k", "tmpfs"]).arg(&fields).status();
+    assert!(mounted.is_ok_and(|s| s.success()), "mounted once, mounts again");
+    let o = granite()
+        .args(["run", &scen("blocks_shear.toml"), "--out"])
+        .arg(&fields)
+        .args(["--quiet", "--no-checkpoints", "--fields-every", "50"])
+        .output();
+    let left = leftovers(&fields);
+    let _ = Command::new("umount").arg(&fields).status();
+    let o = o.expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(err.contains("no space left on device") && !err.contains("HDF5-DIAG"), "{err}");
+    assert!(left.is_empty(), "nothing left behind, no lock: {left:?}");
 }
 
 #[test]

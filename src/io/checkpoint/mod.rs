@@ -54,7 +54,7 @@ pub struct Checkpoint {
 
 /// One line for a failed write: the operating system's reason when HDF5's error stack carries one
 /// (`error message = 'No space left on device'`), else the first line of the stack, which spans many.
-fn write_failure(msg: &str) -> String {
+pub(crate) fn write_failure(msg: &str) -> String {
     const KEY: &str = "error message = '";
     if let Some(k) = msg.find(KEY) {
         let rest = &msg[k + KEY.len()..];

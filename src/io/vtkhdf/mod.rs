@@ -106,7 +106,8 @@ fn unlocked() -> hdf5::FileBuilder {
 }
 
 fn h5(path: &Path, e: hdf5::Error) -> Error {
-    Error::Runtime(format!("{}: {e}", path.display()))
+    // One line: the operating system's reason (a full disk) when HDF5's error stack carries one.
+    Error::Runtime(format!("{}: {}", path.display(), crate::io::checkpoint::write_failure(&e.to_string())))
 }
 
 /// A resizable dataset of `rows × lanes` (1-D when `lanes` is 0), growing by `per_frame` rows a frame
