@@ -200,6 +200,7 @@ impl Subdomain {
                 second_round: false,
                 kinetic_relaxation: false,
                 reset_velocities: false,
+                rkl_stages: 0,
             },
             step: state.step,
             time: state.time,

@@ -53,6 +53,9 @@ pub struct MechSettings {
     /// The next step starts every free gridpoint velocity from rest (set at a kinetic-energy peak,
     /// cleared by the step; never set between steps that a checkpoint separates).
     pub reset_velocities: bool,
+    /// RKL2 conduction: the stage count of the thermal stage running, 0 until its first step sets it
+    /// (`physics::rkl_heat::stage_count`).
+    pub rkl_stages: usize,
 }
 
 /// One subdomain.

@@ -209,7 +209,7 @@ pub fn thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut 
 }
 
 /// Gershgorin row bounds `K_i` (W/K) of the owned gridpoints, summed in gather order (deterministic).
-fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
+pub(crate) fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
     let k = sub.settings.thermal.conductivity;
     let gp = &sub.gp;
     out.clear();

@@ -16,10 +16,10 @@
 //! `μ̃_1 = b_1·w_1`, `μ_j = (2j − 1)/j · b_j/b_{j−1}`, `ν_j = −(j − 1)/j · b_j/b_{j−2}`, `μ̃_j = μ_j·w_1`,
 //! `γ̃_j = −a_{j−1}·μ̃_j`. The step is second order in Δt, and stable for every mode with `λ·Δt ≤ 2/w_1`,
 //! i.e. for `Δt ≤ (s² + s − 2)/4` forward-Euler limits; `s` is the smallest odd count ≥ 3 with
-//! `(s² + s − 2)/4 ≥ step_factor` ([`stages`]), and the explicit stable step the factor multiplies is
-//! already within the forward-Euler limit (`physics::heat`: a Gershgorin bound times `thermal.safety`).
+//! `(s² + s − 2)/4` at least the step over the forward-Euler limit of the Gershgorin bound, plus 10 %
+//! ([`stage_count`], [`stages`]: 9 stages for `step_factor = 20` at `thermal.safety = 0.8`).
 //! Odd `s` damps the stiffest mode (`|R| = 2/(s(s + 1))` at the end of the interval) where even `s` would
-//! leave it undamped. The cost is `s` gathers for `step_factor` explicit steps (13 for 40), and the flow,
+//! leave it undamped. The cost is `s` gathers for `step_factor` explicit steps (9 for 20, 13 for 40), and the flow,
 //! fluid-heat and relaxation bookkeeping of a thermal step is paid once per super-step.
 //!
 //! Unlike forward Euler at its step, the stages are not convex combinations: the discrete maximum
@@ -57,6 +57,26 @@ pub fn stages(factor: f64) -> usize {
         s += 2;
     }
     s
+}
+
+/// The stage count for the thermal step `dt_th` of the running stage: [`stages`] of `dt_th` over the
+/// forward-Euler limit `2/max_i(K_i/C_i)` (the Gershgorin bound of `physics::heat`, over the free deformable
+/// gridpoints of every subdomain: one reduction), with a margin of 10 %. At `thermal.step_factor` times a
+/// stable step that is `step_factor·safety/0.9` (9 stages for 20 at the default safety 0.8); when the step
+/// is capped lower (the fluid exchange's `C/h_x`, a stage's duration), fewer stages. It depends only on the
+/// step, the capacities and the conductances, all the same after a restart, so the stages are too.
+pub fn stage_count<T: Transport + ?Sized>(sub: &Subdomain, transport: &mut T) -> usize {
+    let mut rows = Vec::new();
+    super::heat::row_bounds(sub, &mut rows);
+    let gp = &sub.gp;
+    let mut r = crate::domain::Reduction::default();
+    for g in 0..gp.n_owned {
+        if gp.body[g] == NONE && !gp.tfix[g] && rows[g] > 0.0 {
+            r.max = r.max.max(rows[g] / gp.capacity[g]);
+        }
+    }
+    transport.reduce(&mut r);
+    stages(sub.settings.dt_th * r.max / 2.0 / 0.9)
 }
 
 /// The RKL2 recurrence coefficients of `s` stages (index `j` = stage, 1-based; entries 0 unused) and the
@@ -132,7 +152,10 @@ fn coefficients(s: usize) -> std::rc::Rc<Coefficients> {
 pub fn rkl_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measure: bool) -> Unbalance {
     let dt = sub.settings.dt_th;
     let k = sub.settings.thermal.conductivity;
-    let co = coefficients(stages(sub.settings.heat_solver.step_factor));
+    if sub.settings.rkl_stages == 0 {
+        sub.settings.rkl_stages = stage_count(sub, transport);
+    }
+    let co = coefficients(sub.settings.rkl_stages);
     let s = co.mu.len() - 1;
     let mut ub = Unbalance::default();
     // Stage 0: the explicit step's flows at Y_0 = T, the fluid's exchange with them.

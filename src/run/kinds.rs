@@ -185,6 +185,8 @@ impl StageStepper for Thermal<'_> {
         // An implicit solve leaves a residual heat flow of up to its tolerance: a stage run to a steady
         // ratio solves to a tenth of that ratio, or the ratio would never be reached.
         let spec = cx.sh.model.heat_solver;
+        // RKL2: the stage count follows from the stage's final step, at its first step (resumed or not).
+        cx.sub.settings.rkl_stages = 0;
         cx.sub.settings.heat_solver.tolerance = match self.0.until {
             Some(Until::Steady) => spec.tolerance.min(0.1 * self.target(cx).0),
             _ => spec.tolerance,
