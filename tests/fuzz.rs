@@ -8,8 +8,8 @@
 //! checkpoints); `FUZZ_SEED` picks another sequence. A nightly run sets `FUZZ_COUNT=100000` (docs/fuzz.md).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 mod common;
 
@@ -141,19 +141,7 @@ fn mutate(text: &str, rng: &mut Rng) -> Vec<u8> {
 
 /// Runs with a time limit: `None` when it had to be killed.
 fn run_limited(cmd: &mut Command, limit: Duration) -> Option<Output> {
-    let mut child = cmd.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().expect("spawn");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return Some(child.wait_with_output().expect("output"));
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    common::run_limited(cmd, limit)
 }
 
 #[derive(Default, Debug)]

@@ -38,10 +38,7 @@ impl PathError {
 impl ScenarioSource {
     /// Byte offset into the file's own text → `line:column` (1-based).
     fn line_col(&self, offset: usize) -> (usize, usize) {
-        let before = &self.file_text[..offset.min(self.file_text.len())];
-        let line = before.matches('\n').count() + 1;
-        let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-        (line, col)
+        line_col(&self.file_text, offset)
     }
 
     /// The input error for a path: `file:line:column` of the deepest key of the path that exists, or
@@ -303,14 +300,7 @@ fn deserialize_error(file: &str, text: &str, overrides: &[String], e: &toml::de:
     let msg = e.message().to_string();
     let at_file = |err: &toml::de::Error| match err.span() {
         Some(span) => {
-            let s = ScenarioSource {
-                file: file.into(),
-                text: text.into(),
-                overrides: vec![],
-                settings: vec![],
-                file_text: text.into(),
-            };
-            let (l, c) = s.line_col(span.start);
+            let (l, c) = line_col(text, span.start);
             format!("{file}:{l}:{c}")
         }
         None => file.to_string(),
@@ -338,22 +328,23 @@ fn deserialize_error(file: &str, text: &str, overrides: &[String], e: &toml::de:
     }
 }
 
+/// Byte offset into `text` → `line:column` (1-based).
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    (line, col)
+}
+
 /// An override as the user typed it, control characters (a newline) escaped so that it stays on one line.
 fn shown(kv: &str) -> String {
     kv.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn syntax_error(file: &str, text: &str, span: Option<std::ops::Range<usize>>, msg: &str) -> Error {
-    let s = ScenarioSource {
-        file: file.into(),
-        text: text.into(),
-        overrides: vec![],
-        settings: vec![],
-        file_text: text.into(),
-    };
     let location = match span {
         Some(sp) => {
-            let (l, c) = s.line_col(sp.start);
+            let (l, c) = line_col(text, sp.start);
             format!("{file}:{l}:{c}")
         }
         None => file.to_string(),

@@ -48,3 +48,22 @@ pub fn column(out: &Path, name: &str) -> Vec<f64> {
     let i = h.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {h:?}"));
     rows.iter().map(|r| r.0[i]).collect()
 }
+
+/// Runs `cmd` (stderr captured; stdin and stdout closed, so that no full pipe can stall it) with a time limit: `None` when it had to be
+/// killed — a hang.
+pub fn run_limited(cmd: &mut std::process::Command, limit: std::time::Duration) -> Option<std::process::Output> {
+    use std::process::Stdio;
+    let mut child = cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().expect("spawn");
+    let start = std::time::Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return Some(child.wait_with_output().expect("output"));
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
