@@ -447,3 +447,67 @@ fn arrays_and_command_line_values_are_named_where_they_came_from() {
         std::fs::read_to_string(&file).expect("read").lines().position(|l| l.starts_with("gravity")).expect("line") + 1;
     assert!(err.contains(&format!("long.toml:{line}:")), "at the gravity line {line}: {err}");
 }
+
+/// An override of a stage that the scenario's `[reference]` describes says that `plot` and `validate`
+/// compare with the reference as written (issue 36 item 10: a changed injection rate was compared with the
+/// old one in silence).
+#[test]
+fn an_override_under_a_reference_is_noted() {
+    let out = common::scratch("edges-reference-note");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_granite"));
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
+        "run",
+        s(&common::scenario_path("conduction_step.toml")),
+        "--out",
+        s(&out),
+        "--quiet",
+        "--set",
+        "stages.0.duration=2000",
+    ]);
+    let o = common::run_limited(&mut cmd, Duration::from_secs(60)).expect("no hang");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("note: --set stages.0.duration changes a stage the scenario's [reference] describes"),
+        "{err}"
+    );
+}
+
+/// A checkpoint's ratio is the one sampled every 10 steps of the stage, whatever `record_every` (issue 36
+/// item 10: it was a record step's ratio, or NaN between them).
+#[test]
+fn a_checkpoints_ratio_does_not_depend_on_record_every() {
+    let scenario = common::scenario_path("blocks_shear.toml");
+    let ratios: Vec<(u64, f64)> = ["7", "500"]
+        .iter()
+        .map(|every| {
+            let out = common::scratch(&format!("edges-ratio-{every}"));
+            let set = format!("stages.0.record_every={every}");
+            let o = granite_limited(
+                &[
+                    "run",
+                    s(&scenario),
+                    "--out",
+                    s(&out),
+                    "--quiet",
+                    "--set",
+                    &set,
+                    "--checkpoint-every",
+                    "35",
+                    "--checkpoint-keep",
+                    "1000",
+                ],
+                Duration::from_secs(120),
+            );
+            assert_eq!(outcome(o), Outcome::Ok, "record_every = {every}");
+            let list = granite::io::checkpoint::list(&out.join("checkpoints")).expect("checkpoints");
+            let first = list.iter().find(|p| p.display().to_string().contains("ckpt-000000000035")).expect("step 35");
+            let ck = granite::io::checkpoint::read(first).expect("reads");
+            (ck.state.step, ck.ratio)
+        })
+        .collect();
+    eprintln!("checkpoint ratios: {ratios:?}");
+    assert!(ratios[0].1.is_finite(), "a sampled ratio, not NaN: {ratios:?}");
+    assert_eq!(ratios[0].0, ratios[1].0);
+    assert_eq!(ratios[0].1.to_bits(), ratios[1].1.to_bits(), "the same ratio whatever record_every");
+}

@@ -92,6 +92,29 @@ impl Cx<'_, '_> {
         self.timed(|t| &mut t.measure, |cx| cx.measure_now(ub))
     }
 
+    /// The unbalanced ratio alone (one reduction, no history column): the same bits as [`Cx::measure`]'s,
+    /// for the steps that sample the ratio without writing a row.
+    pub fn measure_ratio(&mut self, ub: &Unbalance) -> Result<f64> {
+        self.timed(
+            |t| &mut t.measure,
+            |cx| {
+                let mut r = Reduction { max: ub.max, ..Default::default() };
+                r.sums[0] = ub.scale_sum;
+                r.sums[1].add(ub.count as f64);
+                cx.t.reduce(&mut r);
+                cx.check_peers()?;
+                let ratio = Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
+                if !ratio.is_finite() {
+                    return Err(Error::Runtime(format!(
+                        "the run became unstable at step {}: non-finite forces or heat flows",
+                        cx.sub.step
+                    )));
+                }
+                Ok(ratio)
+            },
+        )
+    }
+
     /// [`Cx::measure`] without its timer.
     fn measure_now(&mut self, ub: &Unbalance) -> Result<f64> {
         let ratio = self.rec.measure(self.sh.model, self.sub, &self.groups, &mut *self.t, ub, self.entry.cycle);

@@ -50,13 +50,23 @@ pub(crate) fn run_stage(
             }
         }
         let record = (taken + 1).is_multiple_of(stage.record_every) || taken + 1 == limit;
+        // The ratio is sampled every 10 steps of the stage and at its last, whatever `record_every`: the
+        // stop test reads it, and so does a checkpoint (issue 36: it used to hold a record step's ratio,
+        // or NaN, so that its value depended on `record_every`).
+        let sample = (taken + 1).is_multiple_of(10) || taken + 1 == limit;
         let check = stage.until.is_some() && (taken + 1).is_multiple_of(10);
         let step_before = cx.sub.step;
-        let ub = kind.step(cx, taken, record || check);
+        let ub = kind.step(cx, taken, record || sample);
         taken += 1;
         cx.check_peers()?;
         if record || check {
-            cx.ratio = cx.measure(&ub)?;
+            // A row (and the stop test of an `until` stage, which may write one): every column.
+            let ratio = cx.measure(&ub)?;
+            if sample {
+                cx.ratio = ratio;
+            }
+        } else if sample {
+            cx.ratio = cx.measure_ratio(&ub)?;
         }
         let done = check && cx.ratio < target;
         if record || done {
