@@ -248,9 +248,10 @@ impl File {
             new_rows::<i64>(&cdo, a.name, 0, FRAME_CHUNK).map_err(e)?;
         }
         let g = f.create_group("granite").map_err(e)?;
-        let s = <hdf5::types::VarLenUnicode as std::str::FromStr>::from_str(FORMAT)
-            .map_err(|x| Error::Runtime(x.to_string()))?;
-        g.new_attr::<hdf5::types::VarLenUnicode>().create("format").and_then(|a| a.write_scalar(&s)).map_err(e)?;
+        // A fixed-size string, read back without HDF5's global heap (a damaged variable-length string
+        // there crashes the library: issue 36).
+        let s = FixedAscii::<32>::from_ascii(FORMAT.as_bytes()).map_err(|x| Error::Runtime(x.to_string()))?;
+        g.new_attr::<FixedAscii<32>>().create("format").and_then(|a| a.write_scalar(&s)).map_err(e)?;
         new_rows::<u64>(&g, "step", 0, FRAME_CHUNK).map_err(e)?;
         for c in &CLOCKS[1..] {
             new_rows::<f64>(&g, c, 0, FRAME_CHUNK).map_err(e)?;
@@ -264,7 +265,12 @@ impl File {
     fn reopen(path: &Path, layout: Layout, step: u64) -> Option<Self> {
         let f = unlocked().open_rw(path).ok()?;
         let g = f.group("granite").ok()?;
-        let format: hdf5::types::VarLenUnicode = g.attr("format").ok()?.read_scalar().ok()?;
+        let a = g.attr("format").ok()?;
+        // Only the fixed-size string this writer makes (an older file's variable-length one is not read).
+        if a.dtype().ok()?.to_descriptor().ok()? != hdf5::types::TypeDescriptor::FixedAscii(32) {
+            return None;
+        }
+        let format: FixedAscii<32> = a.read_scalar().ok()?;
         if format.as_str() != FORMAT {
             return None;
         }
