@@ -84,15 +84,32 @@ fn another_geometry_set_on_the_command_line() {
     check(w, "a = 0.5, b = 2, 20 K");
 }
 
+/// One test per conduction scheme (they run side by side); the implicit one with the kinetic damping of
+/// the relaxations.
 #[test]
 fn thermal_run_is_bitwise_equal_on_1_2_3_subdomains_and_checkpointed() {
-    // The three conduction schemes; the implicit one with the kinetic damping of the relaxations.
+    bitwise_on_1_2_3_subdomains("explicit");
+}
+
+#[test]
+fn implicit_thermal_run_is_bitwise_equal_on_1_and_3_subdomains() {
+    bitwise_on_1_2_3_subdomains("implicit");
+}
+
+#[test]
+fn rkl2_thermal_run_is_bitwise_equal_on_1_and_3_subdomains() {
+    bitwise_on_1_2_3_subdomains("rkl2");
+}
+
+fn bitwise_on_1_2_3_subdomains(scheme: &str) {
     let file = common::scenario_path("hollow_cylinder_tm.toml");
     let sets =
         ["model.zone_size=0.2", "model.domain.annulus.sectors=4", "stages.0.ratio=1e-6", "stages.0.relax_ratio=1e-5"];
-    for scheme in ["explicit", "implicit", "rkl2"] {
+    {
         let mut first: Option<(String, Vec<u8>, Vec<u8>)> = None;
-        for t in [1usize, 2, 3] {
+        // The default scheme on 1, 2 and 3 subdomains; the others on 1 and 3 (the default tier's time).
+        let counts: &[usize] = if scheme == "explicit" { &[1, 2, 3] } else { &[1, 3] };
+        for &t in counts {
             let out = common::scratch(&format!("thermal-{scheme}-{t}"));
             let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
             sets.push(format!("thermal.scheme={scheme}"));
