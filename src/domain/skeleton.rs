@@ -39,6 +39,37 @@ fn block_chunks(
     out
 }
 
+/// The chunks cut into pieces of at least `size` zones where the gridpoints allow (see
+/// [`Subdomain::pieces`]): along each chunk's gridpoints in order, a piece ends at a gridpoint once the
+/// owned zones its gridpoints so far need (the running largest of their zones) reach `size` past the
+/// piece's first zone. Zones no gridpoint of the chunk needs go in its last piece.
+fn pieces(
+    chunks: &[(std::ops::Range<usize>, std::ops::Range<usize>)],
+    gp: &super::subdomain::GridpointFields,
+    n_owned_zones: usize,
+    size: usize,
+) -> Vec<(usize, std::ops::Range<usize>, std::ops::Range<usize>)> {
+    let mut out = Vec::new();
+    for (zr, gr) in chunks {
+        let (mut z0, mut g0) = (zr.start, gr.start);
+        let mut need = zr.start;
+        for g in gr.clone() {
+            for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+                let k = (e / 4) as usize;
+                if k < n_owned_zones {
+                    need = need.max(k + 1);
+                }
+            }
+            if need - z0 >= size && g + 1 < gr.end {
+                out.push((zr.start, z0..need, g0..g + 1));
+                (z0, g0) = (need, g + 1);
+            }
+        }
+        out.push((zr.start, z0..zr.end, g0..gr.end));
+    }
+    out
+}
+
 impl Subdomain {
     /// Subdomain `id` holding `lists`, without its checkpointed columns (see [`Subdomain::distribute`]):
     /// global ids, constants built from the model, scratch of the physics `physics` ([`HEAT`], [`MIXED`], [`LARGE`])
@@ -208,6 +239,7 @@ impl Subdomain {
             timers: Default::default(),
             thermal_iterations: 0,
             chunks: Vec::new(),
+            pieces: Vec::new(),
         };
         // Scratch zeroed, for every declared column of the physics in use.
         for e in Entity::ALL {
@@ -295,7 +327,9 @@ impl Subdomain {
         let zones = &mut sub.zones;
         zones.chunk_cap = sub.chunks.iter().map(|c| c.0.len()).max().unwrap_or(0);
         let staged = zones.chunk_cap + zones.global.len() - zones.n_owned;
-        zones.force = vec![[[0.0; 3]; 4]; staged];
+        // One slot more than the slots: a four-wide load of the last corner's three components
+        // (`physics::lanes::gather_forces`) stays inside the buffer.
+        zones.force = vec![[[0.0; 3]; 4]; staged + 1];
         zones.heat = if physics & HEAT != 0 { vec![[0.0; 4]; staged] } else { Vec::new() };
         let gp = &mut sub.gp;
         let mut stage_csr = vec![0u32; gp.zone_csr.len()];
@@ -307,6 +341,7 @@ impl Subdomain {
             }
         }
         gp.stage_csr = stage_csr;
+        sub.pieces = pieces(&sub.chunks, &sub.gp, sub.zones.n_owned, super::subdomain::PIECE_ZONES);
         sub
     }
 }

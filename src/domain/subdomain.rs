@@ -100,7 +100,18 @@ pub struct Subdomain {
     /// Owned work in block order: `(zones, gridpoints)` local ranges of one block each. A block's zones
     /// act only on its own gridpoints, so each chunk's zone forces can be gathered while still in cache.
     pub chunks: Vec<(std::ops::Range<usize>, std::ops::Range<usize>)>,
+    /// The chunks cut into pieces of about [`PIECE_ZONES`] zones for the mechanical step: `(chunk's first
+    /// zone, zones, gridpoints)`, in order. Every owned zone of a piece's block that acts on one of the
+    /// piece's gridpoints lies in this piece or an earlier one, so a piece's gridpoints are gathered and
+    /// moved right after its zones (while their staged forces are in cache), and no later zone reads a
+    /// velocity they changed. A block of a few thousand zones is one piece; one of a million is
+    /// hundreds, where the staged forces of a whole block would not stay in cache until its gather.
+    pub pieces: Vec<(usize, std::ops::Range<usize>, std::ops::Range<usize>)>,
 }
+
+/// Zones in a piece of [`Subdomain::pieces`]: their staged corner forces (96 B a zone) and the
+/// gridpoints they act on stay within a core's second-level cache.
+pub const PIECE_ZONES: usize = 2048;
 
 /// The five column sets of a state or subdomain, in [`Entity::ALL`] order.
 #[macro_export]
@@ -297,6 +308,7 @@ impl Subdomain {
             Default::default();
         self.flow.work = Default::default();
         self.chunks = Vec::new();
+        self.pieces = Vec::new();
     }
 
     /// Local index of global gridpoint `g`, if held here (owned or ghost).

@@ -54,6 +54,12 @@ pub fn gather_forces(
     measure: bool,
     range: std::ops::Range<usize>,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if !measure && super::lanes::available() {
+        // SAFETY: the processor has AVX (checked at run time).
+        unsafe { super::lanes::gather_forces(gp, zones, sc, gravity, range) };
+        return;
+    }
     let zf = zones.force.as_flattened();
     for g in range {
         let mut f = gp.load[g] + gravity * gp.real_mass[g];

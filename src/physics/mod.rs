@@ -7,6 +7,8 @@ pub mod fluid_heat;
 pub mod heat;
 pub mod implicit_heat;
 pub mod integrate;
+#[cfg(target_arch = "x86_64")]
+pub mod lanes;
 pub mod loads;
 pub mod rkl_heat;
 pub mod timestep;
@@ -63,17 +65,17 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         }
     } else {
         let large = sub.settings.large_strain;
-        let zone_forces = |z: &mut ZoneFields, gp: &GridpointFields, range: std::ops::Range<usize>| {
+        let zone_forces = |z: &mut ZoneFields, gp: &GridpointFields, chunk: usize, range: std::ops::Range<usize>| {
             if large {
-                zones::zone_forces_large(z, &gp.x, &gp.v, &elastic, dt, range);
+                zones::zone_forces_large(z, &gp.x, &gp.v, &elastic, dt, chunk, range);
             } else {
-                zones::compute_zone_forces(z, &gp.v, &elastic, dt, range);
+                zones::compute_zone_forces(z, &gp.v, &elastic, dt, chunk, range);
             }
         };
-        zone_forces(&mut sub.zones, &sub.gp, n_owned_zones..nz);
+        zone_forces(&mut sub.zones, &sub.gp, n_owned_zones, n_owned_zones..nz);
         sub.timers.ghost_zones += t1.elapsed().as_secs_f64();
-        for (zr, gr) in sub.chunks.iter().cloned() {
-            zone_forces(&mut sub.zones, &sub.gp, zr.clone());
+        for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+            zone_forces(&mut sub.zones, &sub.gp, chunk, zr);
             integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
             integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
         }

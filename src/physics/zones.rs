@@ -21,18 +21,47 @@
 //! the bench and on the 1 cm Voronoi specimen on this project's machine (issue 37, benches/README.md) and
 //! was removed.
 
+#[cfg(target_arch = "x86_64")]
+use super::lanes;
 use crate::domain::subdomain::ZoneFields;
 use crate::laws::elastic::Elastic;
 use crate::model::geometry::Vec3;
 
 /// Updates the stresses of the zones `range` and stages their corner forces (`ZoneFields::slot`: owned
-/// zones of one block chunk, or ghost zones).
-pub fn compute_zone_forces(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt: f64, range: std::ops::Range<usize>) {
-    let start = range.start;
+/// zones of the block chunk starting at zone `chunk`, or ghost zones). `range` may be a piece of the
+/// chunk (`Subdomain::pieces`).
+pub fn compute_zone_forces(
+    z: &mut ZoneFields,
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    chunk: usize,
+    range: std::ops::Range<usize>,
+) {
+    let mut rest = range.clone();
+    #[cfg(target_arch = "x86_64")]
+    if lanes::available() {
+        // SAFETY: the processor has AVX (checked at run time); the kernel reads and writes only the
+        // zones of `range`, their corners' velocities and their staging slots.
+        rest.start = unsafe { lanes::zone_forces(z, v, elastic, dt, chunk, range) };
+    }
+    compute_zone_forces_portable(z, v, elastic, dt, chunk, rest);
+}
+
+/// The zone loop of [`compute_zone_forces`] one zone at a time: the reference for the lane kernel
+/// ([`lanes`], x86-64), and its last zones.
+pub fn compute_zone_forces_portable(
+    z: &mut ZoneFields,
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    chunk: usize,
+    range: std::ops::Range<usize>,
+) {
     for k in range {
         let de = strain_increment(z, v, dt, k);
         elastic.add_increment(&mut z.stress[k], &de);
-        corner_forces(z, k, start);
+        corner_forces(z, k, chunk);
     }
 }
 
@@ -42,15 +71,16 @@ pub fn compute_zone_forces(z: &mut ZoneFields, v: &[Vec3], elastic: &Elastic, dt
 /// stress turned through the step's spin, the elastic increment, and the corner forces with the same
 /// gradients (half a step behind the positions: an error of the order of one step's motion against the
 /// zone size, which does not accumulate). A zone degenerate there keeps its reference gradients and volume.
+#[allow(clippy::too_many_arguments)]
 pub fn zone_forces_large(
     z: &mut ZoneFields,
     x: &[Vec3],
     v: &[Vec3],
     elastic: &Elastic,
     dt: f64,
+    chunk: usize,
     range: std::ops::Range<usize>,
 ) {
-    let start = range.start;
     for k in range {
         let nodes = z.nodes[k];
         let mid = nodes.map(|n| x[n as usize] - v[n as usize] * (0.5 * dt));
@@ -61,7 +91,7 @@ pub fn zone_forces_large(
         *s = rotate_with_spin(s, &l, dt);
         elastic.add_increment(s, &symmetric_part(&l, dt));
         let s = *s;
-        let slot = z.slot(k, start);
+        let slot = z.slot(k, chunk);
         stage_corner_forces(&mut z.force[slot], &s, &g, vol);
     }
 }
@@ -199,6 +229,53 @@ fn mixed_stress(z: &mut ZoneFields, ev: &[f64], elastic: &Elastic, k: usize) {
 mod tests {
     use super::*;
 
+    /// The lane kernel (where the processor takes it) gives the portable loop's bits: stresses and staged
+    /// forces of owned chunks of every length mod 4, and of ghost zones, over many steps.
+    #[test]
+    fn the_lane_kernel_gives_the_portable_loops_bits() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (n_gp, n_owned, n_ghost, cap) = (40usize, 23usize, 7usize, 9usize);
+        let nz = n_owned + n_ghost;
+        let mut z = ZoneFields {
+            nodes: (0..nz)
+                .map(|_| std::array::from_fn(|_| ((rnd() + 1.0) * 0.5 * n_gp as f64) as u32 % n_gp as u32))
+                .collect(),
+            grad: (0..nz).map(|_| std::array::from_fn(|_| std::array::from_fn(|_| rnd() * 40.0))).collect(),
+            volume: (0..nz).map(|_| (rnd() + 1.5) * 1e-3).collect(),
+            stress: (0..nz).map(|_| std::array::from_fn(|_| rnd() * 1e7)).collect(),
+            n_owned,
+            chunk_cap: cap,
+            force: vec![[[0.0; 3]; 4]; cap + n_ghost],
+            ..Default::default()
+        };
+        z.stress[3][1] = -0.0;
+        let elastic = Elastic::from_young_poisson(37e9, 0.21);
+        let mut other = z.clone();
+        // Chunks of 9, 9 and 5 owned zones (lengths 1 and 0 mod 4), the ghosts (3 mod 4), and a piece
+        // of the first chunk that does not start at its start.
+        let ranges = [0..9, 9..18, 18..23, 23..30, 2..7];
+        for step in 0..20 {
+            let v: Vec<Vec3> = (0..n_gp).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 1e-3).collect();
+            for r in ranges.iter().cloned() {
+                let chunk = if r.start == 2 { 0 } else { r.start };
+                compute_zone_forces(&mut z, &v, &elastic, 1e-4, chunk, r.clone());
+                compute_zone_forces_portable(&mut other, &v, &elastic, 1e-4, chunk, r.clone());
+                let bits = |f: &ZoneFields| -> Vec<u64> {
+                    f.force.iter().flatten().flatten().chain(f.stress.iter().flatten()).map(|x| x.to_bits()).collect()
+                };
+                assert_eq!(bits(&z), bits(&other), "step {step}, zones {r:?}");
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        eprintln!("zone kernel: {}", lanes::kernel_name());
+    }
+
     /// A stressed zone turned as a whole by 90° about an oblique axis, in 300 steps whose velocities are
     /// the chords of the exact rotation: with large strain its stress is the initial one turned (to
     /// rounding); the small-strain loop leaves it unturned and adds a spurious strain.
@@ -229,8 +306,8 @@ mod tests {
         for n in 1..=steps {
             let (before, now) = (at(n - 1), at(n));
             let v: Vec<Vec3> = (0..4).map(|c| (now[c] - before[c]) / dt).collect();
-            zone_forces_large(&mut large, &now, &v, &elastic, dt, 0..1);
-            compute_zone_forces(&mut small, &v, &elastic, dt, 0..1);
+            zone_forces_large(&mut large, &now, &v, &elastic, dt, 0, 0..1);
+            compute_zone_forces(&mut small, &v, &elastic, dt, 0, 0..1);
         }
         let r = nalgebra::Rotation3::from_axis_angle(&axis, std::f64::consts::FRAC_PI_2).into_inner();
         let m = |s: &[f64; 6]| nalgebra::Matrix3::new(s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2]);

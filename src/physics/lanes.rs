@@ -1,0 +1,253 @@
+//! The small-strain zone loop four zones at a time, one zone per lane of an AVX register (x86-64 with
+//! AVX, chosen at run time; the portable loop of [`super::compute_zone_forces_portable`] everywhere
+//! else and for the last zones of a range).
+//!
+//! Every lane does the portable loop's operations on its zone, in the same order, as separate IEEE
+//! multiplies and adds (no fused multiply-add: `_mm256_mul_pd`/`_mm256_add_pd` round exactly as the
+//! scalar `*` and `+` do), so the results are the same bits as the portable loop's; a unit test holds
+//! the two equal. What the lanes change is only how the data reach the arithmetic: the four zones'
+//! gradients, stresses and staged forces are contiguous (48, 24 and 48 `f64`), loaded and stored as
+//! whole registers and transposed in registers; the corner velocities are gathered as pairs and
+//! singles. An earlier AVX kernel put one zone's tensor rows into the lanes (one zone per call, masked
+//! stores) and ran 1.5–2× slower than the portable loop; across zones, the arithmetic of four zones
+//! takes the instructions of one.
+
+use crate::domain::subdomain::{GridpointFields, SubContactFields, ZoneFields};
+use crate::laws::elastic::Elastic;
+use crate::model::geometry::Vec3;
+use std::arch::x86_64::*;
+
+/// Whether the lane kernel can run here (AVX, detected once and cached by the standard library).
+/// `GRANITE_ZONE_KERNEL=portable` turns it off, for benchmarks that compare the two loops.
+#[inline]
+pub fn available() -> bool {
+    use std::sync::OnceLock;
+    static ON: OnceLock<bool> = OnceLock::new();
+    *ON.get_or_init(|| {
+        std::is_x86_feature_detected!("avx") && std::env::var("GRANITE_ZONE_KERNEL").as_deref() != Ok("portable")
+    })
+}
+
+/// Which zone kernel the small-strain step takes on this processor (`"avx"` or `"portable"`).
+pub fn kernel_name() -> &'static str {
+    if available() {
+        "avx"
+    } else {
+        "portable"
+    }
+}
+
+/// The four columns `r0..r3` of a 4×4 block returned as its four rows.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
+    let t0 = _mm256_unpacklo_pd(r[0], r[1]);
+    let t1 = _mm256_unpackhi_pd(r[0], r[1]);
+    let t2 = _mm256_unpacklo_pd(r[2], r[3]);
+    let t3 = _mm256_unpackhi_pd(r[2], r[3]);
+    [
+        _mm256_permute2f128_pd(t0, t2, 0x20),
+        _mm256_permute2f128_pd(t1, t3, 0x20),
+        _mm256_permute2f128_pd(t0, t2, 0x31),
+        _mm256_permute2f128_pd(t1, t3, 0x31),
+    ]
+}
+
+/// Lanes `[p[0], p[n], p[2n], p[3n]]` … as the 4 × `4·rows` values at `p` (zone-major, `n` values a zone,
+/// `n = 4·rows`), value by value.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn load_lanes<const N: usize>(p: *const f64) -> [__m256d; N] {
+    let mut out = [_mm256_setzero_pd(); N];
+    for j in 0..N / 4 {
+        let rows = [0, 1, 2, 3].map(|l| _mm256_loadu_pd(p.add(l * N + j * 4)));
+        let cols = transpose(rows);
+        out[j * 4..j * 4 + 4].copy_from_slice(&cols);
+    }
+    out
+}
+
+/// The inverse of [`load_lanes`].
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn store_lanes<const N: usize>(p: *mut f64, vals: &[__m256d; N]) {
+    for j in 0..N / 4 {
+        let rows = transpose([vals[j * 4], vals[j * 4 + 1], vals[j * 4 + 2], vals[j * 4 + 3]]);
+        for (l, r) in rows.iter().enumerate() {
+            _mm256_storeu_pd(p.add(l * N + j * 4), *r);
+        }
+    }
+}
+
+/// The lane kernel over `range` (owned zones of the block chunk starting at zone `chunk`, or ghost
+/// zones: either way their staging slots are consecutive); returns the first zone it left for the
+/// portable loop (fewer than four remain).
+///
+/// # Safety
+/// The processor must have AVX ([`available`]).
+#[target_feature(enable = "avx")]
+pub unsafe fn zone_forces(
+    z: &mut ZoneFields,
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    chunk: usize,
+    range: std::ops::Range<usize>,
+) -> usize {
+    let start = range.start;
+    let groups = range.len() / 4;
+    assert!(
+        range.end <= z.nodes.len().min(z.grad.len()).min(z.stress.len()).min(z.volume.len()),
+        "zones outside the columns"
+    );
+    // What `Elastic::add_increment` computes on every call: the same values, so the same bits.
+    let lame = _mm256_set1_pd(elastic.lame());
+    let two_g = _mm256_set1_pd(2.0 * elastic.shear);
+    let dtv = _mm256_set1_pd(dt);
+    let half = _mm256_set1_pd(0.5);
+    let sign = _mm256_set1_pd(-0.0);
+    let vp = v.as_ptr() as *const f64;
+    // Every corner read below is a gridpoint: checked once for the range (one pass the compiler
+    // vectorises, over data the loop then finds in cache), not corner by corner.
+    let highest = z.nodes[range.clone()].iter().flatten().copied().max().unwrap_or(0);
+    assert!(range.is_empty() || (highest as usize) < v.len(), "zone corner outside the gridpoints");
+    for q in 0..groups {
+        let k0 = start + 4 * q;
+        let nodes = [z.nodes[k0], z.nodes[k0 + 1], z.nodes[k0 + 2], z.nodes[k0 + 3]];
+        // g[3c + b]: ∂N_c/∂x_b of the four zones.
+        let g: [__m256d; 12] = load_lanes::<12>(z.grad.as_ptr().add(k0) as *const f64);
+        let mut l = [[_mm256_setzero_pd(); 3]; 3];
+        for c in 0..4 {
+            let at = |lane: usize| vp.add(3 * nodes[lane][c] as usize);
+            let a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(at(0))), _mm_loadu_pd(at(2)), 1);
+            let b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(at(1))), _mm_loadu_pd(at(3)), 1);
+            let vx = _mm256_unpacklo_pd(a, b);
+            let vy = _mm256_unpackhi_pd(a, b);
+            let vz = _mm256_set_pd(*at(3).add(2), *at(2).add(2), *at(1).add(2), *at(0).add(2));
+            let vi = [vx, vy, vz];
+            for (la, va) in l.iter_mut().zip(vi) {
+                for (lab, b) in la.iter_mut().zip(0..3) {
+                    *lab = _mm256_add_pd(*lab, _mm256_mul_pd(va, g[3 * c + b]));
+                }
+            }
+        }
+        // sym(l)·Δt, as `symmetric_part`.
+        let sym = |p: __m256d, q: __m256d| shear_rate(half, p, q, dtv);
+        let de = [
+            _mm256_mul_pd(l[0][0], dtv),
+            _mm256_mul_pd(l[1][1], dtv),
+            _mm256_mul_pd(l[2][2], dtv),
+            sym(l[0][1], l[1][0]),
+            sym(l[1][2], l[2][1]),
+            sym(l[2][0], l[0][2]),
+        ];
+        // The stresses: [s0..s3] of each zone as a 4×4 block, [s4, s5] as pairs.
+        let sp = z.stress.as_mut_ptr().add(k0) as *mut f64;
+        let s03 = load_lanes_4x6(sp);
+        let mut s = s03;
+        // `Elastic::add_increment`.
+        let lm = _mm256_mul_pd(lame, _mm256_add_pd(_mm256_add_pd(de[0], de[1]), de[2]));
+        for i in 0..3 {
+            s[i] = _mm256_add_pd(s[i], _mm256_add_pd(lm, _mm256_mul_pd(two_g, de[i])));
+        }
+        for i in 3..6 {
+            s[i] = _mm256_add_pd(s[i], _mm256_mul_pd(two_g, de[i]));
+        }
+        store_lanes_4x6(sp, &s);
+        // Corner forces `f_c = −V·σ·∇N_c`, as `stage_corner_forces`.
+        let nvol = _mm256_xor_pd(_mm256_loadu_pd(z.volume.as_ptr().add(k0)), sign);
+        let mut f = [_mm256_setzero_pd(); 12];
+        for c in 0..4 {
+            let (g0, g1, g2) = (g[3 * c], g[3 * c + 1], g[3 * c + 2]);
+            let row = |a: __m256d, b: __m256d, cc: __m256d| traction_row(nvol, [a, b, cc], [g0, g1, g2]);
+            f[3 * c] = row(s[0], s[3], s[5]);
+            f[3 * c + 1] = row(s[3], s[1], s[4]);
+            f[3 * c + 2] = row(s[5], s[4], s[2]);
+        }
+        let slot = z.slot(k0, chunk);
+        assert!(slot + 4 <= z.force.len(), "staging slots outside the buffer");
+        store_lanes::<12>(z.force.as_mut_ptr().add(slot) as *mut f64, &f);
+    }
+    start + 4 * groups
+}
+
+/// `½·(p + q)·Δt`, as `symmetric_part` computes a shear component.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn shear_rate(half: __m256d, p: __m256d, q: __m256d, dt: __m256d) -> __m256d {
+    _mm256_mul_pd(_mm256_mul_pd(half, _mm256_add_pd(p, q)), dt)
+}
+
+/// `−V·(s_a·g_0 + s_b·g_1 + s_c·g_2)`, one component of a corner force as `stage_corner_forces` sums it.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn traction_row(nvol: __m256d, s: [__m256d; 3], g: [__m256d; 3]) -> __m256d {
+    let sum =
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(s[0], g[0]), _mm256_mul_pd(s[1], g[1])), _mm256_mul_pd(s[2], g[2]));
+    _mm256_mul_pd(nvol, sum)
+}
+
+/// The six stress lanes of four zones stored one after the other (`p[6l + i]`).
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn load_lanes_4x6(p: *const f64) -> [__m256d; 6] {
+    let rows = [0, 1, 2, 3].map(|l| _mm256_loadu_pd(p.add(6 * l)));
+    let c = transpose(rows);
+    let pair = |l: usize| _mm_loadu_pd(p.add(6 * l + 4));
+    let a = _mm256_insertf128_pd(_mm256_castpd128_pd256(pair(0)), pair(2), 1);
+    let b = _mm256_insertf128_pd(_mm256_castpd128_pd256(pair(1)), pair(3), 1);
+    [c[0], c[1], c[2], c[3], _mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b)]
+}
+
+/// The inverse of [`load_lanes_4x6`].
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn store_lanes_4x6(p: *mut f64, s: &[__m256d; 6]) {
+    let rows = transpose([s[0], s[1], s[2], s[3]]);
+    for (l, r) in rows.iter().enumerate() {
+        _mm256_storeu_pd(p.add(6 * l), *r);
+    }
+    let lo = _mm256_unpacklo_pd(s[4], s[5]);
+    let hi = _mm256_unpackhi_pd(s[4], s[5]);
+    _mm_storeu_pd(p.add(4), _mm256_castpd256_pd128(lo));
+    _mm_storeu_pd(p.add(6 + 4), _mm256_castpd256_pd128(hi));
+    _mm_storeu_pd(p.add(12 + 4), _mm256_extractf128_pd(lo, 1));
+    _mm_storeu_pd(p.add(18 + 4), _mm256_extractf128_pd(hi, 1));
+}
+
+/// [`super::integrate::gather_forces`] without the force magnitudes (`measure` false): each gridpoint's
+/// force as one register `[x, y, z, ·]`, its staged corner forces added in the gather lists' order with
+/// one load and one add each (the fourth lane adds the next value of the buffer and is dropped), so
+/// every component takes the portable gather's additions in its order: the same bits. The staging
+/// buffer ends with a slot of padding, so that the last corner's load stays inside it. (Summing four
+/// gridpoints side by side, four chains of additions instead of one, measured slower.)
+///
+/// # Safety
+/// The processor must have AVX ([`available`]).
+#[target_feature(enable = "avx")]
+pub unsafe fn gather_forces(
+    gp: &mut GridpointFields,
+    zones: &ZoneFields,
+    sc: &SubContactFields,
+    gravity: Vec3,
+    range: std::ops::Range<usize>,
+) {
+    let zf = zones.force.as_flattened();
+    let (zp, limit) = (zf.as_ptr() as *const f64, zf.len());
+    for g in range {
+        let base = gp.load[g] + gravity * gp.real_mass[g];
+        let mut f = _mm256_set_pd(0.0, base[2], base[1], base[0]);
+        for &e in &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
+            let e = e as usize;
+            assert!(e + 1 < limit, "staged corner outside the buffer");
+            f = _mm256_add_pd(f, _mm256_loadu_pd(zp.add(3 * e)));
+        }
+        for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
+            let c = sc.force[s as usize];
+            f = _mm256_add_pd(f, _mm256_mul_pd(_mm256_set_pd(0.0, c[2], c[1], c[0]), _mm256_set1_pd(w)));
+        }
+        let mut out = [0.0f64; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), f);
+        gp.force[g] = Vec3::new(out[0], out[1], out[2]);
+    }
+}
