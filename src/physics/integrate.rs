@@ -60,6 +60,18 @@ pub fn gather_forces(
         unsafe { super::lanes::gather_forces(gp, zones, sc, gravity, range) };
         return;
     }
+    gather_forces_portable(gp, zones, sc, gravity, measure, range);
+}
+
+/// [`gather_forces`] one component at a time: the reference for the lane version, and the measuring one.
+pub fn gather_forces_portable(
+    gp: &mut GridpointFields,
+    zones: &ZoneFields,
+    sc: &SubContactFields,
+    gravity: Vec3,
+    measure: bool,
+    range: std::ops::Range<usize>,
+) {
     let zf = zones.force.as_flattened();
     for g in range {
         let mut f = gp.load[g] + gravity * gp.real_mass[g];
@@ -101,6 +113,26 @@ fn damped(f: f64, v: f64, alpha: f64) -> f64 {
 /// Integrates the deformable owned gridpoints `range` (rigid vertices are skipped: their body moves them);
 /// with `reset`, from rest (kinetic damping).
 pub fn integrate_gridpoints(
+    gp: &mut GridpointFields,
+    range: std::ops::Range<usize>,
+    alpha: f64,
+    dt: f64,
+    measure: bool,
+    reset: bool,
+    ub: &mut Unbalance,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if !measure && super::lanes::available() {
+        // SAFETY: the processor has AVX (checked at run time).
+        unsafe { super::lanes::integrate_gridpoints(gp, range, alpha, dt, reset) };
+        return;
+    }
+    integrate_gridpoints_portable(gp, range, alpha, dt, measure, reset, ub);
+}
+
+/// [`integrate_gridpoints`] one component at a time: the reference for the lane version, and the
+/// measuring one.
+pub fn integrate_gridpoints_portable(
     gp: &mut GridpointFields,
     range: std::ops::Range<usize>,
     alpha: f64,
@@ -234,6 +266,74 @@ pub fn integrate_bodies(
             ub.max = ub.max.max(unbal.sqrt());
             ub.scale_sum.add(mag);
             ub.count += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lane gather and integration (where the processor takes them) give the portable loops' bits:
+    /// forces with sub-contact shares, velocities of both signs and zero, held components, rigid
+    /// vertices skipped, and a reset to rest.
+    #[test]
+    fn the_lane_gather_and_integration_give_the_portable_bits() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (n_gp, slots) = (30usize, 12usize);
+        let mut zones = ZoneFields { force: vec![[[0.0; 3]; 4]; slots + 1], ..Default::default() };
+        for f in zones.force.iter_mut().flatten().flatten() {
+            *f = rnd() * 1e3;
+        }
+        let mut sc = SubContactFields::default();
+        sc.force = (0..5).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 1e4).collect();
+        let mut gp = GridpointFields::default();
+        let (mut zone_start, mut stage, mut sc_start, mut sc_csr) = (vec![0u32], Vec::new(), vec![0u32], Vec::new());
+        for g in 0..n_gp {
+            for _ in 0..(g % 7) {
+                stage.push(((rnd() + 1.0) * 0.5 * (slots * 4) as f64) as u32 % (slots * 4) as u32);
+            }
+            zone_start.push(stage.len() as u32);
+            for _ in 0..(g % 3) {
+                sc_csr.push((((rnd() + 1.0) * 2.5) as u32 % 5, rnd()));
+            }
+            sc_start.push(sc_csr.len() as u32);
+        }
+        (gp.zone_start, gp.stage_csr, gp.sc_start, gp.sc_csr) = (zone_start, stage, sc_start, sc_csr);
+        gp.load = (0..n_gp).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 10.0).collect();
+        gp.real_mass = (0..n_gp).map(|_| rnd() + 2.0).collect();
+        gp.mass = (0..n_gp).map(|_| rnd() + 2.0).collect();
+        gp.body = (0..n_gp).map(|g| if g % 11 == 5 { 0 } else { NONE }).collect();
+        gp.fix = (0..n_gp).map(|g| (g % 8) as u8).collect();
+        gp.vfix = (0..n_gp).map(|_| Vec3::new(rnd(), rnd(), rnd())).collect();
+        gp.v = (0..n_gp)
+            .map(|g| if g % 5 == 0 { Vec3::new(0.0, -0.0, rnd()) } else { Vec3::new(rnd(), rnd(), rnd()) })
+            .collect();
+        gp.x = (0..n_gp).map(|_| Vec3::new(rnd(), rnd(), rnd())).collect();
+        gp.force = vec![Vec3::zeros(); n_gp];
+        let mut other = gp.clone();
+        let gravity = Vec3::new(0.0, 0.3, -9.81);
+        let bits = |g: &GridpointFields| -> Vec<u64> {
+            g.force
+                .iter()
+                .chain(&g.v)
+                .chain(&g.x)
+                .flat_map(|p| p.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+                .collect()
+        };
+        for (step, reset) in [false, false, true, false].into_iter().enumerate() {
+            let mut ub = Unbalance::default();
+            gather_forces(&mut gp, &zones, &sc, gravity, false, 0..n_gp);
+            integrate_gridpoints(&mut gp, 0..n_gp, 0.8, 1e-3, false, reset, &mut ub);
+            gather_forces_portable(&mut other, &zones, &sc, gravity, false, 0..n_gp);
+            integrate_gridpoints_portable(&mut other, 0..n_gp, 0.8, 1e-3, false, reset, &mut ub);
+            assert_eq!(bits(&gp), bits(&other), "step {step}");
         }
     }
 }

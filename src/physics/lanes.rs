@@ -251,3 +251,46 @@ pub unsafe fn gather_forces(
         gp.force[g] = Vec3::new(out[0], out[1], out[2]);
     }
 }
+
+/// [`super::integrate::integrate_gridpoints`] without the measures (`measure` false): a gridpoint's three
+/// components in one register — local damping by sign masks instead of branches, the held components
+/// blended in — with the portable update's operations per component: the same bits.
+///
+/// # Safety
+/// The processor must have AVX ([`available`]).
+#[target_feature(enable = "avx")]
+pub unsafe fn integrate_gridpoints(
+    gp: &mut GridpointFields,
+    range: std::ops::Range<usize>,
+    alpha: f64,
+    dt: f64,
+    reset: bool,
+) {
+    let (alpha, dtv, zero, sign) =
+        (_mm256_set1_pd(alpha), _mm256_set1_pd(dt), _mm256_setzero_pd(), _mm256_set1_pd(-0.0));
+    let lane = |on: bool| if on { f64::from_bits(u64::MAX) } else { 0.0 };
+    let held: [__m256d; 8] =
+        std::array::from_fn(|m| _mm256_set_pd(0.0, lane(m & 4 != 0), lane(m & 2 != 0), lane(m & 1 != 0)));
+    let load = |p: &Vec3| _mm256_set_pd(0.0, p[2], p[1], p[0]);
+    let store = |r: __m256d| {
+        let mut out = [0.0f64; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), r);
+        Vec3::new(out[0], out[1], out[2])
+    };
+    for g in range {
+        if gp.body[g] != crate::model::NONE {
+            continue;
+        }
+        let f = load(&gp.force[g]);
+        let v = if reset { zero } else { load(&gp.v[g]) };
+        let damp = _mm256_mul_pd(alpha, _mm256_andnot_pd(sign, f));
+        let up = _mm256_cmp_pd::<_CMP_GT_OQ>(v, zero);
+        let down = _mm256_cmp_pd::<_CMP_LT_OQ>(v, zero);
+        let fd = _mm256_blendv_pd(f, _mm256_sub_pd(f, damp), up);
+        let fd = _mm256_blendv_pd(fd, _mm256_add_pd(f, damp), down);
+        let moved = _mm256_add_pd(v, _mm256_mul_pd(_mm256_div_pd(fd, _mm256_set1_pd(gp.mass[g])), dtv));
+        let v = _mm256_blendv_pd(moved, load(&gp.vfix[g]), held[(gp.fix[g] & 7) as usize]);
+        gp.v[g] = store(v);
+        gp.x[g] = store(_mm256_add_pd(load(&gp.x[g]), _mm256_mul_pd(v, dtv)));
+    }
+}
