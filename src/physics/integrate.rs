@@ -291,8 +291,10 @@ mod tests {
         for f in zones.force.iter_mut().flatten().flatten() {
             *f = rnd() * 1e3;
         }
-        let mut sc = SubContactFields::default();
-        sc.force = (0..5).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 1e4).collect();
+        let sc = SubContactFields {
+            force: (0..5).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 1e4).collect(),
+            ..Default::default()
+        };
         let mut gp = GridpointFields::default();
         let (mut zone_start, mut stage, mut sc_start, mut sc_csr) = (vec![0u32], Vec::new(), vec![0u32], Vec::new());
         for g in 0..n_gp {
