@@ -24,6 +24,11 @@ pub enum Assembly {
 pub struct BenchResult {
     /// The assembly stepped.
     pub assembly: Assembly,
+    /// Whether the zones took the large-strain loop (`--large-strain`, `mechanics.large_strain`).
+    pub large_strain: bool,
+    /// The small-strain zone kernel this processor takes: `avx` (four zones a lane,
+    /// `physics::lanes`) or `portable` (also under `GRANITE_ZONE_KERNEL=portable`).
+    pub zone_kernel: &'static str,
     /// Blocks.
     pub blocks: usize,
     /// Zones.
@@ -52,6 +57,14 @@ pub struct BenchResult {
     /// gridpoints its neighbours hold as ghosts, 48 B each), largest over subdomains; a rank of
     /// one thread sends exactly this, besides an all-reduce of 4.7 kB every 10 steps.
     pub halo_bytes_per_step: usize,
+}
+
+/// The small-strain zone kernel this processor takes (see [`BenchResult::zone_kernel`]).
+pub fn zone_kernel() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    return crate::physics::lanes::kernel_name();
+    #[cfg(not(target_arch = "x86_64"))]
+    "portable"
 }
 
 /// Blocks along x, y, z for at least `zones` zones at 750 zones per unit block.
@@ -135,13 +148,14 @@ apply = [
 /// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
 /// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
-    run_ranked(zones, steps, threads, None, false, Assembly::Blocks)?
+    run_ranked(zones, steps, threads, None, false, Assembly::Blocks, false)?
         .ok_or_else(|| crate::Error::Runtime("no result".into()))
 }
 
 /// [`run`] on the ranks of an MPI job (`threads` per rank): the result on rank 0, `None` on the others.
 /// With `second_round`, every step also pays for a second exchange round
-/// ([`crate::domain::timers::StageTimes::second_round`]).
+/// ([`crate::domain::timers::StageTimes::second_round`]); with `large_strain`, the zones take the
+/// large-strain loop (`mechanics.large_strain`).
 pub fn run_ranked(
     zones: usize,
     steps: u64,
@@ -149,11 +163,15 @@ pub fn run_ranked(
     ranks: Option<std::sync::Arc<dyn crate::domain::Ranks>>,
     second_round: bool,
     assembly: Assembly,
+    large_strain: bool,
 ) -> Result<Option<BenchResult>> {
-    let text = match assembly {
+    let mut text = match assembly {
         Assembly::Blocks => scenario_text(zones, steps),
         Assembly::SingleBlock => single_block_text(zones, steps),
     };
+    if large_strain {
+        text.push_str("[mechanics]\nlarge_strain = true\n");
+    }
     let (sc, src) = scenario::load_str("bench", &text, &[])?;
     let mut sim = Simulation::new(sc, &src)?;
     let c = sim.counts();
@@ -172,6 +190,8 @@ pub fn run_ranked(
     let seconds = summary.stepping_seconds;
     Ok(Some(BenchResult {
         assembly,
+        large_strain,
+        zone_kernel: zone_kernel(),
         blocks: c.blocks,
         zones: c.zones,
         gridpoints: c.gridpoints,

@@ -194,6 +194,10 @@ struct BenchArgs {
     /// serial C kernel `../shared/bench/tet4.c` does it.
     #[arg(long)]
     single_block: bool,
+    /// Step the zones with the large-strain loop (`mechanics.large_strain = true`), to compare with
+    /// the small-strain step of the same assembly.
+    #[arg(long)]
+    large_strain: bool,
 }
 
 /// `granite plot DIR`: the run's charts, and its reference's figures and checks when it has one.
@@ -737,8 +741,18 @@ fn check_command(args: CheckArgs) -> ExitCode {
 
 /// `granite bench`.
 fn bench_command(args: BenchArgs) -> ExitCode {
-    let BenchArgs { zones, steps, threads, halo_projection, checkpoint, thermal, memory, second_round, single_block } =
-        args;
+    let BenchArgs {
+        zones,
+        steps,
+        threads,
+        halo_projection,
+        checkpoint,
+        thermal,
+        memory,
+        second_round,
+        single_block,
+        large_strain,
+    } = args;
     if memory {
         let threads = match threads_arg(threads) {
             Ok(t) => t,
@@ -778,7 +792,7 @@ fn bench_command(args: BenchArgs) -> ExitCode {
         },
     };
     let assembly = if single_block { granite::bench::Assembly::SingleBlock } else { granite::bench::Assembly::Blocks };
-    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round, assembly) {
+    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round, assembly, large_strain) {
         Ok(Some(r)) => {
             println!("{}", serde_json::to_string(&r).unwrap_or_default());
             ExitCode::SUCCESS

@@ -93,8 +93,9 @@ column_set! {
         columns {
             /// Local corner gridpoints.
             nodes: [u32; 4], "-", CONST, ALWAYS;
-            /// Shape-function gradients.
-            grad: [[f64; 3]; 4], "1/m", CONST, ALWAYS;
+            /// Shape-function gradients of corners 1–3 (corner 0's follows from them, as
+            /// `model::tetrahedron` sums it: [`ZoneFields::grads`]; 72 B a zone instead of 96).
+            grad: [[f64; 3]; 3], "1/m", CONST, ALWAYS;
             /// Volume.
             volume: f64, "m^3", CONST, ALWAYS;
             /// Stress `[xx, yy, zz, xy, yz, zx]`, tension positive.

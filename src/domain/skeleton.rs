@@ -107,7 +107,16 @@ impl Subdomain {
         let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
         let mut zones = ZoneFields {
             nodes: zone_ids.iter().map(|&z| model.zones.nodes[z as usize].map(lg)).collect(),
-            grad: zone_ids.iter().map(|&z| model.zones.grad(z as usize, &model.gridpoints.pos)).collect(),
+            grad: zone_ids
+                .iter()
+                .map(|&z| {
+                    let g = model.zones.grad(z as usize, &model.gridpoints.pos);
+                    debug_assert!(
+                        (0..3).all(|c| g[0][c].to_bits() == (((0.0 - g[1][c]) - g[2][c]) - g[3][c]).to_bits())
+                    );
+                    [g[1], g[2], g[3]]
+                })
+                .collect(),
             volume: zone_ids.iter().map(|&z| model.zones.volume[z as usize]).collect(),
             ..Default::default()
         };

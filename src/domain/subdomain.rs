@@ -180,6 +180,16 @@ pub(super) fn local_in(global: &[u32], n_owned: usize, g: u32) -> Option<usize> 
 }
 
 impl ZoneFields {
+    /// The four shape-function gradients of zone `k`: corner 0's as `model::tetrahedron` computes it,
+    /// `((0 − ∇N_1) − ∇N_2) − ∇N_3` (the same operations, so the same bits as the model's), then the
+    /// stored three.
+    #[inline(always)]
+    pub fn grads(&self, k: usize) -> [[f64; 3]; 4] {
+        let g = self.grad[k];
+        let g0 = std::array::from_fn(|c| ((0.0 - g[0][c]) - g[1][c]) - g[2][c]);
+        [g0, g[0], g[1], g[2]]
+    }
+
     /// Where zone `k`'s corner forces are staged while the block chunk starting at owned zone
     /// `chunk_start` is stepped: owned zones relative to their chunk, ghost zones after `chunk_cap`.
     #[inline(always)]

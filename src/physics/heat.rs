@@ -49,7 +49,7 @@ pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::o
     let start = range.start;
     for i in range {
         let n = z.nodes[i];
-        let g = &z.grad[i];
+        let g = &z.grads(i);
         let mut gt = [0.0f64; 3];
         for c in 0..4 {
             let t = temp[n[c] as usize];
@@ -217,7 +217,7 @@ pub(crate) fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
         let mut r = gp.conv_h[g];
         for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
             let (z, c) = ((e / 4) as usize, (e % 4) as usize);
-            let gr = &sub.zones.grad[z];
+            let gr = &sub.zones.grads(z);
             let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let sum: f64 = gr.iter().map(norm).sum();
             r += k * sub.zones.volume[z] * norm(&gr[c]) * sum;

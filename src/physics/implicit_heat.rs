@@ -57,7 +57,7 @@ fn diagonal(sub: &mut Subdomain, dt: f64) {
         let mut d = gp.capacity[g] / dt + gp.conv_h[g];
         for &e in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
             let (z, c) = ((e / 4) as usize, (e % 4) as usize);
-            let gc = zones.grad[z][c];
+            let gc = zones.grads(z)[c];
             d += k * zones.volume[z] * (gc[0] * gc[0] + gc[1] * gc[1] + gc[2] * gc[2]);
         }
         for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {

@@ -53,8 +53,8 @@ unsafe fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
     ]
 }
 
-/// Lanes `[p[0], p[n], p[2n], p[3n]]` … as the 4 × `4·rows` values at `p` (zone-major, `n` values a zone,
-/// `n = 4·rows`), value by value.
+/// The `N` values of four zones stored one after the other (`p[N·l + i]`, zone `l`) as `N` lanes of
+/// four: blocks of four values transposed in registers, the last `N mod 4` gathered one by one.
 #[target_feature(enable = "avx")]
 #[inline]
 unsafe fn load_lanes<const N: usize>(p: *const f64) -> [__m256d; N] {
@@ -64,10 +64,13 @@ unsafe fn load_lanes<const N: usize>(p: *const f64) -> [__m256d; N] {
         let cols = transpose(rows);
         out[j * 4..j * 4 + 4].copy_from_slice(&cols);
     }
+    for (i, o) in out.iter_mut().enumerate().skip(N / 4 * 4) {
+        *o = _mm256_set_pd(*p.add(3 * N + i), *p.add(2 * N + i), *p.add(N + i), *p.add(i));
+    }
     out
 }
 
-/// The inverse of [`load_lanes`].
+/// The inverse of [`load_lanes`] for `N` a multiple of four.
 #[target_feature(enable = "avx")]
 #[inline]
 unsafe fn store_lanes<const N: usize>(p: *mut f64, vals: &[__m256d; N]) {
@@ -114,8 +117,13 @@ pub unsafe fn zone_forces(
     for q in 0..groups {
         let k0 = start + 4 * q;
         let nodes = [z.nodes[k0], z.nodes[k0 + 1], z.nodes[k0 + 2], z.nodes[k0 + 3]];
-        // g[3c + b]: ∂N_c/∂x_b of the four zones.
-        let g: [__m256d; 12] = load_lanes::<12>(z.grad.as_ptr().add(k0) as *const f64);
+        // g[3c + b]: ∂N_c/∂x_b of the four zones; corner 0's as `ZoneFields::grads` forms it.
+        let stored: [__m256d; 9] = load_lanes::<9>(z.grad.as_ptr().add(k0) as *const f64);
+        let mut g = [_mm256_setzero_pd(); 12];
+        for b in 0..3 {
+            g[b] = _mm256_sub_pd(_mm256_sub_pd(_mm256_sub_pd(g[b], stored[b]), stored[3 + b]), stored[6 + b]);
+        }
+        g[3..].copy_from_slice(&stored);
         let mut l = [[_mm256_setzero_pd(); 3]; 3];
         for c in 0..4 {
             let at = |lane: usize| vp.add(3 * nodes[lane][c] as usize);

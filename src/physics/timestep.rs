@@ -27,7 +27,7 @@ pub fn gridpoint_stiffness(sub: &Subdomain) -> Vec<f64> {
             let mut k = 0.0;
             for &entry in &gp.zone_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
                 let (zi, c) = ((entry / 4) as usize, (entry % 4) as usize);
-                let norms = z.grad[zi].map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
+                let norms = z.grads(zi).map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
                 let sum: f64 = norms.iter().sum();
                 k += pm * z.volume[zi] * norms[c] * sum;
             }

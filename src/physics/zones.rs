@@ -85,7 +85,7 @@ pub fn zone_forces_large(
         let nodes = z.nodes[k];
         let mid = nodes.map(|n| x[n as usize] - v[n as usize] * (0.5 * dt));
         let (vol, g) =
-            crate::model::tetrahedron(mid).map(|(vol, g)| (vol.abs(), g)).unwrap_or((z.volume[k], z.grad[k]));
+            crate::model::tetrahedron(mid).map(|(vol, g)| (vol.abs(), g)).unwrap_or((z.volume[k], z.grads(k)));
         let l = velocity_gradient(v, nodes, &g);
         let s = &mut z.stress[k];
         *s = rotate_with_spin(s, &l, dt);
@@ -121,7 +121,7 @@ fn rotate_with_spin(s: &[f64; 6], l: &[[f64; 3]; 3], dt: f64) -> [f64; 6] {
 /// Strain increment `Δε = sym(∇v)·Δt` of zone `k` (`[xx, yy, zz, xy, yz, zx]`, tensor shear).
 #[inline(always)]
 fn strain_increment(z: &ZoneFields, v: &[Vec3], dt: f64, k: usize) -> [f64; 6] {
-    symmetric_part(&velocity_gradient(v, z.nodes[k], &z.grad[k]), dt)
+    symmetric_part(&velocity_gradient(v, z.nodes[k], &z.grads(k)), dt)
 }
 
 /// Velocity gradient `l[a][b] = Σ_c v_c[a]·∇N_c[b]` of a zone with corners `nodes` and gradients `g`
@@ -159,7 +159,7 @@ fn symmetric_part(l: &[[f64; 3]; 3], dt: f64) -> [f64; 6] {
 #[inline(always)]
 fn corner_forces(z: &mut ZoneFields, k: usize, chunk_start: usize) {
     let s = z.stress[k];
-    let g = z.grad[k];
+    let g = z.grads(k);
     let vol = z.volume[k];
     let slot = z.slot(k, chunk_start);
     stage_corner_forces(&mut z.force[slot], &s, &g, vol);
@@ -287,7 +287,7 @@ mod tests {
         let s0 = [-5e6, 1e6, 2e6, 0.5e6, -0.3e6, 0.8e6];
         let zone = || ZoneFields {
             nodes: vec![[0, 1, 2, 3]],
-            grad: vec![grad],
+            grad: vec![[grad[1], grad[2], grad[3]]],
             volume: vec![vol],
             stress: vec![s0],
             n_owned: 1,
