@@ -1,16 +1,24 @@
-//! The small-strain zone loop four zones at a time, one zone per lane of an AVX register (x86-64 with
-//! AVX, chosen at run time; the portable loop of [`super::compute_zone_forces_portable`] everywhere
-//! else and for the last zones of a range).
+//! The mechanical step's three owned loops on x86-64 with AVX (chosen at run time; the portable loops
+//! of `physics::zones` and `physics::integrate` everywhere else, for the last zones of a range, and for
+//! the steps that measure the unbalance):
 //!
-//! Every lane does the portable loop's operations on its zone, in the same order, as separate IEEE
-//! multiplies and adds (no fused multiply-add: `_mm256_mul_pd`/`_mm256_add_pd` round exactly as the
-//! scalar `*` and `+` do), so the results are the same bits as the portable loop's; a unit test holds
-//! the two equal. What the lanes change is only how the data reach the arithmetic: the four zones'
-//! gradients, stresses and staged forces are contiguous (48, 24 and 48 `f64`), loaded and stored as
-//! whole registers and transposed in registers; the corner velocities are gathered as pairs and
-//! singles. An earlier AVX kernel put one zone's tensor rows into the lanes (one zone per call, masked
-//! stores) and ran 1.5–2× slower than the portable loop; across zones, the arithmetic of four zones
-//! takes the instructions of one.
+//! - [`zone_forces`]: the small-strain zone loop four zones at a time, one zone per lane — strain
+//!   increment `Δε = sym(Σ_c v_c ⊗ ∇N_c)·Δt`, the isotropic elastic increment, corner forces
+//!   `f_c = −V·σ·∇N_c` (N; tension positive);
+//! - [`gather_forces`]: a gridpoint's staged corner forces and sub-contact shares summed as one register
+//!   `[x, y, z, ·]`;
+//! - [`integrate_gridpoints`]: local damping, held components and the central-difference update of a
+//!   gridpoint's three components at once.
+//!
+//! Every lane does the portable loop's operations on its zone or component, in the same order, as
+//! separate IEEE multiplies, adds and divides (no fused multiply-add: `_mm256_mul_pd`/`_mm256_add_pd`
+//! round exactly as the scalar `*` and `+` do), so the results are the same bits as the portable loops'
+//! on any processor; unit tests hold them equal. What the lanes change is only how the data reach the
+//! arithmetic: the four zones' gradients, stresses and staged forces are contiguous (36, 24 and 48
+//! `f64`), loaded and stored as whole registers and transposed in registers; the corner velocities are
+//! gathered as pairs and singles. An earlier AVX kernel put one zone's tensor rows into the lanes (one
+//! zone per call, masked stores) and ran 1.5–2× slower than the portable loop; across zones, the
+//! arithmetic of four zones takes the instructions of one.
 
 use crate::domain::subdomain::{GridpointFields, SubContactFields, ZoneFields};
 use crate::laws::elastic::Elastic;

@@ -15,11 +15,12 @@
 //! volumetric locking and the zone-to-zone scatter of constant-strain tetrahedra; it needs the nodal values
 //! of ghost gridpoints, one more forward exchange of a scalar per step.
 //!
-//! One portable loop for every processor: no fused multiply-add, no reordered sums (Rust contracts no
-//! floating-point operations), so the results are the same bits on any processor. A 4-wide AVX kernel of
-//! the same operations (one zone per call, one tensor row per vector) ran 1.5–2× slower than this loop on
-//! the bench and on the 1 cm Voronoi specimen on this project's machine (issue 37, benches/README.md) and
-//! was removed.
+//! The small-strain loop has two forms with the same bits: the portable one here (no fused
+//! multiply-add, no reordered sums — Rust contracts no floating-point operations — so the same bits on
+//! any processor), and four zones a lane in `physics::lanes` (x86-64 with AVX, chosen at run time),
+//! which does each zone's operations in the same order. An earlier AVX kernel put one zone's tensor rows
+//! in the lanes and ran 1.5–2× slower than the portable loop; across zones the lanes run 1.2–1.45× faster
+//! than it (issue 37, benches/README.md). Units: m, s, Pa, N.
 
 #[cfg(target_arch = "x86_64")]
 use super::lanes;
