@@ -120,7 +120,9 @@ pub fn tet_faces(n: [u32; 4]) -> [[u32; 3]; 4] {
 }
 
 /// Volume (m³, positive for a right-handed corner order) and shape-function gradients ∇N_i (1/m) of
-/// the tetrahedron with corners `x`; `None` when it is degenerate.
+/// the tetrahedron with corners `x`; `None` when it is degenerate. Inlined: the large-strain zone loop
+/// calls it for every zone and step.
+#[inline]
 pub fn tetrahedron(x: [geometry::Vec3; 4]) -> Option<(f64, [[f64; 3]; 4])> {
     let j = nalgebra::Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]]);
     let vol = j.determinant() / 6.0;

@@ -84,7 +84,7 @@ pub fn zone_forces_large(
 ) {
     for k in range {
         let nodes = z.nodes[k];
-        let mid = nodes.map(|n| x[n as usize] - v[n as usize] * (0.5 * dt));
+        let mid: [Vec3; 4] = std::array::from_fn(|c| x[nodes[c] as usize] - v[nodes[c] as usize] * (0.5 * dt));
         let (vol, g) =
             crate::model::tetrahedron(mid).map(|(vol, g)| (vol.abs(), g)).unwrap_or((z.volume[k], z.grads(k)));
         let l = velocity_gradient(v, nodes, &g);
