@@ -134,13 +134,7 @@ pub unsafe fn zone_forces(
         g[3..].copy_from_slice(&stored);
         let mut l = [[_mm256_setzero_pd(); 3]; 3];
         for c in 0..4 {
-            let at = |lane: usize| vp.add(3 * nodes[lane][c] as usize);
-            let a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(at(0))), _mm_loadu_pd(at(2)), 1);
-            let b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(at(1))), _mm_loadu_pd(at(3)), 1);
-            let vx = _mm256_unpacklo_pd(a, b);
-            let vy = _mm256_unpackhi_pd(a, b);
-            let vz = _mm256_set_pd(*at(3).add(2), *at(2).add(2), *at(1).add(2), *at(0).add(2));
-            let vi = [vx, vy, vz];
+            let vi = corner_vectors(vp, &nodes, c);
             for (la, va) in l.iter_mut().zip(vi) {
                 for (lab, b) in la.iter_mut().zip(0..3) {
                     *lab = _mm256_add_pd(*lab, _mm256_mul_pd(va, g[3 * c + b]));
@@ -183,6 +177,210 @@ pub unsafe fn zone_forces(
         let slot = z.slot(k0, chunk);
         assert!(slot + 4 <= z.force.len(), "staging slots outside the buffer");
         store_lanes::<12>(z.force.as_mut_ptr().add(slot) as *mut f64, &f);
+    }
+    start + 4 * groups
+}
+
+/// The vectors (velocities, positions: `Vec3` rows at `p`) of corner `c` of four zones, as three lanes
+/// `[x, y, z]`: pairs and singles, unpacked.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn corner_vectors(p: *const f64, nodes: &[[u32; 4]; 4], c: usize) -> [__m256d; 3] {
+    let at = |lane: usize| p.add(3 * nodes[lane][c] as usize);
+    let a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(at(0))), _mm_loadu_pd(at(2)), 1);
+    let b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(at(1))), _mm_loadu_pd(at(3)), 1);
+    let z = _mm256_set_pd(*at(3).add(2), *at(2).add(2), *at(1).add(2), *at(0).add(2));
+    [_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b), z]
+}
+
+/// `p·q` of 3×3 lane matrices, each entry `(p_i0·q_0j + p_i1·q_1j) + p_i2·q_2j` as the portable `mul`.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn mat_mul(p: &[[__m256d; 3]; 3], q: &[[__m256d; 3]; 3]) -> [[__m256d; 3]; 3] {
+    let mut out = [[_mm256_setzero_pd(); 3]; 3];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, e) in row.iter_mut().enumerate() {
+            *e = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(p[i][0], q[0][j]), _mm256_mul_pd(p[i][1], q[1][j])),
+                _mm256_mul_pd(p[i][2], q[2][j]),
+            );
+        }
+    }
+    out
+}
+
+/// `p·qᵀ`, each entry `(p_i0·q_j0 + p_i1·q_j1) + p_i2·q_j2`.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn mat_mul_t(p: &[[__m256d; 3]; 3], q: &[[__m256d; 3]; 3]) -> [[__m256d; 3]; 3] {
+    let mut out = [[_mm256_setzero_pd(); 3]; 3];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, e) in row.iter_mut().enumerate() {
+            *e = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(p[i][0], q[j][0]), _mm256_mul_pd(p[i][1], q[j][1])),
+                _mm256_mul_pd(p[i][2], q[j][2]),
+            );
+        }
+    }
+    out
+}
+
+/// `a·b − c·d`.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn cross_term(a: __m256d, b: __m256d, c: __m256d, d: __m256d) -> __m256d {
+    _mm256_sub_pd(_mm256_mul_pd(a, b), _mm256_mul_pd(c, d))
+}
+
+/// The large-strain zone loop of [`super::zones::zone_forces_large`] four zones at a time, with its
+/// operations in its order: the mid-step corners `x − v·(½Δt)`, the volume and gradients of
+/// `model::tetrahedron` (the determinant and the 3×3 inverse as nalgebra 0.33 writes them: cofactors,
+/// then each entry divided by the determinant; a zone whose determinant is zero keeps its reference
+/// gradients and volume), the velocity gradient, the Cayley rotation of `rotate_with_spin`, the elastic
+/// increment and the corner forces. Returns the first zone left for the portable loop.
+///
+/// # Safety
+/// The processor must have AVX ([`available`]).
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx")]
+pub unsafe fn zone_forces_large(
+    z: &mut ZoneFields,
+    x: &[Vec3],
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    chunk: usize,
+    range: std::ops::Range<usize>,
+) -> usize {
+    let start = range.start;
+    let groups = range.len() / 4;
+    assert!(
+        range.end <= z.nodes.len().min(z.grad.len()).min(z.stress.len()).min(z.volume.len()),
+        "zones outside the columns"
+    );
+    let highest = z.nodes[range.clone()].iter().flatten().copied().max().unwrap_or(0);
+    assert!(range.is_empty() || (highest as usize) < v.len().min(x.len()), "zone corner outside the gridpoints");
+    let lame = _mm256_set1_pd(elastic.lame());
+    let two_g = _mm256_set1_pd(2.0 * elastic.shear);
+    let (dtv, half_dt) = (_mm256_set1_pd(dt), _mm256_set1_pd(0.5 * dt));
+    let (half, quarter, one, two, six) =
+        (_mm256_set1_pd(0.5), _mm256_set1_pd(0.25), _mm256_set1_pd(1.0), _mm256_set1_pd(2.0), _mm256_set1_pd(6.0));
+    let (zero, sign) = (_mm256_setzero_pd(), _mm256_set1_pd(-0.0));
+    let (vp, xp) = (v.as_ptr() as *const f64, x.as_ptr() as *const f64);
+    for q in 0..groups {
+        let k0 = start + 4 * q;
+        let nodes = [z.nodes[k0], z.nodes[k0 + 1], z.nodes[k0 + 2], z.nodes[k0 + 3]];
+        let vel: [[__m256d; 3]; 4] = std::array::from_fn(|c| corner_vectors(vp, &nodes, c));
+        let mid: [[__m256d; 3]; 4] = std::array::from_fn(|c| {
+            let xc = corner_vectors(xp, &nodes, c);
+            std::array::from_fn(|a| _mm256_sub_pd(xc[a], _mm256_mul_pd(vel[c][a], half_dt)))
+        });
+        // `model::tetrahedron(mid)`: the columns e1, e2, e3 of the matrix `m`.
+        let e: [[__m256d; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|a| _mm256_sub_pd(mid[i + 1][a], mid[0][a])));
+        let m = |r: usize, c: usize| e[c][r];
+        let minor_12_23 = cross_term(m(1, 1), m(2, 2), m(2, 1), m(1, 2));
+        let minor_11_23 = cross_term(m(1, 0), m(2, 2), m(2, 0), m(1, 2));
+        let minor_11_22 = cross_term(m(1, 0), m(2, 1), m(2, 0), m(1, 1));
+        let det = _mm256_add_pd(
+            _mm256_sub_pd(_mm256_mul_pd(m(0, 0), minor_12_23), _mm256_mul_pd(m(0, 1), minor_11_23)),
+            _mm256_mul_pd(m(0, 2), minor_11_22),
+        );
+        let inv = [
+            [
+                _mm256_div_pd(minor_12_23, det),
+                _mm256_div_pd(cross_term(m(0, 2), m(2, 1), m(2, 2), m(0, 1)), det),
+                _mm256_div_pd(cross_term(m(0, 1), m(1, 2), m(1, 1), m(0, 2)), det),
+            ],
+            [
+                _mm256_div_pd(_mm256_xor_pd(minor_11_23, sign), det),
+                _mm256_div_pd(cross_term(m(0, 0), m(2, 2), m(2, 0), m(0, 2)), det),
+                _mm256_div_pd(cross_term(m(0, 2), m(1, 0), m(1, 2), m(0, 0)), det),
+            ],
+            [
+                _mm256_div_pd(minor_11_22, det),
+                _mm256_div_pd(cross_term(m(0, 1), m(2, 0), m(2, 1), m(0, 0)), det),
+                _mm256_div_pd(cross_term(m(0, 0), m(1, 1), m(1, 0), m(0, 1)), det),
+            ],
+        ];
+        // Degenerate (determinant zero): the reference gradients and volume.
+        let flat = _mm256_cmp_pd::<_CMP_EQ_OQ>(det, zero);
+        let stored: [__m256d; 9] = load_lanes::<9>(z.grad.as_ptr().add(k0) as *const f64);
+        let mut g = [zero; 12];
+        for b in 0..3 {
+            let reference0 = _mm256_sub_pd(_mm256_sub_pd(_mm256_sub_pd(zero, stored[b]), stored[3 + b]), stored[6 + b]);
+            let g0 = _mm256_sub_pd(_mm256_sub_pd(_mm256_sub_pd(zero, inv[0][b]), inv[1][b]), inv[2][b]);
+            g[b] = _mm256_blendv_pd(g0, reference0, flat);
+            for k in 0..3 {
+                g[3 * (k + 1) + b] = _mm256_blendv_pd(inv[k][b], stored[3 * k + b], flat);
+            }
+        }
+        let vol = _mm256_andnot_pd(sign, _mm256_div_pd(det, six));
+        let vol = _mm256_blendv_pd(vol, _mm256_loadu_pd(z.volume.as_ptr().add(k0)), flat);
+        // The velocity gradient with these gradients.
+        let mut l = [[zero; 3]; 3];
+        for (c, vc) in vel.iter().enumerate() {
+            for (la, va) in l.iter_mut().zip(vc) {
+                for (lab, b) in la.iter_mut().zip(0..3) {
+                    *lab = _mm256_add_pd(*lab, _mm256_mul_pd(*va, g[3 * c + b]));
+                }
+            }
+        }
+        // `rotate_with_spin`: the stress turned by the Cayley rotation of the step's spin.
+        let sp = z.stress.as_mut_ptr().add(k0) as *mut f64;
+        let s = load_lanes_4x6(sp);
+        let h = |a: usize, b: usize| _mm256_mul_pd(_mm256_mul_pd(quarter, _mm256_sub_pd(l[a][b], l[b][a])), dtv);
+        let sk = [[zero, h(0, 1), h(0, 2)], [h(1, 0), zero, h(1, 2)], [h(2, 0), h(2, 1), zero]];
+        let a2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(sk[2][1], sk[2][1]), _mm256_mul_pd(sk[0][2], sk[0][2])),
+            _mm256_mul_pd(sk[1][0], sk[1][0]),
+        );
+        let f = _mm256_div_pd(two, _mm256_add_pd(one, a2));
+        let sk2 = mat_mul(&sk, &sk);
+        let rot: [[__m256d; 3]; 3] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let delta = if i == j { one } else { zero };
+                _mm256_add_pd(delta, _mm256_mul_pd(f, _mm256_add_pd(sk[i][j], sk2[i][j])))
+            })
+        });
+        let sm = [[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]];
+        let r = mat_mul_t(&mat_mul(&rot, &sm), &rot);
+        let mut s = [
+            r[0][0],
+            r[1][1],
+            r[2][2],
+            _mm256_mul_pd(half, _mm256_add_pd(r[0][1], r[1][0])),
+            _mm256_mul_pd(half, _mm256_add_pd(r[1][2], r[2][1])),
+            _mm256_mul_pd(half, _mm256_add_pd(r[2][0], r[0][2])),
+        ];
+        // The elastic increment of `sym(l)·Δt`.
+        let de = [
+            _mm256_mul_pd(l[0][0], dtv),
+            _mm256_mul_pd(l[1][1], dtv),
+            _mm256_mul_pd(l[2][2], dtv),
+            shear_rate(half, l[0][1], l[1][0], dtv),
+            shear_rate(half, l[1][2], l[2][1], dtv),
+            shear_rate(half, l[2][0], l[0][2], dtv),
+        ];
+        let lm = _mm256_mul_pd(lame, _mm256_add_pd(_mm256_add_pd(de[0], de[1]), de[2]));
+        for i in 0..3 {
+            s[i] = _mm256_add_pd(s[i], _mm256_add_pd(lm, _mm256_mul_pd(two_g, de[i])));
+        }
+        for i in 3..6 {
+            s[i] = _mm256_add_pd(s[i], _mm256_mul_pd(two_g, de[i]));
+        }
+        store_lanes_4x6(sp, &s);
+        let nvol = _mm256_xor_pd(vol, sign);
+        let mut fc = [zero; 12];
+        for c in 0..4 {
+            let gc = [g[3 * c], g[3 * c + 1], g[3 * c + 2]];
+            fc[3 * c] = traction_row(nvol, [s[0], s[3], s[5]], gc);
+            fc[3 * c + 1] = traction_row(nvol, [s[3], s[1], s[4]], gc);
+            fc[3 * c + 2] = traction_row(nvol, [s[5], s[4], s[2]], gc);
+        }
+        let slot = z.slot(k0, chunk);
+        assert!(slot + 4 <= z.force.len(), "staging slots outside the buffer");
+        store_lanes::<12>(z.force.as_mut_ptr().add(slot) as *mut f64, &fc);
     }
     start + 4 * groups
 }

@@ -66,7 +66,8 @@ pub fn compute_zone_forces_portable(
     }
 }
 
-/// Large-strain zone loop of [`compute_zone_forces`] (portable code only). For each zone: gradients and
+/// Large-strain zone loop of [`compute_zone_forces`] (four zones a lane on AVX, `lanes::zone_forces_large`, the
+/// same bits). For each zone: gradients and
 /// volume at the mid-step positions `x − ½·Δt·v` (the configuration halfway through the motion the
 /// velocities `v` made, so that a rigid rotation gives an exactly skew velocity gradient and no strain), the
 /// stress turned through the step's spin, the elastic increment, and the corner forces with the same
@@ -74,6 +75,26 @@ pub fn compute_zone_forces_portable(
 /// zone size, which does not accumulate). A zone degenerate there keeps its reference gradients and volume.
 #[allow(clippy::too_many_arguments)]
 pub fn zone_forces_large(
+    z: &mut ZoneFields,
+    x: &[Vec3],
+    v: &[Vec3],
+    elastic: &Elastic,
+    dt: f64,
+    chunk: usize,
+    range: std::ops::Range<usize>,
+) {
+    let mut rest = range.clone();
+    #[cfg(target_arch = "x86_64")]
+    if lanes::available() {
+        // SAFETY: the processor has AVX (checked at run time).
+        rest.start = unsafe { lanes::zone_forces_large(z, x, v, elastic, dt, chunk, range) };
+    }
+    zone_forces_large_portable(z, x, v, elastic, dt, chunk, rest);
+}
+
+/// [`zone_forces_large`] one zone at a time: the reference for its lane kernel, and its last zones.
+#[allow(clippy::too_many_arguments)]
+pub fn zone_forces_large_portable(
     z: &mut ZoneFields,
     x: &[Vec3],
     v: &[Vec3],
@@ -271,6 +292,24 @@ mod tests {
                     f.force.iter().flatten().flatten().chain(f.stress.iter().flatten()).map(|x| x.to_bits()).collect()
                 };
                 assert_eq!(bits(&z), bits(&other), "step {step}, zones {r:?}");
+            }
+        }
+        // Large strain, with positions near the velocities' corners, and two zones made flat (all four
+        // corners at one point) so that they keep their reference gradients.
+        let x: Vec<Vec3> = (0..n_gp).map(|g| Vec3::new(g as f64 * 0.1, rnd() * 0.05, (g % 7) as f64 * 0.08)).collect();
+        z.nodes[5] = [7, 7, 7, 7];
+        z.nodes[24] = [3, 3, 3, 3];
+        let mut other = z.clone();
+        for step in 0..10 {
+            let v: Vec<Vec3> = (0..n_gp).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 1e-2).collect();
+            for r in ranges.iter().cloned() {
+                let chunk = if r.start == 2 { 0 } else { r.start };
+                zone_forces_large(&mut z, &x, &v, &elastic, 1e-3, chunk, r.clone());
+                zone_forces_large_portable(&mut other, &x, &v, &elastic, 1e-3, chunk, r.clone());
+                let bits = |f: &ZoneFields| -> Vec<u64> {
+                    f.force.iter().flatten().flatten().chain(f.stress.iter().flatten()).map(|x| x.to_bits()).collect()
+                };
+                assert_eq!(bits(&z), bits(&other), "large strain, step {step}, zones {r:?}");
             }
         }
         #[cfg(target_arch = "x86_64")]
