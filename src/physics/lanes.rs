@@ -105,23 +105,10 @@ pub unsafe fn zone_forces(
     chunk: usize,
     range: std::ops::Range<usize>,
 ) -> usize {
-    let start = range.start;
-    let groups = range.len() / 4;
-    assert!(
-        range.end <= z.nodes.len().min(z.grad.len()).min(z.stress.len()).min(z.volume.len()),
-        "zones outside the columns"
-    );
-    // What `Elastic::add_increment` computes on every call: the same values, so the same bits.
-    let lame = _mm256_set1_pd(elastic.lame());
-    let two_g = _mm256_set1_pd(2.0 * elastic.shear);
-    let dtv = _mm256_set1_pd(dt);
-    let half = _mm256_set1_pd(0.5);
-    let sign = _mm256_set1_pd(-0.0);
+    let (start, groups) = (range.start, range.len() / 4);
+    check_range(z, &range, v.len());
+    let k = Increment::new(elastic, dt);
     let vp = v.as_ptr() as *const f64;
-    // Every corner read below is a gridpoint: checked once for the range (one pass the compiler
-    // vectorises, over data the loop then finds in cache), not corner by corner.
-    let highest = z.nodes[range.clone()].iter().flatten().copied().max().unwrap_or(0);
-    assert!(range.is_empty() || (highest as usize) < v.len(), "zone corner outside the gridpoints");
     for q in 0..groups {
         let k0 = start + 4 * q;
         let nodes = [z.nodes[k0], z.nodes[k0 + 1], z.nodes[k0 + 2], z.nodes[k0 + 3]];
@@ -141,42 +128,10 @@ pub unsafe fn zone_forces(
                 }
             }
         }
-        // sym(l)·Δt, as `symmetric_part`.
-        let sym = |p: __m256d, q: __m256d| shear_rate(half, p, q, dtv);
-        let de = [
-            _mm256_mul_pd(l[0][0], dtv),
-            _mm256_mul_pd(l[1][1], dtv),
-            _mm256_mul_pd(l[2][2], dtv),
-            sym(l[0][1], l[1][0]),
-            sym(l[1][2], l[2][1]),
-            sym(l[2][0], l[0][2]),
-        ];
-        // The stresses: [s0..s3] of each zone as a 4×4 block, [s4, s5] as pairs.
         let sp = z.stress.as_mut_ptr().add(k0) as *mut f64;
-        let s03 = load_lanes_4x6(sp);
-        let mut s = s03;
-        // `Elastic::add_increment`.
-        let lm = _mm256_mul_pd(lame, _mm256_add_pd(_mm256_add_pd(de[0], de[1]), de[2]));
-        for i in 0..3 {
-            s[i] = _mm256_add_pd(s[i], _mm256_add_pd(lm, _mm256_mul_pd(two_g, de[i])));
-        }
-        for i in 3..6 {
-            s[i] = _mm256_add_pd(s[i], _mm256_mul_pd(two_g, de[i]));
-        }
-        store_lanes_4x6(sp, &s);
-        // Corner forces `f_c = −V·σ·∇N_c`, as `stage_corner_forces`.
-        let nvol = _mm256_xor_pd(_mm256_loadu_pd(z.volume.as_ptr().add(k0)), sign);
-        let mut f = [_mm256_setzero_pd(); 12];
-        for c in 0..4 {
-            let (g0, g1, g2) = (g[3 * c], g[3 * c + 1], g[3 * c + 2]);
-            let row = |a: __m256d, b: __m256d, cc: __m256d| traction_row(nvol, [a, b, cc], [g0, g1, g2]);
-            f[3 * c] = row(s[0], s[3], s[5]);
-            f[3 * c + 1] = row(s[3], s[1], s[4]);
-            f[3 * c + 2] = row(s[5], s[4], s[2]);
-        }
-        let slot = z.slot(k0, chunk);
-        assert!(slot + 4 <= z.force.len(), "staging slots outside the buffer");
-        store_lanes::<12>(z.force.as_mut_ptr().add(slot) as *mut f64, &f);
+        let s = load_lanes_4x6(sp);
+        let vol = _mm256_loadu_pd(z.volume.as_ptr().add(k0));
+        k.apply(z, k0, chunk, &l, s, &g, vol);
     }
     start + 4 * groups
 }
@@ -252,16 +207,9 @@ pub unsafe fn zone_forces_large(
     chunk: usize,
     range: std::ops::Range<usize>,
 ) -> usize {
-    let start = range.start;
-    let groups = range.len() / 4;
-    assert!(
-        range.end <= z.nodes.len().min(z.grad.len()).min(z.stress.len()).min(z.volume.len()),
-        "zones outside the columns"
-    );
-    let highest = z.nodes[range.clone()].iter().flatten().copied().max().unwrap_or(0);
-    assert!(range.is_empty() || (highest as usize) < v.len().min(x.len()), "zone corner outside the gridpoints");
-    let lame = _mm256_set1_pd(elastic.lame());
-    let two_g = _mm256_set1_pd(2.0 * elastic.shear);
+    let (start, groups) = (range.start, range.len() / 4);
+    check_range(z, &range, v.len().min(x.len()));
+    let k = Increment::new(elastic, dt);
     let (dtv, half_dt) = (_mm256_set1_pd(dt), _mm256_set1_pd(0.5 * dt));
     let (half, quarter, one, two, six) =
         (_mm256_set1_pd(0.5), _mm256_set1_pd(0.25), _mm256_set1_pd(1.0), _mm256_set1_pd(2.0), _mm256_set1_pd(6.0));
@@ -345,7 +293,7 @@ pub unsafe fn zone_forces_large(
         });
         let sm = [[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]];
         let r = mat_mul_t(&mat_mul(&rot, &sm), &rot);
-        let mut s = [
+        let s = [
             r[0][0],
             r[1][1],
             r[2][2],
@@ -353,36 +301,91 @@ pub unsafe fn zone_forces_large(
             _mm256_mul_pd(half, _mm256_add_pd(r[1][2], r[2][1])),
             _mm256_mul_pd(half, _mm256_add_pd(r[2][0], r[0][2])),
         ];
-        // The elastic increment of `sym(l)·Δt`.
+        k.apply(z, k0, chunk, &l, s, &g, vol);
+    }
+    start + 4 * groups
+}
+
+/// The zones `range` lie in the columns, and their corners below `points` (the gridpoints read):
+/// checked once for the range (one pass the compiler vectorises, over data the loop then finds in
+/// cache), not corner by corner.
+fn check_range(z: &ZoneFields, range: &std::ops::Range<usize>, points: usize) {
+    assert!(
+        range.end <= z.nodes.len().min(z.grad.len()).min(z.stress.len()).min(z.volume.len()),
+        "zones outside the columns"
+    );
+    let highest = z.nodes[range.clone()].iter().flatten().copied().max().unwrap_or(0);
+    assert!(range.is_empty() || (highest as usize) < points, "zone corner outside the gridpoints");
+}
+
+/// What both zone kernels end with: the strain increment `sym(l)·Δt` (as `symmetric_part`), the elastic
+/// increment (as `Elastic::add_increment`, its constants computed once: the same values, so the same
+/// bits), the stresses stored, and the corner forces `f_c = −V·σ·∇N_c` staged (as `stage_corner_forces`).
+struct Increment {
+    lame: __m256d,
+    two_g: __m256d,
+    dt: __m256d,
+    half: __m256d,
+    sign: __m256d,
+}
+
+impl Increment {
+    #[target_feature(enable = "avx")]
+    #[inline]
+    unsafe fn new(elastic: &Elastic, dt: f64) -> Self {
+        Increment {
+            lame: _mm256_set1_pd(elastic.lame()),
+            two_g: _mm256_set1_pd(2.0 * elastic.shear),
+            dt: _mm256_set1_pd(dt),
+            half: _mm256_set1_pd(0.5),
+            sign: _mm256_set1_pd(-0.0),
+        }
+    }
+
+    /// The four zones from `k0` (of the chunk starting at `chunk`): velocity gradient `l`, stresses `s`
+    /// before the increment, gradients `g[3c + b]`, volumes `vol`.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    unsafe fn apply(
+        &self,
+        z: &mut ZoneFields,
+        k0: usize,
+        chunk: usize,
+        l: &[[__m256d; 3]; 3],
+        mut s: [__m256d; 6],
+        g: &[__m256d; 12],
+        vol: __m256d,
+    ) {
+        let dtv = self.dt;
         let de = [
             _mm256_mul_pd(l[0][0], dtv),
             _mm256_mul_pd(l[1][1], dtv),
             _mm256_mul_pd(l[2][2], dtv),
-            shear_rate(half, l[0][1], l[1][0], dtv),
-            shear_rate(half, l[1][2], l[2][1], dtv),
-            shear_rate(half, l[2][0], l[0][2], dtv),
+            shear_rate(self.half, l[0][1], l[1][0], dtv),
+            shear_rate(self.half, l[1][2], l[2][1], dtv),
+            shear_rate(self.half, l[2][0], l[0][2], dtv),
         ];
-        let lm = _mm256_mul_pd(lame, _mm256_add_pd(_mm256_add_pd(de[0], de[1]), de[2]));
+        let lm = _mm256_mul_pd(self.lame, _mm256_add_pd(_mm256_add_pd(de[0], de[1]), de[2]));
         for i in 0..3 {
-            s[i] = _mm256_add_pd(s[i], _mm256_add_pd(lm, _mm256_mul_pd(two_g, de[i])));
+            s[i] = _mm256_add_pd(s[i], _mm256_add_pd(lm, _mm256_mul_pd(self.two_g, de[i])));
         }
         for i in 3..6 {
-            s[i] = _mm256_add_pd(s[i], _mm256_mul_pd(two_g, de[i]));
+            s[i] = _mm256_add_pd(s[i], _mm256_mul_pd(self.two_g, de[i]));
         }
-        store_lanes_4x6(sp, &s);
-        let nvol = _mm256_xor_pd(vol, sign);
-        let mut fc = [zero; 12];
+        store_lanes_4x6(z.stress.as_mut_ptr().add(k0) as *mut f64, &s);
+        let nvol = _mm256_xor_pd(vol, self.sign);
+        let mut f = [_mm256_setzero_pd(); 12];
         for c in 0..4 {
             let gc = [g[3 * c], g[3 * c + 1], g[3 * c + 2]];
-            fc[3 * c] = traction_row(nvol, [s[0], s[3], s[5]], gc);
-            fc[3 * c + 1] = traction_row(nvol, [s[3], s[1], s[4]], gc);
-            fc[3 * c + 2] = traction_row(nvol, [s[5], s[4], s[2]], gc);
+            f[3 * c] = traction_row(nvol, [s[0], s[3], s[5]], gc);
+            f[3 * c + 1] = traction_row(nvol, [s[3], s[1], s[4]], gc);
+            f[3 * c + 2] = traction_row(nvol, [s[5], s[4], s[2]], gc);
         }
         let slot = z.slot(k0, chunk);
         assert!(slot + 4 <= z.force.len(), "staging slots outside the buffer");
-        store_lanes::<12>(z.force.as_mut_ptr().add(slot) as *mut f64, &fc);
+        store_lanes::<12>(z.force.as_mut_ptr().add(slot) as *mut f64, &f);
     }
-    start + 4 * groups
 }
 
 /// `½·(p + q)·Δt`, as `symmetric_part` computes a shear component.
