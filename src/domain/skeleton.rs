@@ -43,7 +43,7 @@ fn block_chunks(
 /// [`Subdomain::pieces`]): along each chunk's gridpoints in order, a piece ends at a gridpoint once the
 /// owned zones its gridpoints so far need (the running largest of their zones) reach `size` past the
 /// piece's first zone. Zones no gridpoint of the chunk needs go in its last piece.
-fn pieces(
+pub(super) fn pieces(
     chunks: &[(std::ops::Range<usize>, std::ops::Range<usize>)],
     gp: &super::subdomain::GridpointFields,
     n_owned_zones: usize,
@@ -350,7 +350,7 @@ impl Subdomain {
             }
         }
         gp.stage_csr = stage_csr;
-        sub.pieces = pieces(&sub.chunks, &sub.gp, sub.zones.n_owned, super::subdomain::PIECE_ZONES);
+        sub.cut_pieces(super::subdomain::PIECE_ZONES);
         sub
     }
 }

@@ -217,6 +217,12 @@ impl FlowFields {
 }
 
 impl Subdomain {
+    /// Cuts the block chunks into the pieces of [`Subdomain::pieces`], of at least `size` zones where the
+    /// gridpoints allow ([`PIECE_ZONES`] when built; any size gives the same bits, only cache use changes).
+    pub fn cut_pieces(&mut self, size: usize) {
+        self.pieces = super::skeleton::pieces(&self.chunks, &self.gp, self.zones.n_owned, size.max(1));
+    }
+
     /// The column sets, in [`Entity::ALL`] order.
     pub fn sets(&self) -> [&dyn ColumnSet; 5] {
         crate::column_sets!(self)

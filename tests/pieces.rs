@@ -1,0 +1,80 @@
+//! The mechanical step's pieces (`Subdomain::pieces`): a block chunk cut into pieces whose gridpoints are
+//! gathered and moved as soon as their zones are done. Any piece size must give the same bits — the
+//! order of a gridpoint's sum is its gather list's, and no zone may read a velocity already moved — and
+//! the cut must keep its promise: every owned zone of a piece's block that acts on one of the piece's
+//! gridpoints lies in that piece or an earlier one.
+
+/// One jointless cube of about 6 000 zones (one block: the multi-piece path only shows on blocks larger
+/// than a piece), on one subdomain.
+fn cube() -> (granite::run::Simulation, granite::domain::Subdomain) {
+    let text = granite::bench::single_block_text(6000, 10);
+    let (sc, src) = granite::scenario::load_str("pieces", &text, &[]).expect("loads");
+    let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
+    let (_, mut subs) = sim.decompose(1).expect("one subdomain");
+    let sub = subs.remove(0);
+    (sim, sub)
+}
+
+#[test]
+fn every_piece_holds_the_zones_its_gridpoints_need() {
+    let (_, mut sub) = cube();
+    for size in [1, 7, 64, 500, 2048, usize::MAX] {
+        sub.cut_pieces(size);
+        let n_owned = sub.zones.n_owned;
+        let mut next_zone = 0;
+        let mut next_gp = 0;
+        let mut pieces = 0;
+        for (chunk, zones, gps) in &sub.pieces {
+            assert!(*chunk <= zones.start, "size {size}: a piece before its chunk");
+            // Pieces follow one another without gaps over the owned zones and gridpoints.
+            assert_eq!(zones.start, next_zone, "size {size}");
+            assert_eq!(gps.start, next_gp, "size {size}");
+            (next_zone, next_gp) = (zones.end, gps.end);
+            for g in gps.clone() {
+                let list = &sub.gp.zone_csr[sub.gp.zone_start[g] as usize..sub.gp.zone_start[g + 1] as usize];
+                for &e in list {
+                    let k = (e / 4) as usize;
+                    assert!(k >= n_owned || k < zones.end, "size {size}: gridpoint {g} needs zone {k} after its piece");
+                }
+            }
+            pieces += 1;
+        }
+        assert_eq!((next_zone, next_gp), (n_owned, sub.gp.n_owned), "size {size}: the pieces cover the owned work");
+        if size == 64 {
+            assert!(pieces > 50, "a 6 000-zone block in pieces of 64 zones: {pieces} pieces");
+        }
+        if size == usize::MAX {
+            assert_eq!(pieces, sub.chunks.len(), "one piece a chunk");
+        }
+    }
+}
+
+#[test]
+fn any_piece_size_gives_the_same_bits() {
+    let bits = |size: usize| -> Vec<u64> {
+        let (_, mut sub) = cube();
+        sub.cut_pieces(size);
+        // The top pressed down, as the scenario's stage would hold it.
+        let top = sub.gp.x.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+        for k in 0..sub.gp.n_owned {
+            if sub.gp.x[k].z < 1e-9 {
+                sub.gp.fix[k] = 0b111;
+            } else if sub.gp.x[k].z > top - 1e-9 {
+                sub.gp.fix[k] = 0b100;
+                sub.gp.vfix[k].z = -1e-3;
+            }
+        }
+        let mut t = granite::domain::Serial;
+        for n in 0..200 {
+            granite::physics::step(&mut sub, &mut t, n % 10 == 0);
+        }
+        let mut out: Vec<u64> =
+            sub.gp.x.iter().chain(&sub.gp.v).flat_map(|p| [p.x, p.y, p.z]).map(f64::to_bits).collect();
+        out.extend(sub.zones.stress.iter().flatten().map(|s| s.to_bits()));
+        out
+    };
+    let whole = bits(usize::MAX);
+    for size in [1, 37, 2048] {
+        assert!(bits(size) == whole, "pieces of {size} zones changed the bits of 200 steps");
+    }
+}
