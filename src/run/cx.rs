@@ -103,14 +103,7 @@ impl Cx<'_, '_> {
                 r.sums[1].add(ub.count as f64);
                 cx.t.reduce(&mut r);
                 cx.check_peers()?;
-                let ratio = Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
-                if !ratio.is_finite() {
-                    return Err(Error::Runtime(format!(
-                        "the run became unstable at step {}: non-finite forces or heat flows",
-                        cx.sub.step
-                    )));
-                }
-                Ok(ratio)
+                stable(cx.sub.step, Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value()))
             },
         )
     }
@@ -119,13 +112,7 @@ impl Cx<'_, '_> {
     fn measure_now(&mut self, ub: &Unbalance) -> Result<f64> {
         let ratio = self.rec.measure(self.sh.model, self.sub, &self.groups, &mut *self.t, ub, self.entry.cycle);
         self.check_peers()?;
-        if !ratio.is_finite() {
-            return Err(Error::Runtime(format!(
-                "the run became unstable at step {}: non-finite forces or heat flows",
-                self.sub.step
-            )));
-        }
-        Ok(ratio)
+        stable(self.sub.step, ratio)
     }
 
     /// The state at the end of a stage: clocks, the fracture length of the last row, and the failure
@@ -364,5 +351,14 @@ impl Cx<'_, '_> {
             stage.name,
             self.sub.step
         );
+    }
+}
+
+/// `ratio` when finite; otherwise the error of a run that became unstable at `step`.
+fn stable(step: u64, ratio: f64) -> Result<f64> {
+    if ratio.is_finite() {
+        Ok(ratio)
+    } else {
+        Err(Error::Runtime(format!("the run became unstable at step {step}: non-finite forces or heat flows")))
     }
 }

@@ -27,6 +27,9 @@ pub(super) struct Outputs {
     pub fields_initial: bool,
 }
 
+/// The outputs of a run that `summary.json` records a digest of (`validate --reuse` reads only intact ones).
+const DIGESTED: [&str; 4] = ["scenario.toml", "history.csv", "profile.csv", "fracture.csv"];
+
 impl Simulation {
     /// Opens the run's files in `out` (rank 0 alone: only it creates, locks and writes there) and, at a
     /// restart, reads the checkpoint into the state (every rank).
@@ -37,7 +40,7 @@ impl Simulation {
             std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
             let lock = crate::io::lock::DirLock::acquire(out)?;
             // A FIFO or a device in place of an output would block the run's first write for ever.
-            for file in ["scenario.toml", "history.csv", "summary.json", "profile.csv", "fracture.csv"] {
+            for file in DIGESTED.iter().chain(&["summary.json"]) {
                 crate::io::ensure_regular_or_absent(&out.join(file))?;
             }
             checkpoint::remove_temporaries(&ckdir);
@@ -207,7 +210,7 @@ impl Simulation {
             let rows = crate::io::profile::fracture_rows(&self.model, &self.state, spec.point, axis);
             crate::io::profile::write_fracture(&out.join("fracture.csv"), &rows)?;
         }
-        for file in ["scenario.toml", "history.csv", "profile.csv", "fracture.csv"] {
+        for file in DIGESTED {
             let path = out.join(file);
             if path.exists() {
                 summary.outputs.insert(file.to_string(), summary::file_digest(&path)?);
