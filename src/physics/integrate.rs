@@ -279,13 +279,8 @@ mod tests {
     /// vertices skipped, and a reset to rest.
     #[test]
     fn the_lane_gather_and_integration_give_the_portable_bits() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = crate::model::rng::SplitMix64(0x9e37_79b9_7f4a_7c15u64);
+        let mut rnd = move || rng.next_f64() * 2.0 - 1.0;
         let (n_gp, slots) = (30usize, 12usize);
         let mut zones = ZoneFields { force: vec![[[0.0; 3]; 4]; slots + 1], ..Default::default() };
         for f in zones.force.iter_mut().flatten().flatten() {

@@ -255,13 +255,8 @@ mod tests {
     /// forces of owned chunks of every length mod 4, and of ghost zones, over many steps.
     #[test]
     fn the_lane_kernel_gives_the_portable_loops_bits() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = crate::model::rng::SplitMix64(0x2545_f491_4f6c_dd1du64);
+        let mut rnd = move || rng.next_f64() * 2.0 - 1.0;
         let (n_gp, n_owned, n_ghost, cap) = (40usize, 23usize, 7usize, 9usize);
         let nz = n_owned + n_ghost;
         let mut z = ZoneFields {
