@@ -92,7 +92,7 @@ fn contract_mid_stage(
 #[test]
 fn restart_in_the_middle_of_a_thermal_stage_is_bitwise() {
     // Capacity scaling: the thermal step of the stage and the scaled capacities come from the checkpoint.
-    let sets = ["model.zone_size=0.1", "output.profile.bins=10", "stages.0.relax_every=200"];
+    let sets = ["model.zone_size=0.1", "output.profile.bins=10", "stages.0.relax_every=200", "thermal.scheme=explicit"];
     let ck = contract_mid_stage("hollow_cylinder_tm.toml", &sets, 250, |ck| ck.stage_step % 200 != 0, &[1, 3]);
     assert_eq!(ck.stage, 0, "inside the thermal stage");
     assert!(ck.state.dt_th > 0.0, "the stage's thermal step is in the checkpoint");

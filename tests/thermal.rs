@@ -409,11 +409,18 @@ fn cooling_enters_in_increments_and_breaks_no_joint() {
         "stages.0.relax_ratio=1e-5",
         "stages.0.ratio=1e-7",
     ];
+    // The shipped file sets its own count (2); this cylinder takes the automatic one.
+    let text = std::fs::read_to_string(common::scenario_path("hollow_cylinder_tm.toml")).expect("scenario");
+    let auto: String =
+        text.lines().filter(|l| !l.starts_with("thermal_increments")).map(|l| format!("{l}\n")).collect();
+    assert!(auto.len() < text.len(), "the file sets thermal_increments");
+    let file = common::scratch("cool-scenario").join("hollow_cylinder_auto.toml");
+    std::fs::write(&file, auto).expect("write");
     let run = |extra: Option<&str>, name: &str| {
         let mut sets: Vec<&str> = base.to_vec();
         sets.extend(extra);
         let out = common::scratch(name);
-        let (_, s) = common::run_threads(&common::scenario_path("hollow_cylinder_tm.toml"), &sets, &out, 2);
+        let (_, s) = common::run_threads(&file, &sets, &out, 2);
         let text = std::fs::read_to_string(out.join("profile.csv")).expect("profile");
         let rows: Vec<Vec<f64>> =
             text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().expect("number")).collect()).collect();
