@@ -553,7 +553,18 @@ fn run_command(args: RunArgs) -> ExitCode {
                     s.state_hash
                 );
             }
-            ExitCode::SUCCESS
+            match &s.stopped_at {
+                Some(stage) => {
+                    if !silent {
+                        eprintln!(
+                            "granite: stopped after stage '{stage}', which did not reach its ratio within max_steps \
+                             (exit code 3)"
+                        );
+                    }
+                    ExitCode::from(3)
+                }
+                None => ExitCode::SUCCESS,
+            }
         }
         Err(e) => fail_on(e, rank),
     }
@@ -587,6 +598,13 @@ fn sweep_command(args: SweepArgs) -> ExitCode {
     match granite::run::sweep::sweep(&opts) {
         Ok(rows) => {
             eprintln!("granite sweep: {} runs; wrote {}", rows.len(), out.join("sweep.csv").display());
+            let stopped = rows.iter().filter(|r| !r.stopped_at.is_empty()).count();
+            if stopped > 0 {
+                eprintln!(
+                    "granite sweep: {stopped} run(s) stopped at a stage's step limit (sweep.csv stopped_at; exit code 3)"
+                );
+                return ExitCode::from(3);
+            }
             ExitCode::SUCCESS
         }
         Err(e) => fail(e),
@@ -661,9 +679,14 @@ fn check_command(args: CheckArgs) -> ExitCode {
                 let q = granite::model::quality::quality(&m.gridpoints.pos, &m.zones.nodes, h, volume);
                 let graded = if sim.scenario.model.zone_regions.is_empty() { "" } else { " (graded: the base size)" };
                 println!(
-                    "  zones: smallest dihedral angle {:.2}°, smallest/median zone step {:.3}, {:.2}× the zones of \
-                     ideal tetrahedra of edge {h} m{graded}",
-                    q.min_dihedral, q.step_ratio, q.count_ratio
+                    "  zones: smallest dihedral angle {:.2}° (refused below model.min_dihedral = {}°), smallest/median \
+                     zone step {:.3}, smallest zone step {:.3}× that of a regular tetrahedron of edge {h} m, {:.2}× the \
+                     zones of ideal tetrahedra of that edge{graded}",
+                    q.min_dihedral,
+                    sim.scenario.model.min_dihedral,
+                    q.step_ratio,
+                    q.ideal_step_ratio,
+                    q.count_ratio
                 );
             }
             let (covered, interior) = granite::model::contact_coverage(&sim.model);

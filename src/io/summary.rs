@@ -540,6 +540,11 @@ pub struct Summary {
     pub joints: Vec<JointSummary>,
     /// Stages.
     pub stages: Vec<StageSummary>,
+    /// The `until` stage (with its cycle, if in one) that reached its `max_steps` above its ratio and
+    /// ended the run (`on_limit = "stop"`, the default): the stages after it did not run, and `granite
+    /// run` exits with code 3. Absent when the schedule ran to its end.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_at: Option<String>,
     /// Where each entry's wall time went ([`PhaseProfile`]; this process's entries only).
     pub phase_profile: Vec<PhaseProfile>,
     /// Hash of the complete evolving state, 16 hex digits (see [`state_hash`]).

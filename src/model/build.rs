@@ -200,7 +200,8 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         use rayon::prelude::*;
         blocks.par_iter().map(|poly| Some(zone_block(poly, zone_of(poly), zoning))).collect()
     };
-    // Gridpoints and zones, block by block.
+    // Gridpoints and zones, block by block; the flattest zone (angle, zone, block) for `model.min_dihedral`.
+    let mut flattest = (f64::INFINITY, 0usize, 0u32);
     for (poly, mesh) in blocks.iter().zip(meshes.iter_mut()) {
         let b = m.blocks.poly.len() as u32;
         let gp0 = m.gridpoints.pos.len() as u32;
@@ -247,6 +248,10 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                     m.gridpoints.mass[i as usize] += rho * vol / 4.0;
                     m.gridpoints.capacity[i as usize] += rho_c * vol / 4.0;
                 }
+                let angle = super::quality::min_dihedral(&m.gridpoints.pos, &g);
+                if angle < flattest.0 {
+                    flattest = (angle, m.zones.nodes.len(), b);
+                }
                 m.zones.nodes.push(g);
                 m.zones.volume.push(vol);
                 m.zones.block.push(b);
@@ -263,6 +268,21 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
     }
     m.blocks.gp_start.push(m.gridpoints.pos.len() as u32);
     m.blocks.zone_start.push(m.zones.nodes.len() as u32);
+    let (angle, zone, block) = flattest;
+    if angle < scenario.model.min_dihedral {
+        let c = m.zones.nodes[zone].iter().fold(Vec3::zeros(), |s, &i| s + m.gridpoints.pos[i as usize]) / 4.0;
+        let at = if scenario.model.zoning.is_some() { "model.zoning" } else { "model.zone_size" };
+        return Err(PathError::new(
+            at,
+            format!(
+                "block {block} has a zone whose smallest dihedral angle is {angle:.3}° (zone {zone}, centroid ({:.4}, \
+                 {:.4}, {:.4}) m), below model.min_dihedral = {}°: such a sliver has almost no stiffness across \
+                 its thickness and a stable step near zero, and the model does not settle. Zone it otherwise \
+                 (another zone_size or zoning), or set model.min_dihedral = 0 to run it anyway",
+                c.x, c.y, c.z, scenario.model.min_dihedral
+            ),
+        ));
+    }
 
     super::contact_search::find_contacts(&mut m, &plane_joint, eps);
     for c in 0..m.contacts.a.len() {

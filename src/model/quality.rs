@@ -46,6 +46,10 @@ pub struct Quality {
     pub step_ratio: f64,
     /// Zones over `Σ V_block / V_ideal`, `V_ideal = h³/(6√2)` the regular tetrahedron of edge `h`.
     pub count_ratio: f64,
+    /// The smallest zone altitude over that of the regular tetrahedron of edge `h`, `h·√(2/3)`: how far
+    /// the smallest zone's stable step falls below that of ideal zones of the target size (the step
+    /// scales with the altitude at a given wave speed; without density scaling it is the model's step).
+    pub ideal_step_ratio: f64,
 }
 
 /// The [`Quality`] of zones `tets` over `nodes`, for the target edge `h` and the zoned volume `volume`.
@@ -66,6 +70,7 @@ pub fn quality(nodes: &[Vec3], tets: &[[u32; 4]], h: f64, volume: f64) -> Qualit
         min_dihedral,
         step_ratio: heights.first().copied().unwrap_or(f64::NAN) / median,
         count_ratio: tets.len() as f64 / (volume / ideal),
+        ideal_step_ratio: heights.first().copied().unwrap_or(f64::NAN) / (h * (2.0f64 / 3.0).sqrt()),
     }
 }
 
@@ -85,6 +90,8 @@ mod tests {
         assert!((q.step_ratio - 1.0).abs() < 1e-12, "{q:?}");
         // 384 zones against 1/(0.25³/(6√2)) = 543 ideal ones.
         assert!((q.count_ratio - 384.0 / 543.058).abs() < 1e-3, "{q:?}");
+        // A Kuhn tetrahedron of the 0.25 m cube's cells: altitude 3V/A_max = 0.25/√2 over 0.25·√(2/3).
+        assert!((q.ideal_step_ratio - (0.75f64).sqrt()).abs() < 1e-12, "{q:?}");
         // A regular tetrahedron: 70.53°.
         let s = 1.0 / 2f64.sqrt();
         let nodes = [
@@ -96,5 +103,6 @@ mod tests {
         .map(|v| v * s);
         let q = quality(&nodes, &[[0, 1, 2, 3]], 2.0, 1.0);
         assert!((q.min_dihedral - (1.0f64 / 3.0).acos().to_degrees()).abs() < 1e-9, "{q:?}");
+        assert!((q.ideal_step_ratio - 1.0).abs() < 1e-12, "the regular tetrahedron is the ideal: {q:?}");
     }
 }

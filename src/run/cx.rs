@@ -68,6 +68,14 @@ impl Progress {
         (self.last, self.shown) = (now, true);
         Some(elapsed)
     }
+
+    /// Ends a progress line drawn with '\r', so that a message starts on a line of its own.
+    pub(super) fn end_line(&mut self) {
+        if self.shown {
+            eprintln!();
+            self.shown = false;
+        }
+    }
 }
 
 impl Cx<'_, '_> {

@@ -530,7 +530,12 @@ impl Simulation {
         if let Some(h) = hist.as_mut() {
             h.flush()?;
         }
-        let driven = driven.unwrap_or(schedule::Driven { stages: Vec::new(), stepping: 0.0, profile: Vec::new() });
+        let driven = driven.unwrap_or(schedule::Driven {
+            stages: Vec::new(),
+            stepping: 0.0,
+            profile: Vec::new(),
+            stopped: None,
+        });
         self.finish(out, opts, &dec, &records, restart_record, driven, wall).map(Some)
     }
 

@@ -172,6 +172,7 @@ impl Simulation {
             heat: (physics_of(&self.scenario) & crate::domain::columns::HEAT != 0)
                 .then(|| summary::HeatSummary::of(&self.model, &self.state)),
             stages: driven.stages,
+            stopped_at: driven.stopped,
             phase_profile: driven.profile,
             state_hash: format!("{:016x}", summary::state_hash(&self.state)),
             history_points: self

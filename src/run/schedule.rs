@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::io::history::{HistoryWriter, Recorder};
 use crate::io::summary::{PhaseProfile, StageSummary};
 use crate::physics::loads::{self, Loads, LocalGroups};
-use crate::scenario::{ScheduleEntry, StageSpec};
+use crate::scenario::{OnLimit, ScheduleEntry, StageSpec};
 use std::time::Instant;
 
 /// Runs one stage from step `resume` of it: steps to its count or its stop condition (checked every
@@ -158,6 +158,7 @@ pub(crate) fn drive(
     if sh.fields_initial {
         cx.fields_frame()?;
     }
+    let mut stopped = None;
     for position in sh.resume.position..sh.schedule.len() {
         let entry = sh.schedule[position];
         (cx.entry, cx.position) = (entry, position);
@@ -177,11 +178,30 @@ pub(crate) fn drive(
             crate::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
         };
         let end = cx.phase_end()?;
+        // Every subdomain ends a stage on the same step with the same (exact) ratio: they all stop alike.
+        let unconverged = ended_by == "max_steps";
+        let stop = unconverged && stage.on_limit.unwrap_or_default() == OnLimit::Stop;
+        if unconverged && cx.sub.id == 0 {
+            cx.progress.end_line();
+            let (target, _) = match stage.kind {
+                crate::scenario::StageKind::Mechanical => Mechanical(stage).target(&cx),
+                crate::scenario::StageKind::Thermal => Thermal::new(stage).target(&cx),
+                crate::scenario::StageKind::Hydro => Hydro::new(stage).target(&cx),
+            };
+            eprintln!(
+                "warning: stage '{}'{} reached max_steps = {taken} with ratio {:.3e}, above its target {target:.1e}: {}",
+                stage.name,
+                if entry.cycle > 0 { format!(" (cycle {})", entry.cycle) } else { String::new() },
+                cx.ratio,
+                if stop {
+                    "the run stops after it (exit code 3; `on_limit = \"continue\"` in the stage runs on)"
+                } else {
+                    "the schedule goes on (on_limit = \"continue\")"
+                }
+            );
+        }
         if end.relax_unconverged > 0 && cx.sub.id == 0 {
-            if cx.progress.shown {
-                eprintln!();
-                cx.progress.shown = false;
-            }
+            cx.progress.end_line();
             eprintln!(
                 "warning: stage '{}': {} relaxation(s) stopped at relax_max_steps above their target ratio (summary.json \
                  stages[].end.relax_unconverged)",
@@ -218,11 +238,16 @@ pub(crate) fn drive(
             wall_seconds: entry_start.elapsed().as_secs_f64(),
             seconds: cx.sub.timers.since(&timers_start),
         });
+        if stop {
+            stopped = Some(match entry.cycle {
+                0 => stage.name.clone(),
+                c => format!("{} (cycle {c})", stage.name),
+            });
+            break;
+        }
     }
-    if cx.progress.shown {
-        eprintln!();
-    }
-    Ok(Driven { stages: cx.stages, stepping: start.elapsed().as_secs_f64(), profile: cx.profile })
+    cx.progress.end_line();
+    Ok(Driven { stages: cx.stages, stepping: start.elapsed().as_secs_f64(), profile: cx.profile, stopped })
 }
 
 /// What one subdomain's schedule returns: the stage summaries, the wall seconds of stepping, and the
@@ -231,4 +256,7 @@ pub(crate) struct Driven {
     pub stages: Vec<StageSummary>,
     pub stepping: f64,
     pub profile: Vec<PhaseProfile>,
+    /// The `until` stage (with its cycle) after which the run stopped at its step limit
+    /// (`on_limit = "stop"`); `None` when the schedule ran to its end.
+    pub stopped: Option<String>,
 }

@@ -1,7 +1,7 @@
 //! `granite sweep`: one scenario run once per value of one dotted key (`--vary joints.0.lambda_u=1,3,10`),
 //! each into its own directory, and `DIR/sweep.csv` summarising every run's stress–strain curve:
 //!
-//! `value,peak_stress,strain_at_peak,post_peak_slope,post_peak_to,now_<flag>…,ever_<flag>…,dir`
+//! `value,peak_stress,strain_at_peak,post_peak_slope,post_peak_to,now_<flag>…,ever_<flag>…,stopped_at,dir`
 //!
 //! - the peak is the row of the largest |stress| (its sign kept: compression peaks are negative);
 //! - the post-peak slope is the secant from the peak to the first later row whose |stress| has fallen
@@ -58,6 +58,9 @@ pub struct SweepRow {
     pub now: Vec<u64>,
     /// See `now`.
     pub ever: Vec<u64>,
+    /// The stage that ended the run at its step limit (`summary.json` `stopped_at`), empty when the
+    /// run's schedule ran to its end.
+    pub stopped_at: String,
     /// The run's directory.
     pub dir: PathBuf,
 }
@@ -145,6 +148,14 @@ pub fn sweep(opts: &SweepOptions) -> Result<Vec<SweepRow>> {
                 row.post_peak_to,
                 t0.elapsed().as_secs_f64()
             );
+            if !row.stopped_at.is_empty() {
+                eprintln!(
+                    "sweep [{}/{}]: stopped after stage '{}' at its step limit",
+                    i + 1,
+                    opts.values.len(),
+                    row.stopped_at
+                );
+            }
         }
         rows.push(row);
         // Rewritten after every run, so a sweep stopped part-way keeps the rows it finished.
@@ -176,6 +187,7 @@ fn measure(dir: &Path, value: &str, stress: &str, strain: &str, s: &crate::io::s
         post_peak_to,
         now: count(&s.failure_now),
         ever: count(&s.failure_past),
+        stopped_at: s.stopped_at.clone().unwrap_or_default(),
         dir: dir.to_path_buf(),
     })
 }
@@ -187,7 +199,7 @@ fn write_csv(path: &Path, rows: &[SweepRow]) -> Result<()> {
             text.push_str(&format!(",{prefix}_{n}"));
         }
     }
-    text.push_str(",dir\n");
+    text.push_str(",stopped_at,dir\n");
     for r in rows {
         text.push_str(&format!(
             "{},{},{},{},{}",
@@ -196,7 +208,13 @@ fn write_csv(path: &Path, rows: &[SweepRow]) -> Result<()> {
         for c in r.now.iter().chain(&r.ever) {
             text.push_str(&format!(",{c}"));
         }
-        text.push_str(&format!(",{}\n", r.dir.display()));
+        // A stage name may hold a comma: quoted as CSV quotes it.
+        let stopped = if r.stopped_at.contains([',', '"']) {
+            format!("\"{}\"", r.stopped_at.replace('"', "\"\""))
+        } else {
+            r.stopped_at.clone()
+        };
+        text.push_str(&format!(",{stopped},{}\n", r.dir.display()));
     }
     // Written beside and renamed over: it is rewritten after every run, and a sweep killed while writing
     // must keep the rows of the last complete write.

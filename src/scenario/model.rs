@@ -41,6 +41,11 @@ pub struct ModelSpec {
     /// 1.09 M zones on one thread), so about 8 GB.
     #[serde(default = "default_max_zones")]
     pub max_zones: u64,
+    /// Smallest dihedral angle (degrees) a zone may have, default 1: a zoning with a flatter zone (a
+    /// sliver: its stable step and stiffness go to zero, and the model never settles) is refused before
+    /// any step, naming the block. 0 accepts any zone that has a volume.
+    #[serde(default = "default_min_dihedral")]
+    pub min_dihedral: f64,
     /// In-situ stress `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive) the run starts from: every zone
     /// holds it, and every joint carries its traction on the joint's plane (normal and shear stress with
     /// the matching elastic displacements). Give the boundary loads that hold it.
@@ -94,6 +99,10 @@ pub struct JointRegionSpec {
 
 fn default_max_zones() -> u64 {
     20_000_000
+}
+
+fn default_min_dihedral() -> f64 {
+    1.0
 }
 
 /// The domain: exactly one of `box` or `prism`.

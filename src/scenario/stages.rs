@@ -72,8 +72,14 @@ pub struct StageSpec {
     pub until: Option<Until>,
     /// Ratio for `until = "equilibrium"`, default `mechanics.equilibrium_ratio`.
     pub ratio: Option<f64>,
-    /// Step limit for `until`, default 1 000 000; reaching it is reported, not an error.
+    /// Step limit for `until`, default 1 000 000. Reaching it above the ratio prints a warning, and by
+    /// `on_limit` the run stops there (exit code 3) or goes on.
     pub max_steps: Option<u64>,
+    /// `until` stages: what happens when the stage reaches `max_steps` without its ratio: `"stop"` (the
+    /// default: the run ends after this stage with every output and its stage-end checkpoint written,
+    /// `summary.json` `stopped_at` names it, and `granite run` exits with code 3) or `"continue"` (the
+    /// schedule goes on; the warning and `stages[].ended_by = "max_steps"` stay).
+    pub on_limit: Option<OnLimit>,
     /// Record a history row every this many steps (≥ 1), default 1; the stage's last step is always recorded.
     #[serde(default = "super::one")]
     pub record_every: u64,
@@ -231,6 +237,17 @@ pub enum Until {
     /// Unbalanced-heat ratio below the limit (thermal stages): the largest net heat flow into a free
     /// gridpoint over the mean of the summed magnitudes of the heat flows at each gridpoint.
     Steady,
+}
+
+/// What an `until` stage that reaches its step limit does (`stages.N.on_limit`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum OnLimit {
+    /// End the run after the stage (exit code 3).
+    #[default]
+    Stop,
+    /// Go on with the schedule.
+    Continue,
 }
 
 /// Boundary condition kinds.

@@ -86,6 +86,16 @@ impl Scenario {
         for (i, c) in self.model.joint_sets.iter().enumerate() {
             coordinate(format!("model.joint_sets.{i}.origin"), &c.origin)?;
         }
+        if !(0.0..=60.0).contains(&self.model.min_dihedral) {
+            return Err(PathError::new(
+                "model.min_dihedral",
+                format!(
+                    "min_dihedral is an angle in degrees from 0 (accept any zone) to 60 (got {}; a regular tetrahedron \
+                     has 70.5°, the Kuhn zoning 45°)",
+                    self.model.min_dihedral
+                ),
+            ));
+        }
         if let Some(v) = &self.model.voronoi {
             if v.cells as u64 > MAX_CELLS.min(self.model.max_zones) {
                 return Err(PathError::new(

@@ -107,6 +107,17 @@ pub fn evaluate(scenario: &Scenario, dir: &Path, floors: Floors) -> Result<Evalu
             ftes(&scenario.name, dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
         }
     }
+    // A run that stopped at a stage's step limit did not run the stages the metrics describe.
+    if let Some(stage) = summary(dir).ok().and_then(|v| v["stopped_at"].as_str().map(String::from)) {
+        c.out.push(super::Check {
+            problem: scenario.name.clone(),
+            metric: "every `until` stage reaches its ratio".into(),
+            granite: format!("stopped after '{stage}' at max_steps"),
+            reference: "—".into(),
+            floor: "holds".into(),
+            pass: false,
+        });
+    }
     ev.checks = c.out;
     Ok(ev)
 }

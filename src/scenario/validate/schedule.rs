@@ -47,6 +47,12 @@ impl Scenario {
             {
                 return Err(PathError::new(p.clone(), "relax_* keys belong to kind = \"thermal\" stages"));
             }
+            if s.on_limit.is_some() && s.until.is_none() {
+                return Err(PathError::new(
+                    format!("{p}.on_limit"),
+                    "on_limit says what a stage run `until` a ratio does at max_steps; this stage has no `until`",
+                ));
+            }
             if s.thermal_increments == Some(0) || s.thermal_increments.is_some_and(|n| n > 1000) {
                 return Err(PathError::new(format!("{p}.thermal_increments"), "thermal_increments must be 1 to 1000"));
             }

@@ -1,0 +1,171 @@
+//! What a 3DEC user trips on (issue 35): a stage that does not converge says so and ends the run with
+//! exit code 3 unless it may go on.
+
+mod common;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn granite() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_granite"))
+}
+
+/// `blocks_shear.toml` with its first stage run `until` a ratio it cannot reach in 40 steps, and `extra`
+/// lines added to that stage; written into a scratch directory of `name`.
+fn unconverged(name: &str, extra: &str) -> (PathBuf, PathBuf) {
+    let text = std::fs::read_to_string(common::scenario_path("blocks_shear.toml")).expect("scenario");
+    let first = "name = \"compress\"\nsteps = 300\n";
+    assert!(text.contains(first), "blocks_shear.toml's first stage");
+    let text = text.replace(
+        first,
+        &format!("name = \"compress\"\nuntil = \"equilibrium\"\nratio = 1e-12\nmax_steps = 40\n{extra}"),
+    );
+    let dir = common::scratch(name);
+    let file = dir.join("scenario.toml");
+    std::fs::write(&file, text).expect("write");
+    (file, dir.join("out"))
+}
+
+fn summary(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json")
+}
+
+#[test]
+fn a_stage_at_its_step_limit_warns_and_stops_the_run_with_exit_code_3() {
+    let (file, out) = unconverged("limit-stop", "");
+    let o = granite().arg("run").arg(&file).arg("--out").arg(&out).arg("--threads").arg("2").output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let warning = err.lines().find(|l| l.starts_with("warning: stage 'compress'")).unwrap_or_else(|| panic!("{err}"));
+    assert!(warning.contains("max_steps = 40") && warning.contains("above its target 1.0e-12"), "{warning}");
+    assert!(warning.contains("the run stops after it"), "{warning}");
+    assert!(err.contains("stopped after stage 'compress'"), "{err}");
+    let s = summary(&out);
+    assert_eq!(s["stopped_at"], "compress");
+    let stages = s["stages"].as_array().expect("stages");
+    assert_eq!(stages.len(), 1, "the shear stage did not run: {stages:?}");
+    assert_eq!(stages[0]["ended_by"], "max_steps");
+    assert_eq!(s["steps"], 40);
+    // The ratio the warning names is the one summary.json keeps.
+    let ratio = stages[0]["ratio"].as_f64().expect("ratio");
+    assert!(warning.contains(&format!("ratio {ratio:.3e}")), "{warning} vs {ratio}");
+    // The stage-end checkpoint is there: the run can go on from it.
+    let o = granite()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .arg("--restart")
+        .arg("latest")
+        .arg("--quiet")
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    assert!(s.get("stopped_at").is_none(), "{s}");
+    assert_eq!(s["stages"].as_array().expect("stages").len(), 2);
+}
+
+#[test]
+fn on_limit_continue_runs_on_with_the_warning_and_exit_code_0() {
+    let (file, out) = unconverged("limit-continue", "on_limit = \"continue\"\n");
+    let o = granite().arg("run").arg(&file).arg("--out").arg(&out).arg("--threads").arg("1").output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("warning: stage 'compress'") && err.contains("the schedule goes on"), "{err}");
+    let s = summary(&out);
+    assert!(s.get("stopped_at").is_none());
+    assert_eq!(s["stages"].as_array().expect("stages").len(), 2);
+    assert_eq!(s["stages"][0]["ended_by"], "max_steps");
+    assert_eq!(s["steps"], 740);
+}
+
+#[test]
+fn on_limit_without_until_is_refused_with_its_key() {
+    let dir = common::scratch("limit-refused");
+    let o = granite()
+        .arg("run")
+        .arg(common::scenario_path("blocks_shear.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .arg("--set")
+        .arg("stages.0.on_limit=continue")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("stages.0.on_limit") && err.contains("has no `until`"), "{err}");
+    let o = granite()
+        .arg("check")
+        .arg(common::scenario_path("blocks_shear.toml"))
+        .arg("--set")
+        .arg("stages.0.on_limit=sometimes")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`stop`, `continue`") || err.contains("stop") && err.contains("continue"), "{err}");
+}
+
+/// A sweep whose runs stop at a step limit says so in `sweep.csv` and exits with code 3.
+#[test]
+fn a_sweep_of_unconverged_runs_exits_3_and_names_the_stage() {
+    let (file, out) = unconverged("limit-sweep", "");
+    let o = granite()
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .arg("--vary")
+        .arg("stages.0.max_steps=20,30")
+        .arg("--stress")
+        .arg("top_dz")
+        .arg("--strain")
+        .arg("top_dz")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).expect("sweep.csv");
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().expect("head").split(',').collect();
+    let k = head.iter().position(|h| *h == "stopped_at").expect("stopped_at column");
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|r| r[k] == "compress"), "{csv}");
+}
+
+/// A zoning flatter than `model.min_dihedral` is refused before any step, naming the block, the angle and
+/// the key; `check` says how far the smallest zone's step falls below that of an ideal zone.
+#[test]
+fn a_zone_flatter_than_min_dihedral_is_refused_naming_its_block() {
+    let cube = common::scenario_path("cube_tension.toml");
+    // The Kuhn zoning's zones all have 45°: a threshold of 50° refuses the first block's first zone.
+    let dir = common::scratch("dihedral-refused");
+    let o = granite()
+        .arg("run")
+        .arg(&cube)
+        .arg("--out")
+        .arg(&dir)
+        .arg("--set")
+        .arg("model.min_dihedral=50")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--set model.min_dihedral") || err.contains("cube_tension.toml:"), "{err}");
+    assert!(err.contains("block 0 has a zone whose smallest dihedral angle is 45.000°"), "{err}");
+    assert!(err.contains("below model.min_dihedral = 50°"), "{err}");
+    assert!(!dir.join("history.csv").exists(), "nothing ran");
+    // Out of its range: refused with the key.
+    let o = granite().arg("check").arg(&cube).arg("--set").arg("model.min_dihedral=75").output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("min_dihedral is an angle in degrees from 0"), "{err}");
+    // At 44° the same model passes, and check reports the step against the regular tetrahedron's: the
+    // Kuhn zone's altitude 0.25/√2 over 0.25·√(2/3), √3/2.
+    let o = granite().arg("check").arg(&cube).arg("--set").arg("model.min_dihedral=44").output().expect("runs");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("smallest dihedral angle 45.00° (refused below model.min_dihedral = 44°)"), "{out}");
+    assert!(out.contains("smallest zone step 0.866× that of a regular tetrahedron of edge 0.25 m"), "{out}");
+}
