@@ -185,7 +185,7 @@ fn bad_fields_input_is_refused_with_its_location() {
     let base = std::fs::read_to_string(common::scenario_path("cube_tension.toml")).expect("read");
     for (text, words) in [
         ("[output]\nfields = { every = 0 }\n", "must be at least 1"),
-        ("[output]\nfields = {}\n", "say when frames are written"),
+        ("[output]\nfields = { at_stage_end = 3 }\n", "invalid type"),
         ("[output]\nfields = { every = -5 }\n", "fields"),
         ("[output]\nfields = { at_stage_end = true, often = 3 }\n", "unknown field `often`"),
     ] {
@@ -205,4 +205,51 @@ fn bad_fields_input_is_refused_with_its_location() {
         .expect("runs");
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).starts_with("error: --fields-every"), "named as the flag");
+}
+
+fn clocks(dir: &Path) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let f = hdf5::File::open(dir.join("fields/blocks.vtkhdf")).expect("opens");
+    let read = |p: &str| f.dataset(p).and_then(|d| d.read_raw::<f64>()).expect(p);
+    (read("VTKHDF/Steps/Values"), read("granite/thermal_time"), read("granite/time"))
+}
+
+/// Issue 35: `--fields-every N` alone used to miss the end (the cube's last frame at step 30 000 of
+/// 34 866). Now every stage's last state is a frame, and the run's last state always is.
+#[test]
+fn the_last_state_of_every_stage_and_of_the_run_is_a_frame() {
+    let _serial = serial();
+    let path = common::scenario_path("cube_tension.toml");
+    let ends = [9060u64, 9966, 17666, 34866];
+    let out = common::scratch("fields-ends");
+    common::run_threads(&path, &["output.fields.every=5000"], &out, 2);
+    let steps = frames(&out);
+    let mut want: Vec<u64> = (0..=6).map(|k| k * 5000).chain(ends).collect();
+    want.sort_unstable();
+    assert_eq!(steps, want);
+    // Without the stage ends: the first, the multiples of N and the run's last.
+    let out = common::scratch("fields-no-ends");
+    common::run_threads(&path, &["output.fields.every=5000", "output.fields.at_stage_end=false"], &out, 1);
+    let steps = frames(&out);
+    let want: Vec<u64> = (0..=6).map(|k| k * 5000).chain([34866]).collect();
+    assert_eq!(steps, want);
+}
+
+/// Issue 35: in a thermal stage ParaView's time is the thermal time (two frames used to share one
+/// mechanical time while the temperature rose between them).
+#[test]
+fn a_thermal_runs_frames_are_timed_by_the_thermal_clock() {
+    let _serial = serial();
+    let out = common::scratch("fields-thermal");
+    common::run_threads(&common::scenario_path("conduction_step.toml"), &["output.fields.every=100"], &out, 2);
+    let (values, thermal, time) = clocks(&out);
+    assert_eq!(values.len(), 7, "{values:?}");
+    assert_eq!(values, thermal);
+    assert!(values.windows(2).all(|w| w[0] < w[1]), "strictly increasing: {values:?}");
+    assert!(time.iter().all(|&t| t == 0.0), "no mechanical step ran: {time:?}");
+    assert!((values[6] - 23724.0).abs() < 1e-9 * 23724.0, "{values:?}");
+    // A mechanical run keeps the mechanical time.
+    let out = common::scratch("fields-mech-clock");
+    common::run_threads(&common::scenario_path("cube_tension.toml"), &["output.fields.every=5000"], &out, 1);
+    let (values, _, time) = clocks(&out);
+    assert_eq!(values, time);
 }

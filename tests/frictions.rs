@@ -169,3 +169,63 @@ fn a_zone_flatter_than_min_dihedral_is_refused_naming_its_block() {
     assert!(out.contains("smallest dihedral angle 45.00° (refused below model.min_dihedral = 44°)"), "{out}");
     assert!(out.contains("smallest zone step 0.866× that of a regular tetrahedron of edge 0.25 m"), "{out}");
 }
+
+/// A coarse hollow cylinder run (a thermal stage; history columns T_mid, ratio, thermal_time).
+fn thermal_run(name: &str) -> PathBuf {
+    let out = common::scratch(name);
+    let sets =
+        ["model.zone_size=0.2", "model.domain.annulus.sectors=4", "stages.0.ratio=1e-6", "output.profile.bins=5"];
+    common::run_threads(&common::scenario_path("hollow_cylinder_tm.toml"), &sets, &out, 1);
+    out
+}
+
+/// `granite plot`: in a thermal run the history figures are drawn against the thermal time, ratios on a
+/// logarithmic axis, each axis labelled with its unit.
+#[test]
+fn plot_draws_a_thermal_run_against_its_thermal_clock_with_units() {
+    let out = thermal_run("plot-thermal");
+    let (sc, _) = granite::scenario::load(&out.join("scenario.toml"), &[]).expect("the run's scenario");
+    let figs = granite::io::plot::run_figures(&out, Some(&sc)).expect("figures");
+    let fig = |f: &str| figs.iter().find(|x| x.file == f).unwrap_or_else(|| panic!("{f} among {figs:?}"));
+    let t = &fig("history-T_mid.png").panels[0];
+    assert!(t.x.starts_with("thermal time") && t.x.ends_with("(s)"), "{}", t.x);
+    assert_eq!(t.y, "T_mid (K)");
+    assert!(!t.log_y);
+    let thermal = common::column(&out, "thermal_time");
+    let xs: Vec<f64> = t.series[0].points.iter().map(|p| p.0).collect();
+    assert_eq!(xs, thermal, "the x values are the thermal_time column");
+    assert!(fig("history-ratio.png").panels[0].log_y, "the ratio on a log axis");
+    assert!(figs.iter().all(|f| f.file != "history-thermal_time.png"), "the x column is not drawn against itself");
+    // Without the scenario (an old run directory): the mechanical time, unlabelled units.
+    let bare = granite::io::plot::run_figures(&out, None).expect("figures");
+    assert_eq!(bare[0].panels[0].x, "time (s)");
+}
+
+#[test]
+fn plot_x_y_draws_one_column_against_another_and_names_the_columns_there_are() {
+    let out = thermal_run("plot-xy");
+    let dir = out.to_str().expect("utf8");
+    let o = granite().args(["plot", dir, "--x", "thermal_time", "--y", "T_mid"]).output().expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let png = out.join("plots/xy-T_mid-vs-thermal_time.png");
+    assert!(std::fs::metadata(&png).map(|m| m.len() > 1000).unwrap_or(false), "{}", png.display());
+    let o = granite().args(["plot", dir, "--x", "strain", "--y", "T_mid"]).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--x strain") && err.contains("no column 'strain'"), "{err}");
+    assert!(err.contains("step, time, T_mid, ratio, thermal_time"), "{err}");
+    let o = granite().args(["plot", dir, "--x", "time"]).output().expect("runs");
+    assert_eq!(o.status.code(), Some(2), "--x needs --y: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A thermal run that records no thermal time: the figures say on stderr why they use the mechanical
+/// time.
+#[test]
+fn plot_of_a_thermal_run_without_a_thermal_time_column_says_so() {
+    let out = common::scratch("plot-no-clock");
+    common::run_threads(&common::scenario_path("conduction_step.toml"), &[], &out, 1);
+    let o = granite().arg("plot").arg(&out).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("no history column of quantity = \"thermal_time\""), "{err}");
+}

@@ -34,6 +34,13 @@ enum Command {
     Plot {
         /// A run's output directory.
         dir: PathBuf,
+        /// With --y: draw this history column on the x axis (e.g. a strain or a displacement column;
+        /// `step` and `time` too) into DIR/plots/xy-<Y>-vs-<X>.png, besides the usual figures.
+        #[arg(long, requires = "y")]
+        x: Option<String>,
+        /// With --x: the history column on the y axis (e.g. a stress or a reaction column).
+        #[arg(long, requires = "x")]
+        y: Option<String>,
     },
     /// Run every reference problem, print the table (problem, metric, granite, reference, floor, pass),
     /// write it with figures to docs/validation.md; exit 1 if any floor fails.
@@ -201,17 +208,23 @@ struct BenchArgs {
 }
 
 /// `granite plot DIR`: the run's charts, and its reference's figures and checks when it has one.
-fn plot(dir: &std::path::Path) -> granite::Result<()> {
+fn plot(dir: &std::path::Path, xy: Option<(&str, &str)>) -> granite::Result<()> {
     let plots = dir.join("plots");
     let mut written = Vec::new();
-    for f in granite::io::plot::run_figures(dir)? {
+    // The scenario the run ran (every run writes it): the units, ratios and clocks of its columns.
+    let as_run = dir.join("scenario.toml");
+    let sc = if as_run.exists() { Some(scenario::load(&as_run, &[])?.0) } else { None };
+    if let Some((x, y)) = xy {
+        let f = granite::io::plot::xy_figure(dir, sc.as_ref(), x, y)?;
         granite::io::plot::write(&plots, &f)?;
         written.push(f.file);
     }
-    let as_run = dir.join("scenario.toml");
-    if as_run.exists() {
-        let (sc, _) = scenario::load(&as_run, &[])?;
-        let ev = granite::validate::evaluate(&sc, dir, &[])?;
+    for f in granite::io::plot::run_figures(dir, sc.as_ref())? {
+        granite::io::plot::write(&plots, &f)?;
+        written.push(f.file);
+    }
+    if let Some(sc) = &sc {
+        let ev = granite::validate::evaluate(sc, dir, &[])?;
         for f in &ev.figures {
             granite::io::plot::write(&plots, f)?;
             written.push(f.file.clone());
@@ -406,7 +419,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run(args) => run_command(args),
         Command::Sweep(args) => sweep_command(args),
-        Command::Plot { dir } => match plot(&dir) {
+        Command::Plot { dir, x, y } => match plot(&dir, x.as_deref().zip(y.as_deref())) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(e),
         },

@@ -75,6 +75,8 @@ pub struct Panel {
     pub x: String,
     /// y axis label (with unit).
     pub y: String,
+    /// A logarithmic y axis (ratios): only positive values are drawn.
+    pub log_y: bool,
     /// The series.
     pub series: Vec<Series>,
 }
@@ -151,49 +153,76 @@ pub fn write(dir: &Path, fig: &Figure) -> Result<()> {
     let areas = root.split_evenly((rows, cols));
     for (area, panel) in areas.iter().zip(&fig.panels) {
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
-        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
-        let mut chart = ChartBuilder::on(area)
-            .caption(&panel.title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| fail(e.to_string()))?;
-        let (xs, ys) = (x1 - x0, y1 - y0);
-        chart
-            .configure_mesh()
-            .x_desc(&panel.x)
-            .y_desc(&panel.y)
-            .x_label_formatter(&|v| label(*v, xs))
-            .y_label_formatter(&|v| label(*v, ys))
-            .draw()
-            .map_err(|e| fail(e.to_string()))?;
-        for (i, s) in panel.series.iter().enumerate() {
-            let color = COLORS[i % COLORS.len()];
-            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| drawable(p.0) && drawable(p.1)).collect();
-            match s.style {
-                Style::Line => chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                    .map_err(|e| fail(e.to_string()))?
-                    .label(&s.name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))),
-                Style::Dots => chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 2, color.filled())))
-                    .map_err(|e| fail(e.to_string()))?
-                    .label(&s.name)
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled())),
+        let mut builder = ChartBuilder::on(area);
+        builder.caption(&panel.title, ("sans-serif", 20)).margin(12).x_label_area_size(45).y_label_area_size(80);
+        if panel.log_y {
+            // Decades that hold every positive value (a ratio column: 1 down to 1e-9).
+            let positive = |v: f64| drawable(v) && v > 0.0;
+            let ys = panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|&v| positive(v));
+            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            let (y0, y1) = if lo.is_finite() {
+                (10f64.powf(lo.log10().floor()), 10f64.powf(hi.log10().ceil().max(lo.log10().floor() + 1.0)))
+            } else {
+                (1e-12, 1.0)
             };
-        }
-        if panel.series.len() > 1 {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| fail(e.to_string()))?;
+            let chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| fail(e.to_string()))?;
+            draw_panel(chart, panel, x1 - x0, &|v| format!("{v:.0e}"), &|p| drawable(p.0) && positive(p.1))
+                .map_err(fail)?;
+        } else {
+            let (y0, y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+            let chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| fail(e.to_string()))?;
+            let ys = y1 - y0;
+            draw_panel(chart, panel, x1 - x0, &|v| label(*v, ys), &|p| drawable(p.0) && drawable(p.1)).map_err(fail)?;
         }
     }
     root.present().map_err(|e| fail(e.to_string()))
+}
+
+/// Draws `panel`'s mesh, series and legend on `chart` (linear or logarithmic in y), the points `keep`
+/// accepts only.
+fn draw_panel<'a, Y>(
+    mut chart: ChartContext<'a, BitMapBackend<'a>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>,
+    panel: &Panel,
+    xs: f64,
+    y_label: &dyn Fn(&f64) -> String,
+    keep: &dyn Fn(&(f64, f64)) -> bool,
+) -> std::result::Result<(), String>
+where
+    Y: plotters::coord::ranged1d::Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x)
+        .y_desc(&panel.y)
+        .x_label_formatter(&|v| label(*v, xs))
+        .y_label_formatter(y_label)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, s) in panel.series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(keep).collect();
+        match s.style {
+            Style::Line => chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(&s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))),
+            Style::Dots => chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 2, color.filled())))
+                .map_err(|e| e.to_string())?
+                .label(&s.name)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled())),
+        };
+    }
+    if panel.series.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 /// Reads a CSV file of numbers with a header row (non-numeric fields read as NaN). A row with another
@@ -249,14 +278,64 @@ fn cell(row: &[f64], k: usize) -> f64 {
     row.get(k).copied().unwrap_or(f64::NAN)
 }
 
-/// The figures of a run directory: one per history column against time (`history-<column>.png`),
-/// `profile.png` and `fracture.png` when those files exist.
-pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
+/// What the run's scenario says about its history columns: each column's axis label with its unit, which
+/// ones are ratios (drawn on a logarithmic axis), and the x axis of the history figures — the thermal
+/// time (a column of `quantity = "thermal_time"`) in a run with thermal stages, else the mechanical time.
+struct Columns<'s> {
+    scenario: Option<&'s crate::scenario::Scenario>,
+}
+
+impl Columns<'_> {
+    fn quantity(&self, column: &str) -> Option<crate::scenario::Quantity> {
+        self.scenario?.history.iter().find(|h| h.name == column).map(|h| h.quantity)
+    }
+    fn label(&self, column: &str) -> String {
+        match self.quantity(column).map(|q| q.unit()) {
+            Some("") => column.to_string(),
+            Some(u) => format!("{column} ({u})"),
+            None => axis(column),
+        }
+    }
+    fn log(&self, column: &str) -> bool {
+        self.quantity(column) == Some(crate::scenario::Quantity::UnbalancedRatio)
+    }
+    /// The default x column of the history figures and its label; a note when a thermal run has no
+    /// thermal-time column to use.
+    fn x_axis(&self) -> (String, String, Option<String>) {
+        let Some(sc) = self.scenario else { return ("time".into(), axis("time"), None) };
+        if !sc.stages.iter().any(|s| s.kind.rules().conducts) {
+            return ("time".into(), axis("time"), None);
+        }
+        match sc.history.iter().find(|h| h.quantity == crate::scenario::Quantity::ThermalTime) {
+            Some(h) => (h.name.clone(), format!("thermal time, {} (s)", h.name), None),
+            None => (
+                "time".into(),
+                "mechanical time (s)".into(),
+                Some(
+                    "the run has thermal stages but no history column of quantity = \"thermal_time\": the figures \
+                     are drawn against the mechanical time (add one for the thermal clock)"
+                        .into(),
+                ),
+            ),
+        }
+    }
+}
+
+/// The figures of a run directory: one per history column against time (`history-<column>.png`;
+/// the thermal time in a run with thermal stages that records it, ratios on a logarithmic axis, each
+/// axis with its unit from the run's `scenario` when given), `profile.png` and `fracture.png` when those
+/// files exist.
+pub fn run_figures(dir: &Path, scenario: Option<&crate::scenario::Scenario>) -> Result<Vec<Figure>> {
     let mut figs = Vec::new();
     let (head, rows) = read_csv(&dir.join("history.csv"))?;
-    let time = head.iter().position(|h| h == "time").unwrap_or(1);
+    let cols = Columns { scenario };
+    let (x_name, x_label, note) = cols.x_axis();
+    if let Some(n) = note {
+        eprintln!("granite plot: note: {n}");
+    }
+    let time = head.iter().position(|h| *h == x_name).unwrap_or(1);
     for (k, name) in head.iter().enumerate() {
-        if ["step", "time", "stage"].contains(&name.as_str()) {
+        if ["step", "time", "stage"].contains(&name.as_str()) || k == time {
             continue;
         }
         let pts = rows.iter().map(|r| (cell(r, time), cell(r, k))).collect();
@@ -264,8 +343,9 @@ pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
             file: format!("history-{name}.png"),
             panels: vec![Panel {
                 title: name.clone(),
-                x: axis("time"),
-                y: name.clone(),
+                log_y: cols.log(name),
+                x: x_label.clone(),
+                y: cols.label(name),
                 series: vec![Series::line(name.clone(), pts)],
             }],
         });
@@ -281,6 +361,7 @@ pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
             .enumerate()
             .skip(1)
             .map(|(k, name)| Panel {
+                log_y: false,
                 title: name.clone(),
                 x: axis(x),
                 y: axis(name),
@@ -290,4 +371,38 @@ pub fn run_figures(dir: &Path) -> Result<Vec<Figure>> {
         figs.push(Figure { file: file.replace(".csv", ".png"), panels });
     }
     Ok(figs)
+}
+
+/// One history column against another (`granite plot DIR --x COL --y COL`: stress against strain, a
+/// reaction against a displacement), as `xy-<y>-vs-<x>.png`; `step` and `time` are columns too. An unknown
+/// column is an input error that lists the columns there are.
+pub fn xy_figure(dir: &Path, scenario: Option<&crate::scenario::Scenario>, x: &str, y: &str) -> Result<Figure> {
+    let path = dir.join("history.csv");
+    let (head, rows) = read_csv(&path)?;
+    let find = |c: &str, flag: &str| {
+        head.iter().position(|h| h == c && h != "stage").ok_or_else(|| Error::Input {
+            location: format!("--{flag} {c}"),
+            message: format!(
+                "{} has no column '{c}' (its columns: {})",
+                path.display(),
+                head.iter().filter(|h| *h != "stage").cloned().collect::<Vec<_>>().join(", ")
+            ),
+        })
+    };
+    let (kx, ky) = (find(x, "x")?, find(y, "y")?);
+    let cols = Columns { scenario };
+    let pts = rows.iter().map(|r| (cell(r, kx), cell(r, ky))).collect();
+    let clean = |c: &str| {
+        c.chars().map(|ch| if ch.is_ascii_alphanumeric() || ch == '_' { ch } else { '-' }).collect::<String>()
+    };
+    Ok(Figure {
+        file: format!("xy-{}-vs-{}.png", clean(y), clean(x)),
+        panels: vec![Panel {
+            title: format!("{y} against {x}"),
+            log_y: cols.log(y),
+            x: cols.label(x),
+            y: cols.label(y),
+            series: vec![Series::line(y.to_string(), pts)],
+        }],
+    })
 }

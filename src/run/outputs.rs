@@ -125,10 +125,12 @@ impl Simulation {
             return Ok((None, false));
         }
         let dir = out.join("fields");
+        // ParaView's time is the thermal clock in a run with thermal stages (issue 35).
+        let thermal = self.scenario.stages.iter().any(|s| s.kind.rules().conducts);
         if !restart {
-            return Ok((Some(FieldWriter::create(&dir, &self.model)?), true));
+            return Ok((Some(FieldWriter::create(&dir, &self.model, thermal)?), true));
         }
-        let (w, note) = FieldWriter::resume(&dir, &self.model, self.state.step)?;
+        let (w, note) = FieldWriter::resume(&dir, &self.model, self.state.step, thermal)?;
         if let Some(why) = &note {
             eprintln!("granite: note: fields: {why}");
         }

@@ -246,6 +246,8 @@ pub(crate) fn drive(
             break;
         }
     }
+    // The run's last state is always a frame (a second one at the same step is skipped).
+    cx.fields_frame()?;
     cx.progress.end_line();
     Ok(Driven { stages: cx.stages, stepping: start.elapsed().as_secs_f64(), profile: cx.profile, stopped })
 }

@@ -196,16 +196,24 @@ pub struct OutputSpec {
     pub fields: Option<FieldsSpec>,
 }
 
-/// When field frames are written: the initial state, then every `every` steps of the run's step
-/// counter and/or at the end of every stage (each schedule entry).
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+/// When field frames are written: the initial state, every `every` steps of the run's step counter,
+/// at the end of every stage (each schedule entry) unless `at_stage_end = false`, and the run's last
+/// state always.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FieldsSpec {
     /// A frame whenever the step counter passes a multiple of this.
     pub every: Option<u64>,
-    /// A frame at the end of every stage.
-    #[serde(default)]
+    /// A frame at the end of every stage, default true (`false`: only the `every` frames, the first
+    /// and the run's last).
+    #[serde(default = "stages::yes")]
     pub at_stage_end: bool,
+}
+
+impl Default for FieldsSpec {
+    fn default() -> Self {
+        Self { every: None, at_stage_end: true }
+    }
 }
 
 /// The flow nodes on the line through `point` along `component`: `s,width,pressure,temperature` (m from
@@ -464,6 +472,25 @@ pub enum Quantity {
     FractureLength,
     /// Simulated fluid time of the hydro steps (s).
     FlowTime,
+}
+
+impl Quantity {
+    /// The unit of the column (SI, as `history.csv` holds it; "" for counts and ratios).
+    pub fn unit(self) -> &'static str {
+        use Quantity::*;
+        match self {
+            JointOpening | JointShear | Displacement | PointDisplacement | BlockDisplacement | FluidAperture
+            | FractureLength => "m",
+            JointStress | JointShearStress | ZoneStress | FluidPressure => "Pa",
+            Temperature | PointTemperature | FluidTemperature => "K",
+            ThermalTime | FlowTime => "s",
+            Reaction => "N",
+            PointVelocity => "m/s",
+            BlockRotation => "rad",
+            FluidInjected | FluidOutflow | FluidStored => "m³",
+            Cycle | UnbalancedRatio | FailedNow | FailedPast | WetNodes => "",
+        }
+    }
 }
 
 /// One history column.

@@ -117,7 +117,7 @@ pub struct StageSpec {
     pub flow_interval: Option<f64>,
 }
 
-fn yes() -> bool {
+pub(super) fn yes() -> bool {
     true
 }
 

@@ -226,12 +226,6 @@ impl Scenario {
             if f.every == Some(0) {
                 return Err(PathError::new("output.fields.every", "must be at least 1 (steps between frames)"));
             }
-            if f.every.is_none() && !f.at_stage_end {
-                return Err(PathError::new(
-                    "output.fields",
-                    "say when frames are written: every = N (steps) and/or at_stage_end = true",
-                ));
-            }
         }
         if let Some(fp) = &self.output.fracture_profile {
             coordinate("output.fracture_profile.point".into(), &fp.point)?;

@@ -207,6 +207,7 @@ fn cohesive_cube(
     ev.figures.push(Figure {
         file: format!("{}.png", scenario.name),
         panels: vec![Panel {
+            log_y: false,
             title: format!("{}: joint stress vs opening", scenario.name),
             x: "opening u_n (µm)".into(),
             y: "normal stress σ_n (MPa)".into(),
@@ -268,6 +269,7 @@ fn hollow_cylinder(
         .iter()
         .enumerate()
         .map(|(i, (title, y, scale))| Panel {
+            log_y: false,
             title: title.to_string(),
             x: "r (m)".into(),
             y: y.to_string(),
@@ -334,6 +336,7 @@ fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut
             file: format!("{}.png", scenario.name),
             panels: vec![
                 Panel {
+                    log_y: false,
                     title: "width along the fracture".into(),
                     x: "distance from the well (m)".into(),
                     y: "width (mm)".into(),
@@ -346,6 +349,7 @@ fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut
                     ],
                 },
                 Panel {
+                    log_y: false,
                     title: "net pressure along the fracture".into(),
                     x: "distance from the well (m)".into(),
                     y: "net pressure (MPa)".into(),
@@ -402,6 +406,7 @@ fn fluid_channel(
     ev.figures.push(Figure {
         file: format!("{}.png", scenario.name),
         panels: vec![Panel {
+            log_y: false,
             title: "fluid temperature along the channel".into(),
             x: "x (m)".into(),
             y: "T_f (K)".into(),
@@ -453,6 +458,7 @@ fn bar(
     ev.figures.push(Figure {
         file: format!("{}.png", scenario.name),
         panels: vec![Panel {
+            log_y: false,
             title: format!("{what}: temperature along the bar"),
             x: "x (m)".into(),
             y: "T (K)".into(),
@@ -539,6 +545,7 @@ fn ftes(
     ev.figures.push(Figure {
         file: format!("{name}.png"),
         panels: vec![Panel {
+            log_y: false,
             title: "fracture length at the end of each phase".into(),
             x: "schedule entry (summary.json stages, from 1)".into(),
             y: "fracture length (m)".into(),

@@ -22,8 +22,9 @@
 //! offsets 0): the candidate set is the whole set of zones and sub-contacts, and state is a field, so
 //! cell counts never change between steps (VTK issue 19257). Frames append to resizable datasets and
 //! the file is flushed after each. `/granite` (outside `/VTKHDF`, ignored by readers) holds per frame
-//! the `step`, `time`, `thermal_time` and `flow_time`; `Steps/Values` is the mechanical time (s), which
-//! grows at every step. A restart cuts both files back to the frames at or before its checkpoint's step,
+//! the `step`, `time`, `thermal_time` and `flow_time`; `Steps/Values` is the thermal time (s) in a run
+//! with thermal stages (the mechanical time stands still in them between relaxations), else the
+//! mechanical time. A restart cuts both files back to the frames at or before its checkpoint's step,
 //! so a restarted run's files hold the frames an uninterrupted run writes.
 
 use crate::domain::subdomain::GlobalState;
@@ -309,13 +310,13 @@ impl File {
     }
 
     /// Appends one frame.
-    fn frame(&mut self, st: &GlobalState, points: &[Array], cells: &[Array]) -> hdf5::Result<()> {
+    fn frame(&mut self, st: &GlobalState, clock: f64, points: &[Array], cells: &[Array]) -> hdf5::Result<()> {
         let v = self.file.group("VTKHDF")?;
         let (np, nc) = (self.layout.points(), self.layout.cells());
         let k = self.frames;
         append(&v.dataset("Points")?, &self.layout.positions(&st.gp.x), 3)?;
         let steps = v.group("Steps")?;
-        append(&steps.dataset("Values")?, &[st.time], 0)?;
+        append(&steps.dataset("Values")?, &[clock], 0)?;
         for (name, value) in [
             ("PartOffsets", 0),
             ("NumberOfParts", 1),
@@ -365,11 +366,13 @@ pub struct FieldWriter {
     joints: File,
     /// Step of the last frame written (a second frame at the same step is the same state: skipped).
     last_step: Option<u64>,
+    /// `Steps/Values` is the thermal time (a run with thermal stages), else the mechanical time.
+    thermal_clock: bool,
 }
 
 impl FieldWriter {
     /// Creates `dir/blocks.vtkhdf` and `dir/joints.vtkhdf` for a new run (replacing earlier ones).
-    pub fn create(dir: &Path, model: &Model) -> Result<Self> {
+    pub fn create(dir: &Path, model: &Model, thermal_clock: bool) -> Result<Self> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let st = GlobalState::initial(model, 0.0);
         let bl = blocks_layout(model);
@@ -382,13 +385,13 @@ impl FieldWriter {
             &[],
             &joints_frame(model, &st),
         )?;
-        Ok(Self { blocks, joints, last_step: None })
+        Ok(Self { blocks, joints, last_step: None, thermal_clock })
     }
 
     /// Continues the files of an earlier run into `dir` from `step` (a restart): frames after it are
     /// cut off. Files that are missing or not readable as granite field files are started anew (a
     /// damaged one is kept beside as `<name>.damaged`); the note says what happened.
-    pub fn resume(dir: &Path, model: &Model, step: u64) -> Result<(Self, Option<String>)> {
+    pub fn resume(dir: &Path, model: &Model, step: u64, thermal_clock: bool) -> Result<(Self, Option<String>)> {
         let (b, j) = (dir.join("blocks.vtkhdf"), dir.join("joints.vtkhdf"));
         if b.exists() && j.exists() {
             let blocks = File::reopen(&b, blocks_layout(model), step);
@@ -396,7 +399,7 @@ impl FieldWriter {
             if let (Some(blocks), Some(joints)) = (blocks, joints) {
                 if blocks.frames == joints.frames {
                     let last_step = Self::last_frame_step(&blocks.file);
-                    return Ok((Self { blocks, joints, last_step }, None));
+                    return Ok((Self { blocks, joints, last_step, thermal_clock }, None));
                 }
             }
         }
@@ -413,7 +416,7 @@ impl FieldWriter {
         } else {
             format!("could not continue the field files (kept as {}): started at step {step}", kept.join(", "))
         };
-        Ok((Self::create(dir, model)?, Some(why)))
+        Ok((Self::create(dir, model, thermal_clock)?, Some(why)))
     }
 
     fn last_frame_step(f: &hdf5::File) -> Option<u64> {
@@ -433,8 +436,9 @@ impl FieldWriter {
             return Ok(());
         }
         let (p, c) = blocks_frame(model, st, &self.blocks.layout);
-        self.blocks.frame(st, &p, &c).map_err(|e| h5(&self.blocks.path, e))?;
-        self.joints.frame(st, &[], &joints_frame(model, st)).map_err(|e| h5(&self.joints.path, e))?;
+        let clock = if self.thermal_clock { st.thermal_time } else { st.time };
+        self.blocks.frame(st, clock, &p, &c).map_err(|e| h5(&self.blocks.path, e))?;
+        self.joints.frame(st, clock, &[], &joints_frame(model, st)).map_err(|e| h5(&self.joints.path, e))?;
         self.last_step = Some(st.step);
         Ok(())
     }
