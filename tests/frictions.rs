@@ -229,3 +229,82 @@ fn plot_of_a_thermal_run_without_a_thermal_time_column_says_so() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("no history column of quantity = \"thermal_time\""), "{err}");
 }
+
+/// `cube_tension.toml` with `extra` appended, in a scratch directory of `name`.
+fn cube_with(name: &str, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(common::scenario_path("cube_tension.toml")).expect("scenario");
+    let dir = common::scratch(name);
+    let file = dir.join("cube.toml");
+    std::fs::write(&file, format!("{text}\n{extra}")).expect("write");
+    file
+}
+
+#[test]
+fn an_empty_zone_stress_box_is_refused_like_an_empty_group() {
+    let file = cube_with(
+        "empty-box",
+        "[[history]]\nname = \"s\"\nquantity = \"zone_stress\"\nbox = [5, 5, 5, 6, 6, 6]\ncomponent = \"zz\"\n",
+    );
+    let o = granite().arg("check").arg(&file).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("cube.toml:") && err.contains("the zone_stress box of history 's' selects nothing"), "{err}");
+    assert!(err.contains("no zone centroid lies in it (the model spans"), "{err}");
+}
+
+#[test]
+fn a_far_point_history_and_a_friction_coefficient_are_warned_about() {
+    let text = std::fs::read_to_string(common::scenario_path("cube_tension.toml")).expect("scenario");
+    let first = text.find("friction = ").expect("a friction key");
+    let end = first + text[first..].find('\n').expect("line end");
+    let text = format!(
+        "{}friction = 0.6{}\n[[history]]\nname = \"far\"\nquantity = \"point_displacement\"\npoint = [0.5, 0.5, 3.0]\ncomponent = \"z\"\n[[history]]\nname = \"near\"\nquantity = \"point_displacement\"\npoint = [0.5, 0.5, 0.5]\ncomponent = \"z\"\n",
+        &text[..first],
+        &text[end..]
+    );
+    let dir = common::scratch("warned");
+    let file = dir.join("cube.toml");
+    std::fs::write(&file, text).expect("write");
+    let o = granite().arg("check").arg(&file).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("0.6 is a friction angle in degrees") && err.contains("atan(0.6) = 30.96°"), "{err}");
+    let far = err.lines().find(|l| l.contains("history 'far'")).unwrap_or_else(|| panic!("{err}"));
+    assert!(far.starts_with("warning: ") && far.contains("cube.toml:"), "{far}");
+    assert!(!err.contains("history 'near'"), "a point on a gridpoint is not warned about: {err}");
+    // `run` says the same before stepping; --silent says nothing.
+    let out = dir.join("out");
+    let o = granite().arg("run").arg(&file).arg("--out").arg(&out).arg("--silent").output().expect("runs");
+    assert!(o.status.success() && o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn validate_outside_the_repository_fails_up_front_in_one_line() {
+    let dir = common::scratch("validate-elsewhere");
+    let t0 = std::time::Instant::now();
+    let o = granite().arg("validate").arg("--quick").current_dir(&dir).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("scenarios/cube_tension_rigid.toml is not there"), "{err}");
+    assert!(t0.elapsed().as_secs_f64() < 10.0, "nothing ran");
+    assert!(!dir.join("out").exists(), "no output directory made");
+}
+
+#[test]
+fn the_summary_records_the_source_commit_and_the_date() {
+    let out = common::scratch("provenance");
+    let (_, s) = common::run_threads(&common::scenario_path("cube_tension_rigid.toml"), &[], &out, 1);
+    let d = &s.run.date;
+    let b = d.as_bytes();
+    assert!(d.len() == 20 && b[4] == b'-' && b[10] == b'T' && d.ends_with('Z'), "{d}");
+    assert!(d.as_str() >= "2026-01-01", "{d}");
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".git");
+    if repo.exists() {
+        let c = s.run.source_commit.as_deref().expect("built in a git checkout: the commit");
+        assert!(c.len() >= 40 && c[..40].chars().all(|ch| ch.is_ascii_hexdigit()), "{c}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+    assert_eq!(json["run"]["date"].as_str(), Some(d.as_str()));
+}

@@ -526,6 +526,11 @@ fn run_command(args: RunArgs) -> ExitCode {
         Err(e) => return fail_on(e, rank),
     };
     (sim.inject_panic, sim.inject_abort) = (inject_panic, inject_abort);
+    if !silent && rank.is_none_or(|r| r == 0) {
+        for w in sim.warnings() {
+            eprintln!("{w}");
+        }
+    }
     let c = sim.counts();
     if !quiet {
         eprintln!(
@@ -674,6 +679,9 @@ fn check_command(args: CheckArgs) -> ExitCode {
         Ok((sim, dt, plan))
     }) {
         Ok((sim, dt, plan)) => {
+            for w in sim.warnings() {
+                eprintln!("{w}");
+            }
             let c = sim.counts();
             println!(
                 "{}: ok: {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts, dt = {:.3e} s",

@@ -317,15 +317,7 @@ impl Recorder {
                     .cuboid
                     .map(|b| {
                         (0..sub.zones.n_owned)
-                            .filter(|&l| {
-                                let n = model.zones.nodes[sub.zones.global[l] as usize];
-                                let c = n
-                                    .iter()
-                                    .map(|&g| model.gridpoints.pos[g as usize])
-                                    .sum::<crate::model::geometry::Vec3>()
-                                    / 4.0;
-                                (0..3).all(|k| c[k] >= b[k] && c[k] <= b[k + 3])
-                            })
+                            .filter(|&l| model.zone_in_box(sub.zones.global[l] as usize, &b))
                             .map(|l| l as u32)
                             .collect()
                     })

@@ -486,6 +486,32 @@ pub struct RunRecord {
     pub ranks: usize,
     /// The checkpoint a restart continued from, if it was one.
     pub restart: Option<RestartRecord>,
+    /// The git commit the binary was built from (`-modified` when tracked files differed from it at
+    /// build time); absent for a build outside a git checkout.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_commit: Option<String>,
+    /// When the run started, UTC, `YYYY-MM-DDThh:mm:ssZ`.
+    pub date: String,
+}
+
+/// The commit of [`RunRecord::source_commit`], set by `build.rs`.
+pub const SOURCE_COMMIT: Option<&str> = option_env!("GRANITE_SOURCE_COMMIT");
+
+/// `t` (seconds since 1970-01-01 UTC) as `YYYY-MM-DDThh:mm:ssZ`. The civil date from the day count is
+/// the proleptic-Gregorian algorithm of H. Hinnant's `civil_from_days`; a dozen lines, where a date crate
+/// would be a dependency for one timestamp.
+pub fn utc_date(t: u64) -> String {
+    let (days, secs) = ((t / 86_400) as i64, t % 86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", secs / 3600, secs / 60 % 60, secs % 60)
 }
 
 /// Where a restart came from.
@@ -606,4 +632,15 @@ pub fn state_hash(state: &crate::domain::subdomain::GlobalState) -> u64 {
         }
     }
     h.digest()
+}
+
+#[cfg(test)]
+mod date_tests {
+    #[test]
+    fn utc_dates_of_known_instants() {
+        assert_eq!(super::utc_date(0), "1970-01-01T00:00:00Z");
+        assert_eq!(super::utc_date(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(super::utc_date(1_798_000_000), "2026-12-23T04:26:40Z");
+        assert_eq!(super::utc_date(4_107_542_399), "2100-02-28T23:59:59Z");
+    }
 }

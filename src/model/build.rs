@@ -299,6 +299,32 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
     let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();
     m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false));
     build_groups(&mut m, scenario)?;
+    // A zone_stress box that holds no zone centroid would record 0/0 (issue 35): refused like an empty group.
+    for (i, h) in scenario.history.iter().enumerate() {
+        if let (crate::scenario::Quantity::ZoneStress, Some(b)) = (h.quantity, &h.cuboid) {
+            if !(0..m.zones.nodes.len()).any(|z| m.zone_in_box(z, b)) {
+                let why = if m.zones.nodes.is_empty() {
+                    "the model has no zones (rigid blocks carry no zone stress)".to_string()
+                } else {
+                    let (lo, hi) = m
+                        .gridpoints
+                        .pos
+                        .iter()
+                        .fold((Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)), |(lo, hi), p| {
+                            (lo.inf(p), hi.sup(p))
+                        });
+                    format!(
+                        "no zone centroid lies in it (the model spans [{:.4}, {:.4}, {:.4}] to [{:.4}, {:.4}, {:.4}] m)",
+                        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+                    )
+                };
+                return Err(PathError::new(
+                    format!("history.{i}.box"),
+                    format!("the zone_stress box of history '{}' selects nothing: {why}", h.name),
+                ));
+            }
+        }
+    }
     for (i, st) in scenario.stages.iter().enumerate() {
         for (k, a) in st.apply.iter().enumerate() {
             use crate::scenario::ApplyKind::{FluidFree, FluidPressure, Injection};

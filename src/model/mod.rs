@@ -238,6 +238,16 @@ pub struct Model {
 }
 
 impl Model {
+    /// Centroid of zone `z` in the reference configuration (m).
+    pub fn zone_centroid(&self, z: usize) -> geometry::Vec3 {
+        self.zones.nodes[z].iter().map(|&g| self.gridpoints.pos[g as usize]).sum::<geometry::Vec3>() / 4.0
+    }
+    /// Whether zone `z`'s reference centroid lies in `b = [xmin, ymin, zmin, xmax, ymax, zmax]` (the
+    /// zones of a `zone_stress` history).
+    pub fn zone_in_box(&self, z: usize, b: &[f64; 6]) -> bool {
+        let c = self.zone_centroid(z);
+        (0..3).all(|k| c[k] >= b[k] && c[k] <= b[k + 3])
+    }
     /// Group by name.
     pub fn group(&self, name: &str) -> Option<usize> {
         self.groups.iter().position(|g| g.name == name)

@@ -22,6 +22,7 @@ use crate::domain::{run_subdomains, Ranks, Reduction, Subdomain};
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
 use crate::io::summary::{self, Counts, StageSummary, Summary};
+use crate::model::geometry::Vec3;
 use crate::model::{build, Model};
 use crate::physics::timestep;
 use crate::scenario::{ApplyKind, Scenario, ScenarioSource, ScheduleEntry, StageKind};
@@ -324,6 +325,79 @@ impl Simulation {
             sub.settings.dt = dt;
         }
         Ok(dt)
+    }
+
+    /// What in the scenario is accepted but most likely not what was meant, one line each, located in
+    /// the file like an input error (`granite run` and `granite check` print them on stderr): a
+    /// friction angle of at most 1° (a coefficient μ typed where degrees are meant), a point history
+    /// whose nearest gridpoint (or flow node) lies farther than a zone from the point asked.
+    pub fn warnings(&self) -> Vec<String> {
+        use crate::scenario::{PathError, Quantity};
+        let mut out = Vec::new();
+        let mut say = |path: String, message: String| match self.source.locate(&PathError::new(path, message)) {
+            Error::Input { location, message } => out.push(format!("warning: {location}: {message}")),
+            e => out.push(format!("warning: {e}")),
+        };
+        let friction = |say: &mut dyn FnMut(String, String), path: String, phi: Option<f64>| {
+            if let Some(phi) = phi.filter(|&p| p > 0.0 && p <= 1.0) {
+                say(
+                    path,
+                    format!(
+                        "{phi} is a friction angle in degrees; if the coefficient μ = {phi} was meant, the angle is \
+                         atan({phi}) = {:.2}°",
+                        phi.atan().to_degrees()
+                    ),
+                );
+            }
+        };
+        for (i, j) in self.scenario.joints.iter().enumerate() {
+            let s = j.law.slip();
+            friction(&mut say, format!("joints.{i}.friction"), s.friction);
+            friction(&mut say, format!("joints.{i}.friction_res"), s.friction_res);
+        }
+        for (i, st) in self.scenario.stages.iter().enumerate() {
+            for (k, c) in st.joints.iter().enumerate() {
+                friction(&mut say, format!("stages.{i}.joints.{k}.friction"), c.friction);
+                friction(&mut say, format!("stages.{i}.joints.{k}.friction_res"), c.friction_res);
+            }
+        }
+        // "Far": beyond the zone size, or 1 % of the model's extent in a rigid model.
+        let pos = &self.model.gridpoints.pos;
+        let (lo, hi) = pos
+            .iter()
+            .fold((Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+        let far = self.scenario.model.zone_size.unwrap_or(0.01 * (hi - lo).norm());
+        for (i, h) in self.scenario.history.iter().enumerate() {
+            let Some(p) = h.point else { continue };
+            let fluid =
+                matches!(h.quantity, Quantity::FluidPressure | Quantity::FluidAperture | Quantity::FluidTemperature);
+            let (what, at) = if fluid {
+                match crate::io::history::nearest_flow_node(&self.model, p) {
+                    Some(n) => ("flow node", self.model.flow.pos[n as usize]),
+                    None => continue,
+                }
+            } else if pos.is_empty() {
+                continue;
+            } else {
+                ("gridpoint", pos[crate::io::history::nearest_gridpoint(&self.model, p) as usize])
+            };
+            let d = (at - Vec3::new(p[0], p[1], p[2])).norm();
+            if d > far {
+                say(
+                    format!("history.{i}.point"),
+                    format!(
+                        "history '{}' records the {what} nearest to the point, {d:.4} m away at ({:.4}, {:.4}, {:.4}) \
+                         (more than {far} m{})",
+                        h.name,
+                        at.x,
+                        at.y,
+                        at.z,
+                        if self.scenario.model.zone_size.is_some() { ", the zone size" } else { ", 1 % of the model" }
+                    ),
+                );
+            }
+        }
+        out
     }
 
     /// Entity counts.

@@ -200,6 +200,13 @@ impl Simulation {
                 threads,
                 ranks: size,
                 restart: restart_record,
+                source_commit: summary::SOURCE_COMMIT.map(String::from),
+                date: summary::utc_date(
+                    std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map(|d| d.as_secs().saturating_sub(wall as u64))
+                        .unwrap_or(0),
+                ),
             },
             outputs: Default::default(),
         };

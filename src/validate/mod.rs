@@ -274,6 +274,32 @@ pub fn run(opts: &Options) -> Result<Vec<Check>> {
             Some((p, sets, if opts.quick { p.quick_floors } else { p.full_floors }))
         })
         .collect();
+    // Up front, not after hours of runs: the scenario files and the README whose table is filled.
+    let missing = chosen.iter().map(|(p, _, _)| opts.scenarios.join(p.scenario)).find(|f| !f.is_file());
+    if let Some(f) = missing {
+        return Err(Error::Input {
+            location: "granite validate".into(),
+            message: format!(
+                "{} is not there: run it from the granite repository (beside scenarios/ and README.md), or give \
+                 --scenarios DIR{}",
+                f.display(),
+                if opts.readme.is_some() { " and --doc FILE" } else { "" }
+            ),
+        });
+    }
+    if let Some(readme) = &opts.readme {
+        let text = crate::io::read_regular_text(readme).unwrap_or_default();
+        if !(text.contains(README_BEGIN) && text.contains(README_END)) {
+            return Err(Error::Input {
+                location: "granite validate".into(),
+                message: format!(
+                    "{} has no {README_BEGIN} … {README_END} block for the table: run it from the granite \
+                     repository, or give --doc FILE",
+                    readme.display()
+                ),
+            });
+        }
+    }
     let fig_dir = opts.doc.parent().unwrap_or(Path::new(".")).join("validation");
     let mut checks = Vec::new();
     let mut results = Vec::new();
