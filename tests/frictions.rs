@@ -308,3 +308,78 @@ fn the_summary_records_the_source_commit_and_the_date() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
     assert_eq!(json["run"]["date"].as_str(), Some(d.as_str()));
 }
+
+/// `granite fos` on `incline_fos.toml`; the bracket `(stable, unstable)` read from `fos.csv`, checked
+/// against the rows' own verdicts.
+fn fos(name: &str, sets: &[&str], tolerance: f64) -> (f64, f64, String) {
+    let out = common::scratch(name);
+    let mut cmd = granite();
+    cmd.arg("fos").arg(common::scenario_path("incline_fos.toml")).arg("--out").arg(&out);
+    cmd.arg("--tolerance").arg(tolerance.to_string()).arg("--threads").arg("1");
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    let o = cmd.output().expect("runs");
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning:"), "trials are expected to fail quietly");
+    let csv = std::fs::read_to_string(out.join("fos.csv")).expect("fos.csv");
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("factor,stable,stopped_at,steps,ratio,dir"));
+    let rows: Vec<(f64, bool)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().expect("factor"), f[1] == "true")
+        })
+        .collect();
+    let stable = rows.iter().filter(|r| r.1).map(|r| r.0).fold(f64::NEG_INFINITY, f64::max);
+    let unstable = rows.iter().filter(|r| !r.1).map(|r| r.0).fold(f64::INFINITY, f64::min);
+    assert!(stable < unstable, "every stable factor below every unstable one: {rows:?}");
+    assert!(unstable - stable <= tolerance, "{stable} .. {unstable}");
+    (stable, unstable, stdout)
+}
+
+/// A block on a joint dipping 30°, friction 40°, no cohesion: F = tan φ / tan θ exactly.
+#[test]
+fn the_factor_of_safety_of_a_block_on_an_incline_is_tan_phi_over_tan_theta() {
+    let exact = 40f64.to_radians().tan() / 30f64.to_radians().tan();
+    let (lo, hi, line) = fos("fos-incline", &[], 0.002);
+    assert!(lo <= exact && exact <= hi, "F in [{lo}, {hi}], exact {exact}");
+    assert!(line.starts_with("F = 1.45"), "{line}");
+}
+
+/// The same planar slide with cohesion: F = (c·A + W·cos θ·tan φ)/(W·sin θ), the wedge above the plane
+/// through the box's centre being half the 2 × 1 × 2 m box (W = ρ·g·4 m³) on A = 2 m/cos θ × 1 m.
+#[test]
+fn the_factor_of_safety_of_a_planar_slide_with_cohesion_is_its_closed_form() {
+    let (th, phi, c) = (30f64.to_radians(), 40f64.to_radians(), 1e4);
+    let w = 2700.0 * 9.81 * 4.0;
+    let a = 2.0 / th.cos();
+    let exact = (c * a + w * th.cos() * phi.tan()) / (w * th.sin());
+    let (lo, hi, _) = fos("fos-cohesion", &["joints.0.cohesion=1e4"], 0.002);
+    assert!(lo <= exact && exact <= hi, "F in [{lo}, {hi}], exact {exact}");
+}
+
+#[test]
+fn fos_refuses_a_scenario_without_an_equilibrium_stage() {
+    let dir = common::scratch("fos-refused");
+    let o = granite()
+        .arg("fos")
+        .arg(common::scenario_path("blocks_shear.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("until = \"equilibrium\"") && err.contains("has none"), "{err}");
+    let o = granite()
+        .arg("fos")
+        .arg(common::scenario_path("incline_fos.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .args(["--tolerance", "0"])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -112,12 +112,15 @@ joint_sets = [
 
 #[test]
 fn voronoi_cells_of_a_prism() {
-    let m = model(
+    // The refine zoning of Voronoi cells leaves slivers (0.18° here; scenarios/README.md): accepted for
+    // this check of volumes.
+    let m = model_with(
         r#"domain = { prism = { center = [0, 0, 0], radius = 0.5, height = 1.0, sides = 12 } }
 voronoi = { joint = "j", cells = 25, rng_seed = 7 }
 cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]
 zoning = "refine""#,
         false,
+        &["model.min_dihedral=0"],
     );
     assert!(m.blocks.poly.len() >= 25);
     check(&m);

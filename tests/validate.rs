@@ -101,6 +101,11 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
 fn a_failing_problem_is_a_failed_row_and_plot_names_what_is_missing() {
     let dir = common::scratch("validate-missing");
     let doc = dir.join("validation.md");
+    // Every problem's file is there (a missing one is refused before any run) but none loads.
+    std::fs::create_dir_all(dir.join("none")).expect("dir");
+    for p in granite::validate::PROBLEMS {
+        std::fs::write(dir.join("none").join(p.scenario), "name = [broken\n").expect("write");
+    }
     let (code, table, err) = granite(&[
         "validate",
         "--quick",

@@ -29,6 +29,10 @@ enum Command {
     /// Run a scenario once per value of one key and summarise the stress–strain curves in DIR/sweep.csv
     /// (value, peak stress, strain at peak, post-peak slope, failure counts; see `granite::run::sweep`).
     Sweep(SweepArgs),
+    /// The factor of safety by strength reduction: tan φ, c and f_t of every joint divided by F, the
+    /// schedule run for each trial F, bracketed and bisected to the F at which the stages run `until =
+    /// "equilibrium"` stop reaching it (see `granite::run::fos`); trials in DIR/F=<F>/, DIR/fos.csv.
+    Fos(FosArgs),
     /// Write PNG charts of a run directory into DIR/plots/: every history column against time,
     /// profile.csv and fracture.csv, and the closed form overlaid when the scenario is a reference problem.
     Plot {
@@ -105,6 +109,25 @@ struct RunArgs {
     /// For tests of failure handling: with --inject-panic, end the process there (abort) instead.
     #[arg(long, requires = "inject_panic", hide = true)]
     inject_abort: bool,
+}
+
+/// The options of `granite fos`.
+#[derive(clap::Args)]
+struct FosArgs {
+    /// Scenario file (TOML) with at least one stage run `until = "equilibrium"`.
+    scenario: PathBuf,
+    /// Output directory: one run per trial factor in DIR/F=<factor>/, and DIR/fos.csv.
+    #[arg(long)]
+    out: PathBuf,
+    /// Overrides applied to every trial before the reduction (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Subdomains per trial (default: the number of cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Width of the final bracket of F.
+    #[arg(long, default_value_t = 0.01)]
+    tolerance: f64,
 }
 
 /// The options of `granite sweep`.
@@ -368,6 +391,7 @@ fn refuse_serial_command_under_mpi(command: &Command) -> Option<ExitCode> {
             "bench --checkpoint/--thermal/--memory/--halo-projection"
         }
         Command::Sweep(_) => "sweep",
+        Command::Fos(_) => "fos",
         Command::Plot { .. } => "plot",
         Command::Validate(_) => "validate",
         Command::Inspect { .. } => "inspect",
@@ -419,6 +443,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run(args) => run_command(args),
         Command::Sweep(args) => sweep_command(args),
+        Command::Fos(args) => fos_command(args),
         Command::Plot { dir, x, y } => match plot(&dir, x.as_deref().zip(y.as_deref())) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(e),
@@ -551,6 +576,7 @@ fn run_command(args: RunArgs) -> ExitCode {
         ranks,
         announce: !quiet,
         second_round: false,
+        limit_warnings: !silent,
     };
     match sim.run_ranked(&out, &opts) {
         Ok(None) => ExitCode::SUCCESS,
@@ -585,6 +611,31 @@ fn run_command(args: RunArgs) -> ExitCode {
             }
         }
         Err(e) => fail_on(e, rank),
+    }
+}
+
+/// `granite fos`.
+fn fos_command(args: FosArgs) -> ExitCode {
+    let FosArgs { scenario, out, set, threads, tolerance } = args;
+    let threads = match threads_arg(threads) {
+        Ok(t) => t,
+        Err(c) => return c,
+    };
+    let opts =
+        granite::run::fos::FosOptions { scenario, out: out.clone(), sets: set, threads, tolerance, progress: true };
+    match granite::run::fos::fos(&opts) {
+        Ok(r) => {
+            println!(
+                "F = {:.4} (equilibrium at {:.4}, none at {:.4}; {} trials; {})",
+                r.factor(),
+                r.stable,
+                r.unstable,
+                r.trials.len(),
+                out.join("fos.csv").display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
     }
 }
 

@@ -9,6 +9,7 @@
 //! schedule, never inside the step.
 
 mod cx;
+pub mod fos;
 mod kinds;
 mod outputs;
 pub(crate) mod schedule;
@@ -127,6 +128,9 @@ pub struct RunOptions {
     /// Time a second, state-neutral exchange round every mechanical step (`granite bench
     /// --second-round`; `stage_seconds.second_round`).
     pub second_round: bool,
+    /// Print the warning line when a stage run `until` a ratio reaches its `max_steps` (default true;
+    /// `granite fos` expects its unstable trials to, and says so itself).
+    pub limit_warnings: bool,
 }
 
 impl RunOptions {
@@ -142,6 +146,7 @@ impl RunOptions {
             ranks: None,
             announce: false,
             second_round: false,
+            limit_warnings: true,
         }
     }
 }
@@ -192,6 +197,8 @@ pub(crate) struct Shared<'a> {
     /// starts from is to be a frame (a new run, or field files started anew at a restart).
     pub fields: Option<std::sync::Mutex<crate::io::vtkhdf::FieldWriter>>,
     pub fields_initial: bool,
+    /// Print the warning line of a stage that reaches its step limit (`RunOptions::limit_warnings`).
+    pub limit_warnings: bool,
 }
 
 /// Subdomain threads allowed per core: more only oversubscribes the machine (and thousands of threads
@@ -555,6 +562,7 @@ impl Simulation {
             resume,
             fields: fields.map(std::sync::Mutex::new),
             fields_initial,
+            limit_warnings: opts.limit_warnings,
         };
         let start = Instant::now();
         let outcomes = run_subdomains(&dec, subs, hist.as_mut(), opts.ranks.clone(), |sub, t, w| {

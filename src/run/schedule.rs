@@ -181,7 +181,7 @@ pub(crate) fn drive(
         // Every subdomain ends a stage on the same step with the same (exact) ratio: they all stop alike.
         let unconverged = ended_by == "max_steps";
         let stop = unconverged && stage.on_limit.unwrap_or_default() == OnLimit::Stop;
-        if unconverged && cx.sub.id == 0 {
+        if unconverged && cx.sub.id == 0 && sh.limit_warnings {
             cx.progress.end_line();
             let (target, _) = match stage.kind {
                 crate::scenario::StageKind::Mechanical => Mechanical(stage).target(&cx),
