@@ -247,6 +247,15 @@ fn plot(dir: &std::path::Path, xy: Option<(&str, &str)>) -> granite::Result<()> 
         written.push(f.file);
     }
     if let Some(sc) = &sc {
+        // A run with a fluid-carrying joint and phase checkpoints: a failure map of it per phase.
+        if sc.joints.iter().any(|j| j.flow) && !granite::io::failure_map::phase_checkpoints(dir).is_empty() {
+            let (_, src) = scenario::load(&as_run, &[])?;
+            let model = granite::model::build::build(sc).map_err(|e| src.locate(&e))?;
+            for f in granite::io::failure_map::failure_maps(&model, dir)? {
+                granite::io::plot::write(&plots, &f)?;
+                written.push(f.file);
+            }
+        }
         let ev = granite::validate::evaluate(sc, dir, &[])?;
         for f in &ev.figures {
             granite::io::plot::write(&plots, f)?;

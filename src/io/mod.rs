@@ -2,6 +2,7 @@
 //! (HDF5), the output-directory lock.
 
 pub mod checkpoint;
+pub mod failure_map;
 pub mod history;
 pub mod lock;
 pub mod plot;

@@ -1,0 +1,121 @@
+//! Failure maps of a fracture plane, to set beside the paper's Fig. 8 (`granite plot DIR`): for every
+//! phase checkpoint a run kept (`checkpoints/phase-*.h5`, `[output] phase_checkpoints`), the sub-contacts
+//! of the joints that carry fluid (`flow = true`), at their side-a gridpoints' reference positions
+//! projected on the plane's two in-plane coordinate axes, coloured by their failure state — now: open
+//! (`tension_open`), softening (`tension_soft`), slipped (`slip`), loading (`tension_load`, past the peak
+//! not yet); and intact now but failed before (any flag ever set); intact (none ever). One PNG per
+//! phase: `failure-<checkpoint name>.png`.
+
+use super::plot::{Figure, Panel, Series};
+use crate::error::Result;
+use crate::laws::joint::JointState;
+use crate::model::Model;
+use std::path::{Path, PathBuf};
+
+/// The categories in the order drawn (so each keeps its colour), and the state bits each tests: now,
+/// then ever.
+const CATEGORIES: [&str; 6] =
+    ["intact", "open now", "slipped now", "softening now", "loading now", "failed before, intact now"];
+
+/// The category of a sub-contact's state (an index into [`CATEGORIES`]). Bits: 1 tension_load,
+/// 2 tension_soft, 4 tension_open, 8 slip.
+fn category(st: &JointState) -> usize {
+    match st.now {
+        n if n & 4 != 0 => 1,
+        n if n & 8 != 0 => 2,
+        n if n & 2 != 0 => 3,
+        n if n & 1 != 0 => 4,
+        _ if st.past != 0 => 5,
+        _ => 0,
+    }
+}
+
+/// The phase checkpoints of a run directory, in schedule order (their names number the entries).
+pub fn phase_checkpoints(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .map(|rd| {
+            rd.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("phase-") && n.ends_with(".h5"))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    files
+}
+
+/// The failure maps of the run in `dir` over `model` (the model its scenario builds): one figure per
+/// phase checkpoint; none when the model has no fluid-carrying joint or the run kept no phase
+/// checkpoints. A checkpoint of another model (its fingerprint differs) is skipped with a note.
+pub fn failure_maps(model: &Model, dir: &Path) -> Result<Vec<Figure>> {
+    let subs: Vec<usize> = (0..model.contacts.a.len())
+        .filter(|&c| model.joints.get(model.contacts.joint[c] as usize).is_some_and(|j| j.flow))
+        .flat_map(|c| model.contacts.sub_start[c] as usize..model.contacts.sub_start[c + 1] as usize)
+        .collect();
+    let files = phase_checkpoints(dir);
+    let Some(&first) = subs.first() else { return Ok(Vec::new()) };
+    if files.is_empty() {
+        return Ok(Vec::new());
+    }
+    // The in-plane axes: the two coordinates along which the plane's normal is smallest.
+    let c0 = model.contacts.sub_start.partition_point(|&s| s as usize <= first) - 1;
+    let n = model.contacts.normal[c0];
+    let mut axes = [0usize, 1, 2];
+    axes.sort_by(|&a, &b| n[a].abs().total_cmp(&n[b].abs()));
+    let (u, v) = (axes[0].min(axes[1]), axes[0].max(axes[1]));
+    let names = ["x (m)", "y (m)", "z (m)"];
+    let fingerprint = super::checkpoint::fingerprint(model);
+    let mut figs = Vec::new();
+    for file in files {
+        let ck = super::checkpoint::read(&file)?;
+        let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("phase").to_string();
+        if ck.model_fingerprint != fingerprint || ck.state.sc.state.len() != model.subcontacts.node.len() {
+            eprintln!("granite plot: note: {} is of another model: no failure map drawn from it", file.display());
+            continue;
+        }
+        let mut points: Vec<Vec<(f64, f64)>> = vec![Vec::new(); CATEGORIES.len()];
+        for &s in &subs {
+            let p = model.gridpoints.pos[model.subcontacts.node[s] as usize];
+            points[category(&ck.state.sc.state[s])].push((p[u], p[v]));
+        }
+        let counts: Vec<String> = CATEGORIES.iter().zip(&points).map(|(c, p)| format!("{} {c}", p.len())).collect();
+        let series = CATEGORIES
+            .iter()
+            .zip(points)
+            .map(|(c, p)| {
+                let n = p.len();
+                Series::dots(*c, p, n.max(1))
+            })
+            .collect();
+        figs.push(Figure {
+            file: format!("failure-{stem}.png"),
+            panels: vec![Panel {
+                title: format!("{stem}: {}", counts.join(", ")),
+                log_y: false,
+                x: names[u].into(),
+                y: names[v].into(),
+                series,
+            }],
+        });
+    }
+    Ok(figs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_falls_in_one_category_by_its_worst_flag_now() {
+        let st = |now, past| JointState { now, past, ..Default::default() };
+        assert_eq!(category(&st(0, 0)), 0);
+        assert_eq!(category(&st(4 | 8, 15)), 1, "open before slipped");
+        assert_eq!(category(&st(8 | 2, 15)), 2);
+        assert_eq!(category(&st(2 | 1, 3)), 3);
+        assert_eq!(category(&st(1, 1)), 4);
+        assert_eq!(category(&st(0, 4)), 5, "closed again after opening");
+    }
+}

@@ -1,0 +1,51 @@
+//! Failure maps of a fracture plane (`granite plot`, `io::failure_map`): one per phase checkpoint, every
+//! sub-contact of the fluid-carrying joint drawn once, in the category its state says.
+
+mod common;
+
+#[test]
+fn a_failure_map_per_phase_counts_the_fracture_states_the_summary_counts() {
+    let out = common::scratch("failure-map");
+    let sets = [
+        "model.zone_size=8",
+        "model.zone_regions.0.zone_size=2",
+        "stages.0.flow_interval=0.02",
+        "output.phase_checkpoints=true",
+    ];
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_granite"));
+    cmd.arg("run").arg(common::scenario_path("pkn.toml")).arg("--out").arg(&out).arg("--quiet");
+    for x in sets {
+        cmd.arg("--set").arg(x);
+    }
+    let o = cmd.output().expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+    // The model the run's own scenario builds.
+    let (sc, src) = granite::scenario::load(&out.join("scenario.toml"), &[]).expect("scenario");
+    let sim = granite::run::Simulation::new(sc, &src).expect("builds");
+    let figs = granite::io::failure_map::failure_maps(&sim.model, &out).expect("maps");
+    let phases = granite::io::failure_map::phase_checkpoints(&out);
+    assert_eq!(figs.len(), phases.len());
+    assert_eq!(figs.len(), s["stages"].as_array().expect("stages").len(), "one per stage: {phases:?}");
+    let frac = sim.model.joint("frac").expect("the fracture");
+    let on_frac: usize = (0..sim.model.contacts.a.len())
+        .filter(|&c| sim.model.contacts.joint[c] as usize == frac)
+        .map(|c| (sim.model.contacts.sub_start[c + 1] - sim.model.contacts.sub_start[c]) as usize)
+        .sum();
+    let last = figs.last().expect("a map");
+    assert_eq!(last.file, format!("failure-{}.png", phases.last().unwrap().file_stem().unwrap().to_str().unwrap()));
+    let series = &last.panels[0].series;
+    let count = |name: &str| series.iter().find(|x| x.name == name).map(|x| x.points.len()).expect(name);
+    assert_eq!(series.iter().map(|x| x.points.len()).sum::<usize>(), on_frac, "every fracture sub-contact once");
+    // The glue joints stay intact, so the fracture's open sub-contacts are all the run's.
+    let open = s["failure_now"]["tension_open"].as_u64().expect("count") as usize;
+    assert!(open > 0, "the fracture opened");
+    assert_eq!(count("open now"), open);
+    // PKN's fracture is the vertical plane y = 0: drawn in x and z.
+    assert_eq!((last.panels[0].x.as_str(), last.panels[0].y.as_str()), ("x (m)", "z (m)"));
+    // `granite plot` writes it.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_granite")).arg("plot").arg(&out).output().expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("plots").join(&last.file).exists());
+}
