@@ -36,7 +36,11 @@ fn a_failure_map_per_phase_counts_the_fracture_states_the_summary_counts() {
     let last = figs.last().expect("a map");
     assert_eq!(last.file, format!("failure-{}.png", phases.last().unwrap().file_stem().unwrap().to_str().unwrap()));
     let series = &last.panels[0].series;
-    let count = |name: &str| series.iter().find(|x| x.name == name).map(|x| x.points.len()).expect(name);
+    let count = |name: &str| {
+        let s = series.iter().find(|x| x.name.starts_with(&format!("{name} ("))).expect(name);
+        assert_eq!(s.name, format!("{name} ({})", s.points.len()), "the legend counts its points");
+        s.points.len()
+    };
     assert_eq!(series.iter().map(|x| x.points.len()).sum::<usize>(), on_frac, "every fracture sub-contact once");
     // The glue joints stay intact, so the fracture's open sub-contacts are all the run's.
     let open = s["failure_now"]["tension_open"].as_u64().expect("count") as usize;

@@ -4,7 +4,7 @@
 //! projected on the plane's two in-plane coordinate axes, coloured by their failure state — now: open
 //! (`tension_open`), softening (`tension_soft`), slipped (`slip`), loading (`tension_load`, past the peak
 //! not yet); and intact now but failed before (any flag ever set); intact (none ever). One PNG per
-//! phase: `failure-<checkpoint name>.png`.
+//! phase: `failure-<checkpoint name>.png`, each category's count in its legend entry.
 
 use super::plot::{Figure, Panel, Series};
 use crate::error::Result;
@@ -81,19 +81,19 @@ pub fn failure_maps(model: &Model, dir: &Path) -> Result<Vec<Figure>> {
             let p = model.gridpoints.pos[model.subcontacts.node[s] as usize];
             points[category(&ck.state.sc.state[s])].push((p[u], p[v]));
         }
-        let counts: Vec<String> = CATEGORIES.iter().zip(&points).map(|(c, p)| format!("{} {c}", p.len())).collect();
+        // Each category's count in its legend entry ("open now (153)").
         let series = CATEGORIES
             .iter()
             .zip(points)
             .map(|(c, p)| {
                 let n = p.len();
-                Series::dots(*c, p, n.max(1))
+                Series::dots(format!("{c} ({n})"), p, n.max(1))
             })
             .collect();
         figs.push(Figure {
             file: format!("failure-{stem}.png"),
             panels: vec![Panel {
-                title: format!("{stem}: {}", counts.join(", ")),
+                title: format!("{stem}: failure states of the fracture plane"),
                 log_y: false,
                 x: names[u].into(),
                 y: names[v].into(),
