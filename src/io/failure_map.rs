@@ -2,8 +2,9 @@
 //! phase checkpoint a run kept (`checkpoints/phase-*.h5`, `[output] phase_checkpoints`), the sub-contacts
 //! of the joints that carry fluid (`flow = true`), at their side-a gridpoints' reference positions
 //! projected on the plane's two in-plane coordinate axes, coloured by their failure state — now: open
-//! (`tension_open`), softening (`tension_soft`), slipped (`slip`), loading (`tension_load`, past the peak
-//! not yet); and intact now but failed before (any flag ever set); intact (none ever). One PNG per
+//! (`tension_open`), softening (`tension_soft`), slipped (`slip`), loading past the peak
+//! (`tension_load`, on the softening envelope); and intact now but failed before (any flag ever set);
+//! intact (none ever). One PNG per
 //! phase: `failure-<checkpoint name>.png`, each category's count in its legend entry.
 
 use super::plot::{Figure, Panel, Series};
@@ -15,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// The categories in the order drawn (so each keeps its colour), and the state bits each tests: now,
 /// then ever.
 const CATEGORIES: [&str; 6] =
-    ["intact", "open now", "slipped now", "softening now", "loading now", "failed before, intact now"];
+    ["intact", "open now", "slipped now", "softening now", "loading past the peak now", "failed before, intact now"];
 
 /// The category of a sub-contact's state (an index into [`CATEGORIES`]). Bits: 1 tension_load,
 /// 2 tension_soft, 4 tension_open, 8 slip.
