@@ -102,6 +102,60 @@ pub fn nordgren_well(e: f64, nu: f64, eta: f64, h: f64, q: f64, t: f64) -> (f64,
     (w, g * w / ((1.0 - nu) * h))
 }
 
+/// The shape of Nordgren's similarity solution, solved here rather than taken from the 1972 paper's
+/// rounded constants (issue 30). With PKN's elliptic sections the lubrication equation without leak-off
+/// is `∂w/∂t = κ·∂²(w⁴)/∂x²`, `κ = E'/(128·η·H)` (`w` the width at mid-height, `E' = E/(1−ν²)`), fed at
+/// `x = 0` by `q_w = −(π·H/4)·κ·∂(w⁴)/∂x`. Its solution from rest is `w = c_w·t^{1/5}·f(ξ)`,
+/// `ξ = x/L(t)`, `L = c_L·t^{4/5}`, with `(f⁴)'' = (f − 4ξf')/5`, `f(1) = 0` and `κ·c_w³ = c_L²`.
+/// Integrated once from the tip (no flux there): `4f³f' = −(4/5)·ξ·f − M`, `M(ξ) = ∫_ξ^1 f`. In
+/// `s = 1 − ξ` and `u = f³` it is regular at the tip: `du/ds = (3/5)(1 − s) + (3/4)·M/u^{1/3}`,
+/// `dM/ds = u^{1/3}`, from `u = (3/5)s` there; RK4 over 20 000 steps to `s = 1`. Returns `f(0)` and
+/// `I = ∫_0^1 f dξ` (the well's flux balance then gives `c_w` and `c_L`).
+pub fn nordgren_shape() -> (f64, f64) {
+    let rhs = |s: f64, u: f64, m: f64| -> (f64, f64) {
+        let f = u.max(0.0).cbrt();
+        let ratio = if f > 0.0 { m / f } else { 0.0 };
+        (0.6 * (1.0 - s) + 0.75 * ratio, f)
+    };
+    let s0: f64 = 1e-9;
+    let (mut u, mut m) = (0.6 * s0, 0.75 * (0.6f64).cbrt() * s0.powf(4.0 / 3.0));
+    let n = 20_000;
+    let h = (1.0 - s0) / n as f64;
+    let mut s = s0;
+    for _ in 0..n {
+        let k1 = rhs(s, u, m);
+        let k2 = rhs(s + h / 2.0, u + h / 2.0 * k1.0, m + h / 2.0 * k1.1);
+        let k3 = rhs(s + h / 2.0, u + h / 2.0 * k2.0, m + h / 2.0 * k2.1);
+        let k4 = rhs(s + h, u + h * k3.0, m + h * k3.1);
+        u += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+        m += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        s += h;
+    }
+    (u.cbrt(), m)
+}
+
+/// Nordgren's PKN solution without leak-off from its exact similarity shape ([`nordgren_shape`]), for
+/// Young's modulus `e`, Poisson's ratio `nu`, viscosity `eta`, height `h` and the rate into this wing
+/// `q_w` at time `t`: `(length, width at the well, net pressure at the well)`. In Nordgren's form
+/// `L = C_L·[G·q_w³/((1−ν)·η·H⁴)]^{1/5}·t^{4/5}` with `C_L = (π·I)^{−3/5}` and
+/// `w(0) = C_w·[(1−ν)·η·q_w²·t/(G·H)]^{1/5}` with `C_w = f(0)·(1024/(π·I)²)^{1/5}` (derived from the
+/// flux balance `(π·H/4)·κ^{1/2}·c_w^{5/2}·I = q_w`); the pressure from the elliptic section,
+/// `p = E'·w/(2·H)`. The width along the fracture is `w(0)·f(ξ)/f(0)`.
+pub fn nordgren(e: f64, nu: f64, eta: f64, h: f64, q_w: f64, t: f64) -> (f64, f64, f64) {
+    let (f0, i) = nordgren_shape();
+    let (c_l, c_w) = nordgren_constants(f0, i);
+    let g = e / (2.0 * (1.0 + nu));
+    let length = c_l * (g * q_w.powi(3) / ((1.0 - nu) * eta * h.powi(4))).powf(0.2) * t.powf(0.8);
+    let w = c_w * ((1.0 - nu) * eta * q_w * q_w * t / (g * h)).powf(0.2);
+    (length, w, e / (1.0 - nu * nu) * w / (2.0 * h))
+}
+
+/// `(C_L, C_w)` of Nordgren's form from the shape's `f(0)` and `I` ([`nordgren`]).
+pub fn nordgren_constants(f0: f64, i: f64) -> (f64, f64) {
+    let pi_i = std::f64::consts::PI * i;
+    (pi_i.powf(-0.6), f0 * (1024.0 / (pi_i * pi_i)).powf(0.2))
+}
+
 /// Steady plug flow at rate `q` along a joint of width `w` between rock faces at `t_rock`, exchanging
 /// `h·(T_f − T_s)` with both faces: `T_f(x) = T_s + (T_in − T_s)·exp(−2·h·W·x/(ρ_f·c_f·Q))`.
 pub fn channel(x: f64, t_in: f64, t_rock: f64, h: f64, w: f64, rho_c: f64, q: f64) -> f64 {
@@ -132,6 +186,57 @@ pub fn erfc(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Nordgren's shape against a transient solve of its own (issue 30: to 0.5 %): `∂w/∂t = ∂²(w⁴)/∂x²`
+    /// (κ = 1) from rest, fed with unit flux at x = 0 (`π·H/4 = 1`), finite volumes, explicit steps within
+    /// the stable limit. At t = 1 the well's width is `f(0)·c_w` and the length `c_w^{3/2}` with
+    /// `c_w = I^{−2/5}`; the tip is where `w³` (linear there) extrapolates to zero.
+    #[test]
+    fn nordgren_shape_is_what_a_transient_pkn_solve_grows_into() {
+        let (f0, i) = nordgren_shape();
+        let c_w = i.powf(-0.4);
+        let (w_exact, l_exact) = (f0 * c_w, c_w.powf(1.5));
+        let n = 300;
+        let dx = 1.6 / n as f64;
+        let mut w = vec![0.0f64; n];
+        let mut t = 0.0;
+        while t < 1.0 {
+            // Within the stable step of the diffusivity 4w³, and no faster than the well cell's width
+            // grows by 2 % (the first steps, from rest).
+            let wmax = w.iter().fold(0.0f64, |a, &b| a.max(b));
+            let dt = (0.2 * dx * dx / (4.0 * wmax.powi(3)).max(1e-300)).min(0.02 * dx * w[0].max(1e-4)).min(1.0 - t);
+            let w4: Vec<f64> = w.iter().map(|x| x.powi(4)).collect();
+            let mut flux = vec![0.0; n + 1];
+            flux[0] = 1.0;
+            for k in 1..n {
+                flux[k] = -(w4[k] - w4[k - 1]) / dx;
+            }
+            for k in 0..n {
+                w[k] += dt * (flux[k] - flux[k + 1]) / dx;
+            }
+            t += dt;
+        }
+        // The well: the first cell (its centre dx/2 from the well, 0.4 % of the length).
+        let well = w[0];
+        // The tip: a line through w³ of the last three wet cells before it falls under 5 % of the well's.
+        let last = (0..n).rev().find(|&k| w[k] > 0.05 * well).expect("wet cells");
+        let (x1, x2) = ((last as f64 - 1.5) * dx, (last as f64 - 0.5) * dx);
+        let (y1, y2) = (w[last - 2].powi(3), w[last - 1].powi(3));
+        let tip = x2 + y2 * (x2 - x1) / (y1 - y2);
+        let (ew, el) = (well / w_exact - 1.0, tip / l_exact - 1.0);
+        eprintln!("f(0) = {f0:.6}, I = {i:.6}; well width {well:.6} vs {w_exact:.6} ({ew:+.2e}), length {tip:.5} vs {l_exact:.5} ({el:+.2e})");
+        assert!(ew.abs() < 5e-3 && el.abs() < 5e-3, "{ew} {el}");
+    }
+
+    #[test]
+    fn nordgrens_exact_constants_are_near_his_rounded_ones() {
+        let (f0, i) = nordgren_shape();
+        let (c_l, c_w) = nordgren_constants(f0, i);
+        eprintln!("C_L = {c_l:.5} (Nordgren 0.68), C_w = {c_w:.5} (2.5)");
+        assert!((c_l / 0.68 - 1.0).abs() < 0.05 && (c_w / 2.5 - 1.0).abs() < 0.05, "{c_l} {c_w}");
+        // The shape falls from the well to the tip, so its mean lies below its value at the well.
+        assert!(f0 > 0.0 && i > 0.0 && i < f0);
+    }
 
     #[test]
     fn nordgren_and_the_perkins_kern_width_scale_alike_and_differ_by_a_factor_of_nu() {
