@@ -293,7 +293,9 @@ fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut
     let get = |n: &str| column(&head, n).map(|i| last.0[i]);
     let confining = scenario.output.fracture_profile.as_ref().map(|f| f.confining_stress).unwrap_or(0.0);
     let (l, p, w, t) = (get("length")?, get("p_well")? - confining, get("b_well")?, get("t_flow")?);
-    let (ln, pn, wn) = closed::pkn(e, nu, eta, h, q, l, t);
+    let (l_rounded, pn, wn) = closed::pkn(e, nu, eta, h, q, l, t);
+    // Nordgren's exact similarity solution (issue 30), one wing's rate.
+    let (ln, wg, pg) = closed::nordgren(e, nu, eta, h, q / 2.0, t);
     let at = format!("at the well, t = {t:.0} s, L = {l:.2} m");
     c.at_most(
         "pressure",
@@ -309,22 +311,27 @@ fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut
         format!("eq 4.6: {:.3} mm (paper's error 3.8 %)", wn * 1e3),
         pct,
     );
-    c.at_most("length", format!("length at t = {t:.0} s"), l / ln - 1.0, format!("Nordgren: {ln:.2} m"), pct);
-    // Nordgren's own width and net pressure at the well (report only: the issue's floors are eq 4.5, 4.6).
-    let (wg, pg) = closed::nordgren_well(e, nu, eta, h, q, t);
+    c.at_most(
+        "length",
+        format!("length at t = {t:.0} s"),
+        l / ln - 1.0,
+        format!("Nordgren exact: {ln:.2} m (his rounded 0.68: {l_rounded:.2} m)"),
+        pct,
+    );
+    // Nordgren's width and net pressure at the well, from the exact similarity shape.
     let above = closed::pkn(e, nu, eta, h, q, ln, t).2 / wg - 1.0;
     c.at_most(
         "width_nordgren",
         format!("width at the well, t = {t:.0} s"),
         w / wg - 1.0,
-        format!("Nordgren: {:.3} mm (eq 4.6 at Nordgren's length: {:+.1} %)", wg * 1e3, above * 100.0),
+        format!("Nordgren exact: {:.3} mm (eq 4.6 at his length: {:+.1} %)", wg * 1e3, above * 100.0),
         pct,
     );
     c.at_most(
         "pressure_nordgren",
         format!("net pressure at the well, t = {t:.0} s"),
         p / pg - 1.0,
-        format!("Nordgren: {:.4} MPa (w·G/((1−ν)·H))", pg / 1e6),
+        format!("Nordgren exact: {:.4} MPa (E'·w/(2H))", pg / 1e6),
         pct,
     );
     let s = summary(dir)?;

@@ -118,8 +118,10 @@ pub struct Problem {
 const CUBE_RIGID: Floors = &[("stress", 1e-3), ("opening", 1e-3)];
 const CUBE: Floors = &[("stress", 1e-2), ("opening", 1e-3)];
 const CYLINDER: Floors = &[("T", 0.05), ("sigma_r", 0.10e6), ("sigma_theta", 0.10e6), ("sigma_z", 0.10e6)];
-const PKN_FULL: Floors = &[("pressure", 0.10), ("width", 0.035), ("length", 0.05), ("balance", 1e-10)];
-const PKN_QUICK: Floors = &[("pressure", 0.15), ("width", 0.20), ("length", 0.15), ("balance", 1e-10)];
+// Issue 30: the width floor is Nordgren's exact well width (eq 4.6 is the Perkins–Kern width, reported);
+// the length is against Nordgren's exact similarity solution too.
+const PKN_FULL: Floors = &[("pressure", 0.10), ("width_nordgren", 0.05), ("length", 0.05), ("balance", 1e-10)];
+const PKN_QUICK: Floors = &[("pressure", 0.15), ("width_nordgren", 0.20), ("length", 0.15), ("balance", 1e-10)];
 const STEADY: Floors = &[("T", 1e-3)];
 const STEP: Floors = &[("T", 0.1)];
 const CHANNEL: Floors = &[("balance", 1e-10)];
