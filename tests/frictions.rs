@@ -383,3 +383,21 @@ fn fos_refuses_a_scenario_without_an_equilibrium_stage() {
         .expect("runs");
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A stage name is written as a field of history.csv, sweep.csv and fos.csv: one that would break the
+/// row (a comma, a quote, a newline) is refused with its key.
+#[test]
+fn a_stage_name_that_would_break_a_csv_row_is_refused() {
+    for name in ["a,b", "say \\\"x\\\"", "two\\nlines", ""] {
+        let o = granite()
+            .arg("check")
+            .arg(common::scenario_path("cube_tension.toml"))
+            .arg("--set")
+            .arg(format!("stages.0.name=\"{name}\""))
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains("stages.0.name") && err.contains("a stage name is a CSV field"), "{name}: {err}");
+    }
+}

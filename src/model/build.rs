@@ -306,13 +306,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                 let why = if m.zones.nodes.is_empty() {
                     "the model has no zones (rigid blocks carry no zone stress)".to_string()
                 } else {
-                    let (lo, hi) = m
-                        .gridpoints
-                        .pos
-                        .iter()
-                        .fold((Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)), |(lo, hi), p| {
-                            (lo.inf(p), hi.sup(p))
-                        });
+                    let (lo, hi) = m.extent();
                     format!(
                         "no zone centroid lies in it (the model spans [{:.4}, {:.4}, {:.4}] to [{:.4}, {:.4}, {:.4}] m)",
                         lo.x, lo.y, lo.z, hi.x, hi.y, hi.z

@@ -238,6 +238,11 @@ pub struct Model {
 }
 
 impl Model {
+    /// The axis-aligned box `(lo, hi)` of the gridpoints' reference positions (m).
+    pub fn extent(&self) -> (geometry::Vec3, geometry::Vec3) {
+        let inf = geometry::Vec3::repeat(f64::INFINITY);
+        self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
+    }
     /// Centroid of zone `z` in the reference configuration (m).
     pub fn zone_centroid(&self, z: usize) -> geometry::Vec3 {
         self.zones.nodes[z].iter().map(|&g| self.gridpoints.pos[g as usize]).sum::<geometry::Vec3>() / 4.0

@@ -100,12 +100,12 @@ pub fn reduction(scenario: &crate::scenario::Scenario, f: f64) -> Vec<String> {
     sets
 }
 
-/// One trial at factor `f` into `out/F=<f>/`.
-fn trial(opts: &FosOptions, f: f64) -> Result<Trial> {
+/// One trial at factor `f` into `out/F=<f>/`, the strengths of `base` (the scenario with `opts.sets`)
+/// divided by it.
+fn trial(opts: &FosOptions, base: &crate::scenario::Scenario, f: f64) -> Result<Trial> {
     use super::{CheckpointPolicy, Progress, RunOptions, Simulation};
-    let (base, _) = crate::scenario::load(&opts.scenario, &opts.sets)?;
     let mut sets = opts.sets.clone();
-    sets.extend(reduction(&base, f));
+    sets.extend(reduction(base, f));
     let (scenario, src) = crate::scenario::load(&opts.scenario, &sets)?;
     let dir = opts.out.join(format!("F={f}"));
     let t0 = std::time::Instant::now();
@@ -146,12 +146,9 @@ fn trial(opts: &FosOptions, f: f64) -> Result<Trial> {
 fn write_csv(path: &Path, trials: &[Trial]) -> Result<()> {
     let mut text = String::from("factor,stable,stopped_at,steps,ratio,dir\n");
     for t in trials {
-        let stopped = if t.stopped_at.contains([',', '"']) {
-            format!("\"{}\"", t.stopped_at.replace('"', "\"\""))
-        } else {
-            t.stopped_at.clone()
-        };
-        text.push_str(&format!("{},{},{stopped},{},{},{}\n", t.factor, t.stable, t.steps, t.ratio, t.dir.display()));
+        // Stage names hold no comma or quote (the scenario's checks refuse them).
+        let (f, s, st, n, r, d) = (t.factor, t.stable, &t.stopped_at, t.steps, t.ratio, t.dir.display());
+        text.push_str(&format!("{f},{s},{st},{n},{r},{d}\n"));
     }
     std::fs::write(path, text).map_err(|e| Error::io(path, e))
 }
@@ -183,7 +180,7 @@ pub fn fos(opts: &FosOptions) -> Result<Fos> {
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
     let mut trials = Vec::new();
     let run = |f: f64, trials: &mut Vec<Trial>| -> Result<bool> {
-        let t = trial(opts, f)?;
+        let t = trial(opts, &base, f)?;
         let stable = t.stable;
         trials.push(t);
         write_csv(&opts.out.join("fos.csv"), trials)?;

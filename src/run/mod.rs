@@ -370,9 +370,7 @@ impl Simulation {
         }
         // "Far": beyond the zone size, or 1 % of the model's extent in a rigid model.
         let pos = &self.model.gridpoints.pos;
-        let (lo, hi) = pos
-            .iter()
-            .fold((Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+        let (lo, hi) = self.model.extent();
         let far = self.scenario.model.zone_size.unwrap_or(0.01 * (hi - lo).norm());
         for (i, h) in self.scenario.history.iter().enumerate() {
             let Some(p) = h.point else { continue };

@@ -208,13 +208,8 @@ fn write_csv(path: &Path, rows: &[SweepRow]) -> Result<()> {
         for c in r.now.iter().chain(&r.ever) {
             text.push_str(&format!(",{c}"));
         }
-        // A stage name may hold a comma: quoted as CSV quotes it.
-        let stopped = if r.stopped_at.contains([',', '"']) {
-            format!("\"{}\"", r.stopped_at.replace('"', "\"\""))
-        } else {
-            r.stopped_at.clone()
-        };
-        text.push_str(&format!(",{stopped},{}\n", r.dir.display()));
+        // Stage names hold no comma or quote (the scenario's checks refuse them).
+        text.push_str(&format!(",{},{}\n", r.stopped_at, r.dir.display()));
     }
     // Written beside and renamed over: it is rewritten after every run, and a sweep killed while writing
     // must keep the rows of the last complete write.

@@ -11,6 +11,14 @@ impl Scenario {
         }
         for (i, s) in self.stages.iter().enumerate() {
             let p = format!("stages.{i}");
+            // The name is a field of history.csv, sweep.csv and fos.csv, written as it is.
+            if s.name.is_empty() || s.name.contains([',', '"']) || s.name.chars().any(char::is_control) {
+                return Err(PathError::new(
+                    format!("{p}.name"),
+                    "a stage name is a CSV field: give one that is not empty and has no comma, quote or control \
+                     character",
+                ));
+            }
             match (s.steps, s.until, s.duration) {
                 (Some(_), None, None) | (None, Some(_), None) | (None, None, Some(_)) => {}
                 _ => return Err(PathError::new(p.clone(), "give exactly one of `steps`, `until` or `duration`")),
