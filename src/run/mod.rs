@@ -12,6 +12,7 @@ mod cx;
 pub mod fos;
 mod kinds;
 mod outputs;
+mod report;
 pub(crate) mod schedule;
 pub mod sweep;
 

@@ -10,6 +10,8 @@
 
 pub mod closed;
 mod evaluate;
+mod plots;
+pub use plots::plot_run;
 
 pub use evaluate::evaluate;
 use evaluate::summary;

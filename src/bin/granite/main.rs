@@ -1,270 +1,27 @@
-//! The granite command line: `run`, `check`, `bench`.
+//! The granite command line: one function per subcommand (`run`, `sweep`, `fos`, `plot`, `validate`,
+//! `inspect`, `check`, `bench`); their arguments are in `args.rs`.
 
-use clap::{Parser, Subcommand};
+mod args;
+
+use args::*;
+use clap::Parser;
 use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
 use granite::scenario;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(Parser)]
-#[command(
-    name = "granite",
-    version,
-    about = "Thermo-hydro-mechanical distinct element simulator for fractured crystalline rock"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
 fn cores() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
-#[derive(Subcommand)]
-enum Command {
-    /// Run a scenario: writes DIR/history.csv and DIR/summary.json.
-    Run(RunArgs),
-    /// Run a scenario once per value of one key and summarise the stress–strain curves in DIR/sweep.csv
-    /// (value, peak stress, strain at peak, post-peak slope, failure counts; see `granite::run::sweep`).
-    Sweep(SweepArgs),
-    /// The factor of safety by strength reduction: tan φ, c and f_t of every joint divided by F, the
-    /// schedule run for each trial F, bracketed and bisected to the F at which the stages run `until =
-    /// "equilibrium"` stop reaching it (see `granite::run::fos`); trials in DIR/F=<F>/, DIR/fos.csv.
-    Fos(FosArgs),
-    /// Write PNG charts of a run directory into DIR/plots/: every history column against time,
-    /// profile.csv and fracture.csv, and the closed form overlaid when the scenario is a reference problem.
-    Plot {
-        /// A run's output directory.
-        dir: PathBuf,
-        /// With --y: draw this history column on the x axis (e.g. a strain or a displacement column;
-        /// `step` and `time` too) into DIR/plots/xy-<Y>-vs-<X>.png, besides the usual figures.
-        #[arg(long, requires = "y")]
-        x: Option<String>,
-        /// With --x: the history column on the y axis (e.g. a stress or a reaction column).
-        #[arg(long, requires = "x")]
-        y: Option<String>,
-    },
-    /// Run every reference problem, print the table (problem, metric, granite, reference, floor, pass),
-    /// write it with figures to docs/validation.md; exit 1 if any floor fails.
-    Validate(ValidateArgs),
-    /// Print the metadata and dataset sizes of a checkpoint (and verify its checksums).
-    Inspect {
-        /// Checkpoint file.
-        file: PathBuf,
-    },
-    /// Validate a scenario (and build its model) without stepping.
-    Check(CheckArgs),
-    /// Time the step loop on a generated assembly; prints one JSON object.
-    Bench(BenchArgs),
-}
-
-/// The options of `granite run`.
-#[derive(clap::Args)]
-struct RunArgs {
-    /// Scenario file (TOML).
-    scenario: PathBuf,
-    /// Output directory (created if missing).
-    #[arg(long)]
-    out: PathBuf,
-    /// Override a scenario value by its dotted TOML path, e.g. joints.0.tension=5e6 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Subdomains, one thread each (default: the number of cores). More than the model can hold
-    /// are clamped to its zones + rigid blocks; summary.json reports both numbers.
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Also write a checkpoint every N steps (`500`) or every T wall seconds (`30s`); checkpoints are
-    /// always written at the end of each stage, into DIR/checkpoints/.
-    #[arg(long, value_name = "N|Ts")]
-    checkpoint_every: Option<String>,
-    /// How many checkpoints to keep (the newest).
-    #[arg(long, default_value_t = 3)]
-    checkpoint_keep: usize,
-    /// Write field frames for ParaView every N steps into DIR/fields/ (the same as
-    /// `--set output.fields.every=N`; `[output] fields` in the scenario says more).
-    #[arg(long, value_name = "N")]
-    fields_every: Option<u64>,
-    /// Do not write checkpoints.
-    #[arg(long)]
-    no_checkpoints: bool,
-    /// Continue from a checkpoint file, or `latest` for the newest valid one in DIR/checkpoints/.
-    /// The thread count may differ from the run that wrote it.
-    #[arg(long, value_name = "FILE.h5|latest")]
-    restart: Option<PathBuf>,
-    /// With --restart: also accept a scenario that appends stages or changes [output] (any other
-    /// difference from the checkpoint's scenario is still refused).
-    #[arg(long, requires = "restart")]
-    restart_force: bool,
-    /// Do not show the first line and the progress display (the final summary line stays).
-    #[arg(long)]
-    quiet: bool,
-    /// Print nothing but errors.
-    #[arg(long)]
-    silent: bool,
-    /// For tests of failure handling: panic in subdomain SUB when it reaches step STEP.
-    #[arg(long, value_name = "SUB:STEP", hide = true)]
-    inject_panic: Option<String>,
-    /// For tests of failure handling: with --inject-panic, end the process there (abort) instead.
-    #[arg(long, requires = "inject_panic", hide = true)]
-    inject_abort: bool,
-}
-
-/// The options of `granite fos`.
-#[derive(clap::Args)]
-struct FosArgs {
-    /// Scenario file (TOML) with at least one stage run `until = "equilibrium"`.
-    scenario: PathBuf,
-    /// Output directory: one run per trial factor in DIR/F=<factor>/, and DIR/fos.csv.
-    #[arg(long)]
-    out: PathBuf,
-    /// Overrides applied to every trial before the reduction (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Subdomains per trial (default: the number of cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Width of the final bracket of F.
-    #[arg(long, default_value_t = 0.01)]
-    tolerance: f64,
-}
-
-/// The options of `granite sweep`.
-#[derive(clap::Args)]
-struct SweepArgs {
-    /// Scenario file (TOML).
-    scenario: PathBuf,
-    /// Output directory: one run per value in DIR/<key>=<value>/, and DIR/sweep.csv.
-    #[arg(long)]
-    out: PathBuf,
-    /// The dotted key and its values, e.g. joints.0.lambda_u=1,3,10,30,100,500.
-    #[arg(long, value_name = "KEY=V1,V2,...")]
-    vary: String,
-    /// Overrides applied to every run (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Subdomains per run (default: the number of cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// History column of the stress.
-    #[arg(long, default_value = "stress")]
-    stress: String,
-    /// History column of the strain.
-    #[arg(long, default_value = "strain")]
-    strain: String,
-}
-
-/// The options of `granite validate`.
-#[derive(clap::Args)]
-struct ValidateArgs {
-    /// Coarse variants with the tests' floors (a few minutes); the table goes to OUT/validation.md
-    /// unless --doc says otherwise.
-    #[arg(long)]
-    quick: bool,
-    /// Directory of the runs (default out/validate or out/validate-quick).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Where the Markdown table goes (figures into validation/ beside it); default docs/validation.md
-    /// (full) or OUT/validation.md (--quick).
-    #[arg(long)]
-    doc: Option<PathBuf>,
-    /// Directory of the scenario files.
-    #[arg(long, default_value = "scenarios")]
-    scenarios: PathBuf,
-    /// Subdomains per run (default: the number of cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Measure the runs already in OUT again where one finished there with the same scenario text,
-    /// instead of running them again.
-    #[arg(long)]
-    reuse: bool,
-}
-
-/// The options of `granite check`.
-#[derive(clap::Args)]
-struct CheckArgs {
-    /// Scenario file (TOML).
-    scenario: PathBuf,
-    /// Overrides, as for `run`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-}
-
-/// The options of `granite bench`.
-#[derive(clap::Args)]
-struct BenchArgs {
-    /// Minimum number of zones.
-    #[arg(long, default_value_t = 200_000)]
-    zones: usize,
-    /// Steps to time.
-    #[arg(long, default_value_t = 100)]
-    steps: u64,
-    /// Subdomains, one thread each (default: the number of cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Partition only: print the halo fraction at each of these subdomain counts (comma-separated).
-    #[arg(long, value_delimiter = ',')]
-    halo_projection: Vec<usize>,
-    /// Time a checkpoint write and read of the assembly instead (and compare with a step).
-    #[arg(long)]
-    checkpoint: bool,
-    /// Time thermal steps instead (one thread).
-    #[arg(long)]
-    thermal: bool,
-    /// Report memory instead: bytes per zone by column over the subdomains, and the peak resident
-    /// memory after building and after splitting.
-    #[arg(long)]
-    memory: bool,
-    /// Also time a second exchange round every step (x, v and temp sent again, unchanged): what the
-    /// extra round of a reverse exchange would cost (`stage_seconds.second_round`).
-    #[arg(long)]
-    second_round: bool,
-    /// Step one jointless cube of n³ cells instead of the jointed blocks: the zone work alone, as the
-    /// serial C kernel `../shared/bench/tet4.c` does it.
-    #[arg(long)]
-    single_block: bool,
-    /// Step the zones with the large-strain loop (`mechanics.large_strain = true`), to compare with
-    /// the small-strain step of the same assembly.
-    #[arg(long)]
-    large_strain: bool,
-}
-
 /// `granite plot DIR`: the run's charts, and its reference's figures and checks when it has one.
 fn plot(dir: &std::path::Path, xy: Option<(&str, &str)>) -> granite::Result<()> {
+    let (written, checks) = granite::validate::plot_run(dir, xy)?;
+    if !checks.is_empty() {
+        print!("{}", granite::validate::markdown(&checks));
+    }
     let plots = dir.join("plots");
-    let mut written = Vec::new();
-    // The scenario the run ran (every run writes it): the units, ratios and clocks of its columns.
-    let as_run = dir.join("scenario.toml");
-    let sc = if as_run.exists() { Some(scenario::load(&as_run, &[])?.0) } else { None };
-    if let Some((x, y)) = xy {
-        let f = granite::io::plot::xy_figure(dir, sc.as_ref(), x, y)?;
-        granite::io::plot::write(&plots, &f)?;
-        written.push(f.file);
-    }
-    for f in granite::io::plot::run_figures(dir, sc.as_ref())? {
-        granite::io::plot::write(&plots, &f)?;
-        written.push(f.file);
-    }
-    if let Some(sc) = &sc {
-        // A run with a fluid-carrying joint and phase checkpoints: a failure map of it per phase.
-        if sc.joints.iter().any(|j| j.flow) && !granite::io::failure_map::phase_checkpoints(dir).is_empty() {
-            let (_, src) = scenario::load(&as_run, &[])?;
-            let model = granite::model::build::build(sc).map_err(|e| src.locate(&e))?;
-            for f in granite::io::failure_map::failure_maps(&model, dir)? {
-                granite::io::plot::write(&plots, &f)?;
-                written.push(f.file);
-            }
-        }
-        let ev = granite::validate::evaluate(sc, dir, &[])?;
-        for f in &ev.figures {
-            granite::io::plot::write(&plots, f)?;
-            written.push(f.file.clone());
-        }
-        if !ev.checks.is_empty() {
-            print!("{}", granite::validate::markdown(&ev.checks));
-        }
-    }
     eprintln!("granite plot: wrote {} figure(s) into {}: {}", written.len(), plots.display(), written.join(", "));
     Ok(())
 }
@@ -733,110 +490,16 @@ fn check_command(args: CheckArgs) -> ExitCode {
         Ok(x) => x,
         Err(e) => return fail(e),
     };
-    match Simulation::new(sc, &src).and_then(|mut sim| {
-        let dt = sim.timestep()?;
-        let plan = sim.plan()?;
-        Ok((sim, dt, plan))
-    }) {
-        Ok((sim, dt, plan)) => {
-            for w in sim.warnings() {
-                eprintln!("{w}");
-            }
-            let c = sim.counts();
-            println!(
-                "{}: ok: {} blocks, {} zones, {} gridpoints, {} contacts, {} sub-contacts, dt = {:.3e} s",
-                path.display(),
-                c.blocks,
-                c.zones,
-                c.gridpoints,
-                c.contacts,
-                c.subcontacts,
-                dt
-            );
-            if let (false, Some(h)) = (sim.model.zones.nodes.is_empty(), sim.scenario.model.zone_size) {
-                let m = &sim.model;
-                let volume: f64 =
-                    (0..m.blocks.poly.len()).filter(|&b| !m.blocks.rigid[b]).map(|b| m.blocks.poly[b].volume()).sum();
-                let q = granite::model::quality::quality(&m.gridpoints.pos, &m.zones.nodes, h, volume);
-                let graded = if sim.scenario.model.zone_regions.is_empty() { "" } else { " (graded: the base size)" };
-                println!(
-                    "  zones: smallest dihedral angle {:.2}° (refused below model.min_dihedral = {}°), smallest/median \
-                     zone step {:.3}, smallest zone step {:.3}× that of a regular tetrahedron of edge {h} m, {:.2}× the \
-                     zones of ideal tetrahedra of that edge{graded}",
-                    q.min_dihedral,
-                    sim.scenario.model.min_dihedral,
-                    q.step_ratio,
-                    q.ideal_step_ratio,
-                    q.count_ratio
-                );
-            }
-            let (covered, interior) = granite::model::contact_coverage(&sim.model);
-            if interior > 0.0 {
-                println!(
-                    "  contacts: cover {:.3} % of the {interior:.4e} m² of block faces inside the domain",
-                    100.0 * covered / interior
-                );
-            }
-            for j in &sim.model.joints {
-                let js = granite::io::summary::JointSummary::of(j);
-                let openings = match (js.u_p, js.u_c) {
-                    (Some(p), Some(c)) => format!(", u_p = {p:.4e} m, u_c = {c:.4e} m"),
-                    _ => String::new(),
-                };
-                println!(
-                    "  joint '{}': {}, kn = {:.4e} Pa/m, ks = {:.4e} Pa/m{openings}",
-                    js.name, js.law, js.kn, js.ks
-                );
-            }
-            let m = &sim.model;
-            if !m.flow.pos.is_empty() {
-                let area: f64 = m.flow.area.iter().sum();
-                println!(
-                    "  flow: {} nodes, {} pipes, {:.6e} m² of joints carrying fluid",
-                    m.flow.pos.len(),
-                    m.flow.pipes.len(),
-                    area
-                );
-            }
-            for g in &m.groups {
-                let area: f64 = g
-                    .faces
-                    .iter()
-                    .map(|&(_, _, t)| {
-                        let p = t.map(|k| m.gridpoints.pos[k as usize]);
-                        0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
-                    })
-                    .sum::<f64>()
-                    + 0.0; // an empty sum is -0
-
-                let mut blocks: Vec<u32> = g.gridpoints.iter().map(|&k| m.gridpoints.block[k as usize]).collect();
-                blocks.dedup();
-                blocks.sort_unstable();
-                blocks.dedup();
-                println!(
-                    "  group '{}': {} gridpoints of {} blocks, {} boundary triangles ({:.6e} m²), {} rigid blocks",
-                    g.name,
-                    g.gridpoints.len(),
-                    blocks.len(),
-                    g.faces.len(),
-                    area,
-                    g.bodies.len()
-                );
-            }
-            for p in &plan {
-                let cycle = if p.cycle > 0 { format!(" (cycle {})", p.cycle) } else { String::new() };
-                let step = if p.step.is_finite() {
-                    format!("step {:.4e} s", p.step)
-                } else {
-                    "nothing conducts heat".to_string()
-                };
-                let steps = match (p.steps, p.duration) {
-                    (Some(n), Some(d)) => format!(", {n} steps for {d} s"),
-                    (Some(n), None) => format!(", {n} steps ({:.4e} s)", n as f64 * p.step),
-                    _ => ", until its condition".to_string(),
-                };
-                println!("  stage '{}'{cycle}: {}, {step}{steps}", p.name, p.kind);
-            }
+    let mut sim = match Simulation::new(sc, &src) {
+        Ok(s) => s,
+        Err(e) => return fail(e),
+    };
+    for w in sim.warnings() {
+        eprintln!("{w}");
+    }
+    match sim.report() {
+        Ok(lines) => {
+            println!("{}: {}", path.display(), lines.join("\n"));
             ExitCode::SUCCESS
         }
         Err(e) => fail(e),
