@@ -22,14 +22,14 @@ use crate::scenario::{OnLimit, ScheduleEntry, StageSpec};
 use std::time::Instant;
 
 /// Runs one stage from step `resume` of it: steps to its count or its stop condition (checked every
-/// 10 steps), recording every `record_every` steps and at the last. Returns the steps taken and how it
-/// ended (`steps`, the kind's word, or `max_steps`).
+/// 10 steps), recording every `record_every` steps and at the last. Returns the steps taken, how it
+/// ended (`steps`, the kind's word, or `max_steps`) and the ratio it was run to.
 pub(crate) fn run_stage(
     cx: &mut Cx,
     stage: &StageSpec,
     kind: &mut dyn StageStepper,
     resume: u64,
-) -> Result<(u64, &'static str)> {
+) -> Result<(u64, &'static str, f64)> {
     kind.begin(cx, resume > 0)?;
     let limit = match (stage.steps, stage.duration) {
         (Some(n), _) => n,
@@ -90,7 +90,7 @@ pub(crate) fn run_stage(
         ended_by = "max_steps";
     }
     kind.end(cx)?;
-    Ok((taken, ended_by))
+    Ok((taken, ended_by, target))
 }
 
 /// The joint laws stage `stage` sets (`stages.N.joints`), on this subdomain; they persist.
@@ -172,7 +172,7 @@ pub(crate) fn drive(
             cx.t.exchange(cx.sub, crate::physics::flow::FLOW_STATE);
             crate::physics::refresh_contact_forces(cx.sub);
         }
-        let (taken, ended_by) = match stage.kind {
+        let (taken, ended_by, target) = match stage.kind {
             crate::scenario::StageKind::Mechanical => run_stage(&mut cx, stage, &mut Mechanical(stage), resume)?,
             crate::scenario::StageKind::Thermal => run_stage(&mut cx, stage, &mut Thermal::new(stage), resume)?,
             crate::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
@@ -183,11 +183,6 @@ pub(crate) fn drive(
         let stop = unconverged && stage.on_limit.unwrap_or_default() == OnLimit::Stop;
         if unconverged && cx.sub.id == 0 && sh.limit_warnings {
             cx.progress.end_line();
-            let (target, _) = match stage.kind {
-                crate::scenario::StageKind::Mechanical => Mechanical(stage).target(&cx),
-                crate::scenario::StageKind::Thermal => Thermal::new(stage).target(&cx),
-                crate::scenario::StageKind::Hydro => Hydro::new(stage).target(&cx),
-            };
             eprintln!(
                 "warning: stage '{}'{} reached max_steps = {taken} with ratio {:.3e}, above its target {target:.1e}: {}",
                 stage.name,
