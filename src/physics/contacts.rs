@@ -39,25 +39,45 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
     law: F,
 ) {
     let end = range.end;
-    for k in range {
-        if k + PREFETCH_AHEAD < end {
-            prefetch_velocities(sc, v, k + PREFETCH_AHEAD);
+    let mut k = range.start;
+    while k < end {
+        // A group of sub-contacts at a time: first their increments (gathers and dot products, no
+        // branches), then their laws, so that the velocity loads of a group overlap instead of each
+        // waiting behind a law. The same operations on the same values as one sub-contact at a time,
+        // so the same bits.
+        let n = GROUP.min(end - k);
+        let mut incs = [JointIncrement::default(); GROUP];
+        let mut frames = [[Vec3::zeros(); 3]; GROUP];
+        for i in 0..n {
+            let k = k + i;
+            if k + PREFETCH_AHEAD < end {
+                prefetch_velocities(sc, v, k + PREFETCH_AHEAD);
+            }
+            let t = sc.target[k];
+            let w = sc.weight[k];
+            let vb = v[t[0] as usize] * w[0] + v[t[1] as usize] * w[1] + v[t[2] as usize] * w[2];
+            let du = (vb - v[sc.node[k] as usize]) * dt;
+            let [n, t1, t2] = match x {
+                None => sc.frame[k],
+                Some(x) => current_frame(sc, x, k),
+            };
+            frames[i] = [n, t1, t2];
+            incs[i] = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
         }
-        let t = sc.target[k];
-        let w = sc.weight[k];
-        let vb = v[t[0] as usize] * w[0] + v[t[1] as usize] * w[1] + v[t[2] as usize] * w[2];
-        let du = (vb - v[sc.node[k] as usize]) * dt;
-        let [n, t1, t2] = match x {
-            None => sc.frame[k],
-            Some(x) => current_frame(sc, x, k),
-        };
-        let inc = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
-        let (tr, new) = law(&sc.state[k], &inc);
-        sc.state[k] = new;
-        let total = tr.sigma_n - pressure(sc, p, k);
-        sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
+        for i in 0..n {
+            let k = k + i;
+            let [n, t1, t2] = frames[i];
+            let (tr, new) = law(&sc.state[k], &incs[i]);
+            sc.state[k] = new;
+            let total = tr.sigma_n - pressure(sc, p, k);
+            sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
+        }
+        k += n;
     }
 }
+
+/// Sub-contacts per group of [`run_batch`].
+const GROUP: usize = 8;
 
 /// The frame of sub-contact `k` at the positions `x` (large strain): the reference frame turned by the
 /// smallest rotation taking the target triangle's reference normal to its current one (Rodrigues:
