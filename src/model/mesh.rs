@@ -340,9 +340,10 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
         }
     }
     let mut tets = Vec::with_capacity(6 * nu * nv * nw);
-    for i in 0..nu {
-        for j in 0..nv {
-            for k in 0..nw {
+    let tiled = nu > TILE || nv > TILE;
+    for (i, j) in columns(nu, nv, if tiled { TILE } else { nu.max(nv) }) {
+        for k in 0..nw {
+            {
                 let h = |a: usize, b: usize, cc: usize| id(i + a, j + b, k + cc);
                 let quads = [
                     [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
@@ -428,7 +429,55 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
     if m.tets.iter().any(|t| tet_volume(&m.nodes, t) <= 0.0) {
         return None;
     }
+    if tiled {
+        number_by_last_zone(&mut m);
+    }
     Some(m)
+}
+
+/// Cells a side of the column tiles of [`structured_hex`]: a block wider than this is zoned tile by tile.
+const TILE: usize = 12;
+
+/// The cell columns `(i, j)` of an `nu × nv` grid in tiles of `tile × tile` columns, tile after tile
+/// (`i` then `j` over the tiles, and inside each), so that the cells around a gridpoint are numbered
+/// at most a tile's columns apart instead of a whole layer of the block (the staged corner forces a
+/// gridpoint gathers then lie in the cache: `physics::step` gathers piece by piece). A grid of one tile
+/// is the lexicographic order.
+fn columns(nu: usize, nv: usize, tile: usize) -> impl Iterator<Item = (usize, usize)> {
+    let tile = tile.max(1);
+    (0..nu.div_ceil(tile)).flat_map(move |ti| {
+        (0..nv.div_ceil(tile)).flat_map(move |tj| {
+            (ti * tile..((ti + 1) * tile).min(nu))
+                .flat_map(move |i| (tj * tile..((tj + 1) * tile).min(nv)).map(move |j| (i, j)))
+        })
+    })
+}
+
+/// Renumbers the nodes of `m` by the last tetrahedron that uses each (ties by the old number): the
+/// gridpoints of a piece of zones then follow the zones, so the mechanical step's pieces
+/// (`Subdomain::pieces`) stay short in a tiled block.
+fn number_by_last_zone(m: &mut BlockMesh) {
+    let mut last = vec![0usize; m.nodes.len()];
+    for (z, t) in m.tets.iter().enumerate() {
+        for &n in t {
+            last[n as usize] = z;
+        }
+    }
+    let mut order: Vec<u32> = (0..m.nodes.len() as u32).collect();
+    order.sort_by_key(|&n| (last[n as usize], n));
+    let mut new_of = vec![0u32; m.nodes.len()];
+    for (new, &old) in order.iter().enumerate() {
+        new_of[old as usize] = new as u32;
+    }
+    m.nodes = order.iter().map(|&o| m.nodes[o as usize]).collect();
+    for t in &mut m.tets {
+        *t = t.map(|n| new_of[n as usize]);
+    }
+    for tris in &mut m.face_tris {
+        for t in tris {
+            *t = t.map(|n| new_of[n as usize]);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -474,6 +523,45 @@ mod tests {
         let (p, _) = b.split(&Plane::through(Vec3::new(0.4, 0.4, 0.4), Vec3::new(1.0, 2.0, 0.5)), 0, 1e-9);
         check(&p.unwrap(), 0.2);
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
+    }
+
+    /// A block wider than a tile is zoned tile by tile: every cell column once, the cells around any
+    /// gridpoint numbered within two tiles' worth of zones (not a whole layer apart), and the nodes
+    /// numbered by their last zone; a block of one tile keeps the lexicographic order.
+    #[test]
+    fn wide_blocks_are_numbered_in_tiles() {
+        let cols: Vec<(usize, usize)> = columns(30, 17, TILE).collect();
+        let mut sorted = cols.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 30 * 17, "every column once");
+        assert_eq!(cols.len(), 30 * 17);
+        assert_eq!(&cols[..3], &[(0, 0), (0, 1), (0, 2)]);
+        assert_eq!(cols[TILE], (1, 0), "the tile's next row");
+        let small: Vec<(usize, usize)> = columns(5, 4, 5).collect();
+        assert_eq!(small, (0..5).flat_map(|i| (0..4).map(move |j| (i, j))).collect::<Vec<_>>());
+        let (n, nw) = (30usize, 20usize);
+        let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(n as f64, n as f64, nw as f64));
+        let m = check(&wide, 1.0);
+        assert_eq!(m.tets.len(), 6 * n * n * nw);
+        let mut last = vec![0usize; m.nodes.len()];
+        let mut first = vec![usize::MAX; m.nodes.len()];
+        for (z, t) in m.tets.iter().enumerate() {
+            for &g in t {
+                last[g as usize] = z;
+                first[g as usize] = first[g as usize].min(z);
+            }
+        }
+        assert!(last.windows(2).all(|w| w[0] <= w[1]), "nodes numbered by their last zone");
+        // How far apart the zones around a gridpoint are numbered: lexicographically, the cells on either
+        // side of a gridpoint in i lie a layer of n·nw columns' cells apart (3 600 zones here). In tiles,
+        // a tile row's TILE·nw (1 440) for all but the gridpoints on the borders between rows of tiles
+        // (one in TILE), which lie a row of tiles apart.
+        let spread: Vec<usize> = (0..m.nodes.len()).map(|g| last[g] - first[g]).collect();
+        let near = spread.iter().filter(|&&d| d <= 6 * nw * (TILE + 2)).count();
+        assert!(near as f64 >= 0.85 * spread.len() as f64, "{near} of {} gridpoints near", spread.len());
+        let far = spread.iter().copied().max().unwrap_or(0);
+        assert!(far <= 6 * nw * (TILE * n + 2 * TILE), "{far}");
     }
 
     /// A side that is a whole number of cells up to round-off gets that number: two blocks cut from one
