@@ -156,6 +156,36 @@ pub fn nordgren_constants(f0: f64, i: f64) -> (f64, f64) {
     (pi_i.powf(-0.6), f0 * (1024.0 / (pi_i * pi_i)).powf(0.2))
 }
 
+/// The toughness-dominated radial (penny-shaped) hydraulic fracture: the K-vertex of Savitski and
+/// Detournay (2002), derived here from linear elastic fracture mechanics (issue 30 item 4). With the
+/// viscosity's pressure drop negligible, the fluid pressure is uniform, `p`, over a crack of radius
+/// `R`; the penny crack under uniform pressure opens `w(r) = (8·p·R/(π·E'))·√(1 − r²/R²)` (both faces,
+/// `E' = E/(1−ν²)`), holds the volume `V = 16·p·R³/(3·E')` and has the stress intensity
+/// `K_I = 2·p·√(R/π)`. Propagation at `K_I = K_IC` with all the injected fluid in the crack, `V = Q·t`
+/// (no leak-off, `Q` the whole rate into the full disc), gives, with `K' = √(32/π)·K_IC`:
+/// `R = (3·E'·Q·t/(√2·π·K'))^{2/5}` (the constant `(3/(√2·π))^{2/5} = 0.8546` of the 2002 paper),
+/// `p = π·K'/(8·√2·√R)` and `w(0) = K'·√R/(√2·E')`. Returns `(R, w(0), p)` (m, m, Pa) at time `t`.
+pub fn penny_k(e: f64, nu: f64, k_ic: f64, q: f64, t: f64) -> (f64, f64, f64) {
+    let ep = e / (1.0 - nu * nu);
+    let kp = (32.0 / std::f64::consts::PI).sqrt() * k_ic;
+    let r = (3.0 * ep * q * t / (std::f64::consts::SQRT_2 * std::f64::consts::PI * kp)).powf(0.4);
+    let p = std::f64::consts::PI * kp / (8.0 * std::f64::consts::SQRT_2 * r.sqrt());
+    let w = kp * r.sqrt() / (std::f64::consts::SQRT_2 * ep);
+    (r, w, p)
+}
+
+/// The dimensionless toughness of a radial hydraulic fracture, `K_m = K'·[t²/(μ'^5·Q³·E'^13)]^{1/18}`
+/// (`K' = √(32/π)·K_IC`, `μ' = 12·η`, `E' = E/(1−ν²)`, `Q` the whole rate): toughness-dominated (the
+/// K-vertex, [`penny_k`]) for `K_m` above about 4, viscosity-dominated for `K_m` below about 1.
+pub fn penny_toughness(e: f64, nu: f64, k_ic: f64, eta: f64, q: f64, t: f64) -> f64 {
+    let ep = e / (1.0 - nu * nu);
+    let kp = (32.0 / std::f64::consts::PI).sqrt() * k_ic;
+    let mu = 12.0 * eta;
+    // In logarithms, so that no power leaves the range of a double whatever the units' magnitudes.
+    let ln = (2.0 * t.ln() - 5.0 * mu.ln() - 3.0 * q.ln() - 13.0 * ep.ln()) / 18.0;
+    kp * ln.exp()
+}
+
 /// Steady plug flow at rate `q` along a joint of width `w` between rock faces at `t_rock`, exchanging
 /// `h·(T_f − T_s)` with both faces: `T_f(x) = T_s + (T_in − T_s)·exp(−2·h·W·x/(ρ_f·c_f·Q))`.
 pub fn channel(x: f64, t_in: f64, t_rock: f64, h: f64, w: f64, rho_c: f64, q: f64) -> f64 {
@@ -186,6 +216,33 @@ pub fn erfc(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The K-vertex from the three relations it was derived from, each evaluated apart: the crack holds
+    /// the injected volume, its stress intensity is `K_IC`, and its opening at the centre is the
+    /// uniform-pressure penny's; the radius's constant is the 2002 paper's 0.8546 (rounded).
+    #[test]
+    fn the_k_vertex_holds_the_injected_volume_at_the_toughness() {
+        let (e, nu, k_ic, q, t) = (10e9, 0.2, 1.5e6, 1e-3, 100.0);
+        let (r, w, p) = penny_k(e, nu, k_ic, q, t);
+        let ep = e / (1.0 - nu * nu);
+        let volume = 16.0 * p * r.powi(3) / (3.0 * ep);
+        assert!((volume / (q * t) - 1.0).abs() < 1e-12, "volume {volume} against {}", q * t);
+        let k = 2.0 * p * (r / std::f64::consts::PI).sqrt();
+        assert!((k / k_ic - 1.0).abs() < 1e-12, "K_I {k} against {k_ic}");
+        assert!((w / (8.0 * p * r / (std::f64::consts::PI * ep)) - 1.0).abs() < 1e-12);
+        let kp = (32.0 / std::f64::consts::PI).sqrt() * k_ic;
+        let gamma = r / (ep * q * t / kp).powf(0.4);
+        assert!((gamma - 0.8546).abs() < 5e-5, "{gamma}");
+        // R grows as t^{2/5}, the pressure falls as t^{-1/5}.
+        let (r2, _, p2) = penny_k(e, nu, k_ic, q, 32.0 * t);
+        assert!((r2 / r - 4.0).abs() < 1e-12 && (p2 / p - 0.5).abs() < 1e-12);
+        // K_m grows as t^{1/9}; about 5 for these values at 100 s.
+        let km = penny_toughness(e, nu, k_ic, 1e-3, q, t);
+        let km_direct = kp * (t * t / ((12e-3f64).powi(5) * q.powi(3) * ep.powi(13))).powf(1.0 / 18.0);
+        assert!((km / km_direct - 1.0).abs() < 1e-12, "{km} against {km_direct}");
+        assert!((penny_toughness(e, nu, k_ic, 1e-3, q, 512.0 * t) / km - 2.0).abs() < 1e-12);
+        assert!(km > 4.0 && km < 6.0, "{km}");
+    }
 
     /// Nordgren's shape against a transient solve of its own (issue 30: to 0.5 %): `∂w/∂t = ∂²(w⁴)/∂x²`
     /// (κ = 1) from rest, fed with unit flux at x = 0 (`π·H/4 = 1`), finite volumes, explicit steps within
