@@ -401,3 +401,27 @@ fn a_stage_name_that_would_break_a_csv_row_is_refused() {
         assert!(err.contains("stages.0.name") && err.contains("a stage name is a CSV field"), "{name}: {err}");
     }
 }
+
+/// A joint no contact carries — here a joint region smaller than any contact face, which selects no face
+/// (regions take whole faces by their centres) — is warned about, naming the joint and the reason; the
+/// joint every cut names is not.
+#[test]
+fn a_joint_on_no_contact_is_warned_about() {
+    let text = std::fs::read_to_string(common::scenario_path("cube_tension.toml")).expect("scenario");
+    let at = text.find("[[joints]]").expect("a joint");
+    let notch = "[[joints]]\nname = \"notch\"\nlaw = \"cohesive\"\ntension = 1e4\ncohesion = 1e5\nfriction = 30\n\
+                 lambda_u = 3\n\n";
+    let region = "joint_regions = [{ box = [0, 0, 0.49, 0.1, 0.1, 0.51], joint = \"notch\" }]\n";
+    let cuts = text.find("cuts = ").expect("cuts");
+    let text = format!("{}{region}{}{notch}{}", &text[..cuts], &text[cuts..at], &text[at..]);
+    let dir = common::scratch("unused-joint");
+    let file = dir.join("cube.toml");
+    std::fs::write(&file, text).expect("write");
+    let o = granite().arg("check").arg(&file).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let line = err.lines().find(|l| l.contains("joint 'notch' is on no contact")).unwrap_or_else(|| panic!("{err}"));
+    assert!(line.starts_with("warning: ") && line.contains("cube.toml:"), "{line}");
+    assert!(line.contains("chosen by their centres"), "{line}");
+    assert!(!err.contains("joint 'fracture' is on no contact"), "{err}");
+}

@@ -363,6 +363,25 @@ impl Simulation {
             friction(&mut say, format!("joints.{i}.friction"), s.friction);
             friction(&mut say, format!("joints.{i}.friction_res"), s.friction_res);
         }
+        // A joint no contact carries: most often a joint region whose box holds no contact face's centre
+        // (regions take whole contact faces, chosen by their centres), which a user reads as a patch.
+        let mut carried = vec![false; self.scenario.joints.len()];
+        for &j in &self.model.contacts.joint {
+            if let Some(c) = carried.get_mut(j as usize) {
+                *c = true;
+            }
+        }
+        for (i, j) in self.scenario.joints.iter().enumerate() {
+            if !carried[i] {
+                say(
+                    format!("joints.{i}.name"),
+                    format!(
+                        "joint '{}' is on no contact: no cut names it, and no joint_regions box holds the centre                          of a contact face (a region takes whole faces between blocks, chosen by their centres;                          cut the blocks where the patch should end)",
+                        j.name
+                    ),
+                );
+            }
+        }
         for (i, st) in self.scenario.stages.iter().enumerate() {
             for (k, c) in st.joints.iter().enumerate() {
                 friction(&mut say, format!("stages.{i}.joints.{k}.friction"), c.friction);
