@@ -37,7 +37,7 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
     ]);
     assert_eq!(code, 0, "{table}\n{err}");
     let text = std::fs::read_to_string(&doc).expect("validation.md");
-    for name in ["cube_tension_rigid", "cube_tension", "hollow_cylinder_tm", "fluid_channel", "pkn"] {
+    for name in ["cube_tension_rigid", "cube_tension", "hollow_cylinder_tm", "fluid_channel", "pkn", "pkn_long_quick"] {
         assert!(table.contains(&format!("| {name} |")), "{name} in the printed table");
         assert!(text.contains(&format!("| {name} |")), "{name} in validation.md");
         assert!(is_png(&dir.join("doc/validation").join(format!("{name}.png"))), "{name}.png");
@@ -119,8 +119,8 @@ fn a_failing_problem_is_a_failed_row_and_plot_names_what_is_missing() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("cube_tension_rigid.toml: the run failed"), "{err}");
     let failed = table.lines().filter(|l| l.contains("the run completes") && l.ends_with("| **no** |")).count();
-    assert_eq!(failed, 8, "every quick problem failed to run:\n{table}");
-    assert!(std::fs::read_to_string(&doc).expect("validation.md written").contains("8 of 8 checks below their floor"));
+    assert_eq!(failed, 9, "every quick problem failed to run:\n{table}");
+    assert!(std::fs::read_to_string(&doc).expect("validation.md written").contains("9 of 9 checks below their floor"));
     let (code, _, err) = granite(&["plot", dir.join("nothing").to_str().expect("utf8")]);
     assert_ne!(code, 0);
     assert!(err.contains("history.csv"), "{err}");
@@ -143,4 +143,45 @@ fn the_readme_table_is_the_validation_table() {
         let f = f.trim_end_matches(')');
         assert!(is_png(&root.join("docs").join(f)), "docs/{f}");
     }
+}
+
+/// The radial fracture's evaluation (issue 30 item 4) against a history made of the K-vertex itself:
+/// every difference is zero and passes; a radius 10 % long at one row of the compared interval fails
+/// the 7 % floor with that +10 %, and a row before `from` is not compared.
+#[test]
+fn the_penny_evaluation_measures_the_k_vertex_over_its_interval() {
+    let dir = common::scratch("penny-eval");
+    let (sc, _) = granite::scenario::load(&common::scenario_path("penny_toughness.toml"), &[]).expect("scenario");
+    let p = granite::validate::PROBLEMS
+        .iter()
+        .find(|p| p.scenario == "penny_toughness.toml" && p.full == Some(&[]))
+        .expect("the problem");
+    let (e, nu, k_ic, q) = (sc.rock.young, sc.rock.poisson, 1.5e6, 1e-3);
+    let write = |long_at: Option<usize>| {
+        let mut text = String::from("step,time,stage,t_flow,p_well,b_well,radius,injected,wet\n");
+        for k in 1..=100 {
+            let t = k as f64;
+            let (r, w, pr) = granite::validate::closed::penny_k(e, nu, k_ic, q, t);
+            let r = if Some(k) == long_at { 1.1 * r } else { r };
+            text.push_str(&format!("{k},{t},inject,{t},{pr},{w},{r},{},1\n", q * t / 4.0));
+        }
+        std::fs::write(dir.join("history.csv"), text).expect("history");
+    };
+    std::fs::write(dir.join("summary.json"), r#"{"flow": {"balance": 0.0}}"#).expect("summary");
+    let rows = |ev: &granite::validate::Evaluation| {
+        ev.checks.iter().map(|c| (c.metric.clone(), c.granite.clone(), c.pass)).collect::<Vec<_>>()
+    };
+    write(None);
+    let ev = granite::validate::evaluate(&sc, &dir, p.full_floors).expect("evaluates");
+    assert_eq!(ev.checks.len(), 4, "{:?}", rows(&ev));
+    assert!(ev.checks.iter().all(|c| c.pass), "{:?}", rows(&ev));
+    assert!(ev.checks[0].metric.contains("71 rows, t = 30…100 s"), "{:?}", rows(&ev));
+    write(Some(10));
+    let ev = granite::validate::evaluate(&sc, &dir, p.full_floors).expect("evaluates");
+    assert!(ev.checks.iter().all(|c| c.pass), "t = 10 s is before the interval: {:?}", rows(&ev));
+    write(Some(50));
+    let ev = granite::validate::evaluate(&sc, &dir, p.full_floors).expect("evaluates");
+    let radius = &ev.checks[0];
+    assert!(!radius.pass && radius.granite.starts_with("+10.00"), "{:?}", rows(&ev));
+    assert!(ev.checks[1..].iter().all(|c| c.pass), "{:?}", rows(&ev));
 }

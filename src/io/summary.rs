@@ -174,6 +174,10 @@ pub struct WellSummary {
     /// Fracture length along the profile's axis (m): the farthest wet node that is neither a source nor
     /// held (the `fracture_length` history quantity).
     pub length: f64,
+    /// Fracture radius (m): the straight distance from the profile's point to the farthest wet node that
+    /// is neither a source nor held (the `fracture_length` history quantity without a component) — the
+    /// radius of a radial fracture grown from the point, to within a flow node's spacing.
+    pub radius: f64,
     /// Fluid pressure at the node (Pa).
     pub pressure_well: f64,
     /// Pressure minus the profile's `confining_stress` (Pa).
@@ -220,12 +224,14 @@ impl FlowSummary {
                 let n = crate::io::history::nearest_flow_node(model, fp.point)? as usize;
                 let axis = crate::scenario::axis(Some(fp.component.as_str()));
                 let origin = crate::model::geometry::Vec3::new(fp.point[0], fp.point[1], fp.point[2]);
-                let length =
-                    crate::physics::flow::fracture_reach(model, f, (0..f.p.len()).map(|k| (k, k)), origin, axis);
+                let reach =
+                    |axis| crate::physics::flow::fracture_reach(model, f, (0..f.p.len()).map(|k| (k, k)), origin, axis);
+                let (length, radius) = (reach(axis), reach(None));
                 let x = model.flow.pos[n];
                 Some(WellSummary {
                     node: [x.x, x.y, x.z],
                     length,
+                    radius,
                     pressure_well: f.p[n],
                     net_pressure_well: f.p[n] - fp.confining_stress,
                     width_well: f.b[n],

@@ -42,6 +42,17 @@ pub enum ReferenceSpec {
         /// Total injection rate, both wings (m³/s).
         rate: f64,
     },
+    /// A radial (penny-shaped) hydraulic fracture, toughness-dominated: radius, width and net pressure
+    /// at the well against the K-vertex (`closed::penny_k`) over the history rows from flow time
+    /// `from` on, from history columns `t_flow`, `radius`, `b_well`, `p_well`.
+    PennyK {
+        /// Total injection rate into the whole disc (m³/s); a model of a quarter of it takes a quarter.
+        rate: f64,
+        /// The rock's fracture toughness K_IC (Pa·m^½), as the fracture's law takes it (`k_ic`).
+        k_ic: f64,
+        /// Start of the compared interval (flow time, s).
+        from: f64,
+    },
     /// Fluid entering a joint along its edge x = 0 between rock faces held at `t_rock`, exchanging
     /// `h·(T_f − T_s)` with both: `T_f(x) = T_s + (T_in − T_s)·exp(−2hWx/(ρ_f c_f Q))`, against the
     /// temperature column of `fracture.csv`.

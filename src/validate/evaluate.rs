@@ -84,6 +84,7 @@ pub fn evaluate(scenario: &Scenario, dir: &Path, floors: Floors) -> Result<Evalu
             hollow_cylinder(scenario, dir, *a, *b, *delta_t, &mut c, &mut ev)?
         }
         ReferenceSpec::Pkn { height, rate } => pkn(scenario, dir, *height, *rate, &mut c, &mut ev)?,
+        ReferenceSpec::PennyK { rate, k_ic, from } => penny_k(scenario, dir, *rate, *k_ic, *from, &mut c, &mut ev)?,
         ReferenceSpec::FluidChannel { width, rate, t_in, t_rock } => {
             fluid_channel(scenario, dir, *width, *rate, *t_in, *t_rock, &mut c, &mut ev)?
         }
@@ -371,6 +372,85 @@ fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut
             ],
         });
     }
+    Ok(())
+}
+
+/// The radial fracture against the K-vertex over the rows from `from` on: the largest relative
+/// difference of each of radius, well width and net pressure (signed, as measured), and a figure of the
+/// three against time.
+fn penny_k(
+    scenario: &Scenario,
+    dir: &Path,
+    q: f64,
+    k_ic: f64,
+    from: f64,
+    c: &mut Checks,
+    ev: &mut Evaluation,
+) -> Result<()> {
+    let (e, nu, eta) = (scenario.rock.young, scenario.rock.poisson, scenario.flow.viscosity);
+    let (head, rows) = history(dir)?;
+    let (it, ir, iw, ip) =
+        (column(&head, "t_flow")?, column(&head, "radius")?, column(&head, "b_well")?, column(&head, "p_well")?);
+    let confining = scenario.output.fracture_profile.as_ref().map(|f| f.confining_stress).unwrap_or(0.0);
+    let compared: Vec<[f64; 7]> = rows
+        .iter()
+        .map(|r| &r.0)
+        .filter(|r| r[it] >= from && r[it] > 0.0)
+        .map(|r| {
+            let (rk, wk, pk) = closed::penny_k(e, nu, k_ic, q, r[it]);
+            [r[it], r[ir], rk, r[iw], wk, r[ip] - confining, pk]
+        })
+        .collect();
+    let (Some(first), Some(last)) = (compared.first(), compared.last()) else {
+        return Err(Error::Runtime(format!("history.csv has no row from t_flow = {from} s on")));
+    };
+    let worst = |g: usize, k: usize| {
+        compared.iter().map(|r| r[g] / r[k] - 1.0).fold(0.0f64, |w, d| if d.abs() > w.abs() { d } else { w })
+    };
+    let over = format!("{} rows, t = {:.0}…{:.0} s", compared.len(), first[0], last[0]);
+    let km = |t: f64| closed::penny_toughness(e, nu, k_ic, eta, q, t);
+    let vertex = format!("K-vertex (K_m = {:.1}…{:.1})", km(first[0]), km(last[0]));
+    c.at_most(
+        "radius",
+        format!("radius, max |Δ| ({over})"),
+        worst(1, 2),
+        format!("{vertex}: {:.2}…{:.2} m", first[2], last[2]),
+        pct,
+    );
+    c.at_most(
+        "width",
+        format!("width at the well, max |Δ| ({over})"),
+        worst(3, 4),
+        format!("{vertex}: {:.3}…{:.3} mm", first[4] * 1e3, last[4] * 1e3),
+        pct,
+    );
+    c.at_most(
+        "pressure",
+        format!("net pressure at the well, max |Δ| ({over})"),
+        worst(5, 6),
+        format!("{vertex}: {:.3}…{:.3} MPa", first[6] / 1e6, last[6] / 1e6),
+        pct,
+    );
+    let s = summary(dir)?;
+    c.at_most("balance", "fluid volume balance (relative)".into(), num(&s, "flow.balance")?, "0".into(), sci);
+    let panel = |title: &str, y: &str, g: usize, k: usize, scale: f64| Panel {
+        log_y: false,
+        title: title.into(),
+        x: "flow time (s)".into(),
+        y: y.into(),
+        series: vec![
+            Series::line("K-vertex", compared.iter().map(|r| (r[0], r[k] * scale)).collect()),
+            Series::dots("granite", compared.iter().map(|r| (r[0], r[g] * scale)).collect(), 2000),
+        ],
+    };
+    ev.figures.push(Figure {
+        file: format!("{}.png", scenario.name),
+        panels: vec![
+            panel("radius", "radius (m)", 1, 2, 1.0),
+            panel("width at the well", "width (mm)", 3, 4, 1e3),
+            panel("net pressure at the well", "net pressure (MPa)", 5, 6, 1e-6),
+        ],
+    });
     Ok(())
 }
 

@@ -124,6 +124,12 @@ const CYLINDER: Floors = &[("T", 0.05), ("sigma_r", 0.10e6), ("sigma_theta", 0.1
 // the length is against Nordgren's exact similarity solution too.
 const PKN_FULL: Floors = &[("pressure", 0.10), ("width_nordgren", 0.05), ("length", 0.05), ("balance", 1e-10)];
 const PKN_QUICK: Floors = &[("pressure", 0.15), ("width_nordgren", 0.20), ("length", 0.15), ("balance", 1e-10)];
+// Issue 30 item 3: in PKN's own regime (L/H about 5.6) every quantity against Nordgren's exact solution.
+const PKN_LONG: Floors = &[("pressure_nordgren", 0.05), ("width_nordgren", 0.05), ("length", 0.05), ("balance", 1e-10)];
+const PKN_LONG_QUICK: Floors =
+    &[("pressure_nordgren", 0.15), ("width_nordgren", 0.15), ("length", 0.15), ("balance", 1e-10)];
+// Issue 30 item 4: the radial fracture against the K-vertex, 7 % each (goal 4 %).
+const PENNY_K: Floors = &[("radius", 0.07), ("width", 0.07), ("pressure", 0.07), ("balance", 1e-10)];
 const STEADY: Floors = &[("T", 1e-3)];
 const STEP: Floors = &[("T", 0.1)];
 const CHANNEL: Floors = &[("balance", 1e-10)];
@@ -187,6 +193,41 @@ pub const PROBLEMS: &[Problem] = &[
         full: Some(&[]),
         quick_floors: PKN_FULL,
         full_floors: PKN_FULL,
+    },
+    // The coarse resolution of PKN's own regime (1 m along the fracture, 2 m elsewhere), beside the
+    // file's 0.5 m: the error falls with the zone size. Its quick variant is 2 m and 4 m.
+    Problem {
+        scenario: "pkn_long.toml",
+        quick: Some(&[
+            "name=pkn_long_quick",
+            "model.zone_size=4",
+            "model.zone_regions.0.zone_size=2",
+            "stages.0.flow_interval=0.02",
+        ]),
+        full: Some(&["name=pkn_long_coarse", "model.zone_size=2", "model.zone_regions.0.zone_size=1"]),
+        quick_floors: PKN_LONG_QUICK,
+        full_floors: PKN_LONG,
+    },
+    Problem { scenario: "pkn_long.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: PKN_LONG },
+    // The radial fracture at the file's 0.4 m and at 0.8 m: how the error moves with the zone size.
+    Problem {
+        scenario: "penny_toughness.toml",
+        quick: None,
+        full: Some(&[
+            "name=penny_toughness_coarse",
+            "model.zone_regions.0.zone_size=0.8",
+            "model.zone_regions.1.zone_size=2.0",
+            "model.zone_size=4",
+        ]),
+        quick_floors: NONE,
+        full_floors: PENNY_K,
+    },
+    Problem {
+        scenario: "penny_toughness.toml",
+        quick: None,
+        full: Some(&[]),
+        quick_floors: NONE,
+        full_floors: PENNY_K,
     },
     Problem { scenario: "ftes_50c.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: NONE },
     Problem { scenario: "ftes_50c_coulomb.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: NONE },
