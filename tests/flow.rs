@@ -186,6 +186,37 @@ fn coarse_pkn_follows_the_analytical_solution() {
     assert!(rows.windows(2).filter(|w| w[1][0] <= l).all(|w| w[1][2] < w[0][2]), "pressure falls to the front");
 }
 
+/// `flow.scheme = "implicit"` (one backward-Euler solve per interval) on the coarse PKN: the same bits on
+/// 1 and 3 subdomains, the fluid balance closed, and the explicit sub-steps' answer within 0.1 % (width,
+/// net pressure at the well; the same length).
+#[test]
+fn the_implicit_flow_of_a_hydro_stage_agrees_with_the_explicit_one() {
+    let base = ["model.zone_size=8", "model.zone_regions.0.zone_size=2", "stages.0.flow_interval=0.02"];
+    let file = common::scenario_path("pkn.toml");
+    let run = |scheme: &str, threads: usize| {
+        let mut sets = base.to_vec();
+        let set = format!("flow.scheme={scheme}");
+        sets.push(&set);
+        let out = common::scratch(&format!("pkn-{scheme}-{threads}"));
+        let (_, s) = common::run_threads(&file, &sets, &out, threads);
+        s
+    };
+    let (one, three, explicit) = (run("implicit", 1), run("implicit", 3), run("explicit", 1));
+    assert_eq!(one.state_hash, three.state_hash, "bitwise on 1 and 3 subdomains");
+    let (fi, fe) = (one.flow.expect("flow"), explicit.flow.expect("flow"));
+    assert!(fi.balance.abs() < 1e-10, "balance {}", fi.balance);
+    let (wi, we) = (fi.well.expect("well"), fe.well.expect("well"));
+    assert_eq!(wi.length, we.length);
+    assert!((wi.width_well / we.width_well - 1.0).abs() < 1e-3, "{} vs {}", wi.width_well, we.width_well);
+    assert!(
+        (wi.net_pressure_well / we.net_pressure_well - 1.0).abs() < 1e-3,
+        "{} vs {}",
+        wi.net_pressure_well,
+        we.net_pressure_well
+    );
+    assert_ne!(one.state_hash, explicit.state_hash, "the schemes are different arithmetic");
+}
+
 /// The two PKN files differ only in the fracture's law (and names, comments and the law's own keys).
 #[test]
 fn the_coulomb_pkn_is_the_cohesive_one_with_another_law() {

@@ -236,8 +236,9 @@ fn fill(fl: &mut FlowFields, i: usize, inflow: f64, source: f64, f: &FlowSpec) {
 /// Relative residual the implicit pressure solve reaches (the fluid balance's defect is of this order).
 const SOLVE_TOLERANCE: f64 = 1e-14;
 
-/// The flow and fluid heat of one thermal step `dt` (thermal stages, `physics::fluid_heat`): apertures,
-/// wet nodes and face temperatures refreshed, then backward Euler in the pressure of every wet node
+/// The flow and fluid heat of one thermal step `dt` (thermal stages, `physics::fluid_heat`; with `faces`)
+/// or the flow of one interval of a hydro stage with `flow.scheme = "implicit"`: apertures,
+/// wet nodes (and with `faces` the face temperatures) refreshed, then backward Euler in the pressure of every wet node
 /// whose pressure evolves,
 /// `(V_i/K_w)·(p_i − p_i°) + Δt·Σ_j c_ij·(p_i − p_j) = Δt·q_src,i − ΔV_i`,
 /// with held and filling nodes at their pressure (a thermal step is hours of fluid time against the
@@ -246,10 +247,10 @@ const SOLVE_TOLERANCE: f64 = 1e-14;
 /// sum in a node's own pipe order or in global-id order, so every subdomain gets the same bits. Each
 /// pipe's volume is left in `pvol` for the fluid heat (`physics::thermal_step`). Returns the iterations
 /// taken.
-pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64) -> Result<u64, Failure> {
+pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64, faces: bool) -> Result<u64, Failure> {
     let fluid = sub.settings.fluid;
     let f = &fluid;
-    refresh_network(sub, t, f, true);
+    refresh_network(sub, t, f, faces);
     let fl = &mut sub.flow;
     conductances(fl, f);
     let n = fl.global.len();

@@ -119,7 +119,7 @@ pub fn thermal_step(
     if !sub.flow.global.is_empty() {
         let dt = sub.settings.dt_th;
         let t0 = Instant::now();
-        result = flow::implicit_flow_step(sub, transport, dt).map(|_| ());
+        result = flow::implicit_flow_step(sub, transport, dt, true).map(|_| ());
         let t1 = Instant::now();
         sub.timers.flow += t1.duration_since(t0).as_secs_f64();
         if result.is_ok() {
@@ -156,7 +156,11 @@ pub fn hydro_step(
     let ub = step(sub, transport, measure);
     let heat = sub.physics & crate::domain::columns::HEAT != 0;
     let t0 = Instant::now();
-    let result = flow::flow_interval(sub, transport, interval, heat).map(|_| ());
+    let result = match sub.settings.fluid.scheme {
+        crate::scenario::FlowScheme::Explicit => flow::flow_interval(sub, transport, interval, heat),
+        crate::scenario::FlowScheme::Implicit => flow::implicit_flow_step(sub, transport, interval, false),
+    }
+    .map(|_| ());
     let t1 = Instant::now();
     sub.timers.flow += t1.duration_since(t0).as_secs_f64();
     if result.is_ok() {

@@ -159,6 +159,22 @@ pub struct FlowSpec {
     /// Fluid–rock heat-transfer coefficient h (W/(m²·K)), default 2 (Table 1): `h·(T_f − T_s)` per unit
     /// area of each face (eq 3.7).
     pub heat_transfer: f64,
+    /// How a hydro stage moves the fluid over each interval: `explicit` (default), sub-steps within the
+    /// stable flow step; `implicit`, one backward-Euler pressure solve per interval
+    /// (`physics::flow::implicit_flow_step`, as thermal stages do), whose cost does not grow with the
+    /// stiffness `K_w·Σc/V` of the finest nodes. Thermal stages always solve implicitly.
+    pub scheme: FlowScheme,
+}
+
+/// The time integration of the flow in hydro stages ([`FlowSpec::scheme`]).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowScheme {
+    /// Explicit sub-steps within the stable step.
+    #[default]
+    Explicit,
+    /// One backward-Euler solve per interval.
+    Implicit,
 }
 
 impl Default for FlowSpec {
@@ -176,6 +192,7 @@ impl Default for FlowSpec {
             specific_heat: 4180.0,
             conductivity: 0.6,
             heat_transfer: 2.0,
+            scheme: FlowScheme::Explicit,
         }
     }
 }
