@@ -63,6 +63,21 @@ pub enum Failure {
         /// The stable flow step (s).
         stable: f64,
     },
+    /// A fluid pressure passed any physical bound (the coupled flow and mechanics have gone unstable):
+    /// `physics::flow::runaway`.
+    #[error(
+        "the fluid pressure at flow node {node} reached {pressure:.3e} Pa, past {limit:.3e} Pa (1000 times the stiffer \
+         of the rock's P-wave modulus and the fluid's bulk modulus): the coupled flow has gone unstable; shorten \
+         `flow_interval`"
+    )]
+    FlowRunaway {
+        /// The pressure (Pa).
+        pressure: f64,
+        /// The bound (Pa).
+        limit: f64,
+        /// The node's global id.
+        node: u32,
+    },
     /// The implicit pressure solve of a thermal step diverged.
     #[error("the implicit flow solve gave non-finite pressures")]
     FlowSolve,

@@ -186,6 +186,40 @@ fn coarse_pkn_follows_the_analytical_solution() {
     assert!(rows.windows(2).filter(|w| w[1][0] <= l).all(|w| w[1][2] < w[0][2]), "pressure falls to the front");
 }
 
+/// A pressure that runs away (1000 m³/s into a closed, held joint of 50 cm³, its ends held) stops the run at once
+/// with the node, the pressure and what to change, under both flow schemes — not steps later with
+/// every aperture at its cap and pressures of 1e113 Pa, as an unstable run once went on.
+#[test]
+fn a_runaway_fluid_pressure_stops_the_run_and_says_so() {
+    let blast = r#"
+[[stages]]
+name = "blast"
+kind = "hydro"
+flow_interval = 1.0
+steps = 5
+apply = [
+  { group = "all", kind = "fixed" },
+  { group = "centre", kind = "injection", value = 1000.0 },
+]
+[[groups]]
+name = "centre"
+box = [0.4, 0.4, 0.49, 0.6, 0.6, 0.51]
+"#;
+    for scheme in ["implicit", "explicit"] {
+        let extra = format!("scheme = \"{scheme}\"\nbulk_modulus = 1e8");
+        let text = channel(blast, true, &extra);
+        let (sc, src) = scenario::load_str("channel.toml", &text, &[]).expect("loads");
+        let mut sim = Simulation::new(sc, &src).expect("builds");
+        let out = common::scratch(&format!("runaway-{scheme}"));
+        let err = sim.run(&out, Progress::Off, 2).expect_err("the run must stop").to_string();
+        assert!(
+            err.contains("the fluid pressure at flow node") && err.contains("Pa, past 1.111e13 Pa (1000 times"),
+            "{scheme}: {err}"
+        );
+        assert!(err.contains("shorten `flow_interval`"), "{scheme}: {err}");
+    }
+}
+
 /// `flow.scheme = "implicit"` (one backward-Euler solve per interval) on the coarse PKN: the same bits on
 /// 1 and 3 subdomains, the fluid balance closed, and the explicit sub-steps' answer within 0.1 % (width,
 /// net pressure at the well; the same length).

@@ -208,7 +208,21 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, interval: f64, 
             }
         }
     }
+    runaway(sub)?;
     Ok(n)
+}
+
+/// Refuses a fluid pressure past `limit` = 1000 × the stiffer of the rock's P-wave modulus and `K_w`
+/// (Pa): no physical state has it, and a run that reaches it has gone unstable (it used to go on, every
+/// aperture at `max_aperture`, with pressures of 1e113 Pa). Every subdomain holds the whole network with
+/// the same values, so every one decides alike.
+fn runaway(sub: &Subdomain) -> Result<(), Failure> {
+    let limit = 1e3 * sub.settings.elastic.p_modulus().max(sub.settings.fluid.bulk_modulus);
+    let fl = &sub.flow;
+    match (0..fl.p.len()).find(|&i| !(fl.p[i].abs() <= limit)) {
+        None => Ok(()),
+        Some(i) => Err(Failure::FlowRunaway { pressure: fl.p[i], limit, node: fl.global[i] }),
+    }
 }
 
 /// Makes node `i` wet at once, holding `volume` (m³) of fluid at its fluid temperature: content that did
@@ -357,5 +371,6 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64, f
         }
     }
     fl.work = w;
+    runaway(sub)?;
     Ok(iter)
 }

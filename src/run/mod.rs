@@ -376,7 +376,9 @@ impl Simulation {
                 say(
                     format!("joints.{i}.name"),
                     format!(
-                        "joint '{}' is on no contact: no cut names it, and no joint_regions box holds the centre                          of a contact face (a region takes whole faces between blocks, chosen by their centres;                          cut the blocks where the patch should end)",
+                        "joint '{}' is on no contact: no cut names it, and no joint_regions box holds the centre \
+                         of a contact face (a region takes whole faces between blocks, chosen by their centres; \
+                         cut the blocks where the patch should end)",
                         j.name
                     ),
                 );

@@ -194,17 +194,23 @@ pub const PROBLEMS: &[Problem] = &[
         quick_floors: PKN_FULL,
         full_floors: PKN_FULL,
     },
-    // The coarse resolution of PKN's own regime (1 m along the fracture, 2 m elsewhere), beside the
-    // file's 0.5 m: the error falls with the zone size. Its quick variant is 2 m and 4 m.
+    // The coarse resolution of PKN's own regime (every zone size doubled: 1 m along the fracture), beside
+    // the file's 0.5 m: the error falls with the zone size. Its quick variant doubles them again.
     Problem {
         scenario: "pkn_long.toml",
         quick: Some(&[
             "name=pkn_long_quick",
-            "model.zone_size=4",
+            "model.zone_size=8",
             "model.zone_regions.0.zone_size=2",
+            "model.zone_regions.1.zone_size=4",
             "stages.0.flow_interval=0.02",
         ]),
-        full: Some(&["name=pkn_long_coarse", "model.zone_size=2", "model.zone_regions.0.zone_size=1"]),
+        full: Some(&[
+            "name=pkn_long_coarse",
+            "model.zone_size=4",
+            "model.zone_regions.0.zone_size=1",
+            "model.zone_regions.1.zone_size=2",
+        ]),
         quick_floors: PKN_LONG_QUICK,
         full_floors: PKN_LONG,
     },
