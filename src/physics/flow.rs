@@ -219,7 +219,7 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, interval: f64, 
 fn runaway(sub: &Subdomain) -> Result<(), Failure> {
     let limit = 1e3 * sub.settings.elastic.p_modulus().max(sub.settings.fluid.bulk_modulus);
     let fl = &sub.flow;
-    match (0..fl.p.len()).find(|&i| !(fl.p[i].abs() <= limit)) {
+    match (0..fl.p.len()).find(|&i| fl.p[i].is_nan() || fl.p[i].abs() > limit) {
         None => Ok(()),
         Some(i) => Err(Failure::FlowRunaway { pressure: fl.p[i], limit, node: fl.global[i] }),
     }
