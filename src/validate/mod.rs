@@ -215,15 +215,15 @@ pub const PROBLEMS: &[Problem] = &[
         full_floors: PKN_LONG,
     },
     Problem { scenario: "pkn_long.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: PKN_LONG },
-    // The radial fracture at the file's 0.4 m and at 0.8 m: how the error moves with the zone size.
+    // The radial fracture at the file's 0.2 m and at 0.4 m: how the error moves with the zone size.
     Problem {
         scenario: "penny_toughness.toml",
         quick: None,
         full: Some(&[
             "name=penny_toughness_coarse",
-            "model.zone_regions.0.zone_size=0.8",
-            "model.zone_regions.1.zone_size=2.0",
-            "model.zone_size=4",
+            "model.zone_regions.0.zone_size=0.4",
+            "model.zone_regions.1.zone_size=1.0",
+            "model.zone_size=3",
         ]),
         quick_floors: NONE,
         full_floors: PENNY_K,
