@@ -313,6 +313,16 @@ fn kuhn_corner(splits: &[[[u32; 3]; 2]; 6], h: &impl Fn(usize, usize, usize) -> 
 /// strongly distorted trilinear cell) falls back to 12 tetrahedra around a centre node, which fit any face
 /// splits. `None` when the block is not such a hexahedron.
 pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
+    structured_hex_with(poly, target, tiles_for)
+}
+
+/// Whether [`structured_hex`] zones an `nu × nv × nw`-cell block in column tiles ([`LAYER_BYTES`]).
+fn tiles_for(_nu: usize, nv: usize, nw: usize) -> bool {
+    nv > TILE && nv * nw * 6 * STAGED_BYTES > LAYER_BYTES
+}
+
+/// [`structured_hex`] with the choice of tiles given.
+fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize, usize) -> bool) -> Option<BlockMesh> {
     if target <= 0.0 {
         return None;
     }
@@ -340,7 +350,7 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
         }
     }
     let mut tets = Vec::with_capacity(6 * nu * nv * nw);
-    let tiled = nu > TILE || nv > TILE;
+    let tiled = tiles(nu, nv, nw);
     for (i, j) in columns(nu, nv, if tiled { TILE } else { nu.max(nv) }) {
         for k in 0..nw {
             {
@@ -435,8 +445,18 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
     Some(m)
 }
 
-/// Cells a side of the column tiles of [`structured_hex`]: a block wider than this is zoned tile by tile.
+/// Cells a side of the column tiles of [`structured_hex`].
 const TILE: usize = 12;
+
+/// Bytes of staged corner forces per zone (`ZoneFields::force`: four corners of three doubles).
+const STAGED_BYTES: usize = 96;
+
+/// A block is zoned in tiles when the staged corner forces of one layer of its cells (`nv·nw` columns'
+/// worth: how far apart the lexicographic numbering puts the zones around a gridpoint) pass this: 4 MB,
+/// a core's share of a server's last-level cache (this machine: 32 MB for 8 cores). Measured on the
+/// single-block bench (benches/README.md, 2026-12-23): at 95³ cells (a 5.2 MB layer) the tiles run
+/// 15–20 % faster; at 60³ (2.1 MB) no faster. Below it the tiles would only change a model's bits.
+const LAYER_BYTES: usize = 4 << 20;
 
 /// The cell columns `(i, j)` of an `nu × nv` grid in tiles of `tile × tile` columns, tile after tile
 /// (`i` then `j` over the tiles, and inside each), so that the cells around a gridpoint are numbered
@@ -525,9 +545,9 @@ mod tests {
         check(&Polyhedron::prism(Vec3::zeros(), 0.5, 1.0, 12), 0.25);
     }
 
-    /// A block wider than a tile is zoned tile by tile: every cell column once, the cells around any
-    /// gridpoint numbered within two tiles' worth of zones (not a whole layer apart), and the nodes
-    /// numbered by their last zone; a block of one tile keeps the lexicographic order.
+    /// A block zoned in tiles: every cell column once, the cells around most gridpoints numbered a tile
+    /// row apart (not a whole layer), the nodes numbered by their last zone; a block of one tile keeps
+    /// the lexicographic order; the rule tiles only blocks whose layer of staged forces passes 4 MB.
     #[test]
     fn wide_blocks_are_numbered_in_tiles() {
         let cols: Vec<(usize, usize)> = columns(30, 17, TILE).collect();
@@ -542,7 +562,15 @@ mod tests {
         assert_eq!(small, (0..5).flat_map(|i| (0..4).map(move |j| (i, j))).collect::<Vec<_>>());
         let (n, nw) = (30usize, 20usize);
         let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(n as f64, n as f64, nw as f64));
-        let m = check(&wide, 1.0);
+        let m = structured_hex_with(&wide, 1.0, |_, _, _| true).expect("a box");
+        let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
+        assert!((v / wide.volume() - 1.0).abs() < 1e-12 && m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
+        // The rule: a layer's staged forces over 4 MB (95³ cells: 5.2 MB) tile, 60³ (2.1 MB) does not.
+        assert!(tiles_for(95, 95, 95) && !tiles_for(60, 60, 60) && !tiles_for(n, n, nw));
+        let plain = check(&wide, 1.0);
+        assert_ne!(plain.tets, m.tets, "below the rule's size the lexicographic numbering stays");
+        let plain_last = |g: usize| plain.tets.iter().rposition(|t| t.contains(&(g as u32))).unwrap_or(0);
+        assert!((1..plain.nodes.len()).any(|g| plain_last(g) < plain_last(g - 1)), "not by last zone");
         assert_eq!(m.tets.len(), 6 * n * n * nw);
         let mut last = vec![0usize; m.nodes.len()];
         let mut first = vec![usize::MAX; m.nodes.len()];
