@@ -117,7 +117,9 @@ fn a_relaxation_that_stops_short_is_reported() {
         "stages.3.duration=200",
         "stages.3.relax=false",
         "cycles.0.repeat=1",
-        "stages.1.duration=1",
+        // The scenario's own 20 s injection: with 1 s (as this test had) the nearly empty fracture's
+        // filling nodes took 109 s of inflow each in one thermal step, compressed to 4e16 Pa (fluid
+        // balance 1.11); the run now stops there (`physics::flow::runaway`).
         // The explicit step (~109 s), so that a relaxation falls after step 10 and at the end.
         "thermal.scheme=explicit",
     ];
