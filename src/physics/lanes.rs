@@ -218,14 +218,23 @@ pub unsafe fn zone_forces_large(
     for q in 0..groups {
         let k0 = start + 4 * q;
         let nodes = [z.nodes[k0], z.nodes[k0 + 1], z.nodes[k0 + 2], z.nodes[k0 + 3]];
-        let vel: [[__m256d; 3]; 4] = std::array::from_fn(|c| corner_vectors(vp, &nodes, c));
-        let mid: [[__m256d; 3]; 4] = std::array::from_fn(|c| {
+        // Plain loops, not `array::from_fn`: a closure does not take this function's target feature, and
+        // one left out of line here (as a build of 2026-12-23 did) cost 10 % of the large-strain step.
+        let (mut vel, mut mid) = ([[zero; 3]; 4], [[zero; 3]; 4]);
+        for c in 0..4 {
+            vel[c] = corner_vectors(vp, &nodes, c);
             let xc = corner_vectors(xp, &nodes, c);
-            std::array::from_fn(|a| _mm256_sub_pd(xc[a], _mm256_mul_pd(vel[c][a], half_dt)))
-        });
+            for a in 0..3 {
+                mid[c][a] = _mm256_sub_pd(xc[a], _mm256_mul_pd(vel[c][a], half_dt));
+            }
+        }
         // `model::tetrahedron(mid)`: the columns e1, e2, e3 of the matrix `m`.
-        let e: [[__m256d; 3]; 3] =
-            std::array::from_fn(|i| std::array::from_fn(|a| _mm256_sub_pd(mid[i + 1][a], mid[0][a])));
+        let mut e = [[zero; 3]; 3];
+        for i in 0..3 {
+            for a in 0..3 {
+                e[i][a] = _mm256_sub_pd(mid[i + 1][a], mid[0][a]);
+            }
+        }
         let m = |r: usize, c: usize| e[c][r];
         let minor_12_23 = cross_term(m(1, 1), m(2, 2), m(2, 1), m(1, 2));
         let minor_11_23 = cross_term(m(1, 0), m(2, 2), m(2, 0), m(1, 2));
@@ -285,12 +294,13 @@ pub unsafe fn zone_forces_large(
         );
         let f = _mm256_div_pd(two, _mm256_add_pd(one, a2));
         let sk2 = mat_mul(&sk, &sk);
-        let rot: [[__m256d; 3]; 3] = std::array::from_fn(|i| {
-            std::array::from_fn(|j| {
+        let mut rot = [[zero; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
                 let delta = if i == j { one } else { zero };
-                _mm256_add_pd(delta, _mm256_mul_pd(f, _mm256_add_pd(sk[i][j], sk2[i][j])))
-            })
-        });
+                rot[i][j] = _mm256_add_pd(delta, _mm256_mul_pd(f, _mm256_add_pd(sk[i][j], sk2[i][j])));
+            }
+        }
         let sm = [[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]];
         let r = mat_mul_t(&mat_mul(&rot, &sm), &rot);
         let s = [
