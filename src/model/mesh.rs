@@ -316,13 +316,13 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
     structured_hex_with(poly, target, tiles_for)
 }
 
-/// Whether [`structured_hex`] zones an `nu × nv × nw`-cell block in column tiles ([`LAYER_BYTES`]).
-fn tiles_for(_nu: usize, nv: usize, nw: usize) -> bool {
+/// Whether [`structured_hex`] zones a block of `nv × nw` cells a layer in column tiles ([`LAYER_BYTES`]).
+fn tiles_for(nv: usize, nw: usize) -> bool {
     nv > TILE && nv * nw * 6 * STAGED_BYTES > LAYER_BYTES
 }
 
 /// [`structured_hex`] with the choice of tiles given.
-fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize, usize) -> bool) -> Option<BlockMesh> {
+fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize) -> bool) -> Option<BlockMesh> {
     if target <= 0.0 {
         return None;
     }
@@ -350,47 +350,45 @@ fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize, u
         }
     }
     let mut tets = Vec::with_capacity(6 * nu * nv * nw);
-    let tiled = tiles(nu, nv, nw);
+    let tiled = tiles(nv, nw);
     for (i, j) in columns(nu, nv, if tiled { TILE } else { nu.max(nv) }) {
         for k in 0..nw {
-            {
-                let h = |a: usize, b: usize, cc: usize| id(i + a, j + b, k + cc);
-                let quads = [
-                    [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
-                    [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
-                    [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
-                    [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
-                    [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
-                    [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
-                ];
-                let splits = quads.map(|q| split_quad(q, &nodes, eps));
-                if let Some(a) = kuhn_corner(&splits, &h) {
-                    // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
-                    for order in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
-                        let mut bits = a;
-                        let mut t = [h(bits[0], bits[1], bits[2]); 4];
-                        for (s, &axis) in order.iter().enumerate() {
-                            bits[axis] ^= 1;
-                            t[s + 1] = h(bits[0], bits[1], bits[2]);
-                        }
-                        tets.push(t);
+            let h = |a: usize, b: usize, cc: usize| id(i + a, j + b, k + cc);
+            let quads = [
+                [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
+                [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
+                [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
+                [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
+                [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
+                [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
+            ];
+            let splits = quads.map(|q| split_quad(q, &nodes, eps));
+            if let Some(a) = kuhn_corner(&splits, &h) {
+                // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
+                for order in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+                    let mut bits = a;
+                    let mut t = [h(bits[0], bits[1], bits[2]); 4];
+                    for (s, &axis) in order.iter().enumerate() {
+                        bits[axis] ^= 1;
+                        t[s + 1] = h(bits[0], bits[1], bits[2]);
                     }
-                    continue;
+                    tets.push(t);
                 }
-                let centre = nodes.len() as u32;
-                let mut cp = Vec3::zeros();
-                for a in 0..2 {
-                    for b in 0..2 {
-                        for cc in 0..2 {
-                            cp += nodes[h(a, b, cc) as usize];
-                        }
+                continue;
+            }
+            let centre = nodes.len() as u32;
+            let mut cp = Vec3::zeros();
+            for a in 0..2 {
+                for b in 0..2 {
+                    for cc in 0..2 {
+                        cp += nodes[h(a, b, cc) as usize];
                     }
                 }
-                nodes.push(cp / 8.0);
-                for s in splits {
-                    for t in s {
-                        tets.push([t[0], t[1], t[2], centre]);
-                    }
+            }
+            nodes.push(cp / 8.0);
+            for s in splits {
+                for t in s {
+                    tets.push([t[0], t[1], t[2], centre]);
                 }
             }
         }
@@ -562,11 +560,11 @@ mod tests {
         assert_eq!(small, (0..5).flat_map(|i| (0..4).map(move |j| (i, j))).collect::<Vec<_>>());
         let (n, nw) = (30usize, 20usize);
         let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(n as f64, n as f64, nw as f64));
-        let m = structured_hex_with(&wide, 1.0, |_, _, _| true).expect("a box");
+        let m = structured_hex_with(&wide, 1.0, |_, _| true).expect("a box");
         let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
         assert!((v / wide.volume() - 1.0).abs() < 1e-12 && m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
         // The rule: a layer's staged forces over 4 MB (95³ cells: 5.2 MB) tile, 60³ (2.1 MB) does not.
-        assert!(tiles_for(95, 95, 95) && !tiles_for(60, 60, 60) && !tiles_for(n, n, nw));
+        assert!(tiles_for(95, 95) && !tiles_for(60, 60) && !tiles_for(n, nw));
         let plain = check(&wide, 1.0);
         assert_ne!(plain.tets, m.tets, "below the rule's size the lexicographic numbering stays");
         let plain_last = |g: usize| plain.tets.iter().rposition(|t| t.contains(&(g as u32))).unwrap_or(0);

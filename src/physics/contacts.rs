@@ -45,10 +45,10 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
         // branches), then their laws, so that the velocity loads of a group overlap instead of each
         // waiting behind a law. The same operations on the same values as one sub-contact at a time,
         // so the same bits.
-        let n = GROUP.min(end - k);
+        let len = GROUP.min(end - k);
         let mut incs = [JointIncrement::default(); GROUP];
         let mut frames = [[Vec3::zeros(); 3]; GROUP];
-        for i in 0..n {
+        for i in 0..len {
             let k = k + i;
             if k + PREFETCH_AHEAD < end {
                 prefetch_velocities(sc, v, k + PREFETCH_AHEAD);
@@ -64,7 +64,7 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
             frames[i] = [n, t1, t2];
             incs[i] = JointIncrement { du_n: du.dot(&n), ds: [du.dot(&t1), du.dot(&t2)] };
         }
-        for i in 0..n {
+        for i in 0..len {
             let k = k + i;
             let [n, t1, t2] = frames[i];
             let (tr, new) = law(&sc.state[k], &incs[i]);
@@ -72,7 +72,7 @@ fn run_batch<F: Fn(&JointState, &JointIncrement) -> (Traction, JointState)>(
             let total = tr.sigma_n - pressure(sc, p, k);
             sc.force[k] = (n * total + t1 * tr.tau[0] + t2 * tr.tau[1]) * sc.area[k];
         }
-        k += n;
+        k += len;
     }
 }
 
