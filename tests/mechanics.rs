@@ -448,3 +448,149 @@ apply = [
         assert!(s.steps <= 50, "fine block {fine:?}: {} steps to equilibrium", s.steps);
     }
 }
+
+/// A column 500–520 m deep under gravity, cut by a horizontal and a vertical weak joint, starting from
+/// the stress of its depth (`model.in_situ` with K0): every zone must hold `σ_zz = −ρ g d`,
+/// `σ_xx = 0.8 σ_zz`, `σ_yy = 0.6 σ_zz` at its centroid (computed here, not by the code), and with the
+/// in-situ traction on the faces that move and rollers on the others the model must be at rest from
+/// the first step: no gridpoint moves by more than 1e-9 of what the column settles under its own weight
+/// from rest (which the same model, started at rest, shows), no sub-contact fails.
+/// The column of the depth tests, with `in_situ` in its `[model]`.
+fn depth_column(in_situ: &str) -> String {
+    format!(
+        r#"name = "at depth"
+[model]
+domain = {{ box = {{ lo = [0, 0, -520], hi = [10, 10, -500] }} }}
+zone_size = 2.5
+gravity = [0, 0, -9.81]
+{in_situ}
+cuts = [{{ joint = "weak", point = [0, 0, -510], normal = [0, 0, 1] }},
+        {{ joint = "weak", point = [5, 0, 0], normal = [1, 0, 0] }}]
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "weak"
+law = "cohesive"
+tension = 1e4
+cohesion = 1e5
+friction = 30
+lambda_u = 1.27
+[mechanics]
+density_scaling = true
+[[groups]]
+name = "x0"
+plane = {{ point = [0, 0, 0], normal = [1, 0, 0] }}
+[[groups]]
+name = "x1"
+plane = {{ point = [10, 0, 0], normal = [1, 0, 0] }}
+[[groups]]
+name = "y"
+plane = {{ point = [0, 0, 0], normal = [0, 1, 0] }}
+[[groups]]
+name = "y1"
+plane = {{ point = [0, 10, 0], normal = [0, 1, 0] }}
+[[groups]]
+name = "bottom"
+plane = {{ point = [0, 0, -520], normal = [0, 0, 1] }}
+[[groups]]
+name = "top"
+plane = {{ point = [0, 0, -500], normal = [0, 0, 1] }}
+[[history]]
+name = "ratio"
+quantity = "unbalanced_ratio"
+[[stages]]
+name = "hold"
+steps = 300
+record_every = 1
+apply = [
+  {{ group = "x0", kind = "in_situ" }},
+  {{ group = "x1", kind = "in_situ" }},
+  {{ group = "y", kind = "fixed", components = ["y"] }},
+  {{ group = "y1", kind = "fixed", components = ["y"] }},
+  {{ group = "bottom", kind = "fixed", components = ["z"] }},
+  {{ group = "top", kind = "in_situ" }},
+]
+"#
+    )
+}
+
+#[test]
+fn a_stress_that_grows_with_depth_is_in_balance_from_the_first_step() {
+    let moved = |sim: &Simulation| {
+        let (x, x0) = (&sim.state.gp.x, &sim.model.gridpoints.pos);
+        x.iter().zip(x0).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max)
+    };
+    // At rest, the top held by the overburden's weight: the column settles under its own.
+    let (rest, _, _) = run(
+        &depth_column("").replace(
+            r#"{ group = "top", kind = "in_situ" }"#,
+            r#"{ group = "top", kind = "pressure", value = 13243500.0 }"#,
+        ),
+        "depth-from-rest",
+    );
+    let settle = moved(&rest);
+    assert!(settle > 1e-6, "from rest the column settles: {settle} m");
+
+    let (sim, s, out) = run(&depth_column("in_situ = { surface = 0, k0 = [0.8, 0.6] }"), "depth-in-situ");
+    for (z, st) in sim.state.zones.stress.iter().enumerate() {
+        let c = sim.model.zone_centroid(z);
+        let szz = -2700.0 * 9.81 * (0.0 - c.z);
+        let want = [0.8 * szz, 0.6 * szz, szz, 0.0, 0.0, 0.0];
+        for k in 0..6 {
+            assert!((st[k] - want[k]).abs() < 1e-9 * szz.abs(), "zone {z} σ[{k}] {} against {}", st[k], want[k]);
+        }
+    }
+    let held = moved(&sim);
+    assert!(held < 1e-9 * settle, "in-situ start moved {held} m (from rest {settle} m)");
+    let ratio = common::column(&out, "ratio");
+    assert!(ratio[0] < 1e-10, "unbalanced ratio at the first step {}", ratio[0]);
+    let failed: usize = s.failure_past.values().sum();
+    assert_eq!(failed, 0, "failures {:?}", s.failure_past);
+    assert!(s.counts.subcontacts > 0);
+}
+
+/// What is wrong in an in-situ field is named at its key: k0 without gravity, both forms, a surface
+/// below the model's top, a value given to `in_situ`, a k0 of one entry; a gradient that gravity does
+/// not hold is accepted with a warning that says so.
+#[test]
+fn a_stress_with_depth_refuses_what_it_cannot_mean() {
+    let error = |text: String| match scenario::load_str("column.toml", &text, &[]) {
+        Err(e) => e.to_string(),
+        Ok((sc, src)) => match Simulation::new(sc, &src) {
+            Err(e) => e.to_string(),
+            Ok(_) => String::new(),
+        },
+    };
+    let ok = "in_situ = { surface = 0, k0 = [0.8, 0.6] }";
+    for (text, want) in [
+        (depth_column(ok).replace("gravity = [0, 0, -9.81]", ""), "needs model.gravity"),
+        (depth_column("in_situ = { surface = 0, k0 = [1, 1], gradient = [0, 0, -2.6e4, 0, 0, 0] }"), "exactly one"),
+        (depth_column("in_situ = { surface = -505, k0 = [1, 1] }"), "above the ground surface"),
+        (depth_column("in_situ = { surface = 0, k0 = [0.8] }"), "exactly"),
+        (depth_column("in_situ = { surface = 0, k0 = [-1, 1] }"), "in [0, 10]"),
+        (depth_column("in_situ = { surface = 0, k0 = [1, 1], overburden_density = 0 }"), "overburden_density"),
+        (depth_column(ok).replace(r#"kind = "in_situ" }"#, r#"kind = "in_situ", value = 1 }"#), "takes no value"),
+    ] {
+        let e = error(text);
+        assert!(e.contains(want), "want '{want}': {e}");
+        assert!(e.contains("column.toml:"), "located in the file: {e}");
+    }
+    let (sc, src) = scenario::load_str(
+        "column.toml",
+        &depth_column("in_situ = { surface = 0, gradient = [-2e4, -2e4, -2e4, 0, 0, 0] }"),
+        &[],
+    )
+    .expect("loads");
+    let sim = Simulation::new(sc, &src).expect("builds");
+    let w = sim.warnings();
+    assert!(w.iter().any(|w| w.contains("not in balance") && w.contains("column.toml:")), "{w:?}");
+    let (sc, src) = scenario::load_str(
+        "column.toml",
+        &depth_column("in_situ = { surface = 0, gradient = [-2e4, -2e4, -26487, 0, 0, 0] }"),
+        &[],
+    )
+    .expect("loads");
+    assert!(Simulation::new(sc, &src).expect("builds").warnings().iter().all(|w| !w.contains("not in balance")));
+}

@@ -100,7 +100,9 @@ column_set! {
             volume: f64, "m^3", CONST, ALWAYS;
             /// Stress `[xx, yy, zz, xy, yz, zx]`, tension positive.
             stress: [f64; 6], "Pa", STATE, ALWAYS, frame = "stress",
-                init = Init::Model(|m| lanes_of(&vec![m.initial_stress; m.zones.nodes.len()]));
+                init = Init::Model(|m| {
+                    lanes_of(&(0..m.zones.nodes.len()).map(|z| m.in_situ.at(&m.zone_centroid(z))).collect::<Vec<_>>())
+                });
             /// Zone temperature when thermal strains were last applied.
             t_ref: f64, "K", STATE, ALWAYS, init = Init::Temperature;
             /// Strain increments (mixed discretisation), or ΔT of the thermal strain.

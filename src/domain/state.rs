@@ -4,6 +4,7 @@
 
 use super::columns::{lanes_of, ColumnSet, Entity, Init, CKPT};
 use super::subdomain::{BodyFields, FlowFields, GridpointFields, SubContactFields, Subdomain, ZoneFields};
+use crate::model::geometry::Vec3;
 use crate::model::Model;
 
 /// The evolving state — every [`CKPT`] column of every entity kind, and the clocks — independent of any
@@ -146,24 +147,58 @@ impl GlobalState {
 
 /// The joint states a run starts from (lanes, global order): at rest, or, under an in-situ stress, every
 /// sub-contact carrying the traction `σ·n` on its plane — normal and shear stress in its frame, with
-/// the elastic displacements `σ_n/k_n`, `τ/k_s` that its law maps back to them.
+/// the elastic displacements `σ_n/k_n`, `τ/k_s` that its law maps back to them. A stress that varies
+/// with depth is taken where side a's zones are loaded by it: at the node's consistent point
+/// `Σ A_t·(2x_i + x_j + x_k)/4 / Σ A_t` over its face triangles, so that the sub-contact's force
+/// `A_i·σ(x̄_i)·n` is the integral `∫ N_i σ·n dA` its zones balance (exact for a linear field on
+/// deformable blocks; rigid ones take the node).
 pub(super) fn initial_joint_states(model: &Model) -> Vec<f64> {
     let mut states = vec![crate::laws::joint::JointState::default(); model.subcontacts.node.len()];
-    if model.initial_stress == [0.0; 6] {
+    let field = model.in_situ;
+    if field.is_zero() {
         return lanes_of(&states);
     }
-    let [xx, yy, zz, xy, yz, zx] = model.initial_stress;
-    let s = nalgebra::Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz);
-    for (k, st) in states.iter_mut().enumerate() {
-        let c = model.subcontacts.contact[k] as usize;
+    let pos = &model.gridpoints.pos;
+    let sc = &model.subcontacts;
+    for c in 0..model.contacts.a.len() {
         let n = model.contacts.normal[c];
         let (t1, t2) = crate::model::geometry::plane_basis(&n);
-        let t = s * n;
         let law = &model.joints[model.contacts.joint[c] as usize].law;
-        st.sigma_n = n.dot(&t);
-        st.tau = [t1.dot(&t), t2.dot(&t)];
-        st.u_n = st.sigma_n / law.kn();
-        st.s = [st.tau[0] / law.ks(), st.tau[1] / law.ks()];
+        let (blk, face) = model.contacts.a[c];
+        let points = consistent_points(model, blk as usize, face as usize, field.gradient != [0.0; 6]);
+        for k in model.contacts.sub_start[c] as usize..model.contacts.sub_start[c + 1] as usize {
+            let g = sc.node[k];
+            let at = points.binary_search_by_key(&g, |e| e.0).map_or(pos[g as usize], |i| points[i].1);
+            let t = field.tensor(&at) * n;
+            let st = &mut states[k];
+            st.sigma_n = n.dot(&t);
+            st.tau = [t1.dot(&t), t2.dot(&t)];
+            st.u_n = st.sigma_n / law.kn();
+            st.s = [st.tau[0] / law.ks(), st.tau[1] / law.ks()];
+        }
     }
     lanes_of(&states)
+}
+
+/// The consistent point of every gridpoint of a deformable block's face (none for a rigid block or
+/// without a gradient, where the node's own position serves).
+fn consistent_points(model: &Model, blk: usize, face: usize, graded: bool) -> Vec<(u32, Vec3)> {
+    if !graded || model.blocks.rigid[blk] {
+        return Vec::new();
+    }
+    let pos = &model.gridpoints.pos;
+    let mut acc: std::collections::HashMap<u32, (f64, Vec3)> = std::collections::HashMap::new();
+    for t in &model.blocks.face_tris[blk][face] {
+        let p = t.map(|i| pos[i as usize]);
+        let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+        for k in 0..3 {
+            let x = (p[k] * 2.0 + p[(k + 1) % 3] + p[(k + 2) % 3]) / 4.0;
+            let e = acc.entry(t[k]).or_insert((0.0, Vec3::zeros()));
+            e.0 += area;
+            e.1 += x * area;
+        }
+    }
+    let mut out: Vec<(u32, Vec3)> = acc.into_iter().map(|(g, (a, x))| (g, x / a)).collect();
+    out.sort_unstable_by_key(|e| e.0);
+    out
 }

@@ -102,10 +102,16 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         .map_err(|m| PathError::new("model.random_planes", m))?;
     }
 
+    let mut discs: Vec<Disc> = Vec::new();
     for (i, c) in scenario.model.cuts.iter().enumerate() {
-        let plane = Plane::through(v3(c.point), plane_normal(c.normal, c.dip, c.dip_direction));
+        let normal = plane_normal(c.normal, c.dip, c.dip_direction);
+        let plane = Plane::through(v3(c.point), normal);
         let id = plane_joint.len() as u32;
         plane_joint.push(joint_index[c.joint.as_str()]);
+        if let Some(d) = &c.disc {
+            let joint = joint_index[d.joint.as_str()];
+            discs.push(Disc { plane: id, centre: v3(c.point), normal: normal.normalize(), radius: d.radius, joint });
+        }
         let (next, cut_any) = split_all(&blocks, &plane, id, eps, domain_volume)
             .map_err(|m| PathError::new(format!("model.cuts.{i}"), m))?;
         if !cut_any {
@@ -292,10 +298,11 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             m.contacts.joint[c] = joint_index[r.joint.as_str()];
         }
     }
+    split_discs(&mut m, &discs);
     super::joints::resolve_joints(&mut m, scenario)?;
     m.fluid = scenario.flow;
     m.heat_solver = scenario.thermal;
-    m.initial_stress = scenario.model.initial_stress.unwrap_or([0.0; 6]);
+    m.in_situ = in_situ(&m, scenario)?;
     let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();
     m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false));
     build_groups(&mut m, scenario)?;
@@ -373,6 +380,97 @@ fn split_all(
         }
     }
     Ok((out, cut_any))
+}
+
+/// A fracture disc on a cut's plane (`model.cuts.N.disc`).
+struct Disc {
+    plane: u32,
+    centre: Vec3,
+    normal: Vec3,
+    radius: f64,
+    joint: u32,
+}
+
+/// Splits every contact on a disc's plane into the part outside the disc (its joint as found) and the
+/// part inside (the disc's joint), each a contact of its own with its sub-contacts, whose gridpoint
+/// decides (distance from the centre in the plane ≤ radius). The two follow each other in contact order,
+/// their areas the sums of their sub-contacts' shares; a contact wholly on one side is kept as it was.
+fn split_discs(m: &mut Model, discs: &[Disc]) {
+    if discs.is_empty() {
+        return;
+    }
+    let old = std::mem::take(&mut m.contacts);
+    let subs = std::mem::take(&mut m.subcontacts);
+    let (cs, sc) = (&mut m.contacts, &mut m.subcontacts);
+    for c in 0..old.a.len() {
+        let (s0, s1) = (old.sub_start[c] as usize, old.sub_start[c + 1] as usize);
+        let (b, f) = old.a[c];
+        let plane = m.blocks.poly[b as usize].faces[f as usize].plane_id;
+        let inside = |k: usize, d: &Disc| {
+            let r = m.gridpoints.pos[subs.node[k] as usize] - d.centre;
+            let along = r.dot(&d.normal);
+            r.norm_squared() - along * along <= d.radius * d.radius * (1.0 + 1e-12)
+        };
+        let parts: Vec<(u32, Vec<usize>)> = match discs.iter().find(|d| d.plane == plane) {
+            None => vec![(old.joint[c], (s0..s1).collect())],
+            Some(d) => {
+                let (inner, outer): (Vec<usize>, Vec<usize>) = (s0..s1).partition(|&k| inside(k, d));
+                [(old.joint[c], outer), (d.joint, inner)].into_iter().filter(|p| !p.1.is_empty()).collect()
+            }
+        };
+        let whole = parts.len() == 1;
+        for (joint, list) in parts {
+            let id = cs.a.len() as u32;
+            cs.a.push(old.a[c]);
+            cs.b.push(old.b[c]);
+            cs.normal.push(old.normal[c]);
+            cs.area.push(if whole { old.area[c] } else { list.iter().map(|&k| subs.area[k]).sum() });
+            cs.joint.push(joint);
+            cs.sub_start.push(sc.node.len() as u32);
+            for k in list {
+                sc.contact.push(id);
+                sc.node.push(subs.node[k]);
+                sc.target.push(subs.target[k]);
+                sc.weight.push(subs.weight[k]);
+                sc.area.push(subs.area[k]);
+            }
+        }
+    }
+    cs.sub_start.push(sc.node.len() as u32);
+}
+
+/// The in-situ field of `model.initial_stress` and `model.in_situ` (see `InSituSpec`): with `k0`, the
+/// vertical stress at the model's top is the overburden's weight, and below it the rock's.
+fn in_situ(m: &Model, scenario: &Scenario) -> Result<super::InSitu, PathError> {
+    let stress = scenario.model.initial_stress.unwrap_or([0.0; 6]);
+    let Some(spec) = &scenario.model.in_situ else {
+        return Ok(super::InSitu { stress, ..Default::default() });
+    };
+    let Some(k0) = spec.k0 else {
+        let gradient = spec.gradient.unwrap_or([0.0; 6]);
+        return Ok(super::InSitu { stress, gradient, reference: spec.surface });
+    };
+    let top = m.extent().1.z;
+    if top > spec.surface + 1e-9 * spec.surface.abs().max(1.0) {
+        return Err(PathError::new(
+            "model.in_situ.surface",
+            format!(
+                "the model reaches z = {top} m, above the ground surface at z = {} m: with k0 the vertical stress \
+                 is the weight of the ground above, so the surface must be at or above the model's top",
+                spec.surface
+            ),
+        ));
+    }
+    // g_z < 0 (validated): ρ·g_z is the vertical stress's change per metre of depth, compressive.
+    let g = scenario.model.gravity[2];
+    let rho_over = spec.overburden_density.unwrap_or(scenario.rock.density);
+    let sv_top = rho_over * g * (spec.surface - top).max(0.0);
+    let dv = scenario.rock.density * g;
+    let mut out = super::InSitu { stress, gradient: [k0[0] * dv, k0[1] * dv, dv, 0.0, 0.0, 0.0], reference: top };
+    for (k, f) in [k0[0], k0[1], 1.0].into_iter().enumerate() {
+        out.stress[k] += f * sv_top;
+    }
+    Ok(out)
 }
 
 fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {

@@ -100,16 +100,25 @@ pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
         net.area[n as usize] += sc.area[k];
         net.of_sub[k] = n;
     }
-    // Pipes from the triangles of side a's face of every flow-carrying contact.
+    // Pipes from the triangles of side a's face of every flow-carrying contact — of every run of
+    // contacts between the same two faces (a contact split by a fracture disc: fluid crosses its rim).
     let mut pipes: HashMap<[u32; 2], f64> = HashMap::new();
-    for c in 0..m.contacts.a.len() {
-        let (s0, s1) = (m.contacts.sub_start[c] as usize, m.contacts.sub_start[c + 1] as usize);
+    let cs = &m.contacts;
+    let mut c = 0;
+    while c < cs.a.len() {
+        let mut e = c + 1;
+        while e < cs.a.len() && cs.a[e] == cs.a[c] && cs.b[e] == cs.b[c] {
+            e += 1;
+        }
+        let (s0, s1) = (cs.sub_start[c] as usize, cs.sub_start[e] as usize);
+        let first = c;
+        c = e;
         let node_of: HashMap<u32, u32> =
             (s0..s1).filter(|&k| net.of_sub[k] != NONE).map(|k| (sc.node[k], net.of_sub[k])).collect();
         if node_of.is_empty() {
             continue;
         }
-        let (b, f) = m.contacts.a[c];
+        let (b, f) = cs.a[first];
         for t in &m.blocks.face_tris[b as usize][f as usize] {
             let (Some(&n0), Some(&n1), Some(&n2)) = (node_of.get(&t[0]), node_of.get(&t[1]), node_of.get(&t[2])) else {
                 continue;
@@ -232,6 +241,45 @@ mod tests {
             let q = through_flow(&net);
             assert!((q - 1.0).abs() < 1e-9, "{zoning}: flow {q} per unit b³/12η, expected 1");
         }
+    }
+
+    /// A fracture disc of radius 0.3 on the plane z = 0.5 of a 1 m cube (zones 0.1 m): its sub-contacts
+    /// are those whose node lies within 0.3 m of the centre, their area πr² to the staircase of the
+    /// zoning, the rest of the plane keeps the cut's joint; and with both joints carrying fluid the
+    /// plane's network is the unsplit one — the parallel-plate flow crosses the disc's rim.
+    #[test]
+    fn a_fracture_disc_takes_its_part_of_the_plane() {
+        let text = format!(
+            "name = \"f\"\n[model]\ndomain = {{ box = {{ lo = [0, 0, 0], hi = [1, 1, 1] }} }}\nzone_size = 0.1\n\
+             cuts = [{{ joint = \"j\", point = [0.5, 0.5, 0.5], normal = [0, 0, 1], disc = {{ radius = 0.3, joint = \"d\" }} }}]\n\
+             {ROCK}[[joints]]\nname = \"d\"\nlaw = \"coulomb\"\ntension = 0\ncohesion = 0\nfriction = 30\n"
+        );
+        let m = model(&text);
+        let (mut disc, mut rest) = (0.0, 0.0);
+        for k in 0..m.subcontacts.node.len() {
+            let c = m.subcontacts.contact[k] as usize;
+            let p = m.gridpoints.pos[m.subcontacts.node[k] as usize];
+            let r = ((p.x - 0.5).powi(2) + (p.y - 0.5).powi(2)).sqrt();
+            let joint = m.joints[m.contacts.joint[c] as usize].name.as_str();
+            assert_eq!(joint == "d", r <= 0.3 + 1e-12, "sub-contact {k} at r = {r} has joint {joint}");
+            *(if joint == "d" { &mut disc } else { &mut rest }) += m.subcontacts.area[k];
+        }
+        let exact = std::f64::consts::PI * 0.09;
+        assert!(
+            (disc - exact).abs() < 0.5 * 2.0 * std::f64::consts::PI * 0.3 * 0.1,
+            "disc area {disc} against {exact}"
+        );
+        assert!((disc + rest - 1.0).abs() < 1e-12, "the plane's area {}", disc + rest);
+        let contact_area: f64 = m.contacts.area.iter().sum();
+        assert!((contact_area - 1.0).abs() < 1e-12, "contact areas {contact_area}");
+        let net = build_network(&m, &|_| true);
+        let q = through_flow(&net);
+        assert!((q - 1.0).abs() < 1e-9, "flow {q} across the disc's rim, expected 1");
+        // Only the disc carries fluid: its network holds its sub-contacts and no more.
+        let d = m.joint("d").expect("disc joint") as u32;
+        let net = build_network(&m, &|j| j == d);
+        let area: f64 = net.area.iter().sum();
+        assert!((area - disc).abs() < 1e-12, "disc network area {area} against {disc}");
     }
 
     /// Two joints crossing at x = 0.5 (four blocks): the horizontal plane is two contacts whose seam

@@ -233,8 +233,41 @@ pub struct Model {
     pub fluid: crate::scenario::FlowSpec,
     /// The thermal solver settings (`[thermal]`).
     pub heat_solver: crate::scenario::ThermalSpec,
-    /// In-situ stress the run starts from, `[xx, yy, zz, xy, yz, zx]` (Pa, tension positive).
-    pub initial_stress: [f64; 6],
+    /// In-situ stress the run starts from.
+    pub in_situ: InSitu,
+}
+
+/// The in-situ stress field a run starts from (`model.initial_stress`, `model.in_situ`), linear in
+/// depth: `σ(z) = stress + gradient·(reference − z)`, components `[xx, yy, zz, xy, yz, zx]` (Pa, tension
+/// positive; the gradient in Pa per metre below `reference`, m).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InSitu {
+    /// The stress at `z = reference` (Pa).
+    pub stress: [f64; 6],
+    /// Its change per metre of depth (Pa/m).
+    pub gradient: [f64; 6],
+    /// The z where it is `stress` (m).
+    pub reference: f64,
+}
+
+impl InSitu {
+    /// Whether the run starts at rest (no stress anywhere).
+    pub fn is_zero(&self) -> bool {
+        self.stress == [0.0; 6] && self.gradient == [0.0; 6]
+    }
+    /// The stress at a point (Pa): exactly `stress` when there is no gradient.
+    pub fn at(&self, p: &geometry::Vec3) -> [f64; 6] {
+        if self.gradient == [0.0; 6] {
+            return self.stress;
+        }
+        let d = self.reference - p.z;
+        std::array::from_fn(|k| self.stress[k] + self.gradient[k] * d)
+    }
+    /// The stress tensor at a point.
+    pub fn tensor(&self, p: &geometry::Vec3) -> nalgebra::Matrix3<f64> {
+        let [xx, yy, zz, xy, yz, zx] = self.at(p);
+        nalgebra::Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz)
+    }
 }
 
 impl Model {

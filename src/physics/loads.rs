@@ -21,13 +21,17 @@ use crate::model::geometry::Vec3;
 use crate::model::Model;
 use crate::scenario::{ApplyKind, StageSpec};
 
-/// A boundary triangle corner held here: `(local gridpoint, block, face, triangle area)`.
-type Corner = (usize, u32, u32, f64);
+/// A boundary triangle corner held here: `(local gridpoint, block, face, triangle area, consistent
+/// point)`, the point `(2x_i + x_j + x_k)/4` where a linear traction takes the corner's share
+/// `∫ N_i t dA = A/3·t(point)`.
+type Corner = (usize, u32, u32, f64, Vec3);
 
 /// The loads each group carries now.
 #[derive(Clone, Debug)]
 pub struct Loads {
     traction: Vec<Option<Vec3>>,
+    /// Whether the group's traction is the in-situ stress field's (`in_situ`, then `traction` is None).
+    in_situ: Vec<bool>,
     pressure: Vec<Option<f64>>,
     flux: Vec<Option<f64>>,
     convection: Vec<Option<(f64, f64)>>,
@@ -44,6 +48,7 @@ impl Loads {
     pub fn new(groups: usize) -> Self {
         Self {
             traction: vec![None; groups],
+            in_situ: vec![false; groups],
             pressure: vec![None; groups],
             flux: vec![None; groups],
             convection: vec![None; groups],
@@ -174,6 +179,7 @@ pub fn apply_stage(
                 }
                 if !fixed {
                     loads.traction[gi] = None;
+                    loads.in_situ[gi] = false;
                     loads.pressure[gi] = None;
                 }
             }
@@ -185,8 +191,13 @@ pub fn apply_stage(
             ApplyKind::Traction => {
                 if let Ok(t) = a.traction() {
                     loads.traction[gi] = Some(Vec3::new(t[0], t[1], t[2]));
+                    loads.in_situ[gi] = false;
                     loads.ramp[gi] = a.ramp.or(loads.ramp[gi]);
                 }
+            }
+            ApplyKind::InSitu => {
+                loads.traction[gi] = None;
+                loads.in_situ[gi] = true;
             }
             ApplyKind::Pressure => {
                 if let Ok(p) = a.pressure() {
@@ -272,7 +283,11 @@ fn corners(model: &Model, gp: &GridpointFields, gi: usize) -> Vec<Corner> {
         }
         let p = tri.map(|k| model.gridpoints.pos[k as usize]);
         let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
-        out.extend(local.into_iter().flatten().map(|l| (l, blk, face, area)));
+        for (k, l) in local.into_iter().enumerate() {
+            if let Some(l) = l {
+                out.push((l, blk, face, area, (p[k] * 2.0 + p[(k + 1) % 3] + p[(k + 2) % 3]) / 4.0));
+            }
+        }
     }
     out
 }
@@ -301,6 +316,7 @@ pub fn rebuild(model: &Model, sub: &mut Subdomain, loads: &mut Loads, stage_step
         let any = loads.flux[gi].is_some()
             || loads.convection[gi].is_some()
             || loads.traction[gi].is_some()
+            || loads.in_situ[gi]
             || loads.pressure[gi].is_some()
             || loads.before[gi] != (None, None);
         if any && loads.corners[gi].is_none() {
@@ -312,7 +328,7 @@ pub fn rebuild(model: &Model, sub: &mut Subdomain, loads: &mut Loads, stage_step
         if loads.flux[gi].is_none() && loads.convection[gi].is_none() {
             continue;
         }
-        for &(l, _, _, area) in loads.corners[gi].as_deref().unwrap_or(none) {
+        for &(l, _, _, area, _) in loads.corners[gi].as_deref().unwrap_or(none) {
             let share = area / 3.0;
             if let Some(q) = loads.flux[gi] {
                 gp.heat_load[l] += q * share;
@@ -330,13 +346,18 @@ pub fn rebuild(model: &Model, sub: &mut Subdomain, loads: &mut Loads, stage_step
             _ => 1.0,
         };
         let (t0, p0) = loads.before[gi];
-        if t.is_none() && p.is_none() && (f == 1.0 || (t0.is_none() && p0.is_none())) {
+        let field = loads.in_situ[gi];
+        if !field && t.is_none() && p.is_none() && (f == 1.0 || (t0.is_none() && p0.is_none())) {
             continue;
         }
-        for &(l, blk, face, area) in loads.corners[gi].as_deref().unwrap_or(none) {
+        for &(l, blk, face, area, at) in loads.corners[gi].as_deref().unwrap_or(none) {
             let n = model.blocks.poly[blk as usize].faces[face as usize].normal;
             let new = corner_force(t, p, n, area);
-            let force = if f == 1.0 { new } else { new * f + corner_force(t0, p0, n, area) * (1.0 - f) };
+            let mut force = if f == 1.0 { new } else { new * f + corner_force(t0, p0, n, area) * (1.0 - f) };
+            if field {
+                // Never ramped: it holds the state the run started from.
+                force += model.in_situ.tensor(&at) * n * area;
+            }
             gp.load[l] += force / 3.0;
         }
     }

@@ -384,6 +384,24 @@ impl Simulation {
                 );
             }
         }
+        // A given gradient that gravity does not hold: the model moves at the first step.
+        if let Some(g) = self.scenario.model.in_situ.as_ref().and_then(|s| s.gradient) {
+            let rho = self.scenario.rock.density;
+            let grav = self.scenario.model.gravity;
+            for (k, name, c) in [(2, "zz", 2), (4, "yz", 1), (5, "zx", 0)] {
+                let need = rho * grav[c];
+                if (g[k] - need).abs() > 1e-9 * need.abs().max(g[k].abs()).max(1.0) {
+                    say(
+                        "model.in_situ.gradient".into(),
+                        format!(
+                            "the gradient's {name} entry is {} Pa/m but the rock's weight gives ρ·g = {need} Pa per metre \
+                             of depth: the field is not in balance with gravity and the model will move from the first step",
+                            g[k]
+                        ),
+                    );
+                }
+            }
+        }
         for (i, st) in self.scenario.stages.iter().enumerate() {
             for (k, c) in st.joints.iter().enumerate() {
                 friction(&mut say, format!("stages.{i}.joints.{k}.friction"), c.friction);

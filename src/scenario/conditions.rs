@@ -144,6 +144,13 @@ impl ApplySpec {
             ApplyKind::Traction => {
                 self.traction().map_err(|m| PathError::new(format!("{p}.value"), m))?;
             }
+            ApplyKind::InSitu if vel || self.value.is_some() || self.components.is_some() => {
+                return Err(PathError::new(
+                    p.to_string(),
+                    "`in_situ` takes no value: the traction is the model's in-situ stress (model.initial_stress, \
+                     model.in_situ) on each face",
+                ));
+            }
             ApplyKind::Temperature | ApplyKind::HeatFlux => {
                 self.pressure().map_err(|_| {
                     PathError::new(format!("{p}.value"), "needs `value` (K for temperature, W/m2 for heat_flux)")

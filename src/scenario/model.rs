@@ -51,6 +51,9 @@ pub struct ModelSpec {
     /// the matching elastic displacements). Give the boundary loads that hold it.
     #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
     pub initial_stress: Option<[f64; 6]>,
+    /// An in-situ stress that grows with depth below a ground surface (`[model.in_situ]`), added to
+    /// `initial_stress` (then the stress at the surface).
+    pub in_situ: Option<InSituSpec>,
     /// Graded zoning: blocks whose centroid lies in a region's box take its `zone_size` (the first region
     /// that holds it); others `zone_size`. Blocks of different sizes meet through node-to-face
     /// sub-contacts.
@@ -83,6 +86,30 @@ pub struct ZoneRegionSpec {
     pub cuboid: [f64; 6],
     /// Target edge length there (m).
     pub zone_size: f64,
+}
+
+/// An in-situ stress that varies with depth `d = surface − z` (m): `σ(z) = initial_stress + g·d`, with
+/// the gradient `g` (Pa per metre of depth) given, or from the weight of the rock and ratios K0 of the
+/// horizontal to the vertical stress. With `k0` the vertical stress is the weight of the column above,
+/// `σ_zz = −∫ρ|g_z| dz` (tension positive, so negative): the overburden between the surface and the model's
+/// top at `overburden_density`, the model's own rock below it at `rock.density` — so the field is in
+/// balance with gravity inside the model. `σ_xx = k0[0]·σ_zz`, `σ_yy = k0[1]·σ_zz`, no shear.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InSituSpec {
+    /// z of the ground surface (m), where the depth is 0; with `k0` at or above the model's top.
+    pub surface: f64,
+    /// `[K0_x, K0_y]`: the horizontal stresses as fractions of the vertical one (needs gravity along −z).
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
+    pub k0: Option<[f64; 2]>,
+    /// Or the gradient `[xx, yy, zz, xy, yz, zx]` (Pa per metre of depth, tension positive: compression
+    /// growing with depth is negative). In balance with gravity when its zz, yz and zx entries are
+    /// ρ·g_z, ρ·g_y and ρ·g_x (a warning says when they are not).
+    #[serde(default, deserialize_with = "crate::scenario::fixed::option")]
+    pub gradient: Option<[f64; 6]>,
+    /// With `k0`: density (kg/m³) of the ground between the surface and the model's top; default the
+    /// rock's.
+    pub overburden_density: Option<f64>,
 }
 
 /// A box of the model whose contacts take another joint definition.
@@ -193,6 +220,21 @@ pub struct CutSpec {
     pub dip: Option<f64>,
     /// Dip direction (deg, clockwise from north = +y).
     pub dip_direction: Option<f64>,
+    /// A finite fracture on the plane: where the cut's faces lie within the disc, they take its joint.
+    pub disc: Option<DiscSpec>,
+}
+
+/// A fracture disc on a cut's plane, centred at the cut's `point`: the sub-contacts whose gridpoint lies
+/// within `radius` of it (measured in the plane) take `joint` — the fracture — and the rest of the plane
+/// keeps the cut's own joint (an intact bond, Table 1's `*`, so that stimulation can extend the disc).
+/// The disc's edge follows the zoning: a sub-contact is in when its node is.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscSpec {
+    /// Radius (m).
+    pub radius: f64,
+    /// Joint definition inside the disc.
+    pub joint: String,
 }
 
 /// A family of parallel planes at `spacing` through `origin`, spanning the domain.

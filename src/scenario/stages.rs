@@ -265,6 +265,11 @@ pub enum ApplyKind {
     Traction,
     /// Pressure `value = p` (Pa, compressive, along the inward normal) on the group's boundary faces.
     Pressure,
+    /// The traction of the run's in-situ stress field on the group's boundary faces, `σ(x)·n` (no
+    /// `value`): what holds `model.initial_stress` and `model.in_situ` on a face left free to move.
+    /// It is the group's traction (a later `traction` replaces it, `free` removes it).
+    #[serde(rename = "in_situ")]
+    InSitu,
     /// Temperature held at `value` (K) on the group's gridpoints.
     Temperature,
     /// Heat flux `value` (W/m², into the rock) on the group's boundary faces.

@@ -222,6 +222,9 @@ impl Scenario {
                 return Err(PathError::new("model.initial_stress", "stress components must be finite, |σ| <= 1e12 Pa"));
             }
         }
+        if let Some(is) = &self.model.in_situ {
+            self.validate_in_situ(is)?;
+        }
         if let Some(f) = &self.output.fields {
             if f.every == Some(0) {
                 return Err(PathError::new("output.fields.every", "must be at least 1 (steps between frames)"));
@@ -329,6 +332,16 @@ impl Scenario {
         }
         for (i, c) in self.model.cuts.iter().enumerate() {
             check_joint(format!("model.cuts.{i}.joint"), &c.joint)?;
+            if let Some(d) = &c.disc {
+                check_joint(format!("model.cuts.{i}.disc.joint"), &d.joint)?;
+                positive(format!("model.cuts.{i}.disc.radius"), d.radius, "the disc's radius (m)")?;
+                if d.radius > EXTENT_LIMIT {
+                    return Err(PathError::new(
+                        format!("model.cuts.{i}.disc.radius"),
+                        format!("radius must be <= {EXTENT_LIMIT:e} m"),
+                    ));
+                }
+            }
             orientation(&format!("model.cuts.{i}"), c.normal, c.dip, c.dip_direction)?;
         }
         for (i, c) in self.model.joint_sets.iter().enumerate() {
@@ -486,5 +499,58 @@ fn unit_of(k: &str) -> &'static str {
     match k {
         "friction" => "degrees",
         _ => "Pa",
+    }
+}
+
+impl Scenario {
+    /// `[model.in_situ]`: a surface, exactly one of `k0` and `gradient`, values in range. Where the model
+    /// lies against the surface is checked when it is built (`model::build`).
+    fn validate_in_situ(&self, is: &InSituSpec) -> std::result::Result<(), PathError> {
+        coordinate("model.in_situ.surface".into(), &[is.surface])?;
+        match (&is.k0, &is.gradient) {
+            (Some(k), None) => {
+                if k.iter().any(|k| !(k.is_finite() && (0.0..=10.0).contains(k))) {
+                    return Err(PathError::new(
+                        "model.in_situ.k0",
+                        format!("k0 = [K0_x, K0_y] must each be in [0, 10] (got {k:?})"),
+                    ));
+                }
+                let g = self.model.gravity;
+                if !(g[0] == 0.0 && g[1] == 0.0 && g[2] < 0.0) {
+                    return Err(PathError::new(
+                        "model.in_situ.k0",
+                        format!(
+                            "k0 takes the vertical stress from the weight of the rock, which needs model.gravity = \
+                             [0, 0, -g] with g > 0 (got {g:?}); give `gradient` instead for another field"
+                        ),
+                    ));
+                }
+                if let Some(rho) = is.overburden_density {
+                    positive("model.in_situ.overburden_density".into(), rho, "overburden_density (kg/m3)")?;
+                }
+            }
+            (None, Some(g)) => {
+                if g.iter().any(|x| !x.is_finite() || x.abs() > 1e9) {
+                    return Err(PathError::new(
+                        "model.in_situ.gradient",
+                        "gradient components must be finite, |dσ/dd| <= 1e9 Pa/m",
+                    ));
+                }
+                if is.overburden_density.is_some() {
+                    return Err(PathError::new(
+                        "model.in_situ.overburden_density",
+                        "overburden_density goes with k0 (a gradient is given whole)",
+                    ));
+                }
+            }
+            _ => {
+                return Err(PathError::new(
+                    "model.in_situ",
+                    "give exactly one of `k0` (horizontal/vertical ratios, the vertical stress from gravity) and \
+                     `gradient` (Pa per metre of depth, six components)",
+                ))
+            }
+        }
+        Ok(())
     }
 }

@@ -91,11 +91,15 @@ impl Scenario {
                 a.validate(&ap)?;
                 // Loads of one kind on one group replace each other across stages; within one stage two
                 // of the same kind would leave it to the order of the entries: refused.
+                // (`in_situ` is a traction.)
+                let slot = |k: ApplyKind| if k == ApplyKind::InSitu { ApplyKind::Traction } else { k };
                 let load = matches!(
-                    a.kind,
+                    slot(a.kind),
                     ApplyKind::Traction | ApplyKind::Pressure | ApplyKind::HeatFlux | ApplyKind::Convection
                 );
-                if let Some(j) = s.apply[..k].iter().position(|b| load && b.group == a.group && b.kind == a.kind) {
+                if let Some(j) =
+                    s.apply[..k].iter().position(|b| load && b.group == a.group && slot(b.kind) == slot(a.kind))
+                {
                     return Err(PathError::new(
                         format!("{ap}.kind"),
                         format!(
