@@ -226,6 +226,10 @@ column_set! {
             stored: f64, "m^3", STATE, ALWAYS;
             /// Fluid the node held when it became wet (`area·b`, at the pressure it then took).
             seeded: f64, "m^3", STATE, ALWAYS;
+            /// Volume received through its pipes from a well's node so far.
+            well_in: f64, "m^3", STATE, ALWAYS;
+            /// Volume given through its pipes to a well's node so far.
+            well_out: f64, "m^3", STATE, ALWAYS;
             /// Aperture change of this interval times area.
             dv: f64, "m^3", SCRATCH | HALO, ALWAYS;
             /// Net flow into the node of this sub-step (pipes and source).
@@ -240,6 +244,10 @@ column_set! {
             heat_in: f64, "J", STATE, ALWAYS;
             /// Heat that left with the fluid at a held pressure.
             heat_out: f64, "J", STATE, ALWAYS;
+            /// Fluid volume that entered with `heat_in` (injected, or drawn in at a held pressure).
+            v_in: f64, "m^3", STATE, ALWAYS;
+            /// Fluid volume that left with `heat_out`.
+            v_out: f64, "m^3", STATE, ALWAYS;
             /// Heat the fluid gave to the rock of both faces.
             heat_x: f64, "J", STATE, ALWAYS;
             /// Heat of the content of nodes made wet at once (`seeded`), at their fluid temperature.
@@ -259,6 +267,12 @@ column_set! {
         cond: Vec<f64>,
         /// Fluid volume through each of those pipes into its node over the interval (m³), scratch.
         pvol: Vec<f64>,
+        /// Whether each of those pipes comes from a well's node into a node that is not one (empty when
+        /// the model has no well): what `q_well` sums.
+        well_pipe: Vec<bool>,
+        /// Whether each local node is a well's (empty when the model has no well): the wellbore
+        /// exchanges no heat with the rock, the fractures do.
+        is_well: Vec<bool>,
         /// Local nodes in global-id order: the order of every sum over the network that is not a node's
         /// own (dot products of the implicit solve), so that it is the same on every subdomain.
         by_global: Vec<u32>,

@@ -179,6 +179,14 @@ impl Subdomain {
         }
         flow.cond = vec![0.0; flow.pipes.len()];
         flow.pvol = vec![0.0; flow.pipes.len()];
+        if !net.wells.is_empty() {
+            flow.is_well = lists.owned_fn.iter().chain(&lists.ghost_fn).map(|n| net.wells.contains(n)).collect();
+            for &n in lists.owned_fn.iter().chain(&lists.ghost_fn) {
+                let (a, b) = (net.adj_start[n as usize] as usize, net.adj_start[n as usize + 1] as usize);
+                let into = !net.wells.contains(&n);
+                flow.well_pipe.extend(net.adj[a..b].iter().map(|&(m, _)| into && net.wells.contains(&m)));
+            }
+        }
         sc.fprimary = sc_ids
             .iter()
             .map(|&k| match net.of_sub.get(k as usize) {

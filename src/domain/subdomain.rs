@@ -322,6 +322,7 @@ impl Subdomain {
         self.zones.heat = Vec::new();
         (self.flow.pipe_start, self.flow.pipes, self.flow.cond, self.flow.pvol, self.flow.by_global) =
             Default::default();
+        (self.flow.well_pipe, self.flow.is_well) = Default::default();
         self.flow.work = Default::default();
         self.chunks = Vec::new();
         self.pieces = Vec::new();

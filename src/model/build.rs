@@ -102,7 +102,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         .map_err(|m| PathError::new("model.random_planes", m))?;
     }
 
-    let mut discs: Vec<Disc> = Vec::new();
+    let mut discs: Vec<Fracture> = Vec::new();
     for (i, c) in scenario.model.cuts.iter().enumerate() {
         let normal = plane_normal(c.normal, c.dip, c.dip_direction);
         let plane = Plane::through(v3(c.point), normal);
@@ -110,7 +110,14 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         plane_joint.push(joint_index[c.joint.as_str()]);
         if let Some(d) = &c.disc {
             let joint = joint_index[d.joint.as_str()];
-            discs.push(Disc { plane: id, centre: v3(c.point), normal: normal.normalize(), radius: d.radius, joint });
+            discs.push(Fracture {
+                name: d.name.clone().unwrap_or_else(|| format!("cuts.{i}")),
+                plane: id,
+                centre: v3(c.point),
+                normal: normal.normalize(),
+                radius: d.radius,
+                joint,
+            });
         }
         let (next, cut_any) = split_all(&blocks, &plane, id, eps, domain_volume)
             .map_err(|m| PathError::new(format!("model.cuts.{i}"), m))?;
@@ -299,12 +306,18 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         }
     }
     split_discs(&mut m, &discs);
+    m.fractures = discs;
     super::joints::resolve_joints(&mut m, scenario)?;
     m.fluid = scenario.flow;
     m.heat_solver = scenario.thermal;
     m.in_situ = in_situ(&m, scenario)?;
     let carries: Vec<bool> = m.joints.iter().map(|j| j.flow).collect();
-    m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false));
+    let wells: Vec<(usize, Vec3, Vec3)> = (scenario.groups.iter().enumerate())
+        .filter_map(|(i, g)| g.well.as_ref().map(|w| (i, v3(w.from), v3(w.to))))
+        .collect();
+    let segments: Vec<(Vec3, Vec3)> = wells.iter().map(|w| (w.1, w.2)).collect();
+    m.flow = super::flow::build_network(&m, &|j| carries.get(j as usize).copied().unwrap_or(false), &segments)
+        .map_err(|(w, why)| PathError::new(format!("groups.{}.well", wells[w].0), why))?;
     build_groups(&mut m, scenario)?;
     // A zone_stress box that holds no zone centroid would record 0/0 (issue 35): refused like an empty group.
     for (i, h) in scenario.history.iter().enumerate() {
@@ -382,20 +395,11 @@ fn split_all(
     Ok((out, cut_any))
 }
 
-/// A fracture disc on a cut's plane (`model.cuts.N.disc`).
-struct Disc {
-    plane: u32,
-    centre: Vec3,
-    normal: Vec3,
-    radius: f64,
-    joint: u32,
-}
-
 /// Splits every contact on a disc's plane into the part outside the disc (its joint as found) and the
 /// part inside (the disc's joint), each a contact of its own with its sub-contacts, whose gridpoint
 /// decides (distance from the centre in the plane ≤ radius). The two follow each other in contact order,
 /// their areas the sums of their sub-contacts' shares; a contact wholly on one side is kept as it was.
-fn split_discs(m: &mut Model, discs: &[Disc]) {
+fn split_discs(m: &mut Model, discs: &[Fracture]) {
     if discs.is_empty() {
         return;
     }
@@ -406,7 +410,7 @@ fn split_discs(m: &mut Model, discs: &[Disc]) {
         let (s0, s1) = (old.sub_start[c] as usize, old.sub_start[c + 1] as usize);
         let (b, f) = old.a[c];
         let plane = m.blocks.poly[b as usize].faces[f as usize].plane_id;
-        let inside = |k: usize, d: &Disc| {
+        let inside = |k: usize, d: &Fracture| {
             let r = m.gridpoints.pos[subs.node[k] as usize] - d.centre;
             let along = r.dot(&d.normal);
             r.norm_squared() - along * along <= d.radius * d.radius * (1.0 + 1e-12)
@@ -495,6 +499,14 @@ fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
                 let d = p - c;
                 let r = (d - axis * d.dot(&axis)).norm();
                 sel[k] = (r - cy.radius).abs() <= cy.tolerance;
+            }
+        } else if g.well.is_some() {
+            let w = scenario.groups[..i].iter().filter(|g| g.well.is_some()).count();
+            let node = m.flow.wells[w];
+            for (k, &n) in m.flow.of_sub.iter().enumerate() {
+                if n == node {
+                    sel[m.subcontacts.node[k] as usize] = true;
+                }
             }
         } else if let Some(b) = &g.blocks_in_box {
             for (blk, poly) in m.blocks.poly.iter().enumerate() {

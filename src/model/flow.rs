@@ -43,6 +43,8 @@ pub struct FlowNetwork {
     pub adj_start: Vec<u32>,
     /// `(neighbour, factor)` of each node's pipes, by neighbour id.
     pub adj: Vec<(u32, f64)>,
+    /// The node of each well (`groups.N.well`, in group order).
+    pub wells: Vec<u32>,
 }
 
 /// Merges positions that agree within `tol` into one index: a hash grid of cell `tol`, each lookup
@@ -77,8 +79,13 @@ impl PointMerge {
 }
 
 /// Builds the flow network on the joints `carries(joint)` says carry fluid (nodes in the order of their
-/// primary sub-contacts).
-pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
+/// primary sub-contacts), with each well of `wells` (segments) one node: the nodes nearest its crossings
+/// of the flow-carrying planes merged ([`join_wells`]). A well that crosses none is `Err((well, why))`.
+pub fn build_network(
+    m: &Model,
+    carries: &dyn Fn(u32) -> bool,
+    wells: &[(Vec3, Vec3)],
+) -> Result<FlowNetwork, (usize, String)> {
     let sc = &m.subcontacts;
     let scale = m.gridpoints.pos.iter().fold(0.0f64, |s, p| s.max(p.amax())).max(1.0);
     let mut merge = PointMerge { tol: 1e-9 * scale, cells: HashMap::new() };
@@ -100,6 +107,7 @@ pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
         net.area[n as usize] += sc.area[k];
         net.of_sub[k] = n;
     }
+    join_wells(m, &mut net, wells)?;
     // Pipes from the triangles of side a's face of every flow-carrying contact — of every run of
     // contacts between the same two faces (a contact split by a fracture disc: fluid crosses its rim).
     let mut pipes: HashMap<[u32; 2], f64> = HashMap::new();
@@ -155,7 +163,104 @@ pub fn build_network(m: &Model, carries: &dyn Fn(u32) -> bool) -> FlowNetwork {
         net.adj.extend_from_slice(&l);
         net.adj_start.push(net.adj.len() as u32);
     }
-    net
+    Ok(net)
+}
+
+/// The plane (`Face::plane_id` of side a) a flow node lies on, through its primary sub-contact.
+pub fn node_plane(m: &Model, net: &FlowNetwork, n: usize) -> u32 {
+    let c = m.subcontacts.contact[net.primary[n] as usize] as usize;
+    let (b, f) = m.contacts.a[c];
+    m.blocks.poly[b as usize].faces[f as usize].plane_id
+}
+
+/// Merges, for each well, the node nearest its crossing of every flow-carrying plane it crosses (within
+/// the node's size, `√area`) into one node: the lowest-id one survives with the sum of their areas and
+/// the lowest primary sub-contact; the nodes after it are renumbered in order. Records the well nodes
+/// in `net.wells`.
+fn join_wells(m: &Model, net: &mut FlowNetwork, wells: &[(Vec3, Vec3)]) -> Result<(), (usize, String)> {
+    if wells.is_empty() {
+        return Ok(());
+    }
+    let mut alias: Vec<u32> = (0..net.pos.len() as u32).collect();
+    let mut chosen: Vec<Vec<u32>> = Vec::new();
+    for (w, &(a, b)) in wells.iter().enumerate() {
+        // Per plane, the nearest node to the crossing: (plane, distance, node).
+        let mut best: Vec<(u32, f64, u32)> = Vec::new();
+        for n in 0..net.pos.len() {
+            let c = m.subcontacts.contact[net.primary[n] as usize] as usize;
+            let normal = m.contacts.normal[c];
+            let p = net.pos[n];
+            let (sa, sb) = ((a - p).dot(&normal), (b - p).dot(&normal));
+            if sa * sb > 0.0 || sa == sb {
+                continue;
+            }
+            let x = a + (b - a) * (sa / (sa - sb));
+            let d = (x - p).norm();
+            if d > net.area[n].sqrt() {
+                continue;
+            }
+            let plane = node_plane(m, net, n);
+            match best.iter_mut().find(|e| e.0 == plane) {
+                Some(e) if d < e.1 => *e = (plane, d, n as u32),
+                Some(_) => {}
+                None => best.push((plane, d, n as u32)),
+            }
+        }
+        if best.is_empty() {
+            return Err((
+                w,
+                format!(
+                    "the well from ({}, {}, {}) to ({}, {}, {}) crosses no joint that carries fluid within a zone of \
+                     a flow node (a fracture disc it misses, or a segment that stops short of the plane)",
+                    a.x, a.y, a.z, b.x, b.y, b.z
+                ),
+            ));
+        }
+        let mut nodes: Vec<u32> = best.iter().map(|e| e.2).collect();
+        nodes.sort_unstable();
+        for (v, other) in chosen.iter().enumerate() {
+            if let Some(n) = nodes.iter().find(|n| other.contains(n)) {
+                let p = net.pos[*n as usize];
+                return Err((w, format!("the well meets well {v} at the flow node at ({}, {}, {})", p.x, p.y, p.z)));
+            }
+        }
+        for &n in &nodes[1..] {
+            alias[n as usize] = nodes[0];
+        }
+        chosen.push(nodes);
+    }
+    // Renumber: survivors in order, merged nodes onto their survivor.
+    let mut new_id = vec![NONE; net.pos.len()];
+    let mut next = 0u32;
+    for n in 0..net.pos.len() {
+        if alias[n] == n as u32 {
+            new_id[n] = next;
+            next += 1;
+        }
+    }
+    let mut out = FlowNetwork { of_sub: net.of_sub.clone(), ..Default::default() };
+    for n in 0..net.pos.len() {
+        if alias[n] == n as u32 {
+            out.pos.push(net.pos[n]);
+            out.area.push(0.0);
+            out.joint.push(net.joint[n]);
+            out.primary.push(net.primary[n]);
+        }
+    }
+    for n in 0..net.pos.len() {
+        let s = new_id[alias[n] as usize] as usize;
+        out.area[s] += net.area[n];
+        if net.primary[n] < out.primary[s] {
+            out.primary[s] = net.primary[n];
+            out.joint[s] = net.joint[n];
+        }
+    }
+    for k in out.of_sub.iter_mut().filter(|k| **k != NONE) {
+        *k = new_id[alias[*k as usize] as usize];
+    }
+    out.wells = chosen.iter().map(|nodes| new_id[nodes[0] as usize]).collect();
+    *net = out;
+    Ok(())
 }
 
 /// The flow nodes of group `g`: those of the sub-contacts whose gridpoint (side a) the group selects,
@@ -234,7 +339,7 @@ mod tests {
                  cuts = [{{ joint = \"j\", point = [0, 0, 0.5], normal = [0, 0, 1] }}]\n{ROCK}"
             );
             let m = model(&text);
-            let net = build_network(&m, &|_| true);
+            let net = build_network(&m, &|_| true, &[]).expect("network");
             let area: f64 = net.area.iter().sum();
             assert!((area - 1.0).abs() < 1e-12, "area {area}");
             assert!(net.factor.iter().all(|&g| g >= -1e-12), "structured faces give no negative pipe");
@@ -272,12 +377,12 @@ mod tests {
         assert!((disc + rest - 1.0).abs() < 1e-12, "the plane's area {}", disc + rest);
         let contact_area: f64 = m.contacts.area.iter().sum();
         assert!((contact_area - 1.0).abs() < 1e-12, "contact areas {contact_area}");
-        let net = build_network(&m, &|_| true);
+        let net = build_network(&m, &|_| true, &[]).expect("network");
         let q = through_flow(&net);
         assert!((q - 1.0).abs() < 1e-9, "flow {q} across the disc's rim, expected 1");
         // Only the disc carries fluid: its network holds its sub-contacts and no more.
         let d = m.joint("d").expect("disc joint") as u32;
-        let net = build_network(&m, &|j| j == d);
+        let net = build_network(&m, &|j| j == d, &[]).expect("network");
         let area: f64 = net.area.iter().sum();
         assert!((area - disc).abs() < 1e-12, "disc network area {area} against {disc}");
     }
@@ -292,7 +397,7 @@ mod tests {
              {{ joint = \"j\", point = [0.5, 0, 0], normal = [1, 0, 0] }}]\n{ROCK}"
         );
         let m = model(&text);
-        let net = build_network(&m, &|_| true);
+        let net = build_network(&m, &|_| true, &[]).expect("network");
         let area: f64 = net.area.iter().sum();
         assert!((area - 2.0).abs() < 1e-12, "two 1 m² planes: {area}");
         // Nodes on the intersection line x = 0.5, z = 0.5 belong to both planes: 5 of them, merged.

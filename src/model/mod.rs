@@ -235,6 +235,25 @@ pub struct Model {
     pub heat_solver: crate::scenario::ThermalSpec,
     /// In-situ stress the run starts from.
     pub in_situ: InSitu,
+    /// The fracture discs (`model.cuts.N.disc`), in cut order.
+    pub fractures: Vec<Fracture>,
+}
+
+/// A fracture disc on a cut's plane.
+#[derive(Clone, Debug, Default)]
+pub struct Fracture {
+    /// Its name (`disc.name`, default `cuts.N`).
+    pub name: String,
+    /// The plane id of its cut (`Face::plane_id` of the faces it made).
+    pub plane: u32,
+    /// Centre (m).
+    pub centre: Vec3,
+    /// Unit normal.
+    pub normal: Vec3,
+    /// Radius (m).
+    pub radius: f64,
+    /// Joint definition inside the disc.
+    pub joint: u32,
 }
 
 /// The in-situ stress field a run starts from (`model.initial_stress`, `model.in_situ`), linear in

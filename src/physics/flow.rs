@@ -174,6 +174,7 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, interval: f64, 
     if heat {
         fl.pvol.iter_mut().for_each(|v| *v = 0.0);
     }
+    let wells = !fl.well_pipe.is_empty();
     for _ in 0..n {
         for i in 0..n_all {
             if fl.wet[i] == DRY {
@@ -186,6 +187,9 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, interval: f64, 
                 let qk = fl.cond[k] * (fl.p[j] - fl.p[i]);
                 if heat {
                     fl.pvol[k] += qk * dt;
+                }
+                if wells && fl.well_pipe[k] {
+                    well_volume(fl, i, qk * dt);
                 }
                 q += qk;
             }
@@ -210,6 +214,16 @@ pub fn flow_interval(sub: &mut Subdomain, t: &mut dyn Transport, interval: f64, 
     }
     runaway(sub)?;
     Ok(n)
+}
+
+/// Books `v` (m³, into node `i` from a well's node through one pipe) as received or given.
+#[inline]
+fn well_volume(fl: &mut FlowFields, i: usize, v: f64) {
+    if v > 0.0 {
+        fl.well_in[i] += v;
+    } else {
+        fl.well_out[i] -= v;
+    }
 }
 
 /// Refuses a fluid pressure past `limit` = 1000 × the stiffer of the rock's P-wave modulus and `K_w`
@@ -352,6 +366,9 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64, f
         for k in s..e {
             let j = fl.pipes[k].0 as usize;
             fl.pvol[k] = dt * fl.cond[k] * (x[j] - x[i]);
+            if fl.well_pipe.get(k) == Some(&true) {
+                well_volume(fl, i, fl.pvol[k]);
+            }
         }
     }
     for i in 0..n {

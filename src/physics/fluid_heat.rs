@@ -83,7 +83,7 @@ pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) ->
             ext_in[i] = fl.q_src[i] * dt;
             m_new[i] = fl.mf[i] + vin - vout + ext_in[i];
         }
-        fl.hx[i] = if exchange {
+        fl.hx[i] = if exchange && fl.is_well.get(i) != Some(&true) {
             let v = fl.area[i] * fl.b[i];
             let part = if fl.wet[i] == FILLING { (fl.fill[i] / v).clamp(0.0, 1.0) } else { 1.0 };
             f.heat_transfer * fl.area[i] * part
@@ -128,6 +128,8 @@ pub fn fluid_heat(fl: &mut FlowFields, f: &FlowSpec, dt: f64, exchange: bool) ->
         let i = i as usize;
         fl.heat_in[i] += rc * ext_in[i] * fl.t_in[i];
         fl.heat_out[i] += rc * leave[i] * fl.tf[i];
+        fl.v_in[i] += ext_in[i];
+        fl.v_out[i] += leave[i];
         fl.heat_x[i] += dt * fl.hx[i] * (2.0 * fl.tf[i] - fl.ta[i] - fl.tb[i]);
         fl.mf[i] = m_new[i];
     }

@@ -226,9 +226,10 @@ pub(crate) fn row_bounds(sub: &Subdomain, out: &mut Vec<f64>) {
             let s = s as usize;
             let h = sub.conductance[sub.sc.joint[s] as usize];
             r += 2.0 * h * sub.sc.area[s] * w.abs();
-            if sub.sc.fprimary[s] {
-                // The fluid's exchange, at most h·A of the node.
-                r += sub.settings.fluid.heat_transfer * sub.flow.area[sub.sc.fnode[s] as usize] * w.abs();
+            let n = sub.sc.fnode[s] as usize;
+            if sub.sc.fprimary[s] && sub.flow.is_well.get(n) != Some(&true) {
+                // The fluid's exchange, at most h·A of the node (none at a well's).
+                r += sub.settings.fluid.heat_transfer * sub.flow.area[n] * w.abs();
             }
         }
         out.push(r);
@@ -285,7 +286,10 @@ pub fn stage_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport:
         let mut r =
             crate::domain::Reduction { max: if limit.is_finite() { 1.0 / limit } else { 0.0 }, ..Default::default() };
         transport.reduce(&mut r);
-        dt *= solver.step_factor;
+        dt = match solver.step {
+            Some(step) => step.max(dt),
+            None => dt * solver.step_factor,
+        };
         if r.max > 0.0 {
             dt = dt.min(safety / r.max);
         }

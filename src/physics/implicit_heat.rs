@@ -89,8 +89,9 @@ pub fn exchange_limit(sub: &Subdomain) -> f64 {
         let mut hx = 0.0;
         for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
             let s = s as usize;
-            if sub.sc.fprimary[s] {
-                hx += h * sub.flow.area[sub.sc.fnode[s] as usize] * w.abs();
+            let n = sub.sc.fnode[s] as usize;
+            if sub.sc.fprimary[s] && sub.flow.is_well.get(n) != Some(&true) {
+                hx += h * sub.flow.area[n] * w.abs();
             }
         }
         if hx > 0.0 {

@@ -134,9 +134,24 @@ impl Cx<'_, '_> {
                 r.sums[NAMES.len() + bit].add(f64::from(st.past >> bit & 1));
             }
         }
+        // The fluid's totals over the owned flow nodes, in the slots after the counts.
+        let fl = &self.sub.flow;
+        let base = 2 * NAMES.len();
+        let fluid = !self.sh.model.flow.pos.is_empty();
+        if fluid {
+            for i in 0..fl.n_owned {
+                for (k, v) in [fl.injected[i], fl.outflow[i], fl.heat_in[i], fl.heat_out[i], fl.v_in[i], fl.v_out[i]]
+                    .into_iter()
+                    .enumerate()
+                {
+                    r.sums[base + k].add(v);
+                }
+            }
+        }
         self.t.reduce(&mut r);
         self.check_peers()?;
         let count = |k: usize| r.sums[k].value() as u64;
+        let total = |k: usize| r.sums[base + k].value();
         Ok(crate::io::summary::PhaseEnd {
             time: self.sub.time,
             thermal_time: self.sub.thermal_time,
@@ -145,6 +160,14 @@ impl Cx<'_, '_> {
             failed_now: NAMES.iter().enumerate().map(|(b, n)| (n.to_string(), count(b))).collect(),
             failed_ever: NAMES.iter().enumerate().map(|(b, n)| (n.to_string(), count(NAMES.len() + b))).collect(),
             relax_unconverged: std::mem::take(&mut self.unconverged),
+            fluid: fluid.then(|| crate::io::summary::FluidTotals {
+                injected: total(0),
+                outflow: total(1),
+                heat_in: total(2),
+                heat_out: total(3),
+                v_in: total(4),
+                v_out: total(5),
+            }),
         })
     }
 

@@ -171,6 +171,12 @@ impl Simulation {
             temperature: summary::TemperatureSummary::of(&self.model, &self.state),
             thermal_time: self.state.thermal_time,
             flow: summary::FlowSummary::of(&self.model, &self.state, self.scenario.output.fracture_profile.as_ref()),
+            fractures: summary::FractureSummary::of(&self.model, &self.state),
+            seasons: summary::SeasonSummary::of(
+                &driven.stages,
+                self.scenario.thermal.initial_temperature,
+                crate::physics::coupling::capacity(&self.scenario.flow),
+            ),
             heat: (physics_of(&self.scenario) & crate::domain::columns::HEAT != 0)
                 .then(|| summary::HeatSummary::of(&self.model, &self.state)),
             stages: driven.stages,

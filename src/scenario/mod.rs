@@ -94,6 +94,10 @@ pub struct ThermalSpec {
     /// Implicit and RKL2 schemes: the thermal step as a multiple of the explicit stable step (≥ 1, at most
     /// 1e4), default 10.
     pub step_factor: f64,
+    /// Implicit scheme: the thermal step in seconds instead (at least the explicit stable step, at most
+    /// the fluid exchange's limit): a step chosen for the accuracy of a season's transient, the same on
+    /// any zoning.
+    pub step: Option<f64>,
     /// Implicit scheme: the solve stops when the largest residual heat flow at a gridpoint is at most this
     /// times the mean summed magnitude of the flows at a gridpoint, (0, 1e-3], default 1e-10.
     pub tolerance: f64,
@@ -121,6 +125,7 @@ impl Default for ThermalSpec {
             capacity_scaling: false,
             scheme: ThermalScheme::Explicit,
             step_factor: 10.0,
+            step: None,
             tolerance: 1e-10,
         }
     }
@@ -383,6 +388,27 @@ pub struct GroupSpec {
     pub blocks_in_box: Option<[f64; 6]>,
     /// Points at `radius` from an axis, within `tolerance`.
     pub cylinder: Option<CylinderGroupSpec>,
+    /// A well: the segment `from`–`to` and the fractures it crosses (see [`WellGroupSpec`]).
+    pub well: Option<WellGroupSpec>,
+}
+
+/// A well through the fractures (`groups.N.well`): the segment from `from` to `to` (m). On every plane
+/// of flow-carrying joints it crosses, the flow node nearest the crossing point (within the node's own
+/// size, the square root of its area) joins the well, and the well's nodes are merged into one flow node
+/// — the wellbore, one pressure along its length (its own flow resistance neglected: a 0.1 m bore over
+/// 10 m conducts π r⁴/(8ηL) ≈ 4e-3 m³/(Pa·s), some 10⁷ times a 0.1 mm fracture's b³/12η), whose pipes are
+/// those of every fracture at its crossing. An `injection` or `fluid_pressure` on the group enters there,
+/// and the network itself shares it among the fractures. The group selects the gridpoints of that node's
+/// sub-contacts.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WellGroupSpec {
+    /// One end (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
+    pub from: [f64; 3],
+    /// The other end (m).
+    #[serde(deserialize_with = "crate::scenario::fixed::array")]
+    pub to: [f64; 3],
 }
 
 /// Selection of the points at a distance `radius` from the axis through `center` along `axis`.

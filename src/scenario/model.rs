@@ -231,6 +231,8 @@ pub struct CutSpec {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DiscSpec {
+    /// Name in `summary.json` `fractures` (default `cuts.N`).
+    pub name: Option<String>,
     /// Radius (m).
     pub radius: f64,
     /// Joint definition inside the disc.

@@ -203,6 +203,15 @@ impl Scenario {
                 format!("step_factor must be a number in [1, 1e4] (got {})", th.step_factor),
             ));
         }
+        if let Some(step) = th.step {
+            positive("thermal.step".into(), step, "step (s)")?;
+            if th.scheme != ThermalScheme::Implicit {
+                return Err(PathError::new(
+                    "thermal.step",
+                    "a step in seconds is for scheme = \"implicit\" (the RKL2 super-step is step_factor stable steps)",
+                ));
+            }
+        }
         if !(th.tolerance > 0.0 && th.tolerance <= 1e-3) {
             return Err(PathError::new(
                 "thermal.tolerance",
@@ -396,12 +405,26 @@ impl Scenario {
             let n = g.cuboid.is_some() as u8
                 + g.plane.is_some() as u8
                 + g.blocks_in_box.is_some() as u8
-                + g.cylinder.is_some() as u8;
+                + g.cylinder.is_some() as u8
+                + g.well.is_some() as u8;
             if n != 1 {
                 return Err(PathError::new(
                     format!("groups.{i}"),
-                    "give exactly one of `box`, `plane`, `blocks_in_box` or `cylinder`",
+                    "give exactly one of `box`, `plane`, `blocks_in_box`, `cylinder` or `well`",
                 ));
+            }
+            if let Some(w) = &g.well {
+                coordinate(format!("groups.{i}.well.from"), &w.from)?;
+                coordinate(format!("groups.{i}.well.to"), &w.to)?;
+                if w.from == w.to {
+                    return Err(PathError::new(format!("groups.{i}.well.to"), "a well needs `to` != `from`"));
+                }
+                if !self.joints.iter().any(|j| j.flow) {
+                    return Err(PathError::new(
+                        format!("groups.{i}.well"),
+                        "a well joins the fractures that carry fluid, and no joint does (give a joint flow = true)",
+                    ));
+                }
             }
             if let Some(c) = &g.cylinder {
                 positive(format!("groups.{i}.cylinder.radius"), c.radius, "radius (m)")?;
