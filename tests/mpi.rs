@@ -113,6 +113,21 @@ fn the_coarse_pkn_on_ranks_is_the_threads_bits() {
     same_bits("pkn", "pkn.toml", &sets, &[(2, 1), (3, 1)]);
 }
 
+/// The coarse reservoir (issue 32): wells, discs, in-situ stress with depth, two short seasons.
+#[test]
+fn the_coarse_reservoir_on_ranks_is_the_threads_bits() {
+    let sets = [
+        "model.zone_size=12",
+        "model.zone_regions.0.zone_size=4",
+        "stages.1.duration=864000",
+        "stages.2.duration=86400",
+        "stages.3.duration=864000",
+        "stages.4.duration=86400",
+        "cycles.0.repeat=1",
+    ];
+    same_bits("reservoir", "reservoir_ftes.toml", &sets, &[(2, 1), (3, 1)]);
+}
+
 /// The checkpoint file at `step` in `dir`.
 fn checkpoint_at(dir: &Path, step: u64) -> PathBuf {
     let f = dir.join("checkpoints").join(format!("ckpt-{step:012}.h5"));

@@ -37,7 +37,15 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
     ]);
     assert_eq!(code, 0, "{table}\n{err}");
     let text = std::fs::read_to_string(&doc).expect("validation.md");
-    for name in ["cube_tension_rigid", "cube_tension", "hollow_cylinder_tm", "fluid_channel", "pkn", "pkn_long_quick"] {
+    for name in [
+        "cube_tension_rigid",
+        "cube_tension",
+        "hollow_cylinder_tm",
+        "fluid_channel",
+        "pkn",
+        "pkn_long_quick",
+        "reservoir_ftes",
+    ] {
         assert!(table.contains(&format!("| {name} |")), "{name} in the printed table");
         assert!(text.contains(&format!("| {name} |")), "{name} in validation.md");
         assert!(is_png(&dir.join("doc/validation").join(format!("{name}.png"))), "{name}.png");
@@ -119,8 +127,10 @@ fn a_failing_problem_is_a_failed_row_and_plot_names_what_is_missing() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("cube_tension_rigid.toml: the run failed"), "{err}");
     let failed = table.lines().filter(|l| l.contains("the run completes") && l.ends_with("| **no** |")).count();
-    assert_eq!(failed, 9, "every quick problem failed to run:\n{table}");
-    assert!(std::fs::read_to_string(&doc).expect("validation.md written").contains("9 of 9 checks below their floor"));
+    assert_eq!(failed, 10, "every quick problem failed to run:\n{table}");
+    assert!(std::fs::read_to_string(&doc)
+        .expect("validation.md written")
+        .contains("10 of 10 checks below their floor"));
     let (code, _, err) = granite(&["plot", dir.join("nothing").to_str().expect("utf8")]);
     assert_ne!(code, 0);
     assert!(err.contains("history.csv"), "{err}");

@@ -98,6 +98,24 @@ pub enum ReferenceSpec {
         /// History columns of the temperatures there.
         columns: Vec<String>,
     },
+    /// A seasonal store (issue 32): the balances, the heat each `charge` season injected against the
+    /// injected water's own above the initial temperature, `ρ_f c_f (t_in − T₀)·rate·duration`, and the
+    /// per-season table (`summary.json` `seasons`, `fractures`) with the production temperatures of the
+    /// history `columns` against the thermal time column `time` as a figure.
+    Seasons {
+        /// The charging stage.
+        charge: String,
+        /// Injection rate of the charge (m³/s).
+        rate: f64,
+        /// Temperature of the injected water (K).
+        t_in: f64,
+        /// History columns of fluid temperatures to draw (K).
+        #[serde(default)]
+        columns: Vec<String>,
+        /// History column of the thermal time (s), default `t_th`.
+        #[serde(default = "default_thermal_time")]
+        time: String,
+    },
     /// SPEC.md problem 4: the paper's fracture lengths (m) after the injection, the first heating and
     /// the four cycles, against `summary.json` `stages[].end.fracture_length`.
     FtesPaper {
@@ -113,6 +131,10 @@ pub enum ReferenceSpec {
         #[serde(default = "default_cool")]
         cooling: String,
     },
+}
+
+fn default_thermal_time() -> String {
+    "t_th".into()
 }
 
 fn default_inject() -> String {

@@ -133,6 +133,8 @@ const PENNY_K: Floors = &[("radius", 0.07), ("width", 0.07), ("pressure", 0.07),
 const STEADY: Floors = &[("T", 1e-3)];
 const STEP: Floors = &[("T", 0.1)];
 const CHANNEL: Floors = &[("balance", 1e-10)];
+// Issue 32: balances as the other coupled problems; each charge's heat is the injected water's to rounding.
+const SEASONS: Floors = &[("balance", 1e-10), ("heat", 1e-9)];
 const NONE: Floors = &[];
 
 /// The reference problems, in the order of the table.
@@ -238,6 +240,13 @@ pub const PROBLEMS: &[Problem] = &[
     Problem { scenario: "ftes_50c.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: NONE },
     Problem { scenario: "ftes_50c_coulomb.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: NONE },
     Problem { scenario: "ftes_150c.toml", quick: None, full: Some(&[]), quick_floors: NONE, full_floors: NONE },
+    Problem {
+        scenario: "reservoir_ftes.toml",
+        quick: Some(&["model.zone_size=12", "model.zone_regions.0.zone_size=4"]),
+        full: Some(&[]),
+        quick_floors: SEASONS,
+        full_floors: SEASONS,
+    },
 ];
 
 /// The checks across the FTES scenarios (SPEC.md problem 4's trends), from their `values`.

@@ -1,0 +1,101 @@
+//! The reservoir-scale FTES model (issue 32), coarse: `scenarios/reservoir_ftes.toml` zoned 12 m / 4 m
+//! (5 040 zones), its seasons shortened. Its balances close, the heat the injector put in is the
+//! injected water's above the reservoir temperature (computed here), the wells' water is shared among
+//! the five fractures by the network and none is lost on the way, the run is bitwise on 1, 2 and 3
+//! subdomains, and a restart from inside a season gives the same bits and the same seasons.
+
+mod common;
+use granite::io::checkpoint;
+use granite::run::{CheckpointPolicy, RunOptions, Simulation};
+use granite::scenario;
+
+/// The coarse variant, charge and discharge 20 days each with 5-day rests, once.
+const SETS: [&str; 7] = [
+    "model.zone_size=12",
+    "model.zone_regions.0.zone_size=4",
+    "stages.1.duration=1728000",
+    "stages.2.duration=432000",
+    "stages.3.duration=1728000",
+    "stages.4.duration=432000",
+    "cycles.0.repeat=1",
+];
+
+fn sim(sets: &[&str]) -> Simulation {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (sc, src) = scenario::load(&common::scenario_path("reservoir_ftes.toml"), &sets).expect("loads");
+    Simulation::new(sc, &src).expect("builds")
+}
+
+fn opts(threads: usize, restart: Option<std::path::PathBuf>) -> RunOptions {
+    let checkpoints = CheckpointPolicy { keep: 100, every_steps: Some(2000), ..Default::default() };
+    RunOptions { threads, checkpoints, restart, ..RunOptions::threads(threads) }
+}
+
+#[test]
+fn two_short_seasons_balance_share_the_wells_and_restart_bitwise() {
+    let first = common::scratch("reservoir-first");
+    let s = sim(&SETS).run_with(&first, &opts(2, None)).expect("runs");
+    assert_eq!(s.counts.zones, 5040);
+    let names: Vec<&str> = s.seasons.iter().map(|x| x.name.as_str()).collect();
+    assert_eq!(names, ["charge (cycle 1)", "rest1 (cycle 1)", "discharge (cycle 1)", "rest2 (cycle 1)"]);
+    let f = s.flow.as_ref().expect("flow");
+    let h = s.heat.as_ref().expect("heat");
+    assert!(f.balance.abs() <= 1e-10, "fluid balance {}", f.balance);
+    assert!(h.rock_balance.abs() <= 1e-10 && h.fluid_balance.abs() <= 1e-10, "{h:?}");
+    // 0.5 l/s for 20 days at 90 °C over the reservoir's 25 °C, ρ_f c_f = 1000 × 4180 J/(m³ K).
+    let charge = &s.seasons[0];
+    let volume = 5e-4 * 1728000.0;
+    let heat = 1000.0 * 4180.0 * (363.15 - 298.15) * volume;
+    assert!((charge.fluid_injected - volume).abs() < 1e-9 * volume, "{charge:?}");
+    assert!((charge.heat_injected - heat).abs() < 1e-9 * heat, "{} J against {heat} J", charge.heat_injected);
+    assert!(charge.heat_recovered > 0.0 && charge.heat_recovered < charge.heat_injected, "{charge:?}");
+    let discharge = &s.seasons[2];
+    assert!(discharge.heat_injected.abs() < 1e-6 * heat, "water at T0 brings no heat: {discharge:?}");
+    assert!(discharge.heat_recovered > 0.0, "{discharge:?}");
+    let rf = s.seasons[3].recovery_factor.expect("a recovery factor");
+    assert!(rf > 0.0 && rf < 1.0, "recovery factor {rf}");
+    assert!((s.seasons[3].heat_stored - (heat - charge.heat_recovered - discharge.heat_recovered)).abs() < 1e-6 * heat);
+    // Five identical discs: each takes a fifth; what the wells gave them is what was injected, less the
+    // wells' own compression (m³ to 1e-6 of the volume).
+    assert_eq!(s.fractures.len(), 5);
+    let given: f64 = s.fractures.iter().map(|x| x.well_inflow).sum();
+    let taken: f64 = s.fractures.iter().map(|x| x.well_outflow).sum();
+    assert!((given - 2.0 * volume).abs() < 1e-6 * volume, "wells gave {given} m³ of {} injected", 2.0 * volume);
+    assert!((taken - f.outflow).abs() < 1e-6 * volume, "producers took {taken} m³, {} left", f.outflow);
+    for x in &s.fractures {
+        assert!((x.flow_share - 0.2).abs() < 1e-9, "{}: share {}", x.name, x.flow_share);
+        assert!(x.disc_area > 0.9 * std::f64::consts::PI * 64.0 && x.wet_area > 0.0, "{x:?}");
+    }
+    for threads in [1usize, 3] {
+        let d = common::scratch(&format!("reservoir-{threads}"));
+        let o = sim(&SETS).run_with(&d, &RunOptions::threads(threads)).expect("runs");
+        assert_eq!(o.state_hash, s.state_hash, "{threads} subdomains");
+    }
+    // A checkpoint inside the charge (entry 1, past its first step), restarted on 1 and 3 threads.
+    let inside = checkpoint::list(&first.join("checkpoints"))
+        .expect("list")
+        .into_iter()
+        .find(|p| checkpoint::read(p).is_ok_and(|c| c.stage == 1 && c.stage_step > 0))
+        .expect("a checkpoint inside the charge");
+    let seasons = serde_json::to_string(&s.seasons).expect("json");
+    for threads in [1usize, 3] {
+        let d = common::scratch(&format!("reservoir-restart-{threads}"));
+        std::fs::copy(first.join("history.csv"), d.join("history.csv")).expect("copy");
+        let r = sim(&SETS).run_with(&d, &opts(threads, Some(inside.clone()))).expect("restart");
+        assert_eq!(r.state_hash, s.state_hash, "restart inside the charge on {threads} threads");
+        assert_eq!(serde_json::to_string(&r.seasons).expect("json"), seasons);
+    }
+}
+
+/// The network shares a well's water by what each fracture conducts: one disc made larger (10 m
+/// against 8 m) takes more than a fifth, the others less, and the shares sum to 1.
+#[test]
+fn a_larger_disc_takes_more_of_the_wells_water() {
+    let mut sets = SETS.to_vec();
+    sets.extend(["model.cuts.2.disc.radius=10", "stages.2.duration=86400", "stages.3.duration=86400"]);
+    let d = common::scratch("reservoir-unequal");
+    let s = sim(&sets).run_with(&d, &RunOptions::threads(2)).expect("runs");
+    let shares: Vec<f64> = s.fractures.iter().map(|x| x.flow_share).collect();
+    assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{shares:?}");
+    assert!(shares[2] > 0.2 && shares.iter().enumerate().all(|(k, &x)| k == 2 || x < shares[2]), "{shares:?}");
+}
