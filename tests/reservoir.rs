@@ -26,15 +26,16 @@ fn sim(sets: &[&str]) -> Simulation {
     Simulation::new(sc, &src).expect("builds")
 }
 
-fn opts(threads: usize, restart: Option<std::path::PathBuf>) -> RunOptions {
-    let checkpoints = CheckpointPolicy { keep: 100, every_steps: Some(2000), ..Default::default() };
-    RunOptions { threads, checkpoints, restart, ..RunOptions::threads(threads) }
+/// A checkpoint at every step (kept), so that one lies inside the charge.
+fn every_step(threads: usize) -> RunOptions {
+    let checkpoints = CheckpointPolicy { keep: 100, every_steps: Some(1), ..Default::default() };
+    RunOptions { threads, checkpoints, ..RunOptions::threads(threads) }
 }
 
 #[test]
 fn two_short_seasons_balance_share_the_wells_and_restart_bitwise() {
     let first = common::scratch("reservoir-first");
-    let s = sim(&SETS).run_with(&first, &opts(2, None)).expect("runs");
+    let s = sim(&SETS).run_with(&first, &every_step(2)).expect("runs");
     assert_eq!(s.counts.zones, 5040);
     let names: Vec<&str> = s.seasons.iter().map(|x| x.name.as_str()).collect();
     assert_eq!(names, ["charge (cycle 1)", "rest1 (cycle 1)", "discharge (cycle 1)", "rest2 (cycle 1)"]);
@@ -81,7 +82,8 @@ fn two_short_seasons_balance_share_the_wells_and_restart_bitwise() {
     for threads in [1usize, 3] {
         let d = common::scratch(&format!("reservoir-restart-{threads}"));
         std::fs::copy(first.join("history.csv"), d.join("history.csv")).expect("copy");
-        let r = sim(&SETS).run_with(&d, &opts(threads, Some(inside.clone()))).expect("restart");
+        let o = RunOptions { restart: Some(inside.clone()), ..RunOptions::threads(threads) };
+        let r = sim(&SETS).run_with(&d, &o).expect("restart");
         assert_eq!(r.state_hash, s.state_hash, "restart inside the charge on {threads} threads");
         assert_eq!(serde_json::to_string(&r.seasons).expect("json"), seasons);
     }
