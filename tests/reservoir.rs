@@ -101,3 +101,29 @@ fn a_larger_disc_takes_more_of_the_wells_water() {
     assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{shares:?}");
     assert!(shares[2] > 0.2 && shares.iter().enumerate().all(|(k, &x)| k == 2 || x < shares[2]), "{shares:?}");
 }
+
+/// What a reservoir scenario can get wrong is named at its key, with the file's line: a well that
+/// crosses no fracture, a disc of no size or of an unknown joint, a well with both ends at one point,
+/// a thermal step in seconds for a scheme that has none.
+#[test]
+fn wells_discs_and_steps_refuse_what_they_cannot_mean() {
+    let error = |extra: &[&str]| {
+        let mut sets: Vec<String> = SETS.iter().map(|s| s.to_string()).collect();
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        match scenario::load(&common::scenario_path("reservoir_ftes.toml"), &sets) {
+            Err(e) => e.to_string(),
+            Ok((sc, src)) => Simulation::new(sc, &src).err().map(|e| e.to_string()).unwrap_or_default(),
+        }
+    };
+    for (sets, want) in [
+        (&["groups.6.well.from=[0, -25, -500]", "groups.6.well.to=[60, -25, -500]"][..], "crosses no joint"),
+        (&["model.cuts.0.disc.radius=0"][..], "radius"),
+        (&["model.cuts.0.disc.joint=\"nothing\""][..], "no joint named"),
+        (&["groups.7.well.to=[0, 5, -500]"][..], "`to` != `from`"),
+        (&["thermal.scheme=\"rkl2\""][..], "a step in seconds is for scheme"),
+    ] {
+        let e = error(sets);
+        assert!(e.contains(want), "{sets:?}: want '{want}' in: {e}");
+        assert!(e.contains("reservoir_ftes.toml") || e.contains("--set"), "{sets:?}: located: {e}");
+    }
+}
