@@ -7,6 +7,8 @@ use crate::io::plot::{Figure, Panel, Series};
 use crate::scenario::{ApplyKind, ReferenceSpec, Scenario};
 use std::path::Path;
 
+mod seasons;
+
 fn pct(v: f64) -> String {
     format!("{:+.2} %", 100.0 * v)
 }
@@ -46,6 +48,30 @@ pub(super) fn summary(dir: &Path) -> Result<serde_json::Value> {
     let path = dir.join("summary.json");
     let text = crate::io::read_regular_text(&path)?;
     serde_json::from_str(&text).map_err(|e| Error::Runtime(format!("{}: {e}", path.display())))
+}
+
+/// A balance `summary.json` reports.
+#[derive(Clone, Copy)]
+enum Balance {
+    /// `flow.balance`.
+    Fluid,
+    /// `heat.rock_balance`.
+    RockHeat,
+    /// `heat.fluid_balance`.
+    FluidHeat,
+}
+
+/// A row `|balance| ≤ floor["balance"]` for each of `which`, from the summary `s`.
+fn balances(c: &mut Checks, s: &serde_json::Value, which: &[Balance]) -> Result<()> {
+    for b in which {
+        let (what, at) = match b {
+            Balance::Fluid => ("fluid volume balance (relative)", "flow.balance"),
+            Balance::RockHeat => ("rock heat balance (relative)", "heat.rock_balance"),
+            Balance::FluidHeat => ("fluid heat balance (relative)", "heat.fluid_balance"),
+        };
+        c.at_most("balance", what.into(), num(s, at)?, "0".into(), sci);
+    }
+    Ok(())
 }
 
 fn num(v: &serde_json::Value, at: &str) -> Result<f64> {
@@ -105,7 +131,7 @@ pub fn evaluate(scenario: &Scenario, dir: &Path, floors: Floors) -> Result<Evalu
             bar(scenario, dir, at, columns, &exact, "T = T_0 + ΔT·erfc(x/(2√(κt)))", "1D transient", &mut c, &mut ev)?
         }
         ReferenceSpec::Seasons { charge, rate, t_in, columns, time } => {
-            seasons(scenario, dir, charge, *rate, *t_in, columns, time, &mut c, &mut ev)?
+            seasons::seasons(scenario, dir, charge, *rate, *t_in, columns, time, &mut c, &mut ev)?
         }
         ReferenceSpec::FtesPaper { lengths, injection, heating, cooling } => {
             ftes(&scenario.name, dir, *lengths, injection, heating, cooling, &mut c, &mut ev)?
@@ -339,7 +365,7 @@ fn pkn(scenario: &Scenario, dir: &Path, h: f64, q: f64, c: &mut Checks, ev: &mut
         pct,
     );
     let s = summary(dir)?;
-    c.at_most("balance", "fluid volume balance (relative)".into(), num(&s, "flow.balance")?, "0".into(), sci);
+    balances(c, &s, &[Balance::Fluid])?;
     if let Ok((_, fr)) = crate::io::plot::read_csv(&dir.join("fracture.csv")) {
         let shape = |x: f64| if x < l { (1.0 - x / l).powf(0.25) } else { 0.0 };
         let xs: Vec<f64> = (0..=200).map(|k| l * k as f64 / 200.0).collect();
@@ -435,7 +461,7 @@ fn penny_k(
         pct,
     );
     let s = summary(dir)?;
-    c.at_most("balance", "fluid volume balance (relative)".into(), num(&s, "flow.balance")?, "0".into(), sci);
+    balances(c, &s, &[Balance::Fluid])?;
     let panel = |title: &str, y: &str, g: usize, k: usize, scale: f64| Panel {
         log_y: false,
         title: title.into(),
@@ -490,8 +516,7 @@ fn fluid_channel(
         pct_abs,
     );
     let s = summary(dir)?;
-    c.at_most("balance", "rock heat balance (relative)".into(), num(&s, "heat.rock_balance")?, "0".into(), sci);
-    c.at_most("balance", "fluid heat balance (relative)".into(), num(&s, "heat.fluid_balance")?, "0".into(), sci);
+    balances(c, &s, &[Balance::RockHeat, Balance::FluidHeat])?;
     let x1 = rows[0][0] + span;
     ev.figures.push(Figure {
         file: format!("{}.png", scenario.name),
@@ -566,102 +591,6 @@ fn bar(
 
 fn kelvin_fine(v: f64) -> String {
     format!("{v:.1e} K")
-}
-
-/// The seasonal store: balances, each charge's heat against the injected water's, and the table.
-#[allow(clippy::too_many_arguments)]
-fn seasons(
-    scenario: &Scenario,
-    dir: &Path,
-    charge: &str,
-    rate: f64,
-    t_in: f64,
-    columns: &[String],
-    time: &str,
-    c: &mut Checks,
-    ev: &mut Evaluation,
-) -> Result<()> {
-    let s = summary(dir)?;
-    c.at_most("balance", "fluid volume balance (relative)".into(), num(&s, "flow.balance")?, "0".into(), sci);
-    c.at_most("balance", "rock heat balance (relative)".into(), num(&s, "heat.rock_balance")?, "0".into(), sci);
-    c.at_most("balance", "fluid heat balance (relative)".into(), num(&s, "heat.fluid_balance")?, "0".into(), sci);
-    let list = s["seasons"].as_array().cloned().unwrap_or_default();
-    if list.is_empty() {
-        return Err(Error::Runtime(format!("{}: summary.json has no seasons", dir.display())));
-    }
-    let t0 = scenario.thermal.initial_temperature;
-    let rho_c = scenario.flow.density * scenario.flow.specific_heat;
-    let duration = scenario.stages.iter().find(|st| st.name == charge).and_then(|st| st.duration);
-    let gj = |v: f64| format!("{:.4} GJ", v / 1e9);
-    for x in &list {
-        let f = |k: &str| x[k].as_f64().unwrap_or(f64::NAN);
-        let name = x["name"].as_str().unwrap_or("?").to_string();
-        if x["stage"] == charge {
-            if let Some(d) = duration {
-                let exact = rho_c * (t_in - t0) * rate * d;
-                c.at_most(
-                    "heat",
-                    format!("{name}: heat injected above T₀ (relative)"),
-                    f("heat_injected") / exact - 1.0,
-                    format!("ρ_f c_f (T_in − T₀)·Q·t = {}", gj(exact)),
-                    sci,
-                );
-            }
-        }
-        let rf = x["recovery_factor"].as_f64().map(|r| format!("{r:.4}")).unwrap_or_else(|| "—".into());
-        c.report(
-            format!("{name}: heat recovered (recovery factor so far)"),
-            format!("{} ({rf})", gj(f("heat_recovered"))),
-            format!("of {} injected; {} stored", gj(f("heat_injected")), gj(f("heat_stored"))),
-        );
-    }
-    for fr in s["fractures"].as_array().cloned().unwrap_or_default() {
-        let f = |k: &str| fr[k].as_f64().unwrap_or(f64::NAN);
-        c.report(
-            format!("fracture {}: flow share of the injected water", fr["name"].as_str().unwrap_or("?")),
-            format!("{:.4}", f("flow_share")),
-            format!("disc {:.1} m², mean aperture {:.3} mm", f("disc_area"), f("mean_aperture") * 1e3),
-        );
-    }
-    let (head, rows) = crate::io::plot::read_csv(&dir.join("history.csv"))?;
-    let col = |n: &str| head.iter().position(|h| h == n);
-    if let Some(kt) = col(time) {
-        let series: Vec<Series> = columns
-            .iter()
-            .filter_map(|n| col(n).map(|k| (n, k)))
-            .map(|(n, k)| {
-                Series::line(
-                    n,
-                    rows.iter().map(|r| (r[kt] / 86400.0, r[k] - 273.15)).filter(|p| p.1.is_finite()).collect(),
-                )
-            })
-            .collect();
-        let rf: Vec<(f64, f64)> = list
-            .iter()
-            .enumerate()
-            .filter_map(|(k, x)| x["recovery_factor"].as_f64().map(|r| (k as f64 + 1.0, r)))
-            .collect();
-        ev.figures.push(Figure {
-            file: format!("{}.png", scenario.name),
-            panels: vec![
-                Panel {
-                    log_y: false,
-                    title: "fluid temperature at the wells".into(),
-                    x: "thermal time (days)".into(),
-                    y: "T_f (°C)".into(),
-                    series,
-                },
-                Panel {
-                    log_y: false,
-                    title: "recovery factor at each season's end".into(),
-                    x: "season (summary.json seasons, from 1)".into(),
-                    y: "heat recovered / heat injected".into(),
-                    series: vec![Series::dots("granite", rf, 100)],
-                },
-            ],
-        });
-    }
-    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
