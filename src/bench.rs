@@ -400,10 +400,17 @@ pub fn resident() -> (u64, u64) {
 
 /// `granite bench --memory`: builds the assembly, splits it into `threads` subdomains and reports the
 /// bytes per zone of every column summed over the subdomains (`kind/column`), their total, and the peak
-/// resident memory after building the model and after splitting (per zone).
-pub fn memory_bench(zones: usize, threads: usize) -> Result<serde_json::Value> {
-    let text = scenario_text(zones, 1);
-    let (sc, src) = scenario::load_str("bench", &text, &[])?;
+/// resident memory after building the model and after splitting (per zone). With `file` (a loaded
+/// scenario) that model instead of the benchmark's blocks of `zones`.
+pub fn memory_bench(
+    zones: usize,
+    threads: usize,
+    file: Option<(scenario::Scenario, scenario::ScenarioSource)>,
+) -> Result<serde_json::Value> {
+    let (sc, src) = match file {
+        Some(loaded) => loaded,
+        None => scenario::load_str("bench", &scenario_text(zones, 1), &[])?,
+    };
     let mut sim = Simulation::new(sc, &src)?;
     let nz = sim.counts().zones as f64;
     let (built, _) = resident();

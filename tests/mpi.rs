@@ -113,19 +113,46 @@ fn the_coarse_pkn_on_ranks_is_the_threads_bits() {
     same_bits("pkn", "pkn.toml", &sets, &[(2, 1), (3, 1)]);
 }
 
+/// The coarse reservoir's overrides: 5 040 zones, two short seasons of each kind.
+const RESERVOIR: [&str; 7] = [
+    "model.zone_size=12",
+    "model.zone_regions.0.zone_size=4",
+    "stages.1.duration=864000",
+    "stages.2.duration=86400",
+    "stages.3.duration=864000",
+    "stages.4.duration=86400",
+    "cycles.0.repeat=1",
+];
+
 /// The coarse reservoir (issue 32): wells, discs, in-situ stress with depth, two short seasons.
 #[test]
 fn the_coarse_reservoir_on_ranks_is_the_threads_bits() {
-    let sets = [
-        "model.zone_size=12",
-        "model.zone_regions.0.zone_size=4",
-        "stages.1.duration=864000",
-        "stages.2.duration=86400",
-        "stages.3.duration=864000",
-        "stages.4.duration=86400",
-        "cycles.0.repeat=1",
-    ];
-    same_bits("reservoir", "reservoir_ftes.toml", &sets, &[(2, 1), (3, 1)]);
+    same_bits("reservoir", "reservoir_ftes.toml", &RESERVOIR, &[(2, 1), (3, 1)]);
+}
+
+/// A season's checkpoint of the coarse reservoir restarts on another layout to the bits of one
+/// thread: the end of the charge written by 3 ranks, continued on 2 threads; the end of the first rest
+/// written by 2 threads (piece by piece), continued on 2 ranks.
+#[test]
+fn the_coarse_reservoir_restarts_from_a_season_across_ranks_and_threads() {
+    let scenario = common::scenario_path("reservoir_ftes.toml");
+    let scenario = scenario.to_str().expect("utf8");
+    let whole = common::scratch("mpi-reservoir-whole");
+    ok(&granite(0, &args(scenario, &RESERVOIR, whole.to_str().expect("utf8"), &["--threads", "1"])));
+    for (name, writer, season, reader) in [
+        ("mpi-reservoir-3ranks", (3, "1"), "phase-002-charge-c1.h5", (0, "2")),
+        ("mpi-reservoir-2threads", (0, "2"), "phase-003-rest1-c1.h5", (2, "1")),
+    ] {
+        let dir = common::scratch(name);
+        let d = dir.to_str().expect("utf8");
+        ok(&granite(writer.0, &args(scenario, &RESERVOIR, d, &["--threads", writer.1])));
+        let ck = dir.join("checkpoints").join(season);
+        assert!(ck.exists(), "{} exists", ck.display());
+        let ck = ck.to_str().expect("utf8");
+        ok(&granite(reader.0, &args(scenario, &RESERVOIR, d, &["--threads", reader.1, "--restart", ck])));
+        assert_eq!(hash(&dir), hash(&whole), "{name}: restart from {season}");
+        assert!(bytes(&dir, "history.csv") == bytes(&whole, "history.csv"), "{name}: history after {season}");
+    }
 }
 
 /// The checkpoint file at `step` in `dir`.

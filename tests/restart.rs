@@ -119,6 +119,29 @@ fn restart_of_the_jointed_box_is_bitwise_on_any_thread_count() {
     contract("blocks_shear.toml", 500, 250, &[(1, 1), (1, 2), (2, 3), (3, 1)]);
 }
 
+/// A threaded run writes its checkpoints piece by piece (every subdomain sends a slice of one dataset
+/// at a time): cut into pieces of 7 rows of the model on 3 subdomains, every checkpoint holds exactly
+/// the state the one-thread run writes whole at the same step, and passes the reader's checksums.
+#[test]
+fn checkpoints_written_in_pieces_hold_the_whole_state() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let dirs = [common::scratch("pieces-1"), common::scratch("pieces-3")];
+    for (dir, (threads, piece_rows)) in dirs.iter().zip([(1, 1 << 16), (3, 7)]) {
+        let mut o = opts(threads, Some(250), None);
+        o.checkpoints.piece_rows = piece_rows;
+        sim(&path).run_with(dir, &o).expect("run");
+    }
+    let [whole, pieces] = dirs.map(|d| checkpoint::list(&d.join("checkpoints")).expect("listed"));
+    assert!(whole.len() >= 3, "{whole:?}");
+    assert_eq!(whole.len(), pieces.len());
+    for (a, b) in whole.iter().zip(&pieces) {
+        let (a, b) = (checkpoint::read(a).expect("reads"), checkpoint::read(b).expect("reads"));
+        assert!(a.state.gp.x.len() > 7 && a.state.sc.state.len() > 7, "more rows than a piece");
+        assert_eq!(a.state.step, b.state.step);
+        assert!(a.state == b.state, "step {}: the pieces' state differs from the whole", a.state.step);
+    }
+}
+
 #[test]
 fn restart_of_the_cube_inside_softening_is_bitwise() {
     // Step 6000 of the load stage: opening 3.0e-5 m > u_p = 2.27e-5 m, the joint is softening.

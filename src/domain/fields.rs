@@ -105,8 +105,8 @@ column_set! {
                 });
             /// Zone temperature when thermal strains were last applied.
             t_ref: f64, "K", STATE, ALWAYS, init = Init::Temperature;
-            /// Strain increments (mixed discretisation), or ΔT of the thermal strain.
-            de: [f64; 6], "-", SCRATCH, HEAT | MIXED;
+            /// Strain increments of the mixed discretisation (with it, also ΔT of the thermal strain).
+            de: [f64; 6], "-", SCRATCH, MIXED;
         }
         /// Staging buffer of corner forces (N): the owned zones of the block being stepped
         /// (`0..chunk_cap`), then every ghost zone. Per block rather than per zone: a block's zone forces

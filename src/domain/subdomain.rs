@@ -305,6 +305,21 @@ impl Subdomain {
         o
     }
 
+    /// Piece `piece` of `pieces` of the owned rows of column `k` of entity `e` (global ids and that
+    /// column only; the owned rows split evenly, in local order): what a subdomain sends for a
+    /// checkpoint written piece by piece (`io::checkpoint::RowWriter`).
+    pub fn owned_piece(&self, e: Entity, k: usize, piece: usize, pieces: usize) -> OwnedState {
+        let mut o = GlobalState::default();
+        let src = self.sets()[e.index()];
+        let n = src.n_owned();
+        let pieces = pieces.max(1);
+        let (a, b) = (n * piece / pieces, n * (piece + 1) / pieces);
+        let dst = o.set_mut(e);
+        dst.set_global(src.global()[a..b].to_vec(), b - a);
+        dst.column_mut(k).cut_from(src.column(k), Rows::Range(a, b));
+        o
+    }
+
     /// Frees everything but the checkpointed columns and the global ids (constants, scratch, gather
     /// lists): a finished subdomain about to be gathered into the global state.
     pub fn release(&mut self) {

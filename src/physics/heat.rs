@@ -336,6 +336,7 @@ pub fn largest_pending_change(sub: &Subdomain) -> f64 {
 pub fn apply_thermal_strain<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, parts: u64) {
     let c = 3.0 * sub.settings.elastic.bulk * sub.settings.thermal.expansion;
     let nz = sub.zones.nodes.len();
+    let mixed = sub.settings.mixed;
     for i in 0..nz {
         let n = sub.zones.nodes[i];
         let t = 0.25
@@ -343,29 +344,34 @@ pub fn apply_thermal_strain<T: Transport + ?Sized>(sub: &mut Subdomain, transpor
                 + sub.gp.temp[n[1] as usize]
                 + sub.gp.temp[n[2] as usize]
                 + sub.gp.temp[n[3] as usize]);
-        // The strain scratch holds ΔT (and its trace 3·ΔT for the nodal averaging).
         let (d, t_ref) = if parts <= 1 {
             (t - sub.zones.t_ref[i], t)
         } else {
             let d = (t - sub.zones.t_ref[i]) / parts as f64;
             (d, sub.zones.t_ref[i] + d)
         };
-        sub.zones.de[i] = [d, d, d, 0.0, 0.0, 0.0];
         sub.zones.t_ref[i] = t_ref;
-    }
-    if sub.settings.mixed {
-        let n_owned = sub.gp.n_owned;
-        crate::physics::zones::nodal_volumetric(&mut sub.gp, &sub.zones, 0..n_owned);
-        transport.exchange(sub, crate::physics::NODAL_STRAIN);
-    }
-    for i in 0..nz {
-        let d = if sub.settings.mixed {
-            let n = sub.zones.nodes[i];
-            let ev = &sub.gp.ev;
-            (ev[n[0] as usize] + ev[n[1] as usize] + ev[n[2] as usize] + ev[n[3] as usize]) / 12.0
+        if mixed {
+            // The strain scratch (allocated with the mixed discretisation only) holds ΔT, its trace
+            // 3·ΔT for the nodal averaging below.
+            sub.zones.de[i] = [d, d, d, 0.0, 0.0, 0.0];
         } else {
-            sub.zones.de[i][0]
-        };
+            let s = &mut sub.zones.stress[i];
+            s[0] -= c * d;
+            s[1] -= c * d;
+            s[2] -= c * d;
+        }
+    }
+    if !mixed {
+        return;
+    }
+    let n_owned = sub.gp.n_owned;
+    crate::physics::zones::nodal_volumetric(&mut sub.gp, &sub.zones, 0..n_owned);
+    transport.exchange(sub, crate::physics::NODAL_STRAIN);
+    for i in 0..nz {
+        let n = sub.zones.nodes[i];
+        let ev = &sub.gp.ev;
+        let d = (ev[n[0] as usize] + ev[n[1] as usize] + ev[n[2] as usize] + ev[n[3] as usize]) / 12.0;
         let s = &mut sub.zones.stress[i];
         s[0] -= c * d;
         s[1] -= c * d;

@@ -271,12 +271,31 @@ impl Cx<'_, '_> {
             let keep = sh.checkpoints.keep;
             return checkpoint::write_parallel(&sh.checkpoint_dir, &ck, &parts, sh.model, &*ranks, keep);
         }
-        let state = self.t.gather(self.sub.owned_state(), sh.model);
-        self.check_peers()?;
+        // Subdomain 0 writes the file; every subdomain sends it its owned rows a dataset, and a
+        // slice of at most `piece_rows` rows of the model, at a time.
+        let ck = self.checkpoint_of(position, stage_step, cycle, self.sub.clocks());
+        let mut file = (self.sub.id == 0).then(|| checkpoint::RowWriter::create(&sh.checkpoint_dir, &ck));
+        for (e, k, info) in checkpoint::datasets() {
+            let rows = GlobalState::count(sh.model, e);
+            let pieces = rows.div_ceil(sh.checkpoints.piece_rows.max(1)).max(1);
+            for piece in 0..pieces {
+                let parts = self.t.gather_rank(self.sub.owned_piece(e, k, piece, pieces));
+                if let (Some(parts), Some(w)) = (parts, file.as_mut()) {
+                    w.rows(e, k, info, rows, &parts, piece + 1 == pieces);
+                }
+            }
+        }
+        let peers = self.check_peers();
         self.last_checkpoint = Instant::now();
-        let Some(state) = state else { return Ok(None) };
-        let ck = self.checkpoint_of(position, stage_step, cycle, state);
-        Ok(Some(checkpoint::write(&sh.checkpoint_dir, &ck, sh.checkpoints.keep)?))
+        match (file, peers) {
+            (Some(w), Ok(())) => Ok(Some(w.finish(sh.checkpoints.keep)?)),
+            (Some(w), Err(e)) => {
+                // Published only when every piece came: remove the temporary file.
+                let _ = w.finish_abandoned();
+                Err(e)
+            }
+            (None, r) => r.map(|_| None),
+        }
     }
 
     /// The checkpoint of `state` at the schedule's position.

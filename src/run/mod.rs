@@ -71,18 +71,28 @@ pub struct CheckpointPolicy {
     pub every_seconds: Option<f64>,
     /// How many to keep (the newest).
     pub keep: usize,
+    /// Rows of the model one piece of a dataset spans when a threaded run writes a checkpoint
+    /// (`io::checkpoint::RowWriter`; default [`crate::io::checkpoint::CHUNK_ROWS`]): what subdomain 0
+    /// holds besides its own state. Tests make it small to cut small models into many pieces.
+    pub piece_rows: usize,
 }
 
 impl Default for CheckpointPolicy {
     fn default() -> Self {
-        Self { at_stage_ends: true, every_steps: None, every_seconds: None, keep: 3 }
+        Self {
+            at_stage_ends: true,
+            every_steps: None,
+            every_seconds: None,
+            keep: 3,
+            piece_rows: crate::io::checkpoint::CHUNK_ROWS,
+        }
     }
 }
 
 impl CheckpointPolicy {
     /// No checkpoints at all (benchmarks).
     pub fn none() -> Self {
-        Self { at_stage_ends: false, every_steps: None, every_seconds: None, keep: 3 }
+        Self { at_stage_ends: false, ..Self::default() }
     }
 
     /// Parses `--checkpoint-every`: a step count (`500`) or wall seconds (`30s`).

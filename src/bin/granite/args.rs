@@ -209,6 +209,12 @@ pub(crate) struct BenchArgs {
     /// memory after building and after splitting.
     #[arg(long)]
     pub(crate) memory: bool,
+    /// With --memory: build and split this scenario file instead of the benchmark's blocks.
+    #[arg(long, requires = "memory")]
+    pub(crate) scenario: Option<PathBuf>,
+    /// With --scenario: overrides, as for `run`.
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "scenario")]
+    pub(crate) set: Vec<String>,
     /// Also time a second exchange round every step (x, v and temp sent again, unchanged): what the
     /// extra round of a reverse exchange would cost (`stage_seconds.second_round`).
     #[arg(long)]

@@ -197,6 +197,7 @@ fn command_line_error(e: clap::Error) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    return_freed_columns();
     ignore_file_size_signal();
     default_pipe_signal();
     let cli = match Cli::try_parse() {
@@ -506,6 +507,21 @@ fn check_command(args: CheckArgs) -> ExitCode {
     }
 }
 
+/// Fixes glibc's mmap threshold at 1 MiB. By default glibc raises the threshold to the size of each
+/// large block freed (up to 32 MiB), after which blocks of that size come from the heap, where a freed
+/// one stays resident until everything above it is freed too. A model's columns are such blocks: the
+/// initial state freed into the subdomains, the partition's graph, the mesher's temporaries. With the
+/// threshold fixed every block of 1 MiB or more is its own mapping, returned to the system when freed:
+/// the 1 M-zone reservoir's peak resident memory falls from 412 to about 370 B per zone (issue 32). The
+/// step allocates no block that large, so it makes no system calls it did not.
+fn return_freed_columns() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 /// `granite bench`.
 fn bench_command(args: BenchArgs) -> ExitCode {
     let BenchArgs {
@@ -516,6 +532,8 @@ fn bench_command(args: BenchArgs) -> ExitCode {
         checkpoint,
         thermal,
         memory,
+        scenario,
+        set,
         second_round,
         single_block,
         large_strain,
@@ -525,7 +543,14 @@ fn bench_command(args: BenchArgs) -> ExitCode {
             Ok(t) => t,
             Err(c) => return c,
         };
-        return print_json(granite::bench::memory_bench(zones, threads));
+        let file = match &scenario {
+            Some(path) => match scenario::load(path, &set) {
+                Ok(loaded) => Some(loaded),
+                Err(e) => return fail(e),
+            },
+            None => None,
+        };
+        return print_json(granite::bench::memory_bench(zones, threads, file));
     }
     if thermal {
         return print_json(granite::bench::thermal_bench(zones, steps));

@@ -2,7 +2,8 @@
 //! global id in global order, each dataset with its own checksum. `docs/checkpoint.md` documents the
 //! layout for h5py users.
 //!
-//! Writing: the state is gathered on subdomain 0, written to a hidden temporary file in
+//! Writing (here for a whole state; a threaded run writes piece by piece, [`RowWriter`]; MPI ranks
+//! their own rows, `parallel`): the file is written to a hidden temporary file in
 //! `DIR/checkpoints/`, flushed and fsynced, renamed to `ckpt-<step>.h5` and the directory fsynced, so an
 //! interrupted write never leaves a broken newest checkpoint; then all but the newest K are removed.
 //! Reading refuses, with one line, a file that is not a granite checkpoint, of another format version, of
@@ -119,8 +120,44 @@ fn meta_hash(ck: &Checkpoint, stages_json: &str) -> u64 {
 
 #[cfg(feature = "mpi")]
 mod parallel;
+mod rows;
 #[cfg(feature = "mpi")]
 pub use parallel::write_parallel;
+pub use rows::{RowWriter, CHUNK_ROWS};
+
+/// The checkpointed datasets in file order: entity kind, column index, declaration.
+pub fn datasets() -> Vec<(Entity, usize, &'static ColumnInfo)> {
+    let empty = GlobalState::default();
+    let mut out = Vec::new();
+    for (e, set) in Entity::ALL.into_iter().zip(empty.sets()) {
+        for (k, info) in set.infos().iter().enumerate() {
+            if info.has(CKPT) {
+                out.push((e, k, info));
+            }
+        }
+    }
+    out
+}
+
+/// Writes `lanes` (consecutive rows of the column `info`, `info.lanes` values a row) into rows
+/// `first..` of dataset `ds` (named `at` in the file `path`), as f64 or u8 as the column is declared.
+fn write_rows(path: &Path, ds: &hdf5::Dataset, at: &str, info: &ColumnInfo, first: usize, lanes: &[f64]) -> Result<()> {
+    let l = info.lanes.max(1);
+    let n = lanes.len() / l;
+    let er = |er: hdf5::Error| h5(path, at, er);
+    let shape = |er: ndarray::ShapeError| Error::Runtime(format!("{at}: {er}"));
+    match info.scalar {
+        Scalar::F64 => {
+            let a = ndarray::ArrayView2::from_shape((n, l), lanes).map_err(shape)?;
+            ds.write_slice(&a, (first..first + n, ..)).map_err(er)
+        }
+        Scalar::U8 => {
+            let bytes: Vec<u8> = lanes.iter().map(|&x| x as u8).collect();
+            let a = ndarray::Array2::from_shape_vec((n, l), bytes).map_err(shape)?;
+            ds.write_slice(&a, (first..first + n, ..)).map_err(er)
+        }
+    }
+}
 
 struct Writer<'a> {
     path: &'a Path,
@@ -151,6 +188,20 @@ impl Writer<'_> {
         rows: usize,
         xxh3: u64,
     ) -> Result<hdf5::Dataset> {
+        let at = format!("{group}/{}", info.name);
+        let ds = self.new_dataset(g, group, info, rows)?;
+        self.checksum(&ds, &at, xxh3)?;
+        Ok(ds)
+    }
+
+    /// The checksum attribute `xxh3` of dataset `ds` (named `at`).
+    fn checksum(&self, ds: &hdf5::Dataset, at: &str, xxh3: u64) -> Result<()> {
+        ds.new_attr::<u64>().create("xxh3").and_then(|a| a.write_scalar(&xxh3)).map_err(|e| h5(self.path, at, e))
+    }
+
+    /// Dataset `group/name` of a declared column (`rows × lanes`, u8 or f64) with its unit and its
+    /// description as attributes, without its checksum.
+    fn new_dataset(&self, g: &hdf5::Group, group: &str, info: &ColumnInfo, rows: usize) -> Result<hdf5::Dataset> {
         let name = info.name;
         let at = format!("{group}/{name}");
         let e = |e: hdf5::Error| h5(self.path, &at, e);
@@ -158,7 +209,6 @@ impl Writer<'_> {
             Scalar::F64 => g.new_dataset::<f64>().shape((rows, info.lanes)).create(name).map_err(e)?,
             Scalar::U8 => g.new_dataset::<u8>().shape((rows, info.lanes)).create(name).map_err(e)?,
         };
-        ds.new_attr::<u64>().create("xxh3").and_then(|a| a.write_scalar(&xxh3)).map_err(e)?;
         for (k, v) in [("unit", info.unit), ("description", info.doc.trim())] {
             let s = VarLenUnicode::from_str(v)
                 .map_err(|er| Error::Runtime(format!("{}: {at}: {er}", self.path.display())))?;

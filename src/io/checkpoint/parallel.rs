@@ -17,27 +17,13 @@
 //! reported by all; an HDF5 failure inside a collective call on one rank alone cannot be recovered by
 //! the others (they wait in the collective), which is MPI-IO's contract, not ours.
 
-use super::{dataset_hash, file_name, h5, meta_hash, rows_hash, Checkpoint, Writer};
-use crate::domain::columns::{ColumnInfo, Entity, Scalar, CKPT};
+use super::{dataset_hash, datasets, file_name, h5, meta_hash, rows_hash, write_rows, Checkpoint, Writer};
+use crate::domain::columns::{ColumnInfo, Entity};
 use crate::domain::subdomain::GlobalState;
 use crate::domain::Ranks;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use std::path::{Path, PathBuf};
-
-/// The checkpointed datasets in file order: entity kind, column index, declaration.
-fn datasets() -> Vec<(Entity, usize, &'static ColumnInfo)> {
-    let empty = GlobalState::default();
-    let mut out = Vec::new();
-    for (e, set) in Entity::ALL.into_iter().zip(empty.sets()) {
-        for (k, info) in set.infos().iter().enumerate() {
-            if info.has(CKPT) {
-                out.push((e, k, info));
-            }
-        }
-    }
-    out
-}
 
 /// Writes the checkpoint `ck` (its state holds only the clocks) from the owned rows `parts` of this
 /// rank, together with every other rank. Rank 0 returns the file, the others `None`; every rank returns
@@ -160,21 +146,7 @@ fn write_file(
             for &(_, pi, r) in &order[start..end] {
                 run.extend_from_slice(&lanes[pi][r * l..(r + 1) * l]);
             }
-            let first = order[start].0 as usize;
-            let er = |er: hdf5::Error| h5(path, &at, er);
-            match info.scalar {
-                Scalar::F64 => {
-                    let a = ndarray::Array2::from_shape_vec((end - start, l), run)
-                        .map_err(|er| Error::Runtime(format!("{at}: {er}")))?;
-                    ds.write_slice(&a, (first..first + (end - start), ..)).map_err(er)?;
-                }
-                Scalar::U8 => {
-                    let bytes: Vec<u8> = run.iter().map(|&x| x as u8).collect();
-                    let a = ndarray::Array2::from_shape_vec((end - start, l), bytes)
-                        .map_err(|er| Error::Runtime(format!("{at}: {er}")))?;
-                    ds.write_slice(&a, (first..first + (end - start), ..)).map_err(er)?;
-                }
-            }
+            write_rows(path, &ds, &at, info, order[start].0 as usize, &run)?;
             start = end;
         }
     }
