@@ -113,14 +113,14 @@ fn the_coarse_pkn_on_ranks_is_the_threads_bits() {
     same_bits("pkn", "pkn.toml", &sets, &[(2, 1), (3, 1)]);
 }
 
-/// The coarse reservoir's overrides: 5 040 zones, two short seasons of each kind.
+/// The coarse reservoir's overrides: 5 040 zones, the stimulation, a short season of each kind.
 const RESERVOIR: [&str; 7] = [
     "model.zone_size=12",
     "model.zone_regions.0.zone_size=4",
-    "stages.1.duration=864000",
-    "stages.2.duration=86400",
     "stages.3.duration=864000",
     "stages.4.duration=86400",
+    "stages.5.duration=864000",
+    "stages.6.duration=86400",
     "cycles.0.repeat=1",
 ];
 
@@ -140,8 +140,8 @@ fn the_coarse_reservoir_restarts_from_a_season_across_ranks_and_threads() {
     let whole = common::scratch("mpi-reservoir-whole");
     ok(&granite(0, &args(scenario, &RESERVOIR, whole.to_str().expect("utf8"), &["--threads", "1"])));
     for (name, writer, season, reader) in [
-        ("mpi-reservoir-3ranks", (3, "1"), "phase-002-charge-c1.h5", (0, "2")),
-        ("mpi-reservoir-2threads", (0, "2"), "phase-003-rest1-c1.h5", (2, "1")),
+        ("mpi-reservoir-3ranks", (3, "1"), "phase-004-charge-c1.h5", (0, "2")),
+        ("mpi-reservoir-2threads", (0, "2"), "phase-005-rest1-c1.h5", (2, "1")),
     ] {
         let dir = common::scratch(name);
         let d = dir.to_str().expect("utf8");
