@@ -251,9 +251,14 @@ pub fn apply_stage(
                             if let Some(t) = a.temperature {
                                 fl.t_in[l] = t;
                             }
+                            // A node either injects or is held at a pressure: each kind replaces
+                            // the other, so that a stage's injection is never lost under the
+                            // pressure an earlier stage held there (nor a held pressure fed).
                             if a.kind == ApplyKind::Injection {
                                 fl.q_src[l] = v * share;
+                                fl.pfix[l] = false;
                             } else {
+                                fl.q_src[l] = 0.0;
                                 fl.pfix[l] = true;
                                 fl.pfix_val[l] = v;
                                 if !replay {
