@@ -291,8 +291,6 @@ pub enum Rows<'a> {
     Prefix(usize),
     /// These rows, in this order.
     Ids(&'a [u32]),
-    /// Rows `start..end`.
-    Range(usize, usize),
 }
 
 impl Rows<'_> {
@@ -300,14 +298,12 @@ impl Rows<'_> {
         match self {
             Rows::Prefix(n) => *n,
             Rows::Ids(v) => v.len(),
-            Rows::Range(a, b) => b.saturating_sub(*a),
         }
     }
     fn at(&self, k: usize) -> usize {
         match self {
             Rows::Prefix(_) => k,
             Rows::Ids(v) => v[k] as usize,
-            Rows::Range(a, _) => a + k,
         }
     }
 }

@@ -305,18 +305,33 @@ impl Subdomain {
         o
     }
 
-    /// Piece `piece` of `pieces` of the owned rows of column `k` of entity `e` (global ids and that
-    /// column only; the owned rows split evenly, in local order): what a subdomain sends for a
-    /// checkpoint written piece by piece (`io::checkpoint::RowWriter`).
-    pub fn owned_piece(&self, e: Entity, k: usize, piece: usize, pieces: usize) -> OwnedState {
+    /// The owned rows of entity `e` in the order of their global ids (local indices): what
+    /// [`Subdomain::owned_range`] cuts from.
+    pub fn owned_by_id(&self, e: Entity) -> Vec<u32> {
+        let set = self.sets()[e.index()];
+        let global = set.global();
+        let mut order: Vec<u32> = (0..set.n_owned() as u32).collect();
+        order.sort_unstable_by_key(|&r| global[r as usize]);
+        order
+    }
+
+    /// The owned rows of entity `e` whose global ids lie in `lo..hi` (global ids and the checkpointed
+    /// columns of that entity only, by global id), with `order` = [`Subdomain::owned_by_id`]: what a
+    /// subdomain sends for a checkpoint written a range of rows at a time (`io::checkpoint::RowWriter`).
+    pub fn owned_range(&self, e: Entity, order: &[u32], lo: u32, hi: u32) -> OwnedState {
         let mut o = GlobalState::default();
         let src = self.sets()[e.index()];
-        let n = src.n_owned();
-        let pieces = pieces.max(1);
-        let (a, b) = (n * piece / pieces, n * (piece + 1) / pieces);
+        let global = src.global();
+        let a = order.partition_point(|&r| global[r as usize] < lo);
+        let b = order.partition_point(|&r| global[r as usize] < hi);
+        let rows = &order[a..b];
         let dst = o.set_mut(e);
-        dst.set_global(src.global()[a..b].to_vec(), b - a);
-        dst.column_mut(k).cut_from(src.column(k), Rows::Range(a, b));
+        dst.set_global(rows.iter().map(|&r| global[r as usize]).collect(), rows.len());
+        for (k, c) in src.infos().iter().enumerate() {
+            if c.has(CKPT) {
+                dst.column_mut(k).cut_from(src.column(k), Rows::Ids(rows));
+            }
+        }
         o
     }
 

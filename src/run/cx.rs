@@ -271,18 +271,25 @@ impl Cx<'_, '_> {
             let keep = sh.checkpoints.keep;
             return checkpoint::write_parallel(&sh.checkpoint_dir, &ck, &parts, sh.model, &*ranks, keep);
         }
-        // Subdomain 0 writes the file; every subdomain sends it its owned rows a dataset, and a
-        // slice of at most `piece_rows` rows of the model, at a time.
+        // Subdomain 0 writes the file; every subdomain sends it, one entity at a time, its owned rows
+        // among `piece_rows` consecutive global ids, which subdomain 0 writes as one hyperslab a dataset.
         let ck = self.checkpoint_of(position, stage_step, cycle, self.sub.clocks());
         let mut file = (self.sub.id == 0).then(|| checkpoint::RowWriter::create(&sh.checkpoint_dir, &ck));
-        for (e, k, info) in checkpoint::datasets() {
+        let piece = sh.checkpoints.piece_rows.clamp(1, u32::MAX as usize);
+        for e in crate::domain::columns::Entity::ALL {
             let rows = GlobalState::count(sh.model, e);
-            let pieces = rows.div_ceil(sh.checkpoints.piece_rows.max(1)).max(1);
-            for piece in 0..pieces {
-                let parts = self.t.gather_rank(self.sub.owned_piece(e, k, piece, pieces));
+            let by_id = self.sub.owned_by_id(e);
+            let mut lo = 0;
+            loop {
+                let hi = (lo + piece).min(rows);
+                let parts = self.t.gather_rank(self.sub.owned_range(e, &by_id, lo as u32, hi as u32));
                 if let (Some(parts), Some(w)) = (parts, file.as_mut()) {
-                    w.rows(e, k, info, rows, &parts, piece + 1 == pieces);
+                    w.rows(e, rows, lo..hi, &parts);
                 }
+                if hi >= rows {
+                    break;
+                }
+                lo = hi;
             }
         }
         let peers = self.check_peers();

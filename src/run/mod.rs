@@ -71,7 +71,7 @@ pub struct CheckpointPolicy {
     pub every_seconds: Option<f64>,
     /// How many to keep (the newest).
     pub keep: usize,
-    /// Rows of the model one piece of a dataset spans when a threaded run writes a checkpoint
+    /// Consecutive global ids one piece of a dataset spans when a threaded run writes a checkpoint
     /// (`io::checkpoint::RowWriter`; default [`crate::io::checkpoint::CHUNK_ROWS`]): what subdomain 0
     /// holds besides its own state. Tests make it small to cut small models into many pieces.
     pub piece_rows: usize,

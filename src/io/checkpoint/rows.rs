@@ -1,13 +1,15 @@
 //! A checkpoint written from rows that arrive in pieces: the threaded run's subdomain 0 writes the
-//! file while every subdomain sends its owned rows one dataset, and at most [`CHUNK_ROWS`] rows of the
-//! model, at a time. No subdomain then holds more than a slice of one column besides its own state
-//! (gathering the whole state first cost 90–200 B per zone at the peak of a 1 M-zone run, issue 32).
+//! file while every subdomain sends, one entity at a time, its owned rows among [`CHUNK_ROWS`]
+//! consecutive global ids with their checkpointed columns. Subdomain 0 places them in global order and
+//! writes the range as one hyperslab a dataset. It then holds no more than one range of one entity's
+//! columns besides its own state (gathering the whole state first cost 90–200 B per zone at the peak
+//! of a 1 M-zone run, issue 32), and a small model's checkpoint is one exchange an entity and one
+//! write a dataset, as with the whole-state writer.
 //!
 //! The file is the one [`super::write`] and the MPI writer make: the same datasets, attributes and
 //! checksums (`docs/checkpoint.md`). A dataset's checksum is the wrapping sum of its rows' hashes
 //! ([`super::rows_hash`], seeded by global id), so it is summed as the pieces arrive, in any order, and
-//! written as the dataset's attribute after its last piece. Rows are written one hyperslab per run of
-//! consecutive global ids of a piece.
+//! written as the dataset's attribute after its last piece.
 //!
 //! Errors are kept rather than returned at once: the subdomains keep sending their pieces in lockstep,
 //! and [`RowWriter::finish`] reports the first error in one line and removes the temporary file.
@@ -18,17 +20,15 @@ use crate::domain::subdomain::GlobalState;
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
-/// Rows of the model a piece of one dataset spans at most (its rows split among the subdomains).
+/// Consecutive global ids a piece of one dataset spans (its rows owned by any of the subdomains).
 pub const CHUNK_ROWS: usize = 1 << 16;
 
-/// The dataset being written: its entity, the dataset, the sum of its rows' hashes and the rows
-/// written so far.
+/// The datasets of the entity being written: its group, and per checkpointed column its index, its
+/// declaration, the dataset and the sum of its rows' hashes so far; the rows written so far.
 struct Open {
     entity: Entity,
-    group: hdf5::Group,
-    column: usize,
-    ds: hdf5::Dataset,
-    sum: u64,
+    _group: hdf5::Group,
+    columns: Vec<(usize, &'static ColumnInfo, hdf5::Dataset, u64)>,
     written: usize,
 }
 
@@ -63,72 +63,73 @@ impl RowWriter {
         w
     }
 
-    /// Writes the pieces `parts` (each holding, for entity `e`, global ids and column `k` of rows that
-    /// follow one another in the sender's order) of dataset `info`, which has `rows` rows in all; `last`
-    /// says these are its last pieces (the checksum is then written).
-    pub fn rows(&mut self, e: Entity, k: usize, info: &ColumnInfo, rows: usize, parts: &[GlobalState], last: bool) {
+    /// Writes rows `range` of every checkpointed dataset of entity `e` (`rows` rows in all) from
+    /// `parts`, which hold, for entity `e`, global ids in `range` and the checkpointed columns of those
+    /// rows, each id in exactly one part; the range that ends at `rows` is the entity's last (the
+    /// datasets' checksums are then written).
+    pub fn rows(&mut self, e: Entity, rows: usize, range: std::ops::Range<usize>, parts: &[GlobalState]) {
         if self.error.is_none() {
-            if let Err(er) = self.try_rows(e, k, info, rows, parts, last) {
+            if let Err(er) = self.try_rows(e, rows, range, parts) {
                 self.error = Some(er);
             }
         }
     }
 
-    fn try_rows(
-        &mut self,
-        e: Entity,
-        k: usize,
-        info: &ColumnInfo,
-        rows: usize,
-        parts: &[GlobalState],
-        last: bool,
-    ) -> Result<()> {
+    fn try_rows(&mut self, e: Entity, rows: usize, range: std::ops::Range<usize>, parts: &[GlobalState]) -> Result<()> {
         let Some(f) = &self.file else { return Ok(()) };
         let path = self.tmp.as_path();
         let w = Writer { path };
         let group = e.group();
-        let at = format!("{group}/{}", info.name);
-        if self.open.as_ref().map(|o| (o.entity, o.column)) != Some((e, k)) {
-            // A new dataset, in a new group when the entity changes.
-            let g = match self.open.take() {
-                Some(o) if o.entity == e => o.group,
-                _ => f.create_group(group).map_err(|er| h5(path, group, er))?,
-            };
-            let ds = w.new_dataset(&g, group, info, rows)?;
-            self.open = Some(Open { entity: e, group: g, column: k, ds, sum: 0, written: 0 });
+        if self.open.as_ref().map(|o| o.entity) != Some(e) {
+            // A new entity: its group and every checkpointed dataset of it.
+            let g = f.create_group(group).map_err(|er| h5(path, group, er))?;
+            let mut columns = Vec::new();
+            for (de, k, info) in super::datasets() {
+                if de == e {
+                    columns.push((k, info, w.new_dataset(&g, group, info, rows)?, 0u64));
+                }
+            }
+            self.open = Some(Open { entity: e, _group: g, columns, written: 0 });
         }
         let Some(o) = self.open.as_mut() else { return Ok(()) };
-        let l = info.lanes.max(1);
-        for p in parts {
-            let set = p.sets()[e.index()];
-            let ids = set.global();
-            let lanes = set.column(k).to_lanes();
-            o.sum = o.sum.wrapping_add(rows_hash(ids.iter().map(|&g| u64::from(g)), info.lanes, &lanes));
-            let mut start = 0;
-            while start < ids.len() {
-                let mut end = start + 1;
-                while end < ids.len() && ids[end] == ids[end - 1] + 1 {
-                    end += 1;
-                }
-                if ids[end - 1] as usize >= rows {
-                    return Err(Error::Runtime(format!(
-                        "{at}: row {} of {rows}: this is a bug in granite",
-                        ids[end - 1]
-                    )));
-                }
-                write_rows(path, &o.ds, &at, info, ids[start] as usize, &lanes[start * l..end * l])?;
-                start = end;
-            }
-            o.written += ids.len();
+        let bug = |what: String| Error::Runtime(format!("{group}: {what}: this is a bug in granite"));
+        let seen: usize = parts.iter().map(|p| p.sets()[e.index()].global().len()).sum();
+        if seen != range.len() {
+            return Err(bug(format!("{seen} rows sent for {range:?}")));
         }
-        if last {
-            if o.written != rows {
-                return Err(Error::Runtime(format!(
-                    "{at}: {} rows written of {rows}: this is a bug in granite",
-                    o.written
-                )));
+        for (k, info, ds, sum) in &mut o.columns {
+            // The range's rows in global order: one hyperslab.
+            let at = format!("{group}/{}", info.name);
+            let l = info.lanes.max(1);
+            let mut buf = vec![0.0; range.len() * l];
+            for p in parts {
+                let set = p.sets()[e.index()];
+                let ids = set.global();
+                let lanes = set.column(*k).to_lanes();
+                *sum = sum.wrapping_add(rows_hash(ids.iter().map(|&g| u64::from(g)), info.lanes, &lanes));
+                for (r, &g) in ids.iter().enumerate() {
+                    let g = g as usize;
+                    if !range.contains(&g) {
+                        return Err(bug(format!("row {g} outside {range:?}")));
+                    }
+                    let to = (g - range.start) * l;
+                    buf[to..to + l].copy_from_slice(&lanes[r * l..(r + 1) * l]);
+                }
             }
-            w.checksum(&o.ds, &at, dataset_hash(&at, rows, info.lanes, o.sum))?;
+            if !range.is_empty() {
+                write_rows(path, ds, &at, info, range.start, &buf)?;
+            }
+        }
+        o.written += seen;
+        if range.end >= rows {
+            if o.written != rows {
+                return Err(bug(format!("{} rows written of {rows}", o.written)));
+            }
+            for (_, info, ds, sum) in &o.columns {
+                let at = format!("{group}/{}", info.name);
+                w.checksum(ds, &at, dataset_hash(&at, rows, info.lanes, *sum))?;
+            }
+            self.open = None;
         }
         Ok(())
     }
