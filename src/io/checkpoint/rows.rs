@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// Consecutive global ids a piece of one dataset spans (its rows owned by any of the subdomains).
-pub const CHUNK_ROWS: usize = 1 << 16;
+pub const CHUNK_ROWS: usize = 1 << 14;
 
 /// The datasets of the entity being written: its group, and per checkpointed column its index, its
 /// declaration, the dataset and the sum of its rows' hashes so far; the rows written so far.
