@@ -92,7 +92,16 @@ fn contract_mid_stage(
 #[test]
 fn restart_in_the_middle_of_a_thermal_stage_is_bitwise() {
     // Capacity scaling: the thermal step of the stage and the scaled capacities come from the checkpoint.
-    let sets = ["model.zone_size=0.1", "output.profile.bins=10", "stages.0.relax_every=200", "thermal.scheme=explicit"];
+    // The stage stopped at 1 200 of its ~8 000 steps to steady (on_limit = continue): the checkpoint at 250
+    // lies inside it all the same, and the test takes a quarter of the time.
+    let sets = [
+        "model.zone_size=0.1",
+        "output.profile.bins=10",
+        "stages.0.relax_every=200",
+        "thermal.scheme=explicit",
+        "stages.0.max_steps=1200",
+        "stages.0.on_limit=continue",
+    ];
     let ck = contract_mid_stage("hollow_cylinder_tm.toml", &sets, 250, |ck| ck.stage_step % 200 != 0, &[1, 3]);
     assert_eq!(ck.stage, 0, "inside the thermal stage");
     assert!(ck.state.dt_th > 0.0, "the stage's thermal step is in the checkpoint");
@@ -105,11 +114,11 @@ fn restart_inside_a_repeated_cycle_is_bitwise() {
         "stages.1.steps=10",
         "stages.0.relax_every=5",
         "stages.1.relax_every=5",
-        "stages.0.relax_ratio=1e-3",
-        "stages.1.relax_ratio=1e-3",
+        "stages.0.relax_ratio=1e-2",
+        "stages.1.relax_ratio=1e-2",
         "cycles.0.repeat=2",
     ];
-    let ck = contract_mid_stage("cylinder_cycles.toml", &sets, 500, |ck| ck.cycle == 2 && ck.stage_step > 0, &[1]);
+    let ck = contract_mid_stage("cylinder_cycles.toml", &sets, 200, |ck| ck.cycle == 2 && ck.stage_step > 0, &[1]);
     assert_eq!(ck.stages_done.len() as u64, ck.stage, "entries finished before the one in progress");
     assert!(ck.stages_done.iter().map(|s| s.cycle).eq([1, 1, 2].into_iter().take(ck.stage as usize)));
 }
