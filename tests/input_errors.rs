@@ -428,3 +428,49 @@ fn solver_settings_are_checked() {
     let (code, err) = check("solver-rkl2", BASE, &["thermal.scheme=rkl2", "thermal.step_factor=40"]);
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn servo_settings_are_checked() {
+    // BASE's stage `s` with a servo driving `top` along z instead of holding it.
+    let servo =
+        |spec: &str| BASE.replace("apply = [{ group = \"top\", kind = \"fixed\" }]", &format!("servo = {{ {spec} }}"));
+    let good = "group = \"top\", component = \"z\", velocity = 1e-8, force = 100, displacement = 1e-5";
+    let (code, err) = check("servo-ok", &servo(good), &[]);
+    assert_eq!(code, 0, "{err}");
+    let cases: [(&str, &str, &str); 7] = [
+        ("servo-axis", "component = \"w\"", "component must be \"x\", \"y\" or \"z\""),
+        ("servo-still", "velocity = 0.0", "not 0"),
+        ("servo-force", "force = -1.0", "force (N, the bound on the unbalanced force) must be a finite number > 0"),
+        ("servo-away", "displacement = -1e-5", "have the sign of velocity"),
+        ("servo-gain", "gain = 2.0", "gain must be in (0, 1]"),
+        ("servo-group", "group = \"nope\"", "nope"),
+        ("servo-nan", "velocity = nan", "not 0"),
+    ];
+    for (name, change, words) in cases {
+        let key = change.split(' ').next().unwrap_or_default();
+        let spec: Vec<String> = good
+            .split(", ")
+            .filter(|kv| !kv.starts_with(&format!("{key} ")))
+            .map(String::from)
+            .chain([change.to_string()])
+            .collect();
+        expect_error(name, &servo(&spec.join(", ")), &[], Some(23), words);
+    }
+    // The servo ends at its displacement with `steps` as its limit, in mechanical stages only.
+    let until = servo(good).replace("steps = 10", "until = \"equilibrium\"");
+    expect_error("servo-until", &until, &[], None, "give `steps`");
+    let unknown = servo(&format!("{good}, speed = 3"));
+    expect_error("servo-key", &unknown, &[], Some(23), "speed");
+    // Another condition on the driven component of the same group fights the servo; another component does not.
+    let fights =
+        servo(good).replace("servo =", "apply = [{ group = \"top\", kind = \"velocity\", z = 1e-9 }]\nservo =");
+    expect_error("servo-fight", &fights, &[], None, "would fight it");
+    let lateral = servo(good)
+        .replace("servo =", "apply = [{ group = \"top\", kind = \"fixed\", components = [\"x\", \"y\"] }]\nservo =");
+    let (code, err) = check("servo-lateral", &lateral, &[]);
+    assert_eq!(code, 0, "{err}");
+    let thermal = servo(good).replace("steps = 10", "steps = 10\nkind = \"thermal\"");
+    let (code, err) = check("servo-thermal", &thermal, &["rock.conductivity=3", "rock.heat_capacity=800"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("kind = \\\"mechanical\\\"") || err.contains("kind = \"mechanical\""), "{err}");
+}

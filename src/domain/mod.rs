@@ -153,7 +153,7 @@ pub fn send_parts(ranks: &dyn Ranks, parts: &[OwnedState], extra: &[f64]) {
     head.extend_from_slice(extra);
     ranks.send_root(&head);
     for p in parts {
-        ranks.send_root(&[f64::from_bits(p.step), p.time, p.dt, p.dt_th, p.thermal_time, p.flow_time]);
+        ranks.send_root(&[f64::from_bits(p.step), p.time, p.dt, p.dt_th, p.thermal_time, p.flow_time, p.servo_speed]);
         for set in p.sets() {
             let n = set.n_owned();
             let ids: Vec<f64> = set.global()[..n].iter().map(|&g| f64::from_bits(u64::from(g))).collect();
@@ -185,7 +185,7 @@ pub fn receive_parts(
     }
     let mut scratch = OwnedState::default();
     for _ in 0..n {
-        if ranks.recv_from(from).len() != 6 {
+        if ranks.recv_from(from).len() != 7 {
             return Err("bad clocks".into());
         }
         for e in Entity::ALL {

@@ -25,6 +25,8 @@ pub struct GlobalState {
     pub thermal_time: f64,
     /// Simulated fluid time of the hydro steps (s).
     pub flow_time: f64,
+    /// The speed fraction of a stage's servo (`scenario::ServoSpec`), 0 outside servo stages.
+    pub servo_speed: f64,
     /// Gridpoints.
     pub gp: GridpointFields,
     /// Zones.
@@ -122,8 +124,8 @@ impl GlobalState {
     pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
         let mut g = Self::sized(model);
         if let Some(s) = subs.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time) =
-                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time, s.flow_time);
+            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo_speed) =
+                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time, s.flow_time, s.servo_speed);
         }
         for s in subs {
             g.scatter(s.sets());
@@ -135,8 +137,8 @@ impl GlobalState {
     pub fn from_parts(model: &Model, parts: &[OwnedState]) -> Self {
         let mut g = Self::sized(model);
         if let Some(first) = parts.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time) =
-                (first.step, first.time, first.dt, first.dt_th, first.thermal_time, first.flow_time);
+            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo_speed) =
+                (first.step, first.time, first.dt, first.dt_th, first.thermal_time, first.flow_time, first.servo_speed);
         }
         for p in parts {
             g.scatter(p.sets());

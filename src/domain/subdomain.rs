@@ -75,6 +75,9 @@ pub struct Subdomain {
     pub flow: FlowFields,
     /// Simulated fluid time of the hydro steps (s).
     pub flow_time: f64,
+    /// The speed fraction of the running stage's servo (`scenario::ServoSpec`), the same on every
+    /// subdomain; 0 outside servo stages.
+    pub servo_speed: f64,
     /// Joint laws by definition index.
     pub laws: Vec<JointLaw>,
     /// Largest of k_n, k_s of each joint definition over the run (stages may change them), for the
@@ -285,6 +288,7 @@ impl Subdomain {
             dt_th: self.settings.dt_th,
             thermal_time: self.thermal_time,
             flow_time: self.flow_time,
+            servo_speed: self.servo_speed,
             ..Default::default()
         }
     }

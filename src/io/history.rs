@@ -504,7 +504,7 @@ impl Recorder {
                     let owned = (0..fl.n_owned).map(|l| (l, fl.global[l] as usize));
                     peak = crate::physics::flow::fracture_reach(model, fl, owned, col.origin, col.axis);
                 }
-                Quantity::UnbalancedRatio => {}
+                Quantity::UnbalancedRatio | Quantity::UnbalancedForce => {}
                 // Every subdomain holds the same clocks: count them once.
                 Quantity::ThermalTime | Quantity::Cycle | Quantity::FlowTime => {
                     if sub.id == 0 {
@@ -552,7 +552,7 @@ impl Recorder {
         let per = (REDUCE_SLOTS - 2) / 2;
         self.reduced.clear();
         let mut k = 0;
-        let mut ratio = 0.0;
+        let (mut ratio, mut unbalanced) = (0.0, 0.0);
         loop {
             let chunk = &self.parts[k..(k + per).min(self.parts.len())];
             if k > 0 {
@@ -566,6 +566,7 @@ impl Recorder {
             t.reduce(&mut r);
             if k == 0 {
                 ratio = Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
+                unbalanced = r.max;
             }
             self.reduced.extend((0..chunk.len()).map(|i| {
                 if self.columns[k + i].quantity == Quantity::FractureLength {
@@ -585,6 +586,7 @@ impl Recorder {
                 col.scale
                     * match col.quantity {
                         Quantity::UnbalancedRatio => ratio,
+                        Quantity::UnbalancedForce => unbalanced,
                         Quantity::FailedNow
                         | Quantity::FailedPast
                         | Quantity::Reaction

@@ -297,7 +297,10 @@ impl Columns<'_> {
         }
     }
     fn log(&self, column: &str) -> bool {
-        self.quantity(column) == Some(crate::scenario::Quantity::UnbalancedRatio)
+        matches!(
+            self.quantity(column),
+            Some(crate::scenario::Quantity::UnbalancedRatio | crate::scenario::Quantity::UnbalancedForce)
+        )
     }
     /// The default x column of the history figures and its label; a note when a thermal run has no
     /// thermal-time column to use.

@@ -643,7 +643,8 @@ pub fn failure_counts(
 }
 
 /// Hash of the state in global-id order (independent of the partition): the clocks (step, time, dt,
-/// thermal dt, thermal time, fluid time), then for each entity kind in turn every column declared [`HASH`] — which is
+/// thermal dt, thermal time, fluid time; not a servo's speed, which every servo stage leaves at 0 when it
+/// ends, and which the checkpoints' own checksum holds mid-stage), then for each entity kind in turn every column declared [`HASH`] — which is
 /// every checkpointed column: positions, velocities, masses, held components and values, loads,
 /// temperatures, capacities, thermal conditions, stresses, reference temperatures, joint states, rigid
 /// bodies — as the raw IEEE-754 bits of their lanes.

@@ -1,7 +1,9 @@
 //! Boundary conditions of a stage, applied to one subdomain's entities: held velocity components,
 //! tractions and pressures on boundary faces (N, shared a third to each triangle corner), held
 //! temperatures, heat fluxes and convection (W, likewise); injection rates (m³/s, shared by node area)
-//! and held pressures (Pa) at the flow nodes of a group.
+//! and held pressures (Pa) at the flow nodes of a group. A stage's servo (`scenario::ServoSpec`) holds its
+//! group's component here ([`hold_component`]) at the velocity `run::kinds` sets every step, from rest, and
+//! measures the group's displacement ([`group_displacement`]).
 //!
 //! Conditions persist into later stages until changed. `free` releases held components and keeps the
 //! velocity they had (a released block keeps its momentum); with `stop = true` it also sets the released
@@ -16,7 +18,7 @@
 //! gridpoint's load is the same sum in the same order in every decomposition.
 
 use crate::domain::subdomain::GridpointFields;
-use crate::domain::Subdomain;
+use crate::domain::{ExactSum, Subdomain};
 use crate::model::geometry::Vec3;
 use crate::model::Model;
 use crate::scenario::{ApplyKind, StageSpec};
@@ -275,7 +277,44 @@ pub fn apply_stage(
             }
         }
     }
+    if let Some(sv) = &stage.servo {
+        // The servo's platen starts at rest (the servo sets its velocity from the first step on:
+        // `run::kinds`); replayed, a servo stage leaves it at rest, held, as the stage ended.
+        if let Some(gi) = model.group(&sv.group) {
+            hold_component(sub, groups, gi, sv.axis(), 0.0);
+        }
+    }
     rebuild(model, sub, loads, stage_step);
+}
+
+/// Holds component `c` of group `gi`'s gridpoints and rigid bodies at velocity `v` (m/s): a servo's
+/// platen.
+pub fn hold_component(sub: &mut Subdomain, groups: &LocalGroups, gi: usize, c: usize, v: f64) {
+    let mut vals = [None; 3];
+    vals[c] = Some(v);
+    hold(&mut sub.gp.fix, &mut sub.gp.vfix, &groups.gp[gi], vals);
+    hold(&mut sub.bodies.fix, &mut sub.bodies.vfix, &groups.bodies[gi], vals);
+}
+
+/// This subdomain's part of group `gi`'s mean displacement along `c` from the model's reference
+/// positions: the sum over its owned gridpoints (m) and their count — the `displacement` history
+/// quantity's terms.
+pub fn group_displacement(
+    model: &Model,
+    sub: &Subdomain,
+    groups: &LocalGroups,
+    gi: usize,
+    c: usize,
+) -> (ExactSum, u64) {
+    let (mut sum, mut n) = (ExactSum::default(), 0);
+    for &l in &groups.gp[gi] {
+        let l = l as usize;
+        if l < sub.gp.n_owned {
+            sum.add(sub.gp.x[l][c] - model.gridpoints.pos[sub.gp.global[l] as usize][c]);
+            n += 1;
+        }
+    }
+    (sum, n)
 }
 
 /// The corners held here of every boundary triangle of group `gi`, in face order.

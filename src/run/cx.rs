@@ -397,6 +397,13 @@ impl Cx<'_, '_> {
         let rate = (self.sub.step - self.progress.first_step) as f64 / elapsed.max(1e-9);
         let ratio = if stage.until.is_some() {
             format!(", ratio {:.2e} (target {target:.0e})", self.ratio)
+        } else if let Some(sv) = &stage.servo {
+            format!(
+                ", servo at {:.0} % of {:e} m/s (unbalanced force bound {:e} N)",
+                100.0 * self.sub.servo_speed,
+                sv.velocity,
+                sv.force
+            )
         } else {
             String::new()
         };

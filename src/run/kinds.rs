@@ -1,6 +1,7 @@
 //! The stage kinds of the schedule (`run::schedule`): what one step of a stage is, and what happens
 //! before, between and after its steps — [`Mechanical`] (explicit mechanical steps, stop at
-//! equilibrium), [`Thermal`] (thermal steps at their own stable step, the flow solved implicitly over
+//! equilibrium; with a servo, the platen's velocity set after every step from the largest unbalanced
+//! force, `s ← clamp(s + gain·(1 − F/F_t), 0, 1)`, and the stage ended at the platen's displacement), [`Thermal`] (thermal steps at their own stable step, the flow solved implicitly over
 //! each where there is a network, the mechanics relaxed under the thermal strains every `relax_every`
 //! steps, whenever a zone has warmed or cooled by `relax_temperature`, and at the end, with the
 //! relaxations' own damping, `mechanics.relaxation_damping` and `relaxation_kinetic`) and [`Hydro`] (a
@@ -11,7 +12,7 @@ use super::cx::Cx;
 use crate::domain::Reduction;
 use crate::error::{Error, Failure, Result};
 use crate::physics::{heat, loads, Unbalance};
-use crate::scenario::{StageSpec, Until};
+use crate::scenario::{ServoSpec, StageSpec, Until};
 
 /// A failure a stage kind kept from a step (steps return no error), reported with the stage's name.
 fn take_failure(error: &mut Option<Failure>, stage: &StageSpec) -> Result<()> {
@@ -37,6 +38,11 @@ pub(crate) trait StageStepper {
     fn end(&mut self, _cx: &mut Cx) -> Result<()> {
         Ok(())
     }
+    /// Whether the stage has reached an end of its own after the last step (a servo's displacement), and
+    /// the word `summary.json` reports for it.
+    fn finished(&self) -> Option<&'static str> {
+        None
+    }
     /// The ratio that ends an `until` stage, and the word `summary.json` reports for it.
     fn target(&self, cx: &Cx) -> (f64, &'static str);
     /// The steps of a stage that runs for `duration` seconds (after [`StageStepper::begin`]; `resumed` when
@@ -56,24 +62,143 @@ fn step_count(duration: f64, dt: f64, stage: &StageSpec) -> Result<u64> {
     Ok(n as u64)
 }
 
-/// Mechanical steps.
-pub(crate) struct Mechanical<'s>(pub &'s StageSpec);
+/// Mechanical steps, with the stage's servo if it has one.
+pub(crate) struct Mechanical<'s> {
+    stage: &'s StageSpec,
+    servo: Option<Servo<'s>>,
+}
+
+/// A stage's servo at work (`scenario::ServoSpec`; its speed fraction is `Subdomain::servo_speed`).
+struct Servo<'s> {
+    spec: &'s ServoSpec,
+    /// The group's index.
+    group: usize,
+    /// The group's mean displacement along the component after the last step (m).
+    displacement: f64,
+    /// The stage has reached `spec.displacement`.
+    reached: bool,
+    /// A non-finite ratio met by the last step.
+    error: Option<String>,
+}
+
+impl<'s> Mechanical<'s> {
+    pub(crate) fn new(stage: &'s StageSpec, model: &crate::model::Model) -> Self {
+        let servo = stage.servo.as_ref().and_then(|spec| {
+            let group = model.group(&spec.group)?;
+            Some(Servo { spec, group, displacement: 0.0, reached: false, error: None })
+        });
+        Self { stage, servo }
+    }
+}
+
+impl Servo<'_> {
+    /// After a step: the ratio and the group's displacement reduced over every subdomain (exact, so the
+    /// same on any split), then the speed fraction's update and the platen held at its new velocity.
+    fn update(&mut self, cx: &mut Cx, ub: &Unbalance) {
+        let c = self.spec.axis();
+        let (sum, n) = loads::group_displacement(cx.sh.model, cx.sub, &cx.groups, self.group, c);
+        let mut r = Reduction { max: ub.max, ..Default::default() };
+        r.sums[0] = ub.scale_sum;
+        r.sums[1].add(ub.count as f64);
+        r.sums[2] = sum;
+        r.sums[3].add(n as f64);
+        cx.t.reduce(&mut r);
+        if cx.t.failure().is_some() {
+            return;
+        }
+        let ratio = Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
+        if !ratio.is_finite() {
+            self.error =
+                Some(format!("the unbalanced force is {} at step {}: the model is unstable", r.max, cx.sub.step));
+            return;
+        }
+        let count = r.sums[3].value();
+        self.displacement = if count > 0.0 { r.sums[2].value() / count } else { 0.0 };
+        self.reached = self.displacement * self.spec.velocity.signum() >= self.spec.displacement.abs();
+        let gain = self.spec.gain.unwrap_or(ServoSpec::GAIN);
+        let s = (cx.sub.servo_speed + gain * (1.0 - r.max / self.spec.force)).clamp(0.0, 1.0);
+        cx.sub.servo_speed = s;
+        loads::hold_component(cx.sub, &cx.groups, self.group, c, s * self.spec.velocity);
+    }
+}
 
 impl StageStepper for Mechanical<'_> {
-    fn begin(&mut self, _cx: &mut Cx, _resumed: bool) -> Result<()> {
+    fn begin(&mut self, cx: &mut Cx, resumed: bool) -> Result<()> {
+        let Some(sv) = &mut self.servo else {
+            return Ok(());
+        };
+        // The group must move something: a servo on a group of no gridpoint would never end.
+        let (_, n) = loads::group_displacement(cx.sh.model, cx.sub, &cx.groups, sv.group, sv.spec.axis());
+        let mut r = Reduction::default();
+        r.sums[0].add(n as f64);
+        cx.t.reduce(&mut r);
+        cx.check_peers()?;
+        if r.sums[0].value() == 0.0 {
+            return Err(Error::Runtime(format!(
+                "stage '{}': the servo's group '{}' holds no gridpoint",
+                self.stage.name, sv.spec.group
+            )));
+        }
+        if !resumed {
+            cx.sub.servo_speed = 0.0;
+        }
+        // Resumed, the platen goes on at the checkpoint's speed (the loads replayed held it at rest).
+        let v = cx.sub.servo_speed * sv.spec.velocity;
+        loads::hold_component(cx.sub, &cx.groups, sv.group, sv.spec.axis(), v);
         Ok(())
     }
     fn step(&mut self, cx: &mut Cx, taken: u64, measure: bool) -> Unbalance {
         if cx.loads.ramping(taken) || (taken > 0 && cx.loads.ramping(taken - 1)) {
             loads::rebuild(cx.sh.model, cx.sub, &mut cx.loads, taken);
         }
-        crate::physics::step(cx.sub, &mut *cx.t, measure)
+        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure || self.servo.is_some());
+        if let Some(sv) = &mut self.servo {
+            sv.update(cx, &ub);
+        }
+        ub
+    }
+    fn between(&mut self, _cx: &mut Cx, _taken: u64, _limit: u64) -> Result<()> {
+        self.servo_failed()
+    }
+    fn finished(&self) -> Option<&'static str> {
+        self.servo.as_ref().and_then(|sv| sv.reached.then_some("displacement"))
+    }
+    fn end(&mut self, cx: &mut Cx) -> Result<()> {
+        self.servo_failed()?;
+        let Some(sv) = &self.servo else {
+            return Ok(());
+        };
+        // The platen stops where the stage ends, and stays held there.
+        cx.sub.servo_speed = 0.0;
+        loads::hold_component(cx.sub, &cx.groups, sv.group, sv.spec.axis(), 0.0);
+        if !sv.reached && cx.sub.id == 0 && cx.sh.limit_warnings {
+            cx.progress.end_line();
+            eprintln!(
+                "warning: stage '{}' took its {} steps with the servo's platen at {:e} m of its {:e} m: the schedule \
+                 goes on (raise `steps`, or the servo's `force` or `velocity`)",
+                self.stage.name,
+                self.stage.steps.unwrap_or(0),
+                sv.displacement,
+                sv.spec.displacement
+            );
+        }
+        Ok(())
     }
     fn target(&self, cx: &Cx) -> (f64, &'static str) {
-        (self.0.ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio), "equilibrium")
+        (self.stage.ratio.unwrap_or(cx.sh.scenario.mechanics.equilibrium_ratio), "equilibrium")
     }
     fn steps_for(&mut self, cx: &mut Cx, duration: f64, _resumed: bool) -> Result<u64> {
-        step_count(duration, cx.sub.settings.dt, self.0)
+        step_count(duration, cx.sub.settings.dt, self.stage)
+    }
+}
+
+impl Mechanical<'_> {
+    /// A servo's failure of the last step, reported with the stage's name.
+    fn servo_failed(&mut self) -> Result<()> {
+        match self.servo.as_mut().and_then(|sv| sv.error.take()) {
+            Some(e) => Err(Error::Runtime(format!("stage '{}': {e}", self.stage.name))),
+            None => Ok(()),
+        }
     }
 }
 

@@ -59,6 +59,8 @@ pub(crate) fn run_stage(
         let ub = kind.step(cx, taken, record || sample);
         taken += 1;
         cx.check_peers()?;
+        let finished = kind.finished();
+        let record = record || finished.is_some();
         if record || check {
             // A row (and the stop test of an `until` stage, which may write one): every column.
             let ratio = cx.measure(&ub)?;
@@ -68,12 +70,12 @@ pub(crate) fn run_stage(
         } else if sample {
             cx.ratio = cx.measure_ratio(&ub)?;
         }
-        let done = check && cx.ratio < target;
+        let done = (check && cx.ratio < target) || finished.is_some();
         if record || done {
             cx.row(stage)?;
         }
         if done {
-            ended_by = converged;
+            ended_by = finished.unwrap_or(converged);
             break;
         }
         if taken < limit {
@@ -173,7 +175,9 @@ pub(crate) fn drive(
             crate::physics::refresh_contact_forces(cx.sub);
         }
         let (taken, ended_by, target) = match stage.kind {
-            crate::scenario::StageKind::Mechanical => run_stage(&mut cx, stage, &mut Mechanical(stage), resume)?,
+            crate::scenario::StageKind::Mechanical => {
+                run_stage(&mut cx, stage, &mut Mechanical::new(stage, sh.model), resume)?
+            }
             crate::scenario::StageKind::Thermal => run_stage(&mut cx, stage, &mut Thermal::new(stage), resume)?,
             crate::scenario::StageKind::Hydro => run_stage(&mut cx, stage, &mut Hydro::new(stage), resume)?,
         };

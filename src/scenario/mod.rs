@@ -474,6 +474,9 @@ pub enum Quantity {
     Cycle,
     /// Unbalanced-force ratio (-).
     UnbalancedRatio,
+    /// The largest unbalanced force on a free degree of freedom (N): what a servo (`stages.N.servo`)
+    /// bounds. The heat one (W) during thermal steps.
+    UnbalancedForce,
     /// Volume-weighted mean of a stress `component` of the zones in `box` (Pa, tension positive):
     /// `xx`, `yy`, `zz`, `xy`, `yz`, `zx`, `mean` (σ_kk/3), `von_mises`, `max_principal` or
     /// `min_principal` (per zone, then averaged).
@@ -527,7 +530,7 @@ impl Quantity {
             JointStress | JointShearStress | ZoneStress | FluidPressure => "Pa",
             Temperature | PointTemperature | FluidTemperature => "K",
             ThermalTime | FlowTime => "s",
-            Reaction => "N",
+            Reaction | UnbalancedForce => "N",
             PointVelocity => "m/s",
             BlockRotation => "rad",
             FluidInjected | FluidOutflow | FluidStored => "m³",

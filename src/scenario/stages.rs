@@ -115,6 +115,56 @@ pub struct StageSpec {
     /// Hydro stages: the fluid time each step advances (s): one mechanical step, then flow sub-steps
     /// (each within the stable flow step) over this interval. Required for `kind = "hydro"`.
     pub flow_interval: Option<f64>,
+    /// Mechanical stages: a servo-controlled platen ([`ServoSpec`]); `steps` is then the stage's step
+    /// limit, and the stage ends earlier when the platen has travelled to `servo.displacement`.
+    pub servo: Option<ServoSpec>,
+}
+
+/// A platen driven by a servo (`stages.N.servo`): the velocity of one component of a group's gridpoints
+/// (and rigid bodies), held like a `velocity` condition, is set each step from the largest unbalanced
+/// force of the step before, so that a test can follow its post-peak branch quasi-statically (FLAC's and
+/// 3DEC's users keep the unbalanced force of a loading bounded alike). With the speed fraction
+/// `s ∈ [0, 1]` (0 at the stage start), the largest unbalanced force `F` on a free component after step n
+/// (a maximum over every subdomain: the same on any split) and the bound `F_t`:
+///
+/// `s ← clamp(s + gain·(1 − F/F_t), 0, 1)`, the held velocity `s·velocity`.
+///
+/// Below the bound the platen accelerates by at most `gain·velocity` a step; above it, it brakes in
+/// proportion to the excess (at F = 10 F_t by nine times that), and stops while a failure runs on. An
+/// absolute force, not the unbalanced-force ratio: a model at rest or barely loaded has a ratio near 1
+/// whatever the platen's speed, so a servo on the ratio never starts. The history quantity
+/// `unbalanced_force` shows what a loading at a known quasi-static rate has, to choose `force` from. `s`
+/// is state: a checkpoint holds it (`servo_speed`). At the stage's end the component stays held, at rest.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSpec {
+    /// The group the servo drives (its gridpoints and rigid bodies).
+    pub group: String,
+    /// The component it drives: "x", "y" or "z".
+    pub component: String,
+    /// The fastest platen velocity (m/s; per step with density scaling), its sign the direction.
+    pub velocity: f64,
+    /// The bound on the largest unbalanced force (N) the servo keeps the model under.
+    pub force: f64,
+    /// The stage ends when the group's mean displacement along `component`, from the model's reference
+    /// positions, reaches this (m, the sign of `velocity`).
+    pub displacement: f64,
+    /// The speed fraction's largest rise a step (default 1e-3: from rest to full speed in 1 000 steps).
+    pub gain: Option<f64>,
+}
+
+impl ServoSpec {
+    /// The default `gain`.
+    pub const GAIN: f64 = 1e-3;
+
+    /// The component's index (0, 1, 2); the spec must have been validated.
+    pub fn axis(&self) -> usize {
+        match self.component.as_str() {
+            "x" => 0,
+            "y" => 1,
+            _ => 2,
+        }
+    }
 }
 
 pub(super) fn yes() -> bool {
@@ -194,6 +244,8 @@ pub struct KindRules {
     pub ramps: bool,
     /// Its `duration` is mechanical time (refused with density scaling, whose time is fictitious).
     pub mechanical_time: bool,
+    /// It may drive a platen by a servo (`servo`).
+    pub servo: bool,
 }
 
 impl StageKind {
@@ -207,6 +259,7 @@ impl StageKind {
                 flows: false,
                 ramps: true,
                 mechanical_time: true,
+                servo: true,
             },
             StageKind::Thermal => KindRules {
                 until: Until::Steady,
@@ -215,6 +268,7 @@ impl StageKind {
                 flows: false,
                 ramps: false,
                 mechanical_time: false,
+                servo: false,
             },
             StageKind::Hydro => KindRules {
                 until: Until::Equilibrium,
@@ -223,6 +277,7 @@ impl StageKind {
                 flows: true,
                 ramps: false,
                 mechanical_time: false,
+                servo: false,
             },
         }
     }

@@ -123,6 +123,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         dt_th: r.attr_f64("dt_th")?,
         thermal_time: r.attr_f64("thermal_time")?,
         flow_time: r.attr_f64("flow_time")?,
+        servo_speed: r.attr_f64("servo_speed")?,
         ..Default::default()
     };
     for e in Entity::ALL {
@@ -309,7 +310,7 @@ pub fn inspect(path: &Path) -> Result<String> {
     let _ = writeln!(
         out,
         "  step {}, time {} s, dt {} s; schedule entry {} at step {} of it (cycle {}); thermal time {} s, \
-         thermal dt {} s; fluid time {} s; last ratio {:e}",
+         thermal dt {} s; fluid time {} s; servo speed {}; last ratio {:e}",
         ck.state.step,
         ck.state.time,
         ck.state.dt,
@@ -319,6 +320,7 @@ pub fn inspect(path: &Path) -> Result<String> {
         ck.state.thermal_time,
         ck.state.dt_th,
         ck.state.flow_time,
+        ck.state.servo_speed,
         ck.ratio
     );
     let _ = writeln!(

@@ -82,6 +82,9 @@ impl Scenario {
             if s.record_every == 0 {
                 return Err(PathError::new(format!("{p}.record_every"), "record_every must be >= 1"));
             }
+            if let Some(sv) = &s.servo {
+                self.check_servo(&p, s, sv, names)?;
+            }
             for (k, a) in s.apply.iter().enumerate() {
                 let ap = format!("{p}.apply.{k}");
                 if a.ramp.is_some() && !s.kind.rules().ramps {
@@ -110,6 +113,72 @@ impl Scenario {
                         .to_lowercase(),
                     ));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// A stage's servo: a mechanical stage with a step limit, a group and a component that no other
+    /// condition of the stage holds, a direction and a displacement that agree.
+    fn check_servo(&self, p: &str, s: &StageSpec, sv: &ServoSpec, names: &Names) -> std::result::Result<(), PathError> {
+        let sp = format!("{p}.servo");
+        if !s.kind.rules().servo {
+            return Err(PathError::new(sp, "a servo drives a platen in kind = \"mechanical\" stages"));
+        }
+        if s.steps.is_none() {
+            return Err(PathError::new(
+                sp,
+                "a servo stage ends at servo.displacement, with `steps` as its limit: give `steps` (not `until` or \
+                 `duration`)",
+            ));
+        }
+        names.group(format!("{sp}.group"), &sv.group)?;
+        if !matches!(sv.component.as_str(), "x" | "y" | "z") {
+            return Err(PathError::new(format!("{sp}.component"), "component must be \"x\", \"y\" or \"z\""));
+        }
+        if !(sv.velocity.is_finite() && sv.velocity != 0.0) {
+            return Err(PathError::new(
+                format!("{sp}.velocity"),
+                format!(
+                    "velocity is the platen's fastest, its sign the direction: a finite number, not 0 (got {})",
+                    sv.velocity
+                ),
+            ));
+        }
+        positive(format!("{sp}.force"), sv.force, "force (N, the bound on the unbalanced force)")?;
+        if !(sv.displacement.is_finite() && sv.displacement != 0.0 && sv.displacement.signum() == sv.velocity.signum())
+        {
+            return Err(PathError::new(
+                format!("{sp}.displacement"),
+                format!(
+                    "displacement (m, from the reference positions) must be finite, not 0, and have the sign of velocity \
+                     ({:e}; got {})",
+                    sv.velocity, sv.displacement
+                ),
+            ));
+        }
+        if let Some(g) = sv.gain {
+            if !(g > 0.0 && g <= 1.0) {
+                return Err(PathError::new(format!("{sp}.gain"), format!("gain must be in (0, 1] (got {g})")));
+            }
+        }
+        let bit = 1u8 << sv.axis();
+        for (k, a) in s.apply.iter().enumerate() {
+            let holds = match a.kind {
+                ApplyKind::Fixed | ApplyKind::Free => a.mask() & bit != 0,
+                ApplyKind::Velocity => [a.x, a.y, a.z][sv.axis()].is_some(),
+                _ => false,
+            };
+            if holds && a.group == sv.group {
+                return Err(PathError::new(
+                    format!("{p}.apply.{k}"),
+                    format!(
+                        "the stage's servo drives {} of group '{}'; a {} condition on it in the same stage would fight it",
+                        sv.component,
+                        sv.group,
+                        format!("{:?}", a.kind).to_lowercase()
+                    ),
+                ));
             }
         }
         Ok(())
@@ -197,7 +266,7 @@ impl Scenario {
                         }
                     }
                 }
-                UnbalancedRatio | ThermalTime | Cycle | FlowTime => {}
+                UnbalancedRatio | UnbalancedForce | ThermalTime | Cycle | FlowTime => {}
                 FractureLength => {
                     match &h.point {
                         Some(x) => coordinate(format!("{p}.point"), x)?,

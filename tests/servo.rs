@@ -1,0 +1,121 @@
+//! A servo-controlled platen (`stages.N.servo`): a deformable cube with a cohesive joint at mid-height
+//! pulled by its top face. The servo accelerates from rest, never exceeds its velocity, stops the platen
+//! when the joint fails (the unbalanced force jumps past its bound), resumes once the model has settled,
+//! ends the stage at its displacement and leaves the platen held at rest; the bits are the same on any
+//! subdomain count and across a restart inside the servo stage, from a checkpoint holding a speed
+//! strictly between rest and full.
+
+mod common;
+use granite::io::checkpoint;
+use granite::run::{CheckpointPolicy, Progress, RunOptions, Simulation};
+use granite::scenario;
+
+/// The platen's fastest velocity (m per step) and the stage's displacement (m).
+const V: f64 = 2e-8;
+const TRAVEL: f64 = 3e-4;
+
+fn text() -> String {
+    let base = std::fs::read_to_string(common::scenario_path("cube_tension.toml")).expect("scenario");
+    let model = &base[..base.find("[[groups]]").expect("groups")];
+    format!(
+        "{model}
+[[groups]]
+name = \"lower\"
+box = [-1, -1, -0.01, 2, 2, 0.01]
+[[groups]]
+name = \"upper\"
+box = [-1, -1, 0.99, 2, 2, 1.01]
+[[stages]]
+name = \"pull\"
+steps = 60000
+record_every = 10
+apply = [{{ group = \"lower\", kind = \"fixed\" }}, {{ group = \"upper\", kind = \"fixed\", components = [\"x\", \"y\"] }}]
+servo = {{ group = \"upper\", component = \"z\", velocity = {V:e}, force = 20, displacement = {TRAVEL:e} }}
+[[stages]]
+name = \"hold\"
+steps = 100
+record_every = 10
+[[history]]
+name = \"sigma_n\"
+quantity = \"joint_stress\"
+joint = \"fracture\"
+[[history]]
+name = \"uz\"
+quantity = \"displacement\"
+group = \"upper\"
+component = \"z\"
+[[history]]
+name = \"vz\"
+quantity = \"point_velocity\"
+point = [0.5, 0.5, 1]
+component = \"z\"
+[[history]]
+name = \"fub\"
+quantity = \"unbalanced_force\"
+"
+    )
+}
+
+fn sim() -> Simulation {
+    let (sc, src) = scenario::load_str("servo.toml", &text(), &[]).expect("loads");
+    Simulation::new(sc, &src).expect("builds")
+}
+
+#[test]
+fn a_servo_platen_stops_at_failure_and_ends_at_its_displacement() {
+    let out = common::scratch("servo-1");
+    let s1 = sim().run(&out, Progress::Off, 1).expect("runs");
+    let col = |c: &str| common::column(&out, c);
+    let (sigma, uz, vz, fub) = (col("sigma_n"), col("uz"), col("vz"), col("fub"));
+    let stage: Vec<f64> = col("step");
+    let pull = &s1.stages[0];
+    assert_eq!(pull.ended_by, "displacement", "the stage ends at the servo's displacement");
+    assert!(pull.steps < 60000);
+    let n = pull.steps as usize / 10;
+    // Every tenth step is a row: the platen never moved faster than V.
+    for k in 1..n {
+        let travel = uz[k] - uz[k - 1];
+        // (positions near 1 m carry rounding of a few 1e-16 m a step)
+        assert!(travel <= V * (stage[k] - stage[k - 1]) + 1e-14, "row {k}: {travel:e} m in 10 steps");
+        assert!(vz[k] >= 0.0 && vz[k] <= V, "row {k}: platen velocity {:e}", vz[k]);
+    }
+    let end = uz[n];
+    assert!((TRAVEL..TRAVEL + V).contains(&end), "ends within one step past its displacement: {end:e}");
+    // The joint takes its strength (f_t = 10 MPa) and fails; the servo stops the platen while it does.
+    let (peak, at) = sigma.iter().enumerate().fold((0.0f64, 0), |(m, i), (k, &s)| if s > m { (s, k) } else { (m, i) });
+    assert!(peak > 9.5e6 && peak <= 10e6 * (1.0 + 1e-9), "peak {peak:e} Pa against f_t = 10 MPa");
+    let after = at + sigma[at..].iter().position(|&s| s < 0.1 * peak).expect("the joint fails");
+    let slowest = vz[at..after + 50].iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(slowest < 0.05 * V, "the platen stops during the failure: at least {slowest:e} m/s");
+    assert!(
+        fub[at..after + 50].iter().any(|&f| f > 20.0 * 10.0),
+        "the failure's unbalanced force exceeds 10x the bound"
+    );
+    assert!(vz[after + 50..n].contains(&V), "and resumes at full speed once the model has settled");
+    // The following stage holds the platen at rest where the servo left it.
+    assert!(vz[n + 1..].iter().all(|&v| v == 0.0), "held at rest after the servo stage");
+    assert!(uz[n + 1..].iter().all(|&u| (u - end).abs() < 1e-12), "the platen does not move after the stage");
+
+    // The same bits on three subdomains.
+    let out3 = common::scratch("servo-3");
+    let s3 = sim().run(&out3, Progress::Off, 3).expect("runs");
+    assert_eq!(s3.state_hash, s1.state_hash, "1 and 3 subdomains");
+    let history = |d: &std::path::Path| std::fs::read(d.join("history.csv")).expect("history");
+    assert!(history(&out3) == history(&out));
+
+    // A restart inside the servo stage, from a checkpoint whose platen is neither at rest nor at full speed.
+    let first = common::scratch("servo-first");
+    let checkpoints = CheckpointPolicy { every_steps: Some(700), keep: 100, ..Default::default() };
+    sim().run_with(&first, &RunOptions { checkpoints, ..RunOptions::threads(2) }).expect("runs");
+    let (file, ck) = checkpoint::list(&first.join("checkpoints"))
+        .expect("list")
+        .into_iter()
+        .map(|f| (f.clone(), checkpoint::read(&f).expect("reads")))
+        .find(|(_, ck)| ck.stage == 0 && ck.state.servo_speed > 0.0 && ck.state.servo_speed < 1.0)
+        .expect("a checkpoint inside the servo's acceleration");
+    let second = common::scratch("servo-second");
+    std::fs::copy(first.join("history.csv"), second.join("history.csv")).expect("copy");
+    let s2 = sim().run_with(&second, &RunOptions { restart: Some(file), ..RunOptions::threads(3) }).expect("restart");
+    assert_eq!(s2.state_hash, s1.state_hash, "restart at step {} (speed {})", ck.state.step, ck.state.servo_speed);
+    assert!(history(&second) == history(&out), "history after the restart");
+}
