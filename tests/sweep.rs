@@ -75,7 +75,8 @@ fn a_bad_vary_is_refused() {
 }
 
 /// The paper-resolution specimen's file (`voronoi_tension.toml`, deformable blocks, Delaunay zoning) cut
-/// down to 60 cells at 5 cm zones and a pull twice as fast: a brittle λ_u softens more steeply than a
+/// down to 60 cells at 5 cm zones and a pull twice as fast, at a constant rate (the file's servo made a
+/// constant velocity from the second step: no bound, `gain = 1`): a brittle λ_u softens more steeply than a
 /// ductile one, the peak lies below the joints' f_t and after the start's transient (at a ten times faster
 /// pull the first rows, not the bonds, made the peak), and a swept run is the same bits on 1 thread.
 #[test]
@@ -87,9 +88,12 @@ fn deformable_specimen_softens_with_lambda_u_and_is_bitwise() {
         "model.zone_size=0.05",
         "groups.0.blocks_in_box=[-1,-1,-1,1,1,0.15]",
         "groups.1.blocks_in_box=[-1,-1,0.85,1,1,2]",
-        "stages.0.steps=8000",
+        "stages.0.steps=9000",
         "stages.0.record_every=20",
-        "stages.0.apply.1.z=3e-8",
+        "stages.0.servo.velocity=3e-8",
+        "stages.0.servo.force=1e30",
+        "stages.0.servo.gain=1",
+        "stages.0.servo.displacement=2.4e-4",
     ];
     let mut extra = vec!["--threads", "2"];
     for s in &sets {
