@@ -170,6 +170,29 @@ pub fn integrate_gridpoints_portable(
     }
 }
 
+/// The largest unbalanced force on a free component of this subdomain's owned deformable gridpoints and
+/// rigid bodies after a step (N), from the forces the step gathered (`gp.force`): the bits of
+/// [`Unbalance::max`] of a measured step, without measuring it — a measured step takes the portable loops
+/// and sums the force magnitudes, 15 % of a step; a servo needs only this.
+pub fn largest_unbalanced(gp: &GridpointFields, bodies: &BodyFields, gravity: Vec3) -> f64 {
+    let free = |f: Vec3, fix: u8| (0..3).filter(|a| fix & (1 << a) == 0).fold(0.0, |u, a| u + f[a] * f[a]);
+    let mut max = 0.0f64;
+    for g in 0..gp.n_owned {
+        if gp.body[g] == NONE {
+            max = max.max(free(gp.force[g], gp.fix[g]).sqrt());
+        }
+    }
+    for b in 0..bodies.n_owned {
+        let (s, e) = bodies.gp_range[b];
+        let mut f = gravity * bodies.real_mass[b];
+        for g in s as usize..e as usize {
+            f += gp.force[g];
+        }
+        max = max.max(free(f, bodies.fix[b]).sqrt());
+    }
+    max
+}
+
 /// Twice the kinetic energy `Σ m·|v|²` of the owned deformable gridpoints (J, with the inertial masses:
 /// density-scaled ones under `mechanics.density_scaling`), an exact sum for the kinetic damping of the
 /// relaxations.

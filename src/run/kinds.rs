@@ -92,28 +92,29 @@ impl<'s> Mechanical<'s> {
 }
 
 impl Servo<'_> {
-    /// After a step: the ratio and the group's displacement reduced over every subdomain (exact, so the
-    /// same on any split), then the speed fraction's update and the platen held at its new velocity.
-    fn update(&mut self, cx: &mut Cx, ub: &Unbalance) {
+    /// After a step: the largest unbalanced force (a maximum) and the group's displacement (exact sums)
+    /// reduced over every subdomain, so the same on any split, then the speed fraction's update and the
+    /// platen held at its new velocity.
+    fn update(&mut self, cx: &mut Cx) {
         let c = self.spec.axis();
         let (sum, n) = loads::group_displacement(cx.sh.model, cx.sub, &cx.groups, self.group, c);
-        let mut r = Reduction { max: ub.max, ..Default::default() };
-        r.sums[0] = ub.scale_sum;
-        r.sums[1].add(ub.count as f64);
-        r.sums[2] = sum;
-        r.sums[3].add(n as f64);
+        let sub = &*cx.sub;
+        let largest = crate::physics::integrate::largest_unbalanced(&sub.gp, &sub.bodies, sub.settings.gravity);
+        let mut r = Reduction { max: largest, ..Default::default() };
+        r.sums[0] = sum;
+        r.sums[1].add(n as f64);
+        // A NaN force would be lost by the maximum: flagged on its own.
+        r.any = !largest.is_finite();
         cx.t.reduce(&mut r);
         if cx.t.failure().is_some() {
             return;
         }
-        let ratio = Unbalance::ratio_of(r.max, r.sums[0].value(), r.sums[1].value());
-        if !ratio.is_finite() {
-            self.error =
-                Some(format!("the unbalanced force is {} at step {}: the model is unstable", r.max, cx.sub.step));
+        if r.any || !r.max.is_finite() {
+            self.error = Some(format!("a non-finite unbalanced force at step {}: the model is unstable", cx.sub.step));
             return;
         }
-        let count = r.sums[3].value();
-        self.displacement = if count > 0.0 { r.sums[2].value() / count } else { 0.0 };
+        let count = r.sums[1].value();
+        self.displacement = if count > 0.0 { r.sums[0].value() / count } else { 0.0 };
         self.reached = self.displacement * self.spec.velocity.signum() >= self.spec.displacement.abs();
         let gain = self.spec.gain.unwrap_or(ServoSpec::GAIN);
         let s = (cx.sub.servo_speed + gain * (1.0 - r.max / self.spec.force)).clamp(0.0, 1.0);
@@ -128,12 +129,16 @@ impl StageStepper for Mechanical<'_> {
             return Ok(());
         };
         // The group must move something: a servo on a group of no gridpoint would never end.
-        let (_, n) = loads::group_displacement(cx.sh.model, cx.sub, &cx.groups, sv.group, sv.spec.axis());
+        let (sum, n) = loads::group_displacement(cx.sh.model, cx.sub, &cx.groups, sv.group, sv.spec.axis());
         let mut r = Reduction::default();
-        r.sums[0].add(n as f64);
+        (r.sums[0], r.sums[1]) = (sum, crate::domain::ExactSum::default());
+        r.sums[1].add(n as f64);
         cx.t.reduce(&mut r);
         cx.check_peers()?;
-        if r.sums[0].value() == 0.0 {
+        // Where the platen starts (a resumed stage: where the checkpoint left it), for the end's test.
+        let count = r.sums[1].value();
+        sv.displacement = if count > 0.0 { r.sums[0].value() / count } else { 0.0 };
+        if count == 0.0 {
             return Err(Error::Runtime(format!(
                 "stage '{}': the servo's group '{}' holds no gridpoint",
                 self.stage.name, sv.spec.group
@@ -151,9 +156,15 @@ impl StageStepper for Mechanical<'_> {
         if cx.loads.ramping(taken) || (taken > 0 && cx.loads.ramping(taken - 1)) {
             loads::rebuild(cx.sh.model, cx.sub, &mut cx.loads, taken);
         }
-        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure || self.servo.is_some());
+        // The step that reaches the displacement ends the stage with a row, which needs a measured step:
+        // measured are the steps that may reach it (two steps' travel short of it; measuring changes no bit).
+        let ending = self.servo.as_ref().is_some_and(|sv| {
+            let travel = 2.0 * (cx.sub.servo_speed * sv.spec.velocity).abs() * cx.sub.settings.dt;
+            (sv.displacement * sv.spec.velocity.signum() + travel) >= sv.spec.displacement.abs()
+        });
+        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure || ending);
         if let Some(sv) = &mut self.servo {
-            sv.update(cx, &ub);
+            sv.update(cx);
         }
         ub
     }
