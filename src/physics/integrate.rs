@@ -354,6 +354,16 @@ mod tests {
             gather_forces_portable(&mut other, &zones, &sc, gravity, false, 0..n_gp);
             integrate_gridpoints_portable(&mut other, 0..n_gp, 0.8, 1e-3, false, reset, &mut ub);
             assert_eq!(bits(&gp), bits(&other), "step {step}");
+            // A measured step's largest unbalanced force is what the servo reads from the forces after it.
+            let mut measured = Unbalance::default();
+            let mut third = other.clone();
+            third.scale = vec![0.0; n_gp];
+            gather_forces_portable(&mut third, &zones, &sc, gravity, true, 0..n_gp);
+            integrate_gridpoints_portable(&mut third, 0..n_gp, 0.8, 1e-3, true, reset, &mut measured);
+            third.n_owned = n_gp;
+            let after = largest_unbalanced(&third, &BodyFields::default(), gravity);
+            assert!(measured.max > 0.0);
+            assert_eq!(after.to_bits(), measured.max.to_bits(), "step {step}: the servo's force");
         }
     }
 }
