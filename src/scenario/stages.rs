@@ -122,9 +122,9 @@ pub struct StageSpec {
 
 /// A platen driven by a servo (`stages.N.servo`): the velocity of one component of a group's gridpoints
 /// (and rigid bodies), held like a `velocity` condition, is set each step from the largest unbalanced
-/// force of the step before, so that a test can follow its post-peak branch quasi-statically (FLAC's and
-/// 3DEC's users keep the unbalanced force of a loading bounded alike). With the speed fraction
-/// `s ∈ [0, 1]` (0 at the stage start), the largest unbalanced force `F` on a free component after step n
+/// force of the step before, so that a test can follow its post-peak branch quasi-statically (PFC and
+/// 3DEC users bound the unbalanced force of such a loading too). With the speed fraction `s ∈ [0, 1]` (0
+/// at the stage start), the largest unbalanced force `F` on a free component after step n
 /// (a maximum over every subdomain: the same on any split) and the bound `F_t`:
 ///
 /// `s ← clamp(s + gain·(1 − F/F_t), 0, 1)`, the held velocity `s·velocity`.
