@@ -291,6 +291,15 @@ pub struct FlowWork {
     pub unknown: Vec<bool>,
     /// Per-node values, `n` each.
     pub v: [Vec<f64>; 7],
+    /// The implicit solve's matrix over its unknowns alone, rows in `order`: row `r`'s off-diagonal
+    /// entries are `start[r]..start[r + 1]` of `col` and `val`.
+    pub start: Vec<u32>,
+    /// Each off-diagonal entry's column (a row of `order`).
+    pub col: Vec<u32>,
+    /// Each off-diagonal entry's value `Δt·c_ij` (the matrix holds `−val`).
+    pub val: Vec<f64>,
+    /// Each node's row in `order`, `u32::MAX` for a node that is not an unknown.
+    pub row_of: Vec<u32>,
 }
 
 impl FlowWork {
@@ -303,6 +312,12 @@ impl FlowWork {
         self.unknown.clear();
         self.unknown.resize(n, false);
         self.order.clear();
+        self.row_of.clear();
+        self.row_of.resize(n, u32::MAX);
+        for v in [&mut self.start, &mut self.col] {
+            v.clear();
+        }
+        self.val.clear();
     }
 }
 

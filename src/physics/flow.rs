@@ -289,9 +289,16 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64, f
         w.unknown[i] = fl.wet[i] == WET && !fl.pfix[i];
     }
     w.order.extend(fl.by_global.iter().copied().filter(|&i| w.unknown[i as usize]));
-    let (unknown, rows) = (&w.unknown, &w.order);
-    let [diag, rhs, x, r, z, d, ad] = &mut w.v;
-    for &i in rows {
+    // The matrix over the unknowns alone, rows in global-id order and stored contiguously, so that the
+    // iterations stream it: the same products and sums in the same order as a row of the network
+    // (each entry `Δt·c_ij` formed once), so the same bits as iterating over the network's pipes.
+    for (r, &i) in w.order.iter().enumerate() {
+        w.row_of[i as usize] = r as u32;
+    }
+    let m = w.order.len();
+    let [diag, rhs, xv, r, z, d, adv] = &mut w.v;
+    w.start.push(0);
+    for &i in &w.order {
         let i = i as usize;
         let v = fl.area[i] * fl.b[i];
         let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
@@ -300,62 +307,67 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64, f
             let c = dt * fl.cond[k];
             dg += c;
             let j = fl.pipes[k].0 as usize;
-            if !unknown[j] {
+            if w.unknown[j] {
+                w.col.push(w.row_of[j]);
+                w.val.push(c);
+            } else {
                 b += c * fl.p[j];
             }
         }
-        (diag[i], rhs[i]) = (dg, b);
+        let row = w.start.len() - 1;
+        (diag[row], rhs[row], xv[row]) = (dg, b, fl.p[i]);
+        w.start.push(w.col.len() as u32);
     }
-    // A·x over the unknowns (rows of held or dry neighbours are not unknowns).
-    let apply = |fl: &FlowFields, x: &[f64], out: &mut [f64]| {
-        for &i in rows {
-            let i = i as usize;
-            let (s, e) = (fl.pipe_start[i] as usize, fl.pipe_start[i + 1] as usize);
-            let mut a = diag[i] * x[i];
-            for k in s..e {
-                let j = fl.pipes[k].0 as usize;
-                if unknown[j] {
-                    a -= dt * fl.cond[k] * x[j];
-                }
+    let (start, col, val) = (&w.start, &w.col, &w.val);
+    let (diag, rhs) = (&diag[..m], &rhs[..m]);
+    let (x, r, z, d, ad) = (&mut xv[..m], &mut r[..m], &mut z[..m], &mut d[..m], &mut adv[..m]);
+    // A·x over the unknowns.
+    let apply = |x: &[f64], out: &mut [f64]| {
+        for (row, o) in out.iter_mut().enumerate() {
+            let mut a = diag[row] * x[row];
+            for k in start[row] as usize..start[row + 1] as usize {
+                a -= val[k] * x[col[k] as usize];
             }
-            out[i] = a;
+            *o = a;
         }
     };
-    let dot = |a: &[f64], b: &[f64]| rows.iter().fold(0.0, |s, &i| s + a[i as usize] * b[i as usize]);
-    x.copy_from_slice(&fl.p);
-    apply(fl, x, r);
-    for &i in rows {
-        let i = i as usize;
-        r[i] = rhs[i] - r[i];
-        z[i] = r[i] / diag[i];
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).fold(0.0, |s, (a, b)| s + a * b);
+    apply(x, r);
+    for row in 0..m {
+        r[row] = rhs[row] - r[row];
+        z[row] = r[row] / diag[row];
     }
     d.copy_from_slice(z);
     let mut rz = dot(r, z);
     let bnorm = dot(rhs, rhs).sqrt();
-    let max_iter = 10 * rows.len() as u64 + 100;
+    let max_iter = 10 * m as u64 + 100;
     let mut iter = 0;
     while iter < max_iter && dot(r, r).sqrt() > SOLVE_TOLERANCE * bnorm {
         iter += 1;
-        apply(fl, d, ad);
+        apply(d, ad);
         let dad = dot(d, ad);
         if dad <= 0.0 || !dad.is_finite() {
             break;
         }
         let alpha = rz / dad;
-        for &i in rows {
-            let i = i as usize;
-            x[i] += alpha * d[i];
-            r[i] -= alpha * ad[i];
-            z[i] = r[i] / diag[i];
+        for row in 0..m {
+            x[row] += alpha * d[row];
+            r[row] -= alpha * ad[row];
+            z[row] = r[row] / diag[row];
         }
         let rz_new = dot(r, z);
         let beta = rz_new / rz;
         rz = rz_new;
-        for &i in rows {
-            let i = i as usize;
-            d[i] = z[i] + beta * d[i];
+        for row in 0..m {
+            d[row] = z[row] + beta * d[row];
         }
     }
+    // The new pressures over the whole network: the unknowns' from the solve, the others' as they were.
+    adv.copy_from_slice(&fl.p);
+    for (row, &i) in w.order.iter().enumerate() {
+        adv[i as usize] = xv[row];
+    }
+    let (rows, x) = (&w.order, &*adv);
     if rows.iter().any(|&i| !x[i as usize].is_finite()) {
         fl.work = w;
         return Err(Failure::FlowSolve);
