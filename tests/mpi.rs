@@ -188,7 +188,8 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     // attribute (the files' bytes differ: parallel HDF5 lays them out otherwise).
     let by_thread = granite::io::checkpoint::read(&checkpoint_at(&b, 600)).expect("the thread's checkpoint");
     assert!(by_ranks == by_thread, "the checkpoint at step 600 written by 3 ranks differs from the thread's");
-    // A damaged checkpoint is refused by every rank alike (each reads and verifies it): no hang.
+    // A checkpoint damaged in its data is refused by every rank alike, though each reads only its own
+    // rows: the checksums are verified over every rank's rows together. One line, status 1, no abort.
     let damaged = b.join("damaged.h5");
     let mut data = std::fs::read(checkpoint_at(&b, 600)).expect("checkpoint");
     let at = data.len() / 2;
@@ -197,13 +198,31 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     let o = granite(2, &args(scenario, &[], b_s, &["--restart", damaged.to_str().expect("utf8")]));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a damaged checkpoint is refused");
-    assert!(err.contains("rank 0:") && err.contains("rank 1:") && err.contains("damaged.h5"), "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(lines.len(), 1, "one line for the job: {err}");
+    assert!(lines[0].contains("damaged.h5") && lines[0].contains("checksum mismatch"), "{err}");
+    assert!(!lines[0].contains("rank") && !err.contains("MPI_ABORT"), "every rank met it: {err}");
     std::fs::remove_file(&damaged).expect("remove");
-    // `latest` is the same file on every rank: the newest valid one, here the one at step 300.
+    // `latest` is the same file on every rank: the newest valid one, here the one at step 300. Each
+    // rank reads only what its subdomains hold: less than the file's rows.
     for step in [600, 900, 1000] {
         std::fs::remove_file(checkpoint_at(&b, step)).expect("remove");
     }
-    ok(&granite(2, &args(scenario, &[], b_s, &["--restart", "latest"])));
+    let o = granite(2, &args(scenario, &[], b_s, &["--restart", "latest"]));
+    ok(&o);
+    let summary: serde_json::Value = serde_json::from_slice(&bytes(&b, "summary.json")).expect("summary.json is JSON");
+    let restart = &summary["run"]["restart"];
+    let read: Vec<u64> = restart["rows_read_per_rank"]
+        .as_array()
+        .expect("rows_read_per_rank")
+        .iter()
+        .map(|n| n.as_u64().expect("a count"))
+        .collect();
+    let total = restart["rows_in_file"].as_u64().expect("rows_in_file");
+    let line = restart.to_string();
+    assert_eq!(read.len(), 2, "{line}");
+    assert!(read.iter().all(|&n| n > 0 && n < total), "{line}");
+    assert!(read.iter().sum::<u64>() >= total, "every row is read by some rank: {line}");
     assert_eq!(hash(&b), hash(&whole), "1 thread -> 2 ranks");
     assert!(bytes(&b, "history.csv") == bytes(&whole, "history.csv"), "history after 1 thread -> 2 ranks");
 }

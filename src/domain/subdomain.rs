@@ -269,9 +269,19 @@ impl Subdomain {
                 if !src.infos()[k].has(CKPT) {
                     continue;
                 }
+                // A whole state is indexed by global id; a partial one (`checkpoint::read_part`) holds
+                // the rows of its sorted `global()` ids.
+                let held = src.global().to_vec();
                 for sub in subs.iter_mut() {
                     let dst = sub.set_mut(e);
-                    let ids = dst.global().to_vec();
+                    let mut ids = dst.global().to_vec();
+                    if !held.is_empty() {
+                        for g in &mut ids {
+                            *g = held.binary_search(g).map(|r| r as u32).unwrap_or_else(|_| {
+                                unreachable!("a partial state holds every row its subdomains hold")
+                            });
+                        }
+                    }
                     dst.column_mut(k).cut_from(src.column(k), Rows::Ids(&ids));
                 }
                 src.column_mut(k).reset(0);

@@ -552,6 +552,13 @@ pub struct RestartRecord {
     pub step: u64,
     /// `continued` (the rows before the checkpoint kept), or why the history starts at the checkpoint.
     pub history: String,
+    /// On MPI ranks: the rows of the checkpoint each rank read (its subdomains' owned and halo rows,
+    /// every entity kind), against `rows_in_file`; absent for a threaded run, which reads them all.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rows_read_per_rank: Option<Vec<u64>>,
+    /// The rows of every entity kind in the checkpoint (with `rows_read_per_rank`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rows_in_file: Option<u64>,
 }
 
 /// The run summary.

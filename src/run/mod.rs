@@ -476,14 +476,22 @@ impl Simulation {
     /// the time step if the state has none. [`Simulation::state`] is empty afterwards, until a run
     /// gathers it back.
     pub fn decompose(&mut self, threads: usize) -> Result<(Decomposition, Vec<Subdomain>)> {
-        self.decompose_on(threads, None)
+        self.decompose_on(threads, None, None).map(|(d, s, _)| (d, s))
     }
 
     /// [`Simulation::decompose`] into `parts` subdomains, of which this process assembles only those
     /// its rank runs (all without `ranks`). Every rank partitions the same model with the same METIS
     /// seed, so all agree on the partition without sending it; the time step is the minimum over
     /// every rank's subdomains.
-    fn decompose_on(&mut self, parts: usize, ranks: Option<&dyn Ranks>) -> Result<(Decomposition, Vec<Subdomain>)> {
+    /// The decomposition into `parts` subdomains and this rank's subdomains with their state; with
+    /// `rows_from` (a restart on MPI ranks) the rank reads only its subdomains' rows of that checkpoint
+    /// and returns how many rows each rank read.
+    fn decompose_on(
+        &mut self,
+        parts: usize,
+        ranks: Option<&dyn Ranks>,
+        rows_from: Option<&Path>,
+    ) -> Result<(Decomposition, Vec<Subdomain>, Option<Vec<u64>>)> {
         let dec = if parts <= 1 {
             Decomposition { lists: vec![Lists::whole(&self.model)], halos: Vec::new(), cost: vec![0], requested: parts }
         } else {
@@ -518,12 +526,18 @@ impl Simulation {
                 s
             })
             .collect();
+        let mut read = None;
+        if let (Some(path), Some(r)) = (rows_from, ranks) {
+            let (state, counts) = read_rows(path, &subs, r)?;
+            self.state = state;
+            read = Some(counts);
+        }
         let fresh = self.state.dt == 0.0;
         Subdomain::distribute(std::mem::take(&mut self.state), &mut subs);
         if fresh {
             self.set_timestep(&mut subs, ranks)?;
         }
-        Ok((dec, subs))
+        Ok((dec, subs, read))
     }
 
     /// Runs every stage on `threads` subdomains, writing `history.csv` and `summary.json` into `out`
@@ -561,7 +575,7 @@ impl Simulation {
         let ranks = opts.ranks.as_deref();
         let (size, root) = ranks.map(|r| (r.size(), r.rank() == 0)).unwrap_or((1, true));
         let ckdir = out.join("checkpoints");
-        let setup = self.open_outputs(out, opts, root);
+        let setup = self.open_outputs(out, opts, root, ranks.is_some());
         // Every rank learns whether every rank could start, and rank 0's answer on the first field
         // frame (one reduction), before any of them waits for another.
         let mut fields_initial = matches!(&setup, Ok(o) if o.fields_initial);
@@ -577,9 +591,15 @@ impl Simulation {
             }
             fields_initial = red.max > 0.0;
         }
-        let Outputs { lock: _lock, resume, restart_record, mut hist, fields, .. } = setup?;
+        let Outputs { lock: _lock, resume, mut restart_record, mut hist, fields, rows_from, .. } = setup?;
         // The subdomains hold the state now; the run gathers it back at its end.
-        let (dec, mut subs) = self.decompose_on(threads * size, ranks)?;
+        let (dec, mut subs, rows_read) = self.decompose_on(threads * size, ranks, rows_from.as_deref())?;
+        let rows_in_file: u64 =
+            crate::domain::Entity::ALL.into_iter().map(|e| GlobalState::count(&self.model, e) as u64).sum();
+        if let (Some(rec), Some(read)) = (restart_record.as_mut(), &rows_read) {
+            rec.rows_read_per_rank = Some(read.clone());
+            rec.rows_in_file = Some(rows_in_file);
+        }
         for s in &mut subs {
             s.settings.second_round = opts.second_round;
         }
@@ -596,6 +616,14 @@ impl Simulation {
                 dec.len(),
                 parts.join(", ")
             );
+            if let Some(read) = &rows_read {
+                let each: Vec<String> = read.iter().map(|n| format!("{n}")).collect();
+                eprintln!(
+                    "granite: each rank read its subdomains' rows of the checkpoint: {} of its {rows_in_file} rows \
+                     (ranks 0..{size})",
+                    each.join(", ")
+                );
+            }
         }
         let shared = Shared {
             scenario: &self.scenario,
@@ -703,4 +731,54 @@ impl Simulation {
         records.sort_by_key(|s| s.id);
         Some(records)
     }
+}
+
+/// One MPI rank's rows of the checkpoint `path` (`checkpoint::read_part`): every row its subdomains
+/// hold, read by hyperslab; the datasets' checksums verified over every rank's owned rows together
+/// (each row is owned by one subdomain, so the rank's sums add up to the file's), in one wrapping sum
+/// that also carries whether each rank could read and how many rows it read. A damaged dataset is an
+/// error every rank meets; a rank that could not read says so, the others that another could not.
+fn read_rows(path: &Path, subs: &[Subdomain], ranks: &dyn Ranks) -> Result<(GlobalState, Vec<u64>)> {
+    let mut want = checkpoint::Want::default();
+    for e in crate::domain::Entity::ALL {
+        let (mut held, mut owned) = (Vec::new(), Vec::new());
+        for s in subs {
+            let set = s.sets()[e.index()];
+            held.extend_from_slice(set.global());
+            owned.extend_from_slice(&set.global()[..set.n_owned()]);
+        }
+        held.sort_unstable();
+        held.dedup();
+        owned.sort_unstable();
+        want.held[e.index()] = held;
+        want.owned[e.index()] = owned;
+    }
+    let read = checkpoint::read_part(path, &want);
+    let n = checkpoint::datasets().len();
+    let (rank, size) = (ranks.rank(), ranks.size());
+    let mut sums = vec![0u64; n + 1 + size];
+    match &read {
+        Ok((_, part)) if part.sums.len() == n => {
+            for (k, d) in part.sums.iter().enumerate() {
+                sums[k] = d.4;
+            }
+        }
+        _ => sums[n] = 1,
+    }
+    sums[n + 1 + rank] = want.held.iter().map(|h| h.len() as u64).sum();
+    ranks.sum_u64(&mut sums);
+    let (ck, part) = read?;
+    if sums[n] > 0 {
+        return Err(Error::Runtime(format!(
+            "{}: another MPI rank could not read its rows of the checkpoint (its message says why)",
+            path.display()
+        )));
+    }
+    if let Some(at) = part.mismatched(&sums[..n]).first() {
+        return Err(Error::Collective(format!(
+            "{}: not a valid granite checkpoint: {at}: checksum mismatch (damaged data)",
+            path.display()
+        )));
+    }
+    Ok((ck.state, sums[n + 1..].to_vec()))
 }

@@ -25,6 +25,9 @@ pub(super) struct Outputs {
     pub fields: Option<crate::io::vtkhdf::FieldWriter>,
     /// Whether the starting state is written as a field frame.
     pub fields_initial: bool,
+    /// On MPI ranks, the checkpoint whose rows are still to read: `open_outputs` read its metadata
+    /// alone, and each rank reads its subdomains' rows once they are known (`decompose_on`).
+    pub rows_from: Option<std::path::PathBuf>,
 }
 
 /// The outputs of a run that `summary.json` records a digest of (`validate --reuse` reads only intact ones).
@@ -32,8 +35,9 @@ const DIGESTED: [&str; 4] = ["scenario.toml", "history.csv", "profile.csv", "fra
 
 impl Simulation {
     /// Opens the run's files in `out` (rank 0 alone: only it creates, locks and writes there) and, at a
-    /// restart, reads the checkpoint into the state (every rank).
-    pub(super) fn open_outputs(&mut self, out: &Path, opts: &RunOptions, root: bool) -> Result<Outputs> {
+    /// restart, reads the checkpoint into the state (every rank; on MPI ranks, `ranked`, its metadata
+    /// alone, the rows left to `decompose_on`).
+    pub(super) fn open_outputs(&mut self, out: &Path, opts: &RunOptions, root: bool, ranked: bool) -> Result<Outputs> {
         let ckdir = out.join("checkpoints");
         // checkpoint it restarts from.
         let lock = if root {
@@ -51,13 +55,22 @@ impl Simulation {
         let mut resume = super::Resume { ratio: f64::NAN, ..Default::default() };
         let mut restart_record = None;
         let mut hist = None;
+        let mut rows_from = None;
         match &opts.restart {
             None if root => hist = Some(HistoryWriter::create(&out.join("history.csv"), &self.columns())?),
             None => {}
             Some(file) => {
                 let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
-                let ck = checkpoint::read(&file)?;
-                checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
+                let ck = if ranked {
+                    let (ck, part) = checkpoint::read_part(&file, &checkpoint::Want::default())?;
+                    checkpoint::check_model(&file, &ck, &part.rows, &self.scenario.name, &self.model)?;
+                    rows_from = Some(file.clone());
+                    ck
+                } else {
+                    let ck = checkpoint::read(&file)?;
+                    checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
+                    ck
+                };
                 checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
                 let entries = self.scenario.schedule().len();
                 if ck.stage as usize > entries {
@@ -102,6 +115,8 @@ impl Simulation {
                         checkpoint: file.display().to_string(),
                         step: self.state.step,
                         history,
+                        rows_read_per_rank: None,
+                        rows_in_file: None,
                     });
                     hist = Some(w);
                 }
@@ -114,7 +129,7 @@ impl Simulation {
             std::fs::write(&as_run, &self.scenario_text).map_err(|e| Error::io(&as_run, e))?;
             (fields, fields_initial) = self.field_writer(out, opts.restart.is_some())?;
         }
-        Ok(Outputs { lock, resume, restart_record, hist, fields, fields_initial })
+        Ok(Outputs { lock, resume, restart_record, hist, fields, fields_initial, rows_from })
     }
 
     /// The field writer of a run with `[output] fields` (`DIR/fields/`): new, or continued from the

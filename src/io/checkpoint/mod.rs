@@ -124,7 +124,7 @@ mod read;
 mod rows;
 #[cfg(feature = "mpi")]
 pub use parallel::write_parallel;
-pub use read::{check_matches, check_same_scenario, fingerprint, inspect, read};
+pub use read::{check_matches, check_model, check_same_scenario, fingerprint, inspect, read, read_part, Part, Want};
 pub use rows::{RowWriter, CHUNK_ROWS};
 
 /// The checkpointed datasets in file order: entity kind, column index, declaration.

@@ -39,8 +39,9 @@ impl Reader<'_> {
         }
         String::from_utf8(bytes).map_err(|_| self.bad(format!("{at}: not UTF-8 (damaged)")))
     }
-    /// Reads dataset `group/name` of a declared column as lanes and verifies its shape and checksum.
-    fn column(&self, group: &str, info: &ColumnInfo) -> Result<Vec<f64>> {
+    /// Opens dataset `group/name` of a declared column and checks its shape against the bytes it
+    /// stores: `(dataset, path in the file, rows)`.
+    fn open_column(&self, group: &str, info: &ColumnInfo) -> Result<(hdf5::Dataset, String, usize)> {
         let at = format!("{group}/{}", info.name);
         let ds = self.f.dataset(&at).map_err(|e| self.bad(format!("{at}: {e}")))?;
         let shape = ds.shape();
@@ -63,6 +64,35 @@ impl Reader<'_> {
                 self.bad(format!("{at} has shape ({rows}, {lanes}) but stores {} bytes (damaged)", ds.storage_size()))
             );
         }
+        Ok((ds, at, rows))
+    }
+    /// The stored checksum of a dataset.
+    fn stored_sum(&self, ds: &hdf5::Dataset, at: &str) -> Result<u64> {
+        ds.attr("xxh3").and_then(|a| a.read_scalar()).map_err(|e| self.bad(format!("{at} checksum: {e}")))
+    }
+    /// Rows `first..first + n` of a column's dataset as lanes.
+    fn rows(&self, ds: &hdf5::Dataset, at: &str, info: &ColumnInfo, first: usize, n: usize) -> Result<Vec<f64>> {
+        let sel = (first..first + n, ..);
+        let v: Vec<f64> = match info.scalar {
+            Scalar::F64 => {
+                ds.read_slice_2d::<f64, _>(sel).map_err(|e| self.bad(format!("{at}: {e}")))?.into_iter().collect()
+            }
+            Scalar::U8 => ds
+                .read_slice_2d::<u8, _>(sel)
+                .map_err(|e| self.bad(format!("{at}: {e}")))?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+        };
+        if v.len() != n * info.lanes {
+            return Err(self.bad(format!("{at}: {} values read, {} asked", v.len(), n * info.lanes)));
+        }
+        Ok(v)
+    }
+    /// Reads dataset `group/name` of a declared column as lanes and verifies its shape and checksum.
+    fn column(&self, group: &str, info: &ColumnInfo) -> Result<Vec<f64>> {
+        let (ds, at, rows) = self.open_column(group, info)?;
+        let lanes = info.lanes;
         let v: Vec<f64> = match info.scalar {
             Scalar::F64 => ds.read_raw::<f64>().map_err(|e| self.bad(format!("{at}: {e}")))?,
             Scalar::U8 => {
@@ -72,17 +102,114 @@ impl Reader<'_> {
         if v.len() != rows * lanes {
             return Err(self.bad(format!("{at} has {} values, its shape says {}", v.len(), rows * lanes)));
         }
-        let sum: u64 =
-            ds.attr("xxh3").and_then(|a| a.read_scalar()).map_err(|e| self.bad(format!("{at} checksum: {e}")))?;
-        if sum != dataset_hash(&at, rows, lanes, rows_hash(0..rows as u64, lanes, &v)) {
+        if self.stored_sum(&ds, &at)? != dataset_hash(&at, rows, lanes, rows_hash(0..rows as u64, lanes, &v)) {
             return Err(self.bad(format!("{at}: checksum mismatch (damaged data)")));
         }
         Ok(v)
+    }
+    /// The rows `held` (sorted global ids) of a column's dataset as lanes, read in runs of nearby ids
+    /// (gaps under [`GAP`] rows are read and dropped), and the rows' part of its checksum over `owned`
+    /// (sorted, a subset of `held`): `(lanes, dataset's rows, stored checksum, owned rows' sum)`.
+    fn column_part(
+        &self,
+        group: &str,
+        info: &ColumnInfo,
+        held: &[u32],
+        owned: &[u32],
+    ) -> Result<(Vec<f64>, usize, u64, u64)> {
+        let (ds, at, rows) = self.open_column(group, info)?;
+        let l = info.lanes;
+        if let Some(&last) = held.last() {
+            if last as usize >= rows {
+                return Err(self.bad(format!("{at} has {rows} rows, the model has row {last}")));
+            }
+        }
+        let mut out = Vec::with_capacity(held.len() * l);
+        let mut start = 0;
+        while start < held.len() {
+            let mut end = start + 1;
+            while end < held.len() && held[end] - held[end - 1] <= GAP {
+                end += 1;
+            }
+            let (a, b) = (held[start] as usize, held[end - 1] as usize + 1);
+            let run = self.rows(&ds, &at, info, a, b - a)?;
+            for &g in &held[start..end] {
+                let r = g as usize - a;
+                out.extend_from_slice(&run[r * l..(r + 1) * l]);
+            }
+            start = end;
+        }
+        // The owned rows' lanes, by a walk of the two sorted lists.
+        let mut mine = Vec::with_capacity(owned.len() * l);
+        let mut k = 0;
+        for &g in owned {
+            while k < held.len() && held[k] < g {
+                k += 1;
+            }
+            if held.get(k) != Some(&g) {
+                return Err(Error::Runtime(format!(
+                    "{at}: owned row {g} is not among the rows read (a bug in granite)"
+                )));
+            }
+            mine.extend_from_slice(&out[k * l..(k + 1) * l]);
+        }
+        let sum = rows_hash(owned.iter().map(|&g| u64::from(g)), l, &mine);
+        Ok((out, rows, self.stored_sum(&ds, &at)?, sum))
+    }
+}
+
+/// Rows between two wanted ones that a partial read reads through rather than starting a new
+/// hyperslab.
+const GAP: u32 = 256;
+
+/// The rows one MPI rank reads of a checkpoint ([`read_part`]): per entity kind (index of
+/// [`Entity::ALL`]), the global ids its subdomains hold (sorted, unique) and those they own (sorted,
+/// a subset), whose rows it adds to the checksums.
+#[derive(Clone, Debug, Default)]
+pub struct Want {
+    /// Ids held, per kind.
+    pub held: [Vec<u32>; 5],
+    /// Ids owned, per kind.
+    pub owned: [Vec<u32>; 5],
+}
+
+/// What a partial read leaves to verify with the other ranks: per checkpointed dataset (in
+/// [`super::datasets`] order) its path, rows, lanes, stored checksum and this rank's owned rows' sum;
+/// and the rows of each entity kind in the file.
+#[derive(Clone, Debug, Default)]
+pub struct Part {
+    /// `(path, rows, lanes, stored checksum, owned rows' sum)` per dataset.
+    pub sums: Vec<(String, usize, usize, u64, u64)>,
+    /// Rows per entity kind in the file.
+    pub rows: [usize; 5],
+}
+
+impl Part {
+    /// The datasets whose checksums the summed owned rows (`totals`, one per dataset: every rank's
+    /// sums added) do not match.
+    pub fn mismatched(&self, totals: &[u64]) -> Vec<&str> {
+        self.sums
+            .iter()
+            .zip(totals)
+            .filter(|((at, rows, lanes, stored, _), &t)| *stored != dataset_hash(at, *rows, *lanes, t))
+            .map(|((at, ..), _)| at.as_str())
+            .collect()
     }
 }
 
 /// Reads and verifies a checkpoint (format, version, every checksum).
 pub fn read(path: &Path) -> Result<Checkpoint> {
+    read_with(path, None).map(|(ck, _)| ck)
+}
+
+/// Reads the metadata of a checkpoint and only the rows `want` names, verifying everything but the
+/// datasets' checksums, which need every rank's rows: [`Part`] holds this rank's share of them (an
+/// MPI rank's restart, `run`). The state's sets hold the rows read, their global ids in `global()`.
+pub fn read_part(path: &Path, want: &Want) -> Result<(Checkpoint, Part)> {
+    read_with(path, Some(want))
+}
+
+fn read_with(path: &Path, want: Option<&Want>) -> Result<(Checkpoint, Part)> {
     if !path.exists() {
         return Err(Error::Runtime(format!("{}: no such checkpoint file", path.display())));
     }
@@ -126,6 +253,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         servo_speed: r.attr_f64("servo_speed")?,
         ..Default::default()
     };
+    let mut part = Part::default();
     for e in Entity::ALL {
         let group = e.group();
         let set = state.set_mut(e);
@@ -134,8 +262,19 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
             if !info.has(CKPT) {
                 continue;
             }
-            let lanes = r.column(group, info)?;
-            let n = lanes.len() / info.lanes;
+            let (lanes, n) = match want {
+                None => {
+                    let lanes = r.column(group, info)?;
+                    let n = lanes.len() / info.lanes;
+                    (lanes, n)
+                }
+                Some(w) => {
+                    let (held, owned) = (&w.held[e.index()], &w.owned[e.index()]);
+                    let (lanes, n, stored, sum) = r.column_part(group, info, held, owned)?;
+                    part.sums.push((format!("{group}/{}", info.name), n, info.lanes, stored, sum));
+                    (lanes, n)
+                }
+            };
             if rows.is_some_and(|m| m != n) {
                 return Err(r.bad(format!(
                     "{group}/{} has {n} rows, other columns of {group} {}",
@@ -146,7 +285,16 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
             rows = Some(n);
             set.column_mut(k).set_lanes(&lanes);
         }
-        set.set_global(Vec::new(), rows.unwrap_or(0));
+        let n = rows.unwrap_or(0);
+        part.rows[e.index()] = n;
+        match want {
+            None => set.set_global(Vec::new(), n),
+            Some(w) => {
+                let held = w.held[e.index()].clone();
+                let k = held.len();
+                set.set_global(held, k);
+            }
+        }
     }
     let stages_json = r.text("stages_done")?;
     let stages_done: Vec<StageSummary> =
@@ -174,7 +322,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
     if r.attr_u64("meta_xxh3")? != meta_hash(&ck, &stages_json) {
         return Err(r.bad("metadata checksum mismatch (damaged attributes)"));
     }
-    Ok(ck)
+    Ok((ck, part))
 }
 
 /// Fingerprint of a model: counts and reference geometry, hashed.
@@ -205,6 +353,12 @@ pub fn fingerprint(m: &Model) -> u64 {
 
 /// Refuses a checkpoint that does not belong to this scenario's model.
 pub fn check_matches(path: &Path, ck: &Checkpoint, scenario_name: &str, model: &Model) -> Result<()> {
+    let rows: Vec<usize> = ck.state.sets().iter().map(|s| s.n_owned()).collect();
+    check_model(path, ck, &rows, scenario_name, model)
+}
+
+/// [`check_matches`] with the file's rows per entity kind given (a partial read's [`Part::rows`]).
+pub fn check_model(path: &Path, ck: &Checkpoint, rows: &[usize], scenario_name: &str, model: &Model) -> Result<()> {
     if ck.scenario_name != scenario_name {
         return Err(Error::Runtime(format!(
             "{}: checkpoint of scenario '{}', not of '{scenario_name}'",
@@ -212,8 +366,7 @@ pub fn check_matches(path: &Path, ck: &Checkpoint, scenario_name: &str, model: &
             ck.scenario_name
         )));
     }
-    let counts_match =
-        Entity::ALL.into_iter().zip(ck.state.sets()).all(|(e, s)| s.n_owned() == GlobalState::count(model, e));
+    let counts_match = Entity::ALL.into_iter().zip(rows).all(|(e, &n)| n == GlobalState::count(model, e));
     if ck.model_fingerprint != fingerprint(model) || !counts_match {
         return Err(Error::Runtime(format!(
             "{}: checkpoint of a different model of scenario '{scenario_name}' (geometry, zoning or contacts changed)",
