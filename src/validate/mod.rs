@@ -239,6 +239,33 @@ pub const PROBLEMS: &[Problem] = &[
         quick_floors: NONE,
         full_floors: PENNY_K,
     },
+    // A process zone four times smaller against the radius (f_t = 2 MPa: K_IC²/f_t² = 0.56 m), 0.1 m
+    // zones in a fine region of 8.4 m × 8.4 m × ±0.3 m, flow intervals of 2.5 ms (5 ms runs away).
+    Problem {
+        scenario: "penny_toughness.toml",
+        quick: None,
+        full: Some(&[
+            "name=penny_toughness_small_zone",
+            "joints.0.tension=2e6",
+            "model.zone_size=1.2",
+            "model.zone_regions.0.box=[0, 0, -0.3, 8.4, 8.4, 0.3]",
+            "model.zone_regions.0.zone_size=0.1",
+            "model.zone_regions.1.box=[0, 0, -1.2, 12, 12, 1.2]",
+            "model.zone_regions.1.zone_size=0.3",
+            "model.cuts.1.point=[0, 0, 0.3]",
+            "model.cuts.2.point=[0, 0, -0.3]",
+            "model.cuts.3.point=[0, 0, 1.2]",
+            "model.cuts.4.point=[0, 0, -1.2]",
+            "model.cuts.5.point=[8.4, 0, 0]",
+            "model.cuts.6.point=[12, 0, 0]",
+            "model.cuts.7.point=[0, 8.4, 0]",
+            "model.cuts.8.point=[0, 12, 0]",
+            "stages.0.flow_interval=0.0025",
+            "stages.0.record_every=400",
+        ]),
+        quick_floors: NONE,
+        full_floors: PENNY_K,
+    },
     // The viscosity-dominated radial fracture, at 0.4 m and at the file's 0.2 m.
     Problem {
         scenario: "penny_viscosity.toml",
