@@ -151,6 +151,73 @@ fn checkpoints_written_in_pieces_hold_the_whole_state() {
     }
 }
 
+/// What an MPI rank's restart reads (`checkpoint::read_part`, run without MPI here): two "ranks" that
+/// own the even and the odd global ids of every kind and each also hold a third of the other's rows
+/// (a halo) get exactly the whole read's values for the rows they hold; their owned rows' sums add up
+/// to every dataset's checksum; a sum that is off, or a row of the file changed, is named.
+#[test]
+fn a_partial_read_holds_its_rows_and_its_sums_add_up_to_the_checksums() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let dir = common::scratch("partial-read");
+    sim(&path).run_with(&dir, &opts(2, Some(250), None)).expect("run");
+    let ck = checkpoint::list(&dir.join("checkpoints")).expect("listed").into_iter().next().expect("a checkpoint");
+    let whole = checkpoint::read(&ck).expect("reads");
+    let rows: Vec<usize> = whole.state.sets().iter().map(|s| s.n_owned()).collect();
+    let want = |parity: u32| {
+        let mut w = checkpoint::Want::default();
+        for (k, &n) in rows.iter().enumerate() {
+            let n = n as u32;
+            w.owned[k] = (0..n).filter(|g| g % 2 == parity).collect();
+            w.held[k] = (0..n).filter(|g| g % 2 == parity || g % 3 == 0).collect();
+        }
+        w
+    };
+    let (wa, wb) = (want(0), want(1));
+    let (a, pa) = checkpoint::read_part(&ck, &wa).expect("rank a reads");
+    let (b, pb) = checkpoint::read_part(&ck, &wb).expect("rank b reads");
+    assert_eq!(pa.rows.to_vec(), rows, "the file's rows per kind");
+    for (part, w) in [(&a, &wa), (&b, &wb)] {
+        assert_eq!((part.state.step, part.state.time), (whole.state.step, whole.state.time), "clocks");
+        for (k, (p, full)) in part.state.sets().iter().zip(whole.state.sets()).enumerate() {
+            assert_eq!(p.global(), &w.held[k][..], "kind {k}: the ids held");
+            for (c, info) in full.infos().iter().enumerate() {
+                if !info.has(granite::domain::columns::CKPT) {
+                    continue;
+                }
+                let (mine, all) = (p.column(c).to_lanes(), full.column(c).to_lanes());
+                let l = info.lanes;
+                for (r, &g) in w.held[k].iter().enumerate() {
+                    let g = g as usize;
+                    assert!(
+                        mine[r * l..(r + 1) * l]
+                            .iter()
+                            .zip(&all[g * l..(g + 1) * l])
+                            .all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "kind {k}, {}: row {g}",
+                        info.name
+                    );
+                }
+            }
+        }
+    }
+    let totals: Vec<u64> = pa.sums.iter().zip(&pb.sums).map(|(x, y)| x.4.wrapping_add(y.4)).collect();
+    assert!(pa.sums.len() > 10 && pa.mismatched(&totals).is_empty(), "the two ranks' sums are the file's");
+    let mut off = totals.clone();
+    off[3] = off[3].wrapping_add(1);
+    assert_eq!(pa.mismatched(&off), vec![pa.sums[3].0.as_str()], "a sum that is off names its dataset");
+    // One rank alone does not make the file's sums (each owns half the rows of every dataset that has
+    // rows; this model has no rigid bodies and no flow network).
+    let alone: Vec<u64> = pa.sums.iter().map(|x| x.4).collect();
+    let with_rows: Vec<&str> = pa.sums.iter().filter(|x| x.1 > 1).map(|x| x.0.as_str()).collect();
+    assert!(with_rows.len() > 10, "{with_rows:?}");
+    assert_eq!(pa.mismatched(&alone), with_rows, "half the rows are not the file");
+    // A row past the file's (a model the file does not belong to) is refused in a line, not a panic.
+    let mut past = checkpoint::Want::default();
+    past.held[1] = vec![rows[1] as u32];
+    let e = checkpoint::read_part(&ck, &past).expect_err("a row past the file").to_string();
+    assert!(e.contains(&format!("has {} rows", rows[1])) && !e.contains('\n'), "{e}");
+}
+
 #[test]
 fn restart_of_the_cube_inside_softening_is_bitwise() {
     // Step 6000 of the load stage: opening 3.0e-5 m > u_p = 2.27e-5 m, the joint is softening.
