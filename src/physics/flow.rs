@@ -342,22 +342,34 @@ pub fn implicit_flow_step(sub: &mut Subdomain, t: &mut dyn Transport, dt: f64, f
     let bnorm = dot(rhs, rhs).sqrt();
     let max_iter = 10 * m as u64 + 100;
     let mut iter = 0;
-    while iter < max_iter && dot(r, r).sqrt() > SOLVE_TOLERANCE * bnorm {
+    // Each sum below is formed in row order as `dot` forms it, in the pass that makes its terms: the
+    // same bits as separate passes, two fewer sweeps an iteration.
+    let mut rr = dot(r, r);
+    while iter < max_iter && rr.sqrt() > SOLVE_TOLERANCE * bnorm {
         iter += 1;
-        apply(d, ad);
-        let dad = dot(d, ad);
+        let mut dad = 0.0;
+        for row in 0..m {
+            let mut a = diag[row] * d[row];
+            for k in start[row] as usize..start[row + 1] as usize {
+                a -= val[k] * d[col[k] as usize];
+            }
+            ad[row] = a;
+            dad += d[row] * a;
+        }
         if dad <= 0.0 || !dad.is_finite() {
             break;
         }
         let alpha = rz / dad;
+        let (mut rz_new, mut rr_new) = (0.0, 0.0);
         for row in 0..m {
             x[row] += alpha * d[row];
             r[row] -= alpha * ad[row];
             z[row] = r[row] / diag[row];
+            rz_new += r[row] * z[row];
+            rr_new += r[row] * r[row];
         }
-        let rz_new = dot(r, z);
         let beta = rz_new / rz;
-        rz = rz_new;
+        (rz, rr) = (rz_new, rr_new);
         for row in 0..m {
             d[row] = z[row] + beta * d[row];
         }
