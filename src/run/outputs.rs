@@ -253,3 +253,57 @@ impl Simulation {
         Ok(summary)
     }
 }
+
+/// One MPI rank's rows of the checkpoint `path` (`checkpoint::read_part`): every row its subdomains
+/// hold, read by hyperslab; the datasets' checksums verified over every rank's owned rows together
+/// (each row is owned by one subdomain, so the rank's sums add up to the file's), in one wrapping sum
+/// that also carries whether each rank could read and how many rows it read. A damaged dataset is an
+/// error every rank meets; a rank that could not read says so, the others that another could not.
+pub(super) fn read_rows(
+    path: &Path,
+    subs: &[crate::domain::Subdomain],
+    ranks: &dyn crate::domain::Ranks,
+) -> Result<(crate::domain::subdomain::GlobalState, Vec<u64>)> {
+    let mut want = checkpoint::Want::default();
+    for e in crate::domain::Entity::ALL {
+        let (mut held, mut owned) = (Vec::new(), Vec::new());
+        for s in subs {
+            let set = s.sets()[e.index()];
+            held.extend_from_slice(set.global());
+            owned.extend_from_slice(&set.global()[..set.n_owned()]);
+        }
+        held.sort_unstable();
+        held.dedup();
+        owned.sort_unstable();
+        want.held[e.index()] = held;
+        want.owned[e.index()] = owned;
+    }
+    let read = checkpoint::read_part(path, &want);
+    let n = checkpoint::datasets().len();
+    let (rank, size) = (ranks.rank(), ranks.size());
+    let mut sums = vec![0u64; n + 1 + size];
+    match &read {
+        Ok((_, part)) if part.sums.len() == n => {
+            for (k, d) in part.sums.iter().enumerate() {
+                sums[k] = d.4;
+            }
+        }
+        _ => sums[n] = 1,
+    }
+    sums[n + 1 + rank] = want.held.iter().map(|h| h.len() as u64).sum();
+    ranks.sum_u64(&mut sums);
+    let (ck, part) = read?;
+    if sums[n] > 0 {
+        return Err(Error::Runtime(format!(
+            "{}: another MPI rank could not read its rows of the checkpoint (its message says why)",
+            path.display()
+        )));
+    }
+    if let Some(at) = part.mismatched(&sums[..n]).first() {
+        return Err(Error::Collective(format!(
+            "{}: not a valid granite checkpoint: {at}: checksum mismatch (damaged data)",
+            path.display()
+        )));
+    }
+    Ok((ck.state, sums[n + 1..].to_vec()))
+}
