@@ -263,18 +263,13 @@ impl Subdomain {
     /// held twice.
     pub fn distribute(mut state: GlobalState, subs: &mut [Subdomain]) {
         for e in Entity::ALL {
-            let n = state.set_mut(e).infos().len();
-            for k in 0..n {
-                let src = state.set_mut(e);
-                if !src.infos()[k].has(CKPT) {
-                    continue;
-                }
-                // A whole state is indexed by global id; a partial one (`checkpoint::read_part`) holds
-                // the rows of its sorted `global()` ids.
-                let held = src.global().to_vec();
-                for sub in subs.iter_mut() {
-                    let dst = sub.set_mut(e);
-                    let mut ids = dst.global().to_vec();
+            // Each subdomain's rows of the source: its global ids in a whole state; in a partial one
+            // (`checkpoint::read_part`), the positions of those ids among its sorted `global()`.
+            let held = state.set_mut(e).global().to_vec();
+            let rows: Vec<Vec<u32>> = subs
+                .iter_mut()
+                .map(|sub| {
+                    let mut ids = sub.set_mut(e).global().to_vec();
                     if !held.is_empty() {
                         for g in &mut ids {
                             *g = held.binary_search(g).map(|r| r as u32).unwrap_or_else(|_| {
@@ -282,7 +277,17 @@ impl Subdomain {
                             });
                         }
                     }
-                    dst.column_mut(k).cut_from(src.column(k), Rows::Ids(&ids));
+                    ids
+                })
+                .collect();
+            let n = state.set_mut(e).infos().len();
+            for k in 0..n {
+                let src = state.set_mut(e);
+                if !src.infos()[k].has(CKPT) {
+                    continue;
+                }
+                for (sub, ids) in subs.iter_mut().zip(&rows) {
+                    sub.set_mut(e).column_mut(k).cut_from(src.column(k), Rows::Ids(ids));
                 }
                 src.column_mut(k).reset(0);
             }
