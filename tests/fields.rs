@@ -58,42 +58,6 @@ fn opts(threads: usize, every: Option<u64>, restart: Option<PathBuf>) -> RunOpti
 
 const CUBE_FIELDS: &[&str] = &["output.fields.every=5000", "output.fields.at_stage_end=true"];
 
-/// Every dataset of an HDF5 file, by path, as its values' bits (floats) or integers.
-fn datasets(path: &Path) -> Vec<(String, Vec<u64>)> {
-    fn walk(g: &hdf5::Group, at: &str, out: &mut Vec<(String, Vec<u64>)>) {
-        for name in g.member_names().expect("members") {
-            let here = format!("{at}/{name}");
-            if let Ok(ds) = g.dataset(&name) {
-                let bits: Vec<u64> = match ds.dtype().and_then(|t| t.to_descriptor()) {
-                    Ok(hdf5::types::TypeDescriptor::Float(_)) => {
-                        ds.read_raw::<f64>().expect("f64").iter().map(|x| x.to_bits()).collect()
-                    }
-                    Ok(hdf5::types::TypeDescriptor::Unsigned(_)) => ds.read_raw::<u64>().expect("u64"),
-                    _ => ds.read_raw::<i64>().expect("i64").iter().map(|&x| x as u64).collect(),
-                };
-                out.push((here, bits));
-            } else if let Ok(sub) = g.group(&name) {
-                walk(&sub, &here, out);
-            }
-        }
-    }
-    let f = hdf5::File::open(path).expect("opens");
-    let mut out = Vec::new();
-    walk(&f, "", &mut out);
-    out
-}
-
-fn same_fields(a: &Path, b: &Path, what: &str) {
-    for name in ["blocks.vtkhdf", "joints.vtkhdf"] {
-        let (da, db) = (datasets(&a.join("fields").join(name)), datasets(&b.join("fields").join(name)));
-        assert_eq!(da.len(), db.len(), "{what}: {name}: datasets");
-        for ((pa, va), (pb, vb)) in da.iter().zip(&db) {
-            assert_eq!(pa, pb, "{what}: {name}");
-            assert!(va == vb, "{what}: {name}{pa} differs ({} vs {} values)", va.len(), vb.len());
-        }
-    }
-}
-
 fn frames(dir: &Path) -> Vec<u64> {
     let f = hdf5::File::open(dir.join("fields/blocks.vtkhdf")).expect("opens");
     f.dataset("granite/step").and_then(|d| d.read_raw::<u64>()).expect("steps")
@@ -136,7 +100,7 @@ fn field_files_are_the_same_bits_on_any_subdomain_count() {
     common::run_threads(&path, CUBE_FIELDS, &one, 1);
     let three = common::scratch("fields-3");
     common::run_threads(&path, CUBE_FIELDS, &three, 3);
-    same_fields(&one, &three, "1 vs 3 subdomains");
+    common::same_fields(&one, &three, "1 vs 3 subdomains");
 }
 
 #[test]
@@ -155,7 +119,7 @@ fn a_restart_continues_the_field_files_to_the_same_bits() {
         std::fs::copy(first.join(f), second.join(f)).expect("copy");
     }
     sim(&path, CUBE_FIELDS).run_with(&second, &opts(3, None, Some(ck.clone()))).expect("restart");
-    same_fields(&first, &second, "restart 2 → 3 threads at step 14000");
+    common::same_fields(&first, &second, "restart 2 → 3 threads at step 14000");
 
     // A damaged field file is set aside, and the new files start at the checkpoint.
     let third = common::scratch("fields-third");

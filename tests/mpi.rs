@@ -245,21 +245,64 @@ fn a_rank_that_panics_or_dies_stops_the_job() {
     assert!(err.contains("rank 1") && err.contains("signal 6"), "mpirun names the dead rank: {err}");
 }
 
+/// Field frames written by every rank into the same files (parallel HDF5: each rank its own rows)
+/// hold the values one thread writes: the jointed box on 3 ranks and on 2 ranks × 2 threads, rigid
+/// blocks (their faces are cells) on 2 ranks, the coarse PKN's flow nodes on 3 ranks; and a run on 2
+/// ranks restarted from a checkpoint on 3 cuts the files back and continues them to the same values.
 #[test]
-fn field_frames_on_ranks_are_the_threads_bytes() {
+fn field_frames_on_ranks_hold_the_threads_values() {
+    // (name, scenario, overrides, run options, layouts as (ranks, threads per rank))
+    type Case<'a> = (&'a str, &'a str, &'a [&'a str], &'a [&'a str], &'a [(usize, usize)]);
+    let cases: [Case; 3] = [
+        ("box", "blocks_shear.toml", &[], &["--fields-every", "250"], &[(3, 1), (2, 2)]),
+        ("rigid", "cube_tension_rigid.toml", &["output.fields.every=2000"], &[], &[(2, 1)]),
+        (
+            "pkn",
+            "pkn.toml",
+            &[
+                "model.zone_size=8",
+                "model.zone_regions.0.zone_size=2",
+                "stages.0.flow_interval=0.02",
+                "output.fields.every=400",
+            ],
+            &[],
+            &[(3, 1)],
+        ),
+    ];
+    for (name, file, sets, extra, layouts) in cases {
+        let scenario = common::scenario_path(file);
+        let scenario = scenario.to_str().expect("utf8");
+        let one = common::scratch(&format!("mpi-fields-{name}-t1"));
+        let mut with = vec!["--threads", "1", "--no-checkpoints"];
+        with.extend(extra);
+        ok(&granite(0, &args(scenario, sets, one.to_str().expect("utf8"), &with)));
+        assert!(bytes(&one, "fields/blocks.vtkhdf").len() > 10_000, "{name}: frames written");
+        for &(ranks, threads) in layouts {
+            let out = common::scratch(&format!("mpi-fields-{name}-np{ranks}x{threads}"));
+            let t = threads.to_string();
+            let mut with = vec!["--threads", &t, "--no-checkpoints"];
+            with.extend(extra);
+            ok(&granite(ranks, &args(scenario, sets, out.to_str().expect("utf8"), &with)));
+            common::same_fields(&one, &out, &format!("{name}: 1 thread vs {ranks} ranks x {threads} threads"));
+        }
+    }
+
+    // Written on 2 ranks with checkpoints, then continued from the one at step 500 on 3 ranks in a copy
+    // of the directory whose field files run past it.
     let scenario = common::scenario_path("blocks_shear.toml");
     let scenario = scenario.to_str().expect("utf8");
-    let fields = ["--fields-every", "250", "--no-checkpoints"];
-    let a = common::scratch("mpi-fields-t1");
-    let mut extra = vec!["--threads", "1"];
-    extra.extend(fields);
-    ok(&granite(0, &args(scenario, &[], a.to_str().expect("utf8"), &extra)));
-    let b = common::scratch("mpi-fields-np3");
-    ok(&granite(3, &args(scenario, &[], b.to_str().expect("utf8"), &fields)));
-    for f in ["fields/blocks.vtkhdf", "fields/joints.vtkhdf"] {
-        assert!(bytes(&a, f).len() > 10_000, "{f} has frames");
-        assert!(bytes(&a, f) == bytes(&b, f), "{f}: the same bytes on 3 ranks as on 1 thread");
+    let first = common::scratch("mpi-fields-first");
+    let fields = ["--fields-every", "250", "--checkpoint-every", "500", "--checkpoint-keep", "10"];
+    ok(&granite(2, &args(scenario, &[], first.to_str().expect("utf8"), &fields)));
+    let second = common::scratch("mpi-fields-second");
+    std::fs::create_dir_all(second.join("fields")).expect("dir");
+    for f in ["history.csv", "fields/blocks.vtkhdf", "fields/joints.vtkhdf"] {
+        std::fs::copy(first.join(f), second.join(f)).expect("copy");
     }
+    let ck = checkpoint_at(&first, 500);
+    let ck = ck.to_str().expect("utf8");
+    ok(&granite(3, &args(scenario, &[], second.to_str().expect("utf8"), &["--fields-every", "250", "--restart", ck])));
+    common::same_fields(&common::scratch_path("mpi-fields-box-t1"), &second, "2 ranks, restarted at step 500 on 3");
 }
 
 #[test]

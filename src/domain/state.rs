@@ -147,6 +147,54 @@ impl GlobalState {
     }
 }
 
+/// One MPI rank's field-frame parts ([`Subdomain::frame_part`]) as one state, and the ids it owns of
+/// each kind ([`Entity::ALL`] order, sorted). Every kind's rows are those of all the parts in global-id
+/// order, each id once (`global` sorted, all rows counted owned): an owner's row before a copy held as
+/// a ghost, which has the same bits.
+pub fn merge_parts(parts: &[OwnedState]) -> (GlobalState, [Vec<u32>; 5]) {
+    let mut st = GlobalState::default();
+    if let Some(f) = parts.first() {
+        (st.step, st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, st.servo_speed) =
+            (f.step, f.time, f.dt, f.dt_th, f.thermal_time, f.flow_time, f.servo_speed);
+    }
+    let mut owned: [Vec<u32>; 5] = Default::default();
+    let mut tmp = GlobalState::default();
+    for e in Entity::ALL {
+        // (id, held as a ghost, part, row): sorted, an owner's row first.
+        let mut rows: Vec<(u32, bool, u32, u32)> = Vec::new();
+        for (pi, p) in parts.iter().enumerate() {
+            let set = p.sets()[e.index()];
+            let n = set.n_owned();
+            rows.extend(set.global().iter().enumerate().map(|(r, &g)| (g, r >= n, pi as u32, r as u32)));
+        }
+        rows.sort_unstable();
+        rows.dedup_by_key(|r| r.0);
+        owned[e.index()] = rows.iter().filter(|r| !r.1).map(|r| r.0).collect();
+        let n = rows.len();
+        // Each part's rows that are kept, and where they go.
+        let mut moves: Vec<(Vec<u32>, Vec<u32>)> = vec![(Vec::new(), Vec::new()); parts.len()];
+        for (at, r) in rows.iter().enumerate() {
+            let m = &mut moves[r.2 as usize];
+            m.0.push(r.3);
+            m.1.push(at as u32);
+        }
+        let dst = st.set_mut(e);
+        dst.set_global(rows.iter().map(|r| r.0).collect(), n);
+        for (k, c) in dst.infos().iter().enumerate() {
+            if !c.has(CKPT) {
+                continue;
+            }
+            dst.column_mut(k).reset(n);
+            for (p, (src_rows, dst_rows)) in parts.iter().zip(&moves) {
+                let t = tmp.set_mut(e).column_mut(k);
+                t.cut_from(p.sets()[e.index()].column(k), super::columns::Rows::Ids(src_rows));
+                dst.column_mut(k).scatter_from(dst_rows, tmp.sets()[e.index()].column(k));
+            }
+        }
+    }
+    (st, owned)
+}
+
 /// The joint states a run starts from (lanes, global order): at rest, or, under an in-situ stress, every
 /// sub-contact carrying the traction `σ·n` on its plane — normal and shear stress in its frame, with
 /// the elastic displacements `σ_n/k_n`, `τ/k_s` that its law maps back to them. A stress that varies

@@ -310,14 +310,28 @@ impl Subdomain {
 
     /// A copy of the owned part of the state (allocates: for checkpoints, not for steps).
     pub fn owned_state(&self) -> OwnedState {
+        self.part(|_| false)
+    }
+
+    /// What an MPI rank's field frame needs of this subdomain: its owned rows of every kind, and its
+    /// ghost rows too of the gridpoints (the joints' polygons are made of the positions of gridpoints
+    /// around a sub-contact's, which its owner holds) and of the flow nodes (every subdomain holds the
+    /// network whole). The owned rows come first, as in the subdomain (`n_owned`).
+    pub fn frame_part(&self) -> OwnedState {
+        self.part(|e| matches!(e, Entity::Gridpoint | Entity::FlowNode))
+    }
+
+    /// The checkpointed columns of the owned rows, and of the ghost rows of the kinds `held` names.
+    fn part(&self, held: impl Fn(Entity) -> bool) -> OwnedState {
         let mut o = self.clocks();
         for (e, src) in Entity::ALL.into_iter().zip(self.sets()) {
             let dst = o.set_mut(e);
             let n = src.n_owned();
-            dst.set_global(src.global()[..n].to_vec(), n);
+            let rows = if held(e) { src.global().len() } else { n };
+            dst.set_global(src.global()[..rows].to_vec(), n);
             for (k, c) in src.infos().iter().enumerate() {
                 if c.has(CKPT) {
-                    dst.column_mut(k).cut_from(src.column(k), Rows::Prefix(n));
+                    dst.column_mut(k).cut_from(src.column(k), Rows::Prefix(rows));
                 }
             }
         }

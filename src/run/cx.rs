@@ -335,11 +335,44 @@ impl Cx<'_, '_> {
         if self.sh.scenario.output.fields.is_none() {
             return Ok(());
         }
+        #[cfg(feature = "mpi")]
+        if let Some(ranks) = self.t.ranks().cloned() {
+            return self.write_frame_ranked(&*ranks);
+        }
         let state = self.t.gather(self.sub.owned_state(), self.sh.model);
         self.check_peers()?;
         let (Some(state), Some(writer)) = (state, &self.sh.fields) else { return Ok(()) };
         let mut w = writer.lock().map_err(|_| Error::Runtime("fields: the writer failed earlier".into()))?;
         w.frame(self.sh.model, &state)
+    }
+
+    /// Under MPI: every rank writes its own rows of the frame into the field files (parallel HDF5). The
+    /// subdomains of a rank send their parts (owned rows, and the ghost gridpoints the joints'
+    /// polygons need) to the rank's first, which writes them; whether every rank wrote is agreed in one
+    /// sum, so a rank's failed write stops every rank alike.
+    #[cfg(feature = "mpi")]
+    fn write_frame_ranked(&mut self, ranks: &dyn crate::domain::Ranks) -> Result<()> {
+        let parts = self.t.gather_rank(self.sub.frame_part());
+        self.check_peers()?;
+        let Some(parts) = parts else { return Ok(()) };
+        let (state, owned) = crate::domain::state::merge_parts(&parts);
+        drop(parts);
+        let [gridpoints, zones, subcontacts, bodies, _] = owned;
+        let rows = crate::io::vtkhdf::FrameRows { gridpoints, zones, bodies, subcontacts };
+        let written = match &self.sh.fields {
+            Some(writer) => match writer.lock() {
+                Ok(mut w) => w.frame_rows(self.sh.model, &state, &rows, ranks.rank() == 0),
+                Err(_) => Err(Error::Runtime("fields: the writer failed earlier".into())),
+            },
+            None => Err(Error::Runtime("fields: this rank has no field writer".into())),
+        };
+        let mut failed = [u64::from(written.is_err())];
+        ranks.sum_u64(&mut failed);
+        match (written, failed[0]) {
+            (Err(e), _) => Err(Error::Runtime(format!("fields: rank {}: {e}", ranks.rank()))),
+            (Ok(()), 0) => Ok(()),
+            (Ok(()), n) => Err(Error::Runtime(format!("fields: {n} other rank(s) could not write their rows"))),
+        }
     }
 
     /// A field frame when `[output] fields.every` says one is due: the step counter crossed a multiple

@@ -592,6 +592,11 @@ impl Simulation {
             fields_initial = red.max > 0.0;
         }
         let Outputs { lock: _lock, resume, mut restart_record, mut hist, fields, rows_from, .. } = setup?;
+        #[cfg(feature = "mpi")]
+        let fields = match ranks {
+            Some(r) if self.scenario.output.fields.is_some() => Some(self.open_fields_ranked(out, r, fields)?),
+            _ => fields,
+        };
         // The subdomains hold the state now; the run gathers it back at its end.
         let (dec, mut subs, rows_read) = self.decompose_on(threads * size, ranks, rows_from.as_deref())?;
         let rows_in_file: u64 =

@@ -140,8 +140,7 @@ impl Simulation {
             return Ok((None, false));
         }
         let dir = out.join("fields");
-        // ParaView's time is the thermal clock in a run with thermal stages (issue 35).
-        let thermal = self.scenario.stages.iter().any(|s| s.kind.rules().conducts);
+        let thermal = self.thermal_clock();
         if !restart {
             return Ok((Some(FieldWriter::create(&dir, &self.model, thermal)?), true));
         }
@@ -150,6 +149,36 @@ impl Simulation {
             eprintln!("granite: note: fields: {why}");
         }
         Ok((Some(w), note.is_some()))
+    }
+
+    /// Whether the field frames' time is the thermal clock: in a run with thermal stages (issue 35).
+    fn thermal_clock(&self) -> bool {
+        self.scenario.stages.iter().any(|s| s.kind.rules().conducts)
+    }
+
+    /// Under MPI, the field files rank 0 made or continued (`fields`, its writer) opened again by every
+    /// rank together, so that each writes its own rows of a frame (parallel HDF5): rank 0 closes its
+    /// files and tells every rank how many frames they hold; every rank learns whether all could open.
+    #[cfg(feature = "mpi")]
+    pub(super) fn open_fields_ranked(
+        &self,
+        out: &Path,
+        ranks: &dyn crate::domain::Ranks,
+        fields: Option<crate::io::vtkhdf::FieldWriter>,
+    ) -> Result<crate::io::vtkhdf::FieldWriter> {
+        use crate::io::vtkhdf::FieldWriter;
+        let (frames, last) = fields.map_or((0, None), FieldWriter::into_position);
+        let mut at = [frames as u64, last.map_or(0, |s| s + 1)];
+        ranks.sum_u64(&mut at);
+        let (frames, last) = (at[0] as usize, at[1].checked_sub(1));
+        let w = FieldWriter::open_ranked(&out.join("fields"), &self.model, frames, last, self.thermal_clock());
+        let mut failed = [u64::from(w.is_err())];
+        ranks.sum_u64(&mut failed);
+        match (w, failed[0]) {
+            (Err(e), _) => Err(Error::Runtime(format!("fields: rank {}: {e}", ranks.rank()))),
+            (Ok(w), 0) => Ok(w),
+            (Ok(_), n) => Err(Error::Runtime(format!("fields: {n} other rank(s) could not open the field files"))),
+        }
     }
 
     /// The end of a run on rank 0, from the gathered state: `summary.json` (returned too), and

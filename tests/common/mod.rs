@@ -67,3 +67,45 @@ pub fn run_limited(cmd: &mut std::process::Command, limit: std::time::Duration) 
         std::thread::sleep(std::time::Duration::from_millis(2));
     }
 }
+
+/// Every dataset of an HDF5 file, by path, as its values' bits (floats) or integers.
+pub fn datasets(path: &Path) -> Vec<(String, Vec<u64>)> {
+    fn walk(g: &hdf5::Group, at: &str, out: &mut Vec<(String, Vec<u64>)>) {
+        for name in g.member_names().expect("members") {
+            let here = format!("{at}/{name}");
+            if let Ok(ds) = g.dataset(&name) {
+                let bits: Vec<u64> = match ds.dtype().and_then(|t| t.to_descriptor()) {
+                    Ok(hdf5::types::TypeDescriptor::Float(_)) => {
+                        ds.read_raw::<f64>().expect("f64").iter().map(|x| x.to_bits()).collect()
+                    }
+                    Ok(hdf5::types::TypeDescriptor::Unsigned(_)) => ds.read_raw::<u64>().expect("u64"),
+                    _ => ds.read_raw::<i64>().expect("i64").iter().map(|&x| x as u64).collect(),
+                };
+                out.push((here, bits));
+            } else if let Ok(sub) = g.group(&name) {
+                walk(&sub, &here, out);
+            }
+        }
+    }
+    let f = hdf5::File::open(path).expect("opens");
+    let mut out = Vec::new();
+    walk(&f, "", &mut out);
+    out
+}
+
+/// The field files of two runs hold the same values in every dataset, and the same frame count.
+pub fn same_fields(a: &Path, b: &Path, what: &str) {
+    for name in ["blocks.vtkhdf", "joints.vtkhdf"] {
+        let (da, db) = (datasets(&a.join("fields").join(name)), datasets(&b.join("fields").join(name)));
+        assert_eq!(da.len(), db.len(), "{what}: {name}: datasets");
+        for ((pa, va), (pb, vb)) in da.iter().zip(&db) {
+            assert_eq!(pa, pb, "{what}: {name}");
+            assert!(va == vb, "{what}: {name}{pa} differs ({} vs {} values)", va.len(), vb.len());
+        }
+        let n = |d: &Path| {
+            let f = hdf5::File::open(d.join("fields").join(name)).expect("opens");
+            f.group("VTKHDF/Steps").and_then(|g| g.attr("NSteps")).and_then(|a| a.read_scalar::<i64>()).expect("NSteps")
+        };
+        assert_eq!(n(a), n(b), "{what}: {name}: NSteps");
+    }
+}

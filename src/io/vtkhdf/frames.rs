@@ -177,21 +177,102 @@ pub(super) fn declared(set: &dyn ColumnSet, n: usize, row: &dyn Fn(usize) -> Opt
     out
 }
 
-/// The frame's arrays of `blocks.vtkhdf`: point data (displacement, then the declared gridpoint
-/// columns) and cell data (the declared zone columns, NaN on rigid faces, then the principal stresses).
-pub(super) fn blocks_frame(model: &Model, st: &GlobalState, l: &Layout) -> (Vec<Array>, Vec<Array>) {
-    let mut disp = Vec::with_capacity(3 * l.points());
-    for (x, r) in st.gp.x.iter().zip(&l.reference) {
-        let d = x - r;
+/// The rows of a frame one writer fills, by global id, each list sorted: every row (one process
+/// writes the whole frame), or those one MPI rank owns (`domain::state::merge_parts`).
+pub struct FrameRows {
+    /// Gridpoints: the points of `blocks.vtkhdf`.
+    pub gridpoints: Vec<u32>,
+    /// Zones: its first cells.
+    pub zones: Vec<u32>,
+    /// Rigid bodies: their faces are its last cells.
+    pub bodies: Vec<u32>,
+    /// Sub-contacts: the cells of `joints.vtkhdf`.
+    pub subcontacts: Vec<u32>,
+}
+
+impl FrameRows {
+    /// Every row of the model.
+    pub fn all(model: &Model) -> Self {
+        let ids = |n: usize| (0..n as u32).collect();
+        Self {
+            gridpoints: ids(model.gridpoints.pos.len()),
+            zones: ids(model.zones.nodes.len()),
+            bodies: ids(model.bodies.block.len()),
+            subcontacts: ids(model.subcontacts.node.len()),
+        }
+    }
+}
+
+/// Where entity `id` is in `set`: row `id` of a state in global order, else found among the set's
+/// sorted global ids.
+pub(super) fn at(set: &dyn ColumnSet, id: u32) -> Option<usize> {
+    let g = set.global();
+    if g.is_empty() {
+        Some(id as usize)
+    } else {
+        g.binary_search(&id).ok()
+    }
+}
+
+/// Consecutive runs of sorted row numbers.
+pub(super) fn runs(rows: impl IntoIterator<Item = usize>) -> Vec<std::ops::Range<usize>> {
+    let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+    for r in rows {
+        match out.last_mut() {
+            Some(last) if last.end == r => last.end = r + 1,
+            _ => out.push(r..r + 1),
+        }
+    }
+    out
+}
+
+/// The cell rows of `blocks.vtkhdf` that the rows `rows` fill: their zones, then their bodies' faces
+/// (after every zone, body by body).
+pub(super) fn blocks_cell_rows(model: &Model, rows: &FrameRows) -> Vec<std::ops::Range<usize>> {
+    let mut face_start = Vec::with_capacity(model.bodies.block.len() + 1);
+    face_start.push(model.zones.nodes.len());
+    for (_, n) in rigid_faces(model) {
+        face_start.push(face_start.last().copied().unwrap_or(0) + n);
+    }
+    let faces = rows.bodies.iter().flat_map(|&b| face_start[b as usize]..face_start[b as usize + 1]);
+    runs(rows.zones.iter().map(|&z| z as usize).chain(faces))
+}
+
+/// The point rows of `joints.vtkhdf` that the rows `rows` fill: each sub-contact's polygon's points.
+pub(super) fn joints_point_rows(l: &Layout, rows: &FrameRows) -> Vec<std::ops::Range<usize>> {
+    let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+    for &k in &rows.subcontacts {
+        let (a, b) = (l.offsets[k as usize] as usize, l.offsets[k as usize + 1] as usize);
+        match out.last_mut() {
+            Some(last) if last.end == a => last.end = b,
+            _ => out.push(a..b),
+        }
+    }
+    out
+}
+
+/// The frame's arrays of `blocks.vtkhdf` for the rows `rows`: point data (displacement, then the
+/// declared gridpoint columns) and cell data (the declared zone columns, NaN on rigid faces, then the
+/// principal stresses).
+pub(super) fn blocks_frame(model: &Model, st: &GlobalState, l: &Layout, rows: &FrameRows) -> (Vec<Array>, Vec<Array>) {
+    let (gp, zones) = (&st.gp, &st.zones);
+    let np = rows.gridpoints.len();
+    let mut disp = Vec::with_capacity(3 * np);
+    for &g in &rows.gridpoints {
+        let d = at(gp, g).map_or(Vec3::repeat(f64::NAN), |i| gp.x[i] - l.reference[g as usize]);
         disp.extend_from_slice(&[d.x, d.y, d.z]);
     }
     let mut points = vec![Array { name: "displacement", lanes: 3, data: Data::F64(disp) }];
-    points.extend(declared(&st.gp, st.gp.x.len(), &Some));
-    let rigid: usize = rigid_faces(model).map(|(_, n)| n).sum();
-    let nz = st.zones.stress.len();
-    let mut cells = declared(&st.zones, nz + rigid, &|k| (k < nz).then_some(k));
-    let mut princ: Vec<f64> = st.zones.stress.iter().flat_map(principal).collect();
-    princ.resize(princ.len() + 3 * rigid, f64::NAN);
+    points.extend(declared(gp, np, &|r| at(gp, rows.gridpoints[r])));
+    let faces: usize =
+        rows.bodies.iter().map(|&b| model.blocks.poly[model.bodies.block[b as usize] as usize].faces.len()).sum();
+    let nz = rows.zones.len();
+    let mut cells = declared(zones, nz + faces, &|k| if k < nz { at(zones, rows.zones[k]) } else { None });
+    let mut princ: Vec<f64> = Vec::with_capacity(3 * (nz + faces));
+    for &z in &rows.zones {
+        princ.extend(at(zones, z).map_or([f64::NAN; 3], |i| principal(&zones.stress[i])));
+    }
+    princ.resize(princ.len() + 3 * faces, f64::NAN);
     cells.push(Array { name: "principal_stress", lanes: 3, data: Data::F64(princ) });
     (points, cells)
 }
@@ -204,11 +285,11 @@ pub(super) fn blocks_fixed(model: &Model) -> Vec<Array> {
     vec![Array { name: "block", lanes: 1, data: Data::I32(block) }]
 }
 
-/// The frame's cell arrays of `joints.vtkhdf`: what the joint states say, the declared sub-contact
-/// columns, then the declared flow-node columns at each sub-contact's node (NaN where its joint carries
-/// no flow).
-pub(super) fn joints_frame(model: &Model, st: &GlobalState) -> Vec<Array> {
-    let n = st.sc.state.len();
+/// The frame's cell arrays of `joints.vtkhdf` for the sub-contacts of `rows`: what the joint states
+/// say, the declared sub-contact columns, then the declared flow-node columns at each sub-contact's
+/// node (NaN where its joint carries no flow).
+pub(super) fn joints_frame(model: &Model, st: &GlobalState, rows: &FrameRows) -> Vec<Array> {
+    let n = rows.subcontacts.len();
     let (mut un, mut us, mut sn, mut ts, mut dmg) = (
         Vec::with_capacity(n),
         Vec::with_capacity(n),
@@ -217,12 +298,14 @@ pub(super) fn joints_frame(model: &Model, st: &GlobalState) -> Vec<Array> {
         Vec::with_capacity(n),
     );
     let (mut now, mut ever) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for (k, s) in st.sc.state.iter().enumerate() {
+    let rest = crate::laws::joint::JointState::default();
+    for &k in &rows.subcontacts {
+        let s = at(&st.sc, k).map_or(&rest, |i| &st.sc.state[i]);
         un.push(s.u_n);
         us.push(s.s[0].hypot(s.s[1]));
         sn.push(s.sigma_n);
         ts.push(s.tau[0].hypot(s.tau[1]));
-        let c = model.subcontacts.contact[k] as usize;
+        let c = model.subcontacts.contact[k as usize] as usize;
         dmg.push(match &model.joints[model.contacts.joint[c] as usize].law {
             JointLaw::Cohesive(q) => s.damage(q.u_p, q.u_c),
             JointLaw::Coulomb(_) => f64::from(u8::from(s.broken)),
@@ -239,8 +322,11 @@ pub(super) fn joints_frame(model: &Model, st: &GlobalState) -> Vec<Array> {
         Array { name: "state_now", lanes: 1, data: Data::U8(now) },
         Array { name: "state_ever", lanes: 1, data: Data::U8(ever) },
     ];
-    out.extend(declared(&st.sc, n, &Some));
-    let node = |k: usize| model.flow.of_sub.get(k).copied().filter(|&v| v != NONE).map(|v| v as usize);
+    out.extend(declared(&st.sc, n, &|r| at(&st.sc, rows.subcontacts[r])));
+    let node = |r: usize| {
+        let v = model.flow.of_sub.get(rows.subcontacts[r] as usize).copied().filter(|&v| v != NONE)?;
+        at(&st.flow, v)
+    };
     out.extend(declared(&st.flow, n, &node));
     out
 }

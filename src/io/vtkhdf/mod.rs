@@ -1,5 +1,6 @@
 //! Field output for ParaView: two temporal VTKHDF files (ParaView's own HDF5 format, read by VTK's
-//! `vtkHDFReader`, ParaView ≥ 5.12 for time steps), written by subdomain 0 from the gathered state.
+//! `vtkHDFReader`, ParaView ≥ 5.12 for time steps), written by subdomain 0 from the gathered state, or
+//! under MPI by every rank together, each its own rows ([`FieldWriter::open_ranked`], [`FrameRows`]).
 //!
 //! - `DIR/fields/blocks.vtkhdf`: the zoned blocks as an unstructured grid — one tetrahedron per zone
 //!   and, for rigid blocks, one polygon per face. Points are the gridpoints at their current positions.
@@ -27,12 +28,14 @@
 //! mechanical time. A restart cuts both files back to the frames at or before its checkpoint's step,
 //! so a restarted run's files hold the frames an uninterrupted run writes.
 
-use crate::domain::subdomain::GlobalState;
+use crate::domain::subdomain::{GlobalState, GridpointFields};
 use crate::error::{Error, Result};
 use crate::model::geometry::Vec3;
 use crate::model::Model;
+pub use frames::FrameRows;
 use frames::{blocks_fixed, blocks_frame, blocks_layout, joints_fixed, joints_frame, joints_layout};
 use hdf5::types::FixedAscii;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 mod frames;
@@ -78,11 +81,13 @@ impl Layout {
     fn cells(&self) -> usize {
         self.types.len()
     }
-    fn positions(&self, x: &[Vec3]) -> Vec<f64> {
-        let mut out = Vec::with_capacity(3 * self.points());
-        for p in 0..self.points() {
+    /// The current positions of the points in `runs`, from the gridpoints of `gp` (found by global id).
+    fn positions(&self, gp: &GridpointFields, runs: &[Range<usize>]) -> Vec<f64> {
+        let mut out = Vec::with_capacity(3 * runs.iter().map(|r| r.len()).sum::<usize>());
+        let x = |g: u32| frames::at(gp, g).map_or(Vec3::repeat(f64::NAN), |i| gp.x[i]);
+        for p in runs.iter().flat_map(|r| r.clone()) {
             let (s, e) = (self.stencil_start[p] as usize, self.stencil_start[p + 1] as usize);
-            let q = self.stencil[s..e].iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * x[g as usize]);
+            let q = self.stencil[s..e].iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * x(g));
             out.extend_from_slice(&[q.x, q.y, q.z]);
         }
         out
@@ -119,7 +124,13 @@ fn new_rows<T: hdf5::H5Type>(
     lanes: usize,
     per_frame: usize,
 ) -> hdf5::Result<hdf5::Dataset> {
-    let b = g.new_dataset::<T>();
+    // Chunks allocated as the dataset grows (`resize`), not when first written: under MPI ranks write
+    // their rows of a frame independently, and parallel HDF5 allocates chunks only in collective calls.
+    // No fill: every row is written.
+    let b = g
+        .new_dataset::<T>()
+        .alloc_time(Some(hdf5::plist::dataset_create::AllocTime::Early))
+        .fill_time(hdf5::plist::dataset_create::FillTime::Never);
     let chunk = per_frame.clamp(1, CHUNK_ROWS);
     if lanes == 0 {
         b.shape(0..).chunk(chunk).create(name)
@@ -131,21 +142,37 @@ fn new_rows<T: hdf5::H5Type>(
 /// Chunk rows of the one-row-per-frame datasets.
 const FRAME_CHUNK: usize = 64;
 
-/// Appends `data` (rows of `lanes`, 1-D when `lanes` is 0) to a resizable dataset.
-fn append<T: hdf5::H5Type>(ds: &hdf5::Dataset, data: &[T], lanes: usize) -> hdf5::Result<()> {
-    let rows = ds.shape().first().copied().unwrap_or(0);
-    match data.len().checked_div(lanes) {
-        None => {
-            ds.resize(rows + data.len())?;
-            ds.write_slice(data, rows..rows + data.len())
-        }
-        Some(add) => {
-            ds.resize((rows + add, lanes))?;
-            let view =
-                ndarray::ArrayView2::from_shape((add, lanes), data).map_err(|e| hdf5::Error::from(e.to_string()))?;
-            ds.write_slice(view, (rows..rows + add, ..))
-        }
+/// Grows a resizable dataset to `rows` rows (every MPI rank alike) and writes `data` (rows of `lanes`,
+/// 1-D when `lanes` is 0) into the rows `base + r` of the runs `runs`, in order.
+fn put<T: hdf5::H5Type>(
+    ds: &hdf5::Dataset,
+    data: &[T],
+    lanes: usize,
+    rows: usize,
+    base: usize,
+    runs: &[Range<usize>],
+) -> hdf5::Result<()> {
+    let w = lanes.max(1);
+    if lanes == 0 {
+        ds.resize(rows)?;
+    } else {
+        ds.resize((rows, lanes))?;
     }
+    let mut from = 0;
+    for r in runs.iter().filter(|r| !r.is_empty()) {
+        let (a, b) = (base + r.start, base + r.end);
+        let part =
+            data.get(from * w..(from + r.len()) * w).ok_or_else(|| hdf5::Error::from("a frame array is short"))?;
+        if lanes == 0 {
+            ds.write_slice(part, a..b)?;
+        } else {
+            let view = ndarray::ArrayView2::from_shape((r.len(), lanes), part)
+                .map_err(|e| hdf5::Error::from(e.to_string()))?;
+            ds.write_slice(view, (a..b, ..))?;
+        }
+        from += r.len();
+    }
+    Ok(())
 }
 
 /// Cuts a resizable dataset back to `rows` rows.
@@ -309,14 +336,27 @@ impl File {
         self.file.flush()
     }
 
-    /// Appends one frame.
-    fn frame(&mut self, st: &GlobalState, clock: f64, points: &[Array], cells: &[Array]) -> hdf5::Result<()> {
+    /// Appends one frame, or this MPI rank's rows of it (`out`; every rank calls this together, and
+    /// only `out.root` writes the frame's clocks and offsets).
+    fn frame(
+        &mut self,
+        st: &GlobalState,
+        clock: f64,
+        points: &[Array],
+        cells: &[Array],
+        out: &Out,
+    ) -> hdf5::Result<()> {
         let v = self.file.group("VTKHDF")?;
         let (np, nc) = (self.layout.points(), self.layout.cells());
         let k = self.frames;
-        append(&v.dataset("Points")?, &self.layout.positions(&st.gp.x), 3)?;
+        let positions = self.layout.positions(&st.gp, &out.points);
+        put(&v.dataset("Points")?, &positions, 3, (k + 1) * np, k * np, &out.points)?;
+        // One row a frame, written by the root alone.
+        let row = if out.root { 0..1 } else { 0..0 };
+        let mine = std::slice::from_ref(&row);
+        let one = |ds: hdf5::Dataset, value: &[i64]| put(&ds, value, 0, k + 1, k, mine);
         let steps = v.group("Steps")?;
-        append(&steps.dataset("Values")?, &[clock], 0)?;
+        put(&steps.dataset("Values")?, &[clock], 0, k + 1, k, mine)?;
         for (name, value) in [
             ("PartOffsets", 0),
             ("NumberOfParts", 1),
@@ -324,35 +364,36 @@ impl File {
             ("CellOffsets", 0),
             ("ConnectivityIdOffsets", 0),
         ] {
-            append(&steps.dataset(name)?, &[value], 0)?;
+            one(steps.dataset(name)?, &[value])?;
         }
-        for (data, offsets, rows, arrays) in
-            [("PointData", "PointDataOffsets", np, points), ("CellData", "CellDataOffsets", nc, cells)]
-        {
+        for (data, offsets, rows, runs, arrays) in [
+            ("PointData", "PointDataOffsets", np, &out.points, points),
+            ("CellData", "CellDataOffsets", nc, &out.cells, cells),
+        ] {
             let (dg, og) = (v.group(data)?, steps.group(offsets)?);
             for a in arrays {
                 let ds = dg.dataset(a.name)?;
-                let lanes = lanes_dim(a.lanes);
+                let (lanes, total, base) = (lanes_dim(a.lanes), (k + 1) * rows, k * rows);
                 match &a.data {
-                    Data::F64(x) => append(&ds, x, lanes)?,
-                    Data::U8(x) => append(&ds, x, lanes)?,
-                    Data::I32(x) => append(&ds, x, lanes)?,
+                    Data::F64(x) => put(&ds, x, lanes, total, base, runs)?,
+                    Data::U8(x) => put(&ds, x, lanes, total, base, runs)?,
+                    Data::I32(x) => put(&ds, x, lanes, total, base, runs)?,
                 }
-                append(&og.dataset(a.name)?, &[(k * rows) as i64], 0)?;
+                one(og.dataset(a.name)?, &[(k * rows) as i64])?;
             }
         }
         // The fixed cell arrays (written once): every frame reads them from row 0.
         let og = steps.group("CellDataOffsets")?;
         for name in og.member_names()? {
             if !cells.iter().any(|a| a.name == name) {
-                append(&og.dataset(&name)?, &[0i64], 0)?;
+                one(og.dataset(&name)?, &[0])?;
             }
         }
         steps.attr("NSteps")?.write_scalar(&((k + 1) as i64))?;
         let g = self.file.group("granite")?;
-        append(&g.dataset("step")?, &[st.step], 0)?;
+        put(&g.dataset("step")?, &[st.step], 0, k + 1, k, mine)?;
         for (c, value) in CLOCKS[1..].iter().zip([st.time, st.thermal_time, st.flow_time]) {
-            append(&g.dataset(c)?, &[value], 0)?;
+            put(&g.dataset(c)?, &[value], 0, k + 1, k, mine)?;
         }
         self.file.flush()?;
         self.frames += 1;
@@ -360,7 +401,15 @@ impl File {
     }
 }
 
-/// The pair of field files of a run (`DIR/fields/`), owned by subdomain 0.
+/// The rows of one file's frame a writer fills (runs of consecutive rows), and whether it also
+/// writes the frame's one-row datasets (the whole frame's writer, or MPI rank 0).
+struct Out {
+    points: Vec<Range<usize>>,
+    cells: Vec<Range<usize>>,
+    root: bool,
+}
+
+/// The pair of field files of a run (`DIR/fields/`), held by subdomain 0 (under MPI: by each rank's first).
 pub struct FieldWriter {
     blocks: File,
     joints: File,
@@ -374,18 +423,51 @@ impl FieldWriter {
     /// Creates `dir/blocks.vtkhdf` and `dir/joints.vtkhdf` for a new run (replacing earlier ones).
     pub fn create(dir: &Path, model: &Model, thermal_clock: bool) -> Result<Self> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        let st = GlobalState::initial(model, 0.0);
+        // The arrays' names and types, from a state of the same declarations with no rows.
+        let st = GlobalState::default();
+        let none = FrameRows { gridpoints: Vec::new(), zones: Vec::new(), bodies: Vec::new(), subcontacts: Vec::new() };
         let bl = blocks_layout(model);
-        let (bp, bc) = blocks_frame(model, &st, &bl);
+        let (bp, bc) = blocks_frame(model, &st, &bl, &none);
         let blocks = File::create(&dir.join("blocks.vtkhdf"), bl, &blocks_fixed(model), &bp, &bc)?;
         let joints = File::create(
             &dir.join("joints.vtkhdf"),
             joints_layout(model),
             &joints_fixed(model),
             &[],
-            &joints_frame(model, &st),
+            &joints_frame(model, &st, &none),
         )?;
         Ok(Self { blocks, joints, last_step: None, thermal_clock })
+    }
+
+    /// How far the files are — frames, and the step of the last — closing them: rank 0 makes or
+    /// continues the files alone, then every MPI rank opens them with this ([`FieldWriter::open_ranked`]).
+    pub fn into_position(self) -> (usize, Option<u64>) {
+        (self.blocks.frames, self.last_step)
+    }
+
+    /// Opens the files rank 0 made or continued (`frames` frames, the last at `last_step`), on every
+    /// MPI rank together (parallel HDF5 over MPI-IO, `MPI_COMM_WORLD`): each rank then writes its own
+    /// rows of every frame ([`FieldWriter::frame_rows`]).
+    #[cfg(feature = "mpi")]
+    pub fn open_ranked(
+        dir: &Path,
+        model: &Model,
+        frames: usize,
+        last_step: Option<u64>,
+        thermal_clock: bool,
+    ) -> Result<Self> {
+        let open = |path: PathBuf, layout: Layout| -> Result<File> {
+            // SAFETY: MPI is initialised (this runs on a rank); HDF5 duplicates the communicator.
+            let comm = unsafe { mpi::ffi::RSMPI_COMM_WORLD };
+            let file = hdf5::File::with_options()
+                .with_fapl(|p| p.mpio(comm, None).file_locking(false))
+                .open_rw(&path)
+                .map_err(|e| h5(&path, e))?;
+            Ok(File { path, file, layout, frames })
+        };
+        let blocks = open(dir.join("blocks.vtkhdf"), blocks_layout(model))?;
+        let joints = open(dir.join("joints.vtkhdf"), joints_layout(model))?;
+        Ok(Self { blocks, joints, last_step, thermal_clock })
     }
 
     /// Continues the files of an earlier run into `dir` from `step` (a restart): frames after it are
@@ -432,13 +514,32 @@ impl FieldWriter {
     /// Appends the state `st` (global order) as one frame to both files, unless the last frame is of
     /// the same step.
     pub fn frame(&mut self, model: &Model, st: &GlobalState) -> Result<()> {
+        self.frame_rows(model, st, &FrameRows::all(model), true)
+    }
+
+    /// Writes the rows `rows` of one frame of `st` (which holds them, and the positions of every
+    /// gridpoint their joint polygons are made of), unless the last frame is of the same step; `root`
+    /// writes the frame's one-row datasets too. On MPI ranks every rank calls this together, each with
+    /// the rows it owns.
+    pub fn frame_rows(&mut self, model: &Model, st: &GlobalState, rows: &FrameRows, root: bool) -> Result<()> {
         if self.last_step == Some(st.step) {
             return Ok(());
         }
-        let (p, c) = blocks_frame(model, st, &self.blocks.layout);
         let clock = if self.thermal_clock { st.thermal_time } else { st.time };
-        self.blocks.frame(st, clock, &p, &c).map_err(|e| h5(&self.blocks.path, e))?;
-        self.joints.frame(st, clock, &[], &joints_frame(model, st)).map_err(|e| h5(&self.joints.path, e))?;
+        let (p, c) = blocks_frame(model, st, &self.blocks.layout, rows);
+        let out = Out {
+            points: frames::runs(rows.gridpoints.iter().map(|&g| g as usize)),
+            cells: frames::blocks_cell_rows(model, rows),
+            root,
+        };
+        self.blocks.frame(st, clock, &p, &c, &out).map_err(|e| h5(&self.blocks.path, e))?;
+        let out = Out {
+            points: frames::joints_point_rows(&self.joints.layout, rows),
+            cells: frames::runs(rows.subcontacts.iter().map(|&k| k as usize)),
+            root,
+        };
+        let c = joints_frame(model, st, rows);
+        self.joints.frame(st, clock, &[], &c, &out).map_err(|e| h5(&self.joints.path, e))?;
         self.last_step = Some(st.step);
         Ok(())
     }
