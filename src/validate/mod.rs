@@ -132,6 +132,9 @@ const PKN_LONG_QUICK: Floors =
 const PENNY_K: Floors = &[("radius", 0.07), ("width", 0.07), ("pressure", 0.07), ("balance", 1e-10)];
 /// Issue 30's goal for the M-vertex (it asks for a report): 7 % on the radius and the well width.
 const PENNY_M: Floors = &[("radius", 0.07), ("width", 0.07), ("balance", 1e-10)];
+// The quick variants (0.8 m zones at the fracture, 7 368 zones: a guard for CI, not the issue's floors).
+const PENNY_K_QUICK: Floors = &[("radius", 0.5), ("width", 0.5), ("pressure", 0.5), ("balance", 1e-10)];
+const PENNY_M_QUICK: Floors = &[("radius", 0.5), ("width", 0.5), ("balance", 1e-10)];
 const STEADY: Floors = &[("T", 1e-3)];
 const STEP: Floors = &[("T", 0.1)];
 const CHANNEL: Floors = &[("balance", 1e-10)];
@@ -222,14 +225,19 @@ pub const PROBLEMS: &[Problem] = &[
     // The radial fracture at the file's 0.2 m and at 0.4 m: how the error moves with the zone size.
     Problem {
         scenario: "penny_toughness.toml",
-        quick: None,
+        quick: Some(&[
+            "name=penny_toughness_quick",
+            "model.zone_regions.0.zone_size=0.8",
+            "model.zone_regions.1.zone_size=2.0",
+            "model.zone_size=6",
+        ]),
         full: Some(&[
             "name=penny_toughness_coarse",
             "model.zone_regions.0.zone_size=0.4",
             "model.zone_regions.1.zone_size=1.0",
             "model.zone_size=3",
         ]),
-        quick_floors: NONE,
+        quick_floors: PENNY_K_QUICK,
         full_floors: PENNY_K,
     },
     Problem {
@@ -269,14 +277,19 @@ pub const PROBLEMS: &[Problem] = &[
     // The viscosity-dominated radial fracture, at 0.4 m and at the file's 0.2 m.
     Problem {
         scenario: "penny_viscosity.toml",
-        quick: None,
+        quick: Some(&[
+            "name=penny_viscosity_quick",
+            "model.zone_regions.0.zone_size=0.8",
+            "model.zone_regions.1.zone_size=2.0",
+            "model.zone_size=6",
+        ]),
         full: Some(&[
             "name=penny_viscosity_coarse",
             "model.zone_regions.0.zone_size=0.4",
             "model.zone_regions.1.zone_size=1.0",
             "model.zone_size=3",
         ]),
-        quick_floors: NONE,
+        quick_floors: PENNY_M_QUICK,
         full_floors: PENNY_M,
     },
     Problem {

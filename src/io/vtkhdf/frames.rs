@@ -21,6 +21,7 @@ pub(super) fn blocks_layout(model: &Model) -> Layout {
         connectivity: Vec::new(),
         offsets: vec![0],
         types: Vec::new(),
+        n_cells: 0,
     };
     for z in &model.zones.nodes {
         l.connectivity.extend(z.iter().map(|&g| i64::from(g)));
@@ -38,6 +39,7 @@ pub(super) fn blocks_layout(model: &Model) -> Layout {
             l.types.push(VTK_POLYGON);
         }
     }
+    l.n_cells = l.types.len();
     l
 }
 
@@ -55,6 +57,7 @@ pub(super) fn joints_layout(model: &Model) -> Layout {
         connectivity: Vec::new(),
         offsets: vec![0],
         types: Vec::new(),
+        n_cells: 0,
     };
     let pos = &model.gridpoints.pos;
     let push_point = |l: &mut Layout, terms: &[(u32, f64)]| {
@@ -121,6 +124,7 @@ pub(super) fn joints_layout(model: &Model) -> Layout {
         l.offsets.push(l.connectivity.len() as i64);
         l.types.push(VTK_POLYGON);
     }
+    l.n_cells = l.types.len();
     l
 }
 

@@ -72,6 +72,8 @@ struct Layout {
     connectivity: Vec<i64>,
     offsets: Vec<i64>,
     types: Vec<u8>,
+    /// Cells (`types.len()` until the topology is written and released).
+    n_cells: usize,
 }
 
 impl Layout {
@@ -79,7 +81,16 @@ impl Layout {
         self.reference.len()
     }
     fn cells(&self) -> usize {
-        self.types.len()
+        self.n_cells
+    }
+    /// Frees what only the file's creation needs: the connectivity and cell types, and the offsets
+    /// unless `keep_offsets` (the joints' file finds a polygon's points by them).
+    fn release_topology(&mut self, keep_offsets: bool) {
+        self.connectivity = Vec::new();
+        self.types = Vec::new();
+        if !keep_offsets {
+            self.offsets = Vec::new();
+        }
     }
     /// The current positions of the points in `runs`, from the gridpoints of `gp` (found by global id).
     fn positions(&self, gp: &GridpointFields, runs: &[Range<usize>]) -> Vec<f64> {
@@ -436,7 +447,14 @@ impl FieldWriter {
             &[],
             &joints_frame(model, &st, &none),
         )?;
-        Ok(Self { blocks, joints, last_step: None, thermal_clock })
+        Ok(Self::of(blocks, joints, None, thermal_clock))
+    }
+
+    /// The writer of two open files, their topology released (it is in the files).
+    fn of(mut blocks: File, mut joints: File, last_step: Option<u64>, thermal_clock: bool) -> Self {
+        blocks.layout.release_topology(false);
+        joints.layout.release_topology(true);
+        Self { blocks, joints, last_step, thermal_clock }
     }
 
     /// How far the files are — frames, and the step of the last — closing them: rank 0 makes or
@@ -467,7 +485,7 @@ impl FieldWriter {
         };
         let blocks = open(dir.join("blocks.vtkhdf"), blocks_layout(model))?;
         let joints = open(dir.join("joints.vtkhdf"), joints_layout(model))?;
-        Ok(Self { blocks, joints, last_step, thermal_clock })
+        Ok(Self::of(blocks, joints, last_step, thermal_clock))
     }
 
     /// Continues the files of an earlier run into `dir` from `step` (a restart): frames after it are
@@ -481,7 +499,7 @@ impl FieldWriter {
             if let (Some(blocks), Some(joints)) = (blocks, joints) {
                 if blocks.frames == joints.frames {
                     let last_step = Self::last_frame_step(&blocks.file);
-                    return Ok((Self { blocks, joints, last_step, thermal_clock }, None));
+                    return Ok((Self::of(blocks, joints, last_step, thermal_clock), None));
                 }
             }
         }
