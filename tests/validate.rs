@@ -44,6 +44,8 @@ fn quick_validation_passes_writes_its_table_and_figures_and_plot_draws_a_run() {
         "fluid_channel",
         "pkn",
         "pkn_long_quick",
+        "penny_toughness_quick",
+        "penny_viscosity_quick",
         "reservoir_ftes",
     ] {
         assert!(table.contains(&format!("| {name} |")), "{name} in the printed table");
@@ -127,10 +129,10 @@ fn a_failing_problem_is_a_failed_row_and_plot_names_what_is_missing() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("cube_tension_rigid.toml: the run failed"), "{err}");
     let failed = table.lines().filter(|l| l.contains("the run completes") && l.ends_with("| **no** |")).count();
-    assert_eq!(failed, 10, "every quick problem failed to run:\n{table}");
+    assert_eq!(failed, 12, "every quick problem failed to run:\n{table}");
     assert!(std::fs::read_to_string(&doc)
         .expect("validation.md written")
-        .contains("10 of 10 checks below their floor"));
+        .contains("12 of 12 checks below their floor"));
     let (code, _, err) = granite(&["plot", dir.join("nothing").to_str().expect("utf8")]);
     assert_ne!(code, 0);
     assert!(err.contains("history.csv"), "{err}");

@@ -132,9 +132,12 @@ const PKN_LONG_QUICK: Floors =
 const PENNY_K: Floors = &[("radius", 0.07), ("width", 0.07), ("pressure", 0.07), ("balance", 1e-10)];
 /// Issue 30's goal for the M-vertex (it asks for a report): 7 % on the radius and the well width.
 const PENNY_M: Floors = &[("radius", 0.07), ("width", 0.07), ("balance", 1e-10)];
-// The quick variants (0.8 m zones at the fracture, 7 368 zones: a guard for CI, not the issue's floors).
-const PENNY_K_QUICK: Floors = &[("radius", 0.5), ("width", 0.5), ("pressure", 0.5), ("balance", 1e-10)];
-const PENNY_M_QUICK: Floors = &[("radius", 0.5), ("width", 0.5), ("balance", 1e-10)];
+// The quick variants (0.8 m zones at the fracture, 7 368 zones): guards for CI, not the issue's floors.
+// At 0.8 m the toughness run's cohesive zone (K_IC²/f_t² = 2.25 m) is 2.8 zones long, and the crack
+// comes out too tough (measured: radius +17.1 %, width +17.9 %, pressure +55.2 %); the viscous one
+// +4.3 %, −6.3 %.
+const PENNY_K_QUICK: Floors = &[("radius", 0.25), ("width", 0.25), ("pressure", 0.7), ("balance", 1e-10)];
+const PENNY_M_QUICK: Floors = &[("radius", 0.1), ("width", 0.1), ("balance", 1e-10)];
 const STEADY: Floors = &[("T", 1e-3)];
 const STEP: Floors = &[("T", 0.1)];
 const CHANNEL: Floors = &[("balance", 1e-10)];
