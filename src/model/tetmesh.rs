@@ -85,6 +85,11 @@ pub enum Kind {
 
 /// The points of the zoning of `poly` at target edge `h`, block vertices first, with their kinds.
 pub fn points(poly: &Polyhedron, h: f64) -> (Vec<Vec3>, Vec<Kind>) {
+    points_shifted(poly, h, 0.0)
+}
+
+/// [`points`] with the interior lattice's origin moved `shift` lattice spacings along [`SHIFT_DIRECTION`].
+fn points_shifted(poly: &Polyhedron, h: f64, shift: f64) -> (Vec<Vec3>, Vec<Kind>) {
     let sep = SEPARATION * h;
     let mut grid = Spacing { cell: sep.max(MERGE * h), bins: HashMap::new() };
     let mut pts = Vec::new();
@@ -146,7 +151,7 @@ pub fn points(poly: &Polyhedron, h: f64) -> (Vec<Vec3>, Vec<Kind>) {
     // Inside: a body-centred cubic lattice from the centroid.
     let a = LATTICE * h;
     let (lo, hi) = poly.bounds();
-    let c = poly.centroid();
+    let c = poly.centroid() + Vec3::from(SHIFT_DIRECTION) * (shift * a);
     let planes = face_planes(poly);
     let range = |l: f64, u: f64, o: f64, s: f64| ((l - o) / a - s).floor() as i64..=((u - o) / a - s).ceil() as i64;
     for s in [0.0, 0.5] {
@@ -187,10 +192,43 @@ fn face_planes(poly: &Polyhedron) -> Vec<Plane> {
 /// is removed and the block retriangulated, then those left on the surface peeled off.
 pub const REPAIR_BELOW: f64 = 10.0;
 const ROUNDS: usize = 24;
+/// A block whose zoning still has a zone below this dihedral angle (degrees) after the repair rounds is
+/// zoned again with its interior lattice shifted, and the zoning whose smallest angle is largest is
+/// kept. Every other block keeps its first zoning (and its bits).
+pub const RETRY_BELOW: f64 = 1.0;
+/// The lattice shifts tried, in lattice spacings, in this order until one reaches [`RETRY_BELOW`].
+const LATTICE_SHIFTS: [f64; 4] = [0.5, 0.25, 0.75, 1.0];
+/// The direction of the shifts: no lattice vector, so that a shift never maps the lattice onto itself.
+const SHIFT_DIRECTION: [f64; 3] = [0.31, 0.17, 0.43];
 
-/// Zones `poly` at target edge `h` (see the module doc).
+/// Zones `poly` at target edge `h` (see the module doc). The repair rounds can run out with a sliver
+/// left: four interior lattice points coplanar to rounding (a flat zone of 2e-16·h³ in one of the 2 083
+/// random-plane blocks at 1 cm, after 24 rounds had taken 262 points down to 164). Such a block is
+/// zoned again with its lattice shifted ([`RETRY_BELOW`]).
 pub fn zone(poly: &Polyhedron, h: f64) -> BlockMesh {
-    let (mut nodes, mut kinds) = points(poly, h);
+    let first = zone_shifted(poly, h, 0.0);
+    let mut best = (smallest_dihedral(&first), first);
+    for shift in LATTICE_SHIFTS {
+        if best.0 >= RETRY_BELOW {
+            break;
+        }
+        let m = zone_shifted(poly, h, shift);
+        let angle = smallest_dihedral(&m);
+        if angle > best.0 {
+            best = (angle, m);
+        }
+    }
+    best.1
+}
+
+/// The smallest dihedral angle of a zoning (degrees; infinite without zones).
+fn smallest_dihedral(m: &BlockMesh) -> f64 {
+    m.tets.iter().map(|t| min_dihedral(&m.nodes, t)).fold(f64::INFINITY, f64::min)
+}
+
+/// [`zone`] with the interior lattice shifted by `shift` spacings.
+fn zone_shifted(poly: &Polyhedron, h: f64, shift: f64) -> BlockMesh {
+    let (mut nodes, mut kinds) = points_shifted(poly, h, shift);
     let planes = face_planes(poly);
     let scale = poly.radius().max(h);
     let on = |p: &Vec3, f: usize, tol: f64| planes[f].distance(p).abs() <= tol;
@@ -369,6 +407,39 @@ mod tests {
         let q = quality(&nodes, &tets, 0.05, volume);
         eprintln!("refined fans, 60 cells at h = 0.05: {} zones, {q:?}", tets.len());
         assert!(q.min_dihedral < 1.0 && q.count_ratio > 10.0, "the refined fans were expected to be poor: {q:?}");
+    }
+
+    /// Block 1131 of `random_planes_ucs.toml` at 1 cm (its vertices and faces bit for bit,
+    /// `testdata/sliver_block.txt`): its first zoning keeps a flat zone of four lattice points after
+    /// the 24 repair rounds; the shifted lattice zones it with every angle above [`RETRY_BELOW`], and
+    /// the zoning still fills the block.
+    #[test]
+    fn a_block_left_with_a_sliver_is_zoned_again_with_its_lattice_shifted() {
+        let text = include_str!("testdata/sliver_block.txt");
+        let bits = |w: &str| f64::from_bits(u64::from_str_radix(w, 16).expect("hex"));
+        let mut poly = Polyhedron { verts: Vec::new(), faces: Vec::new() };
+        let mut h = 0.0;
+        for line in text.lines() {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            match w.first() {
+                Some(&"DUMP") => h = bits(w[1].trim_start_matches("h=")),
+                Some(&"V") => poly.verts.push(Vec3::new(bits(w[1]), bits(w[2]), bits(w[3]))),
+                Some(&"F") => poly.faces.push(crate::model::geometry::Face {
+                    normal: Vec3::new(bits(w[1]), bits(w[2]), bits(w[3])),
+                    plane_id: w[4].parse().expect("plane id"),
+                    verts: w[5..].iter().map(|v| v.parse().expect("vertex")).collect(),
+                }),
+                _ => {}
+            }
+        }
+        assert_eq!(h, 0.01);
+        assert!(smallest_dihedral(&zone_shifted(&poly, h, 0.0)) < 0.01, "the first zoning keeps its sliver");
+        let m = zone(&poly, h);
+        let angle = smallest_dihedral(&m);
+        assert!(angle >= RETRY_BELOW, "smallest dihedral angle {angle}°");
+        let volume: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
+        assert!(m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
+        assert!((volume / poly.volume() - 1.0).abs() < 0.02, "zoned volume {volume} of {}", poly.volume());
     }
 
     /// Blocks of simple shapes: every zone positive, the volume filled exactly where no vertex merges.
