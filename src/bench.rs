@@ -272,7 +272,11 @@ pub fn checkpoint_bench(zones: usize) -> Result<serde_json::Value> {
         ratio: 0.0,
         stages_done: vec![],
         history: None,
-        state: sim.state.clone(),
+        state: {
+            let mut st = sim.state.clone();
+            st.materialise(&sim.model);
+            st
+        },
     };
     let dir = std::env::temp_dir().join(format!("granite-ckbench-{}", std::process::id()));
     let t0 = Instant::now();

@@ -77,22 +77,27 @@ fn anchors(model: &Model) -> Vec<u32> {
     a
 }
 
-/// The partition graph of the model.
+/// The partition graph of the model. Zones sharing a face are found through the zones around each of
+/// the face's gridpoints (a list of 4 B per zone corner), not by sorting every zone face (16 B per face,
+/// 64 B per zone): on a million zones this was the setup's largest transient beside METIS.
 pub fn graph(model: &Model) -> CsrGraph {
     let nz = model.zones.nodes.len();
     let nv = nz + model.bodies.block.len();
     let anchor = anchors(model);
-    let mut faces: Vec<([u32; 3], u32)> = Vec::with_capacity(4 * nz);
-    for (z, n) in model.zones.nodes.iter().enumerate() {
-        for f in crate::model::tet_faces(*n) {
-            faces.push((f, z as u32));
-        }
-    }
-    faces.sort_unstable();
-    let mut edges: Vec<(u32, u32, u32)> = Vec::new();
-    for w in faces.windows(2) {
-        if w[0].0 == w[1].0 {
-            edges.push((w[0].1, w[1].1, 1));
+    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(2 * nz + 3 * model.subcontacts.node.len());
+    {
+        let (start, around) = zones_around(model);
+        let zones_of = |g: u32| &around[start[g as usize] as usize..start[g as usize + 1] as usize];
+        for (z, n) in model.zones.nodes.iter().enumerate() {
+            for f in crate::model::tet_faces(*n) {
+                // The other zone holding all three corners: one of those around the first corner.
+                let (b, c) = (zones_of(f[1]), zones_of(f[2]));
+                for &y in zones_of(f[0]) {
+                    if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
+                        edges.push((z as u32, y, 1));
+                    }
+                }
+            }
         }
     }
     let mut vwgt = vec![1u32; nv];
@@ -112,13 +117,35 @@ pub fn graph(model: &Model) -> CsrGraph {
     CsrGraph::from_edges(nv, vwgt, &edges)
 }
 
+/// The zones around every gridpoint, in CSR form (offsets, then zone ids ascending).
+fn zones_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; model.gridpoints.pos.len() + 1];
+    for n in &model.zones.nodes {
+        for &g in n {
+            start[g as usize + 1] += 1;
+        }
+    }
+    for g in 1..start.len() {
+        start[g] += start[g - 1];
+    }
+    let mut fill = start.clone();
+    let mut around = vec![0u32; start.last().copied().unwrap_or(0) as usize];
+    for (z, n) in model.zones.nodes.iter().enumerate() {
+        for &g in n {
+            around[fill[g as usize] as usize] = z as u32;
+            fill[g as usize] += 1;
+        }
+    }
+    (start, around)
+}
+
 /// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1).
 pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error::Failure> {
     let nz = model.zones.nodes.len();
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
-    let part = if nparts == 1 { vec![0u32; nv] } else { partition::kway(&graph(model), nparts)? };
+    let part = if nparts == 1 { vec![0u32; nv] } else { partition::kway(graph(model), nparts)? };
     let anchor = anchors(model);
     let ng = model.gridpoints.pos.len();
     let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
@@ -200,4 +227,72 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error:
         l.ghost_fn = fhalo.parts[p].ghosts.clone();
     }
     Ok(Decomposition { lists, halos: vec![(Entity::Gridpoint, halo), (Entity::FlowNode, fhalo)], cost, requested })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The graph as it was built until 2026-12-24: every zone face sorted, consecutive equal faces an
+    /// edge, and the pairs of `CsrGraph::from_edges` sorted as one list.
+    fn graph_by_sorted_faces(model: &Model) -> CsrGraph {
+        let nz = model.zones.nodes.len();
+        let nv = nz + model.bodies.block.len();
+        let anchor = anchors(model);
+        let mut faces: Vec<([u32; 3], u32)> = Vec::new();
+        for (z, n) in model.zones.nodes.iter().enumerate() {
+            for f in crate::model::tet_faces(*n) {
+                faces.push((f, z as u32));
+            }
+        }
+        faces.sort_unstable();
+        let mut edges: Vec<(u32, u32, u32)> =
+            faces.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| (w[0].1, w[1].1, 1)).collect();
+        let mut vwgt = vec![1u32; nv];
+        let sc = &model.subcontacts;
+        for k in 0..sc.node.len() {
+            let a = anchor[sc.node[k] as usize];
+            if a != NONE {
+                vwgt[a as usize] += 1;
+            }
+            for &t in &sc.target[k] {
+                let b = anchor[t as usize];
+                if a != NONE && b != NONE {
+                    edges.push((a, b, 1));
+                }
+            }
+        }
+        let mut pairs: Vec<(u32, u32, u32)> =
+            edges.iter().filter(|e| e.0 != e.1).flat_map(|&(a, b, w)| [(a, b, w), (b, a, w)]).collect();
+        pairs.sort_unstable_by_key(|p| (p.0, p.1));
+        let mut g = CsrGraph { xadj: vec![0; nv + 1], vwgt, ..Default::default() };
+        for (i, &(a, b, w)) in pairs.iter().enumerate() {
+            if i > 0 && (pairs[i - 1].0, pairs[i - 1].1) == (a, b) {
+                *g.adjwgt.last_mut().expect("an edge before") += w;
+                continue;
+            }
+            g.adjncy.push(b);
+            g.adjwgt.push(w);
+            g.xadj[a as usize + 1] += 1;
+        }
+        for v in 0..nv {
+            g.xadj[v + 1] += g.xadj[v];
+        }
+        g
+    }
+
+    #[test]
+    fn the_partition_graph_is_the_one_sorted_faces_gave() {
+        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }\n\
+                    voronoi = { cells = 12, joint = 'j', rng_seed = 3 }\nzone_size = 0.2\n\
+                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
+                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
+                    [[stages]]\nname = 's'\nsteps = 1\n";
+        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
+        let model = crate::model::build::build(&sc).expect("builds");
+        assert!(model.zones.nodes.len() > 500 && model.subcontacts.node.len() > 100, "a jointed model");
+        let g = graph(&model);
+        assert!(g.adjncy.len() > 4 * model.zones.nodes.len(), "face neighbours and contacts");
+        assert_eq!(g, graph_by_sorted_faces(&model), "the same vertices, edges and weights");
+    }
 }

@@ -37,6 +37,12 @@ pub struct GlobalState {
     pub bodies: BodyFields,
     /// Flow nodes.
     pub flow: FlowFields,
+    /// A fresh run's state before its subdomains exist ([`GlobalState::pending`]): no column is filled,
+    /// and this is the initial temperature. Each subdomain then computes its own rows of
+    /// [`GlobalState::initial`], one column at a time (`Subdomain::distribute`), so that no process
+    /// holds the whole initial state while it partitions the model (on an MPI rank that was the
+    /// setup's peak: the state's 90 B per zone beside METIS's graph).
+    pub pending: Option<f64>,
 }
 
 /// The owned part of one subdomain's state, keyed by the global ids in each set's `global` list: what a
@@ -64,6 +70,32 @@ impl GlobalState {
         }
     }
 
+    /// The state before the first step, not yet filled: [`GlobalState::initial`] computed by the
+    /// subdomains for their own rows (`Subdomain::distribute`), or whole by [`GlobalState::materialise`].
+    pub fn pending(t0: f64) -> Self {
+        GlobalState { pending: Some(t0), ..Default::default() }
+    }
+
+    /// A [`GlobalState::pending`] state filled whole (any other state is left as it is).
+    pub fn materialise(&mut self, model: &Model) {
+        if let Some(t0) = self.pending {
+            *self = Self::initial(model, t0);
+        }
+    }
+
+    /// The value of checkpointed column `k` of kind `e` before the first step, whole, as lanes (`None`:
+    /// zero, the default).
+    pub fn initial_lanes(model: &Model, t0: f64, e: Entity, k: usize) -> Option<Vec<f64>> {
+        let mut probe = GlobalState::default();
+        let set = probe.set_mut(e);
+        let c = &set.infos()[k];
+        match c.init {
+            Init::Zero => None,
+            Init::Temperature => Some(vec![t0; Self::count(model, e) * c.lanes]),
+            Init::Model(f) => Some(f(model)),
+        }
+    }
+
     /// The state before the first step: every checkpointed column at its declared initial value
     /// (`init` in `domain::fields`: reference positions, real masses, the in-situ stress, every
     /// temperature `t0`, ...), the rest at its default (zero: at rest, nothing held).
@@ -75,11 +107,8 @@ impl GlobalState {
                 if !c.has(CKPT) {
                     continue;
                 }
-                let col = set.column_mut(k);
-                match c.init {
-                    Init::Zero => {}
-                    Init::Temperature => col.set_lanes(&vec![t0; col.len() * c.lanes]),
-                    Init::Model(f) => col.set_lanes(&f(model)),
+                if let Some(lanes) = Self::initial_lanes(model, t0, e, k) {
+                    set.column_mut(k).set_lanes(&lanes);
                 }
             }
         }

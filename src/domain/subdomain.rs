@@ -183,6 +183,11 @@ pub(super) fn local_in(global: &[u32], n_owned: usize, g: u32) -> Option<usize> 
 }
 
 impl ZoneFields {
+    /// Records the bound of the corners ([`ZoneFields::node_bound`]); called once they are set.
+    pub fn seal_nodes(&mut self) {
+        self.node_bound = self.nodes.iter().flatten().map(|&g| g.saturating_add(1)).max().unwrap_or(0);
+    }
+
     /// The four shape-function gradients of zone `k`: corner 0's as `model::tetrahedron` computes it,
     /// `((0 − ∇N_1) − ∇N_2) − ∇N_3` (the same operations, so the same bits as the model's), then the
     /// stored three.
@@ -260,8 +265,12 @@ impl Subdomain {
 
     /// Moves the global `state` into `subs` (skeletons of one decomposition): column by column, each
     /// global column released as soon as every subdomain has its rows, so that at most one column is
-    /// held twice.
-    pub fn distribute(mut state: GlobalState, subs: &mut [Subdomain]) {
+    /// held twice. A [`GlobalState::pending`] state is computed here instead, one whole column at a time
+    /// cut into the subdomains and dropped: the whole initial state never exists.
+    pub fn distribute(model: &Model, mut state: GlobalState, subs: &mut [Subdomain]) {
+        if let Some(t0) = state.pending {
+            return Self::distribute_initial(model, t0, subs);
+        }
         for e in Entity::ALL {
             // Each subdomain's rows of the source: its global ids in a whole state; in a partial one
             // (`checkpoint::read_part`), the positions of those ids among its sorted `global()`.
@@ -288,6 +297,36 @@ impl Subdomain {
                 }
                 for (sub, ids) in subs.iter_mut().zip(&rows) {
                     sub.set_mut(e).column_mut(k).cut_from(src.column(k), Rows::Ids(ids));
+                }
+                src.column_mut(k).reset(0);
+            }
+        }
+    }
+
+    /// [`Subdomain::distribute`] of the state before the first step.
+    fn distribute_initial(model: &Model, t0: f64, subs: &mut [Subdomain]) {
+        let mut scratch = GlobalState::default();
+        for e in Entity::ALL {
+            let n = scratch.set_mut(e).infos().len();
+            for k in 0..n {
+                if !scratch.set_mut(e).infos()[k].has(CKPT) {
+                    continue;
+                }
+                let Some(lanes) = GlobalState::initial_lanes(model, t0, e, k) else {
+                    for sub in subs.iter_mut() {
+                        let set = sub.set_mut(e);
+                        let rows = set.global().len();
+                        set.column_mut(k).reset(rows);
+                    }
+                    continue;
+                };
+                let src = scratch.set_mut(e);
+                src.column_mut(k).set_lanes(&lanes);
+                drop(lanes);
+                for sub in subs.iter_mut() {
+                    let set = sub.set_mut(e);
+                    let ids = set.global().to_vec();
+                    set.column_mut(k).cut_from(src.column(k), Rows::Ids(&ids));
                 }
                 src.column_mut(k).reset(0);
             }

@@ -38,7 +38,9 @@ pub struct Simulation {
     pub scenario: Scenario,
     /// The built model.
     pub model: Model,
-    /// The whole state in global order (initial, or after [`Simulation::run`]).
+    /// The whole state in global order: [`GlobalState::pending`] until a run or `timestep` splits the
+    /// model (each subdomain computes its own rows of the initial state), a checkpoint's after a
+    /// restart is opened, the gathered state after [`Simulation::run`].
     pub state: GlobalState,
     /// For tests of failure handling: panic in subdomain `.0` at step `.1`.
     pub inject_panic: Option<(usize, u64)>,
@@ -244,7 +246,7 @@ impl Simulation {
     /// step is computed when the model is first split into subdomains ([`Simulation::decompose`]).
     pub fn new(scenario: Scenario, source: &ScenarioSource) -> Result<Self> {
         let model = build::build(&scenario).map_err(|e| source.locate(&e))?;
-        let state = GlobalState::initial(&model, scenario.thermal.initial_temperature);
+        let state = GlobalState::pending(scenario.thermal.initial_temperature);
         Ok(Self {
             scenario,
             model,
@@ -533,7 +535,7 @@ impl Simulation {
             read = Some(counts);
         }
         let fresh = self.state.dt == 0.0;
-        Subdomain::distribute(std::mem::take(&mut self.state), &mut subs);
+        Subdomain::distribute(&self.model, std::mem::take(&mut self.state), &mut subs);
         if fresh {
             self.set_timestep(&mut subs, ranks)?;
         }
