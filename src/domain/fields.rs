@@ -116,10 +116,6 @@ column_set! {
         heat: Vec<[f64; 4]>,
         /// Largest number of owned zones in one block chunk.
         chunk_cap: usize,
-        /// One more than the highest corner gridpoint of any zone, set once the corners are
-        /// ([`ZoneFields::seal_nodes`]; the corners are constant from then on): what the lane kernels
-        /// check their gridpoint slices against, instead of scanning their range's corners every call.
-        node_bound: u32,
     }
 }
 

@@ -120,7 +120,6 @@ impl Subdomain {
             volume: zone_ids.iter().map(|&z| model.zones.volume[z as usize]).collect(),
             ..Default::default()
         };
-        zones.seal_nodes();
         let ms = &model.subcontacts;
         let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];
         let mut owned_sc = lists.owned_sc.clone();

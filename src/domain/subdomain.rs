@@ -183,11 +183,6 @@ pub(super) fn local_in(global: &[u32], n_owned: usize, g: u32) -> Option<usize> 
 }
 
 impl ZoneFields {
-    /// Records the bound of the corners ([`ZoneFields::node_bound`]); called once they are set.
-    pub fn seal_nodes(&mut self) {
-        self.node_bound = self.nodes.iter().flatten().map(|&g| g.saturating_add(1)).max().unwrap_or(0);
-    }
-
     /// The four shape-function gradients of zone `k`: corner 0's as `model::tetrahedron` computes it,
     /// `((0 − ∇N_1) − ∇N_2) − ∇N_3` (the same operations, so the same bits as the model's), then the
     /// stored three.

@@ -316,18 +316,16 @@ pub unsafe fn zone_forces_large(
     start + 4 * groups
 }
 
-/// The zones `range` lie in the columns, and every zone's corners below `points` (the gridpoints
-/// read): the corners' bound recorded once they were set (`ZoneFields::seal_nodes`), not a scan of the
-/// range's corners at every call — which was 5–7 % of the small-strain step's profile (2026-12-24).
+/// The zones `range` lie in the columns, and their corners below `points` (the gridpoints read):
+/// checked once for the range (one pass the compiler vectorises, over data the loop then finds in
+/// cache), not corner by corner.
 fn check_range(z: &ZoneFields, range: &std::ops::Range<usize>, points: usize) {
     assert!(
         range.end <= z.nodes.len().min(z.grad.len()).min(z.stress.len()).min(z.volume.len()),
         "zones outside the columns"
     );
-    assert!(
-        range.is_empty() || (z.node_bound > 0 && z.node_bound as usize <= points),
-        "zone corners unsealed or outside the gridpoints"
-    );
+    let highest = z.nodes[range.clone()].iter().flatten().copied().max().unwrap_or(0);
+    assert!(range.is_empty() || (highest as usize) < points, "zone corner outside the gridpoints");
 }
 
 /// What both zone kernels end with: the strain increment `sym(l)·Δt` (as `symmetric_part`), the elastic

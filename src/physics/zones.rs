@@ -271,7 +271,6 @@ mod tests {
             force: vec![[[0.0; 3]; 4]; cap + n_ghost],
             ..Default::default()
         };
-        z.seal_nodes();
         z.stress[3][1] = -0.0;
         let elastic = Elastic::from_young_poisson(37e9, 0.21);
         let mut other = z.clone();
@@ -332,8 +331,6 @@ mod tests {
             ..Default::default()
         };
         let (mut large, mut small) = (zone(), zone());
-        large.seal_nodes();
-        small.seal_nodes();
         let axis = nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 3.0));
         let (steps, dt) = (300, 1e-3);
         let elastic = Elastic::from_young_poisson(50e9, 0.25);
