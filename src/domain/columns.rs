@@ -99,6 +99,9 @@ pub enum Init {
     Temperature,
     /// Rows built from the model, as lanes in global order.
     Model(fn(&crate::model::Model) -> Vec<f64>),
+    /// The rows of the given global ids built from the model, as lanes in their order: for the large
+    /// columns, so that a subdomain computes only its own rows and no process holds the whole column.
+    Rows(fn(&crate::model::Model, &[u32]) -> Vec<f64>),
 }
 
 /// The lanes of `rows`, in order: what an [`Init::Model`] function returns.

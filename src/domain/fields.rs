@@ -17,7 +17,8 @@ column_set! {
     pub struct GridpointFields(Entity::Gridpoint) {
         columns {
             /// Position.
-            x: Vec3, "m", STATE | HALO, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.pos));
+            x: Vec3, "m", STATE | HALO, ALWAYS,
+                init = Init::Rows(|m, ids| lanes_of(&ids.iter().map(|&g| m.gridpoints.pos[g as usize]).collect::<Vec<_>>()));
             /// Velocity at the half step.
             v: Vec3, "m/s", STATE | HALO, ALWAYS, frame = "velocity";
             /// Inertial mass, density-scaled if enabled; 0 for rigid-block vertices.
@@ -100,8 +101,8 @@ column_set! {
             volume: f64, "m^3", CONST, ALWAYS;
             /// Stress `[xx, yy, zz, xy, yz, zx]`, tension positive.
             stress: [f64; 6], "Pa", STATE, ALWAYS, frame = "stress",
-                init = Init::Model(|m| {
-                    lanes_of(&(0..m.zones.nodes.len()).map(|z| m.in_situ.at(&m.zone_centroid(z))).collect::<Vec<_>>())
+                init = Init::Rows(|m, ids| {
+                    lanes_of(&ids.iter().map(|&z| m.in_situ.at(&m.zone_centroid(z as usize))).collect::<Vec<_>>())
                 });
             /// Zone temperature when thermal strains were last applied.
             t_ref: f64, "K", STATE, ALWAYS, init = Init::Temperature;

@@ -93,6 +93,7 @@ impl GlobalState {
             Init::Zero => None,
             Init::Temperature => Some(vec![t0; Self::count(model, e) * c.lanes]),
             Init::Model(f) => Some(f(model)),
+            Init::Rows(f) => Some(f(model, &(0..Self::count(model, e) as u32).collect::<Vec<_>>())),
         }
     }
 

@@ -307,6 +307,15 @@ impl Subdomain {
                 if !scratch.set_mut(e).infos()[k].has(CKPT) {
                     continue;
                 }
+                if let super::columns::Init::Rows(f) = scratch.set_mut(e).infos()[k].init {
+                    // Each subdomain's own rows, and only those.
+                    for sub in subs.iter_mut() {
+                        let set = sub.set_mut(e);
+                        let lanes = f(model, set.global());
+                        set.column_mut(k).set_lanes(&lanes);
+                    }
+                    continue;
+                }
                 let Some(lanes) = GlobalState::initial_lanes(model, t0, e, k) else {
                     for sub in subs.iter_mut() {
                         let set = sub.set_mut(e);
