@@ -2,7 +2,10 @@
 //! subdomain computes, and the gridpoint halo plan.
 //!
 //! Graph: one vertex per zone and per rigid body (weight 1 + the sub-contacts anchored to it), edges for
-//! zones sharing a face and for every sub-contact (between the anchors of its two sides). Ownership: zones
+//! zones sharing a face and for every sub-contact (between the anchors of its two sides). From
+//! [`CLUSTER_FROM`] zones on, one vertex per cluster of about 16 zones of one block instead ([`clusters`]),
+//! each zone taking its cluster's part: the partition is coarser at its boundaries, and METIS's memory,
+//! which every MPI rank spends, falls with the vertex count. Ownership: zones
 //! and bodies by their METIS part; a gridpoint by the part of its anchor (the lowest-id zone containing it,
 //! or its rigid body); a sub-contact by the owner of its side-a gridpoint.
 //!
@@ -139,13 +142,113 @@ fn zones_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
     (start, around)
 }
 
+/// Models with at least this many zones are partitioned as a graph of zone clusters ([`clusters`]):
+/// METIS's own work is about 100 B per vertex beside the graph's 40, and every MPI rank partitions the
+/// whole graph, so on a model of millions of zones it was each rank's peak.
+pub const CLUSTER_FROM: usize = 500_000;
+
+/// Zones per cluster, about.
+const CLUSTER_ZONES: f64 = 16.0;
+
+/// The cluster of every zone (and their count): the zones of one block whose centroids fall in one
+/// cell of a grid whose cells hold about [`CLUSTER_ZONES`] of the block's mean zone volume. A pure
+/// function of the model, so every rank finds the same clusters.
+fn clusters(model: &Model) -> (Vec<u32>, usize) {
+    let nz = model.zones.nodes.len();
+    let mut of = vec![0u32; nz];
+    let mut next = 0u32;
+    let mut cells: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::new();
+    let starts = &model.blocks.zone_start;
+    for b in 0..starts.len().saturating_sub(1) {
+        let range = starts[b] as usize..starts[b + 1] as usize;
+        if range.is_empty() {
+            continue;
+        }
+        let mean = range.clone().map(|z| model.zones.volume[z].abs()).sum::<f64>() / range.len() as f64;
+        let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
+        cells.clear();
+        for z in range {
+            let c = model.zone_centroid(z) / side;
+            let key = [c.x.floor() as i64, c.y.floor() as i64, c.z.floor() as i64];
+            of[z] = *cells.entry(key).or_insert_with(|| {
+                next += 1;
+                next - 1
+            });
+        }
+    }
+    (of, next as usize)
+}
+
+/// [`graph`] with every zone replaced by its cluster (`of`, `n` clusters; bodies after them): a
+/// cluster's weight is its zones', an edge's weight the zone faces and sub-contacts between two clusters.
+fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
+    let nz = model.zones.nodes.len();
+    let vertex = |a: u32| if (a as usize) < nz { of[a as usize] } else { n as u32 + (a - nz as u32) };
+    let nv = n + model.bodies.block.len();
+    let anchor = anchors(model);
+    let mut edges: Vec<(u32, u32, u32)> = Vec::new();
+    {
+        let (start, around) = zones_around(model);
+        let zones_of = |g: u32| &around[start[g as usize] as usize..start[g as usize + 1] as usize];
+        for (z, nodes) in model.zones.nodes.iter().enumerate() {
+            for f in crate::model::tet_faces(*nodes) {
+                let (b, c) = (zones_of(f[1]), zones_of(f[2]));
+                for &y in zones_of(f[0]) {
+                    if y as usize > z
+                        && of[y as usize] != of[z]
+                        && b.binary_search(&y).is_ok()
+                        && c.binary_search(&y).is_ok()
+                    {
+                        edges.push((of[z], of[y as usize], 1));
+                    }
+                }
+            }
+        }
+    }
+    let mut vwgt = vec![0u32; nv];
+    for &c in of {
+        vwgt[c as usize] += 1;
+    }
+    for b in 0..model.bodies.block.len() {
+        vwgt[n + b] = 1;
+    }
+    let sc = &model.subcontacts;
+    for k in 0..sc.node.len() {
+        let a = anchor[sc.node[k] as usize];
+        if a != NONE {
+            vwgt[vertex(a) as usize] += 1;
+        }
+        for &t in &sc.target[k] {
+            let b = anchor[t as usize];
+            if a != NONE && b != NONE {
+                edges.push((vertex(a), vertex(b), 1));
+            }
+        }
+    }
+    CsrGraph::from_edges(nv, vwgt, &edges)
+}
+
+/// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
+/// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part.
+fn parts(model: &Model, nparts: usize) -> Result<Vec<u32>, crate::error::Failure> {
+    let nz = model.zones.nodes.len();
+    if nz < CLUSTER_FROM {
+        return Ok(partition::kway(graph(model), nparts)?);
+    }
+    let (of, n) = clusters(model);
+    let cp = partition::kway(cluster_graph(model, &of, n), nparts)?;
+    let mut part: Vec<u32> = of.iter().map(|&c| cp[c as usize]).collect();
+    part.extend_from_slice(&cp[n..]);
+    Ok(part)
+}
+
 /// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1).
 pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error::Failure> {
     let nz = model.zones.nodes.len();
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
-    let part = if nparts == 1 { vec![0u32; nv] } else { partition::kway(graph(model), nparts)? };
+    let part = if nparts == 1 { vec![0u32; nv] } else { parts(model, nparts)? };
     let anchor = anchors(model);
     let ng = model.gridpoints.pos.len();
     let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
@@ -281,15 +384,51 @@ mod tests {
         g
     }
 
+    fn voronoi_model() -> Model {
+        let (sc, _) = crate::scenario::load_str("g.toml", VORONOI, &[]).expect("loads");
+        crate::model::build::build(&sc).expect("builds")
+    }
+
     #[test]
-    fn the_partition_graph_is_the_one_sorted_faces_gave() {
-        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }\n\
+    fn clusters_are_compact_pieces_of_one_block_and_keep_the_graphs_weights() {
+        let model = voronoi_model();
+        let (of, n) = clusters(&model);
+        let nz = model.zones.nodes.len();
+        assert!(n > nz / 64 && n < nz / 4, "about 16 zones a cluster: {n} clusters of {nz} zones");
+        let mut block = vec![NONE; n];
+        for z in 0..nz {
+            let (c, b) = (of[z] as usize, model.zones.block[z]);
+            assert!(block[c] == NONE || block[c] == b, "cluster {c} spans blocks {} and {b}", block[c]);
+            block[c] = b;
+        }
+        let (fine, coarse) = (graph(&model), cluster_graph(&model, &of, n));
+        assert_eq!(coarse.len(), n + model.bodies.block.len());
+        let total = |v: &[u32]| v.iter().map(|&w| u64::from(w)).sum::<u64>();
+        assert_eq!(total(&coarse.vwgt), total(&fine.vwgt), "the clusters carry every zone's weight");
+        // An edge of the fine graph between two clusters is an edge weight of the coarse one; one inside a
+        // cluster is dropped.
+        let mut between = 0u64;
+        for v in 0..nz {
+            for (i, &u) in fine.neighbours(v).iter().enumerate() {
+                if (u as usize) < nz && of[u as usize] != of[v] {
+                    between += u64::from(fine.adjwgt[fine.xadj[v] as usize + i]);
+                }
+            }
+        }
+        assert_eq!(total(&coarse.adjwgt), between, "the coarse edges are the fine ones between clusters");
+        let part = partition::kway(coarse, 3).expect("partition");
+        assert_eq!(part.iter().copied().max(), Some(2), "three parts");
+    }
+
+    const VORONOI: &str = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }\n\
                     voronoi = { cells = 12, joint = 'j', rng_seed = 3 }\nzone_size = 0.2\n\
                     [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
                     [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
                     [[stages]]\nname = 's'\nsteps = 1\n";
-        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
-        let model = crate::model::build::build(&sc).expect("builds");
+
+    #[test]
+    fn the_partition_graph_is_the_one_sorted_faces_gave() {
+        let model = voronoi_model();
         assert!(model.zones.nodes.len() > 500 && model.subcontacts.node.len() > 100, "a jointed model");
         let g = graph(&model);
         assert!(g.adjncy.len() > 4 * model.zones.nodes.len(), "face neighbours and contacts");
