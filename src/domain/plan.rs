@@ -88,21 +88,7 @@ pub fn graph(model: &Model) -> CsrGraph {
     let nv = nz + model.bodies.block.len();
     let anchor = anchors(model);
     let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(2 * nz + 3 * model.subcontacts.node.len());
-    {
-        let (start, around) = zones_around(model);
-        let zones_of = |g: u32| &around[start[g as usize] as usize..start[g as usize + 1] as usize];
-        for (z, n) in model.zones.nodes.iter().enumerate() {
-            for f in crate::model::tet_faces(*n) {
-                // The other zone holding all three corners: one of those around the first corner.
-                let (b, c) = (zones_of(f[1]), zones_of(f[2]));
-                for &y in zones_of(f[0]) {
-                    if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
-                        edges.push((z as u32, y, 1));
-                    }
-                }
-            }
-        }
-    }
+    face_neighbours(model, |z, y| edges.push((z, y, 1)));
     let mut vwgt = vec![1u32; nv];
     let sc = &model.subcontacts;
     for k in 0..sc.node.len() {
@@ -118,6 +104,23 @@ pub fn graph(model: &Model) -> CsrGraph {
         }
     }
     CsrGraph::from_edges(nv, vwgt, &edges)
+}
+
+/// Calls `pair(z, y)` once for every two zones `z < y` that share a face: the other zone holding a
+/// face's three corners is one of those around its first corner.
+fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
+    let (start, around) = zones_around(model);
+    let zones_of = |g: u32| &around[start[g as usize] as usize..start[g as usize + 1] as usize];
+    for (z, n) in model.zones.nodes.iter().enumerate() {
+        for f in crate::model::tet_faces(*n) {
+            let (b, c) = (zones_of(f[1]), zones_of(f[2]));
+            for &y in zones_of(f[0]) {
+                if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
+                    pair(z as u32, y);
+                }
+            }
+        }
+    }
 }
 
 /// The zones around every gridpoint, in CSR form (offsets, then zone ids ascending).
@@ -187,24 +190,11 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
     let nv = n + model.bodies.block.len();
     let anchor = anchors(model);
     let mut edges: Vec<(u32, u32, u32)> = Vec::new();
-    {
-        let (start, around) = zones_around(model);
-        let zones_of = |g: u32| &around[start[g as usize] as usize..start[g as usize + 1] as usize];
-        for (z, nodes) in model.zones.nodes.iter().enumerate() {
-            for f in crate::model::tet_faces(*nodes) {
-                let (b, c) = (zones_of(f[1]), zones_of(f[2]));
-                for &y in zones_of(f[0]) {
-                    if y as usize > z
-                        && of[y as usize] != of[z]
-                        && b.binary_search(&y).is_ok()
-                        && c.binary_search(&y).is_ok()
-                    {
-                        edges.push((of[z], of[y as usize], 1));
-                    }
-                }
-            }
+    face_neighbours(model, |z, y| {
+        if of[y as usize] != of[z as usize] {
+            edges.push((of[z as usize], of[y as usize], 1));
         }
-    }
+    });
     let mut vwgt = vec![0u32; nv];
     for &c in of {
         vwgt[c as usize] += 1;
