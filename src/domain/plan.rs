@@ -90,20 +90,32 @@ pub fn graph(model: &Model) -> CsrGraph {
     let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(2 * nz + 3 * model.subcontacts.node.len());
     face_neighbours(model, |z, y| edges.push((z, y, 1)));
     let mut vwgt = vec![1u32; nv];
+    contact_edges(model, &anchor, |a| a, &mut vwgt, &mut edges);
+    CsrGraph::from_edges(nv, vwgt, &edges)
+}
+
+/// Every sub-contact's share of the graph: one unit of weight on the vertex of its side-a anchor, and an
+/// edge from it to each target's anchor (`vertex` maps an anchor to its graph vertex).
+fn contact_edges(
+    model: &Model,
+    anchor: &[u32],
+    vertex: impl Fn(u32) -> u32,
+    vwgt: &mut [u32],
+    edges: &mut Vec<(u32, u32, u32)>,
+) {
     let sc = &model.subcontacts;
     for k in 0..sc.node.len() {
         let a = anchor[sc.node[k] as usize];
         if a != NONE {
-            vwgt[a as usize] += 1;
+            vwgt[vertex(a) as usize] += 1;
         }
         for &t in &sc.target[k] {
             let b = anchor[t as usize];
             if a != NONE && b != NONE {
-                edges.push((a, b, 1));
+                edges.push((vertex(a), vertex(b), 1));
             }
         }
     }
-    CsrGraph::from_edges(nv, vwgt, &edges)
 }
 
 /// Calls `pair(z, y)` once for every two zones `z < y` that share a face: the other zone holding a
@@ -202,19 +214,7 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
     for b in 0..model.bodies.block.len() {
         vwgt[n + b] = 1;
     }
-    let sc = &model.subcontacts;
-    for k in 0..sc.node.len() {
-        let a = anchor[sc.node[k] as usize];
-        if a != NONE {
-            vwgt[vertex(a) as usize] += 1;
-        }
-        for &t in &sc.target[k] {
-            let b = anchor[t as usize];
-            if a != NONE && b != NONE {
-                edges.push((vertex(a), vertex(b), 1));
-            }
-        }
-    }
+    contact_edges(model, &anchor, vertex, &mut vwgt, &mut edges);
     CsrGraph::from_edges(nv, vwgt, &edges)
 }
 
@@ -342,19 +342,7 @@ mod tests {
         let mut edges: Vec<(u32, u32, u32)> =
             faces.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| (w[0].1, w[1].1, 1)).collect();
         let mut vwgt = vec![1u32; nv];
-        let sc = &model.subcontacts;
-        for k in 0..sc.node.len() {
-            let a = anchor[sc.node[k] as usize];
-            if a != NONE {
-                vwgt[a as usize] += 1;
-            }
-            for &t in &sc.target[k] {
-                let b = anchor[t as usize];
-                if a != NONE && b != NONE {
-                    edges.push((a, b, 1));
-                }
-            }
-        }
+        contact_edges(model, &anchor, |a| a, &mut vwgt, &mut edges);
         let mut pairs: Vec<(u32, u32, u32)> =
             edges.iter().filter(|e| e.0 != e.1).flat_map(|&(a, b, w)| [(a, b, w), (b, a, w)]).collect();
         pairs.sort_unstable_by_key(|p| (p.0, p.1));
