@@ -461,6 +461,18 @@ fn servo_settings_are_checked() {
     expect_error("servo-until", &until, &[], None, "give `steps`");
     let unknown = servo(&format!("{good}, speed = 3"));
     expect_error("servo-key", &unknown, &[], Some(23), "speed");
+    // The post-peak end: a fraction in (0, 1) with the load that arms it; either alone is refused.
+    let (code, err) = check("servo-drop-ok", &servo(&format!("{good}, drop_to = 0.7, drop_above = 1e5")), &[]);
+    assert_eq!(code, 0, "{err}");
+    for (name, extra, words) in [
+        ("servo-drop-one", "drop_to = 1.0, drop_above = 1e5", "in (0, 1) (got 1)"),
+        ("servo-drop-nan", "drop_to = nan, drop_above = 1e5", "in (0, 1) (got NaN)"),
+        ("servo-drop-arm", "drop_to = 0.7, drop_above = -1.0", "drop_above (N, the load that arms drop_to) must be"),
+        ("servo-drop-alone", "drop_to = 0.7", "drop_to needs drop_above"),
+        ("servo-arm-alone", "drop_above = 1e5", "give drop_to"),
+    ] {
+        expect_error(name, &servo(&format!("{good}, {extra}")), &[], Some(23), words);
+    }
     // Another condition on the driven component of the same group fights the servo; another component does not.
     let fights =
         servo(good).replace("servo =", "apply = [{ group = \"top\", kind = \"velocity\", z = 1e-9 }]\nservo =");

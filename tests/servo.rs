@@ -133,12 +133,12 @@ fn a_servo_platen_stops_at_failure_and_ends_at_its_displacement() {
         .expect("list")
         .into_iter()
         .map(|f| (f.clone(), checkpoint::read(&f).expect("reads")))
-        .find(|(_, ck)| ck.stage == 0 && ck.state.servo_speed > 0.0 && ck.state.servo_speed < 1.0)
+        .find(|(_, ck)| ck.stage == 0 && ck.state.servo.speed > 0.0 && ck.state.servo.speed < 1.0)
         .expect("a checkpoint inside the servo's acceleration");
     let second = common::scratch("servo-second");
     std::fs::copy(first.join("history.csv"), second.join("history.csv")).expect("copy");
     let s2 = sim().run_with(&second, &RunOptions { restart: Some(file), ..RunOptions::threads(3) }).expect("restart");
-    assert_eq!(s2.state_hash, s1.state_hash, "restart at step {} (speed {})", ck.state.step, ck.state.servo_speed);
+    assert_eq!(s2.state_hash, s1.state_hash, "restart at step {} (speed {})", ck.state.step, ck.state.servo.speed);
     assert!(history(&second) == history(&out), "history after the restart");
 }
 
@@ -182,4 +182,55 @@ fn a_servo_stuck_at_rest_says_where_the_force_that_holds_it_is() {
         model.gridpoints.pos.iter().any(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-4)),
         "{p:?} is no gridpoint: {warning}"
     );
+}
+
+/// `drop_to`: the servo stage ends at the first measured step (here every step: a row each) whose platen
+/// load has fallen below half of the stage's largest, once that largest has passed `drop_above`; the load
+/// is the `reaction` column's. The largest load is state: a restart from a checkpoint written after the
+/// peak, with the load already falling but above half, ends at the same step with the same bits.
+#[test]
+fn a_servo_stage_ends_past_the_peak_at_drop_to() {
+    let text = text()
+        .replacen("record_every = 10", "record_every = 1", 1)
+        .replace("displacement = 3e-4 }", "displacement = 3e-4, drop_to = 0.5, drop_above = 1e6 }")
+        .replace("[[history]]\nname = \"sigma_n\"", "[[history]]\nname = \"load\"\nquantity = \"reaction\"\ngroup = \"upper\"\ncomponent = \"z\"\n[[history]]\nname = \"sigma_n\"");
+    let sim = || {
+        let (sc, src) = scenario::load_str("servo-drop.toml", &text, &[]).expect("loads");
+        Simulation::new(sc, &src).expect("builds")
+    };
+    let out = common::scratch("servo-drop");
+    let s1 = sim().run(&out, Progress::Off, 2).expect("runs");
+    let pull = &s1.stages[0];
+    assert_eq!(pull.ended_by, "drop", "ends past the peak, before its displacement");
+    let (load, step) = (common::column(&out, "load"), common::column(&out, "step"));
+    let n = pull.steps as usize;
+    assert_eq!(step[n - 1], n as f64, "a row every step of the servo stage");
+    let mut peak = 0.0f64;
+    let mut peak_row = 0;
+    for (k, &f) in load[..n - 1].iter().enumerate() {
+        if f > peak {
+            (peak, peak_row) = (f, k);
+        }
+        assert!(peak <= 1e6 || f >= 0.5 * peak, "row {k}: {f:e} N below half of {peak:e} N, and it went on");
+    }
+    let last = load[n - 1];
+    assert!(peak > 9e6 && last < 0.5 * peak.max(last), "the last row {last:e} N against the peak {peak:e} N");
+    // The joint's strength is 10 MPa on 1 m^2: the peak load is its.
+    assert!(peak < 10e6 * (1.0 + 1e-6), "peak {peak:e} N");
+    // A checkpoint between the peak and the end, the load there below the peak: the restart must know the
+    // peak, or it would end later.
+    let mid = (peak_row..n - 1).find(|&k| load[k] < 0.9 * peak).expect("a falling load before the end") as u64 + 1;
+    assert!(mid < n as u64, "the load falls over more than one step: {mid} of {n}");
+    let first = common::scratch("servo-drop-first");
+    let checkpoints = CheckpointPolicy { every_steps: Some(mid), keep: 100, ..Default::default() };
+    sim().run_with(&first, &RunOptions { checkpoints, ..RunOptions::threads(1) }).expect("runs");
+    let file = first.join("checkpoints").join(format!("ckpt-{mid:012}.h5"));
+    let ck = checkpoint::read(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    assert_eq!((ck.stage, ck.state.step), (0, mid));
+    assert_eq!(ck.state.servo.peak, peak, "the checkpoint holds the peak load of the rows");
+    let second = common::scratch("servo-drop-second");
+    std::fs::copy(first.join("history.csv"), second.join("history.csv")).expect("copy");
+    let s2 = sim().run_with(&second, &RunOptions { restart: Some(file), ..RunOptions::threads(3) }).expect("restart");
+    assert_eq!(s2.stages[0].steps, pull.steps, "the restart ends the stage at the same step");
+    assert_eq!(s2.state_hash, s1.state_hash, "restart at step {mid}, past the peak");
 }

@@ -24,7 +24,7 @@ pub mod timers;
 
 pub use columns::{Entity, Fields};
 pub use exact::ExactSum;
-pub use subdomain::{OwnedState, Subdomain};
+pub use subdomain::{OwnedState, ServoState, Subdomain};
 
 use crate::error::{Error, Result};
 
@@ -154,7 +154,16 @@ pub fn send_parts(ranks: &dyn Ranks, parts: &[OwnedState], extra: &[f64]) {
     head.extend_from_slice(extra);
     ranks.send_root(&head);
     for p in parts {
-        ranks.send_root(&[f64::from_bits(p.step), p.time, p.dt, p.dt_th, p.thermal_time, p.flow_time, p.servo_speed]);
+        ranks.send_root(&[
+            f64::from_bits(p.step),
+            p.time,
+            p.dt,
+            p.dt_th,
+            p.thermal_time,
+            p.flow_time,
+            p.servo.speed,
+            p.servo.peak,
+        ]);
         for set in p.sets() {
             let n = set.n_owned();
             let ids: Vec<f64> = set.global()[..n].iter().map(|&g| f64::from_bits(u64::from(g))).collect();
@@ -186,7 +195,7 @@ pub fn receive_parts(
     }
     let mut scratch = OwnedState::default();
     for _ in 0..n {
-        if ranks.recv_from(from).len() != 7 {
+        if ranks.recv_from(from).len() != 8 {
             return Err("bad clocks".into());
         }
         for e in Entity::ALL {

@@ -216,7 +216,7 @@ impl Subdomain {
             bodies,
             flow,
             flow_time: state.flow_time,
-            servo_speed: state.servo_speed,
+            servo: state.servo,
             laws: model.joints.iter().map(|j| j.law).collect(),
             joint_k_max: (0..model.joints.len())
                 .map(|j| {

@@ -7,6 +7,17 @@ use super::subdomain::{BodyFields, FlowFields, GridpointFields, SubContactFields
 use crate::model::geometry::Vec3;
 use crate::model::Model;
 
+/// A stage's servo as a checkpoint holds it: its speed fraction and the largest platen load of the stage
+/// so far, what its `drop_to` end is measured against (`run::kinds`). The same on every subdomain.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ServoState {
+    /// The speed fraction `s ∈ [0, 1]`.
+    pub speed: f64,
+    /// The largest load of the stage so far (N): the group's reaction along the driven component, signed
+    /// positive against the platen's motion.
+    pub peak: f64,
+}
+
 /// The evolving state — every [`CKPT`] column of every entity kind, and the clocks — independent of any
 /// partition: what a subdomain is cut from, what a checkpoint stores and what a restart repartitions.
 /// In global-id order when the sets' `global` lists are empty; otherwise (an [`OwnedState`]) the rows
@@ -25,8 +36,8 @@ pub struct GlobalState {
     pub thermal_time: f64,
     /// Simulated fluid time of the hydro steps (s).
     pub flow_time: f64,
-    /// The speed fraction of a stage's servo (`scenario::ServoSpec`), 0 outside servo stages.
-    pub servo_speed: f64,
+    /// The running stage's servo (`scenario::ServoSpec`), at rest outside servo stages.
+    pub servo: ServoState,
     /// Gridpoints.
     pub gp: GridpointFields,
     /// Zones.
@@ -154,8 +165,8 @@ impl GlobalState {
     pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
         let mut g = Self::sized(model);
         if let Some(s) = subs.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo_speed) =
-                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time, s.flow_time, s.servo_speed);
+            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo) =
+                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time, s.flow_time, s.servo);
         }
         for s in subs {
             g.scatter(s.sets());
@@ -167,8 +178,8 @@ impl GlobalState {
     pub fn from_parts(model: &Model, parts: &[OwnedState]) -> Self {
         let mut g = Self::sized(model);
         if let Some(first) = parts.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo_speed) =
-                (first.step, first.time, first.dt, first.dt_th, first.thermal_time, first.flow_time, first.servo_speed);
+            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo) =
+                (first.step, first.time, first.dt, first.dt_th, first.thermal_time, first.flow_time, first.servo);
         }
         for p in parts {
             g.scatter(p.sets());
@@ -184,8 +195,8 @@ impl GlobalState {
 pub fn merge_parts(parts: &[OwnedState]) -> (GlobalState, [Vec<u32>; 5]) {
     let mut st = GlobalState::default();
     if let Some(f) = parts.first() {
-        (st.step, st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, st.servo_speed) =
-            (f.step, f.time, f.dt, f.dt_th, f.thermal_time, f.flow_time, f.servo_speed);
+        (st.step, st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, st.servo) =
+            (f.step, f.time, f.dt, f.dt_th, f.thermal_time, f.flow_time, f.servo);
     }
     let mut owned: [Vec<u32>; 5] = Default::default();
     let mut tmp = GlobalState::default();

@@ -12,7 +12,7 @@
 
 use super::columns::{ColumnSet, Entity, Rows, CKPT};
 pub use super::fields::{BodyFields, FlowFields, GridpointFields, SubContactFields, ZoneFields};
-pub use super::state::{GlobalState, OwnedState};
+pub use super::state::{GlobalState, OwnedState, ServoState};
 use crate::laws::elastic::Elastic;
 use crate::laws::joint::JointLaw;
 use crate::model::geometry::Vec3;
@@ -75,9 +75,9 @@ pub struct Subdomain {
     pub flow: FlowFields,
     /// Simulated fluid time of the hydro steps (s).
     pub flow_time: f64,
-    /// The speed fraction of the running stage's servo (`scenario::ServoSpec`), the same on every
-    /// subdomain; 0 outside servo stages.
-    pub servo_speed: f64,
+    /// The running stage's servo (`scenario::ServoSpec`), the same on every subdomain; at rest outside
+    /// servo stages.
+    pub servo: ServoState,
     /// Joint laws by definition index.
     pub laws: Vec<JointLaw>,
     /// Largest of k_n, k_s of each joint definition over the run (stages may change them), for the
@@ -346,7 +346,7 @@ impl Subdomain {
             dt_th: self.settings.dt_th,
             thermal_time: self.thermal_time,
             flow_time: self.flow_time,
-            servo_speed: self.servo_speed,
+            servo: self.servo,
             ..Default::default()
         }
     }

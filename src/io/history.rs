@@ -423,24 +423,8 @@ impl Recorder {
                     }
                 }
                 Quantity::Reaction => {
-                    let c = col.component;
-                    let (gp, bodies) = (&sub.gp, &sub.bodies);
-                    for &l in group_gp(col.group) {
-                        let l = l as usize;
-                        if l < gp.n_owned && gp.body[l] == crate::model::NONE && gp.fix[l] >> c & 1 != 0 {
-                            num.add(-gp.force[l][c]);
-                        }
-                    }
-                    for &b in col.group.map(|g| groups.bodies[g].as_slice()).unwrap_or(&[]) {
-                        let b = b as usize;
-                        if bodies.fix[b] >> c & 1 != 0 {
-                            let (s0, s1) = bodies.gp_range[b];
-                            let mut f = sub.settings.gravity[c] * bodies.real_mass[b];
-                            for g in s0 as usize..s1 as usize {
-                                f += gp.force[g][c];
-                            }
-                            num.add(-f);
-                        }
+                    if let Some(g) = col.group {
+                        crate::physics::loads::group_reaction(sub, groups, g, col.component, &mut num);
                     }
                     den.add(1.0);
                 }

@@ -317,6 +317,31 @@ pub fn group_displacement(
     (sum, n)
 }
 
+/// Adds to `sum` this subdomain's part of the reaction of group `gi` along component `c` (N): minus the
+/// unbalanced force of each owned gridpoint held along `c` and of each held rigid body (its weight
+/// included), i.e. the force the model exerts on what holds the group — the history quantity `reaction`
+/// and a servo's load (`run::kinds`). An exact sum: the same on any split.
+pub fn group_reaction(sub: &Subdomain, groups: &LocalGroups, gi: usize, c: usize, sum: &mut ExactSum) {
+    let (gp, bodies) = (&sub.gp, &sub.bodies);
+    for &l in &groups.gp[gi] {
+        let l = l as usize;
+        if l < gp.n_owned && gp.body[l] == crate::model::NONE && gp.fix[l] >> c & 1 != 0 {
+            sum.add(-gp.force[l][c]);
+        }
+    }
+    for &b in &groups.bodies[gi] {
+        let b = b as usize;
+        if bodies.fix[b] >> c & 1 != 0 {
+            let (s0, s1) = bodies.gp_range[b];
+            let mut f = sub.settings.gravity[c] * bodies.real_mass[b];
+            for g in s0 as usize..s1 as usize {
+                f += gp.force[g][c];
+            }
+            sum.add(-f);
+        }
+    }
+}
+
 /// The corners held here of every boundary triangle of group `gi`, in face order.
 fn corners(model: &Model, gp: &GridpointFields, gi: usize) -> Vec<Corner> {
     let mut out = Vec::new();

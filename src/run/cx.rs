@@ -433,7 +433,7 @@ impl Cx<'_, '_> {
         } else if let Some(sv) = &stage.servo {
             format!(
                 ", servo at {:.0} % of {:e} m/s (unbalanced force bound {:e} N)",
-                100.0 * self.sub.servo_speed,
+                100.0 * self.sub.servo.speed,
                 sv.velocity,
                 sv.force
             )

@@ -1,7 +1,8 @@
 //! The stage kinds of the schedule (`run::schedule`): what one step of a stage is, and what happens
 //! before, between and after its steps — [`Mechanical`] (explicit mechanical steps, stop at
 //! equilibrium; with a servo, the platen's velocity set after every step from the largest unbalanced
-//! force, `s ← clamp(s + gain·(1 − F/F_t), 0, 1)`, and the stage ended at the platen's displacement), [`Thermal`] (thermal steps at their own stable step, the flow solved implicitly over
+//! force, `s ← clamp(s + gain·(1 − F/F_t), 0, 1)`, and the stage ended at the platen's displacement or,
+//! with `drop_to`, past the peak of the platen's load), [`Thermal`] (thermal steps at their own stable step, the flow solved implicitly over
 //! each where there is a network, the mechanics relaxed under the thermal strains every `relax_every`
 //! steps, whenever a zone has warmed or cooled by `relax_temperature`, and at the end, with the
 //! relaxations' own damping, `mechanics.relaxation_damping` and `relaxation_kinetic`) and [`Hydro`] (a
@@ -70,7 +71,7 @@ pub(crate) struct Mechanical<'s> {
     servo: Option<Servo<'s>>,
 }
 
-/// A stage's servo at work (`scenario::ServoSpec`; its speed fraction is `Subdomain::servo_speed`).
+/// A stage's servo at work (`scenario::ServoSpec`; its speed fraction is `Subdomain::servo.speed`).
 struct Servo<'s> {
     spec: &'s ServoSpec,
     /// The group's index.
@@ -79,6 +80,8 @@ struct Servo<'s> {
     displacement: f64,
     /// The stage has reached `spec.displacement`.
     reached: bool,
+    /// A measured step has found the platen's load below `drop_to` of the stage's peak: the stage ends.
+    dropped: bool,
     /// A non-finite ratio met by the last step.
     error: Option<String>,
     /// Steps in a row with the platen at rest (`s = 0`), and where the largest unbalanced force was and
@@ -88,25 +91,43 @@ struct Servo<'s> {
 }
 
 /// Steps at rest after which a servo looks where its largest unbalanced force is; at twice as many, it
-/// warns when that force has not fallen to half (a node that does not settle, or a part nothing holds —
-/// not a failure running on, whose force decays), saying where it is and whether it is where it was.
+/// warns when that force has not fallen to half and either the same gridpoint still carries it or it is
+/// [`STALL_RATIO`] times the bound or more (a node that does not settle, or a part nothing holds — not a
+/// failure running on, whose largest force decays, or moves from node to node as the failure spreads:
+/// the 1 cm compression specimen's drop at rest holds 2-3 times the bound for thousands of steps, at
+/// another node each time), saying where it is and whether it is where it was.
 const STALL: u64 = 1000;
+/// The ratio to the bound from which a largest unbalanced force that does not decay is a stall wherever
+/// it is (a cube that nothing holds: 18 times, its largest force moving among nodes of equal weight).
+const STALL_RATIO: f64 = 10.0;
 
 impl<'s> Mechanical<'s> {
     pub(crate) fn new(stage: &'s StageSpec, model: &crate::model::Model) -> Self {
         let servo = stage.servo.as_ref().and_then(|spec| {
             let group = model.group(&spec.group)?;
-            Some(Servo { spec, group, displacement: 0.0, reached: false, error: None, at_rest: 0, stall: None })
+            Some(Servo {
+                spec,
+                group,
+                displacement: 0.0,
+                reached: false,
+                dropped: false,
+                error: None,
+                at_rest: 0,
+                stall: None,
+            })
         });
         Self { stage, servo }
     }
 }
 
 impl Servo<'_> {
-    /// After a step: the largest unbalanced force (a maximum) and the group's displacement (exact sums)
-    /// reduced over every subdomain, so the same on any split, then the speed fraction's update and the
-    /// platen held at its new velocity; `stage` names the stage in a warning.
-    fn update(&mut self, cx: &mut Cx, stage: &str) {
+    /// After a step: the largest unbalanced force (a maximum), the group's displacement and its reaction
+    /// (exact sums) reduced over every subdomain, so the same on any split, then the speed fraction's
+    /// update, the platen held at its new velocity and the peak load; `stage` names the stage in a warning.
+    /// The drop below `drop_to` is looked for after `measured` steps only (every 10th of the stage and
+    /// the recorded ones: the step that ends a stage writes a row, which needs a measured step), so that
+    /// where a stage ends depends on nothing a checkpoint does not hold.
+    fn update(&mut self, cx: &mut Cx, stage: &str, measured: bool) {
         let c = self.spec.axis();
         let (sum, n) = loads::group_displacement(cx.sh.model, cx.sub, &cx.groups, self.group, c);
         let sub = &*cx.sub;
@@ -114,6 +135,9 @@ impl Servo<'_> {
         let mut r = Reduction { max: largest, ..Default::default() };
         r.sums[0] = sum;
         r.sums[1].add(n as f64);
+        if self.spec.drop_to.is_some() {
+            loads::group_reaction(sub, &cx.groups, self.group, c, &mut r.sums[2]);
+        }
         // A NaN force would be lost by the maximum: flagged on its own.
         r.any = !largest.is_finite();
         cx.t.reduce(&mut r);
@@ -127,16 +151,28 @@ impl Servo<'_> {
         let count = r.sums[1].value();
         self.displacement = if count > 0.0 { r.sums[0].value() / count } else { 0.0 };
         self.reached = self.displacement * self.spec.velocity.signum() >= self.spec.displacement.abs();
+        if let (Some(f), Some(above)) = (self.spec.drop_to, self.spec.drop_above) {
+            // The load: the reaction against the platen's motion (compression pushed down, tension pulled
+            // up: positive either way).
+            let load = r.sums[2].value() * self.spec.velocity.signum();
+            let servo = &mut cx.sub.servo;
+            servo.peak = servo.peak.max(load);
+            self.dropped = measured && servo.peak > above && load < f * servo.peak;
+        }
         let gain = self.spec.gain.unwrap_or(ServoSpec::GAIN);
-        let s = (cx.sub.servo_speed + gain * (1.0 - r.max / self.spec.force)).clamp(0.0, 1.0);
-        cx.sub.servo_speed = s;
+        let s = (cx.sub.servo.speed + gain * (1.0 - r.max / self.spec.force)).clamp(0.0, 1.0);
+        cx.sub.servo.speed = s;
         loads::hold_component(cx.sub, &cx.groups, self.group, c, s * self.spec.velocity);
         // `s` is the same on every subdomain, so they all look (three reductions) at the same steps.
         self.at_rest = if s == 0.0 { self.at_rest + 1 } else { 0 };
         if self.at_rest == STALL || self.at_rest == 2 * STALL {
             let at = crate::physics::integrate::unbalanced_at(cx.sh.model, cx.sub, &mut *cx.t);
             match self.stall {
-                Some((first, force)) if self.at_rest == 2 * STALL && r.max >= 0.5 * force => {
+                Some((first, force))
+                    if self.at_rest == 2 * STALL
+                        && r.max >= 0.5 * force
+                        && (first == at || r.max >= STALL_RATIO * self.spec.force) =>
+                {
                     let same = if first == at { "stays at" } else { "is now at" };
                     if cx.sub.id == 0 && cx.sh.limit_warnings {
                         cx.progress.end_line();
@@ -185,10 +221,10 @@ impl StageStepper for Mechanical<'_> {
             )));
         }
         if !resumed {
-            cx.sub.servo_speed = 0.0;
+            cx.sub.servo = crate::domain::ServoState::default();
         }
         // Resumed, the platen goes on at the checkpoint's speed (the loads replayed held it at rest).
-        let v = cx.sub.servo_speed * sv.spec.velocity;
+        let v = cx.sub.servo.speed * sv.spec.velocity;
         loads::hold_component(cx.sub, &cx.groups, sv.group, sv.spec.axis(), v);
         Ok(())
     }
@@ -199,12 +235,13 @@ impl StageStepper for Mechanical<'_> {
         // The step that reaches the displacement ends the stage with a row, which needs a measured step:
         // measured are the steps that may reach it (two steps' travel short of it; measuring changes no bit).
         let ending = self.servo.as_ref().is_some_and(|sv| {
-            let travel = 2.0 * (cx.sub.servo_speed * sv.spec.velocity).abs() * cx.sub.settings.dt;
+            let travel = 2.0 * (cx.sub.servo.speed * sv.spec.velocity).abs() * cx.sub.settings.dt;
             (sv.displacement * sv.spec.velocity.signum() + travel) >= sv.spec.displacement.abs()
         });
-        let ub = crate::physics::step(cx.sub, &mut *cx.t, measure || ending);
+        let measured = measure || ending;
+        let ub = crate::physics::step(cx.sub, &mut *cx.t, measured);
         if let Some(sv) = &mut self.servo {
-            sv.update(cx, &self.stage.name);
+            sv.update(cx, &self.stage.name, measured);
         }
         ub
     }
@@ -212,17 +249,17 @@ impl StageStepper for Mechanical<'_> {
         self.servo_failed()
     }
     fn finished(&self) -> Option<&'static str> {
-        self.servo.as_ref().and_then(|sv| sv.reached.then_some("displacement"))
+        self.servo.as_ref().and_then(|sv| if sv.reached { Some("displacement") } else { sv.dropped.then_some("drop") })
     }
     fn end(&mut self, cx: &mut Cx) -> Result<()> {
         self.servo_failed()?;
         let Some(sv) = &self.servo else {
             return Ok(());
         };
-        // The platen stops where the stage ends, and stays held there.
-        cx.sub.servo_speed = 0.0;
+        // The platen stops where the stage ends, and stays held there; the next servo stage starts afresh.
+        cx.sub.servo = crate::domain::ServoState::default();
         loads::hold_component(cx.sub, &cx.groups, sv.group, sv.spec.axis(), 0.0);
-        if !sv.reached && cx.sub.id == 0 && cx.sh.limit_warnings {
+        if !sv.reached && !sv.dropped && cx.sub.id == 0 && cx.sh.limit_warnings {
             cx.progress.end_line();
             eprintln!(
                 "warning: stage '{}' took its {} steps with the servo's platen at {:e} m of its {:e} m: the schedule \

@@ -134,7 +134,8 @@ pub struct StageSpec {
 /// absolute force, not the unbalanced-force ratio: a model at rest or barely loaded has a ratio near 1
 /// whatever the platen's speed, so a servo on the ratio never starts. The history quantity
 /// `unbalanced_force` shows what a loading at a known quasi-static rate has, to choose `force` from. `s`
-/// is state: a checkpoint holds it (`servo_speed`). At the stage's end the component stays held, at rest.
+/// is state: a checkpoint holds it (`servo_speed`), and so is the stage's largest load (`servo_peak`), what
+/// `drop_to` ends the stage against. At the stage's end the component stays held, at rest.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ServoSpec {
@@ -151,6 +152,13 @@ pub struct ServoSpec {
     pub displacement: f64,
     /// The speed fraction's largest rise a step (default 1e-3: from rest to full speed in 1 000 steps).
     pub gain: Option<f64>,
+    /// A post-peak end, as laboratories stop a test past its peak: the stage ends once the platen's load
+    /// (the group's reaction along `component`, positive against the platen's motion) has fallen below
+    /// this fraction (0 to 1) of the largest load of the stage so far, that largest above `drop_above`.
+    pub drop_to: Option<f64>,
+    /// The load (N) the stage's largest must pass before `drop_to` can end it: above the start's noise,
+    /// below the expected peak. Required with `drop_to`.
+    pub drop_above: Option<f64>,
 }
 
 impl ServoSpec {

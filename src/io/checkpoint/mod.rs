@@ -22,7 +22,7 @@ use std::str::FromStr;
 /// Format name stored in every checkpoint.
 pub const FORMAT: &str = "granite-checkpoint";
 /// Version of the layout; a reader refuses any other.
-pub const FORMAT_VERSION: u32 = 8;
+pub const FORMAT_VERSION: u32 = 9;
 
 /// A checkpoint: where the schedule stands and the whole state.
 #[derive(Clone, Debug, PartialEq)]
@@ -108,7 +108,7 @@ fn meta_hash(ck: &Checkpoint, stages_json: &str) -> u64 {
     for v in [FORMAT_VERSION as u64, ck.model_fingerprint, st.step, ck.stage, ck.stage_step, ck.cycle] {
         h.update(&v.to_le_bytes());
     }
-    for v in [st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, st.servo_speed, ck.ratio] {
+    for v in [st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, st.servo.speed, st.servo.peak, ck.ratio] {
         h.update(&v.to_bits().to_le_bytes());
     }
     if let Some(r) = ck.history {
@@ -358,7 +358,8 @@ impl Writer<'_> {
         w.attr_f64(f, "dt_th", st.dt_th)?;
         w.attr_f64(f, "thermal_time", st.thermal_time)?;
         w.attr_f64(f, "flow_time", st.flow_time)?;
-        w.attr_f64(f, "servo_speed", st.servo_speed)?;
+        w.attr_f64(f, "servo_speed", st.servo.speed)?;
+        w.attr_f64(f, "servo_peak", st.servo.peak)?;
         w.attr_u64(f, "stage", ck.stage)?;
         w.attr_u64(f, "stage_step", ck.stage_step)?;
         w.attr_u64(f, "cycle", ck.cycle)?;

@@ -250,7 +250,7 @@ fn read_with(path: &Path, want: Option<&Want>) -> Result<(Checkpoint, Part)> {
         dt_th: r.attr_f64("dt_th")?,
         thermal_time: r.attr_f64("thermal_time")?,
         flow_time: r.attr_f64("flow_time")?,
-        servo_speed: r.attr_f64("servo_speed")?,
+        servo: crate::domain::ServoState { speed: r.attr_f64("servo_speed")?, peak: r.attr_f64("servo_peak")? },
         ..Default::default()
     };
     let mut part = Part::default();
@@ -463,7 +463,7 @@ pub fn inspect(path: &Path) -> Result<String> {
     let _ = writeln!(
         out,
         "  step {}, time {} s, dt {} s; schedule entry {} at step {} of it (cycle {}); thermal time {} s, \
-         thermal dt {} s; fluid time {} s; servo speed {}; last ratio {:e}",
+         thermal dt {} s; fluid time {} s; servo speed {}, peak load {} N; last ratio {:e}",
         ck.state.step,
         ck.state.time,
         ck.state.dt,
@@ -473,7 +473,8 @@ pub fn inspect(path: &Path) -> Result<String> {
         ck.state.thermal_time,
         ck.state.dt_th,
         ck.state.flow_time,
-        ck.state.servo_speed,
+        ck.state.servo.speed,
+        ck.state.servo.peak,
         ck.ratio
     );
     let _ = writeln!(

@@ -162,6 +162,31 @@ impl Scenario {
                 return Err(PathError::new(format!("{sp}.gain"), format!("gain must be in (0, 1] (got {g})")));
             }
         }
+        match (sv.drop_to, sv.drop_above) {
+            (Some(f), Some(above)) => {
+                if !(f > 0.0 && f < 1.0) {
+                    return Err(PathError::new(
+                        format!("{sp}.drop_to"),
+                        format!("drop_to is a fraction of the stage's largest load, in (0, 1) (got {f})"),
+                    ));
+                }
+                positive(format!("{sp}.drop_above"), above, "drop_above (N, the load that arms drop_to)")?;
+            }
+            (Some(_), None) => {
+                return Err(PathError::new(
+                    format!("{sp}.drop_to"),
+                    "drop_to needs drop_above: the load (N) past which the largest load counts as a peak (above the \
+                     start's noise, below the expected peak)",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(PathError::new(
+                    format!("{sp}.drop_above"),
+                    "drop_above arms drop_to: give drop_to (the fraction of the peak load that ends the stage) too",
+                ))
+            }
+            (None, None) => {}
+        }
         let bit = 1u8 << sv.axis();
         for (k, a) in s.apply.iter().enumerate() {
             let holds = match a.kind {
