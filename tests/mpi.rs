@@ -69,8 +69,21 @@ fn args<'a>(scenario: &'a str, sets: &'a [&'a str], out: &'a str, extra: &'a [&'
     a
 }
 
-/// `--threads 1` against each `(ranks, threads per rank)` layout: the same state hash, history bytes
-/// and (when written) fracture profile.
+/// The physics of `summary.json`: everything but what records the run itself (wall times, the split,
+/// the command line, the outputs' digests, which name the layout's files too).
+fn physics(dir: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("json");
+    let o = v.as_object_mut().expect("an object");
+    for key in ["wall_seconds", "stepping_seconds", "stage_seconds", "subdomains", "phase_profile", "run", "outputs"] {
+        assert!(o.remove(key).is_some(), "summary.json has {key}");
+    }
+    v
+}
+
+/// `--threads 1` against each `(ranks, threads per rank)` layout: the same state hash, history bytes,
+/// summaries (rank 0 keeps only the end columns they read: `summary::reads`) and (when written)
+/// profiles.
 fn same_bits(name: &str, file: &str, sets: &[&str], layouts: &[(usize, usize)]) {
     let scenario = common::scenario_path(file);
     let scenario = scenario.to_str().expect("utf8");
@@ -82,8 +95,11 @@ fn same_bits(name: &str, file: &str, sets: &[&str], layouts: &[(usize, usize)]) 
         ok(&granite(ranks, &args(scenario, sets, out.to_str().expect("utf8"), &["--threads", &t])));
         assert_eq!(hash(&out), hash(&reference), "{name}: state_hash on {ranks} ranks x {threads} threads");
         assert!(bytes(&out, "history.csv") == bytes(&reference, "history.csv"), "{name}: history.csv bytes");
-        if reference.join("fracture.csv").exists() {
-            assert!(bytes(&out, "fracture.csv") == bytes(&reference, "fracture.csv"), "{name}: fracture.csv");
+        assert_eq!(physics(&out), physics(&reference), "{name}: summary.json on {ranks} ranks x {threads} threads");
+        for file in ["fracture.csv", "profile.csv"] {
+            if reference.join(file).exists() {
+                assert!(bytes(&out, file) == bytes(&reference, file), "{name}: {file}");
+            }
         }
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");

@@ -18,6 +18,7 @@ pub mod mpi;
 pub mod plan;
 mod skeleton;
 pub mod state;
+pub mod stream;
 pub mod subdomain;
 pub mod threads;
 pub mod timers;

@@ -6,9 +6,10 @@
 //! subdomains (MPI keeps messages of one tag and source in order). The exact reduction is an
 //! all-reduce over one element of a contiguous datatype of [`Reduction::WORDS`] words with a
 //! user-defined commutative operation that merges two reductions: the exact sums are integer
-//! additions, so the result is the same bits however MPI pairs the ranks. Gathers (checkpoints, field
-//! frames, the end of a run) stream each rank's owned rows to rank 0 one column of one subdomain per
-//! message (`domain::send_parts`), which rank 0 scatters into the global state as they arrive. MPI is initialised
+//! additions, so the result is the same bits however MPI pairs the ranks. The end of a run streams
+//! every rank's owned rows to rank 0 column by column in slices of global ids (`domain::stream`), which
+//! rank 0 hashes and keeps only where a summary reads them; a thread transport's gather for ranks
+//! (`domain::send_parts`) sends one column of one subdomain per message. MPI is initialised
 //! with `MPI_THREAD_MULTIPLE`: the subdomain threads of a rank send and receive concurrently.
 //!
 //! A rank whose subdomain panics or fails calls `MPI_Abort` after printing why, so the others stop

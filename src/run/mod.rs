@@ -20,7 +20,7 @@ use outputs::Outputs;
 
 use crate::domain::plan::{self, Decomposition};
 use crate::domain::subdomain::{GlobalState, Lists};
-use crate::domain::{run_subdomains, Ranks, Reduction, Subdomain};
+use crate::domain::{run_subdomains, Entity, Ranks, Reduction, Subdomain};
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
 use crate::io::summary::{self, Counts, StageSummary, Summary};
@@ -40,7 +40,8 @@ pub struct Simulation {
     pub model: Model,
     /// The whole state in global order: [`GlobalState::pending`] until a run or `timestep` splits the
     /// model (each subdomain computes its own rows of the initial state), a checkpoint's after a
-    /// restart is opened, the gathered state after [`Simulation::run`].
+    /// restart is opened, the gathered state after [`Simulation::run`] (on MPI rank 0 only the columns
+    /// the summaries read, `summary::reads`: the rest is empty).
     pub state: GlobalState,
     /// For tests of failure handling: panic in subdomain `.0` at step `.1`.
     pub inject_panic: Option<(usize, u64)>,
@@ -686,15 +687,15 @@ impl Simulation {
         for s in &mut subs_done {
             s.release();
         }
-        let records: Vec<summary::SubdomainRecord> = match ranks {
+        let (records, hash): (Vec<summary::SubdomainRecord>, u64) = match ranks {
             None => {
                 let refs: Vec<&Subdomain> = subs_done.iter().collect();
                 self.state = GlobalState::gather(&self.model, &refs);
-                subs_done.iter().map(summary::SubdomainRecord::of).collect()
+                (subs_done.iter().map(summary::SubdomainRecord::of).collect(), summary::state_hash(&self.state))
             }
             Some(r) => {
-                let Some(records) = self.gather_ranks(r, subs_done) else { return Ok(None) };
-                records
+                let Some(end) = self.gather_ranks(r, subs_done) else { return Ok(None) };
+                end
             }
         };
         // After the gather: an error here must not leave another rank waiting to send.
@@ -707,35 +708,74 @@ impl Simulation {
             profile: Vec::new(),
             stopped: None,
         });
-        self.finish(out, opts, &dec, &records, restart_record, driven, wall).map(Some)
+        self.finish(out, opts, &dec, &records, restart_record, driven, wall, hash).map(Some)
     }
 
-    /// The end of a run on MPI ranks: every rank streams its finished subdomains (records and owned
-    /// state) to rank 0, which scatters them into the global state; `Some(records)` there, in
-    /// subdomain order.
-    fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Option<Vec<summary::SubdomainRecord>> {
+    /// The end of a run on MPI ranks: every rank sends its subdomains' records to rank 0, then streams
+    /// their owned state to it slice by slice (`domain::stream`). Rank 0 hashes every hashed column as
+    /// it arrives and keeps only the columns the summaries read (`summary::reads`; the rest of its
+    /// `state` is empty), so that no rank ever holds the whole end state. `Some((records in subdomain
+    /// order, state hash))` on rank 0.
+    fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Option<(Vec<summary::SubdomainRecord>, u64)> {
+        use crate::domain::columns::HASH;
         let mut records: Vec<summary::SubdomainRecord> = subs.iter().map(summary::SubdomainRecord::of).collect();
-        if r.rank() != 0 {
-            let extra: Vec<f64> = records.iter().flat_map(|x| x.to_words()).collect();
-            let parts: Vec<GlobalState> = subs.iter().map(|s| s.owned_state()).collect();
-            drop(subs);
-            crate::domain::send_parts(r, &parts, &extra);
-            return None;
+        let root = r.rank() == 0;
+        if root {
+            for from in 1..r.size() {
+                let words = r.recv_from(from);
+                if !words.len().is_multiple_of(summary::SubdomainRecord::WORDS) {
+                    // The sender may still be sending: only stopping every rank ends it.
+                    r.abort(&format!("rank 0: the end records from rank {from}: {} words", words.len()), 1);
+                }
+                records.extend(
+                    words.chunks_exact(summary::SubdomainRecord::WORDS).map(summary::SubdomainRecord::from_words),
+                );
+            }
+            records.sort_by_key(|s| s.id);
+        } else {
+            r.send_root(&records.iter().flat_map(|x| x.to_words()).collect::<Vec<f64>>());
         }
         let refs: Vec<&Subdomain> = subs.iter().collect();
-        self.state = GlobalState::gather(&self.model, &refs);
+        let mut state = refs.first().map(|s| s.clocks()).unwrap_or_default();
+        let mut hasher = summary::StateHasher::new(&state);
+        let profile = self.scenario.output.profile.is_some();
+        let mut kept: [Vec<(usize, Vec<f64>)>; 5] = Default::default();
+        let want =
+            |e: Entity, c: &crate::domain::columns::ColumnInfo| c.has(HASH) || summary::reads(e, c.name, profile);
+        let streamed =
+            crate::domain::stream::stream_columns(r, &self.model, &refs, &want, &mut |e, k, c, ids, lanes| {
+                if c.has(HASH) {
+                    if ids.start == 0 {
+                        hasher.column(c.name);
+                    }
+                    hasher.lanes(lanes);
+                }
+                if summary::reads(e, c.name, profile) {
+                    let cols = &mut kept[e.index()];
+                    if cols.last().is_none_or(|l| l.0 != k) {
+                        cols.push((k, Vec::new()));
+                    }
+                    if let Some(l) = cols.last_mut() {
+                        l.1.extend_from_slice(lanes);
+                    }
+                }
+            });
+        if let Err(why) = streamed {
+            r.abort(&format!("rank 0: the end state: {why}"), 1);
+        }
         drop(refs);
         drop(subs);
-        for from in 1..r.size() {
-            let extra = match crate::domain::receive_parts(r, from, &mut self.state, summary::SubdomainRecord::WORDS) {
-                Ok(x) => x,
-                // The sender may still be sending: only stopping every rank ends it.
-                Err(e) => r.abort(&format!("rank 0: the end state from rank {from}: {e}"), 1),
-            };
-            records
-                .extend(extra.chunks_exact(summary::SubdomainRecord::WORDS).map(summary::SubdomainRecord::from_words));
+        if !root {
+            return None;
         }
-        records.sort_by_key(|s| s.id);
-        Some(records)
+        for e in Entity::ALL {
+            let set = state.set_mut(e);
+            set.set_global(Vec::new(), GlobalState::count(&self.model, e));
+            for (k, lanes) in std::mem::take(&mut kept[e.index()]) {
+                set.column_mut(k).set_lanes(&lanes);
+            }
+        }
+        self.state = state;
+        Some((records, hasher.digest()))
     }
 }

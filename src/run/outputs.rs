@@ -181,7 +181,8 @@ impl Simulation {
         }
     }
 
-    /// The end of a run on rank 0, from the gathered state: `summary.json` (returned too), and
+    /// The end of a run on rank 0, from the gathered state (on MPI ranks only its columns that the
+    /// summaries read, `summary::reads`) and its `state_hash`: `summary.json` (returned too), and
     /// `profile.csv` and `fracture.csv` when the scenario asks for them.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn finish(
@@ -193,6 +194,7 @@ impl Simulation {
         restart_record: Option<summary::RestartRecord>,
         driven: super::schedule::Driven,
         wall: f64,
+        state_hash: u64,
     ) -> Result<Summary> {
         let (threads, size) = (opts.threads, opts.ranks.as_ref().map(|r| r.size()).unwrap_or(1));
         let (failure_now, failure_past) = summary::failure_counts(&self.state.sc.state);
@@ -226,7 +228,7 @@ impl Simulation {
             stages: driven.stages,
             stopped_at: driven.stopped,
             phase_profile: driven.profile,
-            state_hash: format!("{:016x}", summary::state_hash(&self.state)),
+            state_hash: format!("{state_hash:016x}"),
             history_points: self
                 .scenario
                 .history
