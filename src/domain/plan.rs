@@ -137,24 +137,39 @@ fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
 
 /// The zones around every gridpoint, in CSR form (offsets, then zone ids ascending).
 fn zones_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; model.gridpoints.pos.len() + 1];
-    for n in &model.zones.nodes {
-        for &g in n {
-            start[g as usize + 1] += 1;
-        }
+    let nodes = &model.zones.nodes;
+    around(model.gridpoints.pos.len(), nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g)))
+}
+
+/// The sub-contacts around every gridpoint (its node and its targets), in CSR form, ids ascending.
+fn subcontacts_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
+    let sc = &model.subcontacts;
+    around(model.gridpoints.pos.len(), sc.node.len(), |k, put| {
+        put(sc.node[k]);
+        sc.target[k].iter().for_each(|&t| put(t));
+    })
+}
+
+/// The items around each of `n` vertices in CSR form (offsets, then item ids ascending, an item once
+/// for every time `each` names the vertex): `each(item, put)` calls `put(vertex)` for the vertices of
+/// item `item` of `items`. Two flat arrays, not a list per vertex: no small allocations left behind.
+fn around(n: usize, items: usize, each: impl Fn(usize, &mut dyn FnMut(u32))) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for i in 0..items {
+        each(i, &mut |v| start[v as usize + 1] += 1);
     }
     for g in 1..start.len() {
         start[g] += start[g - 1];
     }
     let mut fill = start.clone();
-    let mut around = vec![0u32; start.last().copied().unwrap_or(0) as usize];
-    for (z, n) in model.zones.nodes.iter().enumerate() {
-        for &g in n {
-            around[fill[g as usize] as usize] = z as u32;
-            fill[g as usize] += 1;
-        }
+    let mut out = vec![0u32; start.last().copied().unwrap_or(0) as usize];
+    for i in 0..items {
+        each(i, &mut |v| {
+            out[fill[v as usize] as usize] = i as u32;
+            fill[v as usize] += 1;
+        });
     }
-    (start, around)
+    (start, out)
 }
 
 /// Models with at least this many zones are partitioned as a graph of zone clusters ([`clusters`]):
@@ -245,19 +260,9 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error:
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
     // Gridpoint → zones and gridpoint → sub-contacts adjacency, in global order.
-    let mut gz: Vec<Vec<u32>> = vec![Vec::new(); ng];
-    for (z, nodes) in model.zones.nodes.iter().enumerate() {
-        for &g in nodes {
-            gz[g as usize].push(z as u32);
-        }
-    }
-    let mut gs: Vec<Vec<u32>> = vec![Vec::new(); ng];
-    for k in 0..nsc {
-        gs[sc.node[k] as usize].push(k as u32);
-        for &t in &sc.target[k] {
-            gs[t as usize].push(k as u32);
-        }
-    }
+    let (gz_start, gz) = zones_around(model);
+    let (gs_start, gs) = subcontacts_around(model);
+    let of = |start: &[u32], g: u32| start[g as usize] as usize..start[g as usize + 1] as usize;
     let mut lists = vec![Lists::default(); nparts];
     for g in 0..ng {
         lists[gp_owner[g] as usize].owned_gp.push(g as u32);
@@ -277,23 +282,30 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error:
         let mut zones: Vec<u32> = l.owned_zones.clone();
         let mut scs: Vec<u32> = l.owned_sc.clone();
         for &g in &l.owned_gp {
-            zones.extend_from_slice(&gz[g as usize]);
-            scs.extend_from_slice(&gs[g as usize]);
+            zones.extend_from_slice(&gz[of(&gz_start, g)]);
+            scs.extend_from_slice(&gs[of(&gs_start, g)]);
         }
         zones.sort_unstable();
         zones.dedup();
         scs.sort_unstable();
         scs.dedup();
+        // The gridpoints read here that another part owns (the halo plan's ghosts are those; the owned
+        // ones it would drop, and listing every zone's corners was 16 B per zone).
         let r = &mut reads[p];
+        let mut read = |g: u32| {
+            if gp_owner[g as usize] as usize != p {
+                r.push(g);
+            }
+        };
         for &z in &zones {
-            r.extend_from_slice(&model.zones.nodes[z as usize]);
+            model.zones.nodes[z as usize].iter().for_each(|&g| read(g));
             if part[z as usize] as usize != p {
                 l.ghost_zones.push(z);
             }
         }
         for &k in &scs {
-            r.push(sc.node[k as usize]);
-            r.extend_from_slice(&sc.target[k as usize]);
+            read(sc.node[k as usize]);
+            sc.target[k as usize].iter().for_each(|&g| read(g));
             if gp_owner[sc.node[k as usize] as usize] as usize != p {
                 l.ghost_sc.push(k);
             }

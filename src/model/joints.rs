@@ -20,7 +20,7 @@ fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3
     for t in &m.blocks.face_tris[b][face as usize] {
         let mut key = *t;
         key.sort_unstable();
-        if let Some(&z) = tet_of_tri.get(&key) {
+        if let Some(&z) = tet_of_tri.get(&key).filter(|&&z| z != NONE) {
             let p: Vec<Vec3> = t.iter().map(|&i| m.gridpoints.pos[i as usize]).collect();
             let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
             w = w.min(3.0 * m.zones.volume[z as usize] / a);
@@ -30,10 +30,27 @@ fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3
 }
 
 pub(super) fn resolve_joints(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
+    // The zone on each boundary triangle of a contact face (sorted gridpoint ids; a block's gridpoints
+    // are its own, so a boundary triangle is a face of exactly one zone). Only those triangles are keys:
+    // a map of every zone face (four a zone) was 80 B per zone, the model build's peak.
     let mut tet_of_tri: HashMap<[u32; 3], u32> = HashMap::new();
+    for c in 0..m.contacts.a.len() {
+        for (b, f) in [m.contacts.a[c], m.contacts.b[c]] {
+            if m.blocks.rigid[b as usize] {
+                continue;
+            }
+            for t in &m.blocks.face_tris[b as usize][f as usize] {
+                let mut key = *t;
+                key.sort_unstable();
+                tet_of_tri.insert(key, NONE);
+            }
+        }
+    }
     for (z, n) in m.zones.nodes.iter().enumerate() {
         for key in tet_faces(*n) {
-            tet_of_tri.insert(key, z as u32);
+            if let Some(at) = tet_of_tri.get_mut(&key) {
+                *at = z as u32;
+            }
         }
     }
     let mut dz = vec![f64::INFINITY; scenario.joints.len()];
