@@ -84,22 +84,27 @@ struct Servo<'s> {
     dropped: bool,
     /// A non-finite ratio met by the last step.
     error: Option<String>,
-    /// Steps in a row with the platen at rest (`s = 0`), and where the largest unbalanced force was and
-    /// how large at [`STALL`] of them: for the warning that the servo is stuck.
+    /// Steps in a row with the platen at rest (`s = 0`), and at [`STALL`] of them where the largest
+    /// unbalanced force was, how large, and the failure flags ever set ([`failure_marks`]): for the
+    /// warning that the servo is stuck.
     at_rest: u64,
-    stall: Option<([f64; 3], f64)>,
+    stall: Option<([f64; 3], f64, f64)>,
 }
 
 /// Steps at rest after which a servo looks where its largest unbalanced force is; at twice as many, it
-/// warns when that force has not fallen to half and either the same gridpoint still carries it or it is
-/// [`STALL_RATIO`] times the bound or more (a node that does not settle, or a part nothing holds — not a
-/// failure running on, whose largest force decays, or moves from node to node as the failure spreads:
-/// the 1 cm compression specimen's drop at rest holds 2-3 times the bound for thousands of steps, at
-/// another node each time), saying where it is and whether it is where it was.
+/// warns when that force has not fallen to half while no joint has failed further (a node that does not
+/// settle, or a part nothing holds — not a failure running on, which holds the platen at rest with a
+/// force that need not decay for thousands of steps: 2-3 times the bound in the 1 cm compression's drop,
+/// 19 times in the 3 cm tension's, while sub-contacts go on softening, opening and slipping), saying
+/// where the force is and whether it is where it was.
 const STALL: u64 = 1000;
-/// The ratio to the bound from which a largest unbalanced force that does not decay is a stall wherever
-/// it is (a cube that nothing holds: 18 times, its largest force moving among nodes of equal weight).
-const STALL_RATIO: f64 = 10.0;
+
+/// The failure flags ever set on the sub-contacts this subdomain owns (each flag of each sub-contact
+/// once): it grows while a failure runs on.
+fn failure_marks(sub: &crate::domain::Subdomain) -> f64 {
+    let sc = &sub.sc;
+    sc.state[..sc.n_owned].iter().map(|s| s.past.count_ones() as f64).sum()
+}
 
 impl<'s> Mechanical<'s> {
     pub(crate) fn new(stage: &'s StageSpec, model: &crate::model::Model) -> Self {
@@ -167,11 +172,13 @@ impl Servo<'_> {
         self.at_rest = if s == 0.0 { self.at_rest + 1 } else { 0 };
         if self.at_rest == STALL || self.at_rest == 2 * STALL {
             let at = crate::physics::integrate::unbalanced_at(cx.sh.model, cx.sub, &mut *cx.t);
+            let mut m = Reduction::default();
+            m.sums[0].add(failure_marks(cx.sub));
+            cx.t.reduce(&mut m);
+            let marks = m.sums[0].value();
             match self.stall {
-                Some((first, force))
-                    if self.at_rest == 2 * STALL
-                        && r.max >= 0.5 * force
-                        && (first == at || r.max >= STALL_RATIO * self.spec.force) =>
+                Some((first, force, before))
+                    if self.at_rest == 2 * STALL && r.max >= 0.5 * force && marks == before =>
                 {
                     let same = if first == at { "stays at" } else { "is now at" };
                     if cx.sub.id == 0 && cx.sh.limit_warnings {
@@ -193,7 +200,7 @@ impl Servo<'_> {
                         );
                     }
                 }
-                _ => self.stall = Some((at, r.max)),
+                _ => self.stall = Some((at, r.max, marks)),
             }
         }
     }
