@@ -105,6 +105,21 @@ fn check_reports_what_each_group_selects_and_each_stage_steps() {
     assert!(area < exact && area > 0.999 * exact, "{area} vs {exact}");
     let stage = out.lines().find(|l| l.contains("stage 'steady'")).expect("stage line");
     assert!(stage.contains("thermal, step") && stage.contains("until its condition"), "{stage}");
+    assert!(!out.contains("servo:"), "no servo here: {out}");
+    // A servo stage says how it drives and how it ends (the compression specimen coarsened to 3 cm).
+    let scen = common::scenario_path("random_planes_ucs.toml");
+    let o = granite().arg("check").arg(&scen).args(["--set", "model.zone_size=0.03"]).output().expect("runs");
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{out}");
+    let servo = out.lines().skip_while(|l| !l.contains("stage 'push'")).nth(1).expect("the line after the stage's");
+    for words in [
+        "servo: group 'top' along -z at most 3e-7 m/s",
+        "unbalanced force of 1e3 N",
+        "displacement of -1.5e-3 m",
+        "below 70 % of the largest (once above 2e6 N)",
+    ] {
+        assert!(servo.contains(words), "{words}: {servo}");
+    }
 }
 
 #[test]

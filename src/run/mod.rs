@@ -170,6 +170,8 @@ impl RunOptions {
 pub struct StagePlan {
     /// Stage name.
     pub name: String,
+    /// Its index in `scenario.stages`.
+    pub stage: usize,
     /// Repetition in its `[[cycles]]` group (0 outside).
     pub cycle: u64,
     /// `mechanical` or `thermal`.
@@ -301,6 +303,7 @@ impl Simulation {
             };
             out.push(StagePlan {
                 name: stage.name.clone(),
+                stage: e.stage,
                 cycle: e.cycle,
                 kind,
                 step,

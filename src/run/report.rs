@@ -86,6 +86,26 @@ impl Simulation {
                 _ => ", until its condition".to_string(),
             };
             out.push(format!("  stage '{}'{cycle}: {}, {step}{steps}", p.name, p.kind));
+            if let Some(sv) = &self.scenario.stages[p.stage].servo {
+                let past = match (sv.drop_to, sv.drop_above) {
+                    (Some(f), Some(a)) => format!(
+                        ", or past the peak at the first measured step whose load is below {:.0} % of the largest (once \
+                         above {a:e} N)",
+                        100.0 * f
+                    ),
+                    _ => String::new(),
+                };
+                out.push(format!(
+                    "    servo: group '{}' along {}{} at most {:e} m/s, braking above an unbalanced force of {:e} N; \
+                     ends at a displacement of {:e} m{past}, the steps its limit",
+                    sv.group,
+                    if sv.velocity < 0.0 { "-" } else { "+" },
+                    sv.component,
+                    sv.velocity.abs(),
+                    sv.force,
+                    sv.displacement
+                ));
+            }
         }
         Ok(out)
     }
