@@ -146,91 +146,6 @@ impl std::fmt::Debug for dyn Ranks {
     }
 }
 
-/// Sends owned states to rank 0 as a stream of messages, each no larger than one column of one part:
-/// the count of parts and `extra` words, then per part its clocks, and per entity kind its global ids
-/// and each checkpointed column's lanes. [`receive_parts`] reads them on rank 0.
-pub fn send_parts(ranks: &dyn Ranks, parts: &[OwnedState], extra: &[f64]) {
-    use columns::CKPT;
-    let mut head = vec![f64::from_bits(parts.len() as u64)];
-    head.extend_from_slice(extra);
-    ranks.send_root(&head);
-    for p in parts {
-        ranks.send_root(&[
-            f64::from_bits(p.step),
-            p.time,
-            p.dt,
-            p.dt_th,
-            p.thermal_time,
-            p.flow_time,
-            p.servo.speed,
-            p.servo.peak,
-        ]);
-        for set in p.sets() {
-            let n = set.n_owned();
-            let ids: Vec<f64> = set.global()[..n].iter().map(|&g| f64::from_bits(u64::from(g))).collect();
-            ranks.send_root(&ids);
-            for (k, c) in set.infos().iter().enumerate() {
-                if c.has(CKPT) {
-                    ranks.send_root(&set.column(k).to_lanes());
-                }
-            }
-        }
-    }
-}
-
-/// Receives the parts rank `from` sends with [`send_parts`] and scatters them into the global-order
-/// state `g` column by column; returns the `extra` words (whose count the caller knows per part:
-/// `extra_per_part`). A message that does not fit the model is refused.
-pub fn receive_parts(
-    ranks: &dyn Ranks,
-    from: usize,
-    g: &mut state::GlobalState,
-    extra_per_part: usize,
-) -> std::result::Result<Vec<f64>, String> {
-    use columns::CKPT;
-    let head = ranks.recv_from(from);
-    let n = head.first().ok_or("empty message")?.to_bits() as usize;
-    let extra = head.get(1..).unwrap_or_default().to_vec();
-    if extra.len() != n * extra_per_part {
-        return Err(format!("{} extra words for {n} parts", extra.len()));
-    }
-    let mut scratch = OwnedState::default();
-    for _ in 0..n {
-        if ranks.recv_from(from).len() != 8 {
-            return Err("bad clocks".into());
-        }
-        for e in Entity::ALL {
-            let ids_words = ranks.recv_from(from);
-            let total = g.set_mut(e).infos().len();
-            let mut ids = Vec::with_capacity(ids_words.len());
-            for w in &ids_words {
-                match u32::try_from(w.to_bits()) {
-                    Ok(id) => ids.push(id),
-                    Err(_) => return Err("bad id".into()),
-                }
-            }
-            for k in 0..total {
-                let info = &g.set_mut(e).infos()[k];
-                if !info.has(CKPT) {
-                    continue;
-                }
-                let lanes = ranks.recv_from(from);
-                let rows = g.set_mut(e).column_mut(k).len();
-                if lanes.len() != ids.len() * info.lanes || ids.iter().any(|&i| i as usize >= rows) {
-                    return Err(format!("column {} does not fit the model", info.name));
-                }
-                let tmp = scratch.set_mut(e);
-                tmp.column_mut(k).set_lanes(&lanes);
-                drop(lanes);
-                let dst = g.set_mut(e);
-                dst.column_mut(k).scatter_from(&ids, scratch.sets()[e.index()].column(k));
-                scratch.set_mut(e).column_mut(k).reset(0);
-            }
-        }
-    }
-    Ok(extra)
-}
-
 /// Writes `text` to stderr in one `write` (short lines stay whole when several MPI ranks share the
 /// launcher's stderr pipe; `eprintln!` writes a formatted line piece by piece).
 pub fn say(text: &str) {
@@ -258,9 +173,10 @@ pub trait Transport {
     fn reduce(&mut self, r: &mut Reduction);
     /// Why the run must stop, when a peer has failed (its channels closed).
     fn failure(&self) -> Option<&str>;
-    /// Assembles every subdomain's owned state into the global state on subdomain 0 (for a checkpoint
-    /// or a field frame): `Some` there, `None` elsewhere. Parts are scattered as they arrive, so besides
-    /// the global state subdomain 0 holds one rank's column at a time (one thread's part with threads).
+    /// Assembles every subdomain's owned state into the global state on subdomain 0 (a threaded run's
+    /// field frame): `Some` there, `None` elsewhere. Parts are scattered as they arrive. Not across MPI
+    /// ranks, whose frames and checkpoints each rank writes itself ([`Transport::gather_rank`]) and
+    /// whose end state streams to rank 0 (`stream`).
     fn gather(&mut self, part: OwnedState, model: &crate::model::Model) -> Option<state::GlobalState>;
     /// The other processes of an MPI job (`None` without MPI).
     fn ranks(&self) -> Option<&std::sync::Arc<dyn Ranks>> {

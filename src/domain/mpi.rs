@@ -8,8 +8,8 @@
 //! user-defined commutative operation that merges two reductions: the exact sums are integer
 //! additions, so the result is the same bits however MPI pairs the ranks. The end of a run streams
 //! every rank's owned rows to rank 0 column by column in slices of global ids (`domain::stream`), which
-//! rank 0 hashes and keeps only where a summary reads them; a thread transport's gather for ranks
-//! (`domain::send_parts`) sends one column of one subdomain per message. MPI is initialised
+//! rank 0 hashes and keeps only where a summary reads them; checkpoints and field frames are written by
+//! every rank (parallel HDF5), so nothing gathers a whole state. MPI is initialised
 //! with `MPI_THREAD_MULTIPLE`: the subdomain threads of a rank send and receive concurrently.
 //!
 //! A rank whose subdomain panics or fails calls `MPI_Abort` after printing why, so the others stop

@@ -293,32 +293,20 @@ impl Transport for ThreadTransport {
             }
             return None;
         }
-        let root = self.ranks.as_ref().is_none_or(|r| r.rank() == 0);
-        // The rank's own parts, scattered as they arrive (rank 0), or streamed to rank 0.
-        let mut g = if root { Some(GlobalState::from_parts(model, std::slice::from_ref(&part))) } else { None };
-        let mut mine = if root { Vec::new() } else { vec![part] };
+        if self.ranks.is_some() {
+            // Nothing gathers across ranks (`Transport::gather`): a caller that did would wait for ever.
+            self.fail("a gather across MPI ranks");
+            return None;
+        }
+        // The parts scattered as they arrive.
+        let mut g = GlobalState::from_parts(model, std::slice::from_ref(&part));
         for c in &self.state_in {
             match c.recv() {
-                Ok(p) => match g.as_mut() {
-                    Some(g) => g.scatter_part(&p),
-                    None => mine.push(p),
-                },
+                Ok(p) => g.scatter_part(&p),
                 Err(_) => {
                     self.fail("checkpoint gather");
                     return None;
                 }
-            }
-        }
-        let Some(ranks) = &self.ranks else { return g };
-        let Some(mut g) = g else {
-            super::send_parts(&**ranks, &mine, &[]);
-            return None;
-        };
-        // Other ranks' parts in rank order, one column at a time.
-        for from in 1..ranks.size() {
-            if let Err(why) = super::receive_parts(&**ranks, from, &mut g, 0) {
-                // The sender may still be sending: only stopping every rank ends it.
-                ranks.abort(&format!("rank 0: gather: the state from rank {from}: {why}"), 1);
             }
         }
         Some(g)
