@@ -1,6 +1,7 @@
-//! A run: builds the model from a scenario, splits it into subdomains, runs the stage schedule
-//! (`run::schedule`) on every subdomain through [`run_subdomains`], and gathers the end state; the run's
-//! files — opened before the first step, written after the last — are `outputs`'.
+//! A run: builds the model from a scenario, splits it into subdomains (`split`), runs the stage schedule
+//! (`run::schedule`) on every subdomain through [`run_subdomains`], and gathers the end state (on MPI
+//! ranks streamed: `split`); the run's files — opened before the first step, written after the last —
+//! are `outputs`'.
 //!
 //! Every subdomain runs the same schedule (SPMD): it applies the stage's boundary conditions to its own
 //! entities, steps, and takes part in the reductions that decide equilibrium and give the history values.
@@ -14,19 +15,17 @@ mod kinds;
 mod outputs;
 mod report;
 pub(crate) mod schedule;
+mod split;
 pub mod sweep;
 
 use outputs::Outputs;
 
-use crate::domain::plan::{self, Decomposition};
-use crate::domain::subdomain::{GlobalState, Lists};
-use crate::domain::{run_subdomains, Entity, Ranks, Reduction, Subdomain};
+use crate::domain::subdomain::GlobalState;
+use crate::domain::{run_subdomains, Ranks, Reduction, Subdomain};
 use crate::error::{Error, Result};
 use crate::io::checkpoint;
 use crate::io::summary::{self, Counts, StageSummary, Summary};
-use crate::model::geometry::Vec3;
 use crate::model::{build, Model};
-use crate::physics::timestep;
 use crate::scenario::{ApplyKind, Scenario, ScenarioSource, ScheduleEntry, StageKind};
 use std::path::Path;
 use std::sync::Arc;
@@ -315,152 +314,6 @@ impl Simulation {
         Ok(out)
     }
 
-    /// Sets the time step of a fresh state: each subdomain's stable step over what it owns (masses
-    /// density-scaled there first when enabled), the exact minimum over subdomains, the safety factor or
-    /// the fixed step. The same bits for any split (`physics::timestep`).
-    fn set_timestep(&mut self, subs: &mut [Subdomain], ranks: Option<&dyn Ranks>) -> Result<f64> {
-        let m = &self.scenario.mechanics;
-        let locate =
-            |f: crate::Failure| self.source.locate(&crate::scenario::PathError::new("mechanics", f.to_string()));
-        let mut local: Result<f64> = Ok(f64::INFINITY);
-        for sub in subs.iter_mut() {
-            local = local.and_then(|d: f64| {
-                Ok(d.min(timestep::local_stable_step(sub, m.safety, m.density_scaling).map_err(locate)?))
-            });
-        }
-        let dt_min = match ranks {
-            None => local?,
-            Some(r) => {
-                // The minimum over ranks (exact); a rank that could not compute its step stops them all.
-                let mut red =
-                    Reduction { max: -local.as_ref().copied().unwrap_or(f64::INFINITY), ..Default::default() };
-                red.any = local.is_err();
-                r.all_reduce(&mut red);
-                let dt = local?;
-                if red.any {
-                    return Err(Error::Runtime("another MPI rank could not compute its stable time step".into()));
-                }
-                debug_assert!(-red.max <= dt);
-                -red.max
-            }
-        };
-        let dt = timestep::choose(dt_min, m.safety, m.timestep).map_err(locate)?;
-        for sub in subs.iter_mut() {
-            sub.settings.dt = dt;
-        }
-        Ok(dt)
-    }
-
-    /// What in the scenario is accepted but most likely not what was meant, one line each, located in
-    /// the file like an input error (`granite run` and `granite check` print them on stderr): a
-    /// friction angle of at most 1° (a coefficient μ typed where degrees are meant), a point history
-    /// whose nearest gridpoint (or flow node) lies farther than a zone from the point asked.
-    pub fn warnings(&self) -> Vec<String> {
-        use crate::scenario::{PathError, Quantity};
-        let mut out = Vec::new();
-        let mut say = |path: String, message: String| match self.source.locate(&PathError::new(path, message)) {
-            Error::Input { location, message } => out.push(format!("warning: {location}: {message}")),
-            e => out.push(format!("warning: {e}")),
-        };
-        let friction = |say: &mut dyn FnMut(String, String), path: String, phi: Option<f64>| {
-            if let Some(phi) = phi.filter(|&p| p > 0.0 && p <= 1.0) {
-                say(
-                    path,
-                    format!(
-                        "{phi} is a friction angle in degrees; if the coefficient μ = {phi} was meant, the angle is \
-                         atan({phi}) = {:.2}°",
-                        phi.atan().to_degrees()
-                    ),
-                );
-            }
-        };
-        for (i, j) in self.scenario.joints.iter().enumerate() {
-            let s = j.law.slip();
-            friction(&mut say, format!("joints.{i}.friction"), s.friction);
-            friction(&mut say, format!("joints.{i}.friction_res"), s.friction_res);
-        }
-        // A joint no contact carries: most often a joint region whose box holds no contact face's centre
-        // (regions take whole contact faces, chosen by their centres), which a user reads as a patch.
-        let mut carried = vec![false; self.scenario.joints.len()];
-        for &j in &self.model.contacts.joint {
-            if let Some(c) = carried.get_mut(j as usize) {
-                *c = true;
-            }
-        }
-        for (i, j) in self.scenario.joints.iter().enumerate() {
-            if !carried[i] {
-                say(
-                    format!("joints.{i}.name"),
-                    format!(
-                        "joint '{}' is on no contact: no cut names it, and no joint_regions box holds the centre \
-                         of a contact face (a region takes whole faces between blocks, chosen by their centres; \
-                         cut the blocks where the patch should end)",
-                        j.name
-                    ),
-                );
-            }
-        }
-        // A given gradient that gravity does not hold: the model moves at the first step.
-        if let Some(g) = self.scenario.model.in_situ.as_ref().and_then(|s| s.gradient) {
-            let rho = self.scenario.rock.density;
-            let grav = self.scenario.model.gravity;
-            for (k, name, c) in [(2, "zz", 2), (4, "yz", 1), (5, "zx", 0)] {
-                let need = rho * grav[c];
-                if (g[k] - need).abs() > 1e-9 * need.abs().max(g[k].abs()).max(1.0) {
-                    say(
-                        "model.in_situ.gradient".into(),
-                        format!(
-                            "the gradient's {name} entry is {} Pa/m but the rock's weight gives ρ·g = {need} Pa per metre \
-                             of depth: the field is not in balance with gravity and the model will move from the first step",
-                            g[k]
-                        ),
-                    );
-                }
-            }
-        }
-        for (i, st) in self.scenario.stages.iter().enumerate() {
-            for (k, c) in st.joints.iter().enumerate() {
-                friction(&mut say, format!("stages.{i}.joints.{k}.friction"), c.friction);
-                friction(&mut say, format!("stages.{i}.joints.{k}.friction_res"), c.friction_res);
-            }
-        }
-        // "Far": beyond the zone size, or 1 % of the model's extent in a rigid model.
-        let pos = &self.model.gridpoints.pos;
-        let (lo, hi) = self.model.extent();
-        let far = self.scenario.model.zone_size.unwrap_or(0.01 * (hi - lo).norm());
-        for (i, h) in self.scenario.history.iter().enumerate() {
-            let Some(p) = h.point else { continue };
-            let fluid =
-                matches!(h.quantity, Quantity::FluidPressure | Quantity::FluidAperture | Quantity::FluidTemperature);
-            let (what, at) = if fluid {
-                match crate::io::history::nearest_flow_node(&self.model, p) {
-                    Some(n) => ("flow node", self.model.flow.pos[n as usize]),
-                    None => continue,
-                }
-            } else if pos.is_empty() {
-                continue;
-            } else {
-                ("gridpoint", pos[crate::io::history::nearest_gridpoint(&self.model, p) as usize])
-            };
-            let d = (at - Vec3::new(p[0], p[1], p[2])).norm();
-            if d > far {
-                say(
-                    format!("history.{i}.point"),
-                    format!(
-                        "history '{}' records the {what} nearest to the point, {d:.4} m away at ({:.4}, {:.4}, {:.4}) \
-                         (more than {far} m{})",
-                        h.name,
-                        at.x,
-                        at.y,
-                        at.z,
-                        if self.scenario.model.zone_size.is_some() { ", the zone size" } else { ", 1 % of the model" }
-                    ),
-                );
-            }
-        }
-        out
-    }
-
     /// Entity counts.
     pub fn counts(&self) -> Counts {
         Counts {
@@ -476,74 +329,6 @@ impl Simulation {
     /// History column names.
     pub fn columns(&self) -> Vec<String> {
         self.scenario.history.iter().map(|h| h.name.clone()).collect()
-    }
-
-    /// Moves the current state into `threads` subdomains (clamped to what the model can hold), setting
-    /// the time step if the state has none. [`Simulation::state`] is empty afterwards, until a run
-    /// gathers it back.
-    pub fn decompose(&mut self, threads: usize) -> Result<(Decomposition, Vec<Subdomain>)> {
-        self.decompose_on(threads, None, None).map(|(d, s, _)| (d, s))
-    }
-
-    /// [`Simulation::decompose`] into `parts` subdomains, of which this process assembles only those
-    /// its rank runs (all without `ranks`). Every rank partitions the same model with the same METIS
-    /// seed, so all agree on the partition without sending it; the time step is the minimum over
-    /// every rank's subdomains.
-    /// The decomposition into `parts` subdomains and this rank's subdomains with their state; with
-    /// `rows_from` (a restart on MPI ranks) the rank reads only its subdomains' rows of that checkpoint
-    /// and returns how many rows each rank read.
-    fn decompose_on(
-        &mut self,
-        parts: usize,
-        ranks: Option<&dyn Ranks>,
-        rows_from: Option<&Path>,
-    ) -> Result<(Decomposition, Vec<Subdomain>, Option<Vec<u64>>)> {
-        let dec = if parts <= 1 {
-            Decomposition { lists: vec![Lists::whole(&self.model)], halos: Vec::new(), cost: vec![0], requested: parts }
-        } else {
-            plan::decompose(&self.model, parts)?
-        };
-        let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
-        if dec.len() < size {
-            return Err(Error::Runtime(format!(
-                "the model splits into only {} subdomain(s), fewer than the {size} MPI ranks: run on fewer ranks",
-                dec.len()
-            )));
-        }
-        if let Some(r) = ranks {
-            let largest = crate::domain::threads::ThreadTransport::largest_tag(dec.len());
-            if largest > r.max_tag() {
-                return Err(Error::Runtime(format!(
-                    "{} subdomains need MPI message tags up to {largest}; this MPI allows {}",
-                    dec.len(),
-                    r.max_tag()
-                )));
-            }
-        }
-        let mine = crate::domain::rank_range(dec.len(), size, rank);
-        let damping = self.scenario.mechanics.damping;
-        let physics = physics_of(&self.scenario);
-        let mut subs: Vec<Subdomain> = mine
-            .map(|p| {
-                let l = &dec.lists[p];
-                let mut s = Subdomain::skeleton(&self.model, &self.state, l, p as u32, damping, physics);
-                s.settings.kinetic_bodies =
-                    self.scenario.mechanics.body_damping == crate::scenario::BodyDamping::Kinetic;
-                s
-            })
-            .collect();
-        let mut read = None;
-        if let (Some(path), Some(r)) = (rows_from, ranks) {
-            let (state, counts) = outputs::read_rows(path, &subs, r)?;
-            self.state = state;
-            read = Some(counts);
-        }
-        let fresh = self.state.dt == 0.0;
-        Subdomain::distribute(&self.model, std::mem::take(&mut self.state), &mut subs);
-        if fresh {
-            self.set_timestep(&mut subs, ranks)?;
-        }
-        Ok((dec, subs, read))
     }
 
     /// Runs every stage on `threads` subdomains, writing `history.csv` and `summary.json` into `out`
@@ -712,73 +497,5 @@ impl Simulation {
             stopped: None,
         });
         self.finish(out, opts, &dec, &records, restart_record, driven, wall, hash).map(Some)
-    }
-
-    /// The end of a run on MPI ranks: every rank sends its subdomains' records to rank 0, then streams
-    /// their owned state to it slice by slice (`domain::stream`). Rank 0 hashes every hashed column as
-    /// it arrives and keeps only the columns the summaries read (`summary::reads`; the rest of its
-    /// `state` is empty), so that no rank ever holds the whole end state. `Some((records in subdomain
-    /// order, state hash))` on rank 0.
-    fn gather_ranks(&mut self, r: &dyn Ranks, subs: Vec<Subdomain>) -> Option<(Vec<summary::SubdomainRecord>, u64)> {
-        use crate::domain::columns::HASH;
-        let mut records: Vec<summary::SubdomainRecord> = subs.iter().map(summary::SubdomainRecord::of).collect();
-        let root = r.rank() == 0;
-        if root {
-            for from in 1..r.size() {
-                let words = r.recv_from(from);
-                if !words.len().is_multiple_of(summary::SubdomainRecord::WORDS) {
-                    // The sender may still be sending: only stopping every rank ends it.
-                    r.abort(&format!("rank 0: the end records from rank {from}: {} words", words.len()), 1);
-                }
-                records.extend(
-                    words.chunks_exact(summary::SubdomainRecord::WORDS).map(summary::SubdomainRecord::from_words),
-                );
-            }
-            records.sort_by_key(|s| s.id);
-        } else {
-            r.send_root(&records.iter().flat_map(|x| x.to_words()).collect::<Vec<f64>>());
-        }
-        let refs: Vec<&Subdomain> = subs.iter().collect();
-        let mut state = refs.first().map(|s| s.clocks()).unwrap_or_default();
-        let mut hasher = summary::StateHasher::new(&state);
-        let profile = self.scenario.output.profile.is_some();
-        let mut kept: [Vec<(usize, Vec<f64>)>; 5] = Default::default();
-        let want =
-            |e: Entity, c: &crate::domain::columns::ColumnInfo| c.has(HASH) || summary::reads(e, c.name, profile);
-        let streamed =
-            crate::domain::stream::stream_columns(r, &self.model, &refs, &want, &mut |e, k, c, ids, lanes| {
-                if c.has(HASH) {
-                    if ids.start == 0 {
-                        hasher.column(c.name);
-                    }
-                    hasher.lanes(lanes);
-                }
-                if summary::reads(e, c.name, profile) {
-                    let cols = &mut kept[e.index()];
-                    if cols.last().is_none_or(|l| l.0 != k) {
-                        cols.push((k, Vec::new()));
-                    }
-                    if let Some(l) = cols.last_mut() {
-                        l.1.extend_from_slice(lanes);
-                    }
-                }
-            });
-        if let Err(why) = streamed {
-            r.abort(&format!("rank 0: the end state: {why}"), 1);
-        }
-        drop(refs);
-        drop(subs);
-        if !root {
-            return None;
-        }
-        for e in Entity::ALL {
-            let set = state.set_mut(e);
-            set.set_global(Vec::new(), GlobalState::count(&self.model, e));
-            for (k, lanes) in std::mem::take(&mut kept[e.index()]) {
-                set.column_mut(k).set_lanes(&lanes);
-            }
-        }
-        self.state = state;
-        Some((records, hasher.digest()))
     }
 }

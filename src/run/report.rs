@@ -1,9 +1,11 @@
 //! What `granite check` says of a scenario without stepping it: the model it builds (counts, the time
 //! step, the zones' quality, the contacts' coverage, the joints as resolved, the flow network, the
-//! groups) and the schedule as planned.
+//! groups) and the schedule as planned; and the warnings `run` and `check` print of what a scenario
+//! accepts but most likely does not mean.
 
 use super::Simulation;
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::model::geometry::Vec3;
 
 impl Simulation {
     /// The report's lines: first `ok: <counts>, dt = …`, then one line per part, two spaces in.
@@ -108,5 +110,115 @@ impl Simulation {
             }
         }
         Ok(out)
+    }
+
+    /// What in the scenario is accepted but most likely not what was meant, one line each, located in
+    /// the file like an input error (`granite run` and `granite check` print them on stderr): a
+    /// friction angle of at most 1° (a coefficient μ typed where degrees are meant), a point history
+    /// whose nearest gridpoint (or flow node) lies farther than a zone from the point asked.
+    pub fn warnings(&self) -> Vec<String> {
+        use crate::scenario::{PathError, Quantity};
+        let mut out = Vec::new();
+        let mut say = |path: String, message: String| match self.source.locate(&PathError::new(path, message)) {
+            Error::Input { location, message } => out.push(format!("warning: {location}: {message}")),
+            e => out.push(format!("warning: {e}")),
+        };
+        let friction = |say: &mut dyn FnMut(String, String), path: String, phi: Option<f64>| {
+            if let Some(phi) = phi.filter(|&p| p > 0.0 && p <= 1.0) {
+                say(
+                    path,
+                    format!(
+                        "{phi} is a friction angle in degrees; if the coefficient μ = {phi} was meant, the angle is \
+                         atan({phi}) = {:.2}°",
+                        phi.atan().to_degrees()
+                    ),
+                );
+            }
+        };
+        for (i, j) in self.scenario.joints.iter().enumerate() {
+            let s = j.law.slip();
+            friction(&mut say, format!("joints.{i}.friction"), s.friction);
+            friction(&mut say, format!("joints.{i}.friction_res"), s.friction_res);
+        }
+        // A joint no contact carries: most often a joint region whose box holds no contact face's centre
+        // (regions take whole contact faces, chosen by their centres), which a user reads as a patch.
+        let mut carried = vec![false; self.scenario.joints.len()];
+        for &j in &self.model.contacts.joint {
+            if let Some(c) = carried.get_mut(j as usize) {
+                *c = true;
+            }
+        }
+        for (i, j) in self.scenario.joints.iter().enumerate() {
+            if !carried[i] {
+                say(
+                    format!("joints.{i}.name"),
+                    format!(
+                        "joint '{}' is on no contact: no cut names it, and no joint_regions box holds the centre \
+                         of a contact face (a region takes whole faces between blocks, chosen by their centres; \
+                         cut the blocks where the patch should end)",
+                        j.name
+                    ),
+                );
+            }
+        }
+        // A given gradient that gravity does not hold: the model moves at the first step.
+        if let Some(g) = self.scenario.model.in_situ.as_ref().and_then(|s| s.gradient) {
+            let rho = self.scenario.rock.density;
+            let grav = self.scenario.model.gravity;
+            for (k, name, c) in [(2, "zz", 2), (4, "yz", 1), (5, "zx", 0)] {
+                let need = rho * grav[c];
+                if (g[k] - need).abs() > 1e-9 * need.abs().max(g[k].abs()).max(1.0) {
+                    say(
+                        "model.in_situ.gradient".into(),
+                        format!(
+                            "the gradient's {name} entry is {} Pa/m but the rock's weight gives ρ·g = {need} Pa per metre \
+                             of depth: the field is not in balance with gravity and the model will move from the first step",
+                            g[k]
+                        ),
+                    );
+                }
+            }
+        }
+        for (i, st) in self.scenario.stages.iter().enumerate() {
+            for (k, c) in st.joints.iter().enumerate() {
+                friction(&mut say, format!("stages.{i}.joints.{k}.friction"), c.friction);
+                friction(&mut say, format!("stages.{i}.joints.{k}.friction_res"), c.friction_res);
+            }
+        }
+        // "Far": beyond the zone size, or 1 % of the model's extent in a rigid model.
+        let pos = &self.model.gridpoints.pos;
+        let (lo, hi) = self.model.extent();
+        let far = self.scenario.model.zone_size.unwrap_or(0.01 * (hi - lo).norm());
+        for (i, h) in self.scenario.history.iter().enumerate() {
+            let Some(p) = h.point else { continue };
+            let fluid =
+                matches!(h.quantity, Quantity::FluidPressure | Quantity::FluidAperture | Quantity::FluidTemperature);
+            let (what, at) = if fluid {
+                match crate::io::history::nearest_flow_node(&self.model, p) {
+                    Some(n) => ("flow node", self.model.flow.pos[n as usize]),
+                    None => continue,
+                }
+            } else if pos.is_empty() {
+                continue;
+            } else {
+                ("gridpoint", pos[crate::io::history::nearest_gridpoint(&self.model, p) as usize])
+            };
+            let d = (at - Vec3::new(p[0], p[1], p[2])).norm();
+            if d > far {
+                say(
+                    format!("history.{i}.point"),
+                    format!(
+                        "history '{}' records the {what} nearest to the point, {d:.4} m away at ({:.4}, {:.4}, {:.4}) \
+                         (more than {far} m{})",
+                        h.name,
+                        at.x,
+                        at.y,
+                        at.z,
+                        if self.scenario.model.zone_size.is_some() { ", the zone size" } else { ", 1 % of the model" }
+                    ),
+                );
+            }
+        }
+        out
     }
 }
