@@ -81,6 +81,12 @@ impl GlobalState {
         }
     }
 
+    /// The clocks of `c` (step, time, steps, thermal and fluid times, the servo) copied into this state.
+    pub fn copy_clocks(&mut self, c: &GlobalState) {
+        (self.step, self.time, self.dt, self.dt_th, self.thermal_time, self.flow_time, self.servo) =
+            (c.step, c.time, c.dt, c.dt_th, c.thermal_time, c.flow_time, c.servo);
+    }
+
     /// The state before the first step, not yet filled: [`GlobalState::initial`] computed by the
     /// subdomains for their own rows (`Subdomain::distribute`), or whole by [`GlobalState::materialise`].
     pub fn pending(t0: f64) -> Self {
@@ -165,8 +171,7 @@ impl GlobalState {
     pub fn gather(model: &Model, subs: &[&Subdomain]) -> Self {
         let mut g = Self::sized(model);
         if let Some(s) = subs.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo) =
-                (s.step, s.time, s.settings.dt, s.settings.dt_th, s.thermal_time, s.flow_time, s.servo);
+            g.copy_clocks(&s.clocks());
         }
         for s in subs {
             g.scatter(s.sets());
@@ -178,8 +183,7 @@ impl GlobalState {
     pub fn from_parts(model: &Model, parts: &[OwnedState]) -> Self {
         let mut g = Self::sized(model);
         if let Some(first) = parts.first() {
-            (g.step, g.time, g.dt, g.dt_th, g.thermal_time, g.flow_time, g.servo) =
-                (first.step, first.time, first.dt, first.dt_th, first.thermal_time, first.flow_time, first.servo);
+            g.copy_clocks(first);
         }
         for p in parts {
             g.scatter(p.sets());
@@ -195,8 +199,7 @@ impl GlobalState {
 pub fn merge_parts(parts: &[OwnedState]) -> (GlobalState, [Vec<u32>; 5]) {
     let mut st = GlobalState::default();
     if let Some(f) = parts.first() {
-        (st.step, st.time, st.dt, st.dt_th, st.thermal_time, st.flow_time, st.servo) =
-            (f.step, f.time, f.dt, f.dt_th, f.thermal_time, f.flow_time, f.servo);
+        st.copy_clocks(f);
     }
     let mut owned: [Vec<u32>; 5] = Default::default();
     let mut tmp = GlobalState::default();
