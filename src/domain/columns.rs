@@ -329,6 +329,10 @@ pub trait Column: Send + Sync {
     fn to_lanes(&self) -> Vec<f64>;
     /// Replaces the contents by rows read from lanes.
     fn set_lanes(&mut self, lanes: &[f64]);
+    /// Empties the column and reserves exactly `rows` rows, for [`Column::extend_lanes`].
+    fn start_rows(&mut self, rows: usize);
+    /// Appends rows read from lanes.
+    fn extend_lanes(&mut self, lanes: &[f64]);
     /// Appends the lanes of `rows` to `out` (halo packing).
     fn pack(&self, rows: &[u32], out: &mut Vec<f64>);
     /// Sets `rows` from consecutive lanes of `buf`; returns the lanes consumed.
@@ -375,6 +379,12 @@ impl<T: Lanes> Column for Vec<T> {
     }
     fn set_lanes(&mut self, lanes: &[f64]) {
         self.clear();
+        self.extend_lanes(lanes);
+    }
+    fn start_rows(&mut self, rows: usize) {
+        *self = Vec::with_capacity(rows);
+    }
+    fn extend_lanes(&mut self, lanes: &[f64]) {
         self.extend(lanes.chunks_exact(T::LANES).map(T::get));
     }
     fn pack(&self, rows: &[u32], out: &mut Vec<f64>) {

@@ -116,6 +116,9 @@ pub struct Subdomain {
 /// gridpoints they act on stay within a core's second-level cache.
 pub const PIECE_ZONES: usize = 2048;
 
+/// Rows of an initial column built at a time (`Subdomain::distribute` of a fresh state).
+const INIT_SLICE: usize = 16_384;
+
 /// The five column sets of a state or subdomain, in [`Entity::ALL`] order.
 #[macro_export]
 #[doc(hidden)]
@@ -307,12 +310,25 @@ impl Subdomain {
                 if !scratch.set_mut(e).infos()[k].has(CKPT) {
                     continue;
                 }
-                if let super::columns::Init::Rows(f) = scratch.set_mut(e).infos()[k].init {
-                    // Each subdomain's own rows, and only those.
+                let info = scratch.set_mut(e).infos()[k];
+                // Each subdomain's own rows, and only those: the large columns' (`Init::Rows`) and the
+                // uniform temperatures (a zone's `t_ref` alone was 8 B a zone of the whole model).
+                let own: Option<&dyn Fn(&Model, &[u32]) -> Vec<f64>> = match info.init {
+                    super::columns::Init::Rows(ref f) => Some(f),
+                    super::columns::Init::Temperature => Some(&|_, ids: &[u32]| vec![t0; ids.len() * info.lanes]),
+                    _ => None,
+                };
+                if let Some(f) = own {
                     for sub in subs.iter_mut() {
+                        // In slices of ids, into a column reserved once: the rows' lanes are built
+                        // a slice at a time, not beside the whole column (48 B a zone for the stress).
                         let set = sub.set_mut(e);
-                        let lanes = f(model, set.global());
-                        set.column_mut(k).set_lanes(&lanes);
+                        let n = set.global().len();
+                        set.column_mut(k).start_rows(n);
+                        for r in (0..n).step_by(INIT_SLICE) {
+                            let lanes = f(model, &set.global()[r..(r + INIT_SLICE).min(n)]);
+                            set.column_mut(k).extend_lanes(&lanes);
+                        }
                     }
                     continue;
                 }
