@@ -183,9 +183,13 @@ pub struct PartPlan {
 }
 
 /// The halo plan of a partition: for each part, owned and ghost entities and the exchange lists.
+/// [`HaloPlan::build`] plans every part; [`HaloPlan::build_range`] a consecutive range of them (what one
+/// MPI rank runs), from each entity's readers instead of every part's reads.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct HaloPlan {
-    /// One plan per part.
+    /// The first part planned.
+    pub first: usize,
+    /// One plan per part, from part `first` on.
     pub parts: Vec<PartPlan>,
 }
 
@@ -235,10 +239,83 @@ impl HaloPlan {
             part.boundary = b;
             part.interior = i;
         }
-        Ok(Self { parts })
+        Ok(Self { first: 0, parts })
     }
 
-    /// Ghosts over owned entities, summed over parts.
+    /// The plans of parts `keep` alone, equal to theirs in [`HaloPlan::build`]: `owner` of every entity,
+    /// `reads(p)` the entities part `p` of `keep` reads (owned or not; duplicates allowed), and
+    /// `readers(e, put)` calls `put(q)` for every part `q` that reads entity `e` (owned by a part of
+    /// `keep`; repeats and the owner itself allowed). The other parts' reads are never formed.
+    pub fn build_range(
+        owner: &[u32],
+        nparts: usize,
+        keep: std::ops::Range<usize>,
+        mut reads: impl FnMut(usize) -> Vec<u32>,
+        readers: impl Fn(u32, &mut dyn FnMut(u32)),
+    ) -> Result<Self, PartitionError> {
+        if keep.end > nparts || keep.start > keep.end {
+            return Err(PartitionError::InvalidGraph(format!("parts {keep:?} of {nparts}")));
+        }
+        if let Some(&bad) = owner.iter().find(|&&p| p as usize >= nparts) {
+            return Err(PartitionError::InvalidGraph(format!("owner {bad} out of {nparts} parts")));
+        }
+        let mut parts: Vec<PartPlan> = vec![PartPlan::default(); keep.len()];
+        for (e, &p) in owner.iter().enumerate() {
+            if keep.contains(&(p as usize)) {
+                parts[p as usize - keep.start].owned.push(e as u32);
+            }
+        }
+        let mut seen: Vec<u32> = Vec::new();
+        for (i, plan) in parts.iter_mut().enumerate() {
+            let p = keep.start + i;
+            let mut r = reads(p);
+            r.sort_unstable();
+            r.dedup();
+            let mut recv_map: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+            for e in r {
+                let o = *owner
+                    .get(e as usize)
+                    .ok_or_else(|| PartitionError::InvalidGraph(format!("entity {e} has no owner")))?;
+                if o as usize != p {
+                    plan.ghosts.push(e);
+                    recv_map.entry(o).or_default().push(e);
+                }
+            }
+            plan.recvs = recv_map.into_iter().collect();
+            // Each owned entity, ascending, to every other part reading it: the lists come out sorted.
+            let mut sends: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+            for &e in &plan.owned {
+                seen.clear();
+                readers(e, &mut |q| {
+                    if q as usize != p {
+                        seen.push(q);
+                    }
+                });
+                seen.sort_unstable();
+                seen.dedup();
+                if let Some(&bad) = seen.iter().find(|&&q| q as usize >= nparts) {
+                    return Err(PartitionError::InvalidGraph(format!("reader {bad} out of {nparts} parts")));
+                }
+                for &q in &seen {
+                    sends.entry(q).or_default().push(e);
+                }
+                if seen.is_empty() {
+                    plan.interior.push(e);
+                } else {
+                    plan.boundary.push(e);
+                }
+            }
+            plan.sends = sends.into_iter().collect();
+        }
+        Ok(Self { first: keep.start, parts })
+    }
+
+    /// The plan of part `p`, if it is among those planned.
+    pub fn part(&self, p: usize) -> Option<&PartPlan> {
+        p.checked_sub(self.first).and_then(|i| self.parts.get(i))
+    }
+
+    /// Ghosts over owned entities, summed over the parts planned.
     pub fn halo_fraction(&self) -> f64 {
         let owned: usize = self.parts.iter().map(|p| p.owned.len()).sum();
         let ghosts: usize = self.parts.iter().map(|p| p.ghosts.len()).sum();
@@ -319,5 +396,32 @@ mod plan_tests {
             assert_eq!(part.boundary.len() + part.interior.len(), part.owned.len());
         }
         assert!(plan.halo_fraction() > 0.0);
+    }
+
+    #[test]
+    fn a_range_of_parts_is_planned_as_the_whole_plan_plans_it() {
+        let g = grid();
+        let owner = kway(g.clone(), 4).expect("partition");
+        // Part p reads its vertices and their neighbours, so entity e is read by the owners of e and of
+        // its neighbours.
+        let reads = |p: usize| -> Vec<u32> {
+            (0..16)
+                .filter(|&v| owner[v] as usize == p)
+                .flat_map(|v| [&[v as u32][..], g.neighbours(v)].concat())
+                .collect()
+        };
+        let readers = |e: u32, put: &mut dyn FnMut(u32)| {
+            put(owner[e as usize]);
+            g.neighbours(e as usize).iter().for_each(|&v| put(owner[v as usize]));
+        };
+        let whole = HaloPlan::build(&owner, 4, &(0..4).map(reads).collect::<Vec<_>>()).expect("plan");
+        for keep in [0..4, 0..1, 1..3, 3..4, 2..2] {
+            let some = HaloPlan::build_range(&owner, 4, keep.clone(), reads, readers).expect("plan");
+            assert_eq!(some.first, keep.start);
+            assert_eq!(some.parts, whole.parts[keep.clone()], "parts {keep:?}");
+            assert_eq!(some.part(keep.start), whole.parts.get(keep.start).filter(|_| !keep.is_empty()));
+        }
+        assert!(whole.parts.iter().any(|p| !p.sends.is_empty() && !p.interior.is_empty()), "a halo and an inside");
+        assert!(HaloPlan::build_range(&owner, 4, 3..5, reads, readers).is_err(), "parts beyond the partition");
     }
 }

@@ -21,24 +21,37 @@ use super::subdomain::Lists;
 use crate::model::{Model, NONE};
 use partition::{CsrGraph, HaloPlan};
 
-/// A model split into subdomains.
+/// A model split into subdomains, with the plans of those of one process: every subdomain for
+/// threads, a rank's range of them under MPI ([`decompose_range`]).
 #[derive(Clone, Debug)]
 pub struct Decomposition {
-    /// Entities of each subdomain.
+    /// Subdomains of the partition.
+    pub parts: usize,
+    /// The first subdomain planned here.
+    pub first: usize,
+    /// Entities of each subdomain planned here, from `first` on.
     pub lists: Vec<Lists>,
     /// Halo plan of each entity kind that has ghosts read from their owners (global ids): gridpoints
-    /// and flow nodes.
+    /// and flow nodes; of the subdomains planned here.
     pub halos: Vec<(Entity, HaloPlan)>,
-    /// Work of each subdomain: zones + sub-contacts computed (owned and ghost).
+    /// Work of each subdomain planned here: zones + sub-contacts computed (owned and ghost).
     pub cost: Vec<u64>,
     /// The subdomain count asked for, before clamping to the number of graph vertices.
     pub requested: usize,
 }
 
 impl Decomposition {
-    /// Number of subdomains.
+    /// Number of subdomains of the partition.
     pub fn len(&self) -> usize {
-        self.lists.len()
+        self.parts
+    }
+    /// The subdomains planned here.
+    pub fn planned(&self) -> std::ops::Range<usize> {
+        self.first..self.first + self.lists.len()
+    }
+    /// The entities of subdomain `p`, one of those planned here.
+    pub fn list(&self, p: usize) -> &Lists {
+        &self.lists[p - self.first]
     }
     /// The halo plan of kind `e`, if it has one.
     pub fn halo(&self, e: Entity) -> Option<&HaloPlan> {
@@ -46,7 +59,7 @@ impl Decomposition {
     }
     /// Whether there is no subdomain.
     pub fn is_empty(&self) -> bool {
-        self.lists.is_empty()
+        self.parts == 0
     }
     /// Load imbalance: max over mean cost.
     pub fn imbalance(&self) -> f64 {
@@ -247,38 +260,66 @@ fn parts(model: &Model, nparts: usize) -> Result<Vec<u32>, crate::error::Failure
     Ok(part)
 }
 
-/// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1).
+/// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1), planning
+/// all of them.
 pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error::Failure> {
+    decompose_range(model, n, |n| 0..n)
+}
+
+/// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1), planning
+/// only those of `keep(clamped count)`: their lists and halo plans, the sends found from each owned
+/// entity's readers (`HaloPlan::build_range`), so that a process never forms the other subdomains'
+/// lists. The plans are those [`decompose`] gives the same subdomains.
+pub fn decompose_range(
+    model: &Model,
+    n: usize,
+    keep: impl FnOnce(usize) -> std::ops::Range<usize>,
+) -> Result<Decomposition, crate::error::Failure> {
     let nz = model.zones.nodes.len();
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
+    let keep = keep(nparts);
+    let keep = keep.start.min(nparts)..keep.end.min(nparts);
     let part = if nparts == 1 { vec![0u32; nv] } else { parts(model, nparts)? };
     let anchor = anchors(model);
     let ng = model.gridpoints.pos.len();
     let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
+    drop(anchor);
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
     // Gridpoint → zones and gridpoint → sub-contacts adjacency, in global order.
     let (gz_start, gz) = zones_around(model);
     let (gs_start, gs) = subcontacts_around(model);
     let of = |start: &[u32], g: u32| start[g as usize] as usize..start[g as usize + 1] as usize;
-    let mut lists = vec![Lists::default(); nparts];
+    let kept = |p: u32| keep.contains(&(p as usize));
+    let mut lists = vec![Lists::default(); keep.len()];
+    let at = |p: u32| p as usize - keep.start;
     for g in 0..ng {
-        lists[gp_owner[g] as usize].owned_gp.push(g as u32);
+        if kept(gp_owner[g]) {
+            lists[at(gp_owner[g])].owned_gp.push(g as u32);
+        }
     }
     for z in 0..nz {
-        lists[part[z] as usize].owned_zones.push(z as u32);
+        if kept(part[z]) {
+            lists[at(part[z])].owned_zones.push(z as u32);
+        }
     }
     for b in 0..model.bodies.block.len() {
-        lists[part[nz + b] as usize].owned_bodies.push(b as u32);
+        if kept(part[nz + b]) {
+            lists[at(part[nz + b])].owned_bodies.push(b as u32);
+        }
     }
     for k in 0..nsc {
-        lists[gp_owner[sc.node[k] as usize] as usize].owned_sc.push(k as u32);
+        let o = gp_owner[sc.node[k] as usize];
+        if kept(o) {
+            lists[at(o)].owned_sc.push(k as u32);
+        }
     }
-    let mut reads: Vec<Vec<u32>> = vec![Vec::new(); nparts];
-    let mut cost = vec![0u64; nparts];
-    for (p, l) in lists.iter_mut().enumerate() {
+    let mut reads: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
+    let mut cost = vec![0u64; keep.len()];
+    for (i, l) in lists.iter_mut().enumerate() {
+        let p = keep.start + i;
         let mut zones: Vec<u32> = l.owned_zones.clone();
         let mut scs: Vec<u32> = l.owned_sc.clone();
         for &g in &l.owned_gp {
@@ -291,7 +332,7 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error:
         scs.dedup();
         // The gridpoints read here that another part owns (the halo plan's ghosts are those; the owned
         // ones it would drop, and listing every zone's corners was 16 B per zone).
-        let r = &mut reads[p];
+        let r = &mut reads[i];
         let mut read = |g: u32| {
             if gp_owner[g as usize] as usize != p {
                 r.push(g);
@@ -310,11 +351,31 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error:
                 l.ghost_sc.push(k);
             }
         }
-        cost[p] = (zones.len() + scs.len()) as u64;
+        cost[i] = (zones.len() + scs.len()) as u64;
     }
-    let halo = HaloPlan::build(&gp_owner, nparts, &reads)?;
-    for (p, l) in lists.iter_mut().enumerate() {
-        l.ghost_gp = halo.parts[p].ghosts.clone();
+    // A part computes a zone it owns or one at a gridpoint it owns, and reads the zone's corners; the
+    // same for a sub-contact and its node and targets. So gridpoint g is read by the owners of the zones
+    // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
+    // around it.
+    let readers = |g: u32, put: &mut dyn FnMut(u32)| {
+        for &z in &gz[of(&gz_start, g)] {
+            put(part[z as usize]);
+            model.zones.nodes[z as usize].iter().for_each(|&c| put(gp_owner[c as usize]));
+        }
+        for &k in &gs[of(&gs_start, g)] {
+            put(gp_owner[sc.node[k as usize] as usize]);
+            sc.target[k as usize].iter().for_each(|&t| put(gp_owner[t as usize]));
+        }
+    };
+    let halo = HaloPlan::build_range(
+        &gp_owner,
+        nparts,
+        keep.clone(),
+        |p| std::mem::take(&mut reads[p - keep.start]),
+        readers,
+    )?;
+    for (i, l) in lists.iter_mut().enumerate() {
+        l.ghost_gp = halo.parts[i].ghosts.clone();
     }
     // Flow nodes: owned with their primary sub-contact.
     let net = &model.flow;
@@ -323,15 +384,24 @@ pub fn decompose(model: &Model, n: usize) -> Result<Decomposition, crate::error:
     // whole lets each subdomain run the flow sub-steps of an interval without exchanging (the same sums
     // on the same inputs everywhere). A distributed flow solve is for networks too large for that.
     for (n, &o) in fn_owner.iter().enumerate() {
-        lists[o as usize].owned_fn.push(n as u32);
+        if kept(o) {
+            lists[at(o)].owned_fn.push(n as u32);
+        }
     }
-    let all: Vec<u32> = (0..fn_owner.len() as u32).collect();
-    let fn_reads: Vec<Vec<u32>> = vec![all; nparts];
-    let fhalo = HaloPlan::build(&fn_owner, nparts, &fn_reads)?;
-    for (p, l) in lists.iter_mut().enumerate() {
-        l.ghost_fn = fhalo.parts[p].ghosts.clone();
+    let every = |_: u32, put: &mut dyn FnMut(u32)| (0..nparts as u32).for_each(&mut *put);
+    let fhalo =
+        HaloPlan::build_range(&fn_owner, nparts, keep.clone(), |_| (0..fn_owner.len() as u32).collect(), every)?;
+    for (i, l) in lists.iter_mut().enumerate() {
+        l.ghost_fn = fhalo.parts[i].ghosts.clone();
     }
-    Ok(Decomposition { lists, halos: vec![(Entity::Gridpoint, halo), (Entity::FlowNode, fhalo)], cost, requested })
+    Ok(Decomposition {
+        parts: nparts,
+        first: keep.start,
+        lists,
+        halos: vec![(Entity::Gridpoint, halo), (Entity::FlowNode, fhalo)],
+        cost,
+        requested,
+    })
 }
 
 #[cfg(test)]
@@ -415,6 +485,40 @@ mod tests {
                     [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
                     [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
                     [[stages]]\nname = 's'\nsteps = 1\n";
+
+    #[test]
+    fn a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them() {
+        let model = voronoi_model();
+        let whole = decompose(&model, 5).expect("decomposes");
+        assert_eq!((whole.len(), whole.planned()), (5, 0..5));
+        // The sends, found from each gridpoint's readers, are the receivers' ghosts, as `HaloPlan::build`
+        // pairs them from every part's reads.
+        let mut owner = vec![u32::MAX; model.gridpoints.pos.len()];
+        for p in 0..5 {
+            whole.list(p).owned_gp.iter().for_each(|&g| owner[g as usize] = p as u32);
+        }
+        let reads: Vec<Vec<u32>> = (0..5).map(|p| whole.list(p).ghost_gp.clone()).collect();
+        let paired = HaloPlan::build(&owner, 5, &reads).expect("plan");
+        assert_eq!(whole.halo(Entity::Gridpoint), Some(&paired), "the readers' sends");
+        for keep in [0..2, 2..3, 3..5, 4..5] {
+            let some = decompose_range(&model, 5, |n| keep.start.min(n)..keep.end.min(n)).expect("decomposes");
+            assert_eq!((some.len(), some.planned()), (5, keep.clone()));
+            for p in keep.clone() {
+                let (a, b) = (some.list(p), whole.list(p));
+                assert_eq!(
+                    (&a.owned_gp, &a.ghost_gp, &a.owned_zones, &a.ghost_zones, &a.owned_sc, &a.ghost_sc),
+                    (&b.owned_gp, &b.ghost_gp, &b.owned_zones, &b.ghost_zones, &b.owned_sc, &b.ghost_sc),
+                    "subdomain {p}'s lists"
+                );
+                assert_eq!((&a.owned_fn, &a.ghost_fn, &a.owned_bodies), (&b.owned_fn, &b.ghost_fn, &b.owned_bodies));
+                assert_eq!(some.cost[p - keep.start], whole.cost[p]);
+                for (e, h) in &some.halos {
+                    assert_eq!(h.part(p), whole.halo(*e).and_then(|w| w.part(p)), "subdomain {p}'s {e:?} halo");
+                }
+            }
+            assert!(!some.list(keep.start).ghost_gp.is_empty(), "a halo to compare");
+        }
+    }
 
     #[test]
     fn the_partition_graph_is_the_one_sorted_faces_gave() {

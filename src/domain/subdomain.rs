@@ -116,6 +116,9 @@ pub struct Subdomain {
 /// gridpoints they act on stay within a core's second-level cache.
 pub const PIECE_ZONES: usize = 2048;
 
+/// An initial column's rows of given ids, as lanes (`columns::Init::Rows`).
+type RowsOf<'a> = dyn Fn(&Model, &[u32]) -> Vec<f64> + 'a;
+
 /// Rows of an initial column built at a time (`Subdomain::distribute` of a fresh state).
 const INIT_SLICE: usize = 16_384;
 
@@ -313,7 +316,7 @@ impl Subdomain {
                 let info = scratch.set_mut(e).infos()[k];
                 // Each subdomain's own rows, and only those: the large columns' (`Init::Rows`) and the
                 // uniform temperatures (a zone's `t_ref` alone was 8 B a zone of the whole model).
-                let own: Option<&dyn Fn(&Model, &[u32]) -> Vec<f64>> = match info.init {
+                let own: Option<&RowsOf<'_>> = match info.init {
                     super::columns::Init::Rows(ref f) => Some(f),
                     super::columns::Init::Temperature => Some(&|_, ids: &[u32]| vec![t0; ids.len() * info.lanes]),
                     _ => None,

@@ -74,7 +74,8 @@ impl ThreadTransport {
     pub fn create(dec: &Decomposition, subs: &[Subdomain], ranks: Option<Arc<dyn Ranks>>) -> Vec<ThreadTransport> {
         let n = dec.len();
         let (size, me) = ranks.as_ref().map(|r| (r.size(), r.rank())).unwrap_or((1, 0));
-        let mine = super::rank_range(n, size, me);
+        let mine = dec.planned();
+        debug_assert_eq!(mine, super::rank_range(n, size, me));
         let rank_of = |q: usize| (0..size).find(|&r| super::rank_range(n, size, r).contains(&q)).unwrap_or(0);
         let here = |q: usize| mine.contains(&q);
         let first = mine.start;
@@ -109,29 +110,37 @@ impl ThreadTransport {
             }
             let li = ts[0].links.len() - 1;
             let e = entity.index();
-            for p in 0..n {
-                for (q, gids) in &halo.parts[p].sends {
-                    let q = *q as usize;
-                    let link = |side: usize, peer: usize| RemoteLink {
-                        local: locals(subs[side - first].sets()[e], gids),
-                        rank: rank_of(peer),
-                        tag: i32::try_from(tag(*entity, p, q)).unwrap_or(i32::MAX),
-                        buf: Vec::with_capacity(8 * gids.len()),
-                    };
-                    match (here(p), here(q)) {
-                        (true, true) => {
-                            let (dtx, drx) = bounded::<Vec<f64>>(1);
-                            let (btx, brx) = bounded::<Vec<f64>>(1);
-                            let _ = btx.send(Vec::with_capacity(8 * gids.len()));
-                            let send_local = locals(subs[p - first].sets()[e], gids);
-                            let recv_local = locals(subs[q - first].sets()[e], gids);
-                            ts[p - first].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
-                            ts[q - first].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
-                        }
-                        (true, false) => ts[p - first].links[li].remote_sends.push(link(p, q)),
-                        (false, true) => ts[q - first].links[li].remote_recvs.push(link(q, p)),
-                        (false, false) => {}
+            // Every link has an end here: the sends of this rank's subdomains, and their receives
+            // from another rank's (the sender's list: `HaloPlan` pairs them).
+            let links = mine.clone().flat_map(|p| {
+                let plan = halo.part(p).expect("the plans of this rank's subdomains");
+                let sends = plan.sends.iter().map(move |(q, g)| (p, *q as usize, g));
+                let recvs = plan.recvs.iter().filter(|r| !here(r.0 as usize)).map(move |(o, g)| (*o as usize, p, g));
+                sends.chain(recvs).collect::<Vec<_>>()
+            });
+            let mut links: Vec<(usize, usize, &Vec<u32>)> = links.collect();
+            // In the order of the senders, then of the receivers, as every rank's subdomains are.
+            links.sort_by_key(|l| (l.0, l.1));
+            for (p, q, gids) in links {
+                let link = |side: usize, peer: usize| RemoteLink {
+                    local: locals(subs[side - first].sets()[e], gids),
+                    rank: rank_of(peer),
+                    tag: i32::try_from(tag(*entity, p, q)).unwrap_or(i32::MAX),
+                    buf: Vec::with_capacity(8 * gids.len()),
+                };
+                match (here(p), here(q)) {
+                    (true, true) => {
+                        let (dtx, drx) = bounded::<Vec<f64>>(1);
+                        let (btx, brx) = bounded::<Vec<f64>>(1);
+                        let _ = btx.send(Vec::with_capacity(8 * gids.len()));
+                        let send_local = locals(subs[p - first].sets()[e], gids);
+                        let recv_local = locals(subs[q - first].sets()[e], gids);
+                        ts[p - first].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
+                        ts[q - first].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
                     }
+                    (true, false) => ts[p - first].links[li].remote_sends.push(link(p, q)),
+                    (false, true) => ts[q - first].links[li].remote_recvs.push(link(q, p)),
+                    (false, false) => {}
                 }
             }
         }

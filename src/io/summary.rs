@@ -411,21 +411,25 @@ pub struct SubdomainRecord {
     pub zones: [usize; 2],
     /// Sub-contacts owned and held.
     pub sc: [usize; 2],
+    /// Gridpoints sent per halo exchange (to every neighbour, summed).
+    pub halo_sent: usize,
     /// Wall seconds per stage of the step.
     pub timers: crate::domain::timers::StageTimes,
 }
 
 impl SubdomainRecord {
     /// Words of [`SubdomainRecord::to_words`].
-    pub const WORDS: usize = 7 + crate::domain::timers::StageTimes::N;
+    pub const WORDS: usize = 8 + crate::domain::timers::StageTimes::N;
 
-    /// The record of a subdomain.
-    pub fn of(s: &Subdomain) -> Self {
+    /// The record of a subdomain of `dec`, one of those planned here.
+    pub fn of(s: &Subdomain, dec: &crate::domain::plan::Decomposition) -> Self {
+        let plan = dec.halo(crate::domain::Entity::Gridpoint).and_then(|h| h.part(s.id as usize));
         Self {
             id: s.id as usize,
             gp: [s.gp.n_owned, s.gp.global.len()],
             zones: [s.zones.n_owned, s.zones.global.len()],
             sc: [s.sc.n_owned, s.sc.global.len()],
+            halo_sent: plan.map(|h| h.sends.iter().map(|s| s.1.len()).sum()).unwrap_or(0),
             timers: s.timers,
         }
     }
@@ -434,7 +438,7 @@ impl SubdomainRecord {
     pub fn to_words(&self) -> [f64; Self::WORDS] {
         let w = |n: usize| f64::from_bits(n as u64);
         let mut out = [0.0; Self::WORDS];
-        out[..7].copy_from_slice(&[
+        out[..8].copy_from_slice(&[
             w(self.id),
             w(self.gp[0]),
             w(self.gp[1]),
@@ -442,8 +446,9 @@ impl SubdomainRecord {
             w(self.zones[1]),
             w(self.sc[0]),
             w(self.sc[1]),
+            w(self.halo_sent),
         ]);
-        out[7..].copy_from_slice(&self.timers.to_words());
+        out[8..].copy_from_slice(&self.timers.to_words());
         out
     }
 
@@ -455,7 +460,8 @@ impl SubdomainRecord {
             gp: [n(1), n(2)],
             zones: [n(3), n(4)],
             sc: [n(5), n(6)],
-            timers: crate::domain::timers::StageTimes::from_words(&w[7..]),
+            halo_sent: n(7),
+            timers: crate::domain::timers::StageTimes::from_words(&w[8..]),
         }
     }
 }
@@ -475,17 +481,19 @@ impl SubdomainSummary {
             ghost_zones: subs.iter().map(|s| s.zones[1] - s.zones[0]).collect(),
             owned_subcontacts: subs.iter().map(|s| s.sc[0]).collect(),
             ghost_subcontacts: subs.iter().map(|s| s.sc[1] - s.sc[0]).collect(),
-            halo_sent: (0..subs.len())
-                .map(|p| {
-                    dec.halo(crate::domain::Entity::Gridpoint)
-                        .and_then(|h| h.parts.get(p))
-                        .map(|h| h.sends.iter().map(|s| s.1.len()).sum())
-                        .unwrap_or(0)
-                })
-                .collect(),
+            halo_sent: subs.iter().map(|s| s.halo_sent).collect(),
             cost,
             imbalance: if mean > 0.0 { max / mean } else { 1.0 },
-            halo_fraction: dec.halo(crate::domain::Entity::Gridpoint).map(|h| h.halo_fraction()).unwrap_or(0.0),
+            // Ghosts over owned gridpoints, summed over subdomains.
+            halo_fraction: {
+                let owned: usize = subs.iter().map(|s| s.gp[0]).sum();
+                let ghosts: usize = subs.iter().map(|s| s.gp[1] - s.gp[0]).sum();
+                if owned == 0 {
+                    0.0
+                } else {
+                    ghosts as f64 / owned as f64
+                }
+            },
             stage_seconds: subs.iter().map(|s| s.timers).collect(),
         }
     }

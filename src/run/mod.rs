@@ -479,10 +479,13 @@ impl Simulation {
             None => {
                 let refs: Vec<&Subdomain> = subs_done.iter().collect();
                 self.state = GlobalState::gather(&self.model, &refs);
-                (subs_done.iter().map(summary::SubdomainRecord::of).collect(), summary::state_hash(&self.state))
+                (
+                    subs_done.iter().map(|s| summary::SubdomainRecord::of(s, &dec)).collect(),
+                    summary::state_hash(&self.state),
+                )
             }
             Some(r) => {
-                let Some(end) = self.gather_ranks(r, subs_done) else { return Ok(None) };
+                let Some(end) = self.gather_ranks(r, subs_done, &dec) else { return Ok(None) };
                 end
             }
         };

@@ -68,12 +68,20 @@ impl Simulation {
         ranks: Option<&dyn Ranks>,
         rows_from: Option<&Path>,
     ) -> Result<(Decomposition, Vec<Subdomain>, Option<Vec<u64>>)> {
-        let dec = if parts <= 1 {
-            Decomposition { lists: vec![Lists::whole(&self.model)], halos: Vec::new(), cost: vec![0], requested: parts }
-        } else {
-            plan::decompose(&self.model, parts)?
-        };
         let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
+        let dec = if parts <= 1 {
+            Decomposition {
+                parts: 1,
+                first: 0,
+                lists: vec![Lists::whole(&self.model)],
+                halos: Vec::new(),
+                cost: vec![0],
+                requested: parts,
+            }
+        } else {
+            // Planned here: this rank's subdomains alone.
+            plan::decompose_range(&self.model, parts, |n| crate::domain::rank_range(n, size, rank))?
+        };
         if dec.len() < size {
             return Err(Error::Runtime(format!(
                 "the model splits into only {} subdomain(s), fewer than the {size} MPI ranks: run on fewer ranks",
@@ -90,12 +98,13 @@ impl Simulation {
                 )));
             }
         }
-        let mine = crate::domain::rank_range(dec.len(), size, rank);
+        let mine = dec.planned();
+        debug_assert_eq!(mine, crate::domain::rank_range(dec.len(), size, rank));
         let damping = self.scenario.mechanics.damping;
         let physics = physics_of(&self.scenario);
         let mut subs: Vec<Subdomain> = mine
             .map(|p| {
-                let l = &dec.lists[p];
+                let l = dec.list(p);
                 let mut s = Subdomain::skeleton(&self.model, &self.state, l, p as u32, damping, physics);
                 s.settings.kinetic_bodies =
                     self.scenario.mechanics.body_damping == crate::scenario::BodyDamping::Kinetic;
@@ -125,9 +134,11 @@ impl Simulation {
         &mut self,
         r: &dyn Ranks,
         subs: Vec<Subdomain>,
+        dec: &Decomposition,
     ) -> Option<(Vec<summary::SubdomainRecord>, u64)> {
         use crate::domain::columns::HASH;
-        let mut records: Vec<summary::SubdomainRecord> = subs.iter().map(summary::SubdomainRecord::of).collect();
+        let mut records: Vec<summary::SubdomainRecord> =
+            subs.iter().map(|s| summary::SubdomainRecord::of(s, dec)).collect();
         let root = r.rank() == 0;
         if root {
             for from in 1..r.size() {
