@@ -152,3 +152,78 @@ fn the_single_block_bench_is_one_cube_of_zones_only() {
     );
     assert_eq!(bench("2")["threads"], 2);
 }
+
+/// `granite run` releases the model's zone arrays once the subdomains hold their zones
+/// (`RunOptions::release_zones`): the in-situ stress each zone starts from (its centroid, now from the
+/// subdomain) and a `zone_stress` box (the same) must give the bits of a run that keeps them, on one
+/// subdomain and on three; the count stays, and a second split of the released model is refused.
+#[test]
+fn releasing_the_models_zones_changes_no_bit() {
+    let text = r#"name = "released"
+[model]
+domain = { box = { lo = [0, 0, -520], hi = [10, 10, -500] } }
+zone_size = 2.5
+gravity = [0, 0, -9.81]
+in_situ = { surface = 0, k0 = [0.8, 0.6] }
+cuts = [{ joint = "weak", point = [0, 0, -510], normal = [0, 0, 1] }]
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "weak"
+law = "cohesive"
+tension = 1e4
+cohesion = 1e5
+friction = 30
+[[groups]]
+name = "bottom"
+plane = { point = [0, 0, -520], normal = [0, 0, 1] }
+[[history]]
+name = "szz"
+quantity = "zone_stress"
+box = [0, 0, -515, 10, 10, -505]
+component = "zz"
+[[stages]]
+name = "settle"
+steps = 200
+record_every = 10
+apply = [{ group = "bottom", kind = "fixed" }]
+"#;
+    // Each subdomain's first stress is the model's field at the model's centroid of the zone, bit for bit.
+    let (sc, src) = scenario::load_str("released.toml", text, &[]).expect("loads");
+    let mut sim = Simulation::new(sc, &src).expect("builds");
+    let (_, subs) = sim.decompose(3).expect("splits");
+    for sub in &subs {
+        for (l, st) in sub.zones.stress.iter().enumerate() {
+            let want = sim.model.in_situ.at(&sim.model.zone_centroid(sub.zones.global[l] as usize));
+            assert!(st.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "zone {l}: {st:?} {want:?}");
+            assert!(want[2] < -1e6, "a stress with depth");
+        }
+    }
+    let mut first: Option<(String, Vec<u8>)> = None;
+    for (threads, release) in [(1, false), (1, true), (3, true), (3, false)] {
+        let (sc, src) = scenario::load_str("released.toml", text, &[]).expect("loads");
+        let mut sim = Simulation::new(sc, &src).expect("builds");
+        let zones = sim.model.zones.len();
+        let out = common::scratch(&format!("released-{threads}-{release}"));
+        let opts = granite::run::RunOptions { release_zones: release, ..granite::run::RunOptions::threads(threads) };
+        let s = sim.run_with(&out, &opts).expect("runs");
+        assert_eq!(sim.model.zones.is_released(), release);
+        assert_eq!((sim.model.zones.len(), s.counts.zones, sim.state.zones.stress.len()), (zones, zones, zones));
+        let hist = std::fs::read(out.join("history.csv")).expect("history");
+        let szz = common::column(&out, "szz");
+        assert!(szz[0] < -1e6, "the box holds stressed zones: {}", szz[0]);
+        match &first {
+            None => first = Some((s.state_hash.clone(), hist)),
+            Some((h, bytes)) => {
+                assert_eq!(&s.state_hash, h, "{threads} subdomains, release {release}");
+                assert!(bytes == &hist, "history.csv differs: {threads} subdomains, release {release}");
+            }
+        }
+        if release {
+            let again = sim.run_with(&common::scratch("released-again"), &opts).map(|_| ()).map_err(|e| e.to_string());
+            assert!(again.as_ref().is_err_and(|e| e.contains("zones released")), "{again:?}");
+        }
+    }
+}

@@ -101,9 +101,7 @@ column_set! {
             volume: f64, "m^3", CONST, ALWAYS;
             /// Stress `[xx, yy, zz, xy, yz, zx]`, tension positive.
             stress: [f64; 6], "Pa", STATE, ALWAYS, frame = "stress",
-                init = Init::Rows(|m, ids| {
-                    lanes_of(&ids.iter().map(|&z| m.in_situ.at(&m.zone_centroid(z as usize))).collect::<Vec<_>>())
-                });
+                init = Init::Centroids(|m, c| lanes_of(&c.iter().map(|c| m.in_situ.at(c)).collect::<Vec<_>>()));
             /// Zone temperature when thermal strains were last applied.
             t_ref: f64, "K", STATE, ALWAYS, init = Init::Temperature;
             /// Strain increments of the mixed discretisation (with it, also ΔT of the thermal strain).

@@ -74,7 +74,7 @@ impl GlobalState {
     pub fn count(model: &Model, e: Entity) -> usize {
         match e {
             Entity::Gridpoint => model.gridpoints.pos.len(),
-            Entity::Zone => model.zones.nodes.len(),
+            Entity::Zone => model.zones.len(),
             Entity::SubContact => model.subcontacts.node.len(),
             Entity::Body => model.bodies.block.len(),
             Entity::FlowNode => model.flow.pos.len(),
@@ -111,6 +111,9 @@ impl GlobalState {
             Init::Temperature => Some(vec![t0; Self::count(model, e) * c.lanes]),
             Init::Model(f) => Some(f(model)),
             Init::Rows(f) => Some(f(model, &(0..Self::count(model, e) as u32).collect::<Vec<_>>())),
+            Init::Centroids(f) => {
+                Some(f(model, &(0..Self::count(model, e)).map(|z| model.zone_centroid(z)).collect::<Vec<_>>()))
+            }
         }
     }
 

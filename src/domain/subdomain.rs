@@ -17,6 +17,7 @@ use crate::laws::elastic::Elastic;
 use crate::laws::joint::JointLaw;
 use crate::model::geometry::Vec3;
 use crate::model::Model;
+use std::ops::Range;
 
 /// Constant settings of the steps, from the model (the one road by which physics reads settings).
 #[derive(Clone, Debug)]
@@ -116,8 +117,8 @@ pub struct Subdomain {
 /// gridpoints they act on stay within a core's second-level cache.
 pub const PIECE_ZONES: usize = 2048;
 
-/// An initial column's rows of given ids, as lanes (`columns::Init::Rows`).
-type RowsOf<'a> = dyn Fn(&Model, &[u32]) -> Vec<f64> + 'a;
+/// An initial column's lanes for a range of a subdomain's rows.
+type RowsOf<'a> = dyn Fn(&Subdomain, Range<usize>) -> Vec<f64> + 'a;
 
 /// Rows of an initial column built at a time (`Subdomain::distribute` of a fresh state).
 const INIT_SLICE: usize = 16_384;
@@ -226,6 +227,12 @@ impl FlowFields {
 }
 
 impl Subdomain {
+    /// Reference centroid of local zone `l` (m), the bits of `Model::zone_centroid` of its global id,
+    /// from the model's gridpoints alone (after `Model::release_zones` too).
+    pub fn zone_centroid(&self, model: &Model, l: usize) -> Vec3 {
+        model.centroid_of(self.zones.nodes[l].map(|g| self.gp.global[g as usize]))
+    }
+
     /// Cuts the block chunks into the pieces of [`Subdomain::pieces`], of at least `size` zones where the
     /// gridpoints allow ([`PIECE_ZONES`] when built; any size gives the same bits, only cache use changes).
     pub fn cut_pieces(&mut self, size: usize) {
@@ -316,21 +323,27 @@ impl Subdomain {
                 let info = scratch.set_mut(e).infos()[k];
                 // Each subdomain's own rows, and only those: the large columns' (`Init::Rows`) and the
                 // uniform temperatures (a zone's `t_ref` alone was 8 B a zone of the whole model).
+                use super::columns::Init;
+                let rows_of = |f: &fn(&Model, &[u32]) -> Vec<f64>, sub: &Subdomain, r: Range<usize>| {
+                    f(model, &sub.sets()[e.index()].global()[r])
+                };
                 let own: Option<&RowsOf<'_>> = match info.init {
-                    super::columns::Init::Rows(ref f) => Some(f),
-                    super::columns::Init::Temperature => Some(&|_, ids: &[u32]| vec![t0; ids.len() * info.lanes]),
+                    Init::Rows(ref f) => Some(&move |sub, r| rows_of(f, sub, r)),
+                    Init::Temperature => Some(&|_, r| vec![t0; r.len() * info.lanes]),
+                    Init::Centroids(ref f) => {
+                        Some(&|sub, r| f(model, &r.map(|l| sub.zone_centroid(model, l)).collect::<Vec<_>>()))
+                    }
                     _ => None,
                 };
                 if let Some(f) = own {
                     for sub in subs.iter_mut() {
-                        // In slices of ids, into a column reserved once: the rows' lanes are built
+                        // In slices of rows, into a column reserved once: the rows' lanes are built
                         // a slice at a time, not beside the whole column (48 B a zone for the stress).
-                        let set = sub.set_mut(e);
-                        let n = set.global().len();
-                        set.column_mut(k).start_rows(n);
+                        let n = sub.set_mut(e).global().len();
+                        sub.set_mut(e).column_mut(k).start_rows(n);
                         for r in (0..n).step_by(INIT_SLICE) {
-                            let lanes = f(model, &set.global()[r..(r + INIT_SLICE).min(n)]);
-                            set.column_mut(k).extend_lanes(&lanes);
+                            let lanes = f(sub, r..(r + INIT_SLICE).min(n));
+                            sub.set_mut(e).column_mut(k).extend_lanes(&lanes);
                         }
                     }
                     continue;

@@ -317,7 +317,7 @@ impl Recorder {
                     .cuboid
                     .map(|b| {
                         (0..sub.zones.n_owned)
-                            .filter(|&l| model.zone_in_box(sub.zones.global[l] as usize, &b))
+                            .filter(|&l| crate::model::in_box(&sub.zone_centroid(model, l), &b))
                             .map(|l| l as u32)
                             .collect()
                     })

@@ -83,7 +83,8 @@ pub struct GridpointSet {
     pub capacity: Vec<f64>,
 }
 
-/// Constant-strain tetrahedral zones.
+/// Constant-strain tetrahedral zones. A run releases the three arrays once its subdomains hold their
+/// zones and nothing later reads the model's ([`Model::release_zones`]); the count stays.
 #[derive(Clone, Debug, Default)]
 pub struct ZoneSet {
     /// Corner gridpoints.
@@ -92,14 +93,34 @@ pub struct ZoneSet {
     pub volume: Vec<f64>,
     /// Block of each zone.
     pub block: Vec<u32>,
+    /// The zone count once the arrays are released, else 0.
+    released: usize,
 }
 
 impl ZoneSet {
+    /// Number of zones of the model (also after [`Model::release_zones`]).
+    pub fn len(&self) -> usize {
+        self.nodes.len().max(self.released)
+    }
+    /// Whether the model has no zone.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Whether the arrays were released ([`Model::release_zones`]).
+    pub fn is_released(&self) -> bool {
+        self.released > 0
+    }
+
     /// Shape-function gradients ∇N_i (1/m) of zone `z`, one per corner, from the reference positions
     /// `pos`: computed where a subdomain needs them rather than stored twice (96 B per zone).
     pub fn grad(&self, z: usize, pos: &[geometry::Vec3]) -> [[f64; 3]; 4] {
         tetrahedron(self.nodes[z].map(|g| pos[g as usize])).map(|t| t.1).unwrap_or_default()
     }
+}
+
+/// Whether point `c` lies in `b = [xmin, ymin, zmin, xmax, ymax, zmax]` (bounds included).
+pub fn in_box(c: &geometry::Vec3, b: &[f64; 6]) -> bool {
+    (0..3).all(|k| c[k] >= b[k] && c[k] <= b[k + 3])
 }
 
 /// The four faces of a tetrahedron with corners `n`, each as its three gridpoints sorted (a key that the
@@ -295,15 +316,26 @@ impl Model {
         let inf = geometry::Vec3::repeat(f64::INFINITY);
         self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
     }
+    /// Drops the zones' corners, volumes and blocks (28 B a zone), keeping their count: what a run does
+    /// once its subdomains are built, when no output reads them (field frames, the stress profile). The
+    /// zones are then the subdomains' (`ZoneFields`), and a second split of this model is refused.
+    pub fn release_zones(&mut self) {
+        let n = self.zones.len();
+        self.zones = ZoneSet { released: n, ..Default::default() };
+    }
     /// Centroid of zone `z` in the reference configuration (m).
     pub fn zone_centroid(&self, z: usize) -> geometry::Vec3 {
-        self.zones.nodes[z].iter().map(|&g| self.gridpoints.pos[g as usize]).sum::<geometry::Vec3>() / 4.0
+        self.centroid_of(self.zones.nodes[z])
+    }
+    /// Reference centroid of the tetrahedron of gridpoints `corners` (m), summed in corner order: a
+    /// subdomain's zone gives its model zone's bits.
+    pub fn centroid_of(&self, corners: [u32; 4]) -> geometry::Vec3 {
+        corners.iter().map(|&g| self.gridpoints.pos[g as usize]).sum::<geometry::Vec3>() / 4.0
     }
     /// Whether zone `z`'s reference centroid lies in `b = [xmin, ymin, zmin, xmax, ymax, zmax]` (the
     /// zones of a `zone_stress` history).
     pub fn zone_in_box(&self, z: usize, b: &[f64; 6]) -> bool {
-        let c = self.zone_centroid(z);
-        (0..3).all(|k| c[k] >= b[k] && c[k] <= b[k + 3])
+        in_box(&self.zone_centroid(z), b)
     }
     /// Group by name.
     pub fn group(&self, name: &str) -> Option<usize> {

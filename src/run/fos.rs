@@ -114,6 +114,7 @@ fn trial(opts: &FosOptions, base: &crate::scenario::Scenario, f: f64) -> Result<
         progress: Progress::Off,
         checkpoints: CheckpointPolicy::none(),
         limit_warnings: false,
+        release_zones: true,
         ..RunOptions::threads(opts.threads)
     };
     let s = sim.run_with(&dir, &ro)?;

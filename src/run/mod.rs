@@ -144,6 +144,10 @@ pub struct RunOptions {
     /// Print the warning line when a stage run `until` a ratio reaches its `max_steps` (default true;
     /// `granite fos` expects its unstable trials to, and says so itself).
     pub limit_warnings: bool,
+    /// Drop the model's zone arrays (28 B a zone) once the subdomains hold their zones, when no output
+    /// reads the model's (field frames, the stress profile): `Model::release_zones`. `granite run` does;
+    /// the default keeps them, for callers that read [`Simulation::model`]'s zones after the run.
+    pub release_zones: bool,
 }
 
 impl RunOptions {
@@ -160,6 +164,7 @@ impl RunOptions {
             announce: false,
             second_round: false,
             limit_warnings: true,
+            release_zones: false,
         }
     }
 }
@@ -319,7 +324,7 @@ impl Simulation {
         Counts {
             blocks: self.model.blocks.poly.len(),
             rigid_blocks: self.model.bodies.block.len(),
-            zones: self.model.zones.nodes.len(),
+            zones: self.model.zones.len(),
             gridpoints: self.model.gridpoints.pos.len(),
             contacts: self.model.contacts.a.len(),
             subcontacts: self.model.subcontacts.node.len(),
@@ -389,7 +394,10 @@ impl Simulation {
             _ => fields,
         };
         // The subdomains hold the state now; the run gathers it back at its end.
-        let (dec, mut subs, rows_read) = self.decompose_on(threads * size, ranks, rows_from.as_deref())?;
+        // The model's zones are the subdomains' from here, unless an output reads the model's.
+        let release =
+            opts.release_zones && self.scenario.output.fields.is_none() && self.scenario.output.profile.is_none();
+        let (dec, mut subs, rows_read) = self.decompose_on(threads * size, ranks, rows_from.as_deref(), release)?;
         let rows_in_file: u64 =
             crate::domain::Entity::ALL.into_iter().map(|e| GlobalState::count(&self.model, e) as u64).sum();
         if let (Some(rec), Some(read)) = (restart_record.as_mut(), &rows_read) {

@@ -52,7 +52,7 @@ impl Simulation {
     /// the time step if the state has none. [`Simulation::state`] is empty afterwards, until a run
     /// gathers it back.
     pub fn decompose(&mut self, threads: usize) -> Result<(Decomposition, Vec<Subdomain>)> {
-        self.decompose_on(threads, None, None).map(|(d, s, _)| (d, s))
+        self.decompose_on(threads, None, None, false).map(|(d, s, _)| (d, s))
     }
 
     /// [`Simulation::decompose`] into `parts` subdomains, of which this process assembles only those
@@ -61,13 +61,21 @@ impl Simulation {
     /// every rank's subdomains.
     /// The decomposition into `parts` subdomains and this rank's subdomains with their state; with
     /// `rows_from` (a restart on MPI ranks) the rank reads only its subdomains' rows of that checkpoint
-    /// and returns how many rows each rank read.
+    /// and returns how many rows each rank read. With `release`, the model's zone arrays are dropped
+    /// once the subdomains hold their zones (`Model::release_zones`): a run's, when no output reads them.
     pub(super) fn decompose_on(
         &mut self,
         parts: usize,
         ranks: Option<&dyn Ranks>,
         rows_from: Option<&Path>,
+        release: bool,
     ) -> Result<(Decomposition, Vec<Subdomain>, Option<Vec<u64>>)> {
+        if self.model.zones.is_released() {
+            return Err(Error::Runtime(
+                "this model was split for a run and its zones released: build a new Simulation to split it again"
+                    .into(),
+            ));
+        }
         let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
         let dec = if parts <= 1 {
             Decomposition {
@@ -111,6 +119,9 @@ impl Simulation {
                 s
             })
             .collect();
+        if release {
+            self.model.release_zones();
+        }
         let mut read = None;
         if let (Some(path), Some(r)) = (rows_from, ranks) {
             let (state, counts) = outputs::read_rows(path, &subs, r)?;

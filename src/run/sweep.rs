@@ -132,6 +132,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<Vec<SweepRow>> {
         let ro = RunOptions {
             progress: Progress::Off,
             checkpoints: CheckpointPolicy::none(),
+            release_zones: true,
             ..RunOptions::threads(opts.threads)
         };
         let summary = sim.run_with(&dir, &ro)?;

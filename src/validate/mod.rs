@@ -494,6 +494,7 @@ fn run_problem(
         let ro = RunOptions {
             progress: Progress::Off,
             checkpoints: CheckpointPolicy::none(),
+            release_zones: true,
             ..RunOptions::threads(opts.threads)
         };
         sim.run_with(&dir, &ro)?;

@@ -349,6 +349,7 @@ fn run_command(args: RunArgs) -> ExitCode {
         announce: !quiet,
         second_round: false,
         limit_warnings: !silent,
+        release_zones: true,
     };
     match sim.run_ranked(&out, &opts) {
         Ok(None) => ExitCode::SUCCESS,

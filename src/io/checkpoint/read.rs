@@ -328,13 +328,9 @@ fn read_with(path: &Path, want: Option<&Want>) -> Result<(Checkpoint, Part)> {
 /// Fingerprint of a model: counts and reference geometry, hashed.
 pub fn fingerprint(m: &Model) -> u64 {
     let mut h = xxhash_rust::xxh3::Xxh3::new();
-    for n in [
-        m.gridpoints.pos.len(),
-        m.zones.nodes.len(),
-        m.subcontacts.node.len(),
-        m.bodies.block.len(),
-        m.blocks.poly.len(),
-    ] {
+    for n in
+        [m.gridpoints.pos.len(), m.zones.len(), m.subcontacts.node.len(), m.bodies.block.len(), m.blocks.poly.len()]
+    {
         h.update(&(n as u64).to_le_bytes());
     }
     for p in &m.gridpoints.pos {
