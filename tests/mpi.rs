@@ -239,6 +239,11 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     assert_eq!(read.len(), 2, "{line}");
     assert!(read.iter().all(|&n| n > 0 && n < total), "{line}");
     assert!(read.iter().sum::<u64>() >= total, "every row is read by some rank: {line}");
+    // Every subdomain reports its rank's setup, the checkpoint's reading among it.
+    let setup = summary["subdomains"]["stage_seconds"].as_array().expect("stage_seconds");
+    for key in ["setup_build", "setup_read", "setup_partition", "setup_assemble", "setup_state"] {
+        assert!(setup.iter().all(|t| t[key].as_f64().is_some_and(|x| x > 0.0)), "{key}: {setup:?}");
+    }
     assert_eq!(hash(&b), hash(&whole), "1 thread -> 2 ranks");
     assert!(bytes(&b, "history.csv") == bytes(&whole, "history.csv"), "history after 1 thread -> 2 ranks");
 }

@@ -211,6 +211,12 @@ apply = [{ group = "bottom", kind = "fixed" }]
         let s = sim.run_with(&out, &opts).expect("runs");
         assert_eq!(sim.model.zones.is_released(), release);
         assert_eq!((sim.model.zones.len(), s.counts.zones, sim.state.zones.stress.len()), (zones, zones, zones));
+        // Each subdomain carries its process's setup times: built, partitioned, assembled, its state set;
+        // nothing read (no restart).
+        for t in &s.subdomains.stage_seconds {
+            assert!(t.setup_build > 0.0 && t.setup_assemble > 0.0 && t.setup_state > 0.0, "{t:?}");
+            assert!(t.setup_partition > 0.0 && t.setup_read == 0.0, "{t:?}");
+        }
         let hist = std::fs::read(out.join("history.csv")).expect("history");
         let szz = common::column(&out, "szz");
         assert!(szz[0] < -1e6, "the box holds stressed zones: {}", szz[0]);

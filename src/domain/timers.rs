@@ -70,6 +70,22 @@ stage_times! {
     checkpoints,
     /// History rows and field frames (gathering and writing).
     output,
+    /// Setup, the process's that holds the subdomain (the same on each of its subdomains; absent from a
+    /// phase): building the model (every MPI rank builds the whole model).
+    #[serde(skip_serializing_if = "is_zero")]
+    setup_build,
+    /// Setup: reading the checkpoint a run restarts from (on MPI ranks each rank's metadata and rows).
+    #[serde(skip_serializing_if = "is_zero")]
+    setup_read,
+    /// Setup: the partition (METIS) and the plans of this process's subdomains.
+    #[serde(skip_serializing_if = "is_zero")]
+    setup_partition,
+    /// Setup: this process's subdomains' constant columns (`Subdomain::skeleton`).
+    #[serde(skip_serializing_if = "is_zero")]
+    setup_assemble,
+    /// Setup: their state (the initial rows, or the checkpoint's rows moved in) and the time step.
+    #[serde(skip_serializing_if = "is_zero")]
+    setup_state,
 }
 
 fn is_zero(x: &f64) -> bool {

@@ -51,6 +51,8 @@ pub struct Simulation {
     pub scenario_text: String,
     /// The scenario source, for locating errors found after loading.
     source: ScenarioSource,
+    /// This process's setup times so far (the `setup_*` timers, copied into each subdomain's).
+    setup: crate::domain::timers::StageTimes,
 }
 
 /// Where the progress display goes.
@@ -252,9 +254,12 @@ impl Simulation {
     /// Builds the model (geometry errors are located in the scenario) and its initial state. The time
     /// step is computed when the model is first split into subdomains ([`Simulation::decompose`]).
     pub fn new(scenario: Scenario, source: &ScenarioSource) -> Result<Self> {
+        let t0 = Instant::now();
         let model = build::build(&scenario).map_err(|e| source.locate(&e))?;
+        let setup = crate::domain::timers::StageTimes { setup_build: t0.elapsed().as_secs_f64(), ..Default::default() };
         let state = GlobalState::pending(scenario.thermal.initial_temperature);
         Ok(Self {
+            setup,
             scenario,
             model,
             state,

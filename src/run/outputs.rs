@@ -61,6 +61,7 @@ impl Simulation {
             None => {}
             Some(file) => {
                 let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
+                let t0 = std::time::Instant::now();
                 let ck = if ranked {
                     let (ck, part) = checkpoint::read_part(&file, &checkpoint::Want::default())?;
                     checkpoint::check_model(&file, &ck, &part.rows, &self.scenario.name, &self.model)?;
@@ -71,6 +72,7 @@ impl Simulation {
                     checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
                     ck
                 };
+                self.setup.setup_read = t0.elapsed().as_secs_f64();
                 checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
                 let entries = self.scenario.schedule().len();
                 if ck.stage as usize > entries {

@@ -76,6 +76,7 @@ impl Simulation {
                     .into(),
             ));
         }
+        let t0 = std::time::Instant::now();
         let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
         let dec = if parts <= 1 {
             Decomposition {
@@ -106,6 +107,8 @@ impl Simulation {
                 )));
             }
         }
+        let t1 = std::time::Instant::now();
+        self.setup.setup_partition = (t1 - t0).as_secs_f64();
         let mine = dec.planned();
         debug_assert_eq!(mine, crate::domain::rank_range(dec.len(), size, rank));
         let damping = self.scenario.mechanics.damping;
@@ -122,16 +125,27 @@ impl Simulation {
         if release {
             self.model.release_zones();
         }
+        let t2 = std::time::Instant::now();
+        self.setup.setup_assemble = (t2 - t1).as_secs_f64();
         let mut read = None;
         if let (Some(path), Some(r)) = (rows_from, ranks) {
             let (state, counts) = outputs::read_rows(path, &subs, r)?;
             self.state = state;
             read = Some(counts);
+            self.setup.setup_read += t2.elapsed().as_secs_f64();
         }
+        let t3 = std::time::Instant::now();
         let fresh = self.state.dt == 0.0;
         Subdomain::distribute(&self.model, std::mem::take(&mut self.state), &mut subs);
         if fresh {
             self.set_timestep(&mut subs, ranks)?;
+        }
+        self.setup.setup_state = t3.elapsed().as_secs_f64();
+        for s in &mut subs {
+            let t = &mut s.timers;
+            (t.setup_build, t.setup_read) = (self.setup.setup_build, self.setup.setup_read);
+            (t.setup_partition, t.setup_assemble, t.setup_state) =
+                (self.setup.setup_partition, self.setup.setup_assemble, self.setup.setup_state);
         }
         Ok((dec, subs, read))
     }
