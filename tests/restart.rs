@@ -289,6 +289,19 @@ fn damaged_and_foreign_checkpoints_are_refused() {
     let fp = dir.join("flipped.h5");
     std::fs::write(&fp, &flipped).expect("write");
     refused(&fp, "checksum mismatch");
+    // `verify`, which `--restart latest` uses (a slice of a dataset at a time), refuses it too, and
+    // `latest` passes over it to the older intact file.
+    let e = checkpoint::verify(&fp).map(|_| ()).expect_err("a damaged dataset");
+    assert!(e.to_string().contains("zones/stress: checksum mismatch"), "{e}");
+    assert_eq!(
+        checkpoint::verify(&good).map(|c| c.state.step).ok(),
+        checkpoint::read(&good).map(|c| c.state.step).ok()
+    );
+    let pick = dir.join("pick");
+    std::fs::create_dir_all(&pick).expect("dir");
+    std::fs::copy(&good, pick.join("ckpt-000000000100.h5")).expect("copy");
+    std::fs::write(pick.join("ckpt-000000000200.h5"), &flipped).expect("write");
+    assert_eq!(checkpoint::latest(&pick).ok(), Some(pick.join("ckpt-000000000100.h5")));
 
     let mut header = bytes.clone();
     for b in &mut header[0..8] {

@@ -124,7 +124,9 @@ mod read;
 mod rows;
 #[cfg(feature = "mpi")]
 pub use parallel::write_parallel;
-pub use read::{check_matches, check_model, check_same_scenario, fingerprint, inspect, read, read_part, Part, Want};
+pub use read::{
+    check_matches, check_model, check_same_scenario, fingerprint, inspect, read, read_part, verify, Part, Want,
+};
 pub use rows::{RowWriter, CHUNK_ROWS};
 
 /// The checkpointed datasets in file order: entity kind, column index, declaration.
@@ -314,7 +316,7 @@ pub fn list(dir: &Path) -> Result<Vec<PathBuf>> {
 pub fn latest(dir: &Path) -> Result<PathBuf> {
     let all = list(dir)?;
     for p in all.iter().rev() {
-        if read(p).is_ok() {
+        if verify(p).is_ok() {
             return Ok(p.clone());
         }
     }

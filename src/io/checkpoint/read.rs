@@ -89,23 +89,26 @@ impl Reader<'_> {
         }
         Ok(v)
     }
-    /// Reads dataset `group/name` of a declared column as lanes and verifies its shape and checksum.
-    fn column(&self, group: &str, info: &ColumnInfo) -> Result<Vec<f64>> {
+    /// Reads dataset `group/name` of a declared column, [`VERIFY_ROWS`] rows at a time, and verifies
+    /// its shape and checksum (the rows' hashes are a wrapping sum, so the slices' sums add up): its
+    /// lanes and rows, or with `keep` false no lanes (a verification holds one slice at a time).
+    fn column(&self, group: &str, info: &ColumnInfo, keep: bool) -> Result<(Vec<f64>, usize)> {
         let (ds, at, rows) = self.open_column(group, info)?;
         let lanes = info.lanes;
-        let v: Vec<f64> = match info.scalar {
-            Scalar::F64 => ds.read_raw::<f64>().map_err(|e| self.bad(format!("{at}: {e}")))?,
-            Scalar::U8 => {
-                ds.read_raw::<u8>().map_err(|e| self.bad(format!("{at}: {e}")))?.into_iter().map(f64::from).collect()
+        let mut v: Vec<f64> = Vec::with_capacity(if keep { rows * lanes } else { 0 });
+        let mut sum = 0u64;
+        for first in (0..rows).step_by(VERIFY_ROWS) {
+            let n = VERIFY_ROWS.min(rows - first);
+            let slice = self.rows(&ds, &at, info, first, n)?;
+            sum = sum.wrapping_add(rows_hash(first as u64..(first + n) as u64, lanes, &slice));
+            if keep {
+                v.extend_from_slice(&slice);
             }
-        };
-        if v.len() != rows * lanes {
-            return Err(self.bad(format!("{at} has {} values, its shape says {}", v.len(), rows * lanes)));
         }
-        if self.stored_sum(&ds, &at)? != dataset_hash(&at, rows, lanes, rows_hash(0..rows as u64, lanes, &v)) {
+        if self.stored_sum(&ds, &at)? != dataset_hash(&at, rows, lanes, sum) {
             return Err(self.bad(format!("{at}: checksum mismatch (damaged data)")));
         }
-        Ok(v)
+        Ok((v, rows))
     }
     /// The rows `held` (sorted global ids) of a column's dataset as lanes, read in runs of nearby ids
     /// (gaps under [`GAP`] rows are read and dropped), and the rows' part of its checksum over `owned`
@@ -162,6 +165,9 @@ impl Reader<'_> {
 /// hyperslab.
 const GAP: u32 = 256;
 
+/// Rows a whole-dataset read takes at a time.
+const VERIFY_ROWS: usize = 65_536;
+
 /// The rows one MPI rank reads of a checkpoint ([`read_part`]): per entity kind (index of
 /// [`Entity::ALL`]), the global ids its subdomains hold (sorted, unique) and those they own (sorted,
 /// a subset), whose rows it adds to the checksums.
@@ -199,17 +205,24 @@ impl Part {
 
 /// Reads and verifies a checkpoint (format, version, every checksum).
 pub fn read(path: &Path) -> Result<Checkpoint> {
-    read_with(path, None).map(|(ck, _)| ck)
+    read_with(path, None, true).map(|(ck, _)| ck)
 }
 
 /// Reads the metadata of a checkpoint and only the rows `want` names, verifying everything but the
 /// datasets' checksums, which need every rank's rows: [`Part`] holds this rank's share of them (an
 /// MPI rank's restart, `run`). The state's sets hold the rows read, their global ids in `global()`.
 pub fn read_part(path: &Path, want: &Want) -> Result<(Checkpoint, Part)> {
-    read_with(path, Some(want))
+    read_with(path, Some(want), true)
 }
 
-fn read_with(path: &Path, want: Option<&Want>) -> Result<(Checkpoint, Part)> {
+/// Verifies a checkpoint as [`read`] does — its metadata, every dataset's shape and checksum — holding
+/// one slice of one dataset at a time: the checkpoint without its rows (`restart latest` looks for the
+/// newest valid file this way on every rank before reading the rows it needs).
+pub fn verify(path: &Path) -> Result<Checkpoint> {
+    read_with(path, None, false).map(|r| r.0)
+}
+
+fn read_with(path: &Path, want: Option<&Want>, keep: bool) -> Result<(Checkpoint, Part)> {
     if !path.exists() {
         return Err(Error::Runtime(format!("{}: no such checkpoint file", path.display())));
     }
@@ -263,11 +276,7 @@ fn read_with(path: &Path, want: Option<&Want>) -> Result<(Checkpoint, Part)> {
                 continue;
             }
             let (lanes, n) = match want {
-                None => {
-                    let lanes = r.column(group, info)?;
-                    let n = lanes.len() / info.lanes;
-                    (lanes, n)
-                }
+                None => r.column(group, info, keep)?,
                 Some(w) => {
                     let (held, owned) = (&w.held[e.index()], &w.owned[e.index()]);
                     let (lanes, n, stored, sum) = r.column_part(group, info, held, owned)?;
