@@ -185,6 +185,11 @@ pub trait Transport {
     /// This process's owned states on its first subdomain (`Some` there, in subdomain order; `None`
     /// on the others): what one MPI rank writes into a checkpoint the ranks write together.
     fn gather_rank(&mut self, part: OwnedState) -> Option<Vec<OwnedState>>;
+    /// Whether this subdomain is the one [`Transport::gather_rank`] returns the parts on (which can
+    /// then pass its own part empty and read its rows from the subdomain itself).
+    fn leads_rank(&self) -> bool {
+        true
+    }
 }
 
 /// The transport of a model that is one subdomain: nothing crosses, reductions are the identity.

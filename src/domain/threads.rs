@@ -269,6 +269,10 @@ impl Transport for ThreadTransport {
         self.ranks.as_ref()
     }
 
+    fn leads_rank(&self) -> bool {
+        self.leader
+    }
+
     fn gather_rank(&mut self, part: OwnedState) -> Option<Vec<OwnedState>> {
         if self.failed.is_some() {
             return None;

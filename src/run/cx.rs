@@ -263,13 +263,17 @@ impl Cx<'_, '_> {
         let sh = self.sh;
         #[cfg(feature = "mpi")]
         if let Some(ranks) = self.t.ranks().cloned() {
-            let parts = self.t.gather_rank(self.sub.owned_state());
+            // The rank's first subdomain writes its own rows from its columns, not from a copy.
+            let leads = self.t.leads_rank();
+            let parts = self.t.gather_rank(if leads { self.sub.clocks() } else { self.sub.owned_state() });
             self.check_peers()?;
             self.last_checkpoint = Instant::now();
             let Some(parts) = parts else { return Ok(None) };
+            let mut sets: Vec<[&dyn crate::domain::columns::ColumnSet; 5]> = vec![self.sub.sets()];
+            sets.extend(parts.iter().skip(1).map(|p| p.sets()));
             let ck = self.checkpoint_of(position, stage_step, cycle, self.sub.clocks());
             let keep = sh.checkpoints.keep;
-            return checkpoint::write_parallel(&sh.checkpoint_dir, &ck, &parts, sh.model, &*ranks, keep);
+            return checkpoint::write_parallel(&sh.checkpoint_dir, &ck, &sets, sh.model, &*ranks, keep);
         }
         // Subdomain 0 writes the file; every subdomain sends it, one entity at a time, its owned rows
         // among `piece_rows` consecutive global ids, which subdomain 0 writes as one hyperslab a dataset.

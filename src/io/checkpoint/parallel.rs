@@ -18,20 +18,20 @@
 //! the others (they wait in the collective), which is MPI-IO's contract, not ours.
 
 use super::{dataset_hash, datasets, file_name, h5, meta_hash, rows_hash, write_rows, Checkpoint, Writer};
-use crate::domain::columns::{ColumnInfo, Entity};
+use crate::domain::columns::{ColumnInfo, ColumnSet, Entity};
 use crate::domain::subdomain::GlobalState;
 use crate::domain::Ranks;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use std::path::{Path, PathBuf};
 
-/// Writes the checkpoint `ck` (its state holds only the clocks) from the owned rows `parts` of this
-/// rank, together with every other rank. Rank 0 returns the file, the others `None`; every rank returns
+/// Writes the checkpoint `ck` (its state holds only the clocks) from the owned rows of this rank's
+/// subdomains (`parts`: each one's column sets, its owned rows first), together with every other rank. Rank 0 returns the file, the others `None`; every rank returns
 /// the same error when any rank's write failed.
 pub fn write_parallel(
     dir: &Path,
     ck: &Checkpoint,
-    parts: &[GlobalState],
+    parts: &[[&dyn ColumnSet; 5]],
     model: &Model,
     ranks: &dyn Ranks,
     keep: usize,
@@ -64,13 +64,24 @@ pub fn write_parallel(
         let _ = std::fs::remove_file(&tmp);
     }
     let list = datasets();
+    // The rows' hashes a slice of rows at a time (a wrapping sum): no column is copied whole.
+    let (mut rows, mut buf) = (Vec::new(), Vec::new());
     let mut sums: Vec<u64> = list
         .iter()
         .map(|&(e, k, info)| {
-            parts.iter().fold(0u64, |acc, p| {
-                let set = p.sets()[e.index()];
-                let ids = set.global()[..set.n_owned()].iter().map(|&g| u64::from(g));
-                acc.wrapping_add(rows_hash(ids, info.lanes, &set.column(k).to_lanes()))
+            parts.iter().fold(0u64, |mut acc, p| {
+                let set = p[e.index()];
+                let owned = &set.global()[..set.n_owned()];
+                for first in (0..owned.len()).step_by(SLICE_ROWS) {
+                    let end = (first + SLICE_ROWS).min(owned.len());
+                    rows.clear();
+                    rows.extend(first as u32..end as u32);
+                    buf.clear();
+                    set.column(k).pack(&rows, &mut buf);
+                    let ids = owned[first..end].iter().map(|&g| u64::from(g));
+                    acc = acc.wrapping_add(rows_hash(ids, info.lanes, &buf));
+                }
+                acc
             })
         })
         .collect();
@@ -100,11 +111,14 @@ pub fn write_parallel(
     }
 }
 
+/// Rows hashed or written at a time.
+const SLICE_ROWS: usize = 65_536;
+
 /// The collective part: the file, its attributes and datasets, and this rank's rows.
 fn write_file(
     path: &Path,
     ck: &Checkpoint,
-    parts: &[GlobalState],
+    parts: &[[&dyn ColumnSet; 5]],
     model: &Model,
     list: &[(Entity, usize, &'static ColumnInfo)],
     sums: &[u64],
@@ -118,33 +132,35 @@ fn write_file(
     let w = Writer { path };
     w.meta(&f, ck)?;
     let mut group: Option<(Entity, hdf5::Group)> = None;
+    // This rank's rows of the entity by global id `(id, part, row)`, once per entity.
+    let mut order: Vec<(u32, u32, u32)> = Vec::new();
+    let mut run: Vec<f64> = Vec::new();
     for (&(e, k, info), &sum) in list.iter().zip(sums) {
         if group.as_ref().map(|g| g.0) != Some(e) {
             let name = e.group();
             group = Some((e, f.create_group(name).map_err(|er| h5(path, name, er))?));
+            order.clear();
+            for (pi, p) in parts.iter().enumerate() {
+                let set = p[e.index()];
+                order.extend(set.global()[..set.n_owned()].iter().enumerate().map(|(r, &g)| (g, pi as u32, r as u32)));
+            }
+            order.sort_unstable();
         }
         let Some((_, g)) = &group else { continue };
         let rows = GlobalState::count(model, e);
         let at = format!("{}/{}", e.group(), info.name);
         let ds = w.dataset(g, e.group(), info, rows, dataset_hash(&at, rows, info.lanes, sum))?;
-        // This rank's rows by global id, then one hyperslab per run of consecutive ids.
-        let lanes: Vec<Vec<f64>> = parts.iter().map(|p| p.sets()[e.index()].column(k).to_lanes()).collect();
-        let mut order: Vec<(u32, usize, usize)> = Vec::new();
-        for (pi, p) in parts.iter().enumerate() {
-            let set = p.sets()[e.index()];
-            order.extend(set.global()[..set.n_owned()].iter().enumerate().map(|(r, &g)| (g, pi, r)));
-        }
-        order.sort_unstable();
-        let l = info.lanes;
+        // One hyperslab per run of consecutive ids, of at most `SLICE_ROWS` rows, packed from the parts'
+        // columns row by row (no column copied whole).
         let mut start = 0;
         while start < order.len() {
             let mut end = start + 1;
-            while end < order.len() && order[end].0 == order[end - 1].0 + 1 {
+            while end < order.len() && end - start < SLICE_ROWS && order[end].0 == order[end - 1].0 + 1 {
                 end += 1;
             }
-            let mut run = Vec::with_capacity((end - start) * l);
+            run.clear();
             for &(_, pi, r) in &order[start..end] {
-                run.extend_from_slice(&lanes[pi][r * l..(r + 1) * l]);
+                parts[pi as usize][e.index()].column(k).pack(&[r], &mut run);
             }
             write_rows(path, &ds, &at, info, order[start].0 as usize, &run)?;
             start = end;
