@@ -78,3 +78,43 @@ fn any_piece_size_gives_the_same_bits() {
         assert!(bits(size) == whole, "pieces of {size} zones changed the bits of 200 steps");
     }
 }
+
+/// The conduction steps stage their zones' heat flows in the same ring as the forces, piece by piece:
+/// explicit, implicit and RKL2 steps of a temperature field must give the same bits for any piece size.
+#[test]
+fn any_piece_size_gives_the_same_conduction_bits() {
+    for scheme in ["explicit", "implicit", "rkl2"] {
+        let bits = |size: usize| -> Vec<u64> {
+            let text = granite::bench::single_block_text(6000, 10)
+                + "[thermal]\ninitial_temperature = 300\n[[stages]]\nname = \"heat\"\nkind = \"thermal\"\nsteps = 1\n\
+                   apply = [{ group = \"bottom\", kind = \"temperature\", value = 350 }]\n";
+            let sets = [
+                format!("thermal.scheme={scheme}"),
+                "rock.conductivity=3".to_string(),
+                "rock.heat_capacity=800".to_string(),
+            ];
+            let (sc, src) = granite::scenario::load_str("pieces", &text, &sets).expect("loads");
+            let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
+            let (_, mut subs) = sim.decompose(1).expect("one subdomain");
+            let mut sub = subs.remove(0);
+            sub.cut_pieces(size);
+            let mut t = granite::domain::Serial;
+            let dt = granite::physics::heat::stage_thermal_step(&mut sub, &mut t).expect("a stable step");
+            sub.settings.dt_th = if scheme == "explicit" { dt } else { 6.0 * dt };
+            for (k, x) in sub.gp.x.clone().iter().enumerate() {
+                sub.gp.temp[k] = 300.0 + 40.0 * x.z + 3.0 * x.x * x.y;
+            }
+            for n in 0..30 {
+                let (_, flow) = granite::physics::thermal_step(&mut sub, &mut t, n % 5 == 0);
+                flow.expect("no flow network to fail");
+            }
+            sub.gp.temp.iter().map(|t| t.to_bits()).collect()
+        };
+        let whole = bits(usize::MAX);
+        let first = f64::from_bits(whole[0]);
+        assert!(whole.iter().any(|&b| f64::from_bits(b) != first), "{scheme}: a temperature field");
+        for size in [1, 37, 2048] {
+            assert!(bits(size) == whole, "{scheme}: pieces of {size} zones changed the bits of 30 steps");
+        }
+    }
+}

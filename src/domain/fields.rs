@@ -107,14 +107,16 @@ column_set! {
             /// Strain increments of the mixed discretisation (with it, also ΔT of the thermal strain).
             de: [f64; 6], "-", SCRATCH, MIXED;
         }
-        /// Staging buffer of corner forces (N): the owned zones of the block being stepped
-        /// (`0..chunk_cap`), then every ghost zone. Per block rather than per zone: a block's zone forces
-        /// are gathered into its gridpoints right after they are computed (see [`ZoneFields::slot`]).
+        /// Staging buffer of corner forces (N): a ring of `ring` slots for the owned zones of the block
+        /// being stepped, then every ghost zone. A piece's zone forces are gathered into its gridpoints
+        /// right after they are computed, so the ring needs only to reach from the earliest zone a
+        /// piece's gridpoints read to the piece's last (see [`ZoneFields::slot`]).
         force: Vec<[[f64; 3]; 4]>,
         /// Staging buffer of corner heat flows (W), laid out like `force`; allocated in runs with heat.
         heat: Vec<[f64; 4]>,
-        /// Largest number of owned zones in one block chunk.
-        chunk_cap: usize,
+        /// Slots of the owned zones' ring: a power of two, at least 4 and at least the widest reach of a
+        /// piece (`Subdomain::cut_pieces`).
+        ring: usize,
     }
 }
 

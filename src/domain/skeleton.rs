@@ -342,24 +342,7 @@ impl Subdomain {
         let block_of_zone = |l: usize| model.zones.block[zones.global[l] as usize];
         let block_of_gp = |l: usize| model.gridpoints.block[gp.global[l] as usize];
         sub.chunks = block_chunks(zones.n_owned, gp.n_owned, block_of_zone, block_of_gp);
-        let zones = &mut sub.zones;
-        zones.chunk_cap = sub.chunks.iter().map(|c| c.0.len()).max().unwrap_or(0);
-        let staged = zones.chunk_cap + zones.global.len() - zones.n_owned;
-        // One slot more than the slots: a four-wide load of the last corner's three components
-        // (`physics::lanes::gather_forces`) stays inside the buffer.
-        zones.force = vec![[[0.0; 3]; 4]; staged + 1];
-        zones.heat = if physics & HEAT != 0 { vec![[0.0; 4]; staged] } else { Vec::new() };
-        let gp = &mut sub.gp;
-        let mut stage_csr = vec![0u32; gp.zone_csr.len()];
-        for (zr, gr) in &sub.chunks {
-            let entries = gp.zone_start[gr.start] as usize..gp.zone_start[gr.end] as usize;
-            for i in entries {
-                let e = gp.zone_csr[i];
-                stage_csr[i] = (zones.slot((e / 4) as usize, zr.start) * 4) as u32 + e % 4;
-            }
-        }
-        gp.stage_csr = stage_csr;
-        sub.cut_pieces(super::subdomain::PIECE_ZONES);
+        sub.stage(super::subdomain::PIECE_ZONES, physics & HEAT != 0);
         sub
     }
 }

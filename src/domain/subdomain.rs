@@ -201,13 +201,14 @@ impl ZoneFields {
     }
 
     /// Where zone `k`'s corner forces are staged while the block chunk starting at owned zone
-    /// `chunk_start` is stepped: owned zones relative to their chunk, ghost zones after `chunk_cap`.
+    /// `chunk_start` is stepped: owned zones in the ring by their place in the chunk (four zones from a
+    /// multiple of four of it take four consecutive slots), ghost zones after the ring.
     #[inline(always)]
     pub fn slot(&self, k: usize, chunk_start: usize) -> usize {
         if k < self.n_owned {
-            k - chunk_start
+            (k - chunk_start) & (self.ring - 1)
         } else {
-            self.chunk_cap + (k - self.n_owned)
+            self.ring + (k - self.n_owned)
         }
     }
 }
@@ -236,7 +237,38 @@ impl Subdomain {
     /// Cuts the block chunks into the pieces of [`Subdomain::pieces`], of at least `size` zones where the
     /// gridpoints allow ([`PIECE_ZONES`] when built; any size gives the same bits, only cache use changes).
     pub fn cut_pieces(&mut self, size: usize) {
+        let heat = !self.zones.heat.is_empty();
+        self.stage(size, heat);
+    }
+
+    /// Cuts the pieces and sizes the staging to them: the ring as wide as the widest reach of a piece
+    /// (from the earliest owned zone its gridpoints read to its last zone) rounded up to a power of two,
+    /// the buffers (heat flows too with `heat`), and each gather entry's slot (`stage_csr`).
+    pub(super) fn stage(&mut self, size: usize, heat: bool) {
         self.pieces = super::skeleton::pieces(&self.chunks, &self.gp, self.zones.n_owned, size.max(1));
+        let (gp, zones) = (&mut self.gp, &mut self.zones);
+        let n_owned = zones.n_owned;
+        let mut reach = 0;
+        for (_, zr, gr) in &self.pieces {
+            let entries = gp.zone_start[gr.start] as usize..gp.zone_start[gr.end] as usize;
+            let first = gp.zone_csr[entries].iter().map(|&e| (e / 4) as usize).filter(|&k| k < n_owned).min();
+            reach = reach.max(zr.end - first.unwrap_or(zr.start).min(zr.start));
+        }
+        zones.ring = reach.max(4).next_power_of_two();
+        let staged = zones.ring + zones.global.len() - n_owned;
+        // One slot more than the slots: a four-wide load of the last corner's three components
+        // (`physics::lanes::gather_forces`) stays inside the buffer.
+        zones.force = vec![[[0.0; 3]; 4]; staged + 1];
+        zones.heat = if heat { vec![[0.0; 4]; staged] } else { Vec::new() };
+        let mut stage_csr = vec![0u32; gp.zone_csr.len()];
+        for (chunk, _, gr) in &self.pieces {
+            let entries = gp.zone_start[gr.start] as usize..gp.zone_start[gr.end] as usize;
+            for i in entries {
+                let e = gp.zone_csr[i];
+                stage_csr[i] = (zones.slot((e / 4) as usize, *chunk) * 4) as u32 + e % 4;
+            }
+        }
+        gp.stage_csr = stage_csr;
     }
 
     /// The column sets, in [`Entity::ALL`] order.

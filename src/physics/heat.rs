@@ -44,9 +44,9 @@ use crate::laws::joint::flags;
 use crate::model::NONE;
 use crate::physics::Unbalance;
 
-/// Corner heat flows of the zones `range` (W), staged like the corner forces (`ZoneFields::slot`).
-pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::ops::Range<usize>) {
-    let start = range.start;
+/// Corner heat flows of the zones `range` (W; owned zones of the chunk starting at `chunk`, a piece of
+/// it, or ghost zones), staged like the corner forces (`ZoneFields::slot`).
+pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, chunk: usize, range: std::ops::Range<usize>) {
     for i in range {
         let n = z.nodes[i];
         let g = &z.grads(i);
@@ -58,7 +58,7 @@ pub fn compute_zone_heat(z: &mut ZoneFields, temp: &[f64], k: f64, range: std::o
             gt[2] += t * g[c][2];
         }
         let kv = k * z.volume[i];
-        let slot = z.slot(i, start);
+        let slot = z.slot(i, chunk);
         for c in 0..4 {
             z.heat[slot][c] = -kv * (g[c][0] * gt[0] + g[c][1] * gt[1] + g[c][2] * gt[2]);
         }
@@ -196,9 +196,9 @@ pub fn thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut 
     let mut ub = Unbalance::default();
     compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, Some(&sub.gp.temp));
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
-    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
-    for (zr, gr) in sub.chunks.iter().cloned() {
-        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, zr.clone());
+    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned, n_owned..nz);
+    for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, chunk, zr.clone());
         gather_heat(&mut sub.gp, &sub.zones, &sub.sc, measure, gr.clone());
         integrate_temperature(&mut sub.gp, gr, dt, measure, &mut ub);
     }

@@ -107,9 +107,9 @@ fn product(sub: &mut Subdomain, dt: f64) {
     let k = sub.settings.thermal.conductivity;
     compute_contact_heat(&mut sub.sc, &sub.gp.cg_p, &sub.conductance, &sub.flow, None);
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
-    compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, n_owned..nz);
-    for (zr, gr) in sub.chunks.iter().cloned() {
-        compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, zr);
+    compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, n_owned, n_owned..nz);
+    for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+        compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, chunk, zr);
         let (gp, zh) = (&mut sub.gp, sub.zones.heat.as_flattened());
         for g in gr {
             let p = gp.cg_p[g];
@@ -154,9 +154,9 @@ pub fn implicit_thermal_step<T: Transport + ?Sized>(
     let k = sub.settings.thermal.conductivity;
     compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, Some(&sub.gp.temp));
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
-    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
-    for (zr, gr) in sub.chunks.iter().cloned() {
-        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, zr);
+    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned, n_owned..nz);
+    for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, chunk, zr);
         super::heat::gather_heat(&mut sub.gp, &sub.zones, &sub.sc, true, gr);
     }
     diagonal(sub, dt);

@@ -57,9 +57,9 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
         let n_owned_gp = sub.gp.n_owned;
         zones::nodal_volumetric(&mut sub.gp, &sub.zones, 0..n_owned_gp);
         transport.exchange(sub, NODAL_STRAIN);
-        zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, n_owned_zones..nz);
-        for (zr, gr) in sub.chunks.iter().cloned() {
-            zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, zr.clone());
+        zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, n_owned_zones, n_owned_zones..nz);
+        for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+            zones::apply_mixed_strains(&mut sub.zones, &sub.gp.ev, &elastic, chunk, zr.clone());
             integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
             integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
         }

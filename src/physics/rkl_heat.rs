@@ -161,9 +161,9 @@ pub fn rkl_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &
     // Stage 0: the explicit step's flows at Y_0 = T, the fluid's exchange with them.
     compute_contact_heat(&mut sub.sc, &sub.gp.temp, &sub.conductance, &sub.flow, Some(&sub.gp.temp));
     let (n_owned, nz) = (sub.zones.n_owned, sub.zones.nodes.len());
-    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned..nz);
-    for (zr, gr) in sub.chunks.iter().cloned() {
-        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, zr);
+    compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, n_owned, n_owned..nz);
+    for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+        compute_zone_heat(&mut sub.zones, &sub.gp.temp, k, chunk, zr);
         gather_heat(&mut sub.gp, &sub.zones, &sub.sc, measure, gr);
     }
     {
@@ -194,11 +194,11 @@ pub fn rkl_thermal_step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &
     for j in 2..=s {
         transport.exchange(sub, super::implicit_heat::DIRECTION);
         compute_contact_heat(&mut sub.sc, &sub.gp.cg_p, &sub.conductance, &sub.flow, Some(&sub.gp.temp));
-        compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, n_owned..nz);
+        compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, n_owned, n_owned..nz);
         let (mu, nu, mu_t, gamma_t) = (co.mu[j], co.nu[j], co.mu_t[j], co.gamma_t[j]);
         let w = dt * co.c[j - 1];
-        for (zr, gr) in sub.chunks.iter().cloned() {
-            compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, zr);
+        for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+            compute_zone_heat(&mut sub.zones, &sub.gp.cg_p, k, chunk, zr);
             let (gp, zh) = (&mut sub.gp, sub.zones.heat.as_flattened());
             for g in gr {
                 let y = gp.cg_p[g];

@@ -42,11 +42,23 @@ pub fn compute_zone_forces(
     let mut rest = range.clone();
     #[cfg(target_arch = "x86_64")]
     if lanes::available() {
+        let head = lane_start(z, chunk, &range);
+        compute_zone_forces_portable(z, v, elastic, dt, chunk, range.start..head);
         // SAFETY: the processor has AVX (checked at run time); the kernel reads and writes only the
         // zones of `range`, their corners' velocities and their staging slots.
-        rest.start = unsafe { lanes::zone_forces(z, v, elastic, dt, chunk, range) };
+        rest.start = unsafe { lanes::zone_forces(z, v, elastic, dt, chunk, head..range.end) };
     }
     compute_zone_forces_portable(z, v, elastic, dt, chunk, rest);
+}
+
+/// Where the lane kernel may start in `range`: at the first zone four consecutive ring slots follow
+/// (a multiple of four from the chunk's start, `ZoneFields::slot`); ghost zones' slots always follow.
+/// The zones before it go one at a time, with the same bits.
+fn lane_start(z: &ZoneFields, chunk: usize, range: &std::ops::Range<usize>) -> usize {
+    if range.start >= z.n_owned {
+        return range.start;
+    }
+    (range.start + (4 - (range.start - chunk) % 4) % 4).min(range.end)
 }
 
 /// The zone loop of [`compute_zone_forces`] one zone at a time: the reference for the lane kernel
@@ -86,8 +98,10 @@ pub fn zone_forces_large(
     let mut rest = range.clone();
     #[cfg(target_arch = "x86_64")]
     if lanes::available() {
+        let head = lane_start(z, chunk, &range);
+        zone_forces_large_portable(z, x, v, elastic, dt, chunk, range.start..head);
         // SAFETY: the processor has AVX (checked at run time).
-        rest.start = unsafe { lanes::zone_forces_large(z, x, v, elastic, dt, chunk, range) };
+        rest.start = unsafe { lanes::zone_forces_large(z, x, v, elastic, dt, chunk, head..range.end) };
     }
     zone_forces_large_portable(z, x, v, elastic, dt, chunk, rest);
 }
@@ -226,11 +240,16 @@ pub fn nodal_volumetric(
 
 /// Mixed discretisation, pass 3: each zone's volumetric strain increment replaced by the mean of its
 /// corners' nodal values (deviatoric part kept), then the stress update and corner forces.
-pub fn apply_mixed_strains(z: &mut ZoneFields, ev: &[f64], elastic: &Elastic, range: std::ops::Range<usize>) {
-    let start = range.start;
+pub fn apply_mixed_strains(
+    z: &mut ZoneFields,
+    ev: &[f64],
+    elastic: &Elastic,
+    chunk: usize,
+    range: std::ops::Range<usize>,
+) {
     for k in range {
         mixed_stress(z, ev, elastic, k);
-        corner_forces(z, k, start);
+        corner_forces(z, k, chunk);
     }
 }
 
@@ -257,7 +276,8 @@ mod tests {
     fn the_lane_kernel_gives_the_portable_loops_bits() {
         let mut rng = crate::model::rng::SplitMix64(0x2545_f491_4f6c_dd1du64);
         let mut rnd = move || rng.next_f64() * 2.0 - 1.0;
-        let (n_gp, n_owned, n_ghost, cap) = (40usize, 23usize, 7usize, 9usize);
+        // A ring of 16 slots: chunks of 9 owned zones, and a piece starting off the lanes' alignment.
+        let (n_gp, n_owned, n_ghost, ring) = (40usize, 23usize, 7usize, 16usize);
         let nz = n_owned + n_ghost;
         let mut z = ZoneFields {
             nodes: (0..nz)
@@ -267,8 +287,8 @@ mod tests {
             volume: (0..nz).map(|_| (rnd() + 1.5) * 1e-3).collect(),
             stress: (0..nz).map(|_| std::array::from_fn(|_| rnd() * 1e7)).collect(),
             n_owned,
-            chunk_cap: cap,
-            force: vec![[[0.0; 3]; 4]; cap + n_ghost],
+            ring,
+            force: vec![[[0.0; 3]; 4]; ring + n_ghost + 1],
             ..Default::default()
         };
         z.stress[3][1] = -0.0;
@@ -326,8 +346,8 @@ mod tests {
             volume: vec![vol],
             stress: vec![s0],
             n_owned: 1,
-            chunk_cap: 1,
-            force: vec![[[0.0; 3]; 4]],
+            ring: 4,
+            force: vec![[[0.0; 3]; 4]; 5],
             ..Default::default()
         };
         let (mut large, mut small) = (zone(), zone());
