@@ -200,46 +200,29 @@ impl HaloPlan {
         if reads.len() != nparts {
             return Err(PartitionError::InvalidGraph(format!("{} read lists for {nparts} parts", reads.len())));
         }
-        if let Some(&bad) = owner.iter().find(|&&p| p as usize >= nparts) {
-            return Err(PartitionError::InvalidGraph(format!("owner {bad} out of {nparts} parts")));
+        // Each entity's readers (CSR), the reads turned around: then every part is one of a range.
+        let mut start = vec![0usize; owner.len() + 1];
+        for &e in reads.iter().flatten() {
+            if e as usize >= owner.len() {
+                return Err(PartitionError::InvalidGraph(format!("entity {e} has no owner")));
+            }
+            start[e as usize + 1] += 1;
         }
-        let mut parts: Vec<PartPlan> = vec![PartPlan::default(); nparts];
-        for (e, &p) in owner.iter().enumerate() {
-            parts[p as usize].owned.push(e as u32);
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
         }
-        // ghost lists per part, grouped by owner
-        let mut recv_map: Vec<std::collections::BTreeMap<u32, Vec<u32>>> = vec![Default::default(); nparts];
+        let mut fill = start.clone();
+        let mut by = vec![0u32; start[owner.len()]];
         for (p, r) in reads.iter().enumerate() {
-            let mut r = r.clone();
-            r.sort_unstable();
-            r.dedup();
-            for e in r {
-                let o = *owner
-                    .get(e as usize)
-                    .ok_or_else(|| PartitionError::InvalidGraph(format!("entity {e} has no owner")))?;
-                if o as usize != p {
-                    parts[p].ghosts.push(e);
-                    recv_map[p].entry(o).or_default().push(e);
-                }
+            for &e in r {
+                by[fill[e as usize]] = p as u32;
+                fill[e as usize] += 1;
             }
         }
-        let mut sent = vec![false; owner.len()];
-        for (p, m) in recv_map.into_iter().enumerate() {
-            for (o, list) in m {
-                for &e in &list {
-                    sent[e as usize] = true;
-                }
-                parts[o as usize].sends.push((p as u32, list.clone()));
-                parts[p].recvs.push((o, list));
-            }
-        }
-        for part in &mut parts {
-            part.sends.sort_by_key(|s| s.0);
-            let (b, i): (Vec<u32>, Vec<u32>) = part.owned.iter().partition(|&&e| sent[e as usize]);
-            part.boundary = b;
-            part.interior = i;
-        }
-        Ok(Self { first: 0, parts })
+        let readers = |e: u32, put: &mut dyn FnMut(u32)| {
+            by[start[e as usize]..start[e as usize + 1]].iter().for_each(|&p| put(p))
+        };
+        Self::build_range(owner, nparts, 0..nparts, |p| reads[p].clone(), readers)
     }
 
     /// The plans of parts `keep` alone, equal to theirs in [`HaloPlan::build`]: `owner` of every entity,

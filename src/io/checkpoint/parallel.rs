@@ -26,8 +26,9 @@ use crate::model::Model;
 use std::path::{Path, PathBuf};
 
 /// Writes the checkpoint `ck` (its state holds only the clocks) from the owned rows of this rank's
-/// subdomains (`parts`: each one's column sets, its owned rows first), together with every other rank. Rank 0 returns the file, the others `None`; every rank returns
-/// the same error when any rank's write failed.
+/// subdomains (`parts`: each one's column sets, its owned rows first), together with every other rank.
+/// Rank 0 returns the file, the others `None`; every rank returns the same error when any rank's write
+/// failed.
 pub fn write_parallel(
     dir: &Path,
     ck: &Checkpoint,
