@@ -13,6 +13,7 @@
 pub mod columns;
 pub mod exact;
 pub mod fields;
+pub mod forces;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 pub mod plan;
@@ -169,6 +170,10 @@ pub trait Transport {
     /// Refreshes the columns `fields` of this subdomain's ghosts of kind `fields.entity` from their
     /// owners, on that kind's halo plan (nothing when the kind has none).
     fn exchange(&mut self, sub: &mut Subdomain, fields: Fields);
+    /// Sends the corner forces this subdomain's force round keeps for other subdomains' gridpoints and
+    /// puts theirs into its ghost slots (`domain::forces`, on the lists the round had when the transport
+    /// was made; nothing crosses with one subdomain, or without a round).
+    fn exchange_zone_forces(&mut self, _sub: &mut Subdomain) {}
     /// Replaces `r` by its combination over all subdomains (the same result everywhere).
     fn reduce(&mut self, r: &mut Reduction);
     /// Why the run must stop, when a peer has failed (its channels closed).

@@ -342,6 +342,7 @@ pub fn decompose_range(
             model.zones.nodes[z as usize].iter().for_each(|&g| read(g));
             if part[z as usize] as usize != p {
                 l.ghost_zones.push(z);
+                l.ghost_zone_owner.push(part[z as usize]);
             }
         }
         for &k in &scs {
@@ -376,6 +377,7 @@ pub fn decompose_range(
     )?;
     for (i, l) in lists.iter_mut().enumerate() {
         l.ghost_gp = halo.parts[i].ghosts.clone();
+        l.ghost_gp_owner = l.ghost_gp.iter().map(|&g| gp_owner[g as usize]).collect();
     }
     // Flow nodes: owned with their primary sub-contact.
     let net = &model.flow;

@@ -258,6 +258,7 @@ impl Subdomain {
             thermal_iterations: 0,
             chunks: Vec::new(),
             pieces: Vec::new(),
+            round: None,
         };
         // Scratch zeroed, for every declared column of the physics in use.
         for e in Entity::ALL {

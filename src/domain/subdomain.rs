@@ -111,6 +111,9 @@ pub struct Subdomain {
     /// velocity they changed. A block of a few thousand zones is one piece; one of a million is
     /// hundreds, where the staged forces of a whole block would not stay in cache until its gather.
     pub pieces: Vec<(usize, std::ops::Range<usize>, std::ops::Range<usize>)>,
+    /// The force round of `mechanics.ghost_zones = "receive"` (`domain::forces`): `None` when the
+    /// subdomain computes its ghost zones.
+    pub round: Option<super::forces::ForceRound>,
 }
 
 /// Zones in a piece of [`Subdomain::pieces`]: their staged corner forces (96 B a zone) and the
@@ -157,6 +160,10 @@ pub struct Lists {
     pub owned_zones: Vec<u32>,
     /// Zones computed here but owned elsewhere.
     pub ghost_zones: Vec<u32>,
+    /// The owning subdomain of each ghost zone.
+    pub ghost_zone_owner: Vec<u32>,
+    /// The owning subdomain of each ghost gridpoint.
+    pub ghost_gp_owner: Vec<u32>,
     /// Owned sub-contacts.
     pub owned_sc: Vec<u32>,
     /// Sub-contacts computed here but owned elsewhere.
@@ -269,6 +276,24 @@ impl Subdomain {
             }
         }
         gp.stage_csr = stage_csr;
+        self.plan_round();
+    }
+
+    /// The force round's tables for the staging just made, and the kept copies' room after the ghost
+    /// slots (then the slot a four-wide load may touch).
+    fn plan_round(&mut self) {
+        let Some(round) = &mut self.round else { return };
+        let kept = round.plan(&self.gp, &self.zones, &self.pieces);
+        let staged = self.zones.ring + self.zones.global.len() - self.zones.n_owned;
+        self.zones.force.resize(staged + kept.div_ceil(4) + 1, [[0.0; 3]; 4]);
+    }
+
+    /// From now on, the corner forces of the ghost zones are received from their owners instead of
+    /// computed here (`domain::forces`), `gp_owner` and `zone_owner` the owners of the ghost gridpoints
+    /// and zones (`Lists`). Before the transports are made: they take the round's messages.
+    pub fn receive_ghost_forces(&mut self, gp_owner: Vec<u32>, zone_owner: Vec<u32>) {
+        self.round = Some(super::forces::ForceRound::new(gp_owner, zone_owner));
+        self.plan_round();
     }
 
     /// The column sets, in [`Entity::ALL`] order.

@@ -35,9 +35,31 @@ struct RecvLink {
     back: Sender<Vec<f64>>,
 }
 
-/// The links of one entity kind's halo plan.
+/// What a set of links carries: named columns of one entity kind on its halo plan, or the corner
+/// forces of the force round (`domain::forces`), three numbers an entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Carries {
+    Columns(Entity),
+    ZoneForces,
+}
+
+impl Carries {
+    /// Its place in the message tags: the entity kinds', then the force round's.
+    fn index(self) -> usize {
+        match self {
+            Carries::Columns(e) => e.index(),
+            Carries::ZoneForces => Entity::ALL.len(),
+        }
+    }
+}
+
+/// The packing of one exchange: rows of a link into a buffer, and back.
+type Pack<'a> = &'a dyn Fn(&Subdomain, &[u32], &mut Vec<f64>);
+type Unpack<'a> = &'a dyn Fn(&mut Subdomain, &[u32], &[f64]);
+
+/// The links of one entity kind's halo plan, or of the force round.
 struct Links {
-    entity: Entity,
+    carries: Carries,
     sends: Vec<SendLink>,
     recvs: Vec<RecvLink>,
     remote_sends: Vec<RemoteLink>,
@@ -96,19 +118,25 @@ impl ThreadTransport {
                 leader: id == first,
             })
             .collect();
-        // One tag per entity kind and ordered pair of subdomains (0 is the gathers').
-        let tag = |e: Entity, p: usize, q: usize| 1 + ((e.index() * n + p) * n + q) as i64;
-        for (entity, halo) in &dec.halos {
+        // One tag per entity kind (and the force round) and ordered pair of subdomains (0 is the
+        // gathers').
+        let tag = |c: Carries, p: usize, q: usize| {
+            i32::try_from(1 + ((c.index() * n + p) * n + q) as i64).unwrap_or(i32::MAX)
+        };
+        let add_links = |ts: &mut Vec<ThreadTransport>, carries: Carries| {
             for t in ts.iter_mut() {
                 t.links.push(Links {
-                    entity: *entity,
+                    carries,
                     sends: Vec::new(),
                     recvs: Vec::new(),
                     remote_sends: Vec::new(),
                     remote_recvs: Vec::new(),
                 });
             }
-            let li = ts[0].links.len() - 1;
+            ts[0].links.len() - 1
+        };
+        for (entity, halo) in &dec.halos {
+            let li = add_links(&mut ts, Carries::Columns(*entity));
             let e = entity.index();
             // Every link has an end here: the sends of this rank's subdomains, and their receives
             // from another rank's (the sender's list: `HaloPlan` pairs them).
@@ -125,7 +153,7 @@ impl ThreadTransport {
                 let link = |side: usize, peer: usize| RemoteLink {
                     local: locals(subs[side - first].sets()[e], gids),
                     rank: rank_of(peer),
-                    tag: i32::try_from(tag(*entity, p, q)).unwrap_or(i32::MAX),
+                    tag: tag(Carries::Columns(*entity), p, q),
                     buf: Vec::with_capacity(8 * gids.len()),
                 };
                 match (here(p), here(q)) {
@@ -140,6 +168,45 @@ impl ThreadTransport {
                     }
                     (true, false) => ts[p - first].links[li].remote_sends.push(link(p, q)),
                     (false, true) => ts[q - first].links[li].remote_recvs.push(link(q, p)),
+                    (false, false) => {}
+                }
+            }
+        }
+        // The force round: each end's entries from its own round, in the order both derive.
+        let round = |p: usize| subs[p - first].round.as_ref();
+        if subs.iter().any(|s| s.round.is_some()) {
+            let li = add_links(&mut ts, Carries::ZoneForces);
+            let find = |list: &[(u32, Vec<u32>)], peer: usize| {
+                list.iter().find(|l| l.0 as usize == peer).map(|l| l.1.clone()).unwrap_or_default()
+            };
+            let mut links: Vec<(usize, usize)> = Vec::new();
+            for p in mine.clone() {
+                let Some(r) = round(p) else { continue };
+                links.extend(r.sends.iter().map(|l| (p, l.0 as usize)));
+                links.extend(r.recvs.iter().filter(|l| !here(l.0 as usize)).map(|l| (l.0 as usize, p)));
+            }
+            links.sort_unstable();
+            for (p, q) in links {
+                let sent = || round(p).map(|r| find(&r.sends, q)).unwrap_or_default();
+                let received = || round(q).map(|r| find(&r.recvs, p)).unwrap_or_default();
+                let remote = |local: Vec<u32>, peer: usize| RemoteLink {
+                    buf: Vec::with_capacity(3 * local.len()),
+                    local,
+                    rank: rank_of(peer),
+                    tag: tag(Carries::ZoneForces, p, q),
+                };
+                match (here(p), here(q)) {
+                    (true, true) => {
+                        let (send_local, recv_local) = (sent(), received());
+                        debug_assert_eq!(send_local.len(), recv_local.len(), "force round {p} -> {q}");
+                        let (dtx, drx) = bounded::<Vec<f64>>(1);
+                        let (btx, brx) = bounded::<Vec<f64>>(1);
+                        let _ = btx.send(Vec::with_capacity(3 * send_local.len()));
+                        ts[p - first].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
+                        ts[q - first].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
+                    }
+                    (true, false) => ts[p - first].links[li].remote_sends.push(remote(sent(), q)),
+                    (false, true) => ts[q - first].links[li].remote_recvs.push(remote(received(), p)),
                     (false, false) => {}
                 }
             }
@@ -161,7 +228,61 @@ impl ThreadTransport {
 
     /// The largest tag [`ThreadTransport::create`] gives `n` subdomains.
     pub fn largest_tag(n: usize) -> i64 {
-        (Entity::ALL.len() * n * n) as i64
+        ((Entity::ALL.len() + 1) * n * n) as i64
+    }
+
+    /// One exchange on the links that carry `carries`: every local send, the links to other ranks all
+    /// at once, then every local receive, `lanes` numbers an entry.
+    fn swap(&mut self, carries: Carries, sub: &mut Subdomain, lanes: usize, pack: Pack, unpack: Unpack) {
+        if self.failed.is_some() {
+            return;
+        }
+        let Some(links) = self.links.iter_mut().find(|l| l.carries == carries) else { return };
+        let mut failed = None;
+        for link in &links.sends {
+            let Ok(mut buf) = link.back.recv() else {
+                failed = Some("halo send");
+                break;
+            };
+            buf.clear();
+            pack(sub, &link.local, &mut buf);
+            if link.data.send(buf).is_err() {
+                failed = Some("halo send");
+                break;
+            }
+        }
+        // Links to other ranks: all sent and received at once (a rank that dies aborts the job).
+        if let (None, Some(ranks)) = (failed, &self.ranks) {
+            if !links.remote_sends.is_empty() || !links.remote_recvs.is_empty() {
+                for link in links.remote_sends.iter_mut() {
+                    link.buf.clear();
+                    pack(sub, &link.local, &mut link.buf);
+                }
+                for link in links.remote_recvs.iter_mut() {
+                    link.buf.resize(link.local.len() * lanes, 0.0);
+                }
+                ranks.exchange(&links.remote_sends, &mut links.remote_recvs);
+                for link in &links.remote_recvs {
+                    unpack(sub, &link.local, &link.buf);
+                }
+            }
+        }
+        if failed.is_none() {
+            for link in &links.recvs {
+                let Ok(buf) = link.data.recv() else {
+                    failed = Some("halo receive");
+                    break;
+                };
+                unpack(sub, &link.local, &buf);
+                // The buffer goes back for the sender's next exchange. A sender that has stopped since
+                // (an error every subdomain meets at this step) needs it no more: the data arrived, so
+                // this is no failure; a sender that died shows at the next send or receive.
+                let _ = link.back.send(buf);
+            }
+        }
+        if let Some(w) = failed {
+            self.fail(w);
+        }
     }
 
     fn fail(&mut self, what: &str) {
@@ -173,57 +294,27 @@ impl ThreadTransport {
 
 impl Transport for ThreadTransport {
     fn exchange(&mut self, sub: &mut Subdomain, fields: Fields) {
-        if self.failed.is_some() {
-            return;
-        }
-        let Some(links) = self.links.iter_mut().find(|l| l.entity == fields.entity) else { return };
         let e = fields.entity.index();
-        let mut failed = None;
-        for link in &links.sends {
-            let Ok(mut buf) = link.back.recv() else {
-                failed = Some("halo send");
-                break;
-            };
-            buf.clear();
-            columns::pack(sub.sets()[e], fields, &link.local, &mut buf);
-            if link.data.send(buf).is_err() {
-                failed = Some("halo send");
-                break;
+        let lanes = fields.lanes(sub.sets()[e].infos());
+        let pack = |s: &Subdomain, local: &[u32], buf: &mut Vec<f64>| columns::pack(s.sets()[e], fields, local, buf);
+        let unpack = |s: &mut Subdomain, local: &[u32], buf: &[f64]| {
+            columns::unpack(s.set_mut(fields.entity), fields, local, buf)
+        };
+        self.swap(Carries::Columns(fields.entity), sub, lanes, &pack, &unpack);
+    }
+
+    fn exchange_zone_forces(&mut self, sub: &mut Subdomain) {
+        let pack = |s: &Subdomain, local: &[u32], buf: &mut Vec<f64>| {
+            let f = s.zones.force.as_flattened();
+            local.iter().for_each(|&k| buf.extend_from_slice(&f[k as usize]));
+        };
+        let unpack = |s: &mut Subdomain, local: &[u32], buf: &[f64]| {
+            let f = s.zones.force.as_flattened_mut();
+            for (&k, c) in local.iter().zip(buf.chunks_exact(3)) {
+                f[k as usize] = [c[0], c[1], c[2]];
             }
-        }
-        // Links to other ranks: all sent and received at once (a rank that dies aborts the job).
-        if let (None, Some(ranks)) = (failed, &self.ranks) {
-            if !links.remote_sends.is_empty() || !links.remote_recvs.is_empty() {
-                let lanes = fields.lanes(sub.sets()[e].infos());
-                for link in links.remote_sends.iter_mut() {
-                    link.buf.clear();
-                    columns::pack(sub.sets()[e], fields, &link.local, &mut link.buf);
-                }
-                for link in links.remote_recvs.iter_mut() {
-                    link.buf.resize(link.local.len() * lanes, 0.0);
-                }
-                ranks.exchange(&links.remote_sends, &mut links.remote_recvs);
-                for link in &links.remote_recvs {
-                    columns::unpack(sub.set_mut(fields.entity), fields, &link.local, &link.buf);
-                }
-            }
-        }
-        if failed.is_none() {
-            for link in &links.recvs {
-                let Ok(buf) = link.data.recv() else {
-                    failed = Some("halo receive");
-                    break;
-                };
-                columns::unpack(sub.set_mut(fields.entity), fields, &link.local, &buf);
-                // The buffer goes back for the sender's next exchange. A sender that has stopped since
-                // (an error every subdomain meets at this step) needs it no more: the data arrived, so
-                // this is no failure; a sender that died shows at the next send or receive.
-                let _ = link.back.send(buf);
-            }
-        }
-        if let Some(w) = failed {
-            self.fail(w);
-        }
+        };
+        self.swap(Carries::ZoneForces, sub, 3, &pack, &unpack);
     }
 
     fn reduce(&mut self, r: &mut Reduction) {

@@ -49,6 +49,10 @@ stage_times! {
     /// work that replaces a reverse exchange of partial forces; mechanical steps without the mixed
     /// discretisation).
     ghost_zones,
+    /// The force round (`mechanics.ghost_zones = "receive"`, `domain::forces`; absent otherwise): the
+    /// ghost zones' corner forces received from their owners, including waiting for them.
+    #[serde(skip_serializing_if = "is_zero")]
+    force_round,
     /// A second exchange round after the forward one (`granite bench --second-round` only; absent
     /// otherwise): x, v and temp sent again, unchanged, to the same neighbours — the measured price of the
     /// extra message round a reverse exchange of partial forces would add.

@@ -388,6 +388,13 @@ pub struct SubdomainSummary {
     pub ghost_subcontacts: Vec<usize>,
     /// Gridpoints sent per step by each subdomain (6 numbers each).
     pub halo_sent: Vec<usize>,
+    /// How the ghost zones' corner forces reach the gridpoints they act on (`mechanics.ghost_zones`
+    /// as run): `"compute"` (each subdomain computes its ghost zones) or `"receive"` (their owners
+    /// send them, `forces_sent` corner forces of 3 numbers per step and subdomain).
+    pub ghost_forces: &'static str,
+    /// Corner forces sent per step by each subdomain with `ghost_forces = "receive"` (empty otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub forces_sent: Vec<usize>,
     /// Work per subdomain: zones + sub-contacts computed.
     pub cost: Vec<u64>,
     /// Max over mean cost.
@@ -413,13 +420,15 @@ pub struct SubdomainRecord {
     pub sc: [usize; 2],
     /// Gridpoints sent per halo exchange (to every neighbour, summed).
     pub halo_sent: usize,
+    /// Corner forces sent per step by the force round (`domain::forces`), `None` without one.
+    pub forces_sent: Option<usize>,
     /// Wall seconds per stage of the step.
     pub timers: crate::domain::timers::StageTimes,
 }
 
 impl SubdomainRecord {
     /// Words of [`SubdomainRecord::to_words`].
-    pub const WORDS: usize = 8 + crate::domain::timers::StageTimes::N;
+    pub const WORDS: usize = 9 + crate::domain::timers::StageTimes::N;
 
     /// The record of a subdomain of `dec`, one of those planned here.
     pub fn of(s: &Subdomain, dec: &crate::domain::plan::Decomposition) -> Self {
@@ -430,6 +439,7 @@ impl SubdomainRecord {
             zones: [s.zones.n_owned, s.zones.global.len()],
             sc: [s.sc.n_owned, s.sc.global.len()],
             halo_sent: plan.map(|h| h.sends.iter().map(|s| s.1.len()).sum()).unwrap_or(0),
+            forces_sent: s.round.as_ref().map(|r| r.sends.iter().map(|s| s.1.len()).sum()),
             timers: s.timers,
         }
     }
@@ -438,7 +448,7 @@ impl SubdomainRecord {
     pub fn to_words(&self) -> [f64; Self::WORDS] {
         let w = |n: usize| f64::from_bits(n as u64);
         let mut out = [0.0; Self::WORDS];
-        out[..8].copy_from_slice(&[
+        out[..9].copy_from_slice(&[
             w(self.id),
             w(self.gp[0]),
             w(self.gp[1]),
@@ -447,8 +457,10 @@ impl SubdomainRecord {
             w(self.sc[0]),
             w(self.sc[1]),
             w(self.halo_sent),
+            // None as all ones: a count cannot reach it.
+            w(self.forces_sent.unwrap_or(usize::MAX)),
         ]);
-        out[8..].copy_from_slice(&self.timers.to_words());
+        out[9..].copy_from_slice(&self.timers.to_words());
         out
     }
 
@@ -461,7 +473,8 @@ impl SubdomainRecord {
             zones: [n(3), n(4)],
             sc: [n(5), n(6)],
             halo_sent: n(7),
-            timers: crate::domain::timers::StageTimes::from_words(&w[8..]),
+            forces_sent: Some(n(8)).filter(|&k| k != usize::MAX),
+            timers: crate::domain::timers::StageTimes::from_words(&w[9..]),
         }
     }
 }
@@ -482,6 +495,8 @@ impl SubdomainSummary {
             owned_subcontacts: subs.iter().map(|s| s.sc[0]).collect(),
             ghost_subcontacts: subs.iter().map(|s| s.sc[1] - s.sc[0]).collect(),
             halo_sent: subs.iter().map(|s| s.halo_sent).collect(),
+            ghost_forces: if subs.iter().any(|s| s.forces_sent.is_some()) { "receive" } else { "compute" },
+            forces_sent: subs.iter().filter_map(|s| s.forces_sent).collect(),
             cost,
             imbalance: if mean > 0.0 { max / mean } else { 1.0 },
             // Ghosts over owned gridpoints, summed over subdomains.

@@ -74,23 +74,63 @@ pub fn gather_forces_portable(
 ) {
     let zf = zones.force.as_flattened();
     for g in range {
-        let mut f = gp.load[g] + gravity * gp.real_mass[g];
-        let mut mag = if measure { f.norm() } else { 0.0 };
-        for &e in &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize] {
-            let c = zf[e as usize];
-            let c = Vec3::new(c[0], c[1], c[2]);
-            f += c;
-            if measure {
-                mag += c.norm();
-            }
+        let entries = &gp.stage_csr[gp.zone_start[g] as usize..gp.zone_start[g + 1] as usize];
+        let (f, mag) = gather_one(gp, zf, entries, sc, gravity, measure, g);
+        gp.force[g] = f;
+        if measure {
+            gp.scale[g] = mag;
         }
-        for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
-            let c = sc.force[s as usize] * w;
-            f += c;
-            if measure {
-                mag += c.norm();
-            }
+    }
+}
+
+/// The force on gridpoint `g` and, with `measure`, the sum of its contributions' magnitudes: its load
+/// and weight, the staged corner forces `entries` of `zf` (in gather order), then its sub-contacts'.
+#[inline(always)]
+fn gather_one(
+    gp: &GridpointFields,
+    zf: &[[f64; 3]],
+    entries: &[u32],
+    sc: &SubContactFields,
+    gravity: Vec3,
+    measure: bool,
+    g: usize,
+) -> (Vec3, f64) {
+    let mut f = gp.load[g] + gravity * gp.real_mass[g];
+    let mut mag = if measure { f.norm() } else { 0.0 };
+    for &e in entries {
+        let c = zf[e as usize];
+        let c = Vec3::new(c[0], c[1], c[2]);
+        f += c;
+        if measure {
+            mag += c.norm();
         }
+    }
+    for &(s, w) in &gp.sc_csr[gp.sc_start[g] as usize..gp.sc_start[g + 1] as usize] {
+        let c = sc.force[s as usize] * w;
+        f += c;
+        if measure {
+            mag += c.norm();
+        }
+    }
+    (f, mag)
+}
+
+/// [`gather_forces`] of the late gridpoints of a force round (`domain::forces`), once the ghost zones'
+/// forces have arrived: each through its own entries (kept copies and received slots), in the order
+/// of the other gridpoints' lists, with the same operations as [`gather_forces_portable`] (which the
+/// lane version's bits equal).
+pub fn gather_late(
+    gp: &mut GridpointFields,
+    zones: &ZoneFields,
+    sc: &SubContactFields,
+    gravity: Vec3,
+    measure: bool,
+    round: &crate::domain::forces::ForceRound,
+) {
+    let zf = zones.force.as_flattened();
+    let late = round.late.iter().flat_map(|r| r.clone());
+    for (i, g) in late.enumerate() {
+        let (f, mag) = gather_one(gp, zf, round.late_entries(i), sc, gravity, measure, g);
         gp.force[g] = f;
         if measure {
             gp.scale[g] = mag;

@@ -38,8 +38,9 @@ pub fn refresh_contact_forces(sub: &mut Subdomain) {
 }
 
 /// One explicit step: ghost zones; then block by block the owned zones' forces, the gather into that
-/// block's gridpoints (with the contact forces of the previous step's end) and their integration; rigid
-/// bodies; forward halo (kinematics of ghosts); then the joint laws on the motion just made, which give
+/// block's gridpoints (with the contact forces of the previous step's end) and their integration (with a
+/// force round, `domain::forces`, no ghost zone: the owned zones piece by piece, the round's message,
+/// then the late gridpoints); rigid bodies; forward halo (kinematics of ghosts); then the joint laws on the motion just made, which give
 /// the contact forces of the next step. Every force is computed from the velocities of the previous half
 /// step, so the block order changes nothing but cache use. With `measure`, returns this subdomain's part of the unbalance; the
 /// caller reduces it across subdomains.
@@ -72,12 +73,34 @@ pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measu
                 zones::compute_zone_forces(z, &gp.v, &elastic, dt, chunk, range);
             }
         };
-        zone_forces(&mut sub.zones, &sub.gp, n_owned_zones, n_owned_zones..nz);
-        sub.timers.ghost_zones += t1.elapsed().as_secs_f64();
-        for (chunk, zr, gr) in sub.pieces.iter().cloned() {
-            zone_forces(&mut sub.zones, &sub.gp, chunk, zr);
-            integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
-            integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
+        if let Some(round) = sub.round.take() {
+            // The ghost zones' forces come from their owners: each piece copies out of the ring what
+            // must outlive it and moves its gridpoints but the late ones, which wait for the message.
+            let mut next = 0;
+            for (p, (chunk, zr, _)) in sub.pieces.iter().cloned().enumerate() {
+                zone_forces(&mut sub.zones, &sub.gp, chunk, zr.clone());
+                next = round.copy_out(&mut sub.zones, chunk, zr.end, next);
+                for gr in round.early(p).iter().cloned() {
+                    integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
+                    integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
+                }
+            }
+            let t = Instant::now();
+            transport.exchange_zone_forces(sub);
+            sub.timers.force_round += t.elapsed().as_secs_f64();
+            integrate::gather_late(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, &round);
+            for gr in round.late.iter().cloned() {
+                integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
+            }
+            sub.round = Some(round);
+        } else {
+            zone_forces(&mut sub.zones, &sub.gp, n_owned_zones, n_owned_zones..nz);
+            sub.timers.ghost_zones += t1.elapsed().as_secs_f64();
+            for (chunk, zr, gr) in sub.pieces.iter().cloned() {
+                zone_forces(&mut sub.zones, &sub.gp, chunk, zr);
+                integrate::gather_forces(&mut sub.gp, &sub.zones, &sub.sc, gravity, measure, gr.clone());
+                integrate::integrate_gridpoints(&mut sub.gp, gr, alpha, dt, measure, reset, &mut ub);
+            }
         }
     }
     let kinetic = sub.settings.kinetic_bodies;

@@ -107,6 +107,7 @@ impl Simulation {
                 )));
             }
         }
+        let receive = self.receives_ghost_forces(&dec, ranks);
         let t1 = std::time::Instant::now();
         self.setup.setup_partition = (t1 - t0).as_secs_f64();
         let mine = dec.planned();
@@ -119,6 +120,9 @@ impl Simulation {
                 let mut s = Subdomain::skeleton(&self.model, &self.state, l, p as u32, damping, physics);
                 s.settings.kinetic_bodies =
                     self.scenario.mechanics.body_damping == crate::scenario::BodyDamping::Kinetic;
+                if receive {
+                    s.receive_ghost_forces(l.ghost_gp_owner.clone(), l.ghost_zone_owner.clone());
+                }
                 s
             })
             .collect();
@@ -148,6 +152,35 @@ impl Simulation {
                 (self.setup.setup_partition, self.setup.setup_assemble, self.setup.setup_state);
         }
         Ok((dec, subs, read))
+    }
+
+    /// Whether the subdomains of `dec` receive their ghost zones' forces (`mechanics.ghost_zones`,
+    /// `domain::forces`): asked for, or under `auto` when the ghost zones are at least
+    /// [`GhostZones::RECEIVE_FROM`](crate::scenario::GhostZones::RECEIVE_FROM) of the owned ones over
+    /// every subdomain (summed over the ranks) and the discretisation is not mixed. Never with one
+    /// subdomain.
+    fn receives_ghost_forces(&self, dec: &Decomposition, ranks: Option<&dyn Ranks>) -> bool {
+        use crate::scenario::GhostZones;
+        let m = &self.scenario.mechanics;
+        if dec.len() <= 1 || m.mixed {
+            return false;
+        }
+        match m.ghost_zones {
+            GhostZones::Compute => false,
+            GhostZones::Receive => true,
+            GhostZones::Auto => {
+                let mut zones = [0u64; 2];
+                for p in dec.planned() {
+                    let l = dec.list(p);
+                    zones[0] += l.ghost_zones.len() as u64;
+                    zones[1] += l.owned_zones.len() as u64;
+                }
+                if let Some(r) = ranks {
+                    r.sum_u64(&mut zones);
+                }
+                zones[1] > 0 && zones[0] as f64 >= GhostZones::RECEIVE_FROM * zones[1] as f64
+            }
+        }
     }
 
     /// The end of a run on MPI ranks: every rank sends its subdomains' records to rank 0, then streams

@@ -358,6 +358,31 @@ pub struct MechanicsSpec {
     /// Damping of free rigid bodies: `kinetic` (default: local damping, and the velocities reset when
     /// the body's kinetic energy passes a peak) or `local` (local damping only).
     pub body_damping: BodyDamping,
+    /// How a subdomain has the corner forces of the zones another subdomain owns at its gridpoints:
+    /// `auto` (default: `receive` once the ghost zones are 15 % of the owned ones), `compute` or
+    /// `receive`. The same bits either way; not compared at a restart.
+    pub ghost_zones: GhostZones,
+}
+
+/// How the corner forces of ghost zones reach the owned gridpoints they touch (`mechanics.ghost_zones`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum GhostZones {
+    /// `Receive` when the ghost zones are at least [`GhostZones::RECEIVE_FROM`] of the owned zones over
+    /// every subdomain (and the discretisation is not mixed), else `Compute`.
+    #[default]
+    Auto,
+    /// Every subdomain computes its ghost zones again from identical inputs (one message round a step).
+    Compute,
+    /// The owner of a zone sends the corner forces at other subdomains' gridpoints (a second message
+    /// round a step, no ghost zone computed in a mechanical step).
+    Receive,
+}
+
+impl GhostZones {
+    /// Ghost over owned zones from which `auto` receives: the break-even of the projection in
+    /// `benches/README.md` (the redundant work against a second message round).
+    pub const RECEIVE_FROM: f64 = 0.15;
 }
 
 /// How free rigid bodies are damped.
@@ -384,6 +409,7 @@ impl Default for MechanicsSpec {
             mixed: false,
             large_strain: false,
             body_damping: BodyDamping::Kinetic,
+            ghost_zones: GhostZones::Auto,
         }
     }
 }

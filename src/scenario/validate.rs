@@ -316,6 +316,13 @@ impl Scenario {
                  gradients); set one of them to false",
             ));
         }
+        if m.mixed && m.ghost_zones == super::GhostZones::Receive {
+            return Err(PathError::new(
+                "mechanics.ghost_zones",
+                "ghost_zones = \"receive\" cannot yet be combined with mixed = true (the nodal means need every \
+                 zone at a gridpoint); use \"auto\" or \"compute\"",
+            ));
+        }
         if m.large_strain && self.model.rigid {
             return Err(PathError::new(
                 "mechanics.large_strain",
