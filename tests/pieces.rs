@@ -118,3 +118,54 @@ fn any_piece_size_gives_the_same_conduction_bits() {
         }
     }
 }
+
+/// With the ghost zones' forces received (`mechanics.ghost_zones = "receive"`, `domain::forces`) each
+/// piece copies out of the ring the forces that must outlive it, and the late gridpoints move after the
+/// round: on 3 subdomains any piece size must give the bits of one subdomain.
+#[test]
+fn any_piece_size_gives_the_same_bits_with_received_ghost_forces() {
+    let bits = |parts: usize, size: usize| -> Vec<u64> {
+        let text = granite::bench::single_block_text(6000, 10);
+        let sets = ["mechanics.ghost_zones=receive".to_string()];
+        let (sc, src) = granite::scenario::load_str("pieces", &text, &sets).expect("loads");
+        let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
+        let (dec, mut subs) = sim.decompose(parts).expect("splits");
+        let top = sim.model.gridpoints.pos.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+        for sub in &mut subs {
+            assert_eq!(sub.round.is_some(), parts > 1, "the round where there are ghost zones");
+            sub.cut_pieces(size);
+            for k in 0..sub.gp.n_owned {
+                if sub.gp.x[k].z < 1e-9 {
+                    sub.gp.fix[k] = 0b111;
+                } else if sub.gp.x[k].z > top - 1e-9 {
+                    sub.gp.fix[k] = 0b100;
+                    sub.gp.vfix[k].z = -1e-3;
+                }
+            }
+        }
+        let outcomes = granite::domain::run_subdomains(&dec, subs, None::<()>, None, |sub, t, _| {
+            for n in 0..200 {
+                granite::physics::step(sub, t, n % 10 == 0);
+            }
+            Ok(())
+        });
+        let (mut gps, mut zones) = (Vec::new(), Vec::new());
+        for o in outcomes {
+            let (sub, ()) = o.expect("steps");
+            for k in 0..sub.gp.n_owned {
+                let (x, v) = (sub.gp.x[k], sub.gp.v[k]);
+                gps.push((sub.gp.global[k], [x.x, x.y, x.z, v.x, v.y, v.z].map(f64::to_bits)));
+            }
+            for k in 0..sub.zones.n_owned {
+                zones.push((sub.zones.global[k], sub.zones.stress[k].map(f64::to_bits)));
+            }
+        }
+        gps.sort_unstable();
+        zones.sort_unstable();
+        gps.iter().flat_map(|g| g.1).chain(zones.iter().flat_map(|z| z.1)).collect()
+    };
+    let whole = bits(1, usize::MAX);
+    for size in [1, 37, 2048, usize::MAX] {
+        assert!(bits(3, size) == whole, "3 subdomains, pieces of {size} zones: not one subdomain's bits");
+    }
+}

@@ -559,3 +559,29 @@ fn restart_under_large_strain_is_bitwise_and_a_switch_of_formulation_is_refused(
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("mechanics.large_strain: checkpoint true, scenario false"), "{err}");
 }
+
+/// How the ghost zones' forces arrive (`mechanics.ghost_zones`) changes no bit, so a restart may switch
+/// it: a checkpoint written computing them on 2 threads continues receiving them on 3, and one written
+/// receiving them on 3 continues computing them on 2 — the one-thread run's state hash and history both
+/// times.
+#[test]
+fn a_restart_may_switch_how_ghost_forces_arrive() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let reference = common::scratch("ghost-switch-ref");
+    let s_ref = sim(&path).run(&reference, granite::run::Progress::Off, 1).expect("reference run");
+    let h_ref = std::fs::read(reference.join("history.csv")).expect("history");
+    for (first_mode, a, then_mode, b) in [("compute", 2, "receive", 3), ("receive", 3, "compute", 2)] {
+        let first = common::scratch(&format!("ghost-switch-{first_mode}"));
+        let set = |m: &str| format!("mechanics.ghost_zones={m}");
+        let s1 = sim_with(&path, &[&set(first_mode)]).run_with(&first, &opts(a, Some(400), None)).expect("first");
+        assert_eq!(s1.subdomains.ghost_forces, first_mode);
+        let ck = checkpoint::list(&first.join("checkpoints")).expect("list")[0].clone();
+        let second = common::scratch(&format!("ghost-switch-{first_mode}-then"));
+        std::fs::copy(first.join("history.csv"), second.join("history.csv")).expect("copy");
+        let s2 = sim_with(&path, &[&set(then_mode)]).run_with(&second, &opts(b, None, Some(ck))).expect("restart");
+        assert_eq!(s2.subdomains.ghost_forces, then_mode);
+        assert_eq!(s2.state_hash, s_ref.state_hash, "{first_mode} on {a} then {then_mode} on {b}");
+        let h2 = std::fs::read(second.join("history.csv")).expect("history");
+        assert!(h2 == h_ref, "history after {first_mode} on {a} then {then_mode} on {b}");
+    }
+}

@@ -233,3 +233,55 @@ apply = [{ group = "bottom", kind = "fixed" }]
         }
     }
 }
+
+/// `mechanics.ghost_zones = "receive"` (`domain::forces`): no subdomain computes a zone it does not own;
+/// each owner sends the corner forces at other subdomains' gridpoints, every step. The bits must be
+/// one subdomain's — `state_hash` and `history.csv` — on 2 and 3 subdomains, in small and large strain,
+/// with the round reported (its forces sent, its time) and no ghost zone computed.
+#[test]
+fn received_ghost_forces_give_the_bits_of_one_subdomain() {
+    let file = common::scenario_path("blocks_shear.toml");
+    for large in ["mechanics.large_strain=false", "mechanics.large_strain=true"] {
+        let one = common::scratch(&format!("receive-1-{large}"));
+        let (_, s1) = common::run_threads(&file, &[large, "mechanics.ghost_zones=receive"], &one, 1);
+        assert_eq!(s1.subdomains.ghost_forces, "compute", "one subdomain has no ghost zone");
+        let h1 = std::fs::read(one.join("history.csv")).expect("history");
+        for t in [2usize, 3] {
+            let out = common::scratch(&format!("receive-{t}-{large}"));
+            let (_, s) = common::run_threads(&file, &[large, "mechanics.ghost_zones=receive"], &out, t);
+            let d = &s.subdomains;
+            assert_eq!((d.count, d.ghost_forces), (t, "receive"));
+            assert!(d.ghost_zones.iter().all(|&z| z > 0), "ghost zones there are: {:?}", d.ghost_zones);
+            assert!(d.forces_sent.len() == t && d.forces_sent.iter().all(|&f| f > 0), "{:?}", d.forces_sent);
+            for st in &d.stage_seconds {
+                assert!(st.force_round > 0.0 && st.ghost_zones == 0.0, "{st:?}");
+            }
+            assert_eq!(s.state_hash, s1.state_hash, "{t} subdomains, {large}");
+            let h = std::fs::read(out.join("history.csv")).expect("history");
+            assert!(h == h1, "history.csv differs on {t} subdomains, {large}");
+        }
+    }
+}
+
+/// Under `auto` (the default) the subdomains receive their ghost zones' forces exactly when the ghost
+/// zones are at least 15 % of the owned ones over the model, and compute them below; the jointed box
+/// crosses that line between 4 and 7 subdomains. `receive` with the mixed discretisation is refused.
+#[test]
+fn auto_receives_ghost_forces_from_fifteen_percent_ghost_zones() {
+    let file = common::scenario_path("blocks_shear.toml");
+    let mut seen = Vec::new();
+    for t in [2usize, 4, 7] {
+        let (_, s) = common::run_threads(&file, &[], &common::scratch(&format!("auto-{t}")), t);
+        let d = &s.subdomains;
+        let share = d.ghost_zones.iter().sum::<usize>() as f64 / d.owned_zones.iter().sum::<usize>() as f64;
+        let want = if share >= 0.15 { "receive" } else { "compute" };
+        assert_eq!(d.ghost_forces, want, "{t} subdomains, ghost zones {share:.3} of the owned");
+        assert_eq!(d.forces_sent.is_empty(), want == "compute");
+        seen.push(d.ghost_forces);
+    }
+    assert!(seen.contains(&"receive") && seen.contains(&"compute"), "both sides of the line: {seen:?}");
+    let sets = vec!["mechanics.mixed=true".to_string(), "mechanics.ghost_zones=receive".to_string()];
+    let err = scenario::load(&file, &sets).map(|_| ()).expect_err("refused");
+    let err = err.to_string();
+    assert!(err.contains("mechanics.ghost_zones") && err.contains("mixed"), "{err}");
+}
