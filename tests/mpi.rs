@@ -456,3 +456,19 @@ fn processes_naming(needle: &str) -> Vec<u32> {
     }
     out
 }
+
+/// The force round (`mechanics.ghost_zones = "receive"`, `domain::forces`) across ranks, and across
+/// ranks and threads at once: the owners' corner forces sent as messages of their own give the bits of
+/// `--threads 1`, and the summary says the ghost forces were received.
+#[test]
+fn received_ghost_forces_on_ranks_are_the_threads_bits() {
+    same_bits("box-receive", "blocks_shear.toml", &["mechanics.ghost_zones=receive"], &[(2, 1), (3, 1), (2, 2)]);
+    for layout in ["np3x1", "np2x2"] {
+        let dir = common::scratch_path(&format!("mpi-box-receive-{layout}"));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(s["subdomains"]["ghost_forces"], "receive", "{layout}");
+        let sent = s["subdomains"]["forces_sent"].as_array().expect("forces_sent");
+        assert!(sent.iter().all(|f| f.as_u64().is_some_and(|f| f > 0)), "{layout}: {sent:?}");
+    }
+}
