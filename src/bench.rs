@@ -57,6 +57,11 @@ pub struct BenchResult {
     /// gridpoints its neighbours hold as ghosts, 48 B each), largest over subdomains; a rank of
     /// one thread sends exactly this, besides an all-reduce of 4.7 kB every 10 steps.
     pub halo_bytes_per_step: usize,
+    /// How the ghost zones' forces arrived (`mechanics.ghost_zones` as run: `compute` or `receive`).
+    pub ghost_forces: &'static str,
+    /// Bytes of corner forces one subdomain sends per mechanical step in the force round (24 B each),
+    /// largest over subdomains; 0 when the ghost zones are computed.
+    pub force_bytes_per_step: usize,
 }
 
 /// The small-strain zone kernel this processor takes (see [`BenchResult::zone_kernel`]).
@@ -148,14 +153,15 @@ apply = [
 /// Builds the assembly and runs its one stage of `steps` steps on `threads` subdomains (one thread each)
 /// through [`Simulation::run`], the same path as `granite run`; the outputs go to a scratch directory.
 pub fn run(zones: usize, steps: u64, threads: usize) -> Result<BenchResult> {
-    run_ranked(zones, steps, threads, None, false, Assembly::Blocks, false)?
+    run_ranked(zones, steps, threads, None, false, Assembly::Blocks, &[])?
         .ok_or_else(|| crate::Error::Runtime("no result".into()))
 }
 
 /// [`run`] on the ranks of an MPI job (`threads` per rank): the result on rank 0, `None` on the others.
 /// With `second_round`, every step also pays for a second exchange round
-/// ([`crate::domain::timers::StageTimes::second_round`]); with `large_strain`, the zones take the
-/// large-strain loop (`mechanics.large_strain`).
+/// ([`crate::domain::timers::StageTimes::second_round`]); `sets` are overrides of the assembly's
+/// scenario, as `granite run --set` takes them (`mechanics.large_strain=true`: the large-strain loop;
+/// `mechanics.ghost_zones=receive`: the force round).
 pub fn run_ranked(
     zones: usize,
     steps: u64,
@@ -163,16 +169,14 @@ pub fn run_ranked(
     ranks: Option<std::sync::Arc<dyn crate::domain::Ranks>>,
     second_round: bool,
     assembly: Assembly,
-    large_strain: bool,
+    sets: &[String],
 ) -> Result<Option<BenchResult>> {
-    let mut text = match assembly {
+    let text = match assembly {
         Assembly::Blocks => scenario_text(zones, steps),
         Assembly::SingleBlock => single_block_text(zones, steps),
     };
-    if large_strain {
-        text.push_str("[mechanics]\nlarge_strain = true\n");
-    }
-    let (sc, src) = scenario::load_str("bench", &text, &[])?;
+    let (sc, src) = scenario::load_str("bench", &text, sets)?;
+    let large_strain = sc.mechanics.large_strain;
     let mut sim = Simulation::new(sc, &src)?;
     let c = sim.counts();
     let out = std::env::temp_dir().join(format!("granite-bench-{}", std::process::id()));
@@ -205,6 +209,8 @@ pub fn run_ranked(
         halo_fraction: summary.subdomains.halo_fraction,
         ranks: n_ranks,
         halo_bytes_per_step: summary.subdomains.halo_sent.iter().max().copied().unwrap_or(0) * 48,
+        ghost_forces: summary.subdomains.ghost_forces,
+        force_bytes_per_step: summary.subdomains.forces_sent.iter().max().copied().unwrap_or(0) * 24,
     }))
 }
 

@@ -227,4 +227,8 @@ pub(crate) struct BenchArgs {
     /// the small-strain step of the same assembly.
     #[arg(long)]
     pub(crate) large_strain: bool,
+    /// How the ghost zones' corner forces arrive (`mechanics.ghost_zones`): `auto` (the default of a
+    /// run), `compute` (each subdomain computes them again) or `receive` (their owners send them).
+    #[arg(long, value_parser = ["auto", "compute", "receive"])]
+    pub(crate) ghost_zones: Option<String>,
 }

@@ -543,6 +543,7 @@ fn bench_command(args: BenchArgs) -> ExitCode {
         second_round,
         single_block,
         large_strain,
+        ghost_zones,
     } = args;
     if memory {
         let threads = match threads_arg(threads) {
@@ -590,7 +591,14 @@ fn bench_command(args: BenchArgs) -> ExitCode {
         },
     };
     let assembly = if single_block { granite::bench::Assembly::SingleBlock } else { granite::bench::Assembly::Blocks };
-    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round, assembly, large_strain) {
+    let mut sets = Vec::new();
+    if large_strain {
+        sets.push("mechanics.large_strain=true".to_string());
+    }
+    if let Some(g) = ghost_zones {
+        sets.push(format!("mechanics.ghost_zones={g}"));
+    }
+    match granite::bench::run_ranked(zones, steps, threads, ranks, second_round, assembly, &sets) {
         Ok(Some(r)) => {
             println!("{}", serde_json::to_string(&r).unwrap_or_default());
             ExitCode::SUCCESS
