@@ -14,7 +14,9 @@
 //! inputs, so their copies stay bitwise equal). Then every owned gridpoint gathers all its contributions
 //! locally, in global-id order, and the only exchange per step is forward: positions and velocities of
 //! ghost gridpoints from their owners. No sum ever crosses a subdomain boundary, so results are bitwise
-//! independent of the subdomain count by construction.
+//! independent of the subdomain count by construction. (With `mechanics.ghost_zones = "receive"` the
+//! ghost zones' corner forces come from their owners instead, `domain::forces`: forces, not sums, so the
+//! same holds; the lists carry the owners of the ghost gridpoints and zones that round is planned from.)
 
 use super::columns::Entity;
 use super::subdomain::Lists;

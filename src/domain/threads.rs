@@ -7,7 +7,9 @@
 //! keep their capacity, so a step allocates nothing, and no array is shared between threads. Reductions
 //! go up to subdomain 0 and back down, as fixed-size values. When a thread dies its channel ends drop:
 //! every peer blocked on it gets an error, records it in [`Transport::failure`] and stops at the end of
-//! the step — a failure never deadlocks the others.
+//! the step — a failure never deadlocks the others. The force round of received ghost-zone forces
+//! (`domain::forces`) has links of its own, made from each end's round: the corner forces it keeps for
+//! the neighbour, and the ghost slots they fill.
 //!
 //! Under MPI ([`Ranks`]) a process runs a contiguous range of the subdomains ([`super::rank_range`]);
 //! a link whose peer lives on another rank is a [`RemoteLink`], sent and received non-blocking through
