@@ -264,22 +264,36 @@ fn received_ghost_forces_give_the_bits_of_one_subdomain() {
 }
 
 /// Under `auto` (the default) the subdomains receive their ghost zones' forces exactly when the ghost
-/// zones are at least 15 % of the owned ones over the model, and compute them below; the jointed box
-/// crosses that line between 4 and 7 subdomains. `receive` with the mixed discretisation is refused.
+/// zones are at least 15 % of the owned ones over the model and no process runs more subdomains than
+/// it has cores, and compute them otherwise: the jointed box on 2 subdomains has 8.6 % ghost zones, the
+/// cube of 0.3 m zones 25 %, the box on 7 subdomains 20 %. `receive` with the mixed discretisation is
+/// refused.
 #[test]
 fn auto_receives_ghost_forces_from_fifteen_percent_ghost_zones() {
-    let file = common::scenario_path("blocks_shear.toml");
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let mut seen = Vec::new();
-    for t in [2usize, 4, 7] {
-        let (_, s) = common::run_threads(&file, &[], &common::scratch(&format!("auto-{t}")), t);
+    for (file, sets, t) in [
+        ("blocks_shear.toml", vec![], 2usize),
+        ("cube_tension.toml", vec!["model.zone_size=0.3"], 2),
+        ("blocks_shear.toml", vec![], 7),
+    ] {
+        let out = common::scratch(&format!("auto-{file}-{t}"));
+        let (_, s) = common::run_threads(&common::scenario_path(file), &sets, &out, t);
         let d = &s.subdomains;
         let share = d.ghost_zones.iter().sum::<usize>() as f64 / d.owned_zones.iter().sum::<usize>() as f64;
-        let want = if share >= 0.15 { "receive" } else { "compute" };
-        assert_eq!(d.ghost_forces, want, "{t} subdomains, ghost zones {share:.3} of the owned");
+        let want = if share >= 0.15 && t <= cores { "receive" } else { "compute" };
+        assert_eq!(
+            d.ghost_forces, want,
+            "{file} on {t} subdomains, ghost zones {share:.3} of the owned, {cores} cores"
+        );
         assert_eq!(d.forces_sent.is_empty(), want == "compute");
-        seen.push(d.ghost_forces);
+        seen.push((share >= 0.15, d.ghost_forces));
     }
-    assert!(seen.contains(&"receive") && seen.contains(&"compute"), "both sides of the line: {seen:?}");
+    assert!(seen.iter().any(|s| !s.0) && seen.iter().any(|s| s.0), "both sides of the line: {seen:?}");
+    if cores >= 2 {
+        assert!(seen.contains(&(true, "receive")), "receiving where the cores allow: {seen:?}");
+    }
+    let file = common::scenario_path("blocks_shear.toml");
     let sets = vec!["mechanics.mixed=true".to_string(), "mechanics.ghost_zones=receive".to_string()];
     let err = scenario::load(&file, &sets).map(|_| ()).expect_err("refused");
     let err = err.to_string();

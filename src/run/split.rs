@@ -157,8 +157,10 @@ impl Simulation {
     /// Whether the subdomains of `dec` receive their ghost zones' forces (`mechanics.ghost_zones`,
     /// `domain::forces`): asked for, or under `auto` when the ghost zones are at least
     /// [`GhostZones::RECEIVE_FROM`](crate::scenario::GhostZones::RECEIVE_FROM) of the owned ones over
-    /// every subdomain (summed over the ranks) and the discretisation is not mixed. Never with one
-    /// subdomain.
+    /// every subdomain (summed over the ranks), the discretisation is not mixed, and no process runs
+    /// more subdomains than it has cores (`std::thread::available_parallelism`; agreed over the ranks):
+    /// on oversubscribed cores the round's second wait for the neighbours cost more than the ghost
+    /// zones at every count measured (benches/README.md). Never with one subdomain.
     fn receives_ghost_forces(&self, dec: &Decomposition, ranks: Option<&dyn Ranks>) -> bool {
         use crate::scenario::GhostZones;
         let m = &self.scenario.mechanics;
@@ -169,7 +171,9 @@ impl Simulation {
             GhostZones::Compute => false,
             GhostZones::Receive => true,
             GhostZones::Auto => {
-                let mut zones = [0u64; 2];
+                // Ghost zones, owned zones, processes with more subdomains than cores.
+                let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+                let mut zones = [0u64, 0, u64::from(dec.planned().len() > cores)];
                 for p in dec.planned() {
                     let l = dec.list(p);
                     zones[0] += l.ghost_zones.len() as u64;
@@ -178,7 +182,7 @@ impl Simulation {
                 if let Some(r) = ranks {
                     r.sum_u64(&mut zones);
                 }
-                zones[1] > 0 && zones[0] as f64 >= GhostZones::RECEIVE_FROM * zones[1] as f64
+                zones[2] == 0 && zones[1] > 0 && zones[0] as f64 >= GhostZones::RECEIVE_FROM * zones[1] as f64
             }
         }
     }

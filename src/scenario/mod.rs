@@ -359,7 +359,8 @@ pub struct MechanicsSpec {
     /// the body's kinetic energy passes a peak) or `local` (local damping only).
     pub body_damping: BodyDamping,
     /// How a subdomain has the corner forces of the zones another subdomain owns at its gridpoints:
-    /// `auto` (default: `receive` once the ghost zones are 15 % of the owned ones), `compute` or
+    /// `auto` (default: `receive` once the ghost zones are 15 % of the owned ones, unless a process has
+    /// more subdomains than cores), `compute` or
     /// `receive`. The same bits either way; not compared at a restart.
     pub ghost_zones: GhostZones,
 }
@@ -369,7 +370,8 @@ pub struct MechanicsSpec {
 #[serde(rename_all = "lowercase")]
 pub enum GhostZones {
     /// `Receive` when the ghost zones are at least [`GhostZones::RECEIVE_FROM`] of the owned zones over
-    /// every subdomain (and the discretisation is not mixed), else `Compute`.
+    /// every subdomain, the discretisation is not mixed and no process runs more subdomains than it
+    /// has cores; else `Compute`.
     #[default]
     Auto,
     /// Every subdomain computes its ghost zones again from identical inputs (one message round a step).
