@@ -40,8 +40,8 @@ pub fn refresh_contact_forces(sub: &mut Subdomain) {
 /// One explicit step: ghost zones; then block by block the owned zones' forces, the gather into that
 /// block's gridpoints (with the contact forces of the previous step's end) and their integration (with a
 /// force round, `domain::forces`, no ghost zone: the owned zones piece by piece, the round's message,
-/// then the late gridpoints); rigid bodies; forward halo (kinematics of ghosts); then the joint laws on the motion just made, which give
-/// the contact forces of the next step. Every force is computed from the velocities of the previous half
+/// then the late gridpoints); rigid bodies; forward halo (kinematics of ghosts); then the joint laws on
+/// the motion just made, which give the contact forces of the next step. Every force is computed from the velocities of the previous half
 /// step, so the block order changes nothing but cache use. With `measure`, returns this subdomain's part of the unbalance; the
 /// caller reduces it across subdomains.
 pub fn step<T: Transport + ?Sized>(sub: &mut Subdomain, transport: &mut T, measure: bool) -> Unbalance {
