@@ -585,3 +585,30 @@ fn a_restart_may_switch_how_ghost_forces_arrive() {
         assert!(h2 == h_ref, "history after {first_mode} on {a} then {then_mode} on {b}");
     }
 }
+
+/// A damaged checkpoint named on the command line is refused before any output is touched: the rows
+/// of a restart are read after the history is resumed, so the file's checksums are checked first, and
+/// the run directory's `history.csv` keeps every row, byte for byte.
+#[test]
+fn a_damaged_checkpoint_is_refused_before_the_history_is_touched() {
+    let path = common::scenario_path("blocks_shear.toml");
+    let dir = common::scratch("damaged-keeps-history");
+    sim(&path).run_with(&dir, &opts(1, Some(250), None)).expect("run");
+    let ck = dir.join("checkpoints").join(format!("ckpt-{:012}.h5", 250));
+    let offset = hdf5::File::open(&ck).and_then(|f| f.dataset("zones/stress")).map(|d| d.offset()).expect("dataset");
+    let at = offset.expect("contiguous dataset") as usize + 1000;
+    let mut bytes = std::fs::read(&ck).expect("read");
+    for b in &mut bytes[at..at + 4] {
+        *b ^= 0x5a;
+    }
+    let bad = common::scratch("damaged-keeps-history-ck").join("bad.h5");
+    std::fs::write(&bad, &bytes).expect("write");
+    let before = std::fs::read(dir.join("history.csv")).expect("history");
+    let (p, o, b) = (path.to_str().expect("utf8"), dir.to_str().expect("utf8"), bad.to_str().expect("utf8"));
+    let (code, err) = granite(&["run", p, "--out", o, "--quiet", "--restart", b]);
+    assert_eq!(code, 1, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(err.contains("zones/stress: checksum mismatch"), "{err}");
+    assert!(std::fs::read(dir.join("history.csv")).expect("history") == before, "history.csv untouched");
+    assert!(!dir.join("history.csv.damaged").exists());
+}

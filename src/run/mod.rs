@@ -376,7 +376,7 @@ impl Simulation {
         let ranks = opts.ranks.as_deref();
         let (size, root) = ranks.map(|r| (r.size(), r.rank() == 0)).unwrap_or((1, true));
         let ckdir = out.join("checkpoints");
-        let setup = self.open_outputs(out, opts, root, ranks.is_some());
+        let setup = self.open_outputs(out, opts, root);
         // Every rank learns whether every rank could start, and rank 0's answer on the first field
         // frame (one reduction), before any of them waits for another.
         let mut fields_initial = matches!(&setup, Ok(o) if o.fields_initial);

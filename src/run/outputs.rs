@@ -25,8 +25,8 @@ pub(super) struct Outputs {
     pub fields: Option<crate::io::vtkhdf::FieldWriter>,
     /// Whether the starting state is written as a field frame.
     pub fields_initial: bool,
-    /// On MPI ranks, the checkpoint whose rows are still to read: `open_outputs` read its metadata
-    /// alone, and each rank reads its subdomains' rows once they are known (`decompose_on`).
+    /// At a restart, the checkpoint whose rows are still to read: `open_outputs` read its metadata
+    /// alone, and each process reads its subdomains' rows once they are made (`decompose_on`).
     pub rows_from: Option<std::path::PathBuf>,
 }
 
@@ -35,9 +35,9 @@ const DIGESTED: [&str; 4] = ["scenario.toml", "history.csv", "profile.csv", "fra
 
 impl Simulation {
     /// Opens the run's files in `out` (rank 0 alone: only it creates, locks and writes there) and, at a
-    /// restart, reads the checkpoint into the state (every rank; on MPI ranks, `ranked`, its metadata
-    /// alone, the rows left to `decompose_on`).
-    pub(super) fn open_outputs(&mut self, out: &Path, opts: &RunOptions, root: bool, ranked: bool) -> Result<Outputs> {
+    /// restart, reads the checkpoint's metadata into the state (every rank), the rows left to
+    /// `decompose_on`, which reads them into the subdomains once they are made.
+    pub(super) fn open_outputs(&mut self, out: &Path, opts: &RunOptions, root: bool) -> Result<Outputs> {
         let ckdir = out.join("checkpoints");
         // checkpoint it restarts from.
         let lock = if root {
@@ -60,18 +60,20 @@ impl Simulation {
             None if root => hist = Some(HistoryWriter::create(&out.join("history.csv"), &self.columns())?),
             None => {}
             Some(file) => {
-                let file = if file.as_os_str() == "latest" { checkpoint::latest(&ckdir)? } else { file.clone() };
+                let latest = file.as_os_str() == "latest";
+                let file = if latest { checkpoint::latest(&ckdir)? } else { file.clone() };
                 let t0 = std::time::Instant::now();
-                let ck = if ranked {
-                    let (ck, part) = checkpoint::read_part(&file, &checkpoint::Want::default())?;
-                    checkpoint::check_model(&file, &ck, &part.rows, &self.scenario.name, &self.model)?;
-                    rows_from = Some(file.clone());
-                    ck
-                } else {
-                    let ck = checkpoint::read(&file)?;
-                    checkpoint::check_matches(&file, &ck, &self.scenario.name, &self.model)?;
-                    ck
-                };
+                // Every checksum is checked before an output is touched (the history resumed, the field
+                // files cut back): by rank 0, which touches them, a slice of a dataset at a time
+                // (`latest` checked its pick so already). A damaged file then costs no row of them.
+                if root && !latest {
+                    checkpoint::verify(&file)?;
+                }
+                // The metadata alone: the rows go straight into the subdomains once they are made
+                // (`read_rows`, which checks the sums of what it read again), on threads as on ranks.
+                let (ck, part) = checkpoint::read_part(&file, &checkpoint::Want::default())?;
+                checkpoint::check_model(&file, &ck, &part.rows, &self.scenario.name, &self.model)?;
+                rows_from = Some(file.clone());
                 self.setup.setup_read = t0.elapsed().as_secs_f64();
                 checkpoint::check_same_scenario(&file, &ck, &self.scenario, opts.restart_force)?;
                 let entries = self.scenario.schedule().len();
@@ -287,20 +289,24 @@ impl Simulation {
     }
 }
 
-/// One MPI rank's rows of the checkpoint `path` (`checkpoint::read_part`): every row its subdomains
-/// hold, read by hyperslab; the datasets' checksums verified over every rank's owned rows together
-/// (each row is owned by one subdomain, so the rank's sums add up to the file's), in one wrapping sum
-/// that also carries whether each rank could read and how many rows it read. A damaged dataset is an
-/// error every rank meets; a rank that could not read says so, the others that another could not.
+/// This process's rows of the checkpoint `path` moved into its subdomains `subs` (skeletons): every row
+/// they hold, read by hyperslab one column at a time and cut into them as it is read
+/// (`checkpoint::read_part_into`), so that the rows are never held twice nor the state whole; then
+/// the datasets' checksums verified over the owned rows — under MPI every rank's together (each row
+/// is owned by one subdomain, so the sums add up to the file's), in one wrapping sum that also carries
+/// whether each rank could read and how many rows it read. A damaged dataset is an error every rank
+/// meets; a rank that could not read says so, the others that another could not. Returns the rows read
+/// per rank.
 pub(super) fn read_rows(
     path: &Path,
-    subs: &[crate::domain::Subdomain],
-    ranks: &dyn crate::domain::Ranks,
-) -> Result<(crate::domain::subdomain::GlobalState, Vec<u64>)> {
+    subs: &mut [crate::domain::Subdomain],
+    ranks: Option<&dyn crate::domain::Ranks>,
+) -> Result<Vec<u64>> {
+    use crate::domain::columns::Rows;
     let mut want = checkpoint::Want::default();
     for e in crate::domain::Entity::ALL {
         let (mut held, mut owned) = (Vec::new(), Vec::new());
-        for s in subs {
+        for s in subs.iter() {
             let set = s.sets()[e.index()];
             held.extend_from_slice(set.global());
             owned.extend_from_slice(&set.global()[..set.n_owned()]);
@@ -311,9 +317,27 @@ pub(super) fn read_rows(
         want.held[e.index()] = held;
         want.owned[e.index()] = owned;
     }
-    let read = checkpoint::read_part(path, &want);
+    // Each subdomain's rows among the rows read, per kind, found at its kind's first column.
+    let mut rows: [Vec<Vec<u32>>; 5] = Default::default();
+    let held = &want.held;
+    let mut sink = |e: crate::domain::Entity, k: usize, col: &dyn crate::domain::columns::Column| {
+        let r = &mut rows[e.index()];
+        if r.is_empty() {
+            *r = subs
+                .iter()
+                .map(|s| {
+                    let at = |g: &u32| held[e.index()].binary_search(g).map(|p| p as u32);
+                    s.sets()[e.index()].global().iter().map(|g| at(g).unwrap_or(u32::MAX)).collect()
+                })
+                .collect();
+        }
+        for (sub, ids) in subs.iter_mut().zip(r.iter()) {
+            sub.set_mut(e).column_mut(k).cut_from(col, Rows::Ids(ids));
+        }
+    };
+    let read = checkpoint::read_part_into(path, &want, &mut sink);
     let n = checkpoint::datasets().len();
-    let (rank, size) = (ranks.rank(), ranks.size());
+    let (rank, size) = ranks.map(|r| (r.rank(), r.size())).unwrap_or((0, 1));
     let mut sums = vec![0u64; n + 1 + size];
     match &read {
         Ok((_, part)) if part.sums.len() == n => {
@@ -324,8 +348,10 @@ pub(super) fn read_rows(
         _ => sums[n] = 1,
     }
     sums[n + 1 + rank] = want.held.iter().map(|h| h.len() as u64).sum();
-    ranks.sum_u64(&mut sums);
-    let (ck, part) = read?;
+    if let Some(r) = ranks {
+        r.sum_u64(&mut sums);
+    }
+    let (_, part) = read?;
     if sums[n] > 0 {
         return Err(Error::Runtime(format!(
             "{}: another MPI rank could not read its rows of the checkpoint (its message says why)",
@@ -338,5 +364,5 @@ pub(super) fn read_rows(
             path.display()
         )));
     }
-    Ok((ck.state, sums[n + 1..].to_vec()))
+    Ok(sums[n + 1..].to_vec())
 }

@@ -60,8 +60,8 @@ impl Simulation {
     /// seed, so all agree on the partition without sending it; the time step is the minimum over
     /// every rank's subdomains.
     /// The decomposition into `parts` subdomains and this rank's subdomains with their state; with
-    /// `rows_from` (a restart on MPI ranks) the rank reads only its subdomains' rows of that checkpoint
-    /// and returns how many rows each rank read. With `release`, the model's zone arrays are dropped
+    /// `rows_from` (a restart) the process reads only its subdomains' rows of that checkpoint, straight
+    /// into them, and on MPI ranks returns how many rows each rank read. With `release`, the model's zone arrays are dropped
     /// once the subdomains hold their zones (`Model::release_zones`): a run's, when no output reads them.
     pub(super) fn decompose_on(
         &mut self,
@@ -132,15 +132,18 @@ impl Simulation {
         let t2 = std::time::Instant::now();
         self.setup.setup_assemble = (t2 - t1).as_secs_f64();
         let mut read = None;
-        if let (Some(path), Some(r)) = (rows_from, ranks) {
-            let (state, counts) = outputs::read_rows(path, &subs, r)?;
-            self.state = state;
-            read = Some(counts);
+        if let Some(path) = rows_from {
+            // A restart's rows, read into the subdomains (the state holds the checkpoint's clocks).
+            let counts = outputs::read_rows(path, &mut subs, ranks)?;
+            read = ranks.map(|_| counts);
             self.setup.setup_read += t2.elapsed().as_secs_f64();
         }
         let t3 = std::time::Instant::now();
         let fresh = self.state.dt == 0.0;
-        Subdomain::distribute(&self.model, std::mem::take(&mut self.state), &mut subs);
+        let state = std::mem::take(&mut self.state);
+        if rows_from.is_none() {
+            Subdomain::distribute(&self.model, state, &mut subs);
+        }
         if fresh {
             self.set_timestep(&mut subs, ranks)?;
         }

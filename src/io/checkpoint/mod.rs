@@ -125,7 +125,8 @@ mod rows;
 #[cfg(feature = "mpi")]
 pub use parallel::write_parallel;
 pub use read::{
-    check_matches, check_model, check_same_scenario, fingerprint, inspect, read, read_part, verify, Part, Want,
+    check_matches, check_model, check_same_scenario, fingerprint, inspect, read, read_part, read_part_into, verify,
+    ColumnSink, Part, Want,
 };
 pub use rows::{RowWriter, CHUNK_ROWS};
 

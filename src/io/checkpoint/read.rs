@@ -205,24 +205,40 @@ impl Part {
 
 /// Reads and verifies a checkpoint (format, version, every checksum).
 pub fn read(path: &Path) -> Result<Checkpoint> {
-    read_with(path, None, true).map(|(ck, _)| ck)
+    read_with(path, None, true, None).map(|(ck, _)| ck)
 }
 
 /// Reads the metadata of a checkpoint and only the rows `want` names, verifying everything but the
 /// datasets' checksums, which need every rank's rows: [`Part`] holds this rank's share of them (an
 /// MPI rank's restart, `run`). The state's sets hold the rows read, their global ids in `global()`.
 pub fn read_part(path: &Path, want: &Want) -> Result<(Checkpoint, Part)> {
-    read_with(path, Some(want), true)
+    read_with(path, Some(want), true, None)
+}
+
+/// A column of a partial read as it is read: its entity kind, its index in the kind's set, and its
+/// rows (those of [`Want::held`], in that order).
+pub type ColumnSink<'a> = dyn FnMut(Entity, usize, &dyn crate::domain::columns::Column) + 'a;
+
+/// [`read_part`] handing each checkpointed column to `sink` as soon as it is read, then releasing it:
+/// the state returned holds the clocks and no rows, so that a restart never holds more than one column
+/// of its rows besides where `sink` puts them.
+pub fn read_part_into(path: &Path, want: &Want, sink: &mut ColumnSink) -> Result<(Checkpoint, Part)> {
+    read_with(path, Some(want), true, Some(sink))
 }
 
 /// Verifies a checkpoint as [`read`] does — its metadata, every dataset's shape and checksum — holding
 /// one slice of one dataset at a time: the checkpoint without its rows (`restart latest` looks for the
 /// newest valid file this way on every rank before reading the rows it needs).
 pub fn verify(path: &Path) -> Result<Checkpoint> {
-    read_with(path, None, false).map(|r| r.0)
+    read_with(path, None, false, None).map(|r| r.0)
 }
 
-fn read_with(path: &Path, want: Option<&Want>, keep: bool) -> Result<(Checkpoint, Part)> {
+fn read_with(
+    path: &Path,
+    want: Option<&Want>,
+    keep: bool,
+    mut sink: Option<&mut ColumnSink>,
+) -> Result<(Checkpoint, Part)> {
     if !path.exists() {
         return Err(Error::Runtime(format!("{}: no such checkpoint file", path.display())));
     }
@@ -293,11 +309,17 @@ fn read_with(path: &Path, want: Option<&Want>, keep: bool) -> Result<(Checkpoint
             }
             rows = Some(n);
             set.column_mut(k).set_lanes(&lanes);
+            drop(lanes);
+            if let Some(sink) = sink.as_mut() {
+                sink(e, k, set.column(k));
+                set.column_mut(k).reset(0);
+            }
         }
         let n = rows.unwrap_or(0);
         part.rows[e.index()] = n;
         match want {
             None => set.set_global(Vec::new(), n),
+            Some(_) if sink.is_some() => set.set_global(Vec::new(), 0),
             Some(w) => {
                 let held = w.held[e.index()].clone();
                 let k = held.len();
