@@ -302,7 +302,6 @@ pub(super) fn read_rows(
     subs: &mut [crate::domain::Subdomain],
     ranks: Option<&dyn crate::domain::Ranks>,
 ) -> Result<Vec<u64>> {
-    use crate::domain::columns::Rows;
     let mut want = checkpoint::Want::default();
     for e in crate::domain::Entity::ALL {
         let (mut held, mut owned) = (Vec::new(), Vec::new());
@@ -317,22 +316,51 @@ pub(super) fn read_rows(
         want.held[e.index()] = held;
         want.owned[e.index()] = owned;
     }
-    // Each subdomain's rows among the rows read, per kind, found at its kind's first column.
-    let mut rows: [Vec<Vec<u32>>; 5] = Default::default();
+    // Each subdomain's rows by their place among the rows read, `(place, local row)` ascending, per
+    // kind, found at its kind's first column; then each run of rows read set into every subdomain
+    // that holds some of them.
+    let mut places: [Vec<Vec<(u32, u32)>>; 5] = Default::default();
+    let mut cursor = vec![0usize; subs.len()];
+    let (mut locals, mut buf) = (Vec::new(), Vec::new());
     let held = &want.held;
-    let mut sink = |e: crate::domain::Entity, k: usize, col: &dyn crate::domain::columns::Column| {
-        let r = &mut rows[e.index()];
-        if r.is_empty() {
-            *r = subs
+    let mut sink = |e: crate::domain::Entity, k: usize, first: usize, lanes: &[f64]| {
+        if places[e.index()].is_empty() {
+            // A new kind: the places of the one before are done with.
+            places.iter_mut().for_each(Vec::clear);
+        }
+        let p = &mut places[e.index()];
+        if p.is_empty() {
+            *p = subs
                 .iter()
                 .map(|s| {
-                    let at = |g: &u32| held[e.index()].binary_search(g).map(|p| p as u32);
-                    s.sets()[e.index()].global().iter().map(|g| at(g).unwrap_or(u32::MAX)).collect()
+                    let at = |g: &u32| held[e.index()].binary_search(g).map(|p| p as u32).unwrap_or(u32::MAX);
+                    let mut v: Vec<(u32, u32)> =
+                        s.sets()[e.index()].global().iter().enumerate().map(|(l, g)| (at(g), l as u32)).collect();
+                    v.sort_unstable();
+                    v
                 })
                 .collect();
         }
-        for (sub, ids) in subs.iter_mut().zip(r.iter()) {
-            sub.set_mut(e).column_mut(k).cut_from(col, Rows::Ids(ids));
+        for (i, sub) in subs.iter_mut().enumerate() {
+            let set = sub.set_mut(e);
+            let l = set.infos()[k].lanes;
+            if first == 0 {
+                let n = set.global().len();
+                set.column_mut(k).reset(n);
+                cursor[i] = 0;
+            }
+            let end = (first + lanes.len() / l.max(1)) as u32;
+            let mine = &p[i];
+            locals.clear();
+            buf.clear();
+            while cursor[i] < mine.len() && mine[cursor[i]].0 < end {
+                let (at, row) = mine[cursor[i]];
+                let r = at as usize - first;
+                locals.push(row);
+                buf.extend_from_slice(&lanes[r * l..(r + 1) * l]);
+                cursor[i] += 1;
+            }
+            set.column_mut(k).unpack(&locals, &buf);
         }
     };
     let read = checkpoint::read_part_into(path, &want, &mut sink);

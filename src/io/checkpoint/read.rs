@@ -110,16 +110,20 @@ impl Reader<'_> {
         }
         Ok((v, rows))
     }
-    /// The rows `held` (sorted global ids) of a column's dataset as lanes, read in runs of nearby ids
-    /// (gaps under [`GAP`] rows are read and dropped), and the rows' part of its checksum over `owned`
-    /// (sorted, a subset of `held`): `(lanes, dataset's rows, stored checksum, owned rows' sum)`.
+    /// The rows `held` (sorted global ids) of a column's dataset, handed to `put` as lanes in order
+    /// (with the index in `held` of the first),
+    /// read in runs of nearby ids (gaps under [`GAP`] rows are read and dropped) of at most
+    /// [`VERIFY_ROWS`] rows, and the rows' part of its checksum over `owned` (sorted, a subset of
+    /// `held`), hashed as they pass: `(dataset's rows, stored checksum, owned rows' sum)`. No more than
+    /// one run is held here.
     fn column_part(
         &self,
         group: &str,
         info: &ColumnInfo,
         held: &[u32],
         owned: &[u32],
-    ) -> Result<(Vec<f64>, usize, u64, u64)> {
+        put: &mut dyn FnMut(usize, &[f64]),
+    ) -> Result<(usize, u64, u64)> {
         let (ds, at, rows) = self.open_column(group, info)?;
         let l = info.lanes;
         if let Some(&last) = held.last() {
@@ -127,37 +131,37 @@ impl Reader<'_> {
                 return Err(self.bad(format!("{at} has {rows} rows, the model has row {last}")));
             }
         }
-        let mut out = Vec::with_capacity(held.len() * l);
+        let (mut sum, mut next) = (0u64, 0usize);
+        let mut lanes = Vec::new();
         let mut start = 0;
         while start < held.len() {
             let mut end = start + 1;
-            while end < held.len() && held[end] - held[end - 1] <= GAP {
+            while end < held.len() && held[end] - held[end - 1] <= GAP && end - start < VERIFY_ROWS {
                 end += 1;
             }
             let (a, b) = (held[start] as usize, held[end - 1] as usize + 1);
             let run = self.rows(&ds, &at, info, a, b - a)?;
+            lanes.clear();
             for &g in &held[start..end] {
                 let r = g as usize - a;
-                out.extend_from_slice(&run[r * l..(r + 1) * l]);
+                let row = &run[r * l..(r + 1) * l];
+                // The owned rows among them, by a walk of the two sorted lists.
+                if owned.get(next) == Some(&g) {
+                    sum = sum.wrapping_add(rows_hash(std::iter::once(u64::from(g)), l, row));
+                    next += 1;
+                }
+                lanes.extend_from_slice(row);
             }
+            put(start, &lanes);
             start = end;
         }
-        // The owned rows' lanes, by a walk of the two sorted lists.
-        let mut mine = Vec::with_capacity(owned.len() * l);
-        let mut k = 0;
-        for &g in owned {
-            while k < held.len() && held[k] < g {
-                k += 1;
-            }
-            if held.get(k) != Some(&g) {
-                return Err(Error::Runtime(format!(
-                    "{at}: owned row {g} is not among the rows read (a bug in granite)"
-                )));
-            }
-            mine.extend_from_slice(&out[k * l..(k + 1) * l]);
+        if next != owned.len() {
+            return Err(Error::Runtime(format!(
+                "{at}: owned row {} is not among the rows read (a bug in granite)",
+                owned[next]
+            )));
         }
-        let sum = rows_hash(owned.iter().map(|&g| u64::from(g)), l, &mine);
-        Ok((out, rows, self.stored_sum(&ds, &at)?, sum))
+        Ok((rows, self.stored_sum(&ds, &at)?, sum))
     }
 }
 
@@ -215,13 +219,14 @@ pub fn read_part(path: &Path, want: &Want) -> Result<(Checkpoint, Part)> {
     read_with(path, Some(want), true, None)
 }
 
-/// A column of a partial read as it is read: its entity kind, its index in the kind's set, and its
-/// rows (those of [`Want::held`], in that order).
-pub type ColumnSink<'a> = dyn FnMut(Entity, usize, &dyn crate::domain::columns::Column) + 'a;
+/// The rows of a partial read as they are read: `(entity kind, column index in the kind's set, index in
+/// [`Want::held`] of the first row, the rows' lanes)`, consecutive rows of `held`, each column's from
+/// its first row on.
+pub type ColumnSink<'a> = dyn FnMut(Entity, usize, usize, &[f64]) + 'a;
 
-/// [`read_part`] handing each checkpointed column to `sink` as soon as it is read, then releasing it:
-/// the state returned holds the clocks and no rows, so that a restart never holds more than one column
-/// of its rows besides where `sink` puts them.
+/// [`read_part`] handing the rows of each checkpointed column to `sink` a run at a time, as they are
+/// read (at most 65 536 rows): the state returned holds the clocks and no rows, so that a restart
+/// never holds its rows anywhere but where `sink` puts them.
 pub fn read_part_into(path: &Path, want: &Want, sink: &mut ColumnSink) -> Result<(Checkpoint, Part)> {
     read_with(path, Some(want), true, Some(sink))
 }
@@ -291,13 +296,25 @@ fn read_with(
             if !info.has(CKPT) {
                 continue;
             }
-            let (lanes, n) = match want {
-                None => r.column(group, info, keep)?,
+            let n = match want {
+                None => {
+                    let (lanes, n) = r.column(group, info, keep)?;
+                    set.column_mut(k).set_lanes(&lanes);
+                    n
+                }
                 Some(w) => {
+                    // Into the sink as its rows are read, or built so into a column reserved once.
                     let (held, owned) = (&w.held[e.index()], &w.owned[e.index()]);
-                    let (lanes, n, stored, sum) = r.column_part(group, info, held, owned)?;
+                    let (n, stored, sum) = match sink.as_mut() {
+                        Some(sink) => r.column_part(group, info, held, owned, &mut |at, l| sink(e, k, at, l))?,
+                        None => {
+                            set.column_mut(k).start_rows(held.len());
+                            let col = set.column_mut(k);
+                            r.column_part(group, info, held, owned, &mut |_, l| col.extend_lanes(l))?
+                        }
+                    };
                     part.sums.push((format!("{group}/{}", info.name), n, info.lanes, stored, sum));
-                    (lanes, n)
+                    n
                 }
             };
             if rows.is_some_and(|m| m != n) {
@@ -308,12 +325,6 @@ fn read_with(
                 )));
             }
             rows = Some(n);
-            set.column_mut(k).set_lanes(&lanes);
-            drop(lanes);
-            if let Some(sink) = sink.as_mut() {
-                sink(e, k, set.column(k));
-                set.column_mut(k).reset(0);
-            }
         }
         let n = rows.unwrap_or(0);
         part.rows[e.index()] = n;
