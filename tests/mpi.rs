@@ -204,14 +204,18 @@ fn checkpoints_cross_between_ranks_and_threads_both_ways() {
     // attribute (the files' bytes differ: parallel HDF5 lays them out otherwise).
     let by_thread = granite::io::checkpoint::read(&checkpoint_at(&b, 600)).expect("the thread's checkpoint");
     assert!(by_ranks == by_thread, "the checkpoint at step 600 written by 3 ranks differs from the thread's");
-    // A checkpoint damaged in its data is refused by every rank alike, though each reads only its own
-    // rows: the checksums are verified over every rank's rows together. One line, status 1, no abort.
+    // A checkpoint damaged in its data is refused by every rank alike (each checks every checksum a
+    // slice at a time before it touches an output, then reads only its own rows). One line, status 1,
+    // no abort.
     let damaged = b.join("damaged.h5");
     let mut data = std::fs::read(checkpoint_at(&b, 600)).expect("checkpoint");
     let at = data.len() / 2;
     data[at..at + 64].iter_mut().for_each(|x| *x ^= 0x5a);
     std::fs::write(&damaged, data).expect("write");
+    let history = bytes(&b, "history.csv");
     let o = granite(2, &args(scenario, &[], b_s, &["--restart", damaged.to_str().expect("utf8")]));
+    // Refused before any output is touched: the history keeps its rows past the checkpoint's step.
+    assert!(bytes(&b, "history.csv") == history, "history.csv untouched by the refused restart");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a damaged checkpoint is refused");
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();

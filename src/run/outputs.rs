@@ -64,10 +64,14 @@ impl Simulation {
                 let file = if latest { checkpoint::latest(&ckdir)? } else { file.clone() };
                 let t0 = std::time::Instant::now();
                 // Every checksum is checked before an output is touched (the history resumed, the field
-                // files cut back): by rank 0, which touches them, a slice of a dataset at a time
-                // (`latest` checked its pick so already). A damaged file then costs no row of them.
-                if root && !latest {
-                    checkpoint::verify(&file)?;
+                // files cut back), a slice of a dataset at a time (`latest` checked its pick so
+                // already): a damaged file then costs no row of them. Every rank reads the same file,
+                // so every rank meets what is wrong with it, and rank 0 says it for the job.
+                if !latest {
+                    checkpoint::verify(&file).map_err(|e| match e {
+                        Error::Runtime(m) => Error::Collective(m),
+                        e => e,
+                    })?;
                 }
                 // The metadata alone: the rows go straight into the subdomains once they are made
                 // (`read_rows`, which checks the sums of what it read again), on threads as on ranks.
