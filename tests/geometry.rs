@@ -47,15 +47,19 @@ fn check_zoned(m: &Model, zoned: f64) {
     let vol: f64 = m.blocks.poly.iter().map(|p| p.volume()).sum();
     assert!((vol - m.domain_volume).abs() < 1e-9 * m.domain_volume, "blocks {vol} vs domain {}", m.domain_volume);
     for b in 0..m.blocks.poly.len() {
+        // Each zone's block is the one whose range holds it (`Model::zone_block`).
+        let range = m.blocks.zone_start[b] as usize..m.blocks.zone_start[b + 1] as usize;
+        assert!(range.clone().all(|z| m.zone_block(z) as usize == b), "block {b}'s zones");
         if m.blocks.rigid[b] {
             continue;
         }
         let z0 = m.blocks.zone_start[b] as usize;
         let z1 = m.blocks.zone_start[b + 1] as usize;
-        let zv: f64 = m.zones.volume[z0..z1].iter().sum();
+        let vols: Vec<f64> = (z0..z1).map(|z| m.zones.volume(z, &m.gridpoints.pos)).collect();
+        let zv: f64 = vols.iter().sum();
         let v = m.blocks.poly[b].volume();
         assert!(zv <= v * (1.0 + 1e-9) && zv >= v * (1.0 - zoned), "block {b}: zones {zv} of {v}");
-        assert!(m.zones.volume[z0..z1].iter().all(|&v| v > 0.0));
+        assert!(vols.iter().all(|&v| v > 0.0));
     }
     assert!(!m.contacts.a.is_empty());
     for c in 0..m.contacts.a.len() {
@@ -135,7 +139,7 @@ cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]"#,
         &["model.zone_size=0.1"],
     );
     check_zoned(&m, 0.10);
-    let zoned: f64 = m.zones.volume.iter().sum();
+    let zoned: f64 = (0..m.zones.len()).map(|z| m.zones.volume(z, &m.gridpoints.pos)).sum();
     assert!(zoned >= 0.99 * m.domain_volume, "zoned {zoned} of {}", m.domain_volume);
 }
 

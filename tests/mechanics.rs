@@ -179,7 +179,7 @@ apply = [
     for (z, st) in sim.state.zones.stress.iter().enumerate() {
         let zc: f64 = m.zones.nodes[z].iter().map(|&g| m.gridpoints.pos[g as usize].z).sum::<f64>() / 4.0;
         let k = ((zc / 2.0 * 7.0) as usize).min(6);
-        let v = m.zones.volume[z];
+        let v = m.zones.volume(z, &m.gridpoints.pos);
         slabs[k].0 += v * st[2];
         slabs[k].1 += v * zc;
         slabs[k].2 += v;

@@ -209,7 +209,8 @@ fn clusters(model: &Model) -> (Vec<u32>, usize) {
         if range.is_empty() {
             continue;
         }
-        let mean = range.clone().map(|z| model.zones.volume[z].abs()).sum::<f64>() / range.len() as f64;
+        let mean =
+            range.clone().map(|z| model.zones.volume(z, &model.gridpoints.pos).abs()).sum::<f64>() / range.len() as f64;
         let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
         cells.clear();
         for z in range {
@@ -461,7 +462,7 @@ mod tests {
         assert!(n > nz / 64 && n < nz / 4, "about 16 zones a cluster: {n} clusters of {nz} zones");
         let mut block = vec![NONE; n];
         for z in 0..nz {
-            let (c, b) = (of[z] as usize, model.zones.block[z]);
+            let (c, b) = (of[z] as usize, model.zone_block(z));
             assert!(block[c] == NONE || block[c] == b, "cluster {c} spans blocks {} and {b}", block[c]);
             block[c] = b;
         }

@@ -107,19 +107,18 @@ impl Subdomain {
         let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
         let mut zones = ZoneFields {
             nodes: zone_ids.iter().map(|&z| model.zones.nodes[z as usize].map(lg)).collect(),
-            grad: zone_ids
-                .iter()
-                .map(|&z| {
-                    let g = model.zones.grad(z as usize, &model.gridpoints.pos);
-                    debug_assert!(
-                        (0..3).all(|c| g[0][c].to_bits() == (((0.0 - g[1][c]) - g[2][c]) - g[3][c]).to_bits())
-                    );
-                    [g[1], g[2], g[3]]
-                })
-                .collect(),
-            volume: zone_ids.iter().map(|&z| model.zones.volume[z as usize]).collect(),
             ..Default::default()
         };
+        // Volume and gradients from one evaluation of the reference tetrahedron, as the build had them.
+        (zones.grad, zones.volume) = zone_ids
+            .iter()
+            .map(|&z| {
+                let corners = model.zones.nodes[z as usize].map(|g| model.gridpoints.pos[g as usize]);
+                let (v, g) = crate::model::tetrahedron(corners).unwrap_or_default();
+                debug_assert!((0..3).all(|c| g[0][c].to_bits() == (((0.0 - g[1][c]) - g[2][c]) - g[3][c]).to_bits()));
+                ([g[1], g[2], g[3]], v)
+            })
+            .unzip();
         let ms = &model.subcontacts;
         let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];
         let mut owned_sc = lists.owned_sc.clone();
@@ -340,7 +339,7 @@ impl Subdomain {
                 .sort_by(|x, y| sc.global[x.0 as usize].cmp(&sc.global[y.0 as usize]).then(x.1.total_cmp(&y.1)));
         }
         (gp.zone_start, gp.zone_csr, gp.sc_start, gp.sc_csr) = (zone_start, zone_csr, sc_start, sc_csr);
-        let block_of_zone = |l: usize| model.zones.block[zones.global[l] as usize];
+        let block_of_zone = |l: usize| model.zone_block(zones.global[l] as usize);
         let block_of_gp = |l: usize| model.gridpoints.block[gp.global[l] as usize];
         sub.chunks = block_chunks(zones.n_owned, gp.n_owned, block_of_zone, block_of_gp);
         sub.stage(super::subdomain::PIECE_ZONES, physics & HEAT != 0);

@@ -34,7 +34,7 @@ pub fn rows(model: &Model, state: &GlobalState, spec: &ProfileSpec, t_ref: f64) 
         let sr = cs * cs * sxx + sn * sn * syy + 2.0 * cs * sn * sxy;
         let st = sn * sn * sxx + cs * cs * syy - 2.0 * cs * sn * sxy;
         let t = n.iter().map(|&g| state.gp.temp[g as usize]).sum::<f64>() / 4.0 - t_ref;
-        out.push(([r, t, sr, st, s[2]], model.zones.volume[z]));
+        out.push(([r, t, sr, st, s[2]], model.zones.volume(z, &model.gridpoints.pos)));
     }
     out.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
     if spec.bins == 0 {

@@ -266,8 +266,6 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                     flattest = (angle, m.zones.nodes.len(), b);
                 }
                 m.zones.nodes.push(g);
-                m.zones.volume.push(vol);
-                m.zones.block.push(b);
             }
             let tris = mesh
                 .face_tris

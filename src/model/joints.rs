@@ -23,7 +23,7 @@ fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3
         if let Some(&z) = tet_of_tri.get(&key).filter(|&&z| z != NONE) {
             let p: Vec<Vec3> = t.iter().map(|&i| m.gridpoints.pos[i as usize]).collect();
             let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
-            w = w.min(3.0 * m.zones.volume[z as usize] / a);
+            w = w.min(3.0 * m.zones.volume(z as usize, &m.gridpoints.pos) / a);
         }
     }
     w

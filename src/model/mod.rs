@@ -87,12 +87,10 @@ pub struct GridpointSet {
 /// zones and nothing later reads the model's ([`Model::release_zones`]); the count stays.
 #[derive(Clone, Debug, Default)]
 pub struct ZoneSet {
-    /// Corner gridpoints.
+    /// Corner gridpoints. A zone's volume and gradients follow from them and the reference positions
+    /// ([`ZoneSet::volume`], [`ZoneSet::grad`]), its block from `BlockSet::zone_start`
+    /// ([`Model::zone_block`]): 12 B a zone that every MPI rank would hold while it builds.
     pub nodes: Vec<[u32; 4]>,
-    /// Volume (m³).
-    pub volume: Vec<f64>,
-    /// Block of each zone.
-    pub block: Vec<u32>,
     /// The zone count once the arrays are released, else 0.
     released: usize,
 }
@@ -115,6 +113,12 @@ impl ZoneSet {
     /// `pos`: computed where a subdomain needs them rather than stored twice (96 B per zone).
     pub fn grad(&self, z: usize, pos: &[geometry::Vec3]) -> [[f64; 3]; 4] {
         tetrahedron(self.nodes[z].map(|g| pos[g as usize])).map(|t| t.1).unwrap_or_default()
+    }
+
+    /// Volume (m³) of zone `z` from the reference positions: the bits the build's masses were summed
+    /// from (`model::tetrahedron`, the same operations on the same positions).
+    pub fn volume(&self, z: usize, pos: &[geometry::Vec3]) -> f64 {
+        tetrahedron(self.nodes[z].map(|g| pos[g as usize])).map(|t| t.0).unwrap_or(0.0)
     }
 }
 
@@ -322,6 +326,10 @@ impl Model {
     pub fn release_zones(&mut self) {
         let n = self.zones.len();
         self.zones = ZoneSet { released: n, ..Default::default() };
+    }
+    /// The block of zone `z` (a block's zones are consecutive: `BlockSet::zone_start`).
+    pub fn zone_block(&self, z: usize) -> u32 {
+        (self.blocks.zone_start.partition_point(|&s| s as usize <= z) - 1) as u32
     }
     /// Centroid of zone `z` in the reference configuration (m).
     pub fn zone_centroid(&self, z: usize) -> geometry::Vec3 {

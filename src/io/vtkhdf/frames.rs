@@ -282,7 +282,7 @@ pub(super) fn blocks_frame(model: &Model, st: &GlobalState, l: &Layout, rows: &F
 }
 
 pub(super) fn blocks_fixed(model: &Model) -> Vec<Array> {
-    let mut block: Vec<i32> = model.zones.block.iter().map(|&b| b as i32).collect();
+    let mut block: Vec<i32> = (0..model.zones.len()).map(|z| model.zone_block(z) as i32).collect();
     for (b, n) in rigid_faces(model) {
         block.extend(std::iter::repeat_n(b as i32, n));
     }
