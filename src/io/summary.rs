@@ -380,7 +380,8 @@ pub struct SubdomainSummary {
     pub ghost_gridpoints: Vec<usize>,
     /// Owned zones per subdomain.
     pub owned_zones: Vec<usize>,
-    /// Ghost zones (computed redundantly) per subdomain.
+    /// Ghost zones per subdomain (computed again there with `ghost_forces = "compute"`; held, their
+    /// forces received, with `"receive"`).
     pub ghost_zones: Vec<usize>,
     /// Owned sub-contacts per subdomain.
     pub owned_subcontacts: Vec<usize>,
