@@ -96,8 +96,9 @@ fn anchors(model: &Model) -> Vec<u32> {
 }
 
 /// The partition graph of the model. Zones sharing a face are found through the zones around each of
-/// the face's gridpoints (a list of 4 B per zone corner), not by sorting every zone face (16 B per face,
-/// 64 B per zone): on a million zones this was the setup's largest transient beside METIS.
+/// the face's gridpoints (a list of 4 B per zone corner, one block at a time), not by sorting every zone
+/// face (16 B per face, 64 B per zone): on a million zones this was the setup's largest transient beside
+/// METIS.
 pub fn graph(model: &Model) -> CsrGraph {
     let nz = model.zones.nodes.len();
     let nv = nz + model.bodies.block.len();
@@ -133,15 +134,15 @@ fn contact_edges(
     }
 }
 
-/// Calls `pair(z, y)` once for every two zones `z < y` that share a face: the other zone holding a
-/// face's three corners is one of those around its first corner.
+/// Calls `pair(z, y)` once for every two zones `z < y` that share a face, in ascending `z`: the other
+/// zone holding a face's three corners is one of those around its first corner (found one block at a
+/// time, [`ZonesAround`]).
 fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
-    let (start, around) = zones_around(model);
-    let zones_of = |g: u32| &around[start[g as usize] as usize..start[g as usize + 1] as usize];
+    let mut around = ZonesAround::new(model);
     for (z, n) in model.zones.nodes.iter().enumerate() {
         for f in crate::model::tet_faces(*n) {
-            let (b, c) = (zones_of(f[1]), zones_of(f[2]));
-            for &y in zones_of(f[0]) {
+            let (a, b, c) = around.three(f);
+            for &y in a {
                 if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
                     pair(z as u32, y);
                 }
@@ -150,10 +151,57 @@ fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
     }
 }
 
-/// The zones around every gridpoint, in CSR form (offsets, then zone ids ascending).
-fn zones_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
-    let nodes = &model.zones.nodes;
-    around(model.gridpoints.pos.len(), nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g)))
+/// The zones around each gridpoint (zone ids ascending), one block at a time: a block's zones touch
+/// only its own gridpoints, so the list is formed for the block of the gridpoint asked about and kept
+/// until a gridpoint of another block is. The whole model's list (4 B a zone corner and a gridpoint,
+/// 17 B a zone) is never formed, only the largest block's; asked in gridpoint order, each block's is
+/// formed once.
+struct ZonesAround<'a> {
+    model: &'a Model,
+    block: usize,
+    start: Vec<u32>,
+    around: Vec<u32>,
+}
+
+impl<'a> ZonesAround<'a> {
+    fn new(model: &'a Model) -> Self {
+        Self { model, block: usize::MAX, start: Vec::new(), around: Vec::new() }
+    }
+
+    /// Forms block `b`'s lists, unless they are the ones held.
+    fn hold(&mut self, b: usize) {
+        if b == self.block {
+            return;
+        }
+        let (gp, zs) = (&self.model.blocks.gp_start, &self.model.blocks.zone_start);
+        let (g0, z0) = (gp[b], zs[b] as usize);
+        let nodes = &self.model.zones.nodes[z0..zs[b + 1] as usize];
+        (self.start, self.around) =
+            around((gp[b + 1] - g0) as usize, nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g - g0)));
+        self.around.iter_mut().for_each(|z| *z += z0 as u32);
+        self.block = b;
+    }
+
+    /// The zones around gridpoint `g`.
+    fn of(&mut self, g: u32) -> &[u32] {
+        let b = self.model.gridpoints.block[g as usize] as usize;
+        self.hold(b);
+        let l = (g - self.model.blocks.gp_start[b]) as usize;
+        &self.around[self.start[l] as usize..self.start[l + 1] as usize]
+    }
+
+    /// The zones around each of three gridpoints of one block.
+    fn three(&mut self, f: [u32; 3]) -> (&[u32], &[u32], &[u32]) {
+        let b = self.model.gridpoints.block[f[0] as usize] as usize;
+        self.hold(b);
+        let g0 = self.model.blocks.gp_start[b];
+        let at = |g: u32| {
+            let l = (g - g0) as usize;
+            self.start[l] as usize..self.start[l + 1] as usize
+        };
+        let (x, y, z) = (at(f[0]), at(f[1]), at(f[2]));
+        (&self.around[x], &self.around[y], &self.around[z])
+    }
 }
 
 /// The sub-contacts around every gridpoint (its node and its targets), in CSR form, ids ascending.
@@ -232,10 +280,19 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
     let vertex = |a: u32| if (a as usize) < nz { of[a as usize] } else { n as u32 + (a - nz as u32) };
     let nv = n + model.bodies.block.len();
     let anchor = anchors(model);
+    // Two clusters share many faces: the pairs are merged as they pile up (the graph is the same:
+    // `CsrGraph::from_edges` adds the weights of duplicates), so that the list holds about the
+    // distinct pairs, not one entry a face.
     let mut edges: Vec<(u32, u32, u32)> = Vec::new();
+    let mut merge_at = MERGE_FROM;
     face_neighbours(model, |z, y| {
-        if of[y as usize] != of[z as usize] {
-            edges.push((of[z as usize], of[y as usize], 1));
+        let (a, b) = (of[z as usize], of[y as usize]);
+        if a != b {
+            edges.push((a.min(b), a.max(b), 1));
+            if edges.len() >= merge_at {
+                merge_duplicates(&mut edges);
+                merge_at = (2 * edges.len()).max(MERGE_FROM);
+            }
         }
     });
     let mut vwgt = vec![0u32; nv];
@@ -246,7 +303,29 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
         vwgt[n + b] = 1;
     }
     contact_edges(model, &anchor, vertex, &mut vwgt, &mut edges);
+    merge_duplicates(&mut edges);
     CsrGraph::from_edges(nv, vwgt, &edges)
+}
+
+/// Face pairs of the cluster graph gathered before their duplicates are merged.
+const MERGE_FROM: usize = 1 << 20;
+
+/// Sorts `edges` and merges the duplicates of each pair, their weights added: the same graph for
+/// `CsrGraph::from_edges`, in fewer entries.
+fn merge_duplicates(edges: &mut Vec<(u32, u32, u32)>) {
+    edges.sort_unstable_by_key(|e| (e.0, e.1));
+    let mut kept = 0;
+    for i in 0..edges.len() {
+        let e = edges[i];
+        if kept > 0 && (edges[kept - 1].0, edges[kept - 1].1) == (e.0, e.1) {
+            edges[kept - 1].2 += e.2;
+        } else {
+            edges[kept] = e;
+            kept += 1;
+        }
+    }
+    edges.truncate(kept);
+    edges.shrink_to_fit();
 }
 
 /// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
@@ -291,8 +370,8 @@ pub fn decompose_range(
     drop(anchor);
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
-    // Gridpoint → zones and gridpoint → sub-contacts adjacency, in global order.
-    let (gz_start, gz) = zones_around(model);
+    // Gridpoint → zones (a block at a time) and gridpoint → sub-contacts adjacency, in global order.
+    let gz = std::cell::RefCell::new(ZonesAround::new(model));
     let (gs_start, gs) = subcontacts_around(model);
     let of = |start: &[u32], g: u32| start[g as usize] as usize..start[g as usize + 1] as usize;
     let kept = |p: u32| keep.contains(&(p as usize));
@@ -326,7 +405,7 @@ pub fn decompose_range(
         let mut zones: Vec<u32> = l.owned_zones.clone();
         let mut scs: Vec<u32> = l.owned_sc.clone();
         for &g in &l.owned_gp {
-            zones.extend_from_slice(&gz[of(&gz_start, g)]);
+            zones.extend_from_slice(gz.borrow_mut().of(g));
             scs.extend_from_slice(&gs[of(&gs_start, g)]);
         }
         zones.sort_unstable();
@@ -362,7 +441,7 @@ pub fn decompose_range(
     // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
     // around it.
     let readers = |g: u32, put: &mut dyn FnMut(u32)| {
-        for &z in &gz[of(&gz_start, g)] {
+        for &z in gz.borrow_mut().of(g) {
             put(part[z as usize]);
             model.zones.nodes[z as usize].iter().for_each(|&c| put(gp_owner[c as usize]));
         }
