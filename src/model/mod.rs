@@ -83,7 +83,7 @@ pub struct GridpointSet {
     pub capacity: Vec<f64>,
 }
 
-/// Constant-strain tetrahedral zones. A run releases the three arrays once its subdomains hold their
+/// Constant-strain tetrahedral zones. A run releases the corners once its subdomains hold their
 /// zones and nothing later reads the model's ([`Model::release_zones`]); the count stays.
 #[derive(Clone, Debug, Default)]
 pub struct ZoneSet {
@@ -320,7 +320,7 @@ impl Model {
         let inf = geometry::Vec3::repeat(f64::INFINITY);
         self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
     }
-    /// Drops the zones' corners, volumes and blocks (28 B a zone), keeping their count: what a run does
+    /// Drops the zones' corners (16 B a zone; volumes and blocks follow from them), keeping their count: what a run does
     /// once its subdomains are built, when no output reads them (field frames, the stress profile). The
     /// zones are then the subdomains' (`ZoneFields`), and a second split of this model is refused.
     pub fn release_zones(&mut self) {

@@ -146,7 +146,7 @@ pub struct RunOptions {
     /// Print the warning line when a stage run `until` a ratio reaches its `max_steps` (default true;
     /// `granite fos` expects its unstable trials to, and says so itself).
     pub limit_warnings: bool,
-    /// Drop the model's zone arrays (28 B a zone) once the subdomains hold their zones, when no output
+    /// Drop the model's zone corners (16 B a zone) once the subdomains hold their zones, when no output
     /// reads the model's (field frames, the stress profile): `Model::release_zones`. `granite run` does;
     /// the default keeps them, for callers that read [`Simulation::model`]'s zones after the run.
     pub release_zones: bool,
