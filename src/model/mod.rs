@@ -320,9 +320,10 @@ impl Model {
         let inf = geometry::Vec3::repeat(f64::INFINITY);
         self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
     }
-    /// Drops the zones' corners (16 B a zone; volumes and blocks follow from them), keeping their count: what a run does
-    /// once its subdomains are built, when no output reads them (field frames, the stress profile). The
-    /// zones are then the subdomains' (`ZoneFields`), and a second split of this model is refused.
+    /// Drops the zones' corners (16 B a zone; volumes and blocks follow from them), keeping their count:
+    /// what a run does once its subdomains are built, when no output reads them (field frames, the
+    /// stress profile). The zones are then the subdomains' (`ZoneFields`), and a second split of this
+    /// model is refused.
     pub fn release_zones(&mut self) {
         let n = self.zones.len();
         self.zones = ZoneSet { released: n, ..Default::default() };

@@ -450,8 +450,9 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) ->
 
 /// Refuses a restart whose scenario is not the one the checkpoint ran (after `--set` overrides): every
 /// resolved value is compared and the first difference named. With `force`, stages appended after the
-/// checkpoint's and a changed `[output]` are accepted; nothing else (the `description` is free text, the `reference` a comparison,
-/// `mechanics.ghost_zones` a choice of message rounds with the same bits).
+/// checkpoint's and a changed `[output]` are accepted; nothing else (the `description` is free text,
+/// the `reference` a comparison, `mechanics.ghost_zones` a choice of message rounds with the same
+/// bits).
 pub fn check_same_scenario(path: &Path, ck: &Checkpoint, current: &Scenario, force: bool) -> Result<()> {
     let (then, _) = crate::scenario::load_str("checkpoint", &ck.scenario_text, &[]).map_err(|e| {
         Error::Runtime(format!("{}: the checkpoint's scenario text does not load: {e}", path.display()))
