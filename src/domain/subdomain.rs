@@ -243,6 +243,7 @@ impl Subdomain {
 
     /// Cuts the block chunks into the pieces of [`Subdomain::pieces`], of at least `size` zones where the
     /// gridpoints allow ([`PIECE_ZONES`] when built; any size gives the same bits, only cache use changes).
+    /// Before the transports are made: a force round's messages (`domain::forces`) name staging slots.
     pub fn cut_pieces(&mut self, size: usize) {
         let heat = !self.zones.heat.is_empty();
         self.stage(size, heat);
