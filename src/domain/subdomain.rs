@@ -190,6 +190,64 @@ impl Lists {
     }
 }
 
+/// Sets rows of a checkpointed column into the subdomains that hold them as they arrive, consecutive
+/// runs of a sorted list of global ids (`held`, the union of the subdomains' ids of the kind; a
+/// restart's rows, `checkpoint::read_part_into`): no column is held whole or twice. Each subdomain's
+/// rows are found by their place in `held` once per kind, at its first column.
+#[derive(Debug)]
+pub struct RowPlacer {
+    /// The kind whose places are held.
+    kind: Option<Entity>,
+    /// Per subdomain, `(place in held, local row)` ascending.
+    places: Vec<Vec<(u32, u32)>>,
+    /// Per subdomain, the next of its places to fill in the column being set.
+    cursor: Vec<usize>,
+    locals: Vec<u32>,
+    buf: Vec<f64>,
+}
+
+impl RowPlacer {
+    /// A placer for `n` subdomains.
+    pub fn new(n: usize) -> Self {
+        Self { kind: None, places: vec![Vec::new(); n], cursor: vec![0; n], locals: Vec::new(), buf: Vec::new() }
+    }
+
+    /// Sets the rows `lanes` of column `k` of kind `e` — those of `held` from place `first` on — into
+    /// every subdomain of `subs` holding some of them; `first == 0` starts the column (each subdomain's
+    /// column reset to its rows).
+    pub fn place(&mut self, subs: &mut [Subdomain], held: &[u32], e: Entity, k: usize, first: usize, lanes: &[f64]) {
+        if self.kind != Some(e) {
+            for (p, sub) in self.places.iter_mut().zip(subs.iter()) {
+                let at = |g: &u32| held.binary_search(g).map(|p| p as u32).unwrap_or(u32::MAX);
+                *p = sub.sets()[e.index()].global().iter().enumerate().map(|(l, g)| (at(g), l as u32)).collect();
+                p.sort_unstable();
+            }
+            self.kind = Some(e);
+        }
+        for (i, sub) in subs.iter_mut().enumerate() {
+            let set = sub.set_mut(e);
+            let l = set.infos()[k].lanes.max(1);
+            if first == 0 {
+                let n = set.global().len();
+                set.column_mut(k).reset(n);
+                self.cursor[i] = 0;
+            }
+            let end = (first + lanes.len() / l) as u32;
+            let mine = &self.places[i];
+            self.locals.clear();
+            self.buf.clear();
+            while self.cursor[i] < mine.len() && mine[self.cursor[i]].0 < end {
+                let (at, row) = mine[self.cursor[i]];
+                let r = at as usize - first;
+                self.locals.push(row);
+                self.buf.extend_from_slice(&lanes[r * l..(r + 1) * l]);
+                self.cursor[i] += 1;
+            }
+            set.column_mut(k).unpack(&self.locals, &self.buf);
+        }
+    }
+}
+
 /// Local index of global id `g` in a list that is sorted in its owned part and in its ghost part.
 pub(super) fn local_in(global: &[u32], n_owned: usize, g: u32) -> Option<usize> {
     let (own, ghost) = global.split_at(n_owned.min(global.len()));

@@ -294,8 +294,9 @@ impl Simulation {
 }
 
 /// This process's rows of the checkpoint `path` moved into its subdomains `subs` (skeletons): every row
-/// they hold, read by hyperslab one column at a time and cut into them as it is read
-/// (`checkpoint::read_part_into`), so that the rows are never held twice nor the state whole; then
+/// they hold, read by hyperslab in runs of at most 65 536 rows and set into them as each run arrives
+/// (`checkpoint::read_part_into`, `RowPlacer`), so that the rows are never held twice nor the state
+/// whole; then
 /// the datasets' checksums verified over the owned rows — under MPI every rank's together (each row
 /// is owned by one subdomain, so the sums add up to the file's), in one wrapping sum that also carries
 /// whether each rank could read and how many rows it read. A damaged dataset is an error every rank
@@ -320,52 +321,10 @@ pub(super) fn read_rows(
         want.held[e.index()] = held;
         want.owned[e.index()] = owned;
     }
-    // Each subdomain's rows by their place among the rows read, `(place, local row)` ascending, per
-    // kind, found at its kind's first column; then each run of rows read set into every subdomain
-    // that holds some of them.
-    let mut places: [Vec<Vec<(u32, u32)>>; 5] = Default::default();
-    let mut cursor = vec![0usize; subs.len()];
-    let (mut locals, mut buf) = (Vec::new(), Vec::new());
-    let held = &want.held;
-    let mut sink = |e: crate::domain::Entity, k: usize, first: usize, lanes: &[f64]| {
-        if places[e.index()].is_empty() {
-            // A new kind: the places of the one before are done with.
-            places.iter_mut().for_each(Vec::clear);
-        }
-        let p = &mut places[e.index()];
-        if p.is_empty() {
-            *p = subs
-                .iter()
-                .map(|s| {
-                    let at = |g: &u32| held[e.index()].binary_search(g).map(|p| p as u32).unwrap_or(u32::MAX);
-                    let mut v: Vec<(u32, u32)> =
-                        s.sets()[e.index()].global().iter().enumerate().map(|(l, g)| (at(g), l as u32)).collect();
-                    v.sort_unstable();
-                    v
-                })
-                .collect();
-        }
-        for (i, sub) in subs.iter_mut().enumerate() {
-            let set = sub.set_mut(e);
-            let l = set.infos()[k].lanes;
-            if first == 0 {
-                let n = set.global().len();
-                set.column_mut(k).reset(n);
-                cursor[i] = 0;
-            }
-            let end = (first + lanes.len() / l.max(1)) as u32;
-            let mine = &p[i];
-            locals.clear();
-            buf.clear();
-            while cursor[i] < mine.len() && mine[cursor[i]].0 < end {
-                let (at, row) = mine[cursor[i]];
-                let r = at as usize - first;
-                locals.push(row);
-                buf.extend_from_slice(&lanes[r * l..(r + 1) * l]);
-                cursor[i] += 1;
-            }
-            set.column_mut(k).unpack(&locals, &buf);
-        }
+    // Each run of rows read set straight into the subdomains that hold some of them.
+    let mut placer = crate::domain::subdomain::RowPlacer::new(subs.len());
+    let mut sink = |e: crate::domain::Entity, k, first, lanes: &[f64]| {
+        placer.place(subs, &want.held[e.index()], e, k, first, lanes)
     };
     let read = checkpoint::read_part_into(path, &want, &mut sink);
     let n = checkpoint::datasets().len();
