@@ -72,7 +72,7 @@ impl ForceRound {
         let (n_owned, nz, n_owned_gp) = (zones.n_owned, zones.global.len(), gp.n_owned);
         debug_assert_eq!(self.zone_owner.len(), nz - n_owned);
         let ghost_slot = |k: usize| (zones.slot(k, 0) * 4) as u32;
-        let base = (zones.ring + nz - n_owned) * 4;
+        let base = zones.staged_slots() * 4;
         let mut next = base as u32;
         let mut take = || {
             next += 1;

@@ -113,8 +113,7 @@ impl Subdomain {
         (zones.grad, zones.volume) = zone_ids
             .iter()
             .map(|&z| {
-                let corners = model.zones.nodes[z as usize].map(|g| model.gridpoints.pos[g as usize]);
-                let (v, g) = crate::model::tetrahedron(corners).unwrap_or_default();
+                let (v, g) = model.zones.shape(z as usize, &model.gridpoints.pos);
                 debug_assert!((0..3).all(|c| g[0][c].to_bits() == (((0.0 - g[1][c]) - g[2][c]) - g[3][c]).to_bits()));
                 ([g[1], g[2], g[3]], v)
             })

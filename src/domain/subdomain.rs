@@ -276,6 +276,12 @@ impl ZoneFields {
             self.ring + (k - self.n_owned)
         }
     }
+
+    /// The ring's slots and the ghost zones': the staging a force round's kept copies follow.
+    #[inline(always)]
+    pub fn staged_slots(&self) -> usize {
+        self.ring + self.global.len() - self.n_owned
+    }
 }
 
 impl GridpointFields {
@@ -321,7 +327,7 @@ impl Subdomain {
             reach = reach.max(zr.end - first.unwrap_or(zr.start).min(zr.start));
         }
         zones.ring = reach.max(4).next_power_of_two();
-        let staged = zones.ring + zones.global.len() - n_owned;
+        let staged = zones.staged_slots();
         // One slot more than the slots: a four-wide load of the last corner's three components
         // (`physics::lanes::gather_forces`) stays inside the buffer.
         zones.force = vec![[[0.0; 3]; 4]; staged + 1];
@@ -343,8 +349,7 @@ impl Subdomain {
     fn plan_round(&mut self) {
         let Some(round) = &mut self.round else { return };
         let kept = round.plan(&self.gp, &self.zones, &self.pieces);
-        let staged = self.zones.ring + self.zones.global.len() - self.zones.n_owned;
-        self.zones.force.resize(staged + kept.div_ceil(4) + 1, [[0.0; 3]; 4]);
+        self.zones.force.resize(self.zones.staged_slots() + kept.div_ceil(4) + 1, [[0.0; 3]; 4]);
     }
 
     /// From now on, the corner forces of the ghost zones are received from their owners instead of

@@ -112,13 +112,18 @@ impl ZoneSet {
     /// Shape-function gradients ∇N_i (1/m) of zone `z`, one per corner, from the reference positions
     /// `pos`: computed where a subdomain needs them rather than stored twice (96 B per zone).
     pub fn grad(&self, z: usize, pos: &[geometry::Vec3]) -> [[f64; 3]; 4] {
-        tetrahedron(self.nodes[z].map(|g| pos[g as usize])).map(|t| t.1).unwrap_or_default()
+        self.shape(z, pos).1
     }
 
     /// Volume (m³) of zone `z` from the reference positions: the bits the build's masses were summed
     /// from (`model::tetrahedron`, the same operations on the same positions).
     pub fn volume(&self, z: usize, pos: &[geometry::Vec3]) -> f64 {
-        tetrahedron(self.nodes[z].map(|g| pos[g as usize])).map(|t| t.0).unwrap_or(0.0)
+        self.shape(z, pos).0
+    }
+
+    /// Volume and gradients of zone `z` from the reference positions (zeros for a degenerate one).
+    pub fn shape(&self, z: usize, pos: &[geometry::Vec3]) -> (f64, [[f64; 3]; 4]) {
+        tetrahedron(self.nodes[z].map(|g| pos[g as usize])).unwrap_or_default()
     }
 }
 
