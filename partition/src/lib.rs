@@ -19,6 +19,26 @@ pub struct CsrGraph {
     pub adjwgt: Vec<u32>,
 }
 
+/// Sorts weighted edges `(a, b, w)` and merges the duplicates of each ordered pair, their weights
+/// added: the same graph for [`CsrGraph::from_edges`] (which adds the weights of duplicates too), in
+/// fewer entries — for an edge list that repeats pairs many times (the faces between two clusters),
+/// merged as it grows.
+pub fn merge_duplicate_edges(edges: &mut Vec<(u32, u32, u32)>) {
+    edges.sort_unstable_by_key(|e| (e.0, e.1));
+    let mut kept = 0;
+    for i in 0..edges.len() {
+        let e = edges[i];
+        if kept > 0 && (edges[kept - 1].0, edges[kept - 1].1) == (e.0, e.1) {
+            edges[kept - 1].2 += e.2;
+        } else {
+            edges[kept] = e;
+            kept += 1;
+        }
+    }
+    edges.truncate(kept);
+    edges.shrink_to_fit();
+}
+
 impl CsrGraph {
     /// Builds the graph of `n` vertices from undirected weighted edges; duplicate edges add their
     /// weights, self-loops are dropped. Each vertex's edges are counted, placed and sorted in its own
@@ -329,6 +349,23 @@ mod plan_tests {
             }
         }
         CsrGraph::from_edges(16, vec![1; 16], &e)
+    }
+
+    /// Merging the duplicates of an edge list gives the graph the list gives: the same rows, weights
+    /// added, in fewer entries.
+    #[test]
+    fn merged_edges_give_the_same_graph() {
+        let mut e: Vec<(u32, u32, u32)> = Vec::new();
+        for k in 0..200u32 {
+            let (a, b) = ((k * 7) % 9, (k * 5 + 1) % 9);
+            e.push((a, b, 1 + k % 3));
+        }
+        let whole = CsrGraph::from_edges(9, vec![1; 9], &e);
+        let mut merged = e.clone();
+        merge_duplicate_edges(&mut merged);
+        assert!(merged.len() < e.len() / 2, "{} of {}", merged.len(), e.len());
+        assert!(merged.windows(2).all(|w| (w[0].0, w[0].1) < (w[1].0, w[1].1)));
+        assert_eq!(CsrGraph::from_edges(9, vec![1; 9], &merged), whole);
     }
 
     #[test]

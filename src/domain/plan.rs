@@ -182,24 +182,23 @@ impl<'a> ZonesAround<'a> {
         self.block = b;
     }
 
-    /// The zones around gridpoint `g`.
-    fn of(&mut self, g: u32) -> &[u32] {
+    /// Where the zones around gridpoint `g` lie in `around`, its block's lists held.
+    fn at(&mut self, g: u32) -> std::ops::Range<usize> {
         let b = self.model.gridpoints.block[g as usize] as usize;
         self.hold(b);
         let l = (g - self.model.blocks.gp_start[b]) as usize;
-        &self.around[self.start[l] as usize..self.start[l + 1] as usize]
+        self.start[l] as usize..self.start[l + 1] as usize
+    }
+
+    /// The zones around gridpoint `g`.
+    fn of(&mut self, g: u32) -> &[u32] {
+        let r = self.at(g);
+        &self.around[r]
     }
 
     /// The zones around each of three gridpoints of one block.
     fn three(&mut self, f: [u32; 3]) -> (&[u32], &[u32], &[u32]) {
-        let b = self.model.gridpoints.block[f[0] as usize] as usize;
-        self.hold(b);
-        let g0 = self.model.blocks.gp_start[b];
-        let at = |g: u32| {
-            let l = (g - g0) as usize;
-            self.start[l] as usize..self.start[l + 1] as usize
-        };
-        let (x, y, z) = (at(f[0]), at(f[1]), at(f[2]));
+        let (x, y, z) = (self.at(f[0]), self.at(f[1]), self.at(f[2]));
         (&self.around[x], &self.around[y], &self.around[z])
     }
 }
@@ -290,7 +289,7 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
         if a != b {
             edges.push((a.min(b), a.max(b), 1));
             if edges.len() >= merge_at {
-                merge_duplicates(&mut edges);
+                partition::merge_duplicate_edges(&mut edges);
                 merge_at = (2 * edges.len()).max(MERGE_FROM);
             }
         }
@@ -303,30 +302,12 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
         vwgt[n + b] = 1;
     }
     contact_edges(model, &anchor, vertex, &mut vwgt, &mut edges);
-    merge_duplicates(&mut edges);
+    partition::merge_duplicate_edges(&mut edges);
     CsrGraph::from_edges(nv, vwgt, &edges)
 }
 
 /// Face pairs of the cluster graph gathered before their duplicates are merged.
 const MERGE_FROM: usize = 1 << 20;
-
-/// Sorts `edges` and merges the duplicates of each pair, their weights added: the same graph for
-/// `CsrGraph::from_edges`, in fewer entries.
-fn merge_duplicates(edges: &mut Vec<(u32, u32, u32)>) {
-    edges.sort_unstable_by_key(|e| (e.0, e.1));
-    let mut kept = 0;
-    for i in 0..edges.len() {
-        let e = edges[i];
-        if kept > 0 && (edges[kept - 1].0, edges[kept - 1].1) == (e.0, e.1) {
-            edges[kept - 1].2 += e.2;
-        } else {
-            edges[kept] = e;
-            kept += 1;
-        }
-    }
-    edges.truncate(kept);
-    edges.shrink_to_fit();
-}
 
 /// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
 /// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part.
