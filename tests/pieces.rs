@@ -15,6 +15,19 @@ fn cube() -> (granite::run::Simulation, granite::domain::Subdomain) {
     (sim, sub)
 }
 
+/// The cube's top (at height `top`) pressed down and its base held, as the scenario's stage would hold
+/// them, on the gridpoints `sub` owns.
+fn press(sub: &mut granite::domain::Subdomain, top: f64) {
+    for k in 0..sub.gp.n_owned {
+        if sub.gp.x[k].z < 1e-9 {
+            sub.gp.fix[k] = 0b111;
+        } else if sub.gp.x[k].z > top - 1e-9 {
+            sub.gp.fix[k] = 0b100;
+            sub.gp.vfix[k].z = -1e-3;
+        }
+    }
+}
+
 #[test]
 fn every_piece_holds_the_zones_its_gridpoints_need() {
     let (_, mut sub) = cube();
@@ -54,16 +67,8 @@ fn any_piece_size_gives_the_same_bits() {
     let bits = |size: usize| -> Vec<u64> {
         let (_, mut sub) = cube();
         sub.cut_pieces(size);
-        // The top pressed down, as the scenario's stage would hold it.
         let top = sub.gp.x.iter().map(|p| p.z).fold(f64::MIN, f64::max);
-        for k in 0..sub.gp.n_owned {
-            if sub.gp.x[k].z < 1e-9 {
-                sub.gp.fix[k] = 0b111;
-            } else if sub.gp.x[k].z > top - 1e-9 {
-                sub.gp.fix[k] = 0b100;
-                sub.gp.vfix[k].z = -1e-3;
-            }
-        }
+        press(&mut sub, top);
         let mut t = granite::domain::Serial;
         for n in 0..200 {
             granite::physics::step(&mut sub, &mut t, n % 10 == 0);
@@ -134,14 +139,7 @@ fn any_piece_size_gives_the_same_bits_with_received_ghost_forces() {
         for sub in &mut subs {
             assert_eq!(sub.round.is_some(), parts > 1, "the round where there are ghost zones");
             sub.cut_pieces(size);
-            for k in 0..sub.gp.n_owned {
-                if sub.gp.x[k].z < 1e-9 {
-                    sub.gp.fix[k] = 0b111;
-                } else if sub.gp.x[k].z > top - 1e-9 {
-                    sub.gp.fix[k] = 0b100;
-                    sub.gp.vfix[k].z = -1e-3;
-                }
-            }
+            press(sub, top);
         }
         let outcomes = granite::domain::run_subdomains(&dec, subs, None::<()>, None, |sub, t, _| {
             for n in 0..200 {
