@@ -61,8 +61,9 @@ impl Simulation {
     /// every rank's subdomains.
     /// The decomposition into `parts` subdomains and this rank's subdomains with their state; with
     /// `rows_from` (a restart) the process reads only its subdomains' rows of that checkpoint, straight
-    /// into them, and on MPI ranks returns how many rows each rank read. With `release`, the model's zone arrays are dropped
-    /// once the subdomains hold their zones (`Model::release_zones`): a run's, when no output reads them.
+    /// into them, and on MPI ranks returns how many rows each rank read. With `release`, the model's
+    /// zone corners are dropped once the subdomains hold their zones (`Model::release_zones`): a run's,
+    /// when no output reads them.
     pub(super) fn decompose_on(
         &mut self,
         parts: usize,
