@@ -235,11 +235,11 @@ pub fn halo_projection(zones: usize, parts: &[usize]) -> Result<Vec<serde_json::
             .lists
             .iter()
             .map(|l| {
-                l.ghost_zones
-                    .iter()
-                    .flat_map(|&z| sim.model.zones.nodes[z as usize])
-                    .filter(|g| l.owned_gp.binary_search(g).is_ok())
-                    .count()
+                let mut n = 0;
+                sim.model.zones_of(&l.ghost_zones, |_, c| {
+                    n += c.iter().filter(|g| l.owned_gp.binary_search(g).is_ok()).count();
+                });
+                n
             })
             .sum();
         let ghost_gp: usize = dec.lists.iter().map(|l| l.ghost_gp.len()).sum();

@@ -53,14 +53,13 @@ fn check_zoned(m: &Model, zoned: f64) {
         if m.blocks.rigid[b] {
             continue;
         }
-        let z0 = m.blocks.zone_start[b] as usize;
-        let z1 = m.blocks.zone_start[b + 1] as usize;
-        let vols: Vec<f64> = (z0..z1).map(|z| m.zones.volume(z, &m.gridpoints.pos)).collect();
+        let vols: Vec<f64> = m.block_zones(b).iter().map(|&n| granite::model::shape(n, &m.gridpoints.pos).0).collect();
         let zv: f64 = vols.iter().sum();
         let v = m.blocks.poly[b].volume();
         assert!(zv <= v * (1.0 + 1e-9) && zv >= v * (1.0 - zoned), "block {b}: zones {zv} of {v}");
         assert!(vols.iter().all(|&v| v > 0.0));
     }
+    zones_are_the_builds(m);
     assert!(!m.contacts.a.is_empty());
     for c in 0..m.contacts.a.len() {
         let s0 = m.contacts.sub_start[c] as usize;
@@ -72,6 +71,32 @@ fn check_zoned(m: &Model, zoned: f64) {
             assert!(w.iter().all(|&x| x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         }
     }
+}
+
+/// The zones the model gives, made again or held (`Model::block_zones`), are the ones its build summed
+/// the gridpoint masses from: the masses summed again from them, in zone order, are the build's, bit for
+/// bit. Returns how many deformable blocks were made again and how many held.
+fn zones_are_the_builds(m: &Model) -> (usize, usize) {
+    let mut mass = vec![0.0f64; m.gridpoints.pos.len()];
+    let mut count = 0;
+    m.each_zone(|z, n| {
+        assert_eq!(z, count, "zones in order");
+        count += 1;
+        let b = m.zone_block(z) as usize;
+        let gp = m.blocks.gp_start[b]..m.blocks.gp_start[b + 1];
+        assert!(n.iter().all(|g| gp.contains(g)), "zone {z}'s corners are its block's gridpoints");
+        let vol = granite::model::shape(n, &m.gridpoints.pos).0;
+        for g in n {
+            mass[g as usize] += m.density * vol / 4.0;
+        }
+    });
+    assert_eq!(count, m.zones.len());
+    for (g, (a, b)) in mass.iter().zip(&m.gridpoints.mass).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "gridpoint {g}: mass {a} from the zones read, {b} built");
+    }
+    let deformable = (0..m.blocks.poly.len()).filter(|&b| !m.blocks.rigid[b]);
+    let remade = deformable.clone().filter(|&b| m.zones.is_remade(b)).count();
+    (remade, deformable.count() - remade)
 }
 
 #[test]
@@ -87,6 +112,33 @@ joint_sets = [
     );
     assert!(m.blocks.poly.len() > 50, "{} blocks", m.blocks.poly.len());
     check(&m);
+    let (remade, held) = zones_are_the_builds(&m);
+    assert!(remade > 0 && held > 0, "hexahedra made again ({remade}), the other blocks held ({held})");
+    assert_eq!(
+        m.zones.held_bytes(),
+        16 * (0..m.blocks.poly.len())
+            .filter(|&b| !m.zones.is_remade(b))
+            .map(|b| (m.blocks.zone_start[b + 1] - m.blocks.zone_start[b]) as usize)
+            .sum::<usize>()
+    );
+}
+
+/// A block wide enough to be zoned in column tiles (its gridpoints renumbered by their last zone,
+/// `mesh::structured_hex`: 91 × 91 cells a layer) is made again with the same numbering. The block is
+/// thin along each axis in turn, so that one of the three is thin across its layers, whichever face
+/// the zoning starts from.
+#[test]
+fn a_tiled_block_is_made_again_as_built() {
+    for hi in ["[0.022, 1, 1]", "[1, 0.022, 1]", "[1, 1, 0.022]"] {
+        let m = model_with(
+            &format!("domain = {{ box = {{ lo = [0, 0, 0], hi = {hi} }} }}"),
+            false,
+            &["model.zone_size=0.011"],
+        );
+        assert_eq!(m.zones.len(), 6 * 91 * 91 * 2, "91 × 91 × 2 cells");
+        assert_eq!(zones_are_the_builds(&m), (1, 0));
+        assert_eq!(m.zones.held_bytes(), 0);
+    }
 }
 
 #[test]
@@ -139,7 +191,8 @@ cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]"#,
         &["model.zone_size=0.1"],
     );
     check_zoned(&m, 0.10);
-    let zoned: f64 = (0..m.zones.len()).map(|z| m.zones.volume(z, &m.gridpoints.pos)).sum();
+    let mut zoned = 0.0;
+    m.each_zone(|_, n| zoned += granite::model::shape(n, &m.gridpoints.pos).0);
     assert!(zoned >= 0.99 * m.domain_volume, "zoned {zoned} of {}", m.domain_volume);
 }
 
@@ -151,7 +204,7 @@ voronoi = { joint = "j", cells = 12, rng_seed = 3 }"#,
         true,
     );
     check(&m);
-    assert!(m.zones.nodes.is_empty());
+    assert!(m.zones.is_empty());
     let nv: usize = m.blocks.poly.iter().map(|p| p.verts.len()).sum();
     assert_eq!(m.gridpoints.pos.len(), nv);
 }

@@ -102,18 +102,18 @@ fn halo_plan_of_a_real_model_is_consistent() {
         }
     }
     assert!(owners.iter().all(|&c| c == 1), "every gridpoint owned once");
-    let nz = sim.model.zones.nodes.len();
+    let nz = sim.model.zones.len();
     let owned_z: usize = dec.lists.iter().map(|l| l.owned_zones.len()).sum();
     assert_eq!(owned_z, nz);
     // Every zone acting on an owned gridpoint is held by that subdomain.
     for (p, l) in dec.lists.iter().enumerate() {
         let mine: std::collections::HashSet<u32> = l.owned_gp.iter().copied().collect();
         let held: std::collections::HashSet<u32> = l.owned_zones.iter().chain(&l.ghost_zones).copied().collect();
-        for (z, n) in sim.model.zones.nodes.iter().enumerate() {
+        sim.model.each_zone(|z, n| {
             if n.iter().any(|g| mine.contains(g)) {
                 assert!(held.contains(&(z as u32)), "subdomain {p} misses zone {z}");
             }
-        }
+        });
         assert_eq!(dec.halo(granite::domain::Entity::Gridpoint).expect("gridpoint halo").parts[p].ghosts, l.ghost_gp);
     }
 }
@@ -196,7 +196,8 @@ apply = [{ group = "bottom", kind = "fixed" }]
     let (_, subs) = sim.decompose(3).expect("splits");
     for sub in &subs {
         for (l, st) in sub.zones.stress.iter().enumerate() {
-            let want = sim.model.in_situ.at(&sim.model.zone_centroid(sub.zones.global[l] as usize));
+            let want =
+                sim.model.in_situ.at(&sim.model.centroid_of(sim.model.zone_corners(sub.zones.global[l] as usize)));
             assert!(st.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "zone {l}: {st:?} {want:?}");
             assert!(want[2] < -1e6, "a stress with depth");
         }

@@ -77,15 +77,15 @@ impl Decomposition {
 
 /// Anchor vertex of every gridpoint: its lowest-id zone, or `nz + body` for rigid vertices.
 fn anchors(model: &Model) -> Vec<u32> {
-    let nz = model.zones.nodes.len() as u32;
+    let nz = model.zones.len() as u32;
     let mut a = vec![NONE; model.gridpoints.pos.len()];
-    for (z, n) in model.zones.nodes.iter().enumerate() {
-        for &g in n {
+    model.each_zone(|z, n| {
+        for g in n {
             if a[g as usize] == NONE {
                 a[g as usize] = z as u32;
             }
         }
-    }
+    });
     for (g, slot) in a.iter_mut().enumerate() {
         let b = model.blocks.body[model.gridpoints.block[g] as usize];
         if b != NONE {
@@ -100,7 +100,7 @@ fn anchors(model: &Model) -> Vec<u32> {
 /// face (16 B per face, 64 B per zone): on a million zones this was the setup's largest transient beside
 /// METIS.
 pub fn graph(model: &Model) -> CsrGraph {
-    let nz = model.zones.nodes.len();
+    let nz = model.zones.len();
     let nv = nz + model.bodies.block.len();
     let anchor = anchors(model);
     let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(2 * nz + 3 * model.subcontacts.node.len());
@@ -139,12 +139,17 @@ fn contact_edges(
 /// time, [`ZonesAround`]).
 fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
     let mut around = ZonesAround::new(model);
-    for (z, n) in model.zones.nodes.iter().enumerate() {
-        for f in crate::model::tet_faces(*n) {
-            let (a, b, c) = around.three(f);
-            for &y in a {
-                if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
-                    pair(z as u32, y);
+    for b in 0..model.blocks.poly.len() {
+        let z0 = model.blocks.zone_start[b] as usize;
+        around.hold(b);
+        for i in 0..around.zones.len() {
+            let z = z0 + i;
+            for f in crate::model::tet_faces(around.zones[i]) {
+                let (a, b, c) = around.three(f);
+                for &y in a {
+                    if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
+                        pair(z as u32, y);
+                    }
                 }
             }
         }
@@ -159,13 +164,15 @@ fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
 struct ZonesAround<'a> {
     model: &'a Model,
     block: usize,
+    /// The held block's zones (`Model::block_zones`).
+    zones: std::borrow::Cow<'a, [[u32; 4]]>,
     start: Vec<u32>,
     around: Vec<u32>,
 }
 
 impl<'a> ZonesAround<'a> {
     fn new(model: &'a Model) -> Self {
-        Self { model, block: usize::MAX, start: Vec::new(), around: Vec::new() }
+        Self { model, block: usize::MAX, zones: (&[][..]).into(), start: Vec::new(), around: Vec::new() }
     }
 
     /// Forms block `b`'s lists, unless they are the ones held.
@@ -175,11 +182,17 @@ impl<'a> ZonesAround<'a> {
         }
         let (gp, zs) = (&self.model.blocks.gp_start, &self.model.blocks.zone_start);
         let (g0, z0) = (gp[b], zs[b] as usize);
-        let nodes = &self.model.zones.nodes[z0..zs[b + 1] as usize];
+        self.zones = self.model.block_zones(b);
+        let nodes = &self.zones;
         (self.start, self.around) =
             around((gp[b + 1] - g0) as usize, nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g - g0)));
         self.around.iter_mut().for_each(|z| *z += z0 as u32);
         self.block = b;
+    }
+
+    /// The corners of zone `z`, one of the held block's (one around a gridpoint asked about last).
+    fn corners(&self, z: u32) -> [u32; 4] {
+        self.zones[z as usize - self.model.blocks.zone_start[self.block] as usize]
     }
 
     /// Where the zones around gridpoint `g` lie in `around`, its block's lists held.
@@ -246,24 +259,25 @@ const CLUSTER_ZONES: f64 = 16.0;
 /// cell of a grid whose cells hold about [`CLUSTER_ZONES`] of the block's mean zone volume. A pure
 /// function of the model, so every rank finds the same clusters.
 fn clusters(model: &Model) -> (Vec<u32>, usize) {
-    let nz = model.zones.nodes.len();
+    let nz = model.zones.len();
     let mut of = vec![0u32; nz];
     let mut next = 0u32;
     let mut cells: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::new();
     let starts = &model.blocks.zone_start;
     for b in 0..starts.len().saturating_sub(1) {
-        let range = starts[b] as usize..starts[b + 1] as usize;
-        if range.is_empty() {
+        let z0 = starts[b] as usize;
+        let zones = model.block_zones(b);
+        if zones.is_empty() {
             continue;
         }
-        let mean =
-            range.clone().map(|z| model.zones.volume(z, &model.gridpoints.pos).abs()).sum::<f64>() / range.len() as f64;
+        let pos = &model.gridpoints.pos;
+        let mean = zones.iter().map(|&n| crate::model::shape(n, pos).0.abs()).sum::<f64>() / zones.len() as f64;
         let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
         cells.clear();
-        for z in range {
-            let c = model.zone_centroid(z) / side;
+        for (i, &n) in zones.iter().enumerate() {
+            let c = model.centroid_of(n) / side;
             let key = [c.x.floor() as i64, c.y.floor() as i64, c.z.floor() as i64];
-            of[z] = *cells.entry(key).or_insert_with(|| {
+            of[z0 + i] = *cells.entry(key).or_insert_with(|| {
                 next += 1;
                 next - 1
             });
@@ -275,7 +289,7 @@ fn clusters(model: &Model) -> (Vec<u32>, usize) {
 /// [`graph`] with every zone replaced by its cluster (`of`, `n` clusters; bodies after them): a
 /// cluster's weight is its zones', an edge's weight the zone faces and sub-contacts between two clusters.
 fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
-    let nz = model.zones.nodes.len();
+    let nz = model.zones.len();
     let vertex = |a: u32| if (a as usize) < nz { of[a as usize] } else { n as u32 + (a - nz as u32) };
     let nv = n + model.bodies.block.len();
     let anchor = anchors(model);
@@ -312,7 +326,7 @@ const MERGE_FROM: usize = 1 << 20;
 /// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
 /// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part.
 fn parts(model: &Model, nparts: usize) -> Result<Vec<u32>, crate::error::Failure> {
-    let nz = model.zones.nodes.len();
+    let nz = model.zones.len();
     if nz < CLUSTER_FROM {
         return Ok(partition::kway(graph(model), nparts)?);
     }
@@ -338,7 +352,7 @@ pub fn decompose_range(
     n: usize,
     keep: impl FnOnce(usize) -> std::ops::Range<usize>,
 ) -> Result<Decomposition, crate::error::Failure> {
-    let nz = model.zones.nodes.len();
+    let nz = model.zones.len();
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
@@ -401,13 +415,14 @@ pub fn decompose_range(
                 r.push(g);
             }
         };
-        for &z in &zones {
-            model.zones.nodes[z as usize].iter().for_each(|&g| read(g));
+        model.zones_of(&zones, |i, n| {
+            n.iter().for_each(|&g| read(g));
+            let z = zones[i];
             if part[z as usize] as usize != p {
                 l.ghost_zones.push(z);
                 l.ghost_zone_owner.push(part[z as usize]);
             }
-        }
+        });
         for &k in &scs {
             read(sc.node[k as usize]);
             sc.target[k as usize].iter().for_each(|&g| read(g));
@@ -422,9 +437,11 @@ pub fn decompose_range(
     // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
     // around it.
     let readers = |g: u32, put: &mut dyn FnMut(u32)| {
-        for &z in gz.borrow_mut().of(g) {
+        let mut gz = gz.borrow_mut();
+        let r = gz.at(g);
+        for &z in &gz.around[r] {
             put(part[z as usize]);
-            model.zones.nodes[z as usize].iter().for_each(|&c| put(gp_owner[c as usize]));
+            gz.corners(z).iter().for_each(|&c| put(gp_owner[c as usize]));
         }
         for &k in &gs[of(&gs_start, g)] {
             put(gp_owner[sc.node[k as usize] as usize]);
@@ -476,15 +493,15 @@ mod tests {
     /// The graph as it was built until 2026-12-24: every zone face sorted, consecutive equal faces an
     /// edge, and the pairs of `CsrGraph::from_edges` sorted as one list.
     fn graph_by_sorted_faces(model: &Model) -> CsrGraph {
-        let nz = model.zones.nodes.len();
+        let nz = model.zones.len();
         let nv = nz + model.bodies.block.len();
         let anchor = anchors(model);
         let mut faces: Vec<([u32; 3], u32)> = Vec::new();
-        for (z, n) in model.zones.nodes.iter().enumerate() {
-            for f in crate::model::tet_faces(*n) {
+        model.each_zone(|z, n| {
+            for f in crate::model::tet_faces(n) {
                 faces.push((f, z as u32));
             }
-        }
+        });
         faces.sort_unstable();
         let mut edges: Vec<(u32, u32, u32)> =
             faces.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| (w[0].1, w[1].1, 1)).collect();
@@ -518,7 +535,7 @@ mod tests {
     fn clusters_are_compact_pieces_of_one_block_and_keep_the_graphs_weights() {
         let model = voronoi_model();
         let (of, n) = clusters(&model);
-        let nz = model.zones.nodes.len();
+        let nz = model.zones.len();
         assert!(n > nz / 64 && n < nz / 4, "about 16 zones a cluster: {n} clusters of {nz} zones");
         let mut block = vec![NONE; n];
         for z in 0..nz {
@@ -588,9 +605,9 @@ mod tests {
     #[test]
     fn the_partition_graph_is_the_one_sorted_faces_gave() {
         let model = voronoi_model();
-        assert!(model.zones.nodes.len() > 500 && model.subcontacts.node.len() > 100, "a jointed model");
+        assert!(model.zones.len() > 500 && model.subcontacts.node.len() > 100, "a jointed model");
         let g = graph(&model);
-        assert!(g.adjncy.len() > 4 * model.zones.nodes.len(), "face neighbours and contacts");
+        assert!(g.adjncy.len() > 4 * model.zones.len(), "face neighbours and contacts");
         assert_eq!(g, graph_by_sorted_faces(&model), "the same vertices, edges and weights");
     }
 }

@@ -105,19 +105,17 @@ impl Subdomain {
             ..Default::default()
         };
         let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
-        let mut zones = ZoneFields {
-            nodes: zone_ids.iter().map(|&z| model.zones.nodes[z as usize].map(lg)).collect(),
-            ..Default::default()
-        };
+        let mut zones = ZoneFields::default();
         // Volume and gradients from one evaluation of the reference tetrahedron, as the build had them.
-        (zones.grad, zones.volume) = zone_ids
-            .iter()
-            .map(|&z| {
-                let (v, g) = model.zones.shape(z as usize, &model.gridpoints.pos);
-                debug_assert!((0..3).all(|c| g[0][c].to_bits() == (((0.0 - g[1][c]) - g[2][c]) - g[3][c]).to_bits()));
-                ([g[1], g[2], g[3]], v)
-            })
-            .unzip();
+        let n = zone_ids.len();
+        (zones.nodes, zones.grad, zones.volume) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        model.zones_of(&zone_ids, |_, c| {
+            let (v, g) = crate::model::shape(c, &model.gridpoints.pos);
+            debug_assert!((0..3).all(|k| g[0][k].to_bits() == (((0.0 - g[1][k]) - g[2][k]) - g[3][k]).to_bits()));
+            zones.nodes.push(c.map(lg));
+            zones.grad.push([g[1], g[2], g[3]]);
+            zones.volume.push(v);
+        });
         let ms = &model.subcontacts;
         let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];
         let mut owned_sc = lists.owned_sc.clone();

@@ -112,7 +112,9 @@ impl GlobalState {
             Init::Model(f) => Some(f(model)),
             Init::Rows(f) => Some(f(model, &(0..Self::count(model, e) as u32).collect::<Vec<_>>())),
             Init::Centroids(f) => {
-                Some(f(model, &(0..Self::count(model, e)).map(|z| model.zone_centroid(z)).collect::<Vec<_>>()))
+                let mut c = Vec::with_capacity(model.zones.len());
+                model.each_zone(|_, n| c.push(model.centroid_of(n)));
+                Some(f(model, &c))
             }
         }
     }

@@ -181,7 +181,7 @@ impl Lists {
     pub fn whole(model: &Model) -> Self {
         Lists {
             owned_gp: (0..model.gridpoints.pos.len() as u32).collect(),
-            owned_zones: (0..model.zones.nodes.len() as u32).collect(),
+            owned_zones: (0..model.zones.len() as u32).collect(),
             owned_sc: (0..model.subcontacts.node.len() as u32).collect(),
             owned_bodies: (0..model.bodies.block.len() as u32).collect(),
             owned_fn: (0..model.flow.pos.len() as u32).collect(),
@@ -299,7 +299,7 @@ impl FlowFields {
 }
 
 impl Subdomain {
-    /// Reference centroid of local zone `l` (m), the bits of `Model::zone_centroid` of its global id,
+    /// Reference centroid of local zone `l` (m), the bits of `Model::centroid_of` its global corners,
     /// from the model's gridpoints alone (after `Model::release_zones` too).
     pub fn zone_centroid(&self, model: &Model, l: usize) -> Vec3 {
         model.centroid_of(self.zones.nodes[l].map(|g| self.gp.global[g as usize]))

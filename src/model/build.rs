@@ -206,82 +206,90 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             ));
         }
     }
-    // Zoned in parallel, block by block (collected in block order: the same model on any core count).
-    let mut meshes: Vec<Option<super::mesh::BlockMesh>> = if rigid {
-        vec![None; blocks.len()]
-    } else {
-        use rayon::prelude::*;
-        blocks.par_iter().map(|poly| Some(zone_block(poly, zone_of(poly), zoning))).collect()
-    };
-    // Gridpoints and zones, block by block; the flattest zone (angle, zone, block) for `model.min_dihedral`.
-    let mut flattest = (f64::INFINITY, 0usize, 0u32);
-    for (poly, mesh) in blocks.iter().zip(meshes.iter_mut()) {
-        let b = m.blocks.poly.len() as u32;
-        let gp0 = m.gridpoints.pos.len() as u32;
-        m.blocks.gp_start.push(gp0);
-        m.blocks.zone_start.push(m.zones.nodes.len() as u32);
-        m.blocks.rigid.push(rigid);
-        if rigid {
-            m.blocks.body.push(m.bodies.block.len() as u32);
-            m.bodies.block.push(b);
-            m.bodies.mass.push(rho * poly.volume());
-            m.bodies.centroid.push(poly.centroid());
-            m.bodies.inertia.push(poly.inertia(rho));
-            for v in &poly.verts {
-                m.gridpoints.pos.push(*v);
-                m.gridpoints.block.push(b);
-                m.gridpoints.mass.push(0.0);
-                m.gridpoints.capacity.push(0.0);
-            }
-            let tris = poly
-                .faces
-                .iter()
-                .map(|f| {
-                    f.verts[1..]
-                        .windows(2)
-                        .map(|w| [gp0 + f.verts[0] as u32, gp0 + w[0] as u32, gp0 + w[1] as u32])
-                        .collect()
-                })
-                .collect();
-            m.blocks.face_tris.push(tris);
+    // Zoned in parallel, as many blocks at a time as there are threads (collected in block order: the
+    // same model on any core count), and each batch's meshes dropped once the model has their
+    // gridpoints: the whole model's meshes at once were its build's peak (the structured blocks' zones
+    // are not kept, `ZoneSet`). Gridpoints and zones, block by block; the flattest zone (angle, zone,
+    // block, centroid) for `model.min_dihedral`.
+    let mut flattest = (f64::INFINITY, 0usize, 0u32, Vec3::zeros());
+    let batch = rayon::current_num_threads().max(1);
+    for polys in blocks.chunks(batch) {
+        let mut meshes: Vec<Option<super::mesh::BlockMesh>> = if rigid {
+            vec![None; polys.len()]
         } else {
-            m.blocks.body.push(NONE);
-            let mesh = mesh.take().unwrap_or_default();
-            for p in &mesh.nodes {
-                m.gridpoints.pos.push(*p);
-                m.gridpoints.block.push(b);
-                m.gridpoints.mass.push(0.0);
-                m.gridpoints.capacity.push(0.0);
-            }
-            for t in &mesh.tets {
-                let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
-                let (vol, _) = super::tetrahedron(g.map(|i| m.gridpoints.pos[i as usize]))
-                    .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
-                for &i in &g {
-                    m.gridpoints.mass[i as usize] += rho * vol / 4.0;
-                    m.gridpoints.capacity[i as usize] += rho_c * vol / 4.0;
+            use rayon::prelude::*;
+            polys.par_iter().map(|poly| Some(zone_block(poly, zone_of(poly), zoning))).collect()
+        };
+        for (poly, mesh) in polys.iter().zip(meshes.iter_mut()) {
+            let b = m.blocks.poly.len() as u32;
+            let gp0 = m.gridpoints.pos.len() as u32;
+            m.blocks.gp_start.push(gp0);
+            m.blocks.zone_start.push(m.zones.len() as u32);
+            m.blocks.rigid.push(rigid);
+            if rigid {
+                m.blocks.body.push(m.bodies.block.len() as u32);
+                m.bodies.block.push(b);
+                m.bodies.mass.push(rho * poly.volume());
+                m.bodies.centroid.push(poly.centroid());
+                m.bodies.inertia.push(poly.inertia(rho));
+                for v in &poly.verts {
+                    m.gridpoints.pos.push(*v);
+                    m.gridpoints.block.push(b);
+                    m.gridpoints.mass.push(0.0);
+                    m.gridpoints.capacity.push(0.0);
                 }
-                let angle = super::quality::min_dihedral(&m.gridpoints.pos, &g);
-                if angle < flattest.0 {
-                    flattest = (angle, m.zones.nodes.len(), b);
+                let tris = poly
+                    .faces
+                    .iter()
+                    .map(|f| {
+                        f.verts[1..]
+                            .windows(2)
+                            .map(|w| [gp0 + f.verts[0] as u32, gp0 + w[0] as u32, gp0 + w[1] as u32])
+                            .collect()
+                    })
+                    .collect();
+                m.blocks.face_tris.push(tris);
+                m.zones.push_block(&[], None);
+            } else {
+                m.blocks.body.push(NONE);
+                let mesh = mesh.take().unwrap_or_default();
+                for p in &mesh.nodes {
+                    m.gridpoints.pos.push(*p);
+                    m.gridpoints.block.push(b);
+                    m.gridpoints.mass.push(0.0);
+                    m.gridpoints.capacity.push(0.0);
                 }
-                m.zones.nodes.push(g);
+                let mut tets = Vec::with_capacity(mesh.tets.len());
+                for t in &mesh.tets {
+                    let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
+                    let (vol, _) = super::tetrahedron(g.map(|i| m.gridpoints.pos[i as usize]))
+                        .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
+                    for &i in &g {
+                        m.gridpoints.mass[i as usize] += rho * vol / 4.0;
+                        m.gridpoints.capacity[i as usize] += rho_c * vol / 4.0;
+                    }
+                    let angle = super::quality::min_dihedral(&m.gridpoints.pos, &g);
+                    if angle < flattest.0 {
+                        flattest = (angle, m.zones.len() + tets.len(), b, m.centroid_of(g));
+                    }
+                    tets.push(g);
+                }
+                m.zones.push_block(&tets, mesh.structured.then_some((zone_of(poly), zoning)));
+                let tris = mesh
+                    .face_tris
+                    .iter()
+                    .map(|ft| ft.iter().map(|t| [gp0 + t[0], gp0 + t[1], gp0 + t[2]]).collect())
+                    .collect();
+                m.blocks.face_tris.push(tris);
             }
-            let tris = mesh
-                .face_tris
-                .iter()
-                .map(|ft| ft.iter().map(|t| [gp0 + t[0], gp0 + t[1], gp0 + t[2]]).collect())
-                .collect();
-            m.blocks.face_tris.push(tris);
+            m.blocks.face_in_contact.push(vec![false; poly.faces.len()]);
+            m.blocks.poly.push(poly.clone());
         }
-        m.blocks.face_in_contact.push(vec![false; poly.faces.len()]);
-        m.blocks.poly.push(poly.clone());
     }
     m.blocks.gp_start.push(m.gridpoints.pos.len() as u32);
-    m.blocks.zone_start.push(m.zones.nodes.len() as u32);
-    let (angle, zone, block) = flattest;
+    m.blocks.zone_start.push(m.zones.len() as u32);
+    let (angle, zone, block, c) = flattest;
     if angle < scenario.model.min_dihedral {
-        let c = m.zones.nodes[zone].iter().fold(Vec3::zeros(), |s, &i| s + m.gridpoints.pos[i as usize]) / 4.0;
         let at = if scenario.model.zoning.is_some() { "model.zoning" } else { "model.zone_size" };
         return Err(PathError::new(
             at,
@@ -320,8 +328,10 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
     // A zone_stress box that holds no zone centroid would record 0/0 (issue 35): refused like an empty group.
     for (i, h) in scenario.history.iter().enumerate() {
         if let (crate::scenario::Quantity::ZoneStress, Some(b)) = (h.quantity, &h.cuboid) {
-            if !(0..m.zones.nodes.len()).any(|z| m.zone_in_box(z, b)) {
-                let why = if m.zones.nodes.is_empty() {
+            let mut any = false;
+            m.each_zone(|_, n| any |= super::in_box(&m.centroid_of(n), b));
+            if !any {
+                let why = if m.zones.is_empty() {
                     "the model has no zones (rigid blocks carry no zone stress)".to_string()
                 } else {
                     let (lo, hi) = m.extent();

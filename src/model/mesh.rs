@@ -29,6 +29,9 @@ pub struct BlockMesh {
     /// Surface triangles of each polyhedron face (same order as `Polyhedron::faces`), counter-clockwise
     /// seen from outside.
     pub face_tris: Vec<Vec<[u32; 3]>>,
+    /// Whether it is the structured zoning ([`structured_hex`]): cheap enough to make again where its
+    /// zones are read rather than hold them (`model::ZoneSet`).
+    pub structured: bool,
 }
 
 /// Signed volume of tetrahedron `t` over `p` (positive for a right-handed corner order).
@@ -152,7 +155,7 @@ fn coarse(poly: &Polyhedron) -> BlockMesh {
         }
         face_tris.push(tris);
     }
-    let mut m = BlockMesh { nodes, tets, face_tris };
+    let mut m = BlockMesh { nodes, tets, face_tris, structured: false };
     orient(&mut m);
     m
 }
@@ -211,7 +214,7 @@ fn refine(m: &BlockMesh) -> BlockMesh {
         }
         face_tris.push(out);
     }
-    let mut r = BlockMesh { nodes, tets, face_tris };
+    let mut r = BlockMesh { nodes, tets, face_tris, structured: false };
     orient(&mut r);
     r
 }
@@ -432,7 +435,7 @@ fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize) -
         }
         face_tris.push(tris);
     }
-    let mut m = BlockMesh { nodes, tets, face_tris };
+    let mut m = BlockMesh { nodes, tets, face_tris, structured: true };
     orient(&mut m);
     if m.tets.iter().any(|t| tet_volume(&m.nodes, t) <= 0.0) {
         return None;

@@ -83,48 +83,74 @@ pub struct GridpointSet {
     pub capacity: Vec<f64>,
 }
 
-/// Constant-strain tetrahedral zones. A run releases the corners once its subdomains hold their
-/// zones and nothing later reads the model's ([`Model::release_zones`]); the count stays.
+/// Constant-strain tetrahedral zones, block by block (a block's zones are `BlockSet::zone_start[b]..
+/// zone_start[b + 1]`). The corners of a block zoned structured ([`mesh::structured_hex`]: any box,
+/// any hexahedron with `Refine`) are not held: they are made again from the block when read
+/// ([`Model::block_zones`]), the same call on the same polyhedron, so the same bits. Only the other
+/// blocks' corners are held (Delaunay and refined zonings, whose making is slower than a read); a run
+/// releases those once its subdomains hold their zones and nothing later reads them
+/// ([`Model::release_zones`]). The count stays. A zone's volume and gradients follow from its corners
+/// and the reference positions ([`shape`]), its block from `zone_start` ([`Model::zone_block`]).
+///
+/// Why: every MPI rank builds the model, and the corners were 16 B a zone of it on every rank from the
+/// build to the subdomains' assembly (1.6 GB a rank at 100 M zones); made again, the largest block's
+/// are held at a time, by the reader that asked.
 #[derive(Clone, Debug, Default)]
 pub struct ZoneSet {
-    /// Corner gridpoints. A zone's volume and gradients follow from them and the reference positions
-    /// ([`ZoneSet::volume`], [`ZoneSet::grad`]), its block from `BlockSet::zone_start`
-    /// ([`Model::zone_block`]): 12 B a zone that every MPI rank would hold while it builds.
-    pub nodes: Vec<[u32; 4]>,
-    /// The zone count once the arrays are released, else 0.
-    released: usize,
+    /// Corners of the held blocks' zones, in zone order.
+    held: Vec<[u32; 4]>,
+    /// For each block, where its held zones start in `held`, and one past the last block's end.
+    held_start: Vec<u32>,
+    /// For each block, the zone size (m) and zoning it is made again with, or `None` when it is held
+    /// (or rigid: no zones).
+    remake: Vec<Option<(f64, mesh::Zoning)>>,
+    /// The zone count.
+    count: usize,
+    /// Whether the held corners were released.
+    released: bool,
 }
 
 impl ZoneSet {
     /// Number of zones of the model (also after [`Model::release_zones`]).
     pub fn len(&self) -> usize {
-        self.nodes.len().max(self.released)
+        self.count
     }
     /// Whether the model has no zone.
     pub fn is_empty(&self) -> bool {
-        self.len() == 0
+        self.count == 0
     }
-    /// Whether the arrays were released ([`Model::release_zones`]).
+    /// Whether the held corners were released ([`Model::release_zones`]).
     pub fn is_released(&self) -> bool {
-        self.released > 0
+        self.released
     }
+    /// Bytes of corners held (the blocks not made again).
+    pub fn held_bytes(&self) -> usize {
+        std::mem::size_of_val(self.held.as_slice())
+    }
+    /// Whether block `b`'s corners are made again when read rather than held.
+    pub fn is_remade(&self, b: usize) -> bool {
+        self.remake.get(b).is_some_and(|r| r.is_some())
+    }
+    /// Adds the next block's zones (global corners): held, or with `remake` its zone size and zoning,
+    /// to be made again when read.
+    pub(crate) fn push_block(&mut self, tets: &[[u32; 4]], remake: Option<(f64, mesh::Zoning)>) {
+        if self.held_start.is_empty() {
+            self.held_start.push(0);
+        }
+        if remake.is_none() {
+            self.held.extend_from_slice(tets);
+        }
+        self.held_start.push(self.held.len() as u32);
+        self.remake.push(remake);
+        self.count += tets.len();
+    }
+}
 
-    /// Shape-function gradients ∇N_i (1/m) of zone `z`, one per corner, from the reference positions
-    /// `pos`: computed where a subdomain needs them rather than stored twice (96 B per zone).
-    pub fn grad(&self, z: usize, pos: &[geometry::Vec3]) -> [[f64; 3]; 4] {
-        self.shape(z, pos).1
-    }
-
-    /// Volume (m³) of zone `z` from the reference positions: the bits the build's masses were summed
-    /// from (`model::tetrahedron`, the same operations on the same positions).
-    pub fn volume(&self, z: usize, pos: &[geometry::Vec3]) -> f64 {
-        self.shape(z, pos).0
-    }
-
-    /// Volume and gradients of zone `z` from the reference positions (zeros for a degenerate one).
-    pub fn shape(&self, z: usize, pos: &[geometry::Vec3]) -> (f64, [[f64; 3]; 4]) {
-        tetrahedron(self.nodes[z].map(|g| pos[g as usize])).unwrap_or_default()
-    }
+/// Volume (m³) and shape-function gradients ∇N_i (1/m) of the zone with `corners`, from the reference
+/// positions `pos` (zeros for a degenerate one): the bits the build's masses were summed from
+/// ([`tetrahedron`], the same operations on the same positions).
+pub fn shape(corners: [u32; 4], pos: &[Vec3]) -> (f64, [[f64; 3]; 4]) {
+    tetrahedron(corners.map(|g| pos[g as usize])).unwrap_or_default()
 }
 
 /// Whether point `c` lies in `b = [xmin, ymin, zmin, xmax, ymax, zmax]` (bounds included).
@@ -325,31 +351,67 @@ impl Model {
         let inf = geometry::Vec3::repeat(f64::INFINITY);
         self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
     }
-    /// Drops the zones' corners (16 B a zone; volumes and blocks follow from them), keeping their count:
+    /// Drops the held zones' corners (16 B a zone of the blocks not made again), keeping the count:
     /// what a run does once its subdomains are built, when no output reads them (field frames, the
     /// stress profile). The zones are then the subdomains' (`ZoneFields`), and a second split of this
     /// model is refused.
     pub fn release_zones(&mut self) {
-        let n = self.zones.len();
-        self.zones = ZoneSet { released: n, ..Default::default() };
+        self.zones.held = Vec::new();
+        self.zones.released = true;
+    }
+    /// The zones of block `b` (their global corners, in zone order): held, or made again from the block
+    /// (`mesh::zone_block`, the build's call: the same corners). Readers go a block at a time.
+    /// Panics when the corners were released and not made again (a bug: `Model::release_zones`).
+    pub fn block_zones(&self, b: usize) -> std::borrow::Cow<'_, [[u32; 4]]> {
+        let z = &self.zones;
+        if let Some(Some((target, zoning))) = z.remake.get(b) {
+            let g0 = self.blocks.gp_start[b];
+            let m = mesh::zone_block(&self.blocks.poly[b], *target, *zoning);
+            debug_assert_eq!(m.tets.len() as u32, self.blocks.zone_start[b + 1] - self.blocks.zone_start[b]);
+            return m.tets.iter().map(|t| t.map(|n| n + g0)).collect::<Vec<_>>().into();
+        }
+        if z.held_start.len() < b + 2 {
+            return (&[][..]).into();
+        }
+        assert!(!z.released, "the model's zones were released (Model::release_zones) and read again");
+        z.held[z.held_start[b] as usize..z.held_start[b + 1] as usize].into()
+    }
+    /// Calls `f(z, corners)` for every zone in ascending order, a block at a time.
+    pub fn each_zone(&self, mut f: impl FnMut(usize, [u32; 4])) {
+        for b in 0..self.blocks.poly.len() {
+            let z0 = self.blocks.zone_start[b] as usize;
+            for (i, n) in self.block_zones(b).iter().enumerate() {
+                f(z0 + i, *n);
+            }
+        }
+    }
+    /// Calls `f(i, corners)` for zone `ids[i]` of each `i`, fetching each block's zones once while the
+    /// ids stay in it (ascending ids: each block once).
+    pub fn zones_of(&self, ids: &[u32], mut f: impl FnMut(usize, [u32; 4])) {
+        let mut held: Option<(usize, std::borrow::Cow<'_, [[u32; 4]]>)> = None;
+        for (i, &z) in ids.iter().enumerate() {
+            let b = self.zone_block(z as usize) as usize;
+            if held.as_ref().is_none_or(|h| h.0 != b) {
+                held = Some((b, self.block_zones(b)));
+            }
+            if let Some((_, zones)) = &held {
+                f(i, zones[z as usize - self.blocks.zone_start[b] as usize]);
+            }
+        }
+    }
+    /// The corners of zone `z`: its block's zones made again when not held, so for single reads only.
+    pub fn zone_corners(&self, z: usize) -> [u32; 4] {
+        let b = self.zone_block(z) as usize;
+        self.block_zones(b)[z - self.blocks.zone_start[b] as usize]
     }
     /// The block of zone `z` (a block's zones are consecutive: `BlockSet::zone_start`).
     pub fn zone_block(&self, z: usize) -> u32 {
         (self.blocks.zone_start.partition_point(|&s| s as usize <= z) - 1) as u32
     }
-    /// Centroid of zone `z` in the reference configuration (m).
-    pub fn zone_centroid(&self, z: usize) -> geometry::Vec3 {
-        self.centroid_of(self.zones.nodes[z])
-    }
     /// Reference centroid of the tetrahedron of gridpoints `corners` (m), summed in corner order: a
     /// subdomain's zone gives its model zone's bits.
     pub fn centroid_of(&self, corners: [u32; 4]) -> geometry::Vec3 {
         corners.iter().map(|&g| self.gridpoints.pos[g as usize]).sum::<geometry::Vec3>() / 4.0
-    }
-    /// Whether zone `z`'s reference centroid lies in `b = [xmin, ymin, zmin, xmax, ymax, zmax]` (the
-    /// zones of a `zone_stress` history).
-    pub fn zone_in_box(&self, z: usize, b: &[f64; 6]) -> bool {
-        in_box(&self.zone_centroid(z), b)
     }
     /// Group by name.
     pub fn group(&self, name: &str) -> Option<usize> {

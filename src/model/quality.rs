@@ -54,22 +54,28 @@ pub struct Quality {
 
 /// The [`Quality`] of zones `tets` over `nodes`, for the target edge `h` and the zoned volume `volume`.
 pub fn quality(nodes: &[Vec3], tets: &[[u32; 4]], h: f64, volume: f64) -> Quality {
+    quality_each(nodes, |f| tets.iter().for_each(|&t| f(t)), h, volume)
+}
+
+/// [`quality`] of the tetrahedra that `tets` hands its argument one at a time (a model's, a block
+/// at a time: `Model::each_zone`).
+pub fn quality_each(nodes: &[Vec3], tets: impl FnOnce(&mut dyn FnMut([u32; 4])), h: f64, volume: f64) -> Quality {
     let mut min_dihedral = f64::INFINITY;
-    let mut heights = Vec::with_capacity(tets.len());
-    for t in tets {
-        let n = face_normals(nodes, t);
+    let mut heights = Vec::new();
+    tets(&mut |t| {
+        let n = face_normals(nodes, &t);
         let area_max = n.iter().map(|v| 0.5 * v.norm()).fold(0.0, f64::max);
-        let v = tet_volume(nodes, t).abs();
+        let v = tet_volume(nodes, &t).abs();
         heights.push(if area_max > 0.0 { 3.0 * v / area_max } else { 0.0 });
         min_dihedral = min_dihedral.min(dihedral_of(&n));
-    }
+    });
     heights.sort_by(f64::total_cmp);
     let median = heights.get(heights.len() / 2).copied().unwrap_or(f64::NAN);
     let ideal = h.powi(3) / (6.0 * std::f64::consts::SQRT_2);
     Quality {
         min_dihedral,
         step_ratio: heights.first().copied().unwrap_or(f64::NAN) / median,
-        count_ratio: tets.len() as f64 / (volume / ideal),
+        count_ratio: heights.len() as f64 / (volume / ideal),
         ideal_step_ratio: heights.first().copied().unwrap_or(f64::NAN) / (h * (2.0f64 / 3.0).sqrt()),
     }
 }

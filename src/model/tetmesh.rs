@@ -323,6 +323,7 @@ fn zone_shifted(poly: &Polyhedron, h: f64, shift: f64) -> BlockMesh {
         nodes: kept,
         tets: tets.iter().map(|t| t.map(remap)).collect(),
         face_tris: face_tris.into_iter().map(|ts| ts.into_iter().map(|t| t.map(remap)).collect()).collect(),
+        structured: false,
     }
 }
 

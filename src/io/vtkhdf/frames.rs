@@ -23,11 +23,11 @@ pub(super) fn blocks_layout(model: &Model) -> Layout {
         types: Vec::new(),
         n_cells: 0,
     };
-    for z in &model.zones.nodes {
+    model.each_zone(|_, z| {
         l.connectivity.extend(z.iter().map(|&g| i64::from(g)));
         l.offsets.push(l.connectivity.len() as i64);
         l.types.push(VTK_TETRA);
-    }
+    });
     for (b, poly) in model.blocks.poly.iter().enumerate() {
         if !model.blocks.rigid[b] {
             continue;
@@ -200,7 +200,7 @@ impl FrameRows {
         let ids = |n: usize| (0..n as u32).collect();
         Self {
             gridpoints: ids(model.gridpoints.pos.len()),
-            zones: ids(model.zones.nodes.len()),
+            zones: ids(model.zones.len()),
             bodies: ids(model.bodies.block.len()),
             subcontacts: ids(model.subcontacts.node.len()),
         }
@@ -234,7 +234,7 @@ pub(super) fn runs(rows: impl IntoIterator<Item = usize>) -> Vec<std::ops::Range
 /// (after every zone, body by body).
 pub(super) fn blocks_cell_rows(model: &Model, rows: &FrameRows) -> Vec<std::ops::Range<usize>> {
     let mut face_start = Vec::with_capacity(model.bodies.block.len() + 1);
-    face_start.push(model.zones.nodes.len());
+    face_start.push(model.zones.len());
     for (_, n) in rigid_faces(model) {
         face_start.push(face_start.last().copied().unwrap_or(0) + n);
     }
