@@ -100,13 +100,17 @@ fn anchors(model: &Model) -> Vec<u32> {
 /// face (16 B per face, 64 B per zone): on a million zones this was the setup's largest transient beside
 /// METIS.
 pub fn graph(model: &Model) -> CsrGraph {
+    graph_with(model, &anchors(model))
+}
+
+/// [`graph`] with the gridpoints' anchors given.
+fn graph_with(model: &Model, anchor: &[u32]) -> CsrGraph {
     let nz = model.zones.len();
     let nv = nz + model.bodies.block.len();
-    let anchor = anchors(model);
     let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(2 * nz + 3 * model.subcontacts.node.len());
     face_neighbours(model, |z, y| edges.push((z, y, 1)));
     let mut vwgt = vec![1u32; nv];
-    contact_edges(model, &anchor, |a| a, &mut vwgt, &mut edges);
+    contact_edges(model, anchor, |a| a, &mut vwgt, &mut edges);
     CsrGraph::from_edges(nv, vwgt, &edges)
 }
 
@@ -288,11 +292,10 @@ fn clusters(model: &Model) -> (Vec<u32>, usize) {
 
 /// [`graph`] with every zone replaced by its cluster (`of`, `n` clusters; bodies after them): a
 /// cluster's weight is its zones', an edge's weight the zone faces and sub-contacts between two clusters.
-fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
+fn cluster_graph(model: &Model, of: &[u32], n: usize, anchor: &[u32]) -> CsrGraph {
     let nz = model.zones.len();
     let vertex = |a: u32| if (a as usize) < nz { of[a as usize] } else { n as u32 + (a - nz as u32) };
     let nv = n + model.bodies.block.len();
-    let anchor = anchors(model);
     // Two clusters share many faces: the pairs are merged as they pile up (the graph is the same:
     // `CsrGraph::from_edges` adds the weights of duplicates), so that the list holds about the
     // distinct pairs, not one entry a face.
@@ -315,7 +318,7 @@ fn cluster_graph(model: &Model, of: &[u32], n: usize) -> CsrGraph {
     for b in 0..model.bodies.block.len() {
         vwgt[n + b] = 1;
     }
-    contact_edges(model, &anchor, vertex, &mut vwgt, &mut edges);
+    contact_edges(model, anchor, vertex, &mut vwgt, &mut edges);
     partition::merge_duplicate_edges(&mut edges);
     CsrGraph::from_edges(nv, vwgt, &edges)
 }
@@ -325,13 +328,13 @@ const MERGE_FROM: usize = 1 << 20;
 
 /// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
 /// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part.
-fn parts(model: &Model, nparts: usize) -> Result<Vec<u32>, crate::error::Failure> {
+fn parts(model: &Model, nparts: usize, anchor: &[u32]) -> Result<Vec<u32>, crate::error::Failure> {
     let nz = model.zones.len();
     if nz < CLUSTER_FROM {
-        return Ok(partition::kway(graph(model), nparts)?);
+        return Ok(partition::kway(graph_with(model, anchor), nparts)?);
     }
     let (of, n) = clusters(model);
-    let cp = partition::kway(cluster_graph(model, &of, n), nparts)?;
+    let cp = partition::kway(cluster_graph(model, &of, n, anchor), nparts)?;
     let mut part: Vec<u32> = of.iter().map(|&c| cp[c as usize]).collect();
     part.extend_from_slice(&cp[n..]);
     Ok(part)
@@ -358,8 +361,8 @@ pub fn decompose_range(
     let nparts = n.clamp(1, nv.max(1));
     let keep = keep(nparts);
     let keep = keep.start.min(nparts)..keep.end.min(nparts);
-    let part = if nparts == 1 { vec![0u32; nv] } else { parts(model, nparts)? };
     let anchor = anchors(model);
+    let part = if nparts == 1 { vec![0u32; nv] } else { parts(model, nparts, &anchor)? };
     let ng = model.gridpoints.pos.len();
     let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
     drop(anchor);
@@ -543,7 +546,7 @@ mod tests {
             assert!(block[c] == NONE || block[c] == b, "cluster {c} spans blocks {} and {b}", block[c]);
             block[c] = b;
         }
-        let (fine, coarse) = (graph(&model), cluster_graph(&model, &of, n));
+        let (fine, coarse) = (graph(&model), cluster_graph(&model, &of, n, &anchors(&model)));
         assert_eq!(coarse.len(), n + model.bodies.block.len());
         let total = |v: &[u32]| v.iter().map(|&w| u64::from(w)).sum::<u64>();
         assert_eq!(total(&coarse.vwgt), total(&fine.vwgt), "the clusters carry every zone's weight");

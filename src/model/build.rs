@@ -274,7 +274,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                     }
                     tets.push(g);
                 }
-                m.zones.push_block(&tets, mesh.structured.then_some((zone_of(poly), zoning)));
+                m.zones.push_block(&tets, mesh.structured.then_some(zone_of(poly)));
                 let tris = mesh
                     .face_tris
                     .iter()

@@ -316,7 +316,24 @@ fn kuhn_corner(splits: &[[[u32; 3]; 2]; 6], h: &impl Fn(usize, usize, usize) -> 
 /// strongly distorted trilinear cell) falls back to 12 tetrahedra around a centre node, which fit any face
 /// splits. `None` when the block is not such a hexahedron.
 pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
-    structured_hex_with(poly, target, tiles_for)
+    structured_hex_with(poly, target, tiles_for, Make::Whole)
+}
+
+/// What [`structured_hex_with`] makes.
+#[derive(Clone, Copy, PartialEq)]
+enum Make {
+    /// The whole mesh, checked.
+    Whole,
+    /// Only what a block's zones made again need (`model::ZoneSet`): the nodes and tetrahedra, without
+    /// the face triangles and the volume check, which the build did (the tetrahedra are the same).
+    Again,
+}
+
+/// The tetrahedra of the block [`zone_block`] zones structured, in block-local node numbers, made
+/// without the face triangles and the checks of a first zoning: for a block whose zoning
+/// (`BlockMesh::structured`) is known, to make its zones again where they are read.
+pub fn structured_tets_again(poly: &Polyhedron, target: f64) -> Option<Vec<[u32; 4]>> {
+    structured_hex_with(poly, target, tiles_for, Make::Again).map(|m| m.tets)
 }
 
 /// Whether [`structured_hex`] zones a block of `nv × nw` cells a layer in column tiles ([`LAYER_BYTES`]).
@@ -325,7 +342,12 @@ fn tiles_for(nv: usize, nw: usize) -> bool {
 }
 
 /// [`structured_hex`] with the choice of tiles given.
-fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize) -> bool) -> Option<BlockMesh> {
+fn structured_hex_with(
+    poly: &Polyhedron,
+    target: f64,
+    tiles: fn(usize, usize) -> bool,
+    make: Make,
+) -> Option<BlockMesh> {
     if target <= 0.0 {
         return None;
     }
@@ -398,7 +420,7 @@ fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize) -
     }
     // Surface triangles of each polyhedron face: the cell quads on the matching side of the grid.
     let mut face_tris = Vec::with_capacity(6);
-    for f in &poly.faces {
+    for f in poly.faces.iter().filter(|_| make == Make::Whole) {
         let has = |v: usize| f.verts.contains(&v);
         let side = (0..3).flat_map(|d| (0..2).map(move |e| (d, e))).find(|&(d, e)| {
             (0..2).all(|a| {
@@ -437,7 +459,7 @@ fn structured_hex_with(poly: &Polyhedron, target: f64, tiles: fn(usize, usize) -
     }
     let mut m = BlockMesh { nodes, tets, face_tris, structured: true };
     orient(&mut m);
-    if m.tets.iter().any(|t| tet_volume(&m.nodes, t) <= 0.0) {
+    if make == Make::Whole && m.tets.iter().any(|t| tet_volume(&m.nodes, t) <= 0.0) {
         return None;
     }
     if tiled {
@@ -563,7 +585,7 @@ mod tests {
         assert_eq!(small, (0..5).flat_map(|i| (0..4).map(move |j| (i, j))).collect::<Vec<_>>());
         let (n, nw) = (30usize, 20usize);
         let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(n as f64, n as f64, nw as f64));
-        let m = structured_hex_with(&wide, 1.0, |_, _| true).expect("a box");
+        let m = structured_hex_with(&wide, 1.0, |_, _| true, Make::Whole).expect("a box");
         let v: f64 = m.tets.iter().map(|t| tet_volume(&m.nodes, t)).sum();
         assert!((v / wide.volume() - 1.0).abs() < 1e-12 && m.tets.iter().all(|t| tet_volume(&m.nodes, t) > 0.0));
         // The rule: a layer's staged forces over 4 MB (95³ cells: 5.2 MB) tile, 60³ (2.1 MB) does not.

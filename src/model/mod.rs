@@ -101,9 +101,9 @@ pub struct ZoneSet {
     held: Vec<[u32; 4]>,
     /// For each block, where its held zones start in `held`, and one past the last block's end.
     held_start: Vec<u32>,
-    /// For each block, the zone size (m) and zoning it is made again with, or `None` when it is held
-    /// (or rigid: no zones).
-    remake: Vec<Option<(f64, mesh::Zoning)>>,
+    /// For each block, the zone size (m) it is made again with (`mesh::structured_tets_again`), or
+    /// `None` when it is held (or rigid: no zones).
+    remake: Vec<Option<f64>>,
     /// The zone count.
     count: usize,
     /// Whether the held corners were released.
@@ -131,9 +131,9 @@ impl ZoneSet {
     pub fn is_remade(&self, b: usize) -> bool {
         self.remake.get(b).is_some_and(|r| r.is_some())
     }
-    /// Adds the next block's zones (global corners): held, or with `remake` its zone size and zoning,
-    /// to be made again when read.
-    pub(crate) fn push_block(&mut self, tets: &[[u32; 4]], remake: Option<(f64, mesh::Zoning)>) {
+    /// Adds the next block's zones (global corners): held, or with `remake` the zone size its structured
+    /// zoning was made at, to be made again when read.
+    pub(crate) fn push_block(&mut self, tets: &[[u32; 4]], remake: Option<f64>) {
         if self.held_start.is_empty() {
             self.held_start.push(0);
         }
@@ -360,15 +360,21 @@ impl Model {
         self.zones.released = true;
     }
     /// The zones of block `b` (their global corners, in zone order): held, or made again from the block
-    /// (`mesh::zone_block`, the build's call: the same corners). Readers go a block at a time.
+    /// (`mesh::structured_tets_again`, the build's structured zoning less its face triangles and checks:
+    /// the same corners). Readers go a block at a time.
     /// Panics when the corners were released and not made again (a bug: `Model::release_zones`).
     pub fn block_zones(&self, b: usize) -> std::borrow::Cow<'_, [[u32; 4]]> {
         let z = &self.zones;
-        if let Some(Some((target, zoning))) = z.remake.get(b) {
+        if let Some(&Some(target)) = z.remake.get(b) {
             let g0 = self.blocks.gp_start[b];
-            let m = mesh::zone_block(&self.blocks.poly[b], *target, *zoning);
-            debug_assert_eq!(m.tets.len() as u32, self.blocks.zone_start[b + 1] - self.blocks.zone_start[b]);
-            return m.tets.iter().map(|t| t.map(|n| n + g0)).collect::<Vec<_>>().into();
+            let mut tets = mesh::structured_tets_again(&self.blocks.poly[b], target).unwrap_or_default();
+            assert_eq!(
+                tets.len() as u32,
+                self.blocks.zone_start[b + 1] - self.blocks.zone_start[b],
+                "block {b} made again"
+            );
+            tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
+            return tets.into();
         }
         if z.held_start.len() < b + 2 {
             return (&[][..]).into();
