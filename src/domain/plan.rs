@@ -396,14 +396,23 @@ pub fn decompose_range(
             lists[at(o)].owned_sc.push(k as u32);
         }
     }
+    // The zones another part owns around each part's gridpoints, found in one pass over the
+    // gridpoints (each block's zones formed once, not once a part).
+    let mut foreign: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
+    for g in 0..ng as u32 {
+        let p = gp_owner[g as usize];
+        if kept(p) {
+            foreign[at(p)].extend(gz.borrow_mut().of(g).iter().filter(|&&z| part[z as usize] != p));
+        }
+    }
     let mut reads: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
     let mut cost = vec![0u64; keep.len()];
     for (i, l) in lists.iter_mut().enumerate() {
         let p = keep.start + i;
         let mut zones: Vec<u32> = l.owned_zones.clone();
+        zones.append(&mut foreign[i]);
         let mut scs: Vec<u32> = l.owned_sc.clone();
         for &g in &l.owned_gp {
-            zones.extend_from_slice(gz.borrow_mut().of(g));
             scs.extend_from_slice(&gs[of(&gs_start, g)]);
         }
         zones.sort_unstable();

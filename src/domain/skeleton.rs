@@ -107,14 +107,15 @@ impl Subdomain {
         let zone_ids: Vec<u32> = lists.owned_zones.iter().chain(&lists.ghost_zones).copied().collect();
         let mut zones = ZoneFields::default();
         // Volume and gradients from one evaluation of the reference tetrahedron, as the build had them.
+        // The owned zones, then the ghosts: fetched in ascending order over both, each block once.
         let n = zone_ids.len();
-        (zones.nodes, zones.grad, zones.volume) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        model.zones_of(&zone_ids, |_, c| {
+        (zones.nodes, zones.grad, zones.volume) = (vec![[0; 4]; n], vec![[[0.0; 3]; 3]; n], vec![0.0; n]);
+        model.zones_of(&zone_ids, |i, c| {
             let (v, g) = crate::model::shape(c, &model.gridpoints.pos);
             debug_assert!((0..3).all(|k| g[0][k].to_bits() == (((0.0 - g[1][k]) - g[2][k]) - g[3][k]).to_bits()));
-            zones.nodes.push(c.map(lg));
-            zones.grad.push([g[1], g[2], g[3]]);
-            zones.volume.push(v);
+            zones.nodes[i] = c.map(lg);
+            zones.grad[i] = [g[1], g[2], g[3]];
+            zones.volume[i] = v;
         });
         let ms = &model.subcontacts;
         let joint_of = |s: u32| model.contacts.joint[ms.contact[s as usize] as usize];

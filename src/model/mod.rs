@@ -391,11 +391,18 @@ impl Model {
             }
         }
     }
-    /// Calls `f(i, corners)` for zone `ids[i]` of each `i`, fetching each block's zones once while the
-    /// ids stay in it (ascending ids: each block once).
+    /// Calls `f(i, corners)` for zone `ids[i]` of each `i`, in ascending zone order (`i` in any order
+    /// when `ids` is not sorted), so that each block's zones are fetched once.
     pub fn zones_of(&self, ids: &[u32], mut f: impl FnMut(usize, [u32; 4])) {
+        let sorted: Option<Vec<u32>> = (!ids.is_sorted()).then(|| {
+            let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+            order.sort_unstable_by_key(|&i| ids[i as usize]);
+            order
+        });
         let mut held: Option<(usize, std::borrow::Cow<'_, [[u32; 4]]>)> = None;
-        for (i, &z) in ids.iter().enumerate() {
+        let at = |k: usize| sorted.as_ref().map_or(k, |o| o[k] as usize);
+        for k in 0..ids.len() {
+            let (i, z) = (at(k), ids[at(k)]);
             let b = self.zone_block(z as usize) as usize;
             if held.as_ref().is_none_or(|h| h.0 != b) {
                 held = Some((b, self.block_zones(b)));
