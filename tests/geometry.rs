@@ -94,8 +94,17 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
     for (g, (a, b)) in mass.iter().zip(&m.gridpoints.mass).enumerate() {
         assert_eq!(a.to_bits(), b.to_bits(), "gridpoint {g}: mass {a} from the zones read, {b} built");
     }
+    // A block made again gives the zones of its whole structured zoning, face triangles and checks
+    // included (the build's path), in the same order.
+    for b in (0..m.blocks.poly.len()).filter(|&b| m.zones.remade_at(b).is_some()) {
+        let size = m.zones.remade_at(b).unwrap_or_default();
+        let whole = granite::model::mesh::structured_hex(&m.blocks.poly[b], size).expect("a structured block");
+        let g0 = m.blocks.gp_start[b];
+        let want: Vec<[u32; 4]> = whole.tets.iter().map(|t| t.map(|n| n + g0)).collect();
+        assert!(*m.block_zones(b) == want[..], "block {b} made again as zoned");
+    }
     let deformable = (0..m.blocks.poly.len()).filter(|&b| !m.blocks.rigid[b]);
-    let remade = deformable.clone().filter(|&b| m.zones.is_remade(b)).count();
+    let remade = deformable.clone().filter(|&b| m.zones.remade_at(b).is_some()).count();
     (remade, deformable.count() - remade)
 }
 
@@ -117,7 +126,7 @@ joint_sets = [
     assert_eq!(
         m.zones.held_bytes(),
         16 * (0..m.blocks.poly.len())
-            .filter(|&b| !m.zones.is_remade(b))
+            .filter(|&b| m.zones.remade_at(b).is_none())
             .map(|b| (m.blocks.zone_start[b + 1] - m.blocks.zone_start[b]) as usize)
             .sum::<usize>()
     );

@@ -127,9 +127,10 @@ impl ZoneSet {
     pub fn held_bytes(&self) -> usize {
         std::mem::size_of_val(self.held.as_slice())
     }
-    /// Whether block `b`'s corners are made again when read rather than held.
-    pub fn is_remade(&self, b: usize) -> bool {
-        self.remake.get(b).is_some_and(|r| r.is_some())
+    /// The zone size (m) block `b` is made again at when read (`mesh::structured_tets_again`), or
+    /// `None` when its corners are held (or it has none).
+    pub fn remade_at(&self, b: usize) -> Option<f64> {
+        self.remake.get(b).copied().flatten()
     }
     /// Adds the next block's zones (global corners): held, or with `remake` the zone size its structured
     /// zoning was made at, to be made again when read.
