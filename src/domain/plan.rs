@@ -447,18 +447,42 @@ pub fn decompose_range(
     // A part computes a zone it owns or one at a gridpoint it owns, and reads the zone's corners; the
     // same for a sub-contact and its node and targets. So gridpoint g is read by the owners of the zones
     // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
-    // around it.
-    let readers = |g: u32, put: &mut dyn FnMut(u32)| {
-        let mut gz = gz.borrow_mut();
-        let r = gz.at(g);
-        for &z in &gz.around[r] {
-            put(part[z as usize]);
-            gz.corners(z).iter().for_each(|&c| put(gp_owner[c as usize]));
+    // around it. Those other than its owner are found here in one pass over the gridpoints, in order
+    // (each block's zones formed once; `HaloPlan::build_range` asks part by part), and kept as
+    // (gridpoint, reader) pairs: only the boundary's gridpoints have any.
+    let mut others: Vec<(u32, u32)> = Vec::new();
+    let mut seen: Vec<u32> = Vec::new();
+    for g in 0..ng as u32 {
+        let p = gp_owner[g as usize];
+        if !kept(p) {
+            continue;
+        }
+        seen.clear();
+        let mut put = |q: u32| {
+            if q != p {
+                seen.push(q);
+            }
+        };
+        {
+            let mut gz = gz.borrow_mut();
+            let r = gz.at(g);
+            for &z in &gz.around[r] {
+                put(part[z as usize]);
+                gz.corners(z).iter().for_each(|&c| put(gp_owner[c as usize]));
+            }
         }
         for &k in &gs[of(&gs_start, g)] {
             put(gp_owner[sc.node[k as usize] as usize]);
             sc.target[k as usize].iter().for_each(|&t| put(gp_owner[t as usize]));
         }
+        seen.sort_unstable();
+        seen.dedup();
+        others.extend(seen.iter().map(|&q| (g, q)));
+    }
+    drop(gz);
+    let readers = |g: u32, put: &mut dyn FnMut(u32)| {
+        let at = others.partition_point(|x| x.0 < g);
+        others[at..].iter().take_while(|x| x.0 == g).for_each(|x| put(x.1));
     };
     let halo = HaloPlan::build_range(
         &gp_owner,

@@ -378,7 +378,10 @@ fn structured_hex_with(
     let tiled = tiles(nv, nw);
     for (i, j) in columns(nu, nv, if tiled { TILE } else { nu.max(nv) }) {
         for k in 0..nw {
-            let h = |a: usize, b: usize, cc: usize| id(i + a, j + b, k + cc);
+            // The cell's eight corner ids, computed once (24 quad corners and 24 tetrahedron corners read them).
+            let cid: [[[u32; 2]; 2]; 2] =
+                std::array::from_fn(|a| std::array::from_fn(|b| std::array::from_fn(|cc| id(i + a, j + b, k + cc))));
+            let h = |a: usize, b: usize, cc: usize| cid[a][b][cc];
             let quads = [
                 [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
                 [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
