@@ -22,7 +22,8 @@ column_set! {
             /// Velocity at the half step.
             v: Vec3, "m/s", STATE | HALO, ALWAYS, frame = "velocity";
             /// Inertial mass, density-scaled if enabled; 0 for rigid-block vertices.
-            mass: f64, "kg", STATE, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.mass));
+            mass: f64, "kg", STATE, ALWAYS,
+                init = Init::Rows(|m, ids| ids.iter().map(|&g| m.gridpoints.mass[g as usize]).collect());
             /// Real mass, for gravity.
             real_mass: f64, "kg", CONST, ALWAYS;
             /// Local rigid body of the gridpoint, or `NONE`.
@@ -40,7 +41,8 @@ column_set! {
             /// Temperature.
             temp: f64, "K", STATE | HALO, ALWAYS, frame = "temperature", init = Init::Temperature;
             /// Lumped heat capacity, capacity-scaled if enabled.
-            capacity: f64, "J/K", STATE, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.capacity));
+            capacity: f64, "J/K", STATE, ALWAYS,
+                init = Init::Rows(|m, ids| ids.iter().map(|&g| m.gridpoints.capacity[g as usize]).collect());
             /// Temperature held (thermal boundary condition).
             tfix: bool, "-", STATE, ALWAYS;
             /// Held temperature.
