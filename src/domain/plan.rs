@@ -259,84 +259,125 @@ pub const CLUSTER_FROM: usize = 500_000;
 /// Zones per cluster, about.
 const CLUSTER_ZONES: f64 = 16.0;
 
-/// The cluster of every zone (and their count): the zones of one block whose centroids fall in one
-/// cell of a grid whose cells hold about [`CLUSTER_ZONES`] of the block's mean zone volume. A pure
-/// function of the model, so every rank finds the same clusters.
-fn clusters(model: &Model) -> (Vec<u32>, usize) {
-    let nz = model.zones.len();
-    let mut of = vec![0u32; nz];
-    let mut next = 0u32;
-    let mut cells: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::new();
-    let starts = &model.blocks.zone_start;
-    for b in 0..starts.len().saturating_sub(1) {
-        let z0 = starts[b] as usize;
-        let zones = model.block_zones(b);
-        if zones.is_empty() {
-            continue;
-        }
-        let pos = &model.gridpoints.pos;
-        let mean = zones.iter().map(|&n| crate::model::shape(n, pos).0.abs()).sum::<f64>() / zones.len() as f64;
-        let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
-        cells.clear();
-        for (i, &n) in zones.iter().enumerate() {
-            let c = model.centroid_of(n) / side;
-            let key = [c.x.floor() as i64, c.y.floor() as i64, c.z.floor() as i64];
-            of[z0 + i] = *cells.entry(key).or_insert_with(|| {
-                next += 1;
-                next - 1
-            });
-        }
+/// The clusters of one block's zones (`zones`, its zones in order) into `of`, numbered from 0 in the
+/// order of their first zone, and their count: the zones whose centroids fall in one cell of a grid
+/// whose cells hold about [`CLUSTER_ZONES`] of the block's mean zone volume. A pure function of the
+/// block, so every rank finds the same clusters, and so do two readers of one block.
+fn block_clusters(
+    model: &Model,
+    zones: &[[u32; 4]],
+    cells: &mut std::collections::HashMap<[i64; 3], u32>,
+    of: &mut Vec<u32>,
+) -> u32 {
+    of.clear();
+    cells.clear();
+    if zones.is_empty() {
+        return 0;
     }
-    (of, next as usize)
+    let pos = &model.gridpoints.pos;
+    let mean = zones.iter().map(|&n| crate::model::shape(n, pos).0.abs()).sum::<f64>() / zones.len() as f64;
+    let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
+    let mut next = 0u32;
+    for &n in zones {
+        let c = model.centroid_of(n) / side;
+        let key = [c.x.floor() as i64, c.y.floor() as i64, c.z.floor() as i64];
+        of.push(*cells.entry(key).or_insert_with(|| {
+            next += 1;
+            next - 1
+        }));
+    }
+    next
 }
 
-/// [`graph`] with every zone replaced by its cluster (`of`, `n` clusters; bodies after them): a
-/// cluster's weight is its zones', an edge's weight the zone faces and sub-contacts between two clusters.
-fn cluster_graph(model: &Model, of: &[u32], n: usize, anchor: &[u32]) -> CsrGraph {
+/// [`graph`] with every zone replaced by its cluster (`block_clusters`: the clusters numbered block
+/// after block; bodies after them), and the first cluster of each block (one past the last at the
+/// end): a cluster's weight is its zones', an edge's weight the zone faces and sub-contacts between two
+/// clusters. One pass over the blocks finds each block's clusters, its face pairs and the cluster of
+/// each of its gridpoints' anchors, so no cluster is held for every zone (4 B a zone beside the graph
+/// at the partition's peak).
+fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
     let nz = model.zones.len();
-    let vertex = |a: u32| if (a as usize) < nz { of[a as usize] } else { n as u32 + (a - nz as u32) };
-    let nv = n + model.bodies.block.len();
+    let nb = model.blocks.poly.len();
+    let mut around = ZonesAround::new(model);
+    let (mut cells, mut of) = (std::collections::HashMap::new(), Vec::new());
+    let mut starts = Vec::with_capacity(nb + 1);
+    let mut vwgt: Vec<u32> = Vec::new();
+    // The graph vertex of each gridpoint's anchor: its zone's cluster, or its body (after the clusters).
+    let mut vertex = vec![NONE; anchor.len()];
     // Two clusters share many faces: the pairs are merged as they pile up (the graph is the same:
     // `CsrGraph::from_edges` adds the weights of duplicates), so that the list holds about the
     // distinct pairs, not one entry a face.
     let mut edges: Vec<(u32, u32, u32)> = Vec::new();
     let mut merge_at = MERGE_FROM;
-    face_neighbours(model, |z, y| {
-        let (a, b) = (of[z as usize], of[y as usize]);
-        if a != b {
-            edges.push((a.min(b), a.max(b), 1));
+    let mut next = 0u32;
+    for b in 0..nb {
+        starts.push(next);
+        let z0 = model.blocks.zone_start[b] as usize;
+        around.hold(b);
+        let k = block_clusters(model, &around.zones, &mut cells, &mut of);
+        vwgt.resize((next + k) as usize, 0);
+        for &c in &of {
+            vwgt[(next + c) as usize] += 1;
+        }
+        for i in 0..around.zones.len() {
+            let z = z0 + i;
+            for f in crate::model::tet_faces(around.zones[i]) {
+                let (fa, fb, fc) = around.three(f);
+                for &y in fa {
+                    if y as usize > z && fb.binary_search(&y).is_ok() && fc.binary_search(&y).is_ok() {
+                        let (ca, cb) = (next + of[i], next + of[y as usize - z0]);
+                        if ca != cb {
+                            edges.push((ca.min(cb), ca.max(cb), 1));
+                        }
+                    }
+                }
+            }
             if edges.len() >= merge_at {
                 partition::merge_duplicate_edges(&mut edges);
                 merge_at = (2 * edges.len()).max(MERGE_FROM);
             }
         }
-    });
-    let mut vwgt = vec![0u32; nv];
-    for &c in of {
-        vwgt[c as usize] += 1;
+        let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
+        for g in gps {
+            if (anchor[g] as usize) < nz {
+                vertex[g] = next + of[anchor[g] as usize - z0];
+            }
+        }
+        next += k;
     }
-    for b in 0..model.bodies.block.len() {
-        vwgt[n + b] = 1;
+    starts.push(next);
+    let n = next as usize;
+    for (g, v) in vertex.iter_mut().enumerate() {
+        if anchor[g] != NONE && anchor[g] as usize >= nz {
+            *v = n as u32 + (anchor[g] - nz as u32);
+        }
     }
-    contact_edges(model, anchor, vertex, &mut vwgt, &mut edges);
+    let nv = n + model.bodies.block.len();
+    vwgt.resize(nv, 1);
+    contact_edges(model, &vertex, |a| a, &mut vwgt, &mut edges);
     partition::merge_duplicate_edges(&mut edges);
-    CsrGraph::from_edges(nv, vwgt, &edges)
+    (CsrGraph::from_edges(nv, vwgt, &edges), starts)
 }
 
 /// Face pairs of the cluster graph gathered before their duplicates are merged.
 const MERGE_FROM: usize = 1 << 20;
 
 /// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
-/// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part.
+/// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part (each block's clusters found again).
 fn parts(model: &Model, nparts: usize, anchor: &[u32]) -> Result<Vec<u32>, crate::error::Failure> {
     let nz = model.zones.len();
     if nz < CLUSTER_FROM {
         return Ok(partition::kway(graph_with(model, anchor), nparts)?);
     }
-    let (of, n) = clusters(model);
-    let cp = partition::kway(cluster_graph(model, &of, n, anchor), nparts)?;
-    let mut part: Vec<u32> = of.iter().map(|&c| cp[c as usize]).collect();
-    part.extend_from_slice(&cp[n..]);
+    let (g, starts) = cluster_graph(model, anchor);
+    let cp = partition::kway(g, nparts)?;
+    let mut part: Vec<u32> = Vec::with_capacity(nz + model.bodies.block.len());
+    let (mut cells, mut of) = (std::collections::HashMap::new(), Vec::new());
+    for b in 0..model.blocks.poly.len() {
+        block_clusters(model, &model.block_zones(b), &mut cells, &mut of);
+        part.extend(of.iter().map(|&c| cp[(starts[b] + c) as usize]));
+    }
+    part.extend_from_slice(&cp[*starts.last().unwrap_or(&0) as usize..]);
     Ok(part)
 }
 
@@ -570,8 +611,17 @@ mod tests {
     #[test]
     fn clusters_are_compact_pieces_of_one_block_and_keep_the_graphs_weights() {
         let model = voronoi_model();
-        let (of, n) = clusters(&model);
+        let (coarse, starts) = cluster_graph(&model, &anchors(&model));
+        // The cluster of every zone, each block's clusters found again as `parts` finds them.
+        let (mut cells, mut local, mut of) = (std::collections::HashMap::new(), Vec::new(), Vec::new());
+        for b in 0..model.blocks.poly.len() {
+            let k = block_clusters(&model, &model.block_zones(b), &mut cells, &mut local);
+            assert_eq!(starts[b] + k, starts[b + 1], "block {b}'s clusters");
+            of.extend(local.iter().map(|&c| starts[b] + c));
+        }
+        let n = *starts.last().expect("a block") as usize;
         let nz = model.zones.len();
+        assert_eq!(of.len(), nz);
         assert!(n > nz / 64 && n < nz / 4, "about 16 zones a cluster: {n} clusters of {nz} zones");
         let mut block = vec![NONE; n];
         for z in 0..nz {
@@ -579,7 +629,7 @@ mod tests {
             assert!(block[c] == NONE || block[c] == b, "cluster {c} spans blocks {} and {b}", block[c]);
             block[c] = b;
         }
-        let (fine, coarse) = (graph(&model), cluster_graph(&model, &of, n, &anchors(&model)));
+        let fine = graph(&model);
         assert_eq!(coarse.len(), n + model.bodies.block.len());
         let total = |v: &[u32]| v.iter().map(|&w| u64::from(w)).sum::<u64>();
         assert_eq!(total(&coarse.vwgt), total(&fine.vwgt), "the clusters carry every zone's weight");
