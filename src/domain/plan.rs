@@ -3,7 +3,7 @@
 //!
 //! Graph: one vertex per zone and per rigid body (weight 1 + the sub-contacts anchored to it), edges for
 //! zones sharing a face and for every sub-contact (between the anchors of its two sides). From
-//! [`CLUSTER_FROM`] zones on, one vertex per cluster of about 16 zones of one block instead (`clusters`),
+//! [`CLUSTER_FROM`] zones on, one vertex per cluster of about 16 zones of one block instead (`block_clusters`),
 //! each zone taking its cluster's part: the partition is coarser at its boundaries, and METIS's memory,
 //! which every MPI rank spends, falls with the vertex count. Ownership: zones
 //! and bodies by their METIS part; a gridpoint by the part of its anchor (the lowest-id zone containing it,
@@ -251,7 +251,7 @@ fn around(n: usize, items: usize, each: impl Fn(usize, &mut dyn FnMut(u32))) -> 
     (start, out)
 }
 
-/// Models with at least this many zones are partitioned as a graph of zone clusters (`clusters`):
+/// Models with at least this many zones are partitioned as a graph of zone clusters (`block_clusters`):
 /// METIS's own work is about 100 B per vertex beside the graph's 40, and every MPI rank partitions the
 /// whole graph, so on a model of millions of zones it was each rank's peak.
 pub const CLUSTER_FROM: usize = 500_000;
