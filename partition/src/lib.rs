@@ -45,7 +45,21 @@ impl CsrGraph {
     /// row (8 B per directed edge beside the result), not sorted as one list of pairs (12 B per
     /// directed edge, and the rows then copied out): the graph of a million zones built ~100 MB lighter.
     pub fn from_edges(n: usize, vwgt: Vec<u32>, edges: &[(u32, u32, u32)]) -> Self {
-        assert_eq!(vwgt.len(), n, "one weight per vertex");
+        let (start, rows) = Self::rows(n, edges);
+        Self::from_rows(n, vwgt, start, rows)
+    }
+
+    /// [`CsrGraph::from_edges`] of an edge list it takes, released once the rows are placed: the list
+    /// (12 B an edge) is not held beside the rows and the result (a model's partition graph peaked
+    /// there).
+    pub fn from_edge_list(n: usize, vwgt: Vec<u32>, edges: Vec<(u32, u32, u32)>) -> Self {
+        let (start, rows) = Self::rows(n, &edges);
+        drop(edges);
+        Self::from_rows(n, vwgt, start, rows)
+    }
+
+    /// Each vertex's row start and its directed edges `(neighbour, weight)`, in edge order.
+    fn rows(n: usize, edges: &[(u32, u32, u32)]) -> (Vec<usize>, Vec<(u32, u32)>) {
         let mut start = vec![0usize; n + 1];
         for &(a, b, _) in edges {
             if a != b {
@@ -66,8 +80,13 @@ impl CsrGraph {
                 fill[b as usize] += 1;
             }
         }
-        drop(fill);
-        // Sort each row by neighbour and merge its duplicates in place, then copy the rows out.
+        (start, rows)
+    }
+
+    /// The graph from [`CsrGraph::rows`]: each row sorted by neighbour and its duplicates merged in
+    /// place, then the rows copied out.
+    fn from_rows(n: usize, vwgt: Vec<u32>, start: Vec<usize>, mut rows: Vec<(u32, u32)>) -> Self {
+        assert_eq!(vwgt.len(), n, "one weight per vertex");
         let mut xadj = vec![0u32; n + 1];
         let mut kept = 0usize;
         for v in 0..n {
@@ -366,6 +385,7 @@ mod plan_tests {
         assert!(merged.len() < e.len() / 2, "{} of {}", merged.len(), e.len());
         assert!(merged.windows(2).all(|w| (w[0].0, w[0].1) < (w[1].0, w[1].1)));
         assert_eq!(CsrGraph::from_edges(9, vec![1; 9], &merged), whole);
+        assert_eq!(CsrGraph::from_edge_list(9, vec![1; 9], e), whole, "the list taken gives the same graph");
     }
 
     #[test]

@@ -111,7 +111,7 @@ fn graph_with(model: &Model, anchor: &[u32]) -> CsrGraph {
     face_neighbours(model, |z, y| edges.push((z, y, 1)));
     let mut vwgt = vec![1u32; nv];
     contact_edges(model, anchor, |a| a, &mut vwgt, &mut edges);
-    CsrGraph::from_edges(nv, vwgt, &edges)
+    CsrGraph::from_edge_list(nv, vwgt, edges)
 }
 
 /// Every sub-contact's share of the graph: one unit of weight on the vertex of its side-a anchor, and an
@@ -356,7 +356,7 @@ fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
     vwgt.resize(nv, 1);
     contact_edges(model, &vertex, |a| a, &mut vwgt, &mut edges);
     partition::merge_duplicate_edges(&mut edges);
-    (CsrGraph::from_edges(nv, vwgt, &edges), starts)
+    (CsrGraph::from_edge_list(nv, vwgt, edges), starts)
 }
 
 /// Face pairs of the cluster graph gathered before their duplicates are merged.
