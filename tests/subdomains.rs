@@ -195,9 +195,10 @@ apply = [{ group = "bottom", kind = "fixed" }]
     let mut sim = Simulation::new(sc, &src).expect("builds");
     let (_, subs) = sim.decompose(3).expect("splits");
     for sub in &subs {
+        let mut corners = vec![[0u32; 4]; sub.zones.global.len()];
+        sim.model.zones_of(&sub.zones.global, |l, n| corners[l] = n);
         for (l, st) in sub.zones.stress.iter().enumerate() {
-            let want =
-                sim.model.in_situ.at(&sim.model.centroid_of(sim.model.zone_corners(sub.zones.global[l] as usize)));
+            let want = sim.model.in_situ.at(&sim.model.centroid_of(corners[l]));
             assert!(st.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "zone {l}: {st:?} {want:?}");
             assert!(want[2] < -1e6, "a stress with depth");
         }

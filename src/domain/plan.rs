@@ -144,16 +144,23 @@ fn contact_edges(
 fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
     let mut around = ZonesAround::new(model);
     for b in 0..model.blocks.poly.len() {
-        let z0 = model.blocks.zone_start[b] as usize;
-        around.hold(b);
-        for i in 0..around.zones.len() {
-            let z = z0 + i;
-            for f in crate::model::tet_faces(around.zones[i]) {
-                let (a, b, c) = around.three(f);
-                for &y in a {
-                    if y as usize > z && b.binary_search(&y).is_ok() && c.binary_search(&y).is_ok() {
-                        pair(z as u32, y);
-                    }
+        let z0 = model.blocks.zone_start[b];
+        block_face_pairs(&mut around, b, |i, y| pair(z0 + i as u32, y));
+    }
+}
+
+/// [`face_neighbours`] of block `b` alone, its lists held in `around`: `pair(i, y)` for its `i`-th zone
+/// and a later zone `y` (a global id) sharing a face with it, in ascending `i`.
+fn block_face_pairs(around: &mut ZonesAround, b: usize, mut pair: impl FnMut(usize, u32)) {
+    around.hold(b);
+    let z0 = around.model.blocks.zone_start[b] as usize;
+    for i in 0..around.zones.len() {
+        let z = z0 + i;
+        for f in crate::model::tet_faces(around.zones[i]) {
+            let (fa, fb, fc) = around.three(f);
+            for &y in fa {
+                if y as usize > z && fb.binary_search(&y).is_ok() && fc.binary_search(&y).is_ok() {
+                    pair(i, y);
                 }
             }
         }
@@ -205,12 +212,6 @@ impl<'a> ZonesAround<'a> {
         self.hold(b);
         let l = (g - self.model.blocks.gp_start[b]) as usize;
         self.start[l] as usize..self.start[l + 1] as usize
-    }
-
-    /// The zones around gridpoint `g`.
-    fn of(&mut self, g: u32) -> &[u32] {
-        let r = self.at(g);
-        &self.around[r]
     }
 
     /// The zones around each of three gridpoints of one block.
@@ -319,24 +320,16 @@ fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
         for &c in &of {
             vwgt[(next + c) as usize] += 1;
         }
-        for i in 0..around.zones.len() {
-            let z = z0 + i;
-            for f in crate::model::tet_faces(around.zones[i]) {
-                let (fa, fb, fc) = around.three(f);
-                for &y in fa {
-                    if y as usize > z && fb.binary_search(&y).is_ok() && fc.binary_search(&y).is_ok() {
-                        let (ca, cb) = (next + of[i], next + of[y as usize - z0]);
-                        if ca != cb {
-                            edges.push((ca.min(cb), ca.max(cb), 1));
-                        }
-                    }
+        block_face_pairs(&mut around, b, |i, y| {
+            let (ca, cb) = (next + of[i], next + of[y as usize - z0]);
+            if ca != cb {
+                edges.push((ca.min(cb), ca.max(cb), 1));
+                if edges.len() >= merge_at {
+                    partition::merge_duplicate_edges(&mut edges);
+                    merge_at = (2 * edges.len()).max(MERGE_FROM);
                 }
             }
-            if edges.len() >= merge_at {
-                partition::merge_duplicate_edges(&mut edges);
-                merge_at = (2 * edges.len()).max(MERGE_FROM);
-            }
-        }
+        });
         let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
         for g in gps {
             if (anchor[g] as usize) < nz {
@@ -410,7 +403,7 @@ pub fn decompose_range(
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
     // Gridpoint → zones (a block at a time) and gridpoint → sub-contacts adjacency, in global order.
-    let gz = std::cell::RefCell::new(ZonesAround::new(model));
+    let mut gz = ZonesAround::new(model);
     let (gs_start, gs) = subcontacts_around(model);
     let of = |start: &[u32], g: u32| start[g as usize] as usize..start[g as usize + 1] as usize;
     let kept = |p: u32| keep.contains(&(p as usize));
@@ -437,15 +430,44 @@ pub fn decompose_range(
             lists[at(o)].owned_sc.push(k as u32);
         }
     }
-    // The zones another part owns around each part's gridpoints, found in one pass over the
-    // gridpoints (each block's zones formed once, not once a part).
+    // One pass over the gridpoints, in order (each block's zones formed once, not once a part), finds
+    // for each part's gridpoints the zones around them that another part owns, and their readers.
+    // A part computes a zone it owns or one at a gridpoint it owns, and reads the zone's corners; the
+    // same for a sub-contact and its node and targets. So gridpoint g is read by the owners of the zones
+    // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
+    // around it. Those other than its owner are kept as (gridpoint, reader) pairs: only the boundary's
+    // gridpoints have any (`HaloPlan::build_range` asks part by part).
     let mut foreign: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
+    let mut others: Vec<(u32, u32)> = Vec::new();
+    let mut seen: Vec<u32> = Vec::new();
     for g in 0..ng as u32 {
         let p = gp_owner[g as usize];
-        if kept(p) {
-            foreign[at(p)].extend(gz.borrow_mut().of(g).iter().filter(|&&z| part[z as usize] != p));
+        if !kept(p) {
+            continue;
         }
+        seen.clear();
+        let mut put = |q: u32| {
+            if q != p {
+                seen.push(q);
+            }
+        };
+        let r = gz.at(g);
+        for &z in &gz.around[r] {
+            put(part[z as usize]);
+            gz.corners(z).iter().for_each(|&c| put(gp_owner[c as usize]));
+            if part[z as usize] != p {
+                foreign[at(p)].push(z);
+            }
+        }
+        for &k in &gs[of(&gs_start, g)] {
+            put(gp_owner[sc.node[k as usize] as usize]);
+            sc.target[k as usize].iter().for_each(|&t| put(gp_owner[t as usize]));
+        }
+        seen.sort_unstable();
+        seen.dedup();
+        others.extend(seen.iter().map(|&q| (g, q)));
     }
+    drop(gz);
     let mut reads: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
     let mut cost = vec![0u64; keep.len()];
     for (i, l) in lists.iter_mut().enumerate() {
@@ -485,42 +507,6 @@ pub fn decompose_range(
         }
         cost[i] = (zones.len() + scs.len()) as u64;
     }
-    // A part computes a zone it owns or one at a gridpoint it owns, and reads the zone's corners; the
-    // same for a sub-contact and its node and targets. So gridpoint g is read by the owners of the zones
-    // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
-    // around it. Those other than its owner are found here in one pass over the gridpoints, in order
-    // (each block's zones formed once; `HaloPlan::build_range` asks part by part), and kept as
-    // (gridpoint, reader) pairs: only the boundary's gridpoints have any.
-    let mut others: Vec<(u32, u32)> = Vec::new();
-    let mut seen: Vec<u32> = Vec::new();
-    for g in 0..ng as u32 {
-        let p = gp_owner[g as usize];
-        if !kept(p) {
-            continue;
-        }
-        seen.clear();
-        let mut put = |q: u32| {
-            if q != p {
-                seen.push(q);
-            }
-        };
-        {
-            let mut gz = gz.borrow_mut();
-            let r = gz.at(g);
-            for &z in &gz.around[r] {
-                put(part[z as usize]);
-                gz.corners(z).iter().for_each(|&c| put(gp_owner[c as usize]));
-            }
-        }
-        for &k in &gs[of(&gs_start, g)] {
-            put(gp_owner[sc.node[k as usize] as usize]);
-            sc.target[k as usize].iter().for_each(|&t| put(gp_owner[t as usize]));
-        }
-        seen.sort_unstable();
-        seen.dedup();
-        others.extend(seen.iter().map(|&q| (g, q)));
-    }
-    drop(gz);
     let readers = |g: u32, put: &mut dyn FnMut(u32)| {
         let at = others.partition_point(|x| x.0 < g);
         others[at..].iter().take_while(|x| x.0 == g).for_each(|x| put(x.1));

@@ -413,11 +413,6 @@ impl Model {
             }
         }
     }
-    /// The corners of zone `z`: its block's zones made again when not held, so for single reads only.
-    pub fn zone_corners(&self, z: usize) -> [u32; 4] {
-        let b = self.zone_block(z) as usize;
-        self.block_zones(b)[z - self.blocks.zone_start[b] as usize]
-    }
     /// The block of zone `z` (a block's zones are consecutive: `BlockSet::zone_start`).
     pub fn zone_block(&self, z: usize) -> u32 {
         (self.blocks.zone_start.partition_point(|&s| s as usize <= z) - 1) as u32
