@@ -73,9 +73,10 @@ fn check_zoned(m: &Model, zoned: f64) {
     }
 }
 
-/// The zones the model gives, made again or held (`Model::block_zones`), are the ones its build summed
-/// the gridpoint masses from: the masses summed again from them, in zone order, are the build's, bit for
-/// bit. Returns how many deformable blocks were made again and how many held.
+/// The zones the model gives, made again or held (`Model::block_zones`), are the build's, and the
+/// gridpoints' lumped masses and capacities (`Model::lumped`, not held) are their sums: the masses
+/// summed again here from the zones read, in zone order, are `lumped`'s bit for bit, and they add up to
+/// the blocks' mass. Returns how many deformable blocks were made again and how many held.
 fn zones_are_the_builds(m: &Model) -> (usize, usize) {
     let mut mass = vec![0.0f64; m.gridpoints.pos.len()];
     let mut count = 0;
@@ -91,8 +92,31 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
         }
     });
     assert_eq!(count, m.zones.len());
-    for (g, (a, b)) in mass.iter().zip(&m.gridpoints.mass).enumerate() {
-        assert_eq!(a.to_bits(), b.to_bits(), "gridpoint {g}: mass {a} from the zones read, {b} built");
+    let ids: Vec<u32> = (0..mass.len() as u32).collect();
+    let mut seen = 0;
+    m.lumped_of(&ids, |i, lm, lc| {
+        assert_eq!(i, seen, "gridpoints in order");
+        seen += 1;
+        assert_eq!(mass[i].to_bits(), lm.to_bits(), "gridpoint {i}: mass {} from the zones read, {lm} lumped", mass[i]);
+        let c = lm * m.thermal.rho_c / m.density;
+        assert!((lc - c).abs() <= 1e-12 * c.abs(), "gridpoint {i}: capacity {lc}, ρc/ρ of its mass {c}");
+        let b = m.gp_block(i) as usize;
+        assert!(m.blocks.gp_start[b] as usize <= i && i < m.blocks.gp_start[b + 1] as usize, "gridpoint {i}'s block");
+        assert_eq!(
+            lm == 0.0,
+            m.blocks.rigid[b],
+            "gridpoint {i}: mass {lm} in a rigid block or none in a deformable one"
+        );
+    });
+    assert_eq!(seen, mass.len());
+    // A structured zoning fills its block exactly (a Delaunay one may leave slivers of the hull out).
+    for b in (0..m.blocks.poly.len()).filter(|&b| m.zones.remade_at(b).is_some()) {
+        let want = m.blocks.poly[b].volume();
+        let got = m.lumped(b).mass.iter().sum::<f64>() / m.density;
+        assert!(
+            (got - want).abs() <= 1e-9 * want,
+            "block {b}: its gridpoints' masses sum to {got} m³ of rock, it holds {want}"
+        );
     }
     // A block made again gives the zones of its whole structured zoning, face triangles and checks
     // included (the build's path), in the same order.

@@ -44,7 +44,7 @@ fn step_does_not_allocate() {
         // Hold the upper block moving so that the joint law runs through its branches.
         for k in 0..sub.gp.fix.len() {
             sub.gp.fix[k] = 0b100;
-            let blk = sim.model.gridpoints.block[k] as usize;
+            let blk = sim.model.gp_block(k) as usize;
             let up = sim.model.blocks.poly[blk].centroid().z > 0.5;
             sub.gp.vfix[k].z = if up { 1e-8 } else { 0.0 };
         }

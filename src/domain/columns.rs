@@ -102,6 +102,10 @@ pub enum Init {
     /// The rows of the given global ids built from the model, as lanes in their order: for the large
     /// columns, so that a subdomain computes only its own rows and no process holds the whole column.
     Rows(fn(&crate::model::Model, &[u32]) -> Vec<f64>),
+    /// Gridpoint rows from the lumped mass and heat capacity (`Model::lumped`: made from the blocks'
+    /// zones, not held), given as `f(mass, capacity)`; a subdomain sums its blocks' once for all such
+    /// columns.
+    Lumped(fn(f64, f64) -> f64),
     /// Zone rows built from the zones' reference centroids (given in row order), as lanes: a subdomain
     /// computes them from its own zones, so that the model's zones are not needed (`Model::release_zones`).
     Centroids(fn(&crate::model::Model, &[crate::model::geometry::Vec3]) -> Vec<f64>),

@@ -23,7 +23,7 @@ column_set! {
             v: Vec3, "m/s", STATE | HALO, ALWAYS, frame = "velocity";
             /// Inertial mass, density-scaled if enabled; 0 for rigid-block vertices.
             mass: f64, "kg", STATE, ALWAYS,
-                init = Init::Rows(|m, ids| ids.iter().map(|&g| m.gridpoints.mass[g as usize]).collect());
+                init = Init::Lumped(|mass, _| mass);
             /// Real mass, for gravity.
             real_mass: f64, "kg", CONST, ALWAYS;
             /// Local rigid body of the gridpoint, or `NONE`.
@@ -42,7 +42,7 @@ column_set! {
             temp: f64, "K", STATE | HALO, ALWAYS, frame = "temperature", init = Init::Temperature;
             /// Lumped heat capacity, capacity-scaled if enabled.
             capacity: f64, "J/K", STATE, ALWAYS,
-                init = Init::Rows(|m, ids| ids.iter().map(|&g| m.gridpoints.capacity[g as usize]).collect());
+                init = Init::Lumped(|_, capacity| capacity);
             /// Temperature held (thermal boundary condition).
             tfix: bool, "-", STATE, ALWAYS;
             /// Held temperature.

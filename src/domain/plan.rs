@@ -86,11 +86,9 @@ fn anchors(model: &Model) -> Vec<u32> {
             }
         }
     });
-    for (g, slot) in a.iter_mut().enumerate() {
-        let b = model.blocks.body[model.gridpoints.block[g] as usize];
-        if b != NONE {
-            *slot = nz + b;
-        }
+    for (b, &body) in model.blocks.body.iter().enumerate().filter(|(_, &body)| body != NONE) {
+        let g = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
+        a[g].fill(nz + body);
     }
     a
 }
@@ -208,7 +206,7 @@ impl<'a> ZonesAround<'a> {
 
     /// Where the zones around gridpoint `g` lie in `around`, its block's lists held.
     fn at(&mut self, g: u32) -> std::ops::Range<usize> {
-        let b = self.model.gridpoints.block[g as usize] as usize;
+        let b = self.model.gp_block(g as usize) as usize;
         self.hold(b);
         let l = (g - self.model.blocks.gp_start[b]) as usize;
         self.start[l] as usize..self.start[l + 1] as usize

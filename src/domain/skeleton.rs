@@ -89,12 +89,14 @@ impl Subdomain {
         let lg = |g: u32| -> u32 { local_in(&gp_ids, n_owned_gp, g).map(|l| l as u32).unwrap_or(u32::MAX) };
         let body_of_block = &model.blocks.body;
         let local_body = |b: u32| lists.owned_bodies.binary_search(&b).ok().map(|l| l as u32);
+        let mut real_mass = vec![0.0; gp_ids.len()];
+        model.lumped_of(&gp_ids, |i, m, _| real_mass[i] = m);
         let mut gp = GridpointFields {
-            real_mass: gp_ids.iter().map(|&g| model.gridpoints.mass[g as usize]).collect(),
+            real_mass,
             body: gp_ids
                 .iter()
                 .map(|&g| {
-                    let b = body_of_block[model.gridpoints.block[g as usize] as usize];
+                    let b = body_of_block[model.gp_block(g as usize) as usize];
                     if b == crate::model::NONE {
                         crate::model::NONE
                     } else {
@@ -338,7 +340,7 @@ impl Subdomain {
         }
         (gp.zone_start, gp.zone_csr, gp.sc_start, gp.sc_csr) = (zone_start, zone_csr, sc_start, sc_csr);
         let block_of_zone = |l: usize| model.zone_block(zones.global[l] as usize);
-        let block_of_gp = |l: usize| model.gridpoints.block[gp.global[l] as usize];
+        let block_of_gp = |l: usize| model.gp_block(gp.global[l] as usize);
         sub.chunks = block_chunks(zones.n_owned, gp.n_owned, block_of_zone, block_of_gp);
         sub.stage(super::subdomain::PIECE_ZONES, physics & HEAT != 0);
         sub

@@ -111,6 +111,11 @@ impl GlobalState {
             Init::Temperature => Some(vec![t0; Self::count(model, e) * c.lanes]),
             Init::Model(f) => Some(f(model)),
             Init::Rows(f) => Some(f(model, &(0..Self::count(model, e) as u32).collect::<Vec<_>>())),
+            Init::Lumped(f) => {
+                let mut lanes = vec![0.0; Self::count(model, e)];
+                model.lumped_of(&(0..lanes.len() as u32).collect::<Vec<_>>(), |i, m, c| lanes[i] = f(m, c));
+                Some(lanes)
+            }
             Init::Centroids(f) => {
                 let mut c = Vec::with_capacity(model.zones.len());
                 model.each_zone(|_, n| c.push(model.centroid_of(n)));

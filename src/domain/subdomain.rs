@@ -435,6 +435,9 @@ impl Subdomain {
     /// [`Subdomain::distribute`] of the state before the first step.
     fn distribute_initial(model: &Model, t0: f64, subs: &mut [Subdomain]) {
         let mut scratch = GlobalState::default();
+        // Each subdomain's gridpoints' lumped masses and capacities (`Init::Lumped`), summed once from
+        // its blocks' zones when the first such column asks.
+        let mut lumped: Vec<Option<[Vec<f64>; 2]>> = vec![None; subs.len()];
         for e in Entity::ALL {
             let n = scratch.set_mut(e).infos().len();
             for k in 0..n {
@@ -445,6 +448,21 @@ impl Subdomain {
                 // Each subdomain's own rows, and only those: the large columns' (`Init::Rows`) and the
                 // uniform temperatures (a zone's `t_ref` alone was 8 B a zone of the whole model).
                 use super::columns::Init;
+                if let Init::Lumped(f) = info.init {
+                    for (sub, l) in subs.iter_mut().zip(lumped.iter_mut()) {
+                        let [mass, capacity] = l.get_or_insert_with(|| {
+                            let ids = sub.set_mut(e).global();
+                            let mut out = [vec![0.0; ids.len()], vec![0.0; ids.len()]];
+                            model.lumped_of(ids, |i, m, c| (out[0][i], out[1][i]) = (m, c));
+                            out
+                        });
+                        let lanes: Vec<f64> = mass.iter().zip(capacity.iter()).map(|(&m, &c)| f(m, c)).collect();
+                        let col = sub.set_mut(e).column_mut(k);
+                        col.start_rows(lanes.len());
+                        col.extend_lanes(&lanes);
+                    }
+                    continue;
+                }
                 let rows_of = |f: &fn(&Model, &[u32]) -> Vec<f64>, sub: &Subdomain, r: Range<usize>| {
                     f(model, &sub.sets()[e.index()].global()[r])
                 };

@@ -352,7 +352,7 @@ impl TemperatureSummary {
     pub fn of(model: &crate::model::Model, state: &crate::domain::subdomain::GlobalState) -> Self {
         let (mut min, mut max, mut sum, mut n) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
         for (g, &t) in state.gp.temp.iter().enumerate() {
-            if model.blocks.body[model.gridpoints.block[g] as usize] != crate::model::NONE {
+            if model.blocks.body[model.gp_block(g) as usize] != crate::model::NONE {
                 continue;
             }
             min = min.min(t);

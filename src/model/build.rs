@@ -169,7 +169,6 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         rho_c: rho * scenario.rock.heat_capacity.unwrap_or(0.0),
         expansion: scenario.rock.expansion,
     };
-    let rho_c = thermal.rho_c;
     let mut m = Model {
         elastic,
         density: rho,
@@ -232,12 +231,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                 m.bodies.mass.push(rho * poly.volume());
                 m.bodies.centroid.push(poly.centroid());
                 m.bodies.inertia.push(poly.inertia(rho));
-                for v in &poly.verts {
-                    m.gridpoints.pos.push(*v);
-                    m.gridpoints.block.push(b);
-                    m.gridpoints.mass.push(0.0);
-                    m.gridpoints.capacity.push(0.0);
-                }
+                m.gridpoints.pos.extend_from_slice(&poly.verts);
                 let tris = poly
                     .faces
                     .iter()
@@ -253,21 +247,13 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             } else {
                 m.blocks.body.push(NONE);
                 let mesh = mesh.take().unwrap_or_default();
-                for p in &mesh.nodes {
-                    m.gridpoints.pos.push(*p);
-                    m.gridpoints.block.push(b);
-                    m.gridpoints.mass.push(0.0);
-                    m.gridpoints.capacity.push(0.0);
-                }
+                m.gridpoints.pos.extend_from_slice(&mesh.nodes);
                 let mut tets = Vec::with_capacity(mesh.tets.len());
                 for t in &mesh.tets {
                     let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
-                    let (vol, _) = super::tetrahedron(g.map(|i| m.gridpoints.pos[i as usize]))
+                    // The masses and capacities are summed from these zones where read (`Model::lumped`).
+                    super::tetrahedron(g.map(|i| m.gridpoints.pos[i as usize]))
                         .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
-                    for &i in &g {
-                        m.gridpoints.mass[i as usize] += rho * vol / 4.0;
-                        m.gridpoints.capacity[i as usize] += rho_c * vol / 4.0;
-                    }
                     let angle = super::quality::min_dihedral(&m.gridpoints.pos, &g);
                     if angle < flattest.0 {
                         flattest = (angle, m.zones.len() + tets.len(), b, m.centroid_of(g));
@@ -526,11 +512,8 @@ fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
             }
         }
         let gridpoints: Vec<u32> = (0..sel.len() as u32).filter(|&k| sel[k as usize]).collect();
-        let mut bodies: Vec<u32> = gridpoints
-            .iter()
-            .map(|&k| m.blocks.body[m.gridpoints.block[k as usize] as usize])
-            .filter(|&b| b != NONE)
-            .collect();
+        let mut bodies: Vec<u32> =
+            gridpoints.iter().map(|&k| m.blocks.body[m.gp_block(k as usize) as usize]).filter(|&b| b != NONE).collect();
         bodies.dedup();
         let mut faces = Vec::new();
         for (blk, tris) in m.blocks.face_tris.iter().enumerate() {
@@ -572,7 +555,7 @@ fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
             gridpoints.dedup();
             let mut bodies: Vec<u32> = gridpoints
                 .iter()
-                .map(|&k| m.blocks.body[m.gridpoints.block[k as usize] as usize])
+                .map(|&k| m.blocks.body[m.gp_block(k as usize) as usize])
                 .filter(|&b| b != NONE)
                 .collect();
             bodies.sort_unstable();

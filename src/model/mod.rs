@@ -23,6 +23,34 @@ use crate::laws::elastic::Elastic;
 use crate::laws::joint::JointLaw;
 use geometry::{Polyhedron, Vec3};
 
+/// Calls `f(i, ids[i], block, data)` for each `i` in ascending order of `ids[i]` (`i` in any order when
+/// `ids` is not sorted), with `data = fetch(block)` made once for each run of ids in one block
+/// (`block_of` of an id): the zones or the lumped masses of a block, which are made when read.
+fn by_block<T>(
+    ids: &[u32],
+    block_of: impl Fn(usize) -> u32,
+    fetch: impl Fn(usize) -> T,
+    mut f: impl FnMut(usize, usize, usize, &T),
+) {
+    let sorted: Option<Vec<u32>> = (!ids.is_sorted()).then(|| {
+        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+        order.sort_unstable_by_key(|&i| ids[i as usize]);
+        order
+    });
+    let at = |k: usize| sorted.as_ref().map_or(k, |o| o[k] as usize);
+    let mut held: Option<(usize, T)> = None;
+    for k in 0..ids.len() {
+        let (i, id) = (at(k), ids[at(k)] as usize);
+        let b = block_of(id) as usize;
+        if held.as_ref().is_none_or(|h| h.0 != b) {
+            held = Some((b, fetch(b)));
+        }
+        if let Some((_, data)) = &held {
+            f(i, id, b, data);
+        }
+    }
+}
+
 /// Sentinel for "no rigid body" / "no entity".
 pub const NONE: u32 = u32::MAX;
 
@@ -70,16 +98,23 @@ pub struct BlockSet {
     pub face_in_contact: Vec<Vec<bool>>,
 }
 
-/// Gridpoints: zone corners of deformable blocks and vertices of rigid blocks.
+/// Gridpoints: zone corners of deformable blocks and vertices of rigid blocks. A gridpoint's block
+/// follows from `BlockSet::gp_start` ([`Model::gp_block`]) and its lumped mass and heat capacity from its
+/// block's zones ([`Model::lumped`]), so neither is held: every MPI rank builds the model, and the two
+/// and the block were 20 B a gridpoint of it on every rank through the run.
 #[derive(Clone, Debug, Default)]
 pub struct GridpointSet {
     /// Reference position (m).
     pub pos: Vec<Vec3>,
-    /// Block of each gridpoint.
-    pub block: Vec<u32>,
-    /// Lumped real mass (kg); 0 for rigid-block vertices.
+}
+
+/// The lumped masses and heat capacities of one block's gridpoints, in their order (block-local).
+#[derive(Clone, Debug, Default)]
+pub struct Lumped {
+    /// Real mass (kg): ρ·V/4 of every zone at each of its corners, summed in zone order; 0 for a rigid
+    /// block's vertices.
     pub mass: Vec<f64>,
-    /// Lumped heat capacity (J/K); 0 for rigid-block vertices.
+    /// Heat capacity (J/K): ρ_s·C_s·V/4 the same way; 0 for a rigid block's vertices.
     pub capacity: Vec<f64>,
 }
 
@@ -181,7 +216,7 @@ pub fn tet_faces(n: [u32; 4]) -> [[u32; 3]; 4] {
 /// calls it for every zone and step.
 #[inline]
 pub fn tetrahedron(x: [geometry::Vec3; 4]) -> Option<(f64, [[f64; 3]; 4])> {
-    let j = nalgebra::Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]]);
+    let j = jacobian(x);
     let vol = j.determinant() / 6.0;
     let inv = j.try_inverse()?;
     let mut grad = [[0.0; 3]; 4];
@@ -193,6 +228,18 @@ pub fn tetrahedron(x: [geometry::Vec3; 4]) -> Option<(f64, [[f64; 3]; 4])> {
         }
     }
     Some((vol, grad))
+}
+
+/// The edges from corner 0 of the tetrahedron with corners `x`, as columns.
+#[inline]
+fn jacobian(x: [geometry::Vec3; 4]) -> nalgebra::Matrix3<f64> {
+    nalgebra::Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]])
+}
+
+/// The volume [`tetrahedron`] gives (the same operations), without the gradients.
+#[inline]
+pub fn tet_volume(x: [geometry::Vec3; 4]) -> f64 {
+    jacobian(x).determinant() / 6.0
 }
 
 /// Rigid bodies.
@@ -395,27 +442,52 @@ impl Model {
     /// Calls `f(i, corners)` for zone `ids[i]` of each `i`, in ascending zone order (`i` in any order
     /// when `ids` is not sorted), so that each block's zones are fetched once.
     pub fn zones_of(&self, ids: &[u32], mut f: impl FnMut(usize, [u32; 4])) {
-        let sorted: Option<Vec<u32>> = (!ids.is_sorted()).then(|| {
-            let mut order: Vec<u32> = (0..ids.len() as u32).collect();
-            order.sort_unstable_by_key(|&i| ids[i as usize]);
-            order
-        });
-        let mut held: Option<(usize, std::borrow::Cow<'_, [[u32; 4]]>)> = None;
-        let at = |k: usize| sorted.as_ref().map_or(k, |o| o[k] as usize);
-        for k in 0..ids.len() {
-            let (i, z) = (at(k), ids[at(k)]);
-            let b = self.zone_block(z as usize) as usize;
-            if held.as_ref().is_none_or(|h| h.0 != b) {
-                held = Some((b, self.block_zones(b)));
-            }
-            if let Some((_, zones)) = &held {
-                f(i, zones[z as usize - self.blocks.zone_start[b] as usize]);
-            }
-        }
+        by_block(
+            ids,
+            |z| self.zone_block(z),
+            |b| self.block_zones(b),
+            |i, z, b, zones| {
+                f(i, zones[z - self.blocks.zone_start[b] as usize]);
+            },
+        );
     }
     /// The block of zone `z` (a block's zones are consecutive: `BlockSet::zone_start`).
     pub fn zone_block(&self, z: usize) -> u32 {
         (self.blocks.zone_start.partition_point(|&s| s as usize <= z) - 1) as u32
+    }
+    /// The block of gridpoint `g` (a block's gridpoints are consecutive: `BlockSet::gp_start`).
+    pub fn gp_block(&self, g: usize) -> u32 {
+        (self.blocks.gp_start.partition_point(|&s| s as usize <= g) - 1) as u32
+    }
+    /// The lumped masses and heat capacities of block `b`'s gridpoints: a quarter of each zone's mass
+    /// (`density`) and heat capacity (`thermal.rho_c`) at each of its corners, summed over the block's
+    /// zones in zone order from zero — the sums the build made, so the same bits. Zero for a rigid block.
+    pub fn lumped(&self, b: usize) -> Lumped {
+        let g0 = self.blocks.gp_start[b] as usize;
+        let n = self.blocks.gp_start[b + 1] as usize - g0;
+        let mut out = Lumped { mass: vec![0.0; n], capacity: vec![0.0; n] };
+        let (rho, rho_c) = (self.density, self.thermal.rho_c);
+        for c in self.block_zones(b).iter() {
+            let vol = tet_volume(c.map(|g| self.gridpoints.pos[g as usize]));
+            for &g in c {
+                out.mass[g as usize - g0] += rho * vol / 4.0;
+                out.capacity[g as usize - g0] += rho_c * vol / 4.0;
+            }
+        }
+        out
+    }
+    /// Calls `f(i, mass, capacity)` for gridpoint `ids[i]` of each `i` ([`Model::lumped`]), in ascending
+    /// id order, each block's sums made once.
+    pub fn lumped_of(&self, ids: &[u32], mut f: impl FnMut(usize, f64, f64)) {
+        by_block(
+            ids,
+            |g| self.gp_block(g),
+            |b| self.lumped(b),
+            |i, g, b, l: &Lumped| {
+                let k = g - self.blocks.gp_start[b] as usize;
+                f(i, l.mass[k], l.capacity[k]);
+            },
+        );
     }
     /// Reference centroid of the tetrahedron of gridpoints `corners` (m), summed in corner order: a
     /// subdomain's zone gives its model zone's bits.

@@ -66,7 +66,7 @@ impl Simulation {
                 })
                 .sum::<f64>()
                 + 0.0; // an empty sum is -0
-            let mut blocks: Vec<u32> = g.gridpoints.iter().map(|&k| m.gridpoints.block[k as usize]).collect();
+            let mut blocks: Vec<u32> = g.gridpoints.iter().map(|&k| m.gp_block(k as usize)).collect();
             blocks.sort_unstable();
             blocks.dedup();
             out.push(format!(

@@ -127,9 +127,6 @@ impl Simulation {
                 s
             })
             .collect();
-        if release {
-            self.model.release_zones();
-        }
         let t2 = std::time::Instant::now();
         self.setup.setup_assemble = (t2 - t1).as_secs_f64();
         let mut read = None;
@@ -144,6 +141,11 @@ impl Simulation {
         let state = std::mem::take(&mut self.state);
         if rows_from.is_none() {
             Subdomain::distribute(&self.model, state, &mut subs);
+        }
+        // After the distribution: a fresh run's masses and capacities are summed from the zones
+        // (`Init::Lumped`).
+        if release {
+            self.model.release_zones();
         }
         if fresh {
             self.set_timestep(&mut subs, ranks)?;
