@@ -236,7 +236,7 @@ pub fn halo_projection(zones: usize, parts: &[usize]) -> Result<Vec<serde_json::
             .iter()
             .map(|l| {
                 let mut n = 0;
-                sim.model.zones_of(&l.ghost_zones, |_, c| {
+                sim.model.zones_of(&l.ghost_zones, |_, c, _| {
                     n += c.iter().filter(|g| l.owned_gp.binary_search(g).is_ok()).count();
                 });
                 n

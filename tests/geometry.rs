@@ -53,7 +53,9 @@ fn check_zoned(m: &Model, zoned: f64) {
         if m.blocks.rigid[b] {
             continue;
         }
-        let vols: Vec<f64> = m.block_zones(b).iter().map(|&n| granite::model::shape(n, &m.gridpoints.pos).0).collect();
+        let view = m.block(b);
+        let vols: Vec<f64> =
+            view.zones.iter().map(|&n| granite::model::tetrahedron(view.corners(n)).unwrap_or_default().0).collect();
         let zv: f64 = vols.iter().sum();
         let v = m.blocks.poly[b].volume();
         assert!(zv <= v * (1.0 + 1e-9) && zv >= v * (1.0 - zoned), "block {b}: zones {zv} of {v}");
@@ -80,13 +82,15 @@ fn check_zoned(m: &Model, zoned: f64) {
 fn zones_are_the_builds(m: &Model) -> (usize, usize) {
     let mut mass = vec![0.0f64; m.gridpoints.pos.len()];
     let mut count = 0;
-    m.each_zone(|z, n| {
+    m.each_zone(|z, n, x| {
         assert_eq!(z, count, "zones in order");
         count += 1;
         let b = m.zone_block(z) as usize;
         let gp = m.blocks.gp_start[b]..m.blocks.gp_start[b + 1];
         assert!(n.iter().all(|g| gp.contains(g)), "zone {z}'s corners are its block's gridpoints");
-        let vol = granite::model::shape(n, &m.gridpoints.pos).0;
+        let built = n.map(|g| m.gridpoints.pos[g as usize]);
+        assert!(x == built, "zone {z}'s corners at {x:?} read, {built:?} built");
+        let vol = granite::model::tetrahedron(x).unwrap_or_default().0;
         for g in n {
             mass[g as usize] += m.density * vol / 4.0;
         }
@@ -225,7 +229,7 @@ cuts = [{ joint = "j", point = [0, 0, 0.5], normal = [0, 0, 1] }]"#,
     );
     check_zoned(&m, 0.10);
     let mut zoned = 0.0;
-    m.each_zone(|_, n| zoned += granite::model::shape(n, &m.gridpoints.pos).0);
+    m.each_zone(|_, _, x| zoned += granite::model::tetrahedron(x).unwrap_or_default().0);
     assert!(zoned >= 0.99 * m.domain_volume, "zoned {zoned} of {}", m.domain_volume);
 }
 

@@ -169,19 +169,19 @@ apply = [
     assert_eq!(s.stages[0].ended_by, "equilibrium");
     let m = &sim.model;
     let mut corners = Vec::new();
-    m.each_zone(|_, n| corners.push(n));
+    m.each_zone(|_, _, x| corners.push(x));
     let mut worst: f64 = 0.0;
     for (z, st) in sim.state.zones.stress.iter().enumerate() {
-        let zc: f64 = corners[z].iter().map(|&g| m.gridpoints.pos[g as usize].z).sum::<f64>() / 4.0;
+        let zc: f64 = corners[z].iter().map(|p| p.z).sum::<f64>() / 4.0;
         let expect = -2500.0 * 10.0 * (2.0 - zc);
         worst = worst.max((st[2] - expect).abs());
     }
     // Volume-weighted means over the layers of cells (7 of 2/7 m at zone_size 0.3) carry the weight above.
     let mut slabs = [(0.0f64, 0.0f64, 0.0f64); 7];
     for (z, st) in sim.state.zones.stress.iter().enumerate() {
-        let zc: f64 = corners[z].iter().map(|&g| m.gridpoints.pos[g as usize].z).sum::<f64>() / 4.0;
+        let zc: f64 = corners[z].iter().map(|p| p.z).sum::<f64>() / 4.0;
         let k = ((zc / 2.0 * 7.0) as usize).min(6);
-        let v = granite::model::shape(corners[z], &m.gridpoints.pos).0;
+        let v = granite::model::tetrahedron(corners[z]).unwrap_or_default().0;
         slabs[k].0 += v * st[2];
         slabs[k].1 += v * zc;
         slabs[k].2 += v;
@@ -537,7 +537,7 @@ fn a_stress_that_grows_with_depth_is_in_balance_from_the_first_step() {
 
     let (sim, s, out) = run(&depth_column("in_situ = { surface = 0, k0 = [0.8, 0.6] }"), "depth-in-situ");
     let mut centroids = Vec::new();
-    sim.model.each_zone(|_, n| centroids.push(sim.model.centroid_of(n)));
+    sim.model.each_zone(|_, _, x| centroids.push(granite::model::centroid(x)));
     for (z, st) in sim.state.zones.stress.iter().enumerate() {
         let c = centroids[z];
         let szz = -2700.0 * 9.81 * (0.0 - c.z);

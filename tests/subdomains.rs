@@ -109,7 +109,7 @@ fn halo_plan_of_a_real_model_is_consistent() {
     for (p, l) in dec.lists.iter().enumerate() {
         let mine: std::collections::HashSet<u32> = l.owned_gp.iter().copied().collect();
         let held: std::collections::HashSet<u32> = l.owned_zones.iter().chain(&l.ghost_zones).copied().collect();
-        sim.model.each_zone(|z, n| {
+        sim.model.each_zone(|z, n, _| {
             if n.iter().any(|g| mine.contains(g)) {
                 assert!(held.contains(&(z as u32)), "subdomain {p} misses zone {z}");
             }
@@ -195,10 +195,10 @@ apply = [{ group = "bottom", kind = "fixed" }]
     let mut sim = Simulation::new(sc, &src).expect("builds");
     let (_, subs) = sim.decompose(3).expect("splits");
     for sub in &subs {
-        let mut corners = vec![[0u32; 4]; sub.zones.global.len()];
-        sim.model.zones_of(&sub.zones.global, |l, n| corners[l] = n);
+        let mut corners = vec![[granite::model::geometry::Vec3::zeros(); 4]; sub.zones.global.len()];
+        sim.model.zones_of(&sub.zones.global, |l, _, x| corners[l] = x);
         for (l, st) in sub.zones.stress.iter().enumerate() {
-            let want = sim.model.in_situ.at(&sim.model.centroid_of(corners[l]));
+            let want = sim.model.in_situ.at(&granite::model::centroid(corners[l]));
             assert!(st.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "zone {l}: {st:?} {want:?}");
             assert!(want[2] < -1e6, "a stress with depth");
         }

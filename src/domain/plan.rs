@@ -20,7 +20,7 @@
 
 use super::columns::Entity;
 use super::subdomain::Lists;
-use crate::model::{Model, NONE};
+use crate::model::{BlockView, Model, NONE};
 use partition::{CsrGraph, HaloPlan};
 
 /// A model split into subdomains, with the plans of those of one process: every subdomain for
@@ -79,7 +79,7 @@ impl Decomposition {
 fn anchors(model: &Model) -> Vec<u32> {
     let nz = model.zones.len() as u32;
     let mut a = vec![NONE; model.gridpoints.pos.len()];
-    model.each_zone(|z, n| {
+    model.each_zone(|z, n, _| {
         for g in n {
             if a[g as usize] == NONE {
                 a[g as usize] = z as u32;
@@ -152,9 +152,9 @@ fn face_neighbours(model: &Model, mut pair: impl FnMut(u32, u32)) {
 fn block_face_pairs(around: &mut ZonesAround, b: usize, mut pair: impl FnMut(usize, u32)) {
     around.hold(b);
     let z0 = around.model.blocks.zone_start[b] as usize;
-    for i in 0..around.zones.len() {
+    for i in 0..around.view.zones.len() {
         let z = z0 + i;
-        for f in crate::model::tet_faces(around.zones[i]) {
+        for f in crate::model::tet_faces(around.view.zones[i]) {
             let (fa, fb, fc) = around.three(f);
             for &y in fa {
                 if y as usize > z && fb.binary_search(&y).is_ok() && fc.binary_search(&y).is_ok() {
@@ -173,15 +173,15 @@ fn block_face_pairs(around: &mut ZonesAround, b: usize, mut pair: impl FnMut(usi
 struct ZonesAround<'a> {
     model: &'a Model,
     block: usize,
-    /// The held block's zones (`Model::block_zones`).
-    zones: std::borrow::Cow<'a, [[u32; 4]]>,
+    /// The held block (`Model::block`).
+    view: BlockView<'a>,
     start: Vec<u32>,
     around: Vec<u32>,
 }
 
 impl<'a> ZonesAround<'a> {
     fn new(model: &'a Model) -> Self {
-        Self { model, block: usize::MAX, zones: (&[][..]).into(), start: Vec::new(), around: Vec::new() }
+        Self { model, block: usize::MAX, view: BlockView::default(), start: Vec::new(), around: Vec::new() }
     }
 
     /// Forms block `b`'s lists, unless they are the ones held.
@@ -191,8 +191,8 @@ impl<'a> ZonesAround<'a> {
         }
         let (gp, zs) = (&self.model.blocks.gp_start, &self.model.blocks.zone_start);
         let (g0, z0) = (gp[b], zs[b] as usize);
-        self.zones = self.model.block_zones(b);
-        let nodes = &self.zones;
+        self.view = self.model.block(b);
+        let nodes = &self.view.zones;
         (self.start, self.around) =
             around((gp[b + 1] - g0) as usize, nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g - g0)));
         self.around.iter_mut().for_each(|z| *z += z0 as u32);
@@ -201,7 +201,7 @@ impl<'a> ZonesAround<'a> {
 
     /// The corners of zone `z`, one of the held block's (one around a gridpoint asked about last).
     fn corners(&self, z: u32) -> [u32; 4] {
-        self.zones[z as usize - self.model.blocks.zone_start[self.block] as usize]
+        self.view.zones[z as usize - self.model.blocks.zone_start[self.block] as usize]
     }
 
     /// Where the zones around gridpoint `g` lie in `around`, its block's lists held.
@@ -258,27 +258,27 @@ pub const CLUSTER_FROM: usize = 500_000;
 /// Zones per cluster, about.
 const CLUSTER_ZONES: f64 = 16.0;
 
-/// The clusters of one block's zones (`zones`, its zones in order) into `of`, numbered from 0 in the
+/// The clusters of one block's zones (`block`: its zones in order, with its positions) into `of`, numbered from 0 in the
 /// order of their first zone, and their count: the zones whose centroids fall in one cell of a grid
 /// whose cells hold about [`CLUSTER_ZONES`] of the block's mean zone volume. A pure function of the
 /// block, so every rank finds the same clusters, and so do two readers of one block.
 fn block_clusters(
-    model: &Model,
-    zones: &[[u32; 4]],
+    block: &BlockView<'_>,
     cells: &mut std::collections::HashMap<[i64; 3], u32>,
     of: &mut Vec<u32>,
 ) -> u32 {
     of.clear();
     cells.clear();
+    let zones = &block.zones;
     if zones.is_empty() {
         return 0;
     }
-    let pos = &model.gridpoints.pos;
-    let mean = zones.iter().map(|&n| crate::model::shape(n, pos).0.abs()).sum::<f64>() / zones.len() as f64;
+    let volume = |n: [u32; 4]| crate::model::tetrahedron(block.corners(n)).unwrap_or_default().0;
+    let mean = zones.iter().map(|&n| volume(n).abs()).sum::<f64>() / zones.len() as f64;
     let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
     let mut next = 0u32;
-    for &n in zones {
-        let c = model.centroid_of(n) / side;
+    for &n in zones.iter() {
+        let c = crate::model::centroid(block.corners(n)) / side;
         let key = [c.x.floor() as i64, c.y.floor() as i64, c.z.floor() as i64];
         of.push(*cells.entry(key).or_insert_with(|| {
             next += 1;
@@ -313,7 +313,7 @@ fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
         starts.push(next);
         let z0 = model.blocks.zone_start[b] as usize;
         around.hold(b);
-        let k = block_clusters(model, &around.zones, &mut cells, &mut of);
+        let k = block_clusters(&around.view, &mut cells, &mut of);
         vwgt.resize((next + k) as usize, 0);
         for &c in &of {
             vwgt[(next + c) as usize] += 1;
@@ -365,7 +365,7 @@ fn parts(model: &Model, nparts: usize, anchor: &[u32]) -> Result<Vec<u32>, crate
     let mut part: Vec<u32> = Vec::with_capacity(nz + model.bodies.block.len());
     let (mut cells, mut of) = (std::collections::HashMap::new(), Vec::new());
     for b in 0..model.blocks.poly.len() {
-        block_clusters(model, &model.block_zones(b), &mut cells, &mut of);
+        block_clusters(&model.block(b), &mut cells, &mut of);
         part.extend(of.iter().map(|&c| cp[(starts[b] + c) as usize]));
     }
     part.extend_from_slice(&cp[*starts.last().unwrap_or(&0) as usize..]);
@@ -488,7 +488,7 @@ pub fn decompose_range(
                 r.push(g);
             }
         };
-        model.zones_of(&zones, |i, n| {
+        model.zones_of(&zones, |i, n, _| {
             n.iter().for_each(|&g| read(g));
             let z = zones[i];
             if part[z as usize] as usize != p {
@@ -558,7 +558,7 @@ mod tests {
         let nv = nz + model.bodies.block.len();
         let anchor = anchors(model);
         let mut faces: Vec<([u32; 3], u32)> = Vec::new();
-        model.each_zone(|z, n| {
+        model.each_zone(|z, n, _| {
             for f in crate::model::tet_faces(n) {
                 faces.push((f, z as u32));
             }
@@ -599,7 +599,7 @@ mod tests {
         // The cluster of every zone, each block's clusters found again as `parts` finds them.
         let (mut cells, mut local, mut of) = (std::collections::HashMap::new(), Vec::new(), Vec::new());
         for b in 0..model.blocks.poly.len() {
-            let k = block_clusters(&model, &model.block_zones(b), &mut cells, &mut local);
+            let k = block_clusters(&model.block(b), &mut cells, &mut local);
             assert_eq!(starts[b] + k, starts[b + 1], "block {b}'s clusters");
             of.extend(local.iter().map(|&c| starts[b] + c));
         }

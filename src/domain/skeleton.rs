@@ -112,8 +112,8 @@ impl Subdomain {
         // The owned zones, then the ghosts: fetched in ascending order over both, each block once.
         let n = zone_ids.len();
         (zones.nodes, zones.grad, zones.volume) = (vec![[0; 4]; n], vec![[[0.0; 3]; 3]; n], vec![0.0; n]);
-        model.zones_of(&zone_ids, |i, c| {
-            let (v, g) = crate::model::shape(c, &model.gridpoints.pos);
+        model.zones_of(&zone_ids, |i, c, x| {
+            let (v, g) = crate::model::tetrahedron(x).unwrap_or_default();
             debug_assert!((0..3).all(|k| g[0][k].to_bits() == (((0.0 - g[1][k]) - g[2][k]) - g[3][k]).to_bits()));
             zones.nodes[i] = c.map(lg);
             zones.grad[i] = [g[1], g[2], g[3]];

@@ -118,7 +118,7 @@ impl GlobalState {
             }
             Init::Centroids(f) => {
                 let mut c = Vec::with_capacity(model.zones.len());
-                model.each_zone(|_, n| c.push(model.centroid_of(n)));
+                model.each_zone(|_, _, x| c.push(crate::model::centroid(x)));
                 Some(f(model, &c))
             }
         }

@@ -299,10 +299,26 @@ impl FlowFields {
 }
 
 impl Subdomain {
-    /// Reference centroid of local zone `l` (m), the bits of `Model::centroid_of` its global corners,
-    /// from the model's gridpoints alone (after `Model::release_zones` too).
-    pub fn zone_centroid(&self, model: &Model, l: usize) -> Vec3 {
-        model.centroid_of(self.zones.nodes[l].map(|g| self.gp.global[g as usize]))
+    /// Reference centroids of local zones `r` (m), the bits of `model::centroid` of their model
+    /// zones, from the blocks' gridpoints alone (`Model::block_positions`, each block once for a run of
+    /// zones in it; after `Model::release_zones` too). `held` keeps the last block's between calls.
+    pub fn zone_centroids<'m>(
+        &self,
+        model: &'m Model,
+        r: Range<usize>,
+        held: &mut Option<(usize, std::borrow::Cow<'m, [Vec3]>)>,
+    ) -> Vec<Vec3> {
+        r.map(|l| {
+            let n = self.zones.nodes[l].map(|g| self.gp.global[g as usize]);
+            let b = model.gp_block(n[0] as usize) as usize;
+            if held.as_ref().is_none_or(|h| h.0 != b) {
+                *held = Some((b, model.block_positions(b)));
+            }
+            let pos = held.as_ref().map(|h| &h.1[..]).unwrap_or_default();
+            let g0 = model.blocks.gp_start[b];
+            crate::model::centroid(n.map(|g| pos[(g - g0) as usize]))
+        })
+        .collect()
     }
 
     /// Cuts the block chunks into the pieces of [`Subdomain::pieces`], of at least `size` zones where the
@@ -438,6 +454,8 @@ impl Subdomain {
         // Each subdomain's gridpoints' lumped masses and capacities (`Init::Lumped`), summed once from
         // its blocks' zones when the first such column asks.
         let mut lumped: Vec<Option<[Vec<f64>; 2]>> = vec![None; subs.len()];
+        // The block whose positions the zone centroids of the last slice read (`Init::Centroids`).
+        let held = std::cell::RefCell::new(None);
         for e in Entity::ALL {
             let n = scratch.set_mut(e).infos().len();
             for k in 0..n {
@@ -470,12 +488,13 @@ impl Subdomain {
                     Init::Rows(ref f) => Some(&move |sub, r| rows_of(f, sub, r)),
                     Init::Temperature => Some(&|_, r| vec![t0; r.len() * info.lanes]),
                     Init::Centroids(ref f) => {
-                        Some(&|sub, r| f(model, &r.map(|l| sub.zone_centroid(model, l)).collect::<Vec<_>>()))
+                        Some(&|sub, r| f(model, &sub.zone_centroids(model, r, &mut held.borrow_mut())))
                     }
                     _ => None,
                 };
                 if let Some(f) = own {
                     for sub in subs.iter_mut() {
+                        *held.borrow_mut() = None;
                         // In slices of rows, into a column reserved once: the rows' lanes are built
                         // a slice at a time, not beside the whole column (48 B a zone for the stress).
                         let n = sub.set_mut(e).global().len();

@@ -316,10 +316,8 @@ impl Recorder {
                 zones: h
                     .cuboid
                     .map(|b| {
-                        (0..sub.zones.n_owned)
-                            .filter(|&l| crate::model::in_box(&sub.zone_centroid(model, l), &b))
-                            .map(|l| l as u32)
-                            .collect()
+                        let c = sub.zone_centroids(model, 0..sub.zones.n_owned, &mut None);
+                        (0..sub.zones.n_owned).filter(|&l| crate::model::in_box(&c[l], &b)).map(|l| l as u32).collect()
                     })
                     .unwrap_or_default(),
                 stress: ["xx", "yy", "zz", "xy", "yz", "zx", "mean", "von_mises", "max_principal", "min_principal"]

@@ -20,9 +20,8 @@ pub type Row = [f64; 5];
 pub fn rows(model: &Model, state: &GlobalState, spec: &ProfileSpec, t_ref: f64) -> Vec<Row> {
     let c = nalgebra::Vector3::new(spec.center[0], spec.center[1], spec.center[2]);
     let mut out: Vec<(Row, f64)> = Vec::with_capacity(model.zones.len());
-    model.each_zone(|z, n| {
-        let p: nalgebra::Vector3<f64> =
-            n.iter().map(|&g| model.gridpoints.pos[g as usize]).sum::<nalgebra::Vector3<f64>>() / 4.0;
+    model.each_zone(|z, n, x| {
+        let p = crate::model::centroid(x);
         let d = p - c;
         let r = (d.x * d.x + d.y * d.y).sqrt();
         if r <= 0.0 {
@@ -34,7 +33,7 @@ pub fn rows(model: &Model, state: &GlobalState, spec: &ProfileSpec, t_ref: f64) 
         let sr = cs * cs * sxx + sn * sn * syy + 2.0 * cs * sn * sxy;
         let st = sn * sn * sxx + cs * cs * syy - 2.0 * cs * sn * sxy;
         let t = n.iter().map(|&g| state.gp.temp[g as usize]).sum::<f64>() / 4.0 - t_ref;
-        out.push(([r, t, sr, st, s[2]], crate::model::shape(n, &model.gridpoints.pos).0));
+        out.push(([r, t, sr, st, s[2]], crate::model::tetrahedron(x).unwrap_or_default().0));
     });
     out.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
     if spec.bins == 0 {

@@ -256,7 +256,12 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                         .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
                     let angle = super::quality::min_dihedral(&m.gridpoints.pos, &g);
                     if angle < flattest.0 {
-                        flattest = (angle, m.zones.len() + tets.len(), b, m.centroid_of(g));
+                        flattest = (
+                            angle,
+                            m.zones.len() + tets.len(),
+                            b,
+                            super::centroid(g.map(|i| m.gridpoints.pos[i as usize])),
+                        );
                     }
                     tets.push(g);
                 }
@@ -315,7 +320,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
     for (i, h) in scenario.history.iter().enumerate() {
         if let (crate::scenario::Quantity::ZoneStress, Some(b)) = (h.quantity, &h.cuboid) {
             let mut any = false;
-            m.each_zone(|_, n| any |= super::in_box(&m.centroid_of(n), b));
+            m.each_zone(|_, _, x| any |= super::in_box(&super::centroid(x), b));
             if !any {
                 let why = if m.zones.is_empty() {
                     "the model has no zones (rigid blocks carry no zone stress)".to_string()

@@ -46,10 +46,10 @@ pub(super) fn resolve_joints(m: &mut Model, scenario: &Scenario) -> Result<(), P
             }
         }
     }
-    m.each_zone(|_, n| {
+    m.each_zone(|_, n, x| {
         for key in tet_faces(n) {
             if let Some(at) = tet_of_tri.get_mut(&key) {
-                *at = shape(n, &m.gridpoints.pos).0;
+                *at = crate::model::tetrahedron(x).unwrap_or_default().0;
             }
         }
     });

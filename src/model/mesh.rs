@@ -333,7 +333,12 @@ enum Make {
 /// without the face triangles and the checks of a first zoning: for a block whose zoning
 /// (`BlockMesh::structured`) is known, to make its zones again where they are read.
 pub fn structured_tets_again(poly: &Polyhedron, target: f64) -> Option<Vec<[u32; 4]>> {
-    structured_hex_with(poly, target, tiles_for, Make::Again).map(|m| m.tets)
+    structured_again(poly, target).map(|m| m.1)
+}
+
+/// The nodes and tetrahedra of [`structured_tets_again`], both in block-local order.
+pub fn structured_again(poly: &Polyhedron, target: f64) -> Option<(Vec<Vec3>, Vec<[u32; 4]>)> {
+    structured_hex_with(poly, target, tiles_for, Make::Again).map(|m| (m.nodes, m.tets))
 }
 
 /// Whether [`structured_hex`] zones a block of `nv × nw` cells a layer in column tiles ([`LAYER_BYTES`]).

@@ -51,6 +51,30 @@ fn by_block<T>(
     }
 }
 
+/// One block's gridpoints and zones as read ([`Model::block`]).
+#[derive(Default)]
+pub struct BlockView<'a> {
+    /// The block's first gridpoint.
+    pub g0: u32,
+    /// Reference positions of its gridpoints (m), in order: `pos[g - g0]` is gridpoint `g`'s.
+    pub pos: std::borrow::Cow<'a, [Vec3]>,
+    /// Its zones' corners (global ids), in zone order.
+    pub zones: std::borrow::Cow<'a, [[u32; 4]]>,
+}
+
+impl BlockView<'_> {
+    /// The reference positions of the corners `n` (global ids of this block's gridpoints).
+    pub fn corners(&self, n: [u32; 4]) -> [Vec3; 4] {
+        n.map(|g| self.pos[(g - self.g0) as usize])
+    }
+}
+
+/// Reference centroid of the tetrahedron with corners `x` (m), summed in corner order: a subdomain's
+/// zone gives its model zone's bits.
+pub fn centroid(x: [Vec3; 4]) -> Vec3 {
+    x.iter().sum::<Vec3>() / 4.0
+}
+
 /// Sentinel for "no rigid body" / "no entity".
 pub const NONE: u32 = u32::MAX;
 
@@ -180,13 +204,6 @@ impl ZoneSet {
         self.remake.push(remake);
         self.count += tets.len();
     }
-}
-
-/// Volume (m³) and shape-function gradients ∇N_i (1/m) of the zone with `corners`, from the reference
-/// positions `pos` (zeros for a degenerate one): the bits the build's masses were summed from
-/// ([`tetrahedron`], the same operations on the same positions).
-pub fn shape(corners: [u32; 4], pos: &[Vec3]) -> (f64, [[f64; 3]; 4]) {
-    tetrahedron(corners.map(|g| pos[g as usize])).unwrap_or_default()
 }
 
 /// Whether point `c` lies in `b = [xmin, ymin, zmin, xmax, ymax, zmax]` (bounds included).
@@ -430,24 +447,58 @@ impl Model {
         assert!(!z.released, "the model's zones were released (Model::release_zones) and read again");
         z.held[z.held_start[b] as usize..z.held_start[b + 1] as usize].into()
     }
-    /// Calls `f(z, corners)` for every zone in ascending order, a block at a time.
-    pub fn each_zone(&self, mut f: impl FnMut(usize, [u32; 4])) {
+    /// Block `b`'s gridpoints' reference positions and its zones, made once: made again from the block
+    /// when its zoning is structured (`mesh::structured_again`, the build's nodes and zones), else held.
+    pub fn block(&self, b: usize) -> BlockView<'_> {
+        let g0 = self.blocks.gp_start[b];
+        let held = g0 as usize..self.blocks.gp_start[b + 1] as usize;
+        if let Some(Some(target)) = self.zones.remake.get(b) {
+            let (pos, mut tets) = mesh::structured_again(&self.blocks.poly[b], *target).unwrap_or_default();
+            assert_eq!(
+                (tets.len() as u32, pos.len()),
+                (self.blocks.zone_start[b + 1] - self.blocks.zone_start[b], held.len()),
+                "block {b} made again"
+            );
+            tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
+            return BlockView { g0, pos: pos.into(), zones: tets.into() };
+        }
+        BlockView { g0, pos: self.gridpoints.pos[held].into(), zones: self.block_zones(b) }
+    }
+    /// The reference positions of block `b`'s gridpoints, in order: made again (the positions of
+    /// [`Model::block`]) or held; also after [`Model::release_zones`].
+    pub fn block_positions(&self, b: usize) -> std::borrow::Cow<'_, [Vec3]> {
+        let held = self.blocks.gp_start[b] as usize..self.blocks.gp_start[b + 1] as usize;
+        match self.zones.remake.get(b) {
+            Some(Some(target)) => {
+                let pos = mesh::structured_again(&self.blocks.poly[b], *target).unwrap_or_default().0;
+                assert_eq!(pos.len(), held.len(), "block {b} made again");
+                pos.into()
+            }
+            _ => self.gridpoints.pos[held].into(),
+        }
+    }
+    /// Calls `f(z, corners, x)` for every zone in ascending order (`x` its corners' reference
+    /// positions), a block at a time.
+    pub fn each_zone(&self, mut f: impl FnMut(usize, [u32; 4], [Vec3; 4])) {
         for b in 0..self.blocks.poly.len() {
             let z0 = self.blocks.zone_start[b] as usize;
-            for (i, n) in self.block_zones(b).iter().enumerate() {
-                f(z0 + i, *n);
+            let view = self.block(b);
+            for (i, n) in view.zones.iter().enumerate() {
+                f(z0 + i, *n, view.corners(*n));
             }
         }
     }
-    /// Calls `f(i, corners)` for zone `ids[i]` of each `i`, in ascending zone order (`i` in any order
-    /// when `ids` is not sorted), so that each block's zones are fetched once.
-    pub fn zones_of(&self, ids: &[u32], mut f: impl FnMut(usize, [u32; 4])) {
+    /// Calls `f(i, corners, x)` for zone `ids[i]` of each `i` (`x` its corners' reference positions),
+    /// in ascending zone order (`i` in any order when `ids` is not sorted), so that each block is
+    /// fetched once.
+    pub fn zones_of(&self, ids: &[u32], mut f: impl FnMut(usize, [u32; 4], [Vec3; 4])) {
         by_block(
             ids,
             |z| self.zone_block(z),
-            |b| self.block_zones(b),
-            |i, z, b, zones| {
-                f(i, zones[z - self.blocks.zone_start[b] as usize]);
+            |b| self.block(b),
+            |i, z, b, view| {
+                let n = view.zones[z - self.blocks.zone_start[b] as usize];
+                f(i, n, view.corners(n));
             },
         );
     }
@@ -467,8 +518,9 @@ impl Model {
         let n = self.blocks.gp_start[b + 1] as usize - g0;
         let mut out = Lumped { mass: vec![0.0; n], capacity: vec![0.0; n] };
         let (rho, rho_c) = (self.density, self.thermal.rho_c);
-        for c in self.block_zones(b).iter() {
-            let vol = tet_volume(c.map(|g| self.gridpoints.pos[g as usize]));
+        let view = self.block(b);
+        for c in view.zones.iter() {
+            let vol = tet_volume(view.corners(*c));
             for &g in c {
                 out.mass[g as usize - g0] += rho * vol / 4.0;
                 out.capacity[g as usize - g0] += rho_c * vol / 4.0;
@@ -488,11 +540,6 @@ impl Model {
                 f(i, l.mass[k], l.capacity[k]);
             },
         );
-    }
-    /// Reference centroid of the tetrahedron of gridpoints `corners` (m), summed in corner order: a
-    /// subdomain's zone gives its model zone's bits.
-    pub fn centroid_of(&self, corners: [u32; 4]) -> geometry::Vec3 {
-        corners.iter().map(|&g| self.gridpoints.pos[g as usize]).sum::<geometry::Vec3>() / 4.0
     }
     /// Group by name.
     pub fn group(&self, name: &str) -> Option<usize> {

@@ -2,11 +2,14 @@
 //! ones of the same size in stable time step and count (`granite check` reports it). Angles in degrees.
 
 use super::geometry::Vec3;
-use super::mesh::tet_volume;
 
 /// Outward-ish (unnormalised) normals of the faces opposite each corner of tetrahedron `t`.
 fn face_normals(nodes: &[Vec3], t: &[u32; 4]) -> [Vec3; 4] {
-    let p = t.map(|i| nodes[i as usize]);
+    normals_of(t.map(|i| nodes[i as usize]))
+}
+
+/// [`face_normals`] of the tetrahedron with corners `p`.
+fn normals_of(p: [Vec3; 4]) -> [Vec3; 4] {
     [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]].map(|f| (p[f[1]] - p[f[0]]).cross(&(p[f[2]] - p[f[0]])))
 }
 
@@ -54,18 +57,18 @@ pub struct Quality {
 
 /// The [`Quality`] of zones `tets` over `nodes`, for the target edge `h` and the zoned volume `volume`.
 pub fn quality(nodes: &[Vec3], tets: &[[u32; 4]], h: f64, volume: f64) -> Quality {
-    quality_each(nodes, |f| tets.iter().for_each(|&t| f(t)), h, volume)
+    quality_each(|f| tets.iter().for_each(|t| f(t.map(|i| nodes[i as usize]))), h, volume)
 }
 
-/// [`quality`] of the tetrahedra that `tets` hands its argument one at a time (a model's, a block
-/// at a time: `Model::each_zone`).
-pub fn quality_each(nodes: &[Vec3], tets: impl FnOnce(&mut dyn FnMut([u32; 4])), h: f64, volume: f64) -> Quality {
+/// [`quality`] of the tetrahedra (their corners' positions) that `tets` hands its argument one at a
+/// time (a model's, a block at a time: `Model::each_zone`).
+pub fn quality_each(tets: impl FnOnce(&mut dyn FnMut([Vec3; 4])), h: f64, volume: f64) -> Quality {
     let mut min_dihedral = f64::INFINITY;
     let mut heights = Vec::new();
-    tets(&mut |t| {
-        let n = face_normals(nodes, &t);
+    tets(&mut |p| {
+        let n = normals_of(p);
         let area_max = n.iter().map(|v| 0.5 * v.norm()).fold(0.0, f64::max);
-        let v = tet_volume(nodes, &t).abs();
+        let v = ((p[1] - p[0]).dot(&(p[2] - p[0]).cross(&(p[3] - p[0]))) / 6.0).abs();
         heights.push(if area_max > 0.0 { 3.0 * v / area_max } else { 0.0 });
         min_dihedral = min_dihedral.min(dihedral_of(&n));
     });

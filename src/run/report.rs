@@ -21,7 +21,7 @@ impl Simulation {
         if let (false, Some(h)) = (m.zones.is_empty(), self.scenario.model.zone_size) {
             let volume: f64 =
                 (0..m.blocks.poly.len()).filter(|&b| !m.blocks.rigid[b]).map(|b| m.blocks.poly[b].volume()).sum();
-            let q = crate::model::quality::quality_each(&m.gridpoints.pos, |f| m.each_zone(|_, n| f(n)), h, volume);
+            let q = crate::model::quality::quality_each(|f| m.each_zone(|_, _, x| f(x)), h, volume);
             let graded = if self.scenario.model.zone_regions.is_empty() { "" } else { " (graded: the base size)" };
             out.push(format!(
                 "  zones: smallest dihedral angle {:.2}° (refused below model.min_dihedral = {}°), smallest/median \

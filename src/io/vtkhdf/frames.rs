@@ -23,7 +23,7 @@ pub(super) fn blocks_layout(model: &Model) -> Layout {
         types: Vec::new(),
         n_cells: 0,
     };
-    model.each_zone(|_, z| {
+    model.each_zone(|_, z, _| {
         l.connectivity.extend(z.iter().map(|&g| i64::from(g)));
         l.offsets.push(l.connectivity.len() as i64);
         l.types.push(VTK_TETRA);
