@@ -63,7 +63,7 @@ fn a_failure_map_per_phase_counts_the_fracture_states_the_summary_counts() {
     assert_eq!(section.file, last.file.replace("failure-", "section-"));
     assert!(out.join("plots").join(&section.file).exists(), "`granite plot` draws the section it is given");
     let slab: Vec<usize> = (0..sim.model.subcontacts.node.len())
-        .filter(|&k| sim.model.gridpoints.pos[sim.model.subcontacts.node[k] as usize][1].abs() <= 0.01)
+        .filter(|&k| sim.model.position(sim.model.subcontacts.node[k])[1].abs() <= 0.01)
         .collect();
     assert!(slab.len() > on_frac, "the fracture's sub-contacts and the glue's at y = 0: {} of {on_frac}", slab.len());
     let series = &section.panels[0].series;

@@ -334,7 +334,7 @@ fn an_in_situ_stress_holds_and_the_fluid_must_pass_it() {
         "insitu-hold",
         2,
     );
-    let moved = sim.state.gp.x.iter().zip(&sim.model.gridpoints.pos).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
+    let moved = sim.state.gp.x.iter().zip(&sim.model.positions()).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
     let sn: f64 = sim.state.sc.state.iter().map(|s| s.sigma_n).sum::<f64>() / sim.state.sc.state.len() as f64;
     let szz = sim.state.zones.stress.iter().map(|s| (s[2] + 1e6).abs()).fold(0.0, f64::max);
     eprintln!("in situ: largest displacement {moved:e} m, joint sigma_n {sn:e} Pa, zone szz off by {szz:e} Pa");
@@ -346,8 +346,7 @@ fn an_in_situ_stress_holds_and_the_fluid_must_pass_it() {
         "insitu-none",
         2,
     );
-    let moved0 =
-        sim0.state.gp.x.iter().zip(&sim0.model.gridpoints.pos).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
+    let moved0 = sim0.state.gp.x.iter().zip(&sim0.model.positions()).map(|(x, p)| (x - p).norm()).fold(0.0, f64::max);
     assert!(moved0 > 1e-6, "without the in-situ stress the loads move the box: {moved0}");
     // Injected into: the well pressure rises past the confining 1 MPa before the fluid spreads.
     let inject = with_stress

@@ -80,7 +80,7 @@ fn check_zoned(m: &Model, zoned: f64) {
 /// summed again here from the zones read, in zone order, are `lumped`'s bit for bit, and they add up to
 /// the blocks' mass. Returns how many deformable blocks were made again and how many held.
 fn zones_are_the_builds(m: &Model) -> (usize, usize) {
-    let mut mass = vec![0.0f64; m.gridpoints.pos.len()];
+    let mut mass = vec![0.0f64; m.gridpoints.len()];
     let mut count = 0;
     m.each_zone(|z, n, x| {
         assert_eq!(z, count, "zones in order");
@@ -88,8 +88,13 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
         let b = m.zone_block(z) as usize;
         let gp = m.blocks.gp_start[b]..m.blocks.gp_start[b + 1];
         assert!(n.iter().all(|g| gp.contains(g)), "zone {z}'s corners are its block's gridpoints");
-        let built = n.map(|g| m.gridpoints.pos[g as usize]);
-        assert!(x == built, "zone {z}'s corners at {x:?} read, {built:?} built");
+        for (k, &g) in n.iter().enumerate() {
+            // The positions a built model holds (faces, groups; every one of a block not made again) are
+            // the build's.
+            if let Some(p) = m.gridpoints.held(g) {
+                assert!(x[k] == p, "zone {z}'s corner {g} read at {:?}, held at {p:?}", x[k]);
+            }
+        }
         let vol = granite::model::tetrahedron(x).unwrap_or_default().0;
         for g in n {
             mass[g as usize] += m.density * vol / 4.0;
@@ -130,6 +135,22 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
         let g0 = m.blocks.gp_start[b];
         let want: Vec<[u32; 4]> = whole.tets.iter().map(|t| t.map(|n| n + g0)).collect();
         assert!(*m.block_zones(b) == want[..], "block {b} made again as zoned");
+        assert!(*m.block_positions(b) == whole.nodes[..], "block {b}'s gridpoints made again where zoned");
+        assert!(*m.block(b).pos == whole.nodes[..] && *m.block(b).zones == want[..], "block {b} read whole");
+    }
+    // What is read a gridpoint at a time is held: the faces' and the groups' gridpoints; a block not
+    // made again holds all of its own, and one made again none of its interior.
+    let faces = m.blocks.face_tris.iter().flatten().flatten().flatten();
+    for &g in faces.chain(m.groups.iter().flat_map(|g| &g.gridpoints)) {
+        assert!(m.gridpoints.held(g).is_some(), "gridpoint {g} of a face or a group held");
+    }
+    let mut on_face = vec![false; m.gridpoints.len()];
+    m.blocks.face_tris.iter().flatten().flatten().flatten().for_each(|&g| on_face[g as usize] = true);
+    m.groups.iter().flat_map(|g| &g.gridpoints).for_each(|&g| on_face[g as usize] = true);
+    m.probes.iter().for_each(|p| on_face[p.1 as usize] = true);
+    for g in 0..m.gridpoints.len() {
+        let made = m.zones.remade_at(m.gp_block(g) as usize).is_some();
+        assert_eq!(m.gridpoints.held(g as u32).is_some(), on_face[g] || !made, "gridpoint {g} held or made again");
     }
     let deformable = (0..m.blocks.poly.len()).filter(|&b| !m.blocks.rigid[b]);
     let remade = deformable.clone().filter(|&b| m.zones.remade_at(b).is_some()).count();
@@ -194,7 +215,7 @@ joint_sets = [
     let sc = &m.subcontacts;
     for k in 0..sc.node.len() {
         let j = sc.weight[k].iter().position(|&w| w > 1.0 - 1e-9).expect("one-hot weight");
-        let d = m.gridpoints.pos[sc.node[k] as usize] - m.gridpoints.pos[sc.target[k][j] as usize];
+        let d = m.position(sc.node[k]) - m.position(sc.target[k][j]);
         assert!(d.norm() < 1e-12);
     }
     // Each contact face is the full 0.5 × 1 interface.
@@ -243,7 +264,7 @@ voronoi = { joint = "j", cells = 12, rng_seed = 3 }"#,
     check(&m);
     assert!(m.zones.is_empty());
     let nv: usize = m.blocks.poly.iter().map(|p| p.verts.len()).sum();
-    assert_eq!(m.gridpoints.pos.len(), nv);
+    assert_eq!(m.gridpoints.len(), nv);
 }
 
 /// The fraction of the interior face area (each block face not on the domain boundary) that the

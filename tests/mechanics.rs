@@ -95,9 +95,9 @@ fn uniaxial_compression_of_one_block() {
     // Lateral expansion ν·|ε_zz| at the free face x = 1.
     let m = &sim.model;
     let (mut sum, mut n) = (0.0, 0);
-    for g in 0..m.gridpoints.pos.len() {
-        if (m.gridpoints.pos[g].x - 1.0).abs() < 1e-9 {
-            sum += sim.state.gp.x[g].x - m.gridpoints.pos[g].x;
+    for g in 0..m.gridpoints.len() {
+        if (m.position(g as u32).x - 1.0).abs() < 1e-9 {
+            sum += sim.state.gp.x[g].x - m.position(g as u32).x;
             n += 1;
         }
     }
@@ -521,7 +521,7 @@ apply = [
 #[test]
 fn a_stress_that_grows_with_depth_is_in_balance_from_the_first_step() {
     let moved = |sim: &Simulation| {
-        let (x, x0) = (&sim.state.gp.x, &sim.model.gridpoints.pos);
+        let (x, x0) = (&sim.state.gp.x, &sim.model.positions());
         x.iter().zip(x0).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max)
     };
     // At rest, the top held by the overburden's weight: the column settles under its own.

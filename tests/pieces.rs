@@ -135,7 +135,7 @@ fn any_piece_size_gives_the_same_bits_with_received_ghost_forces() {
         let (sc, src) = granite::scenario::load_str("pieces", &text, &sets).expect("loads");
         let mut sim = granite::run::Simulation::new(sc, &src).expect("builds");
         let (dec, mut subs) = sim.decompose(parts).expect("splits");
-        let top = sim.model.gridpoints.pos.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+        let top = sim.model.positions().iter().map(|p| p.z).fold(f64::MIN, f64::max);
         for sub in &mut subs {
             assert_eq!(sub.round.is_some(), parts > 1, "the round where there are ghost zones");
             sub.cut_pieces(size);

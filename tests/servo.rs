@@ -110,7 +110,7 @@ fn a_servo_platen_stops_at_failure_and_ends_at_its_displacement() {
     let model = &sim().model;
     for k in 0..ax.len() {
         let p = [ax[k], ay[k], az[k]];
-        assert!(model.gridpoints.pos.iter().any(|q| (0..3).all(|c| q[c] == p[c])), "row {k}: {p:?} is no gridpoint");
+        assert!(model.positions().iter().any(|q| (0..3).all(|c| q[c] == p[c])), "row {k}: {p:?} is no gridpoint");
     }
     let worst = (at..after + 50).max_by(|&a, &b| fub[a].total_cmp(&fub[b])).expect("rows");
     assert!((az[worst] - 0.5).abs() < 1e-12, "the failure's largest unbalanced force at z = {}", az[worst]);
@@ -179,7 +179,7 @@ fn a_servo_stuck_at_rest_says_where_the_force_that_holds_it_is() {
     let p: Vec<f64> = inside.split(", ").map(|c| c.trim().parse().expect("a number")).collect();
     let model = &sim().model;
     assert!(
-        model.gridpoints.pos.iter().any(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-4)),
+        model.positions().iter().any(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-4)),
         "{p:?} is no gridpoint: {warning}"
     );
 }

@@ -94,7 +94,7 @@ fn halo_plan_of_a_real_model_is_consistent() {
     let (sc, src) = scenario::load(&file, &[]).expect("loads");
     let sim = Simulation::new(sc, &src).expect("builds");
     let dec = granite::domain::plan::decompose(&sim.model, 4).expect("decomposes");
-    let ng = sim.model.gridpoints.pos.len();
+    let ng = sim.model.gridpoints.len();
     let mut owners = vec![0u32; ng];
     for l in &dec.lists {
         for &g in &l.owned_gp {

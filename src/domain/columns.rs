@@ -102,6 +102,9 @@ pub enum Init {
     /// The rows of the given global ids built from the model, as lanes in their order: for the large
     /// columns, so that a subdomain computes only its own rows and no process holds the whole column.
     Rows(fn(&crate::model::Model, &[u32]) -> Vec<f64>),
+    /// Gridpoint rows: the reference positions (`Model::positions_of`: a block's made again where not
+    /// held), each subdomain's read once, as lanes.
+    Positions,
     /// Gridpoint rows from the lumped mass and heat capacity (`Model::lumped`: made from the blocks'
     /// zones, not held), given as `f(mass, capacity)`; a subdomain sums its blocks' once for all such
     /// columns.
@@ -521,7 +524,7 @@ pub fn bytes_by_column(set: &dyn ColumnSet) -> Vec<(&'static str, usize)> {
 ///     pub struct GridpointFields(Entity::Gridpoint) {
 ///         columns {
 ///             /// Position.
-///             x: Vec3, "m", STATE | HALO, ALWAYS, init = Init::Model(|m| lanes_of(&m.gridpoints.pos));
+///             x: Vec3, "m", STATE | HALO, ALWAYS, init = Init::Positions;
 ///             /// Temperature: written to field frames as `temperature`, starting at the initial one.
 ///             temp: f64, "K", STATE | HALO, ALWAYS, frame = "temperature", init = Init::Temperature;
 ///         }

@@ -18,7 +18,7 @@ column_set! {
         columns {
             /// Position.
             x: Vec3, "m", STATE | HALO, ALWAYS,
-                init = Init::Rows(|m, ids| lanes_of(&ids.iter().map(|&g| m.gridpoints.pos[g as usize]).collect::<Vec<_>>()));
+                init = Init::Positions;
             /// Velocity at the half step.
             v: Vec3, "m/s", STATE | HALO, ALWAYS, frame = "velocity";
             /// Inertial mass, density-scaled if enabled; 0 for rigid-block vertices.

@@ -78,7 +78,7 @@ impl Decomposition {
 /// Anchor vertex of every gridpoint: its lowest-id zone, or `nz + body` for rigid vertices.
 fn anchors(model: &Model) -> Vec<u32> {
     let nz = model.zones.len() as u32;
-    let mut a = vec![NONE; model.gridpoints.pos.len()];
+    let mut a = vec![NONE; model.gridpoints.len()];
     model.each_zone(|z, n, _| {
         for g in n {
             if a[g as usize] == NONE {
@@ -222,7 +222,7 @@ impl<'a> ZonesAround<'a> {
 /// The sub-contacts around every gridpoint (its node and its targets), in CSR form, ids ascending.
 fn subcontacts_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
     let sc = &model.subcontacts;
-    around(model.gridpoints.pos.len(), sc.node.len(), |k, put| {
+    around(model.gridpoints.len(), sc.node.len(), |k, put| {
         put(sc.node[k]);
         sc.target[k].iter().for_each(|&t| put(t));
     })
@@ -395,7 +395,7 @@ pub fn decompose_range(
     let keep = keep.start.min(nparts)..keep.end.min(nparts);
     let anchor = anchors(model);
     let part = if nparts == 1 { vec![0u32; nv] } else { parts(model, nparts, &anchor)? };
-    let ng = model.gridpoints.pos.len();
+    let ng = model.gridpoints.len();
     let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
     drop(anchor);
     let sc = &model.subcontacts;
@@ -645,7 +645,7 @@ mod tests {
         assert_eq!((whole.len(), whole.planned()), (5, 0..5));
         // The sends, found from each gridpoint's readers, are the receivers' ghosts, as `HaloPlan::build`
         // pairs them from every part's reads.
-        let mut owner = vec![u32::MAX; model.gridpoints.pos.len()];
+        let mut owner = vec![u32::MAX; model.gridpoints.len()];
         for p in 0..5 {
             whole.list(p).owned_gp.iter().for_each(|&g| owner[g as usize] = p as u32);
         }

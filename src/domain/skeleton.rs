@@ -137,7 +137,8 @@ impl Subdomain {
             sc.area.push(ms.area[k]);
             sc.frame.push([n, t1, t2]);
             if physics & LARGE != 0 {
-                sc.tri_n0.push(crate::model::geometry::triangle_normal(&model.gridpoints.pos, ms.target[k]));
+                sc.tri_n0
+                    .push(crate::model::geometry::triangle_normal(&ms.target[k].map(|g| model.position(g)), [0, 1, 2]));
             }
             sc.joint.push(model.contacts.joint[c]);
         }

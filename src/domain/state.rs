@@ -73,7 +73,7 @@ impl GlobalState {
     /// Entities of kind `e` in the model.
     pub fn count(model: &Model, e: Entity) -> usize {
         match e {
-            Entity::Gridpoint => model.gridpoints.pos.len(),
+            Entity::Gridpoint => model.gridpoints.len(),
             Entity::Zone => model.zones.len(),
             Entity::SubContact => model.subcontacts.node.len(),
             Entity::Body => model.bodies.block.len(),
@@ -111,6 +111,11 @@ impl GlobalState {
             Init::Temperature => Some(vec![t0; Self::count(model, e) * c.lanes]),
             Init::Model(f) => Some(f(model)),
             Init::Rows(f) => Some(f(model, &(0..Self::count(model, e) as u32).collect::<Vec<_>>())),
+            Init::Positions => {
+                let mut x = vec![crate::model::geometry::Vec3::zeros(); Self::count(model, e)];
+                model.positions_of(&(0..x.len() as u32).collect::<Vec<_>>(), |i, p| x[i] = p);
+                Some(lanes_of(&x))
+            }
             Init::Lumped(f) => {
                 let mut lanes = vec![0.0; Self::count(model, e)];
                 model.lumped_of(&(0..lanes.len() as u32).collect::<Vec<_>>(), |i, m, c| lanes[i] = f(m, c));
@@ -262,7 +267,6 @@ pub(super) fn initial_joint_states(model: &Model) -> Vec<f64> {
     if field.is_zero() {
         return lanes_of(&states);
     }
-    let pos = &model.gridpoints.pos;
     let sc = &model.subcontacts;
     for c in 0..model.contacts.a.len() {
         let n = model.contacts.normal[c];
@@ -272,7 +276,7 @@ pub(super) fn initial_joint_states(model: &Model) -> Vec<f64> {
         let points = consistent_points(model, blk as usize, face as usize, field.gradient != [0.0; 6]);
         for k in model.contacts.sub_start[c] as usize..model.contacts.sub_start[c + 1] as usize {
             let g = sc.node[k];
-            let at = points.binary_search_by_key(&g, |e| e.0).map_or(pos[g as usize], |i| points[i].1);
+            let at = points.binary_search_by_key(&g, |e| e.0).map_or_else(|_| model.position(g), |i| points[i].1);
             let t = field.tensor(&at) * n;
             let st = &mut states[k];
             st.sigma_n = n.dot(&t);
@@ -290,10 +294,9 @@ fn consistent_points(model: &Model, blk: usize, face: usize, graded: bool) -> Ve
     if !graded || model.blocks.rigid[blk] {
         return Vec::new();
     }
-    let pos = &model.gridpoints.pos;
     let mut acc: std::collections::HashMap<u32, (f64, Vec3)> = std::collections::HashMap::new();
     for t in &model.blocks.face_tris[blk][face] {
-        let p = t.map(|i| pos[i as usize]);
+        let p = t.map(|i| model.position(i));
         let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
         for k in 0..3 {
             let x = (p[k] * 2.0 + p[(k + 1) % 3] + p[(k + 2) % 3]) / 4.0;

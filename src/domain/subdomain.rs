@@ -180,7 +180,7 @@ impl Lists {
     /// Everything owned: the model as one subdomain.
     pub fn whole(model: &Model) -> Self {
         Lists {
-            owned_gp: (0..model.gridpoints.pos.len() as u32).collect(),
+            owned_gp: (0..model.gridpoints.len() as u32).collect(),
             owned_zones: (0..model.zones.len() as u32).collect(),
             owned_sc: (0..model.subcontacts.node.len() as u32).collect(),
             owned_bodies: (0..model.bodies.block.len() as u32).collect(),
@@ -466,6 +466,17 @@ impl Subdomain {
                 // Each subdomain's own rows, and only those: the large columns' (`Init::Rows`) and the
                 // uniform temperatures (a zone's `t_ref` alone was 8 B a zone of the whole model).
                 use super::columns::Init;
+                if let Init::Positions = info.init {
+                    for sub in subs.iter_mut() {
+                        let ids = sub.set_mut(e).global();
+                        let mut x = vec![Vec3::zeros(); ids.len()];
+                        model.positions_of(ids, |i, p| x[i] = p);
+                        let col = sub.set_mut(e).column_mut(k);
+                        col.start_rows(x.len());
+                        col.extend_lanes(&super::columns::lanes_of(&x));
+                    }
+                    continue;
+                }
                 if let Init::Lumped(f) = info.init {
                     for (sub, l) in subs.iter_mut().zip(lumped.iter_mut()) {
                         let [mass, capacity] = l.get_or_insert_with(|| {

@@ -81,7 +81,7 @@ pub fn section_maps(
     let n = normal.map(|c| c / len);
     let subs: Vec<usize> = (0..model.subcontacts.node.len())
         .filter(|&s| {
-            let p = model.gridpoints.pos[model.subcontacts.node[s] as usize];
+            let p = model.position(model.subcontacts.node[s]);
             ((p[0] - point[0]) * n[0] + (p[1] - point[1]) * n[1] + (p[2] - point[2]) * n[2]).abs() <= half_width
         })
         .collect();
@@ -115,7 +115,7 @@ fn maps(model: &Model, dir: &Path, subs: &[usize], normal: Vec3, prefix: &str, w
         }
         let mut points: Vec<Vec<(f64, f64)>> = vec![Vec::new(); CATEGORIES.len()];
         for &s in subs {
-            let p = model.gridpoints.pos[model.subcontacts.node[s] as usize];
+            let p = model.position(model.subcontacts.node[s]);
             points[category(&ck.state.sc.state[s])].push((p[u], p[v]));
         }
         // Each category's count in its legend entry ("open now (153)").

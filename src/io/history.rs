@@ -235,17 +235,11 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Rows)> {
     Ok((header, rows))
 }
 
-/// The global gridpoint nearest to `p` in the reference configuration (the lowest id among equals).
+/// The global gridpoint nearest to `p` in the reference configuration (the lowest id among equals):
+/// the one the build found for a history point of the scenario (`Model::probe`), else searched a block
+/// at a time.
 pub fn nearest_gridpoint(model: &Model, p: [f64; 3]) -> u32 {
-    let p = crate::model::geometry::Vec3::new(p[0], p[1], p[2]);
-    let mut best = (f64::INFINITY, 0u32);
-    for (g, x) in model.gridpoints.pos.iter().enumerate() {
-        let d = (x - p).norm_squared();
-        if d < best.0 {
-            best = (d, g as u32);
-        }
-    }
-    best.1
+    model.probe(p).unwrap_or_else(|| model.nearest(p))
 }
 
 /// The flow node nearest to `p` in the reference configuration (the lowest id among equals), if any.
@@ -381,7 +375,7 @@ impl Recorder {
                         let l = l as usize;
                         if l < sub.gp.n_owned {
                             let c = col.component;
-                            num.add(sub.gp.x[l][c] - model.gridpoints.pos[sub.gp.global[l] as usize][c]);
+                            num.add(sub.gp.x[l][c] - model.position(sub.gp.global[l])[c]);
                             den.add(1.0);
                         }
                     }
@@ -431,7 +425,7 @@ impl Recorder {
                         let gp = &sub.gp;
                         num.add(match col.quantity {
                             Quantity::PointDisplacement => {
-                                gp.x[l][col.component] - model.gridpoints.pos[gp.global[l] as usize][col.component]
+                                gp.x[l][col.component] - model.position(gp.global[l])[col.component]
                             }
                             Quantity::PointVelocity => gp.v[l][col.component],
                             _ => gp.temp[l],

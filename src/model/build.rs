@@ -221,7 +221,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
         };
         for (poly, mesh) in polys.iter().zip(meshes.iter_mut()) {
             let b = m.blocks.poly.len() as u32;
-            let gp0 = m.gridpoints.pos.len() as u32;
+            let gp0 = m.gridpoints.len() as u32;
             m.blocks.gp_start.push(gp0);
             m.blocks.zone_start.push(m.zones.len() as u32);
             m.blocks.rigid.push(rigid);
@@ -231,7 +231,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                 m.bodies.mass.push(rho * poly.volume());
                 m.bodies.centroid.push(poly.centroid());
                 m.bodies.inertia.push(poly.inertia(rho));
-                m.gridpoints.pos.extend_from_slice(&poly.verts);
+                m.gridpoints.extend(&poly.verts);
                 let tris = poly
                     .faces
                     .iter()
@@ -247,20 +247,20 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             } else {
                 m.blocks.body.push(NONE);
                 let mesh = mesh.take().unwrap_or_default();
-                m.gridpoints.pos.extend_from_slice(&mesh.nodes);
+                m.gridpoints.extend(&mesh.nodes);
                 let mut tets = Vec::with_capacity(mesh.tets.len());
                 for t in &mesh.tets {
                     let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
                     // The masses and capacities are summed from these zones where read (`Model::lumped`).
-                    super::tetrahedron(g.map(|i| m.gridpoints.pos[i as usize]))
+                    super::tetrahedron(g.map(|i| m.gridpoints.all()[i as usize]))
                         .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
-                    let angle = super::quality::min_dihedral(&m.gridpoints.pos, &g);
+                    let angle = super::quality::min_dihedral(m.gridpoints.all(), &g);
                     if angle < flattest.0 {
                         flattest = (
                             angle,
                             m.zones.len() + tets.len(),
                             b,
-                            super::centroid(g.map(|i| m.gridpoints.pos[i as usize])),
+                            super::centroid(g.map(|i| m.gridpoints.all()[i as usize])),
                         );
                     }
                     tets.push(g);
@@ -277,7 +277,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             m.blocks.poly.push(poly.clone());
         }
     }
-    m.blocks.gp_start.push(m.gridpoints.pos.len() as u32);
+    m.blocks.gp_start.push(m.gridpoints.len() as u32);
     m.blocks.zone_start.push(m.zones.len() as u32);
     let (angle, zone, block, c) = flattest;
     if angle < scenario.model.min_dihedral {
@@ -358,7 +358,25 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             }
         }
     }
+    keep_positions(&mut m, scenario);
     Ok(m)
+}
+
+/// The end of the build: the gridpoints whose positions are read one at a time keep them
+/// (`GridpointSet`) — every block's face triangles' (the contacts, sub-contacts and joints' faces, the
+/// flow network), the groups', the nearest to each history point — and so does every gridpoint of a
+/// block not made again; the others' are made again with their block's zones where read.
+fn keep_positions(m: &mut Model, scenario: &Scenario) {
+    m.probes = scenario.history.iter().filter_map(|h| h.point).map(|p| (p, m.nearest(p))).collect();
+    let mut read = vec![false; m.gridpoints.len()];
+    let tris = m.blocks.face_tris.iter().flatten().flatten().flatten();
+    for &g in tris.chain(m.groups.iter().flat_map(|g| &g.gridpoints)).chain(m.probes.iter().map(|p| &p.1)) {
+        read[g as usize] = true;
+    }
+    let made = |g: usize| m.zones.remade_at(m.gp_block(g) as usize).is_some();
+    let keep: Vec<bool> = (0..read.len()).map(|g| read[g] || !made(g)).collect();
+    drop(read);
+    m.gridpoints.keep(|g| keep[g]);
 }
 
 /// Splits every block by `plane`. Returns the new list and whether any block was actually cut.
@@ -410,7 +428,7 @@ fn split_discs(m: &mut Model, discs: &[Fracture]) {
         let (b, f) = old.a[c];
         let plane = m.blocks.poly[b as usize].faces[f as usize].plane_id;
         let inside = |k: usize, d: &Fracture| {
-            let r = m.gridpoints.pos[subs.node[k] as usize] - d.centre;
+            let r = m.gridpoints.all()[subs.node[k] as usize] - d.centre;
             let along = r.dot(&d.normal);
             r.norm_squared() - along * along <= d.radius * d.radius * (1.0 + 1e-12)
         };
@@ -481,20 +499,20 @@ fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
         let size = m.domain_volume.cbrt();
         let tol = 1e-6 * size;
         let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
-        let mut sel = vec![false; m.gridpoints.pos.len()];
+        let mut sel = vec![false; m.gridpoints.len()];
         if let Some(b) = &g.cuboid {
-            for (k, p) in m.gridpoints.pos.iter().enumerate() {
+            for (k, p) in m.gridpoints.all().iter().enumerate() {
                 sel[k] = in_box(b, p);
             }
         } else if let Some(pl) = &g.plane {
             let plane = Plane::through(v3(pl.point), v3(pl.normal));
-            for (k, p) in m.gridpoints.pos.iter().enumerate() {
+            for (k, p) in m.gridpoints.all().iter().enumerate() {
                 sel[k] = plane.distance(p).abs() <= pl.tolerance;
             }
         } else if let Some(cy) = &g.cylinder {
             let axis = v3(cy.axis).normalize();
             let c = v3(cy.center);
-            for (k, p) in m.gridpoints.pos.iter().enumerate() {
+            for (k, p) in m.gridpoints.all().iter().enumerate() {
                 let d = p - c;
                 let r = (d - axis * d.dot(&axis)).norm();
                 sel[k] = (r - cy.radius).abs() <= cy.tolerance;

@@ -263,7 +263,7 @@ fn contact_rows(m: &Model, a: FaceRef, b: FaceRef, area: f64, eps: f64) -> Optio
     let nodes = if m.blocks.rigid[a.0 as usize] {
         polygon_nodes(pa, a.1 as usize, m.blocks.gp_start[a.0 as usize])
     } else {
-        face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], &m.gridpoints.pos, &n)
+        face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], m.gridpoints.all(), &n)
     };
     // Side b's face polygon, seen with side a's normal (so counter-clockwise about n).
     let mut qb: Vec<Vec3> = pb.faces[b.1 as usize].verts.iter().map(|&k| pb.verts[k]).collect();
@@ -276,8 +276,8 @@ fn contact_rows(m: &Model, a: FaceRef, b: FaceRef, area: f64, eps: f64) -> Optio
         })
     };
     let tris_b = &m.blocks.face_tris[b.0 as usize][b.1 as usize];
-    let grid = TriangleGrid::new(tris_b, &m.gridpoints.pos, &n, tol);
-    let pos = &m.gridpoints.pos;
+    let grid = TriangleGrid::new(tris_b, m.gridpoints.all(), &n, tol);
+    let pos = m.gridpoints.all();
     let best_of = |p: &Vec3, candidates: &mut dyn Iterator<Item = usize>| {
         let mut best: Option<([u32; 3], [f64; 3], f64)> = None;
         for k in candidates {

@@ -87,7 +87,9 @@ pub fn build_network(
     wells: &[(Vec3, Vec3)],
 ) -> Result<FlowNetwork, (usize, String)> {
     let sc = &m.subcontacts;
-    let scale = m.gridpoints.pos.iter().fold(0.0f64, |s, p| s.max(p.amax())).max(1.0);
+    // The largest coordinate's magnitude of any gridpoint: that of a corner of their box.
+    let (lo, hi) = m.extent();
+    let scale = if m.gridpoints.is_empty() { 0.0f64 } else { lo.amax().max(hi.amax()) }.max(1.0);
     let mut merge = PointMerge { tol: 1e-9 * scale, cells: HashMap::new() };
     let mut net = FlowNetwork { of_sub: vec![NONE; sc.node.len()], ..Default::default() };
     for k in 0..sc.node.len() {
@@ -96,7 +98,7 @@ pub fn build_network(
         if !carries(j) {
             continue;
         }
-        let p = m.gridpoints.pos[sc.node[k] as usize];
+        let p = m.position(sc.node[k]);
         let n = merge.find_or_insert(&p, &net.pos, net.pos.len() as u32);
         if n as usize == net.pos.len() {
             net.pos.push(p);
@@ -131,7 +133,7 @@ pub fn build_network(
             let (Some(&n0), Some(&n1), Some(&n2)) = (node_of.get(&t[0]), node_of.get(&t[1]), node_of.get(&t[2])) else {
                 continue;
             };
-            let x = t.map(|g| m.gridpoints.pos[g as usize]);
+            let x = t.map(|g| m.position(g));
             let nodes = [n0, n1, n2];
             let twice_area = (x[1] - x[0]).cross(&(x[2] - x[0])).norm();
             if twice_area <= 0.0 {
@@ -363,7 +365,7 @@ mod tests {
         let (mut disc, mut rest) = (0.0, 0.0);
         for k in 0..m.subcontacts.node.len() {
             let c = m.subcontacts.contact[k] as usize;
-            let p = m.gridpoints.pos[m.subcontacts.node[k] as usize];
+            let p = m.position(m.subcontacts.node[k]);
             let r = ((p.x - 0.5).powi(2) + (p.y - 0.5).powi(2)).sqrt();
             let joint = m.joints[m.contacts.joint[c] as usize].name.as_str();
             assert_eq!(joint == "d", r <= 0.3 + 1e-12, "sub-contact {k} at r = {r} has joint {joint}");

@@ -122,14 +122,88 @@ pub struct BlockSet {
     pub face_in_contact: Vec<Vec<bool>>,
 }
 
-/// Gridpoints: zone corners of deformable blocks and vertices of rigid blocks. A gridpoint's block
-/// follows from `BlockSet::gp_start` ([`Model::gp_block`]) and its lumped mass and heat capacity from its
-/// block's zones ([`Model::lumped`]), so neither is held: every MPI rank builds the model, and the two
-/// and the block were 20 B a gridpoint of it on every rank through the run.
+/// Gridpoints: zone corners of deformable blocks and vertices of rigid blocks, and their reference
+/// positions (m). A gridpoint's block follows from `BlockSet::gp_start` ([`Model::gp_block`]) and its
+/// lumped mass and heat capacity from its block's zones ([`Model::lumped`]), so neither is held.
+///
+/// Nor are the positions of most gridpoints of a block zoned structured: once the model is built
+/// ([`GridpointSet::keep`]) such a block holds only the positions read one gridpoint at a time — on a
+/// block face (the contacts, the joints' faces, the flow network), in a group, or the nearest to a
+/// history point — and the others are made again with its zones when its block is read
+/// ([`Model::block`], [`Model::block_positions`]). Every other block holds them all.
+///
+/// Why: every MPI rank builds the model, and the positions, masses, capacities and blocks were 44 B a
+/// gridpoint of it (8 B a zone) on every rank through the run.
 #[derive(Clone, Debug, Default)]
 pub struct GridpointSet {
-    /// Reference position (m).
-    pub pos: Vec<Vec3>,
+    /// Number of gridpoints.
+    count: usize,
+    /// The positions held, in ascending id: every gridpoint's while `ids` is `None`, else those of `ids`.
+    pos: Vec<Vec3>,
+    /// The ids held, ascending, once some are not ([`GridpointSet::keep`]).
+    ids: Option<Vec<u32>>,
+    /// The box of every gridpoint's position, `(lo, hi)`, from when they were all held.
+    extent: Option<(Vec3, Vec3)>,
+}
+
+impl GridpointSet {
+    /// Number of gridpoints.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+    /// Whether there is none.
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+    /// Adds the next block's gridpoints (the build).
+    pub(crate) fn extend(&mut self, pos: &[Vec3]) {
+        assert!(self.ids.is_none(), "gridpoints added after the model was built");
+        self.pos.extend_from_slice(pos);
+        self.count = self.pos.len();
+    }
+    /// Every gridpoint's position, in id order: the build's, while all are held.
+    /// Panics once some are not ([`GridpointSet::keep`]): a reader of a built model goes through
+    /// [`Model::position`] or a block at a time.
+    pub(crate) fn all(&self) -> &[Vec3] {
+        assert!(self.ids.is_none(), "every gridpoint's position asked of a built model");
+        &self.pos
+    }
+    /// The position of gridpoint `g` if held.
+    pub fn held(&self, g: u32) -> Option<Vec3> {
+        match &self.ids {
+            None => self.pos.get(g as usize).copied(),
+            Some(ids) => ids.binary_search(&g).ok().map(|i| self.pos[i]),
+        }
+    }
+    /// The held positions of gridpoints `r` (a block's range, all held), in order.
+    fn held_range(&self, r: std::ops::Range<usize>) -> &[Vec3] {
+        match &self.ids {
+            None => &self.pos[r],
+            Some(ids) => {
+                let a = ids.partition_point(|&g| (g as usize) < r.start);
+                assert!(
+                    ids.get(a + r.len().saturating_sub(1)).is_none_or(|&g| g as usize == r.end - 1),
+                    "gridpoints {r:?} held"
+                );
+                &self.pos[a..a + r.len()]
+            }
+        }
+    }
+    /// Keeps the positions of the gridpoints `keep` says, drops the others': the end of the build.
+    pub(crate) fn keep(&mut self, keep: impl Fn(usize) -> bool) {
+        let inf = Vec3::repeat(f64::INFINITY);
+        self.extent = Some(self.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p))));
+        if (0..self.count).all(&keep) {
+            return;
+        }
+        let ids: Vec<u32> = (0..self.count as u32).filter(|&g| keep(g as usize)).collect();
+        self.pos = ids.iter().map(|&g| self.pos[g as usize]).collect();
+        self.ids = Some(ids);
+    }
+    /// Bytes of positions (and their ids) held.
+    pub fn held_bytes(&self) -> usize {
+        std::mem::size_of_val(self.pos.as_slice()) + self.ids.as_ref().map_or(0, |i| 4 * i.len())
+    }
 }
 
 /// The lumped masses and heat capacities of one block's gridpoints, in their order (block-local).
@@ -358,6 +432,9 @@ pub struct Model {
     pub in_situ: InSitu,
     /// The fracture discs (`model.cuts.N.disc`), in cut order.
     pub fractures: Vec<Fracture>,
+    /// The scenario's history points and the gridpoint nearest to each (`history::nearest_gridpoint`),
+    /// found while every position was held.
+    pub probes: Vec<([f64; 3], u32)>,
 }
 
 /// A fracture disc on a cut's plane.
@@ -413,8 +490,63 @@ impl InSitu {
 impl Model {
     /// The axis-aligned box `(lo, hi)` of the gridpoints' reference positions (m).
     pub fn extent(&self) -> (geometry::Vec3, geometry::Vec3) {
+        if let Some(e) = self.gridpoints.extent {
+            return e;
+        }
         let inf = geometry::Vec3::repeat(f64::INFINITY);
         self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
+    }
+    /// The gridpoint the build found nearest to history point `p` of the scenario, if `p` is one.
+    pub fn probe(&self, p: [f64; 3]) -> Option<u32> {
+        self.probes.iter().find(|e| e.0 == p).map(|e| e.1)
+    }
+    /// The gridpoint nearest to `p` in the reference configuration (the lowest id among equals), every
+    /// position searched in id order (a block at a time once not all are held).
+    pub fn nearest(&self, p: [f64; 3]) -> u32 {
+        let p = Vec3::new(p[0], p[1], p[2]);
+        let mut best = (f64::INFINITY, 0u32);
+        let mut search = |g0: usize, pos: &[Vec3]| {
+            for (k, x) in pos.iter().enumerate() {
+                let d = (x - p).norm_squared();
+                if d < best.0 {
+                    best = (d, (g0 + k) as u32);
+                }
+            }
+        };
+        if self.gridpoints.ids.is_none() {
+            search(0, &self.gridpoints.pos);
+        } else {
+            for b in 0..self.blocks.poly.len() {
+                search(self.blocks.gp_start[b] as usize, &self.block_positions(b));
+            }
+        }
+        best.1
+    }
+    /// The reference position of gridpoint `g` (m): held ([`GridpointSet`]), or made again with its
+    /// block — for a gridpoint asked about once (the largest unbalanced force's); a reader of many goes a
+    /// block at a time ([`Model::block_positions`]).
+    pub fn position(&self, g: u32) -> Vec3 {
+        self.gridpoints.held(g).unwrap_or_else(|| {
+            let b = self.gp_block(g as usize) as usize;
+            self.block_positions(b)[(g - self.blocks.gp_start[b]) as usize]
+        })
+    }
+    /// Every gridpoint's reference position, in id order, made whole (the blocks' made again): for tests
+    /// and tools that compare a model's whole geometry; a run never holds it.
+    pub fn positions(&self) -> Vec<Vec3> {
+        (0..self.blocks.poly.len()).flat_map(|b| self.block_positions(b).into_owned()).collect()
+    }
+    /// Calls `f(i, x)` for gridpoint `ids[i]` of each `i` (`x` its reference position), in ascending
+    /// id order, each block read once.
+    pub fn positions_of(&self, ids: &[u32], mut f: impl FnMut(usize, Vec3)) {
+        by_block(
+            ids,
+            |g| self.gp_block(g),
+            |b| self.block_positions(b),
+            |i, g, b, pos| {
+                f(i, pos[g - self.blocks.gp_start[b] as usize]);
+            },
+        );
     }
     /// Drops the held zones' corners (16 B a zone of the blocks not made again), keeping the count:
     /// what a run does once its subdomains are built, when no output reads them (field frames, the
@@ -462,7 +594,7 @@ impl Model {
             tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
             return BlockView { g0, pos: pos.into(), zones: tets.into() };
         }
-        BlockView { g0, pos: self.gridpoints.pos[held].into(), zones: self.block_zones(b) }
+        BlockView { g0, pos: self.gridpoints.held_range(held).into(), zones: self.block_zones(b) }
     }
     /// The reference positions of block `b`'s gridpoints, in order: made again (the positions of
     /// [`Model::block`]) or held; also after [`Model::release_zones`].
@@ -474,7 +606,7 @@ impl Model {
                 assert_eq!(pos.len(), held.len(), "block {b} made again");
                 pos.into()
             }
-            _ => self.gridpoints.pos[held].into(),
+            _ => self.gridpoints.held_range(held).into(),
         }
     }
     /// Calls `f(z, corners, x)` for every zone in ascending order (`x` its corners' reference

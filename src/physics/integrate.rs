@@ -255,7 +255,7 @@ pub fn unbalanced_at(
     sub: &crate::domain::Subdomain,
     t: &mut dyn crate::domain::Transport,
 ) -> [f64; 3] {
-    let n_gp = model.gridpoints.pos.len() as u64;
+    let n_gp = model.gridpoints.len() as u64;
     let (force, id) = largest_unbalanced_at(&sub.gp, &sub.bodies, sub.settings.gravity, n_gp);
     let mut r = crate::domain::Reduction::default();
     r.maxes[0] = force;
@@ -269,7 +269,7 @@ pub fn unbalanced_at(
     let mut r = crate::domain::Reduction::default();
     r.maxes[..3].fill(f64::NEG_INFINITY);
     if force == top && id != u64::MAX && -(id as f64) == chosen {
-        let p = if id < n_gp { model.gridpoints.pos[id as usize] } else { model.bodies.centroid[(id - n_gp) as usize] };
+        let p = if id < n_gp { model.position(id as u32) } else { model.bodies.centroid[(id - n_gp) as usize] };
         r.maxes[..3].copy_from_slice(&[p[0], p[1], p[2]]);
     }
     t.reduce(&mut r);

@@ -310,7 +310,7 @@ pub fn group_displacement(
     for &l in &groups.gp[gi] {
         let l = l as usize;
         if l < sub.gp.n_owned {
-            sum.add(sub.gp.x[l][c] - model.gridpoints.pos[sub.gp.global[l] as usize][c]);
+            sum.add(sub.gp.x[l][c] - model.position(sub.gp.global[l])[c]);
             n += 1;
         }
     }
@@ -350,7 +350,7 @@ fn corners(model: &Model, gp: &GridpointFields, gi: usize) -> Vec<Corner> {
         if local.iter().all(Option::is_none) {
             continue;
         }
-        let p = tri.map(|k| model.gridpoints.pos[k as usize]);
+        let p = tri.map(|k| model.position(k));
         let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
         for (k, l) in local.into_iter().enumerate() {
             if let Some(l) = l {

@@ -330,7 +330,7 @@ impl Simulation {
             blocks: self.model.blocks.poly.len(),
             rigid_blocks: self.model.bodies.block.len(),
             zones: self.model.zones.len(),
-            gridpoints: self.model.gridpoints.pos.len(),
+            gridpoints: self.model.gridpoints.len(),
             contacts: self.model.contacts.a.len(),
             subcontacts: self.model.subcontacts.node.len(),
         }

@@ -244,7 +244,7 @@ impl Simulation {
                 .filter_map(|h| h.point.map(|p| (h, p)))
                 .map(|(h, p)| {
                     let g = crate::io::history::nearest_gridpoint(&self.model, p);
-                    let x = self.model.gridpoints.pos[g as usize];
+                    let x = self.model.position(g);
                     let d = (x - crate::model::geometry::Vec3::new(p[0], p[1], p[2])).norm();
                     summary::HistoryPoint {
                         column: h.name.clone(),

@@ -61,7 +61,7 @@ impl Simulation {
                 .faces
                 .iter()
                 .map(|&(_, _, t)| {
-                    let p = t.map(|k| m.gridpoints.pos[k as usize]);
+                    let p = t.map(|k| m.position(k));
                     0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm()
                 })
                 .sum::<f64>()
@@ -186,7 +186,6 @@ impl Simulation {
             }
         }
         // "Far": beyond the zone size, or 1 % of the model's extent in a rigid model.
-        let pos = &self.model.gridpoints.pos;
         let (lo, hi) = self.model.extent();
         let far = self.scenario.model.zone_size.unwrap_or(0.01 * (hi - lo).norm());
         for (i, h) in self.scenario.history.iter().enumerate() {
@@ -198,10 +197,10 @@ impl Simulation {
                     Some(n) => ("flow node", self.model.flow.pos[n as usize]),
                     None => continue,
                 }
-            } else if pos.is_empty() {
+            } else if self.model.gridpoints.is_empty() {
                 continue;
             } else {
-                ("gridpoint", pos[crate::io::history::nearest_gridpoint(&self.model, p) as usize])
+                ("gridpoint", self.model.position(crate::io::history::nearest_gridpoint(&self.model, p)))
             };
             let d = (at - Vec3::new(p[0], p[1], p[2])).norm();
             if d > far {

@@ -370,14 +370,15 @@ fn read_with(
 /// Fingerprint of a model: counts and reference geometry, hashed.
 pub fn fingerprint(m: &Model) -> u64 {
     let mut h = xxhash_rust::xxh3::Xxh3::new();
-    for n in
-        [m.gridpoints.pos.len(), m.zones.len(), m.subcontacts.node.len(), m.bodies.block.len(), m.blocks.poly.len()]
-    {
+    for n in [m.gridpoints.len(), m.zones.len(), m.subcontacts.node.len(), m.bodies.block.len(), m.blocks.poly.len()] {
         h.update(&(n as u64).to_le_bytes());
     }
-    for p in &m.gridpoints.pos {
-        for c in p.iter() {
-            h.update(&c.to_le_bytes());
+    // Block by block, in id order (a block's positions made again where they are not held).
+    for b in 0..m.blocks.poly.len() {
+        for p in m.block_positions(b).iter() {
+            for c in p.iter() {
+                h.update(&c.to_le_bytes());
+            }
         }
     }
     for (k, n) in m.subcontacts.node.iter().enumerate() {

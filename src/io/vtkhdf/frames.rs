@@ -13,11 +13,11 @@ use crate::model::{Model, NONE};
 
 /// The blocks' grid: gridpoints as points, zones as tetrahedra, rigid faces as polygons.
 pub(super) fn blocks_layout(model: &Model) -> Layout {
-    let n = model.gridpoints.pos.len();
+    let n = model.gridpoints.len();
     let mut l = Layout {
         stencil_start: (0..=n as u32).collect(),
         stencil: (0..n as u32).map(|g| (g, 1.0)).collect(),
-        reference: model.gridpoints.pos.clone(),
+        reference: model.positions(),
         connectivity: Vec::new(),
         offsets: vec![0],
         types: Vec::new(),
@@ -59,9 +59,8 @@ pub(super) fn joints_layout(model: &Model) -> Layout {
         types: Vec::new(),
         n_cells: 0,
     };
-    let pos = &model.gridpoints.pos;
     let push_point = |l: &mut Layout, terms: &[(u32, f64)]| {
-        let p = terms.iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * pos[g as usize]);
+        let p = terms.iter().fold(Vec3::zeros(), |acc, &(g, w)| acc + w * model.position(g));
         l.stencil.extend_from_slice(terms);
         l.stencil_start.push(l.stencil.len() as u32);
         l.reference.push(p);
@@ -79,7 +78,7 @@ pub(super) fn joints_layout(model: &Model) -> Layout {
             let m = verts.len();
             let i = verts.iter().position(|&v| v == g).unwrap_or(0);
             let (next, prev) = (verts[(i + 1) % m], verts[(i + m - 1) % m]);
-            let pts: Vec<Vec3> = verts.iter().map(|&v| pos[v as usize]).collect();
+            let pts: Vec<Vec3> = verts.iter().map(|&v| model.position(v)).collect();
             let (area, _) = crate::model::geometry::polygon_area_centroid(&pts, &face.normal);
             let centroid_terms = centroid_weights(&verts, &pts, area, &face.normal);
             push_point(&mut l, &[(g, 1.0)]);
@@ -199,7 +198,7 @@ impl FrameRows {
     pub fn all(model: &Model) -> Self {
         let ids = |n: usize| (0..n as u32).collect();
         Self {
-            gridpoints: ids(model.gridpoints.pos.len()),
+            gridpoints: ids(model.gridpoints.len()),
             zones: ids(model.zones.len()),
             bodies: ids(model.bodies.block.len()),
             subcontacts: ids(model.subcontacts.node.len()),
