@@ -103,7 +103,7 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
     assert_eq!(count, m.zones.len());
     let ids: Vec<u32> = (0..mass.len() as u32).collect();
     let mut seen = 0;
-    m.lumped_of(&ids, |i, lm, lc| {
+    m.lumped_of(&ids, |i, _, lm, lc| {
         assert_eq!(i, seen, "gridpoints in order");
         seen += 1;
         assert_eq!(mass[i].to_bits(), lm.to_bits(), "gridpoint {i}: mass {} from the zones read, {lm} lumped", mass[i]);

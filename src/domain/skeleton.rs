@@ -90,7 +90,7 @@ impl Subdomain {
         let body_of_block = &model.blocks.body;
         let local_body = |b: u32| lists.owned_bodies.binary_search(&b).ok().map(|l| l as u32);
         let mut real_mass = vec![0.0; gp_ids.len()];
-        model.lumped_of(&gp_ids, |i, m, _| real_mass[i] = m);
+        model.lumped_of(&gp_ids, |i, _, m, _| real_mass[i] = m);
         let mut gp = GridpointFields {
             real_mass,
             body: gp_ids

@@ -118,7 +118,7 @@ impl GlobalState {
             }
             Init::Lumped(f) => {
                 let mut lanes = vec![0.0; Self::count(model, e)];
-                model.lumped_of(&(0..lanes.len() as u32).collect::<Vec<_>>(), |i, m, c| lanes[i] = f(m, c));
+                model.lumped_of(&(0..lanes.len() as u32).collect::<Vec<_>>(), |i, _, m, c| lanes[i] = f(m, c));
                 Some(lanes)
             }
             Init::Centroids(f) => {

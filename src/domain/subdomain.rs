@@ -451,9 +451,10 @@ impl Subdomain {
     /// [`Subdomain::distribute`] of the state before the first step.
     fn distribute_initial(model: &Model, t0: f64, subs: &mut [Subdomain]) {
         let mut scratch = GlobalState::default();
-        // Each subdomain's gridpoints' lumped masses and capacities (`Init::Lumped`), summed once from
-        // its blocks' zones when the first such column asks.
-        let mut lumped: Vec<Option<[Vec<f64>; 2]>> = vec![None; subs.len()];
+        // Each subdomain's gridpoints' reference positions, lumped masses and capacities (`Init::Positions`,
+        // `Init::Lumped`), read and summed once from its blocks when the first such column asks.
+        type GpRows = (Vec<Vec3>, Vec<f64>, Vec<f64>);
+        let mut lumped: Vec<Option<GpRows>> = vec![None; subs.len()];
         // The block whose positions the zone centroids of the last slice read (`Init::Centroids`).
         let held = std::cell::RefCell::new(None);
         for e in Entity::ALL {
@@ -466,26 +467,18 @@ impl Subdomain {
                 // Each subdomain's own rows, and only those: the large columns' (`Init::Rows`) and the
                 // uniform temperatures (a zone's `t_ref` alone was 8 B a zone of the whole model).
                 use super::columns::Init;
-                if let Init::Positions = info.init {
-                    for sub in subs.iter_mut() {
-                        let ids = sub.set_mut(e).global();
-                        let mut x = vec![Vec3::zeros(); ids.len()];
-                        model.positions_of(ids, |i, p| x[i] = p);
-                        let col = sub.set_mut(e).column_mut(k);
-                        col.start_rows(x.len());
-                        col.extend_lanes(&super::columns::lanes_of(&x));
-                    }
-                    continue;
-                }
-                if let Init::Lumped(f) = info.init {
+                if matches!(info.init, Init::Positions | Init::Lumped(_)) {
                     for (sub, l) in subs.iter_mut().zip(lumped.iter_mut()) {
-                        let [mass, capacity] = l.get_or_insert_with(|| {
+                        let (x, mass, capacity) = l.get_or_insert_with(|| {
                             let ids = sub.set_mut(e).global();
-                            let mut out = [vec![0.0; ids.len()], vec![0.0; ids.len()]];
-                            model.lumped_of(ids, |i, m, c| (out[0][i], out[1][i]) = (m, c));
+                            let mut out = (vec![Vec3::zeros(); ids.len()], vec![0.0; ids.len()], vec![0.0; ids.len()]);
+                            model.lumped_of(ids, |i, x, m, c| (out.0[i], out.1[i], out.2[i]) = (x, m, c));
                             out
                         });
-                        let lanes: Vec<f64> = mass.iter().zip(capacity.iter()).map(|(&m, &c)| f(m, c)).collect();
+                        let lanes: Vec<f64> = match info.init {
+                            Init::Lumped(f) => mass.iter().zip(capacity.iter()).map(|(&m, &c)| f(m, c)).collect(),
+                            _ => super::columns::lanes_of(x),
+                        };
                         let col = sub.set_mut(e).column_mut(k);
                         col.start_rows(lanes.len());
                         col.extend_lanes(&lanes);

@@ -646,11 +646,14 @@ impl Model {
     /// (`density`) and heat capacity (`thermal.rho_c`) at each of its corners, summed over the block's
     /// zones in zone order from zero — the sums the build made, so the same bits. Zero for a rigid block.
     pub fn lumped(&self, b: usize) -> Lumped {
-        let g0 = self.blocks.gp_start[b] as usize;
-        let n = self.blocks.gp_start[b + 1] as usize - g0;
+        self.lumped_in(&self.block(b))
+    }
+    /// [`Model::lumped`] of the block `view` holds.
+    fn lumped_in(&self, view: &BlockView<'_>) -> Lumped {
+        let g0 = view.g0 as usize;
+        let n = view.pos.len();
         let mut out = Lumped { mass: vec![0.0; n], capacity: vec![0.0; n] };
         let (rho, rho_c) = (self.density, self.thermal.rho_c);
-        let view = self.block(b);
         for c in view.zones.iter() {
             let vol = tet_volume(view.corners(*c));
             for &g in c {
@@ -660,16 +663,20 @@ impl Model {
         }
         out
     }
-    /// Calls `f(i, mass, capacity)` for gridpoint `ids[i]` of each `i` ([`Model::lumped`]), in ascending
-    /// id order, each block's sums made once.
-    pub fn lumped_of(&self, ids: &[u32], mut f: impl FnMut(usize, f64, f64)) {
+    /// Calls `f(i, x, mass, capacity)` for gridpoint `ids[i]` of each `i` (its reference position and
+    /// [`Model::lumped`]), in ascending id order, each block read and summed once.
+    pub fn lumped_of(&self, ids: &[u32], mut f: impl FnMut(usize, Vec3, f64, f64)) {
         by_block(
             ids,
             |g| self.gp_block(g),
-            |b| self.lumped(b),
-            |i, g, b, l: &Lumped| {
+            |b| {
+                let view = self.block(b);
+                let l = self.lumped_in(&view);
+                (view, l)
+            },
+            |i, g, b, (view, l)| {
                 let k = g - self.blocks.gp_start[b] as usize;
-                f(i, l.mass[k], l.capacity[k]);
+                f(i, view.pos[k], l.mass[k], l.capacity[k]);
             },
         );
     }
