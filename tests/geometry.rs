@@ -340,3 +340,56 @@ random_planes = { joint = "j", blocks = 150, rng_seed = 11 }"#;
     let (covered, _) = faces_covered(&m);
     assert!(covered > 0.999, "40 blocks at 0.1 m zones: contacts cover {covered} of the interior faces");
 }
+
+/// A block made again keeps the positions of its inner gridpoints that are read one at a time — a
+/// group's inside it and the one nearest a history point — and `Model::position` gives the bits the
+/// block gives when made again.
+#[test]
+fn inner_gridpoints_read_one_at_a_time_are_held() {
+    let text = r#"name = "g"
+[model]
+domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
+zone_size = 0.25
+[rock]
+density = 2700
+young = 50e9
+poisson = 0.25
+[[joints]]
+name = "j"
+law = "coulomb"
+tension = 0
+cohesion = 0
+friction = 30
+[[groups]]
+name = "core"
+box = [0.4, 0.4, 0.4, 0.6, 0.6, 0.6]
+[[stages]]
+name = "s"
+steps = 1
+[[history]]
+name = "u"
+quantity = "point_displacement"
+point = [0.3, 0.26, 0.74]
+component = "x"
+"#;
+    let (sc, src) = scenario::load_str("g.toml", text, &[]).expect("loads");
+    let m = build::build(&sc).map_err(|e| src.locate(&e)).expect("builds");
+    assert_eq!(zones_are_the_builds(&m), (1, 0), "one block, made again");
+    let all = m.positions();
+    let inner = |g: u32| (0..3).all(|c| all[g as usize][c] > 0.0 && all[g as usize][c] < 1.0);
+    let core = &m.groups[m.group("core").expect("the group")].gridpoints;
+    assert!(!core.is_empty() && core.iter().all(|&g| inner(g)), "the group is inside the block");
+    let probe = granite::io::history::nearest_gridpoint(&m, [0.3, 0.26, 0.74]);
+    assert_eq!(probe, m.nearest([0.3, 0.26, 0.74]), "the probe is the nearest gridpoint");
+    assert!(inner(probe), "the history point's gridpoint is inside the block");
+    for &g in core.iter().chain([&probe]) {
+        assert!(m.gridpoints.held(g).is_some(), "gridpoint {g} held");
+        assert!(m.position(g) == all[g as usize], "gridpoint {g}'s position");
+    }
+    let interior = (0..all.len() as u32).filter(|&g| inner(g)).count();
+    let held = (0..all.len() as u32).filter(|&g| m.gridpoints.held(g).is_some()).count();
+    assert_eq!(held, all.len() - interior + core.len() + 1, "the faces', the group's and the probe's held");
+    // One not held is made again with its block.
+    let other = (0..all.len() as u32).find(|&g| inner(g) && m.gridpoints.held(g).is_none()).expect("one not held");
+    assert!(m.position(other) == all[other as usize]);
+}
