@@ -453,7 +453,7 @@ impl Subdomain {
         let mut scratch = GlobalState::default();
         // Each subdomain's gridpoints' reference positions, lumped masses and capacities (`Init::Positions`,
         // `Init::Lumped`), read and summed once from its blocks when the first such column asks.
-        type GpRows = (Vec<Vec3>, Vec<f64>, Vec<f64>);
+        type GpRows = (Vec<f64>, Vec<f64>, Vec<f64>);
         let mut lumped: Vec<Option<GpRows>> = vec![None; subs.len()];
         // The block whose positions the zone centroids of the last slice read (`Init::Centroids`).
         let held = std::cell::RefCell::new(None);
@@ -471,13 +471,17 @@ impl Subdomain {
                     for (sub, l) in subs.iter_mut().zip(lumped.iter_mut()) {
                         let (x, mass, capacity) = l.get_or_insert_with(|| {
                             let ids = sub.set_mut(e).global();
-                            let mut out = (vec![Vec3::zeros(); ids.len()], vec![0.0; ids.len()], vec![0.0; ids.len()]);
-                            model.lumped_of(ids, |i, x, m, c| (out.0[i], out.1[i], out.2[i]) = (x, m, c));
+                            let mut out = (vec![0.0; 3 * ids.len()], vec![0.0; ids.len()], vec![0.0; ids.len()]);
+                            model.lumped_of(ids, |i, x, m, c| {
+                                super::columns::Lanes::put(&x, &mut out.0[3 * i..]);
+                                (out.1[i], out.2[i]) = (m, c);
+                            });
                             out
                         });
                         let lanes: Vec<f64> = match info.init {
                             Init::Lumped(f) => mass.iter().zip(capacity.iter()).map(|(&m, &c)| f(m, c)).collect(),
-                            _ => super::columns::lanes_of(x),
+                            // The positions' lanes are taken, not copied: the column asks once.
+                            _ => std::mem::take(x),
                         };
                         let col = sub.set_mut(e).column_mut(k);
                         col.start_rows(lanes.len());
