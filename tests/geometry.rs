@@ -392,4 +392,5 @@ component = "x"
     // One not held is made again with its block.
     let other = (0..all.len() as u32).find(|&g| inner(g) && m.gridpoints.held(g).is_none()).expect("one not held");
     assert!(m.position(other) == all[other as usize]);
+    assert!(m.position(other + 1) == all[other as usize + 1], "the block made again for the first, kept");
 }

@@ -51,6 +51,18 @@ fn by_block<T>(
     }
 }
 
+/// The positions of the last block [`Model::position`] made again, with its index: a history column
+/// of the largest unbalanced force's position (`unbalanced_at`) asks about a gridpoint at every row, and
+/// mostly in the same block. A clone starts empty.
+#[derive(Debug, Default)]
+pub(crate) struct LastMade(std::sync::Mutex<Option<(usize, std::sync::Arc<[Vec3]>)>>);
+
+impl Clone for LastMade {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
 /// One block's gridpoints and zones as read ([`Model::block`]).
 #[derive(Default)]
 pub struct BlockView<'a> {
@@ -435,6 +447,8 @@ pub struct Model {
     /// The scenario's history points and the gridpoint nearest to each (`history::nearest_gridpoint`),
     /// found while every position was held.
     pub probes: Vec<([f64; 3], u32)>,
+    /// The last block [`Model::position`] made again for a gridpoint not held.
+    pub(crate) last_made: LastMade,
 }
 
 /// A fracture disc on a cut's plane.
@@ -528,7 +542,15 @@ impl Model {
     pub fn position(&self, g: u32) -> Vec3 {
         self.gridpoints.held(g).unwrap_or_else(|| {
             let b = self.gp_block(g as usize) as usize;
-            self.block_positions(b)[(g - self.blocks.gp_start[b]) as usize]
+            let k = (g - self.blocks.gp_start[b]) as usize;
+            let mut last = self.last_made.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            if let Some((_, pos)) = last.as_ref().filter(|l| l.0 == b) {
+                return pos[k];
+            }
+            let pos: std::sync::Arc<[Vec3]> = self.block_positions(b).into_owned().into();
+            let p = pos[k];
+            *last = Some((b, pos));
+            p
         })
     }
     /// Every gridpoint's reference position, in id order, made whole (the blocks' made again): for tests
