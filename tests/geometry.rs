@@ -11,6 +11,11 @@ fn model(geometry: &str, rigid: bool) -> Model {
 }
 
 fn model_with(geometry: &str, rigid: bool, sets: &[&str]) -> Model {
+    model_and(geometry, rigid, sets, "")
+}
+
+/// The model of `geometry` with the tables `extra` after the rest (groups, histories).
+fn model_and(geometry: &str, rigid: bool, sets: &[&str], extra: &str) -> Model {
     let text = format!(
         r#"name = "g"
 [model]
@@ -30,7 +35,7 @@ friction = 30
 [[stages]]
 name = "s"
 steps = 1
-"#
+{extra}"#
     );
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let (sc, src) = scenario::load_str("g.toml", &text, &sets).expect("loads");
@@ -346,34 +351,20 @@ random_planes = { joint = "j", blocks = 150, rng_seed = 11 }"#;
 /// block gives when made again.
 #[test]
 fn inner_gridpoints_read_one_at_a_time_are_held() {
-    let text = r#"name = "g"
-[model]
-domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }
-zone_size = 0.25
-[rock]
-density = 2700
-young = 50e9
-poisson = 0.25
-[[joints]]
-name = "j"
-law = "coulomb"
-tension = 0
-cohesion = 0
-friction = 30
-[[groups]]
+    let m = model_and(
+        "domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }",
+        false,
+        &["model.zone_size=0.25"],
+        r#"[[groups]]
 name = "core"
 box = [0.4, 0.4, 0.4, 0.6, 0.6, 0.6]
-[[stages]]
-name = "s"
-steps = 1
 [[history]]
 name = "u"
 quantity = "point_displacement"
 point = [0.3, 0.26, 0.74]
 component = "x"
-"#;
-    let (sc, src) = scenario::load_str("g.toml", text, &[]).expect("loads");
-    let m = build::build(&sc).map_err(|e| src.locate(&e)).expect("builds");
+"#,
+    );
     assert_eq!(zones_are_the_builds(&m), (1, 0), "one block, made again");
     let all = m.positions();
     let inner = |g: u32| (0..3).all(|c| all[g as usize][c] > 0.0 && all[g as usize][c] < 1.0);

@@ -329,14 +329,9 @@ enum Make {
     Again,
 }
 
-/// The tetrahedra of the block [`zone_block`] zones structured, in block-local node numbers, made
+/// The nodes and tetrahedra (block-local numbers) of the block [`zone_block`] zones structured, made
 /// without the face triangles and the checks of a first zoning: for a block whose zoning
-/// (`BlockMesh::structured`) is known, to make its zones again where they are read.
-pub fn structured_tets_again(poly: &Polyhedron, target: f64) -> Option<Vec<[u32; 4]>> {
-    structured_again(poly, target).map(|m| m.1)
-}
-
-/// The nodes and tetrahedra of [`structured_tets_again`], both in block-local order.
+/// (`BlockMesh::structured`) is known, to make its gridpoints and zones again where they are read.
 pub fn structured_again(poly: &Polyhedron, target: f64) -> Option<(Vec<Vec3>, Vec<[u32; 4]>)> {
     structured_hex_with(poly, target, tiles_for, Make::Again).map(|m| (m.nodes, m.tets))
 }

@@ -14,6 +14,7 @@ pub mod geometry;
 pub mod joints;
 pub mod mesh;
 pub mod quality;
+mod read;
 pub mod rng;
 pub mod subdivide;
 pub mod tetmesh;
@@ -22,69 +23,19 @@ pub mod voronoi;
 use crate::laws::elastic::Elastic;
 use crate::laws::joint::JointLaw;
 use geometry::{Polyhedron, Vec3};
-
-/// Calls `f(i, ids[i], block, data)` for each `i` in ascending order of `ids[i]` (`i` in any order when
-/// `ids` is not sorted), with `data = fetch(block)` made once for each run of ids in one block
-/// (`block_of` of an id): the zones or the lumped masses of a block, which are made when read.
-fn by_block<T>(
-    ids: &[u32],
-    block_of: impl Fn(usize) -> u32,
-    fetch: impl Fn(usize) -> T,
-    mut f: impl FnMut(usize, usize, usize, &T),
-) {
-    let sorted: Option<Vec<u32>> = (!ids.is_sorted()).then(|| {
-        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
-        order.sort_unstable_by_key(|&i| ids[i as usize]);
-        order
-    });
-    let at = |k: usize| sorted.as_ref().map_or(k, |o| o[k] as usize);
-    let mut held: Option<(usize, T)> = None;
-    for k in 0..ids.len() {
-        let (i, id) = (at(k), ids[at(k)] as usize);
-        let b = block_of(id) as usize;
-        if held.as_ref().is_none_or(|h| h.0 != b) {
-            held = Some((b, fetch(b)));
-        }
-        if let Some((_, data)) = &held {
-            f(i, id, b, data);
-        }
-    }
-}
-
-/// The positions of the last block [`Model::position`] made again, with its index: a history column
-/// of the largest unbalanced force's position (`unbalanced_at`) asks about a gridpoint at every row, and
-/// mostly in the same block. A clone starts empty.
-#[derive(Debug, Default)]
-pub(crate) struct LastMade(std::sync::Mutex<Option<(usize, std::sync::Arc<[Vec3]>)>>);
-
-impl Clone for LastMade {
-    fn clone(&self) -> Self {
-        Self::default()
-    }
-}
-
-/// One block's gridpoints and zones as read ([`Model::block`]).
-#[derive(Default)]
-pub struct BlockView<'a> {
-    /// The block's first gridpoint.
-    pub g0: u32,
-    /// Reference positions of its gridpoints (m), in order: `pos[g - g0]` is gridpoint `g`'s.
-    pub pos: std::borrow::Cow<'a, [Vec3]>,
-    /// Its zones' corners (global ids), in zone order.
-    pub zones: std::borrow::Cow<'a, [[u32; 4]]>,
-}
-
-impl BlockView<'_> {
-    /// The reference positions of the corners `n` (global ids of this block's gridpoints).
-    pub fn corners(&self, n: [u32; 4]) -> [Vec3; 4] {
-        n.map(|g| self.pos[(g - self.g0) as usize])
-    }
-}
+use read::LastMade;
+pub use read::{BlockView, Lumped};
 
 /// Reference centroid of the tetrahedron with corners `x` (m), summed in corner order: a subdomain's
 /// zone gives its model zone's bits.
 pub fn centroid(x: [Vec3; 4]) -> Vec3 {
     x.iter().sum::<Vec3>() / 4.0
+}
+
+/// The axis-aligned box `(lo, hi)` of the points `pos` (`(∞, −∞)` of none).
+fn bounds(pos: &[Vec3]) -> (Vec3, Vec3) {
+    let inf = Vec3::repeat(f64::INFINITY);
+    pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
 }
 
 /// Sentinel for "no rigid body" / "no entity".
@@ -203,8 +154,7 @@ impl GridpointSet {
     }
     /// Keeps the positions of the gridpoints `keep` says, drops the others': the end of the build.
     pub(crate) fn keep(&mut self, keep: impl Fn(usize) -> bool) {
-        let inf = Vec3::repeat(f64::INFINITY);
-        self.extent = Some(self.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p))));
+        self.extent = Some(bounds(&self.pos));
         if (0..self.count).all(&keep) {
             return;
         }
@@ -216,16 +166,6 @@ impl GridpointSet {
     pub fn held_bytes(&self) -> usize {
         std::mem::size_of_val(self.pos.as_slice()) + self.ids.as_ref().map_or(0, |i| 4 * i.len())
     }
-}
-
-/// The lumped masses and heat capacities of one block's gridpoints, in their order (block-local).
-#[derive(Clone, Debug, Default)]
-pub struct Lumped {
-    /// Real mass (kg): ρ·V/4 of every zone at each of its corners, summed in zone order; 0 for a rigid
-    /// block's vertices.
-    pub mass: Vec<f64>,
-    /// Heat capacity (J/K): ρ_s·C_s·V/4 the same way; 0 for a rigid block's vertices.
-    pub capacity: Vec<f64>,
 }
 
 /// Constant-strain tetrahedral zones, block by block (a block's zones are `BlockSet::zone_start[b]..
@@ -246,7 +186,7 @@ pub struct ZoneSet {
     held: Vec<[u32; 4]>,
     /// For each block, where its held zones start in `held`, and one past the last block's end.
     held_start: Vec<u32>,
-    /// For each block, the zone size (m) it is made again with (`mesh::structured_tets_again`), or
+    /// For each block, the zone size (m) it is made again with (`mesh::structured_again`), or
     /// `None` when it is held (or rigid: no zones).
     remake: Vec<Option<f64>>,
     /// The zone count.
@@ -272,7 +212,7 @@ impl ZoneSet {
     pub fn held_bytes(&self) -> usize {
         std::mem::size_of_val(self.held.as_slice())
     }
-    /// The zone size (m) block `b` is made again at when read (`mesh::structured_tets_again`), or
+    /// The zone size (m) block `b` is made again at when read (`mesh::structured_again`), or
     /// `None` when its corners are held (or it has none).
     pub fn remade_at(&self, b: usize) -> Option<f64> {
         self.remake.get(b).copied().flatten()
@@ -504,71 +444,7 @@ impl InSitu {
 impl Model {
     /// The axis-aligned box `(lo, hi)` of the gridpoints' reference positions (m).
     pub fn extent(&self) -> (geometry::Vec3, geometry::Vec3) {
-        if let Some(e) = self.gridpoints.extent {
-            return e;
-        }
-        let inf = geometry::Vec3::repeat(f64::INFINITY);
-        self.gridpoints.pos.iter().fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
-    }
-    /// The gridpoint the build found nearest to history point `p` of the scenario, if `p` is one.
-    pub fn probe(&self, p: [f64; 3]) -> Option<u32> {
-        self.probes.iter().find(|e| e.0 == p).map(|e| e.1)
-    }
-    /// The gridpoint nearest to `p` in the reference configuration (the lowest id among equals), every
-    /// position searched in id order (a block at a time once not all are held).
-    pub fn nearest(&self, p: [f64; 3]) -> u32 {
-        let p = Vec3::new(p[0], p[1], p[2]);
-        let mut best = (f64::INFINITY, 0u32);
-        let mut search = |g0: usize, pos: &[Vec3]| {
-            for (k, x) in pos.iter().enumerate() {
-                let d = (x - p).norm_squared();
-                if d < best.0 {
-                    best = (d, (g0 + k) as u32);
-                }
-            }
-        };
-        if self.gridpoints.ids.is_none() {
-            search(0, &self.gridpoints.pos);
-        } else {
-            for b in 0..self.blocks.poly.len() {
-                search(self.blocks.gp_start[b] as usize, &self.block_positions(b));
-            }
-        }
-        best.1
-    }
-    /// The reference position of gridpoint `g` (m): held ([`GridpointSet`]), or made again with its
-    /// block — for a gridpoint asked about once (the largest unbalanced force's); a reader of many goes a
-    /// block at a time ([`Model::block_positions`]).
-    pub fn position(&self, g: u32) -> Vec3 {
-        self.gridpoints.held(g).unwrap_or_else(|| {
-            let b = self.gp_block(g as usize) as usize;
-            let k = (g - self.blocks.gp_start[b]) as usize;
-            let mut last = self.last_made.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            if let Some((_, pos)) = last.as_ref().filter(|l| l.0 == b) {
-                return pos[k];
-            }
-            let pos: std::sync::Arc<[Vec3]> = self.block_positions(b).into_owned().into();
-            let p = pos[k];
-            *last = Some((b, pos));
-            p
-        })
-    }
-    /// Every gridpoint's reference position, in id order, made whole (the blocks' made again): for tests
-    /// and tools that compare a model's whole geometry; a run never holds it.
-    pub fn positions(&self) -> Vec<Vec3> {
-        (0..self.blocks.poly.len()).flat_map(|b| self.block_positions(b).into_owned()).collect()
-    }
-    /// Calls `f(i, x)` for gridpoint `ids[i]` of each `i` (`x` its reference position), in ascending
-    /// id order, each block read once.
-    pub fn positions_of(&self, ids: &[u32], mut f: impl FnMut(usize, Vec3)) {
-        by_block(
-            ids,
-            |g| self.gp_block(g),
-            |b| self.block_positions(b),
-            |i, g, b, pos| {
-                f(i, pos[g - self.blocks.gp_start[b] as usize]);
-            },
-        );
+        self.gridpoints.extent.unwrap_or_else(|| bounds(&self.gridpoints.pos))
     }
     /// Drops the held zones' corners (16 B a zone of the blocks not made again), keeping the count:
     /// what a run does once its subdomains are built, when no output reads them (field frames, the
@@ -578,84 +454,6 @@ impl Model {
         self.zones.held = Vec::new();
         self.zones.released = true;
     }
-    /// The zones of block `b` (their global corners, in zone order): held, or made again from the block
-    /// (`mesh::structured_tets_again`, the build's structured zoning less its face triangles and checks:
-    /// the same corners). Readers go a block at a time.
-    /// Panics when the corners were released and not made again (a bug: `Model::release_zones`).
-    pub fn block_zones(&self, b: usize) -> std::borrow::Cow<'_, [[u32; 4]]> {
-        let z = &self.zones;
-        if let Some(&Some(target)) = z.remake.get(b) {
-            let g0 = self.blocks.gp_start[b];
-            let mut tets = mesh::structured_tets_again(&self.blocks.poly[b], target).unwrap_or_default();
-            assert_eq!(
-                tets.len() as u32,
-                self.blocks.zone_start[b + 1] - self.blocks.zone_start[b],
-                "block {b} made again"
-            );
-            tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
-            return tets.into();
-        }
-        if z.held_start.len() < b + 2 {
-            return (&[][..]).into();
-        }
-        assert!(!z.released, "the model's zones were released (Model::release_zones) and read again");
-        z.held[z.held_start[b] as usize..z.held_start[b + 1] as usize].into()
-    }
-    /// Block `b`'s gridpoints' reference positions and its zones, made once: made again from the block
-    /// when its zoning is structured (`mesh::structured_again`, the build's nodes and zones), else held.
-    pub fn block(&self, b: usize) -> BlockView<'_> {
-        let g0 = self.blocks.gp_start[b];
-        let held = g0 as usize..self.blocks.gp_start[b + 1] as usize;
-        if let Some(Some(target)) = self.zones.remake.get(b) {
-            let (pos, mut tets) = mesh::structured_again(&self.blocks.poly[b], *target).unwrap_or_default();
-            assert_eq!(
-                (tets.len() as u32, pos.len()),
-                (self.blocks.zone_start[b + 1] - self.blocks.zone_start[b], held.len()),
-                "block {b} made again"
-            );
-            tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
-            return BlockView { g0, pos: pos.into(), zones: tets.into() };
-        }
-        BlockView { g0, pos: self.gridpoints.held_range(held).into(), zones: self.block_zones(b) }
-    }
-    /// The reference positions of block `b`'s gridpoints, in order: made again (the positions of
-    /// [`Model::block`]) or held; also after [`Model::release_zones`].
-    pub fn block_positions(&self, b: usize) -> std::borrow::Cow<'_, [Vec3]> {
-        let held = self.blocks.gp_start[b] as usize..self.blocks.gp_start[b + 1] as usize;
-        match self.zones.remake.get(b) {
-            Some(Some(target)) => {
-                let pos = mesh::structured_again(&self.blocks.poly[b], *target).unwrap_or_default().0;
-                assert_eq!(pos.len(), held.len(), "block {b} made again");
-                pos.into()
-            }
-            _ => self.gridpoints.held_range(held).into(),
-        }
-    }
-    /// Calls `f(z, corners, x)` for every zone in ascending order (`x` its corners' reference
-    /// positions), a block at a time.
-    pub fn each_zone(&self, mut f: impl FnMut(usize, [u32; 4], [Vec3; 4])) {
-        for b in 0..self.blocks.poly.len() {
-            let z0 = self.blocks.zone_start[b] as usize;
-            let view = self.block(b);
-            for (i, n) in view.zones.iter().enumerate() {
-                f(z0 + i, *n, view.corners(*n));
-            }
-        }
-    }
-    /// Calls `f(i, corners, x)` for zone `ids[i]` of each `i` (`x` its corners' reference positions),
-    /// in ascending zone order (`i` in any order when `ids` is not sorted), so that each block is
-    /// fetched once.
-    pub fn zones_of(&self, ids: &[u32], mut f: impl FnMut(usize, [u32; 4], [Vec3; 4])) {
-        by_block(
-            ids,
-            |z| self.zone_block(z),
-            |b| self.block(b),
-            |i, z, b, view| {
-                let n = view.zones[z - self.blocks.zone_start[b] as usize];
-                f(i, n, view.corners(n));
-            },
-        );
-    }
     /// The block of zone `z` (a block's zones are consecutive: `BlockSet::zone_start`).
     pub fn zone_block(&self, z: usize) -> u32 {
         (self.blocks.zone_start.partition_point(|&s| s as usize <= z) - 1) as u32
@@ -663,44 +461,6 @@ impl Model {
     /// The block of gridpoint `g` (a block's gridpoints are consecutive: `BlockSet::gp_start`).
     pub fn gp_block(&self, g: usize) -> u32 {
         (self.blocks.gp_start.partition_point(|&s| s as usize <= g) - 1) as u32
-    }
-    /// The lumped masses and heat capacities of block `b`'s gridpoints: a quarter of each zone's mass
-    /// (`density`) and heat capacity (`thermal.rho_c`) at each of its corners, summed over the block's
-    /// zones in zone order from zero — the sums the build made, so the same bits. Zero for a rigid block.
-    pub fn lumped(&self, b: usize) -> Lumped {
-        self.lumped_in(&self.block(b))
-    }
-    /// [`Model::lumped`] of the block `view` holds.
-    fn lumped_in(&self, view: &BlockView<'_>) -> Lumped {
-        let g0 = view.g0 as usize;
-        let n = view.pos.len();
-        let mut out = Lumped { mass: vec![0.0; n], capacity: vec![0.0; n] };
-        let (rho, rho_c) = (self.density, self.thermal.rho_c);
-        for c in view.zones.iter() {
-            let vol = tet_volume(view.corners(*c));
-            for &g in c {
-                out.mass[g as usize - g0] += rho * vol / 4.0;
-                out.capacity[g as usize - g0] += rho_c * vol / 4.0;
-            }
-        }
-        out
-    }
-    /// Calls `f(i, x, mass, capacity)` for gridpoint `ids[i]` of each `i` (its reference position and
-    /// [`Model::lumped`]), in ascending id order, each block read and summed once.
-    pub fn lumped_of(&self, ids: &[u32], mut f: impl FnMut(usize, Vec3, f64, f64)) {
-        by_block(
-            ids,
-            |g| self.gp_block(g),
-            |b| {
-                let view = self.block(b);
-                let l = self.lumped_in(&view);
-                (view, l)
-            },
-            |i, g, b, (view, l)| {
-                let k = g - self.blocks.gp_start[b] as usize;
-                f(i, view.pos[k], l.mass[k], l.capacity[k]);
-            },
-        );
     }
     /// Group by name.
     pub fn group(&self, name: &str) -> Option<usize> {

@@ -68,7 +68,7 @@ pub fn quality_each(tets: impl FnOnce(&mut dyn FnMut([Vec3; 4])), h: f64, volume
     tets(&mut |p| {
         let n = normals_of(p);
         let area_max = n.iter().map(|v| 0.5 * v.norm()).fold(0.0, f64::max);
-        let v = ((p[1] - p[0]).dot(&(p[2] - p[0]).cross(&(p[3] - p[0]))) / 6.0).abs();
+        let v = super::mesh::tet_volume(&p, &[0, 1, 2, 3]).abs();
         heights.push(if area_max > 0.0 { 3.0 * v / area_max } else { 0.0 });
         min_dihedral = min_dihedral.min(dihedral_of(&n));
     });
