@@ -3,9 +3,11 @@
 //!
 //! Graph: one vertex per zone and per rigid body (weight 1 + the sub-contacts anchored to it), edges for
 //! zones sharing a face and for every sub-contact (between the anchors of its two sides). From
-//! [`CLUSTER_FROM`] zones on, one vertex per cluster of about 16 zones of one block instead (`block_clusters`),
-//! each zone taking its cluster's part: the partition is coarser at its boundaries, and METIS's memory,
-//! which every MPI rank spends, falls with the vertex count. Ownership: zones
+//! [`CLUSTER_FROM`] zones on, one vertex per cluster of zones of one block instead (`block_clusters`):
+//! about 16 zones, or more where a part would hold over [`CLUSTERS_PER_PART`] clusters, so that the graph
+//! grows with the parts and not with the zones. Each zone takes its cluster's part, found again block by
+//! block where read (`Parts`): no part is held for every zone. The partition is coarser at its
+//! boundaries, and METIS's memory, which every MPI rank spends, falls with the vertex count. Ownership: zones
 //! and bodies by their METIS part; a gridpoint by the part of its anchor (the lowest-id zone containing it,
 //! or its rigid body); a sub-contact by the owner of its side-a gridpoint.
 //!
@@ -255,15 +257,33 @@ fn around(n: usize, items: usize, each: impl Fn(usize, &mut dyn FnMut(u32))) -> 
 /// whole graph, so on a model of millions of zones it was each rank's peak.
 pub const CLUSTER_FROM: usize = 500_000;
 
-/// Zones per cluster, about.
+/// Zones per cluster, at least (about).
 const CLUSTER_ZONES: f64 = 16.0;
+
+/// Clusters per part, at least (about): the graph's vertices the partition of one part is found from.
+const CLUSTERS_PER_PART: f64 = 1024.0;
+
+/// Graph vertices below which clusters stay at [`CLUSTER_ZONES`] (METIS's memory for a graph of
+/// 2^20 vertices is about 150 MB): up to 16.7 M zones, or more on over 1 024 parts, the partitions are
+/// those of 16-zone clusters.
+const GRAPH_VERTICES: f64 = (1 << 20) as f64;
+
+/// The zones a cluster holds, about, in a model of `nz` zones split into `nparts`: [`CLUSTER_ZONES`],
+/// or more where the graph would pass both [`GRAPH_VERTICES`] and [`CLUSTERS_PER_PART`] clusters a
+/// part. The graph METIS sees, which every MPI rank forms and partitions whole, then grows with the
+/// parts and not with the zones. The same on every rank (both counts are global).
+fn cluster_zones(nz: usize, nparts: usize) -> f64 {
+    let vertices = (nparts.max(1) as f64 * CLUSTERS_PER_PART).max(GRAPH_VERTICES);
+    (nz as f64 / vertices).max(CLUSTER_ZONES)
+}
 
 /// The clusters of one block's zones (`block`: its zones in order, with its positions) into `of`, numbered from 0 in the
 /// order of their first zone, and their count: the zones whose centroids fall in one cell of a grid
-/// whose cells hold about [`CLUSTER_ZONES`] of the block's mean zone volume. A pure function of the
-/// block, so every rank finds the same clusters, and so do two readers of one block.
+/// whose cells hold about `size` ([`cluster_zones`]) of the block's mean zone volume. A pure function of
+/// the block and the size, so every rank finds the same clusters, and so do two readers of one block.
 fn block_clusters(
     block: &BlockView<'_>,
+    size: f64,
     cells: &mut std::collections::HashMap<[i64; 3], u32>,
     of: &mut Vec<u32>,
 ) -> u32 {
@@ -275,7 +295,7 @@ fn block_clusters(
     }
     let volume = |n: [u32; 4]| crate::model::tetrahedron(block.corners(n)).unwrap_or_default().0;
     let mean = zones.iter().map(|&n| volume(n).abs()).sum::<f64>() / zones.len() as f64;
-    let side = (CLUSTER_ZONES * mean).cbrt().max(f64::MIN_POSITIVE);
+    let side = (size * mean).cbrt().max(f64::MIN_POSITIVE);
     let mut next = 0u32;
     for &n in zones.iter() {
         let c = crate::model::centroid(block.corners(n)) / side;
@@ -288,21 +308,19 @@ fn block_clusters(
     next
 }
 
-/// [`graph`] with every zone replaced by its cluster (`block_clusters`: the clusters numbered block
-/// after block; bodies after them), and the first cluster of each block (one past the last at the
-/// end): a cluster's weight is its zones', an edge's weight the zone faces and sub-contacts between two
-/// clusters. One pass over the blocks finds each block's clusters, its face pairs and the cluster of
-/// each of its gridpoints' anchors, so no cluster is held for every zone (4 B a zone beside the graph
-/// at the partition's peak).
-fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
+/// [`graph`] with every zone replaced by its cluster (`block_clusters` at `size` zones: the clusters
+/// numbered block after block; bodies after them), and the first cluster of each block (one past the
+/// last at the end): a cluster's weight is its zones', an edge's weight the zone faces and sub-contacts
+/// between two clusters. One pass over the blocks finds each block's clusters, its face pairs and the
+/// cluster of each of its gridpoints' anchors, so no cluster is held for every zone. `anchor` becomes
+/// each gridpoint's graph vertex in place (its anchor zone's cluster, or its body after the clusters).
+fn cluster_graph(model: &Model, anchor: &mut [u32], size: f64) -> (CsrGraph, Vec<u32>) {
     let nz = model.zones.len();
     let nb = model.blocks.poly.len();
     let mut around = ZonesAround::new(model);
     let (mut cells, mut of) = (std::collections::HashMap::new(), Vec::new());
     let mut starts = Vec::with_capacity(nb + 1);
     let mut vwgt: Vec<u32> = Vec::new();
-    // The graph vertex of each gridpoint's anchor: its zone's cluster, or its body (after the clusters).
-    let mut vertex = vec![NONE; anchor.len()];
     // Two clusters share many faces: the pairs are merged as they pile up (the graph is the same:
     // `CsrGraph::from_edges` adds the weights of duplicates), so that the list holds about the
     // distinct pairs, not one entry a face.
@@ -313,7 +331,7 @@ fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
         starts.push(next);
         let z0 = model.blocks.zone_start[b] as usize;
         around.hold(b);
-        let k = block_clusters(&around.view, &mut cells, &mut of);
+        let k = block_clusters(&around.view, size, &mut cells, &mut of);
         vwgt.resize((next + k) as usize, 0);
         for &c in &of {
             vwgt[(next + c) as usize] += 1;
@@ -329,23 +347,23 @@ fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
             }
         });
         let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
-        for g in gps {
-            if (anchor[g] as usize) < nz {
-                vertex[g] = next + of[anchor[g] as usize - z0];
+        for a in &mut anchor[gps] {
+            if (*a as usize) < nz {
+                *a = next + of[*a as usize - z0];
             }
         }
         next += k;
     }
     starts.push(next);
     let n = next as usize;
-    for (g, v) in vertex.iter_mut().enumerate() {
-        if anchor[g] != NONE && anchor[g] as usize >= nz {
-            *v = n as u32 + (anchor[g] - nz as u32);
-        }
+    // The bodies' anchors (`nz + body`) after the clusters; a block's anchors are its zones' or its body's.
+    for (b, &body) in model.blocks.body.iter().enumerate().filter(|(_, &body)| body != NONE) {
+        let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
+        anchor[gps].fill((n + body as usize) as u32);
     }
     let nv = n + model.bodies.block.len();
     vwgt.resize(nv, 1);
-    contact_edges(model, &vertex, |a| a, &mut vwgt, &mut edges);
+    contact_edges(model, anchor, |a| a, &mut vwgt, &mut edges);
     partition::merge_duplicate_edges(&mut edges);
     (CsrGraph::from_edge_list(nv, vwgt, edges), starts)
 }
@@ -353,23 +371,80 @@ fn cluster_graph(model: &Model, anchor: &[u32]) -> (CsrGraph, Vec<u32>) {
 /// Face pairs of the cluster graph gathered before their duplicates are merged.
 const MERGE_FROM: usize = 1 << 20;
 
-/// The part of every zone and body (zones first): METIS on [`graph`], or on the clusters' graph from
-/// [`CLUSTER_FROM`] zones on, each zone taking its cluster's part (each block's clusters found again).
-fn parts(model: &Model, nparts: usize, anchor: &[u32]) -> Result<Vec<u32>, crate::error::Failure> {
-    let nz = model.zones.len();
-    if nz < CLUSTER_FROM {
-        return Ok(partition::kway(graph_with(model, anchor), nparts)?);
+/// The parts METIS gave the zones and bodies: of every graph vertex (zones, then bodies), or from
+/// [`CLUSTER_FROM`] zones on of every cluster, each block's clusters found again where its zones' parts
+/// are read ([`Parts::block`]), so that no part is held for every zone.
+enum Parts {
+    /// One part for everything (no partition).
+    One,
+    /// The part of every zone, then of every body.
+    Vertices(Vec<u32>),
+    /// The part of every cluster (block after block, then the bodies), the first cluster of every
+    /// block (`cluster_graph`), and the clusters' size.
+    Clusters { part: Vec<u32>, starts: Vec<u32>, size: f64 },
+}
+
+impl Parts {
+    /// METIS on [`graph`], or on the clusters' graph from [`CLUSTER_FROM`] zones on; `vertex` holds
+    /// every gridpoint's anchor ([`anchors`]) and becomes its owner (its anchor's part; 0 for one in
+    /// no zone and no body).
+    /// (`cluster_from`: [`CLUSTER_FROM`], or less in a test).
+    fn find(
+        model: &Model,
+        nparts: usize,
+        vertex: &mut [u32],
+        cluster_from: usize,
+    ) -> Result<Self, crate::error::Failure> {
+        let nz = model.zones.len();
+        let parts = if nparts <= 1 {
+            Self::One
+        } else if nz < cluster_from {
+            Self::Vertices(partition::kway(graph_with(model, vertex), nparts)?)
+        } else {
+            let size = cluster_zones(nz, nparts);
+            let (g, starts) = cluster_graph(model, vertex, size);
+            Self::Clusters { part: partition::kway(g, nparts)?, starts, size }
+        };
+        let of = |v: u32| match &parts {
+            Self::One => 0,
+            Self::Vertices(part) | Self::Clusters { part, .. } => part[v as usize],
+        };
+        for v in vertex.iter_mut() {
+            *v = if *v == NONE { 0 } else { of(*v) };
+        }
+        Ok(parts)
     }
-    let (g, starts) = cluster_graph(model, anchor);
-    let cp = partition::kway(g, nparts)?;
-    let mut part: Vec<u32> = Vec::with_capacity(nz + model.bodies.block.len());
-    let (mut cells, mut of) = (std::collections::HashMap::new(), Vec::new());
-    for b in 0..model.blocks.poly.len() {
-        block_clusters(&model.block(b), &mut cells, &mut of);
-        part.extend(of.iter().map(|&c| cp[(starts[b] + c) as usize]));
+
+    /// The part of body `k` of a model of `nz` zones.
+    fn body(&self, nz: usize, k: usize) -> u32 {
+        match self {
+            Self::One => 0,
+            Self::Vertices(part) => part[nz + k],
+            Self::Clusters { part, starts, .. } => part[*starts.last().unwrap_or(&0) as usize + k],
+        }
     }
-    part.extend_from_slice(&cp[*starts.last().unwrap_or(&0) as usize..]);
-    Ok(part)
+
+    /// The parts of block `b`'s zones in zone order into `out` (`view`: the block as read; `cells`, a
+    /// scratch map for its clusters).
+    fn block(
+        &self,
+        model: &Model,
+        b: usize,
+        view: &BlockView<'_>,
+        cells: &mut std::collections::HashMap<[i64; 3], u32>,
+        out: &mut Vec<u32>,
+    ) {
+        let zones = model.blocks.zone_start[b] as usize..model.blocks.zone_start[b + 1] as usize;
+        out.clear();
+        match self {
+            Self::One => out.resize(zones.len(), 0),
+            Self::Vertices(part) => out.extend_from_slice(&part[zones]),
+            Self::Clusters { part, starts, size } => {
+                block_clusters(view, *size, cells, out);
+                out.iter_mut().for_each(|c| *c = part[(starts[b] + *c) as usize]);
+            }
+        }
+    }
 }
 
 /// Splits `model` into `n` subdomains (clamped to the number of zones and bodies, at least 1), planning
@@ -387,17 +462,27 @@ pub fn decompose_range(
     n: usize,
     keep: impl FnOnce(usize) -> std::ops::Range<usize>,
 ) -> Result<Decomposition, crate::error::Failure> {
+    decompose_clustered_from(model, n, keep, CLUSTER_FROM)
+}
+
+/// [`decompose_range`], partitioning a graph of clusters from `cluster_from` zones on.
+fn decompose_clustered_from(
+    model: &Model,
+    n: usize,
+    keep: impl FnOnce(usize) -> std::ops::Range<usize>,
+    cluster_from: usize,
+) -> Result<Decomposition, crate::error::Failure> {
     let nz = model.zones.len();
     let nv = nz + model.bodies.block.len();
     let requested = n;
     let nparts = n.clamp(1, nv.max(1));
     let keep = keep(nparts);
     let keep = keep.start.min(nparts)..keep.end.min(nparts);
-    let anchor = anchors(model);
-    let part = if nparts == 1 { vec![0u32; nv] } else { parts(model, nparts, &anchor)? };
+    // Every gridpoint's anchor, then its owner (4 B a gridpoint, the one array of the model's size held
+    // here: the halo plan reads the owner of any gridpoint).
+    let mut gp_owner = anchors(model);
+    let parts = Parts::find(model, nparts, &mut gp_owner, cluster_from)?;
     let ng = model.gridpoints.len();
-    let gp_owner: Vec<u32> = (0..ng).map(|g| if anchor[g] == NONE { 0 } else { part[anchor[g] as usize] }).collect();
-    drop(anchor);
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
     // Gridpoint → zones (a block at a time) and gridpoint → sub-contacts adjacency, in global order.
@@ -412,14 +497,31 @@ pub fn decompose_range(
             lists[at(gp_owner[g])].owned_gp.push(g as u32);
         }
     }
-    for z in 0..nz {
-        if kept(part[z]) {
-            lists[at(part[z])].owned_zones.push(z as u32);
+    // The owned zones, block by block: a block none of whose clusters is planned here is not read.
+    let (mut cells, mut zone_part) = (std::collections::HashMap::new(), Vec::new());
+    for b in 0..model.blocks.poly.len() {
+        let view = match &parts {
+            Parts::Clusters { part, starts, .. } => {
+                let clusters = &part[starts[b] as usize..starts[b + 1] as usize];
+                if !clusters.iter().any(|&p| kept(p)) {
+                    continue;
+                }
+                model.block(b)
+            }
+            _ => BlockView::default(),
+        };
+        parts.block(model, b, &view, &mut cells, &mut zone_part);
+        let z0 = model.blocks.zone_start[b];
+        for (i, &p) in zone_part.iter().enumerate() {
+            if kept(p) {
+                lists[at(p)].owned_zones.push(z0 + i as u32);
+            }
         }
     }
     for b in 0..model.bodies.block.len() {
-        if kept(part[nz + b]) {
-            lists[at(part[nz + b])].owned_bodies.push(b as u32);
+        let p = parts.body(nz, b);
+        if kept(p) {
+            lists[at(p)].owned_bodies.push(b as u32);
         }
     }
     for k in 0..nsc {
@@ -429,15 +531,16 @@ pub fn decompose_range(
         }
     }
     // One pass over the gridpoints, in order (each block's zones formed once, not once a part), finds
-    // for each part's gridpoints the zones around them that another part owns, and their readers.
-    // A part computes a zone it owns or one at a gridpoint it owns, and reads the zone's corners; the
-    // same for a sub-contact and its node and targets. So gridpoint g is read by the owners of the zones
-    // around it and of their corners, and by the owners of the nodes and targets of the sub-contacts
-    // around it. Those other than its owner are kept as (gridpoint, reader) pairs: only the boundary's
-    // gridpoints have any (`HaloPlan::build_range` asks part by part).
-    let mut foreign: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
+    // for each part's gridpoints the zones around them that another part owns (with that part), and
+    // their readers. A part computes a zone it owns or one at a gridpoint it owns, and reads the zone's
+    // corners; the same for a sub-contact and its node and targets. So gridpoint g is read by the owners
+    // of the zones around it and of their corners, and by the owners of the nodes and targets of the
+    // sub-contacts around it. Those other than its owner are kept as (gridpoint, reader) pairs: only the
+    // boundary's gridpoints have any (`HaloPlan::build_range` asks part by part).
+    let mut foreign: Vec<Vec<(u32, u32)>> = vec![Vec::new(); keep.len()];
     let mut others: Vec<(u32, u32)> = Vec::new();
     let mut seen: Vec<u32> = Vec::new();
+    let mut parts_of = usize::MAX;
     for g in 0..ng as u32 {
         let p = gp_owner[g as usize];
         if !kept(p) {
@@ -450,11 +553,18 @@ pub fn decompose_range(
             }
         };
         let r = gz.at(g);
+        // The parts of the held block's zones (the zones around a gridpoint are its block's).
+        if gz.block != parts_of {
+            parts.block(model, gz.block, &gz.view, &mut cells, &mut zone_part);
+            parts_of = gz.block;
+        }
+        let z0 = model.blocks.zone_start[gz.block];
         for &z in &gz.around[r] {
-            put(part[z as usize]);
+            let q = zone_part[(z - z0) as usize];
+            put(q);
             gz.corners(z).iter().for_each(|&c| put(gp_owner[c as usize]));
-            if part[z as usize] != p {
-                foreign[at(p)].push(z);
+            if q != p {
+                foreign[at(p)].push((z, q));
             }
         }
         for &k in &gs[of(&gs_start, g)] {
@@ -466,12 +576,18 @@ pub fn decompose_range(
         others.extend(seen.iter().map(|&q| (g, q)));
     }
     drop(gz);
+    drop(zone_part);
     let mut reads: Vec<Vec<u32>> = vec![Vec::new(); keep.len()];
     let mut cost = vec![0u64; keep.len()];
     for (i, l) in lists.iter_mut().enumerate() {
         let p = keep.start + i;
+        // The zones computed here: the owned ones and those another part owns (the ghosts, ascending).
+        let ghosts = &mut foreign[i];
+        ghosts.sort_unstable();
+        ghosts.dedup();
+        (l.ghost_zones, l.ghost_zone_owner) = ghosts.drain(..).unzip();
         let mut zones: Vec<u32> = l.owned_zones.clone();
-        zones.append(&mut foreign[i]);
+        zones.extend_from_slice(&l.ghost_zones);
         let mut scs: Vec<u32> = l.owned_sc.clone();
         for &g in &l.owned_gp {
             scs.extend_from_slice(&gs[of(&gs_start, g)]);
@@ -488,14 +604,7 @@ pub fn decompose_range(
                 r.push(g);
             }
         };
-        model.zones_of(&zones, |i, n, _| {
-            n.iter().for_each(|&g| read(g));
-            let z = zones[i];
-            if part[z as usize] as usize != p {
-                l.ghost_zones.push(z);
-                l.ghost_zone_owner.push(part[z as usize]);
-            }
-        });
+        model.zones_of(&zones, |_, n, _| n.iter().for_each(|&g| read(g)));
         for &k in &scs {
             read(sc.node[k as usize]);
             sc.target[k as usize].iter().for_each(|&g| read(g));
@@ -595,17 +704,22 @@ mod tests {
     #[test]
     fn clusters_are_compact_pieces_of_one_block_and_keep_the_graphs_weights() {
         let model = voronoi_model();
-        let (coarse, starts) = cluster_graph(&model, &anchors(&model));
+        let mut vertex = anchors(&model);
+        let (coarse, starts) = cluster_graph(&model, &mut vertex, CLUSTER_ZONES);
         // The cluster of every zone, each block's clusters found again as `parts` finds them.
         let (mut cells, mut local, mut of) = (std::collections::HashMap::new(), Vec::new(), Vec::new());
         for b in 0..model.blocks.poly.len() {
-            let k = block_clusters(&model.block(b), &mut cells, &mut local);
+            let k = block_clusters(&model.block(b), CLUSTER_ZONES, &mut cells, &mut local);
             assert_eq!(starts[b] + k, starts[b + 1], "block {b}'s clusters");
             of.extend(local.iter().map(|&c| starts[b] + c));
         }
         let n = *starts.last().expect("a block") as usize;
         let nz = model.zones.len();
         assert_eq!(of.len(), nz);
+        // Each gridpoint's anchor became its anchor zone's cluster.
+        for (g, &a) in anchors(&model).iter().enumerate() {
+            assert_eq!(vertex[g], if a == NONE { NONE } else { of[a as usize] }, "gridpoint {g}'s vertex");
+        }
         assert!(n > nz / 64 && n < nz / 4, "about 16 zones a cluster: {n} clusters of {nz} zones");
         let mut block = vec![NONE; n];
         for z in 0..nz {
@@ -630,6 +744,101 @@ mod tests {
         assert_eq!(total(&coarse.adjwgt), between, "the coarse edges are the fine ones between clusters");
         let part = partition::kway(coarse, 3).expect("partition");
         assert_eq!(part.iter().copied().max(), Some(2), "three parts");
+    }
+
+    /// The cluster size: 16 zones until the graph would have more than 2^20 vertices and more than 1 024
+    /// a part, then as many zones as keep it at the larger (the graph METIS sees grows with the parts,
+    /// not the zones).
+    #[test]
+    fn clusters_grow_when_the_graph_would_pass_its_bound() {
+        assert_eq!(cluster_zones(2_462_832, 4), CLUSTER_ZONES, "today's models keep their partitions");
+        assert_eq!(cluster_zones(1 << 24, 1), CLUSTER_ZONES);
+        assert_eq!(cluster_zones(1 << 26, 16), 64.0);
+        assert_eq!(cluster_zones(1 << 26, 0), 64.0);
+        assert_eq!(cluster_zones(1 << 26, 4096), 16.0);
+        assert_eq!(cluster_zones(1 << 28, 4096), 64.0);
+        for (nz, parts) in [(100_000_000usize, 1024usize), (100_000_000, 64), (500_000_000, 8192)] {
+            let vertices = nz as f64 / cluster_zones(nz, parts);
+            let bound = (parts as f64 * CLUSTERS_PER_PART).max(GRAPH_VERTICES);
+            assert!((vertices / bound - 1.0).abs() < 1e-9, "{nz} zones on {parts}: {vertices} vertices");
+        }
+    }
+
+    /// A partition of clusters (forced on a small model) gives each subdomain the lists their
+    /// definitions give from the part of every zone: the zones by their part, a whole cluster in one
+    /// part; a gridpoint by the part of its lowest zone; the ghost zones those of another part at an
+    /// owned gridpoint, with that part; and a rank's range of subdomains planned as the whole.
+    #[test]
+    fn a_partition_of_clusters_plans_the_lists_its_definitions_give() {
+        let model = voronoi_model();
+        let (nz, nparts) = (model.zones.len(), 3);
+        let whole = decompose_clustered_from(&model, nparts, |n| 0..n, 0).expect("decomposes");
+        let mut part = vec![NONE; nz];
+        for p in 0..nparts {
+            for &z in &whole.list(p).owned_zones {
+                assert_eq!(part[z as usize], NONE, "zone {z} owned twice");
+                part[z as usize] = p as u32;
+            }
+        }
+        assert!(part.iter().all(|&p| p != NONE), "every zone owned");
+        // The clusters of every zone, and whether a zone graph's partition splits any.
+        let size = cluster_zones(nz, nparts);
+        let (mut cells, mut local) = (std::collections::HashMap::new(), Vec::new());
+        let mut cluster = Vec::with_capacity(nz);
+        let mut next = 0;
+        for b in 0..model.blocks.poly.len() {
+            let k = block_clusters(&model.block(b), size, &mut cells, &mut local);
+            cluster.extend(local.iter().map(|&c| next + c));
+            next += k;
+        }
+        // Whether two zones of one cluster lie in different parts.
+        let split = |part: &[u32]| {
+            let mut of = vec![NONE; next as usize];
+            (0..nz).any(|z| {
+                let c = &mut of[cluster[z] as usize];
+                let before = std::mem::replace(c, part[z]);
+                before != NONE && before != part[z]
+            })
+        };
+        assert!(!split(&part), "a cluster split between parts");
+        let fine = decompose(&model, nparts).expect("decomposes");
+        let mut fine_part = vec![0u32; nz];
+        for p in 0..nparts {
+            fine.list(p).owned_zones.iter().for_each(|&z| fine_part[z as usize] = p as u32);
+        }
+        assert!(split(&fine_part), "the zone graph's parts split clusters: the check above can fail");
+        let anchor = anchors(&model);
+        let owner: Vec<u32> = anchor.iter().map(|&a| if a == NONE { 0 } else { part[a as usize] }).collect();
+        for p in 0..nparts {
+            let l = whole.list(p);
+            let owned: Vec<u32> = (0..owner.len() as u32).filter(|&g| owner[g as usize] == p as u32).collect();
+            assert_eq!(l.owned_gp, owned, "subdomain {p}'s gridpoints");
+            let mut ghosts = Vec::new();
+            model.each_zone(|z, n, _| {
+                if part[z] != p as u32 && n.iter().any(|&g| owner[g as usize] == p as u32) {
+                    ghosts.push(z as u32);
+                }
+            });
+            assert!(!ghosts.is_empty(), "subdomain {p} has ghost zones");
+            assert_eq!(l.ghost_zones, ghosts, "subdomain {p}'s ghost zones");
+            let owners: Vec<u32> = ghosts.iter().map(|&z| part[z as usize]).collect();
+            assert_eq!(l.ghost_zone_owner, owners, "subdomain {p}'s ghost zones' owners");
+        }
+        for keep in [0..1, 1..3, 2..3] {
+            let some = decompose_clustered_from(&model, nparts, |_| keep.clone(), 0).expect("decomposes");
+            for p in keep.clone() {
+                let (a, b) = (some.list(p), whole.list(p));
+                assert_eq!(
+                    (&a.owned_gp, &a.ghost_gp, &a.owned_zones, &a.ghost_zones, &a.ghost_zone_owner),
+                    (&b.owned_gp, &b.ghost_gp, &b.owned_zones, &b.ghost_zones, &b.ghost_zone_owner),
+                    "subdomain {p}'s lists"
+                );
+                assert_eq!(
+                    (&a.owned_sc, &a.ghost_sc, some.cost[p - keep.start]),
+                    (&b.owned_sc, &b.ghost_sc, whole.cost[p])
+                );
+            }
+        }
     }
 
     const VORONOI: &str = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }\n\
