@@ -231,7 +231,7 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                 m.bodies.mass.push(rho * poly.volume());
                 m.bodies.centroid.push(poly.centroid());
                 m.bodies.inertia.push(poly.inertia(rho));
-                m.gridpoints.extend(&poly.verts);
+                m.gridpoints.push_block(&poly.verts, |_| true);
                 let tris = poly
                     .faces
                     .iter()
@@ -247,23 +247,22 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
             } else {
                 m.blocks.body.push(NONE);
                 let mesh = mesh.take().unwrap_or_default();
-                m.gridpoints.extend(&mesh.nodes);
+                // A block made again where read (structured) holds its faces' positions only.
+                let mut on_face = vec![!mesh.structured; mesh.nodes.len()];
+                mesh.face_tris.iter().flatten().flatten().for_each(|&k| on_face[k as usize] = true);
+                m.gridpoints.push_block(&mesh.nodes, |k| on_face[k]);
+                drop(on_face);
                 let mut tets = Vec::with_capacity(mesh.tets.len());
                 for t in &mesh.tets {
-                    let g = [gp0 + t[0], gp0 + t[1], gp0 + t[2], gp0 + t[3]];
+                    let x = t.map(|k| mesh.nodes[k as usize]);
                     // The masses and capacities are summed from these zones where read (`Model::lumped`).
-                    super::tetrahedron(g.map(|i| m.gridpoints.all()[i as usize]))
+                    super::tetrahedron(x)
                         .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
-                    let angle = super::quality::min_dihedral(m.gridpoints.all(), &g);
+                    let angle = super::quality::min_dihedral(&mesh.nodes, t);
                     if angle < flattest.0 {
-                        flattest = (
-                            angle,
-                            m.zones.len() + tets.len(),
-                            b,
-                            super::centroid(g.map(|i| m.gridpoints.all()[i as usize])),
-                        );
+                        flattest = (angle, m.zones.len() + tets.len(), b, super::centroid(x));
                     }
-                    tets.push(g);
+                    tets.push(t.map(|k| gp0 + k));
                 }
                 m.zones.push_block(&tets, mesh.structured.then_some(zone_of(poly)));
                 let tris = mesh
@@ -362,21 +361,23 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
     Ok(m)
 }
 
-/// The end of the build: the gridpoints whose positions are read one at a time keep them
-/// (`GridpointSet`) — every block's face triangles' (the contacts, sub-contacts and joints' faces, the
-/// flow network), the groups', the nearest to each history point — and so does every gridpoint of a
-/// block not made again; the others' are made again with their block's zones where read.
+/// The end of the build: the gridpoints whose positions are read one at a time hold them
+/// (`GridpointSet`). The blocks' face triangles' (the contacts, sub-contacts and joints' faces, the
+/// flow network) and every gridpoint of a block not made again were held as the blocks were zoned;
+/// here the groups' and the nearest to each history point's are added, read from their blocks. The
+/// others' are made again with their block's zones where read.
 fn keep_positions(m: &mut Model, scenario: &Scenario) {
-    m.probes = scenario.history.iter().filter_map(|h| h.point).map(|p| (p, m.nearest(p))).collect();
-    let mut read = vec![false; m.gridpoints.len()];
-    let tris = m.blocks.face_tris.iter().flatten().flatten().flatten();
-    for &g in tris.chain(m.groups.iter().flat_map(|g| &g.gridpoints)).chain(m.probes.iter().map(|p| &p.1)) {
-        read[g as usize] = true;
-    }
-    let made = |g: usize| m.zones.remade_at(m.gp_block(g) as usize).is_some();
-    let keep: Vec<bool> = (0..read.len()).map(|g| read[g] || !made(g)).collect();
-    drop(read);
-    m.gridpoints.keep(|g| keep[g]);
+    let points: Vec<[f64; 3]> = scenario.history.iter().filter_map(|h| h.point).collect();
+    let nearest = m.nearest_each(&points);
+    m.probes = points.into_iter().zip(nearest).collect();
+    let mut more: Vec<u32> = m.groups.iter().flat_map(|g| g.gridpoints.iter().copied()).collect();
+    more.extend(m.probes.iter().map(|p| p.1));
+    more.sort_unstable();
+    more.dedup();
+    more.retain(|&g| m.gridpoints.held(g).is_none());
+    let mut found = Vec::with_capacity(more.len());
+    m.positions_of(&more, |i, x| found.push((more[i], x)));
+    m.gridpoints.hold_also(&found);
 }
 
 /// Splits every block by `plane`. Returns the new list and whether any block was actually cut.
@@ -422,13 +423,13 @@ fn split_discs(m: &mut Model, discs: &[Fracture]) {
     }
     let old = std::mem::take(&mut m.contacts);
     let subs = std::mem::take(&mut m.subcontacts);
-    let (cs, sc) = (&mut m.contacts, &mut m.subcontacts);
+    let (cs, sc, gridpoints) = (&mut m.contacts, &mut m.subcontacts, &m.gridpoints);
     for c in 0..old.a.len() {
         let (s0, s1) = (old.sub_start[c] as usize, old.sub_start[c + 1] as usize);
         let (b, f) = old.a[c];
         let plane = m.blocks.poly[b as usize].faces[f as usize].plane_id;
         let inside = |k: usize, d: &Fracture| {
-            let r = m.gridpoints.all()[subs.node[k] as usize] - d.centre;
+            let r = gridpoints.held(subs.node[k]).unwrap_or_else(|| panic!("sub-contact {k}'s node held")) - d.centre;
             let along = r.dot(&d.normal);
             r.norm_squared() - along * along <= d.radius * d.radius * (1.0 + 1e-12)
         };
@@ -495,46 +496,71 @@ fn in_situ(m: &Model, scenario: &Scenario) -> Result<super::InSitu, PathError> {
 }
 
 fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
-    for (i, g) in scenario.groups.iter().enumerate() {
-        let size = m.domain_volume.cbrt();
-        let tol = 1e-6 * size;
-        let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
-        let mut sel = vec![false; m.gridpoints.len()];
-        if let Some(b) = &g.cuboid {
-            for (k, p) in m.gridpoints.all().iter().enumerate() {
-                sel[k] = in_box(b, p);
-            }
-        } else if let Some(pl) = &g.plane {
-            let plane = Plane::through(v3(pl.point), v3(pl.normal));
-            for (k, p) in m.gridpoints.all().iter().enumerate() {
-                sel[k] = plane.distance(p).abs() <= pl.tolerance;
-            }
-        } else if let Some(cy) = &g.cylinder {
-            let axis = v3(cy.axis).normalize();
-            let c = v3(cy.center);
-            for (k, p) in m.gridpoints.all().iter().enumerate() {
-                let d = p - c;
+    let size = m.domain_volume.cbrt();
+    let tol = 1e-6 * size;
+    let in_box = |b: &[f64; 6], p: &Vec3| (0..3).all(|k| p[k] >= b[k] - tol && p[k] <= b[k + 3] + tol);
+    // The groups chosen by position (a box, a plane, a cylinder): every block's positions read once
+    // for all of them, the gridpoints taken in ascending id.
+    let mut chosen: Vec<Vec<u32>> = vec![Vec::new(); scenario.groups.len()];
+    let by_position: Vec<usize> = (0..scenario.groups.len())
+        .filter(|&i| {
+            let g = &scenario.groups[i];
+            g.cuboid.is_some() || g.plane.is_some() || g.cylinder.is_some()
+        })
+        .collect();
+    if !by_position.is_empty() {
+        let planes: Vec<Option<Plane>> = (scenario.groups.iter())
+            .map(|g| g.plane.as_ref().map(|pl| Plane::through(v3(pl.point), v3(pl.normal))))
+            .collect();
+        let holds = |i: usize, p: &Vec3| {
+            let g = &scenario.groups[i];
+            if let Some(b) = &g.cuboid {
+                in_box(b, p)
+            } else if let (Some(pl), Some(plane)) = (&g.plane, &planes[i]) {
+                plane.distance(p).abs() <= pl.tolerance
+            } else if let Some(cy) = &g.cylinder {
+                let axis = v3(cy.axis).normalize();
+                let d = p - v3(cy.center);
                 let r = (d - axis * d.dot(&axis)).norm();
-                sel[k] = (r - cy.radius).abs() <= cy.tolerance;
+                (r - cy.radius).abs() <= cy.tolerance
+            } else {
+                false
             }
+        };
+        for b in 0..m.blocks.poly.len() {
+            let g0 = m.blocks.gp_start[b];
+            let pos = m.block_positions(b);
+            for (k, p) in pos.iter().enumerate() {
+                for &i in &by_position {
+                    if holds(i, p) {
+                        chosen[i].push(g0 + k as u32);
+                    }
+                }
+            }
+        }
+    }
+    for (i, g) in scenario.groups.iter().enumerate() {
+        let mut gridpoints = std::mem::take(&mut chosen[i]);
+        if by_position.contains(&i) {
+            // Chosen above.
         } else if g.well.is_some() {
             let w = scenario.groups[..i].iter().filter(|g| g.well.is_some()).count();
             let node = m.flow.wells[w];
             for (k, &n) in m.flow.of_sub.iter().enumerate() {
                 if n == node {
-                    sel[m.subcontacts.node[k] as usize] = true;
+                    gridpoints.push(m.subcontacts.node[k]);
                 }
             }
+            gridpoints.sort_unstable();
+            gridpoints.dedup();
         } else if let Some(b) = &g.blocks_in_box {
             for (blk, poly) in m.blocks.poly.iter().enumerate() {
                 if in_box(b, &poly.centroid()) {
-                    for k in m.blocks.gp_start[blk]..m.blocks.gp_start[blk + 1] {
-                        sel[k as usize] = true;
-                    }
+                    gridpoints.extend(m.blocks.gp_start[blk]..m.blocks.gp_start[blk + 1]);
                 }
             }
         }
-        let gridpoints: Vec<u32> = (0..sel.len() as u32).filter(|&k| sel[k as usize]).collect();
+        let sel = |k: u32| gridpoints.binary_search(&k).is_ok();
         let mut bodies: Vec<u32> =
             gridpoints.iter().map(|&k| m.blocks.body[m.gp_block(k as usize) as usize]).filter(|&b| b != NONE).collect();
         bodies.dedup();
@@ -545,7 +571,7 @@ fn build_groups(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
                     continue;
                 }
                 for t in ft {
-                    if t.iter().all(|&k| sel[k as usize]) {
+                    if t.iter().all(|&k| sel(k)) {
                         faces.push((blk as u32, f as u32, *t));
                     }
                 }

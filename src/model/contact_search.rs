@@ -10,10 +10,10 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Nodal area shares of one face: `(gridpoint, area)` sorted by gridpoint.
-fn face_nodes(tris: &[[u32; 3]], pos: &[Vec3], normal: &Vec3) -> Vec<(u32, f64)> {
+fn face_nodes(tris: &[[u32; 3]], pos: &impl Fn(u32) -> Vec3, normal: &Vec3) -> Vec<(u32, f64)> {
     let mut acc: HashMap<u32, f64> = HashMap::new();
     for t in tris {
-        let p: Vec<Vec3> = t.iter().map(|&i| pos[i as usize]).collect();
+        let p: Vec<Vec3> = t.iter().map(|&i| pos(i)).collect();
         let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).dot(normal);
         for &i in t {
             *acc.entry(i).or_insert(0.0) += a / 3.0;
@@ -194,13 +194,13 @@ struct TriangleGrid {
 }
 
 impl TriangleGrid {
-    fn new(tris: &[[u32; 3]], pos: &[Vec3], n: &Vec3, tol: f64) -> Self {
+    fn new(tris: &[[u32; 3]], pos: &impl Fn(u32) -> Vec3, n: &Vec3, tol: f64) -> Self {
         let (t1, t2) = geometry::plane_basis(n);
         let uv = |p: &Vec3| [p.dot(&t1), p.dot(&t2)];
         let boxes: Vec<[f64; 4]> = tris
             .iter()
             .map(|t| {
-                let q: Vec<[f64; 2]> = t.iter().map(|&g| uv(&pos[g as usize])).collect();
+                let q: Vec<[f64; 2]> = t.iter().map(|&g| uv(&pos(g))).collect();
                 let (lo0, hi0) =
                     q.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
                 let (lo1, hi1) =
@@ -260,10 +260,12 @@ fn contact_rows(m: &Model, a: FaceRef, b: FaceRef, area: f64, eps: f64) -> Optio
     let pa = &m.blocks.poly[a.0 as usize];
     let pb = &m.blocks.poly[b.0 as usize];
     let n = pa.faces[a.1 as usize].normal;
+    // The faces' gridpoints, whose positions every block holds.
+    let pos = |g: u32| m.position(g);
     let nodes = if m.blocks.rigid[a.0 as usize] {
         polygon_nodes(pa, a.1 as usize, m.blocks.gp_start[a.0 as usize])
     } else {
-        face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], m.gridpoints.all(), &n)
+        face_nodes(&m.blocks.face_tris[a.0 as usize][a.1 as usize], &pos, &n)
     };
     // Side b's face polygon, seen with side a's normal (so counter-clockwise about n).
     let mut qb: Vec<Vec3> = pb.faces[b.1 as usize].verts.iter().map(|&k| pb.verts[k]).collect();
@@ -276,13 +278,12 @@ fn contact_rows(m: &Model, a: FaceRef, b: FaceRef, area: f64, eps: f64) -> Optio
         })
     };
     let tris_b = &m.blocks.face_tris[b.0 as usize][b.1 as usize];
-    let grid = TriangleGrid::new(tris_b, m.gridpoints.all(), &n, tol);
-    let pos = m.gridpoints.all();
+    let grid = TriangleGrid::new(tris_b, &pos, &n, tol);
     let best_of = |p: &Vec3, candidates: &mut dyn Iterator<Item = usize>| {
         let mut best: Option<([u32; 3], [f64; 3], f64)> = None;
         for k in candidates {
             let t = tris_b[k];
-            let tp = [pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]];
+            let tp = [pos(t[0]), pos(t[1]), pos(t[2])];
             let w = barycentric(p, tp, &-n);
             let worst = w[0].min(w[1]).min(w[2]);
             if best.as_ref().map(|b| worst > b.2).unwrap_or(true) {
@@ -293,7 +294,7 @@ fn contact_rows(m: &Model, a: FaceRef, b: FaceRef, area: f64, eps: f64) -> Optio
     };
     let mut rows = Vec::new();
     for (g, share) in nodes {
-        let p = pos[g as usize];
+        let p = pos(g);
         if !inside(&p) {
             continue;
         }

@@ -21,7 +21,7 @@ fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3
         let mut key = *t;
         key.sort_unstable();
         if let Some(&v) = tet_of_tri.get(&key).filter(|v| !v.is_nan()) {
-            let p: Vec<Vec3> = t.iter().map(|&i| m.gridpoints.all()[i as usize]).collect();
+            let p: Vec<Vec3> = t.iter().map(|&i| m.position(i)).collect();
             let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
             w = w.min(3.0 * v / a);
         }

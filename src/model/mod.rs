@@ -89,23 +89,26 @@ pub struct BlockSet {
 /// positions (m). A gridpoint's block follows from `BlockSet::gp_start` ([`Model::gp_block`]) and its
 /// lumped mass and heat capacity from its block's zones ([`Model::lumped`]), so neither is held.
 ///
-/// Nor are the positions of most gridpoints of a block zoned structured: once the model is built
-/// ([`GridpointSet::keep`]) such a block holds only the positions read one gridpoint at a time — on a
-/// block face (the contacts, the joints' faces, the flow network), in a group, or the nearest to a
-/// history point — and the others are made again with its zones when its block is read
-/// ([`Model::block`], [`Model::block_positions`]). Every other block holds them all.
+/// Nor are the positions of most gridpoints of a block zoned structured: such a block holds only the
+/// positions read one gridpoint at a time — on a block face (the contacts, the joints' faces, the flow
+/// network), in a group, or the nearest to a history point — and the others are made again with its
+/// zones when its block is read ([`Model::block`], [`Model::block_positions`]). Every other block holds
+/// them all. The build adds a block's gridpoints holding only its faces' ([`GridpointSet::push_block`]),
+/// and the groups' and history points' once it has found them ([`GridpointSet::hold_also`]): no rank
+/// ever holds every gridpoint's position.
 ///
 /// Why: every MPI rank builds the model, and the positions, masses, capacities and blocks were 44 B a
-/// gridpoint of it (8 B a zone) on every rank through the run.
+/// gridpoint of it (8 B a zone) on every rank through the run, and the positions 24 B a gridpoint
+/// through the build.
 #[derive(Clone, Debug, Default)]
 pub struct GridpointSet {
     /// Number of gridpoints.
     count: usize,
     /// The positions held, in ascending id: every gridpoint's while `ids` is `None`, else those of `ids`.
     pos: Vec<Vec3>,
-    /// The ids held, ascending, once some are not ([`GridpointSet::keep`]).
+    /// The ids held, ascending, once some are not.
     ids: Option<Vec<u32>>,
-    /// The box of every gridpoint's position, `(lo, hi)`, from when they were all held.
+    /// The box of every gridpoint's position, `(lo, hi)`, folded over them in id order as they were added.
     extent: Option<(Vec3, Vec3)>,
 }
 
@@ -118,18 +121,41 @@ impl GridpointSet {
     pub fn is_empty(&self) -> bool {
         self.count == 0
     }
-    /// Adds the next block's gridpoints (the build).
-    pub(crate) fn extend(&mut self, pos: &[Vec3]) {
-        assert!(self.ids.is_none(), "gridpoints added after the model was built");
-        self.pos.extend_from_slice(pos);
-        self.count = self.pos.len();
+    /// Adds the next block's gridpoints (the build), at positions `pos`, holding those whose block-local
+    /// index `hold` says.
+    pub(crate) fn push_block(&mut self, pos: &[Vec3], hold: impl Fn(usize) -> bool) {
+        let (lo, hi) = self.extent.unwrap_or_else(|| bounds(&[]));
+        self.extent = Some(pos.iter().fold((lo, hi), |(lo, hi), p| (lo.inf(p), hi.sup(p))));
+        let g0 = self.count;
+        self.count += pos.len();
+        if self.ids.is_none() && (0..pos.len()).all(&hold) {
+            self.pos.extend_from_slice(pos);
+            return;
+        }
+        let ids = self.ids.get_or_insert_with(|| (0..g0 as u32).collect());
+        for (k, p) in pos.iter().enumerate().filter(|(k, _)| hold(*k)) {
+            ids.push((g0 + k) as u32);
+            self.pos.push(*p);
+        }
     }
-    /// Every gridpoint's position, in id order: the build's, while all are held.
-    /// Panics once some are not ([`GridpointSet::keep`]): a reader of a built model goes through
-    /// [`Model::position`] or a block at a time.
-    pub(crate) fn all(&self) -> &[Vec3] {
-        assert!(self.ids.is_none(), "every gridpoint's position asked of a built model");
-        &self.pos
+    /// Holds the positions `more` (gridpoint, position) too, ascending and not held yet (the build's end:
+    /// the groups' and history points' gridpoints).
+    pub(crate) fn hold_also(&mut self, more: &[(u32, Vec3)]) {
+        let Some(ids) = &mut self.ids else { return };
+        if more.is_empty() {
+            return;
+        }
+        let old = std::mem::take(ids).into_iter().zip(std::mem::take(&mut self.pos));
+        let mut merged: Vec<(u32, Vec3)> = Vec::with_capacity(old.len() + more.len());
+        let mut more = more.iter().copied().peekable();
+        for (g, p) in old {
+            while let Some(m) = more.next_if(|m| m.0 < g) {
+                merged.push(m);
+            }
+            merged.push((g, p));
+        }
+        merged.extend(more);
+        (*ids, self.pos) = merged.into_iter().unzip();
     }
     /// The position of gridpoint `g` if held.
     pub fn held(&self, g: u32) -> Option<Vec3> {
@@ -151,16 +177,6 @@ impl GridpointSet {
                 &self.pos[a..a + r.len()]
             }
         }
-    }
-    /// Keeps the positions of the gridpoints `keep` says, drops the others': the end of the build.
-    pub(crate) fn keep(&mut self, keep: impl Fn(usize) -> bool) {
-        self.extent = Some(bounds(&self.pos));
-        if (0..self.count).all(&keep) {
-            return;
-        }
-        let ids: Vec<u32> = (0..self.count as u32).filter(|&g| keep(g as usize)).collect();
-        self.pos = ids.iter().map(|&g| self.pos[g as usize]).collect();
-        self.ids = Some(ids);
     }
     /// Bytes of positions (and their ids) held.
     pub fn held_bytes(&self) -> usize {
@@ -444,7 +460,7 @@ impl InSitu {
 impl Model {
     /// The axis-aligned box `(lo, hi)` of the gridpoints' reference positions (m).
     pub fn extent(&self) -> (geometry::Vec3, geometry::Vec3) {
-        self.gridpoints.extent.unwrap_or_else(|| bounds(&self.gridpoints.pos))
+        self.gridpoints.extent.unwrap_or_else(|| bounds(&[]))
     }
     /// Drops the held zones' corners (16 B a zone of the blocks not made again), keeping the count:
     /// what a run does once its subdomains are built, when no output reads them (field frames, the

@@ -85,24 +85,30 @@ impl Model {
     /// The gridpoint nearest to `p` in the reference configuration (the lowest id among equals), every
     /// position searched in id order (a block at a time once not all are held).
     pub fn nearest(&self, p: [f64; 3]) -> u32 {
-        let p = Vec3::new(p[0], p[1], p[2]);
-        let mut best = (f64::INFINITY, 0u32);
+        self.nearest_each(&[p])[0]
+    }
+    /// [`Model::nearest`] of each of `points`, every block read once for all of them.
+    pub fn nearest_each(&self, points: &[[f64; 3]]) -> Vec<u32> {
+        let points: Vec<Vec3> = points.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+        let mut best = vec![(f64::INFINITY, 0u32); points.len()];
         let mut search = |g0: usize, pos: &[Vec3]| {
-            for (k, x) in pos.iter().enumerate() {
-                let d = (x - p).norm_squared();
-                if d < best.0 {
-                    best = (d, (g0 + k) as u32);
+            for (p, best) in points.iter().zip(best.iter_mut()) {
+                for (k, x) in pos.iter().enumerate() {
+                    let d = (x - p).norm_squared();
+                    if d < best.0 {
+                        *best = (d, (g0 + k) as u32);
+                    }
                 }
             }
         };
         if self.gridpoints.ids.is_none() {
             search(0, &self.gridpoints.pos);
-        } else {
+        } else if !points.is_empty() {
             for b in 0..self.blocks.poly.len() {
                 search(self.blocks.gp_start[b] as usize, &self.block_positions(b));
             }
         }
-        best.1
+        best.into_iter().map(|b| b.1).collect()
     }
     /// The reference position of gridpoint `g` (m): held ([`GridpointSet`]), or made again with its
     /// block — for a gridpoint asked about once (the largest unbalanced force's); a reader of many goes a
