@@ -312,10 +312,11 @@ fn block_clusters(
 /// numbered block after block; bodies after them), and the first cluster of each block (one past the
 /// last at the end): a cluster's weight is its zones', an edge's weight the zone faces and sub-contacts
 /// between two clusters. One pass over the blocks finds each block's clusters, its face pairs and the
-/// cluster of each of its gridpoints' anchors, so no cluster is held for every zone. `anchor` becomes
-/// each gridpoint's graph vertex in place (its anchor zone's cluster, or its body after the clusters).
-fn cluster_graph(model: &Model, anchor: &mut [u32], size: f64) -> (CsrGraph, Vec<u32>) {
-    let nz = model.zones.len();
+/// cluster of each of its gridpoints' anchors (the first of the zones around it: [`anchors`]), so no
+/// cluster is held for every zone; and each gridpoint's graph vertex (its anchor zone's cluster, or its
+/// body after the clusters; `NONE` for one in no zone).
+fn cluster_graph(model: &Model, size: f64) -> (CsrGraph, Vec<u32>, Vec<u32>) {
+    let mut anchor = vec![NONE; model.gridpoints.len()];
     let nb = model.blocks.poly.len();
     let mut around = ZonesAround::new(model);
     let (mut cells, mut of) = (std::collections::HashMap::new(), Vec::new());
@@ -347,9 +348,10 @@ fn cluster_graph(model: &Model, anchor: &mut [u32], size: f64) -> (CsrGraph, Vec
             }
         });
         let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
-        for a in &mut anchor[gps] {
-            if (*a as usize) < nz {
-                *a = next + of[*a as usize - z0];
+        for (l, a) in anchor[gps].iter_mut().enumerate() {
+            let (first, end) = (around.start[l] as usize, around.start[l + 1] as usize);
+            if first < end {
+                *a = next + of[around.around[first] as usize - z0];
             }
         }
         next += k;
@@ -363,9 +365,9 @@ fn cluster_graph(model: &Model, anchor: &mut [u32], size: f64) -> (CsrGraph, Vec
     }
     let nv = n + model.bodies.block.len();
     vwgt.resize(nv, 1);
-    contact_edges(model, anchor, |a| a, &mut vwgt, &mut edges);
+    contact_edges(model, &anchor, |a| a, &mut vwgt, &mut edges);
     partition::merge_duplicate_edges(&mut edges);
-    (CsrGraph::from_edge_list(nv, vwgt, edges), starts)
+    (CsrGraph::from_edge_list(nv, vwgt, edges), starts, anchor)
 }
 
 /// Face pairs of the cluster graph gathered before their duplicates are merged.
@@ -385,34 +387,27 @@ enum Parts {
 }
 
 impl Parts {
-    /// METIS on [`graph`], or on the clusters' graph from [`CLUSTER_FROM`] zones on; `vertex` holds
-    /// every gridpoint's anchor ([`anchors`]) and becomes its owner (its anchor's part; 0 for one in
-    /// no zone and no body).
-    /// (`cluster_from`: [`CLUSTER_FROM`], or less in a test).
-    fn find(
-        model: &Model,
-        nparts: usize,
-        vertex: &mut [u32],
-        cluster_from: usize,
-    ) -> Result<Self, crate::error::Failure> {
+    /// METIS on [`graph`], or on the clusters' graph from `cluster_from` ([`CLUSTER_FROM`], or less in
+    /// a test) zones on; and every gridpoint's owner, its anchor's part ([`anchors`]; 0 for one in no
+    /// zone and no body).
+    fn find(model: &Model, nparts: usize, cluster_from: usize) -> Result<(Self, Vec<u32>), crate::error::Failure> {
         let nz = model.zones.len();
-        let parts = if nparts <= 1 {
-            Self::One
-        } else if nz < cluster_from {
-            Self::Vertices(partition::kway(graph_with(model, vertex), nparts)?)
+        if nparts <= 1 {
+            return Ok((Self::One, vec![0; model.gridpoints.len()]));
+        }
+        let (parts, mut vertex) = if nz < cluster_from {
+            let anchor = anchors(model);
+            (Self::Vertices(partition::kway(graph_with(model, &anchor), nparts)?), anchor)
         } else {
             let size = cluster_zones(nz, nparts);
-            let (g, starts) = cluster_graph(model, vertex, size);
-            Self::Clusters { part: partition::kway(g, nparts)?, starts, size }
+            let (g, starts, vertex) = cluster_graph(model, size);
+            (Self::Clusters { part: partition::kway(g, nparts)?, starts, size }, vertex)
         };
-        let of = |v: u32| match &parts {
-            Self::One => 0,
-            Self::Vertices(part) | Self::Clusters { part, .. } => part[v as usize],
-        };
+        let (Self::Vertices(part) | Self::Clusters { part, .. }) = &parts else { unreachable!("partitioned") };
         for v in vertex.iter_mut() {
-            *v = if *v == NONE { 0 } else { of(*v) };
+            *v = if *v == NONE { 0 } else { part[*v as usize] };
         }
-        Ok(parts)
+        Ok((parts, vertex))
     }
 
     /// The part of body `k` of a model of `nz` zones.
@@ -480,8 +475,7 @@ fn decompose_clustered_from(
     let keep = keep.start.min(nparts)..keep.end.min(nparts);
     // Every gridpoint's anchor, then its owner (4 B a gridpoint, the one array of the model's size held
     // here: the halo plan reads the owner of any gridpoint).
-    let mut gp_owner = anchors(model);
-    let parts = Parts::find(model, nparts, &mut gp_owner, cluster_from)?;
+    let (parts, gp_owner) = Parts::find(model, nparts, cluster_from)?;
     let ng = model.gridpoints.len();
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
@@ -704,8 +698,7 @@ mod tests {
     #[test]
     fn clusters_are_compact_pieces_of_one_block_and_keep_the_graphs_weights() {
         let model = voronoi_model();
-        let mut vertex = anchors(&model);
-        let (coarse, starts) = cluster_graph(&model, &mut vertex, CLUSTER_ZONES);
+        let (coarse, starts, vertex) = cluster_graph(&model, CLUSTER_ZONES);
         // The cluster of every zone, each block's clusters found again as `parts` finds them.
         let (mut cells, mut local, mut of) = (std::collections::HashMap::new(), Vec::new(), Vec::new());
         for b in 0..model.blocks.poly.len() {
