@@ -308,6 +308,81 @@ fn block_clusters(
     next
 }
 
+/// The clusters of a block zoned on its own lattice ([`Model::lattice`]): boxes of `s` cells, numbered
+/// lexicographically. A zone's cluster (from its cell, `z / 6`), a gridpoint's anchor's (the lowest cell
+/// holding its lattice point: the cell of its lowest zone), the clusters' weights and the zone faces
+/// between them (two triangles a cell quad) follow from the ids alone: the block is not made again.
+#[derive(Clone, Copy, Debug)]
+struct LatticeClusters {
+    /// Cells along the three lattice directions.
+    n: [usize; 3],
+    /// Cells a box along each.
+    s: [usize; 3],
+    /// Boxes along each.
+    m: [usize; 3],
+}
+
+impl LatticeClusters {
+    /// The boxes of block `b` for clusters of about `size` zones, if it is zoned on its lattice: one
+    /// cell a side, grown a cell at a time along the directions in turn (the longest first) until a
+    /// box holds `size` zones or the block.
+    fn of(model: &Model, b: usize, size: f64) -> Option<Self> {
+        let n = model.lattice(b)?;
+        let mut s = [1usize; 3];
+        let mut axes = [0, 1, 2];
+        axes.sort_by_key(|&a| std::cmp::Reverse(n[a]));
+        let zones = |s: &[usize; 3]| (6 * s[0] * s[1] * s[2]) as f64;
+        while zones(&s) < size && (0..3).any(|a| s[a] < n[a]) {
+            for &a in &axes {
+                if zones(&s) < size && s[a] < n[a] {
+                    s[a] += 1;
+                }
+            }
+        }
+        Some(Self { n, s, m: [0, 1, 2].map(|a| n[a].div_ceil(s[a])) })
+    }
+    /// Number of clusters.
+    fn count(&self) -> u32 {
+        (self.m[0] * self.m[1] * self.m[2]) as u32
+    }
+    /// The cluster of cell `c`.
+    fn cell(&self, c: [usize; 3]) -> u32 {
+        (((c[0] / self.s[0]) * self.m[1] + c[1] / self.s[1]) * self.m[2] + c[2] / self.s[2]) as u32
+    }
+    /// The cluster of the block's zone `z` (block-local).
+    fn zone(&self, z: usize) -> u32 {
+        let (c, n) = (z / 6, self.n);
+        self.cell([c / (n[1] * n[2]), (c / n[2]) % n[1], c % n[2]])
+    }
+    /// The cluster of the anchor (lowest zone) of the block's gridpoint `g` (block-local).
+    fn anchor(&self, g: usize) -> u32 {
+        let n = self.n;
+        let p = [g / ((n[1] + 1) * (n[2] + 1)), (g / (n[2] + 1)) % (n[1] + 1), g % (n[2] + 1)];
+        self.cell(p.map(|i| i.saturating_sub(1)))
+    }
+    /// Calls `weight(cluster, zones)` for every cluster and `pair(a, b, faces)` for every two clusters
+    /// whose boxes touch, `a < b`, with the zone faces between them.
+    fn graph(&self, mut weight: impl FnMut(u32, u32), mut pair: impl FnMut(u32, u32, u32)) {
+        let (m, n, s) = (self.m, self.n, self.s);
+        let extent = |a: usize, i: usize| s[a].min(n[a] - i * s[a]);
+        for i in 0..m[0] {
+            for j in 0..m[1] {
+                for k in 0..m[2] {
+                    let e = [extent(0, i), extent(1, j), extent(2, k)];
+                    let id = ((i * m[1] + j) * m[2] + k) as u32;
+                    weight(id, (6 * e[0] * e[1] * e[2]) as u32);
+                    let next = [(i + 1 < m[0], m[1] * m[2]), (j + 1 < m[1], m[2]), (k + 1 < m[2], 1)];
+                    for (a, &(more, step)) in next.iter().enumerate() {
+                        if more {
+                            pair(id, id + step as u32, (2 * e[(a + 1) % 3] * e[(a + 2) % 3]) as u32);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// [`graph`] with every zone replaced by its cluster (`block_clusters` at `size` zones: the clusters
 /// numbered block after block; bodies after them), and the first cluster of each block (one past the
 /// last at the end): a cluster's weight is its zones', an edge's weight the zone faces and sub-contacts
@@ -330,6 +405,17 @@ fn cluster_graph(model: &Model, size: f64) -> (CsrGraph, Vec<u32>, Vec<u32>) {
     let mut next = 0u32;
     for b in 0..nb {
         starts.push(next);
+        let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
+        if let Some(lattice) = LatticeClusters::of(model, b, size) {
+            let k = lattice.count();
+            vwgt.resize((next + k) as usize, 0);
+            lattice.graph(|c, w| vwgt[(next + c) as usize] += w, |a, c, w| edges.push((next + a, next + c, w)));
+            for (l, a) in anchor[gps].iter_mut().enumerate() {
+                *a = next + lattice.anchor(l);
+            }
+            next += k;
+            continue;
+        }
         let z0 = model.blocks.zone_start[b] as usize;
         around.hold(b);
         let k = block_clusters(&around.view, size, &mut cells, &mut of);
@@ -347,7 +433,6 @@ fn cluster_graph(model: &Model, size: f64) -> (CsrGraph, Vec<u32>, Vec<u32>) {
                 }
             }
         });
-        let gps = model.blocks.gp_start[b] as usize..model.blocks.gp_start[b + 1] as usize;
         for (l, a) in anchor[gps].iter_mut().enumerate() {
             let (first, end) = (around.start[l] as usize, around.start[l + 1] as usize);
             if first < end {
@@ -419,8 +504,13 @@ impl Parts {
         }
     }
 
-    /// The parts of block `b`'s zones in zone order into `out` (`view`: the block as read; `cells`, a
-    /// scratch map for its clusters).
+    /// Whether [`Parts::block`] reads block `b`'s view: its zones' clusters found from their centroids.
+    fn reads(&self, model: &Model, b: usize) -> bool {
+        matches!(self, Self::Clusters { size, .. } if LatticeClusters::of(model, b, *size).is_none())
+    }
+
+    /// The parts of block `b`'s zones in zone order into `out` (`view`: the block as read, when
+    /// [`Parts::reads`] it; `cells`, a scratch map for its clusters).
     fn block(
         &self,
         model: &Model,
@@ -435,8 +525,13 @@ impl Parts {
             Self::One => out.resize(zones.len(), 0),
             Self::Vertices(part) => out.extend_from_slice(&part[zones]),
             Self::Clusters { part, starts, size } => {
-                block_clusters(view, *size, cells, out);
-                out.iter_mut().for_each(|c| *c = part[(starts[b] + *c) as usize]);
+                let cluster = |c: u32| part[(starts[b] + c) as usize];
+                if let Some(lattice) = LatticeClusters::of(model, b, *size) {
+                    out.extend((0..zones.len()).map(|z| cluster(lattice.zone(z))));
+                } else {
+                    block_clusters(view, *size, cells, out);
+                    out.iter_mut().for_each(|c| *c = cluster(*c));
+                }
             }
         }
     }
@@ -494,16 +589,12 @@ fn decompose_clustered_from(
     // The owned zones, block by block: a block none of whose clusters is planned here is not read.
     let (mut cells, mut zone_part) = (std::collections::HashMap::new(), Vec::new());
     for b in 0..model.blocks.poly.len() {
-        let view = match &parts {
-            Parts::Clusters { part, starts, .. } => {
-                let clusters = &part[starts[b] as usize..starts[b + 1] as usize];
-                if !clusters.iter().any(|&p| kept(p)) {
-                    continue;
-                }
-                model.block(b)
+        if let Parts::Clusters { part, starts, .. } = &parts {
+            if !part[starts[b] as usize..starts[b + 1] as usize].iter().any(|&p| kept(p)) {
+                continue;
             }
-            _ => BlockView::default(),
-        };
+        }
+        let view = if parts.reads(model, b) { model.block(b) } else { BlockView::default() };
         parts.block(model, b, &view, &mut cells, &mut zone_part);
         let z0 = model.blocks.zone_start[b];
         for (i, &p) in zone_part.iter().enumerate() {
@@ -690,6 +781,87 @@ mod tests {
         g
     }
 
+    /// Every zone's cluster at `size` (numbered as the cluster graph numbers them: a block's lattice
+    /// boxes, or its zones' centroids' cells), each block's found again; and the count.
+    fn clusters_of(model: &Model, size: f64) -> (Vec<u32>, u32) {
+        let (mut cells, mut local) = (std::collections::HashMap::new(), Vec::new());
+        let mut of = Vec::with_capacity(model.zones.len());
+        let mut next = 0;
+        for b in 0..model.blocks.poly.len() {
+            let zones = (model.blocks.zone_start[b + 1] - model.blocks.zone_start[b]) as usize;
+            let k = match LatticeClusters::of(model, b, size) {
+                Some(l) => {
+                    of.extend((0..zones).map(|z| next + l.zone(z)));
+                    l.count()
+                }
+                None => {
+                    let k = block_clusters(&model.block(b), size, &mut cells, &mut local);
+                    of.extend(local.iter().map(|&c| next + c));
+                    k
+                }
+            };
+            next += k;
+        }
+        (of, next)
+    }
+
+    /// A model of blocks of both kinds: boxes (zoned on their lattices) and blocks cut by an oblique
+    /// joint set (refined, or structured around centre nodes).
+    fn boxes_model() -> Model {
+        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1.5] } }\n\
+                    zone_size = 0.15\njoint_sets = [\n\
+                    { joint = 'j', origin = [0.25, 0, 0], normal = [1, 0, 0], spacing = 0.5 },\n\
+                    { joint = 'j', origin = [0, 0, 1.1], dip = 30, dip_direction = 80, spacing = 5 },\n]\n\
+                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
+                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
+                    [[stages]]\nname = 's'\nsteps = 1\n";
+        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
+        crate::model::build::build(&sc).expect("builds")
+    }
+
+    /// The cluster graph of lattice boxes is the zone graph's between them: each cluster's weight its
+    /// zones' (and sub-contacts'), each pair's the faces and sub-contacts between their zones, each
+    /// gridpoint's vertex its anchor zone's cluster — the lattice's arithmetic checked against the
+    /// zones made again, beside blocks clustered by their zones' centroids, at two cluster sizes.
+    #[test]
+    fn lattice_clusters_are_the_graph_of_their_zones() {
+        let model = boxes_model();
+        let (nz, nb) = (model.zones.len(), model.blocks.poly.len());
+        let lattices = (0..nb).filter(|&b| model.lattice(b).is_some()).count();
+        assert!(lattices > 1 && lattices < nb, "{lattices} of {nb} blocks on their lattices");
+        let anchor = anchors(&model);
+        let fine = graph(&model);
+        for size in [CLUSTER_ZONES, 100.0] {
+            let (coarse, starts, vertex) = cluster_graph(&model, size);
+            let (of, n) = clusters_of(&model, size);
+            assert_eq!((of.len(), *starts.last().expect("blocks"), coarse.len()), (nz, n, n as usize));
+            for (g, &a) in anchor.iter().enumerate() {
+                assert_eq!(vertex[g], if a == NONE { NONE } else { of[a as usize] }, "gridpoint {g}'s vertex");
+            }
+            let mut weight = vec![0u32; n as usize];
+            let mut want: std::collections::BTreeMap<(u32, u32), u64> = Default::default();
+            for v in 0..nz {
+                weight[of[v] as usize] += fine.vwgt[v];
+                for (i, &u) in fine.neighbours(v).iter().enumerate() {
+                    if of[u as usize] != of[v] {
+                        *want.entry((of[v], of[u as usize])).or_default() +=
+                            u64::from(fine.adjwgt[fine.xadj[v] as usize + i]);
+                    }
+                }
+            }
+            assert_eq!(coarse.vwgt, weight, "the clusters' weights at {size} zones");
+            let mut got: std::collections::BTreeMap<(u32, u32), u64> = Default::default();
+            for c in 0..n as usize {
+                for (i, &u) in coarse.neighbours(c).iter().enumerate() {
+                    *got.entry((c as u32, u)).or_default() += u64::from(coarse.adjwgt[coarse.xadj[c] as usize + i]);
+                }
+            }
+            assert_eq!(got, want, "the clusters' edges at {size} zones");
+            let sizes: Vec<u32> = (0..nb).map(|b| starts[b + 1] - starts[b]).collect();
+            assert!(sizes.iter().all(|&k| k > 0), "every block has clusters: {sizes:?}");
+        }
+    }
+
     fn voronoi_model() -> Model {
         let (sc, _) = crate::scenario::load_str("g.toml", VORONOI, &[]).expect("loads");
         crate::model::build::build(&sc).expect("builds")
@@ -763,9 +935,14 @@ mod tests {
     /// owned gridpoint, with that part; and a rank's range of subdomains planned as the whole.
     #[test]
     fn a_partition_of_clusters_plans_the_lists_its_definitions_give() {
-        let model = voronoi_model();
+        for model in [voronoi_model(), boxes_model()] {
+            a_partition_of_clusters_plans_the_lists_its_definitions_give_on(&model);
+        }
+    }
+
+    fn a_partition_of_clusters_plans_the_lists_its_definitions_give_on(model: &Model) {
         let (nz, nparts) = (model.zones.len(), 3);
-        let whole = decompose_clustered_from(&model, nparts, |n| 0..n, 0).expect("decomposes");
+        let whole = decompose_clustered_from(model, nparts, |n| 0..n, 0).expect("decomposes");
         let mut part = vec![NONE; nz];
         for p in 0..nparts {
             for &z in &whole.list(p).owned_zones {
@@ -775,15 +952,7 @@ mod tests {
         }
         assert!(part.iter().all(|&p| p != NONE), "every zone owned");
         // The clusters of every zone, and whether a zone graph's partition splits any.
-        let size = cluster_zones(nz, nparts);
-        let (mut cells, mut local) = (std::collections::HashMap::new(), Vec::new());
-        let mut cluster = Vec::with_capacity(nz);
-        let mut next = 0;
-        for b in 0..model.blocks.poly.len() {
-            let k = block_clusters(&model.block(b), size, &mut cells, &mut local);
-            cluster.extend(local.iter().map(|&c| next + c));
-            next += k;
-        }
+        let (cluster, next) = clusters_of(model, cluster_zones(nz, nparts));
         // Whether two zones of one cluster lie in different parts.
         let split = |part: &[u32]| {
             let mut of = vec![NONE; next as usize];
@@ -794,13 +963,13 @@ mod tests {
             })
         };
         assert!(!split(&part), "a cluster split between parts");
-        let fine = decompose(&model, nparts).expect("decomposes");
+        let fine = decompose(model, nparts).expect("decomposes");
         let mut fine_part = vec![0u32; nz];
         for p in 0..nparts {
             fine.list(p).owned_zones.iter().for_each(|&z| fine_part[z as usize] = p as u32);
         }
         assert!(split(&fine_part), "the zone graph's parts split clusters: the check above can fail");
-        let anchor = anchors(&model);
+        let anchor = anchors(model);
         let owner: Vec<u32> = anchor.iter().map(|&a| if a == NONE { 0 } else { part[a as usize] }).collect();
         for p in 0..nparts {
             let l = whole.list(p);
@@ -818,7 +987,7 @@ mod tests {
             assert_eq!(l.ghost_zone_owner, owners, "subdomain {p}'s ghost zones' owners");
         }
         for keep in [0..1, 1..3, 2..3] {
-            let some = decompose_clustered_from(&model, nparts, |_| keep.clone(), 0).expect("decomposes");
+            let some = decompose_clustered_from(model, nparts, |_| keep.clone(), 0).expect("decomposes");
             for p in keep.clone() {
                 let (a, b) = (some.list(p), whole.list(p));
                 assert_eq!(

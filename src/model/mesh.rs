@@ -336,6 +336,16 @@ pub fn structured_again(poly: &Polyhedron, target: f64) -> Option<(Vec<Vec3>, Ve
     structured_hex_with(poly, target, tiles_for, Make::Again).map(|m| (m.nodes, m.tets))
 }
 
+/// The cells of the block [`zone_block`] zones structured at `target`, along its three lattice
+/// directions, when that zoning is numbered on the lattice itself: no column tiles ([`tiles_for`]), so
+/// node `(i, j, k)` is `(i·(n₁+1) + j)·(n₂+1) + k` and the cells come in lexicographic order, six zones
+/// each in the order of [`structured_hex`]. `None` when the block is not a hexahedron or is zoned in
+/// tiles. A block with a cell zoned around a centre node (12 zones there, one node more) is zoned so too,
+/// but not only on its lattice: the caller tells it by its counts ([`crate::model::Model::lattice`]).
+pub fn lattice_cells(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
+    hex_counts(poly, target).filter(|n| !tiles_for(n[1], n[2]))
+}
+
 /// Whether [`structured_hex`] zones a block of `nv × nw` cells a layer in column tiles ([`LAYER_BYTES`]).
 fn tiles_for(nv: usize, nw: usize) -> bool {
     nv > TILE && nv * nw * 6 * STAGED_BYTES > LAYER_BYTES
@@ -616,6 +626,48 @@ mod tests {
         assert!(near as f64 >= 0.85 * spread.len() as f64, "{near} of {} gridpoints near", spread.len());
         let far = spread.iter().copied().max().unwrap_or(0);
         assert!(far <= 6 * nw * (TILE * n + 2 * TILE), "{far}");
+    }
+
+    /// A block that [`lattice_cells`] says is zoned on its lattice is: node `(i, j, k)` at id
+    /// `(i·(n₁+1) + j)·(n₂+1) + k` at the trilinear map's point, and zone `z` a tetrahedron of cell
+    /// `z / 6` (lexicographic) with its corners among that cell's. A strongly distorted hexahedron with
+    /// centre nodes has more nodes than its lattice (`Model::lattice` then refuses it).
+    #[test]
+    fn a_lattice_block_is_numbered_on_its_lattice() {
+        let boxy = Polyhedron::cuboid(Vec3::new(0.1, -0.2, 0.3), Vec3::new(0.9, 0.4, 0.8));
+        let (cut, _) = boxy.split(&Plane::through(Vec3::new(0.5, 0.1, 0.5), Vec3::new(1.0, 0.3, 0.0)), 0, 1e-9);
+        let skew = cut.expect("a part");
+        // The skewed part has cells zoned around a centre: more nodes and zones than its lattice's.
+        let n = lattice_cells(&skew, 0.13).expect("a hexahedron, not tiled");
+        let m = zone_block(&skew, 0.13, Zoning::Refine);
+        assert!(m.structured && m.nodes.len() > (n[0] + 1) * (n[1] + 1) * (n[2] + 1), "{n:?}: {}", m.nodes.len());
+        assert!(m.tets.len() > 6 * n[0] * n[1] * n[2]);
+        for (poly, target) in [(&boxy, 0.11), (&boxy, 0.2)] {
+            let n = lattice_cells(poly, target).expect("a hexahedron, not tiled");
+            let m = zone_block(poly, target, Zoning::Refine);
+            let nodes = (n[0] + 1) * (n[1] + 1) * (n[2] + 1);
+            assert_eq!((m.nodes.len(), m.tets.len()), (nodes, 6 * n[0] * n[1] * n[2]), "{n:?}");
+            let ijk = |g: u32| {
+                let g = g as usize;
+                [g / ((n[1] + 1) * (n[2] + 1)), (g / (n[2] + 1)) % (n[1] + 1), g % (n[2] + 1)]
+            };
+            for (z, t) in m.tets.iter().enumerate() {
+                let c = z / 6;
+                let cell = [c / (n[1] * n[2]), (c / n[2]) % n[1], c % n[2]];
+                for &g in t {
+                    let p = ijk(g);
+                    assert!(
+                        (0..3).all(|a| p[a] == cell[a] || p[a] == cell[a] + 1),
+                        "zone {z}: node {p:?} of cell {cell:?}"
+                    );
+                }
+            }
+            assert!((1..m.nodes.len()).all(|g| ijk(g as u32) != ijk(g as u32 - 1)), "one node a lattice point");
+        }
+        // Tiles (a layer's staged forces over 4 MB) are not the lattice's numbering.
+        let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 96.0, 96.0));
+        let n = hex_counts(&wide, 1.0).expect("a box");
+        assert_eq!(lattice_cells(&wide, 1.0).is_some(), !tiles_for(n[1], n[2]));
     }
 
     /// A side that is a whole number of cells up to round-off gets that number: two blocks cut from one

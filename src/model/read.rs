@@ -159,6 +159,15 @@ impl Model {
         tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
         Some((pos, tets))
     }
+    /// The cells of block `b`'s lattice (`mesh::lattice_cells`) when the block is zoned on it alone:
+    /// structured, not in tiles and with no cell zoned around a centre node (its counts are the
+    /// lattice's), so that its zones' cells and its gridpoints' lattice points follow from their ids.
+    pub fn lattice(&self, b: usize) -> Option<[usize; 3]> {
+        let n = mesh::lattice_cells(&self.blocks.poly[b], self.zones.remade_at(b)?)?;
+        let zones = (self.blocks.zone_start[b + 1] - self.blocks.zone_start[b]) as usize;
+        let gps = (self.blocks.gp_start[b + 1] - self.blocks.gp_start[b]) as usize;
+        (zones == 6 * n[0] * n[1] * n[2] && gps == (n[0] + 1) * (n[1] + 1) * (n[2] + 1)).then_some(n)
+    }
     /// The held positions of block `b`'s gridpoints (every one of a block not made again).
     fn held_positions(&self, b: usize) -> &[Vec3] {
         self.gridpoints.held_range(self.blocks.gp_start[b] as usize..self.blocks.gp_start[b + 1] as usize)
