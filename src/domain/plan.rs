@@ -324,22 +324,36 @@ struct LatticeClusters {
 
 impl LatticeClusters {
     /// The boxes of block `b` for clusters of about `size` zones, if it is zoned on its lattice: one
-    /// cell a side, grown a cell at a time along the directions in turn (the longest first) until a
-    /// box holds `size` zones or the block.
+    /// cell a side, grown a cell at a time along the directions in turn (the longest first) while that
+    /// brings a box's zones closer to `size` (in ratio) and the box stays inside the block.
     fn of(model: &Model, b: usize, size: f64) -> Option<Self> {
         let n = model.lattice(b)?;
+        let s = Self::box_cells(n, size);
+        Some(Self { n, s, m: [0, 1, 2].map(|a| n[a].div_ceil(s[a])) })
+    }
+    /// The cells a box along each direction of a lattice of `n` cells, for about `size` zones ([`Self::of`]).
+    fn box_cells(n: [usize; 3], size: f64) -> [usize; 3] {
         let mut s = [1usize; 3];
         let mut axes = [0, 1, 2];
         axes.sort_by_key(|&a| std::cmp::Reverse(n[a]));
-        let zones = |s: &[usize; 3]| (6 * s[0] * s[1] * s[2]) as f64;
-        while zones(&s) < size && (0..3).any(|a| s[a] < n[a]) {
+        let off = |s: &[usize; 3]| ((6 * s[0] * s[1] * s[2]) as f64 / size).ln().abs();
+        'grow: loop {
             for &a in &axes {
-                if zones(&s) < size && s[a] < n[a] {
-                    s[a] += 1;
+                let mut t = s;
+                t[a] += 1;
+                if t[a] > n[a] {
+                    continue;
                 }
+                if off(&t) >= off(&s) {
+                    break 'grow;
+                }
+                s = t;
+            }
+            if (0..3).all(|a| s[a] == n[a]) {
+                break;
             }
         }
-        Some(Self { n, s, m: [0, 1, 2].map(|a| n[a].div_ceil(s[a])) })
+        s
     }
     /// Number of clusters.
     fn count(&self) -> u32 {
@@ -927,6 +941,19 @@ mod tests {
             let bound = (parts as f64 * CLUSTERS_PER_PART).max(GRAPH_VERTICES);
             assert!((vertices / bound - 1.0).abs() < 1e-9, "{nz} zones on {parts}: {vertices} vertices");
         }
+    }
+
+    /// A lattice's boxes: the nearest (in ratio) to the clusters' zones that growing a cell at a time,
+    /// the longest direction first, reaches; never beyond the block.
+    #[test]
+    fn lattice_boxes_are_near_the_cluster_size() {
+        let boxes = |n, size| LatticeClusters::box_cells(n, size);
+        assert_eq!(boxes([50, 50, 50], 16.0), [2, 1, 1], "12 zones, nearer 16 than 24");
+        assert_eq!(boxes([50, 60, 50], 16.0), [1, 2, 1], "the longest direction first");
+        assert_eq!(boxes([50, 50, 50], 95.0), [3, 3, 2], "108 zones");
+        assert_eq!(boxes([50, 50, 50], 6.0), [1, 1, 1]);
+        assert_eq!(boxes([1, 2, 1], 1000.0), [1, 2, 1], "the whole block");
+        assert_eq!(boxes([2, 40, 1], 95.0), [2, 8, 1], "96 zones, the thin directions full");
     }
 
     /// A partition of clusters (forced on a small model) gives each subdomain the lists their
