@@ -3,11 +3,14 @@
 //!
 //! Graph: one vertex per zone and per rigid body (weight 1 + the sub-contacts anchored to it), edges for
 //! zones sharing a face and for every sub-contact (between the anchors of its two sides). From
-//! [`CLUSTER_FROM`] zones on, one vertex per cluster of zones of one block instead (`block_clusters`):
-//! about 16 zones, or more where a part would hold over [`CLUSTERS_PER_PART`] clusters, so that the graph
-//! grows with the parts and not with the zones. Each zone takes its cluster's part, found again block by
-//! block where read (`Parts`): no part is held for every zone. The partition is coarser at its
-//! boundaries, and METIS's memory, which every MPI rank spends, falls with the vertex count. Ownership: zones
+//! [`CLUSTER_FROM`] zones on, one vertex per cluster of zones of one block instead: boxes of cells of a
+//! block zoned on its own lattice (`LatticeClusters`, from the ids alone, the block not made again), the
+//! zones whose centroids share a cell of a grid in any other block (`block_clusters`). A cluster holds
+//! about 16 zones, or more where the graph would pass `GRAPH_VERTICES` and `CLUSTERS_PER_PART` a
+//! part (`cluster_zones`), so that the graph grows with the parts and not with the zones. Each zone
+//! takes its cluster's part, found again block by block where read (`Parts`): no part is held for every
+//! zone. The partition is coarser at its boundaries, and METIS's memory, which every MPI rank spends,
+//! falls with the vertex count. Ownership: zones
 //! and bodies by their METIS part; a gridpoint by the part of its anchor (the lowest-id zone containing it,
 //! or its rigid body); a sub-contact by the owner of its side-a gridpoint.
 //!

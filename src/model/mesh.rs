@@ -337,7 +337,7 @@ pub fn structured_again(poly: &Polyhedron, target: f64) -> Option<(Vec<Vec3>, Ve
 }
 
 /// The cells of the block [`zone_block`] zones structured at `target`, along its three lattice
-/// directions, when that zoning is numbered on the lattice itself: no column tiles ([`tiles_for`]), so
+/// directions, when that zoning is numbered on the lattice itself: no column tiles (`tiles_for`), so
 /// node `(i, j, k)` is `(i·(n₁+1) + j)·(n₂+1) + k` and the cells come in lexicographic order, six zones
 /// each in the order of [`structured_hex`]. `None` when the block is not a hexahedron or is zoned in
 /// tiles. A block with a cell zoned around a centre node (12 zones there, one node more) is zoned so too,

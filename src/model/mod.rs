@@ -93,8 +93,8 @@ pub struct BlockSet {
 /// positions read one gridpoint at a time — on a block face (the contacts, the joints' faces, the flow
 /// network), in a group, or the nearest to a history point — and the others are made again with its
 /// zones when its block is read ([`Model::block`], [`Model::block_positions`]). Every other block holds
-/// them all. The build adds a block's gridpoints holding only its faces' ([`GridpointSet::push_block`]),
-/// and the groups' and history points' once it has found them ([`GridpointSet::hold_also`]): no rank
+/// them all. The build adds a block's gridpoints holding only its faces' (`GridpointSet::push_block`),
+/// and the groups' and history points' once it has found them (`GridpointSet::hold_also`): no rank
 /// ever holds every gridpoint's position.
 ///
 /// Why: every MPI rank builds the model, and the positions, masses, capacities and blocks were 44 B a
@@ -191,7 +191,7 @@ impl GridpointSet {
 /// blocks' corners are held (Delaunay and refined zonings, whose making is slower than a read); a run
 /// releases those once its subdomains hold their zones and nothing later reads them
 /// ([`Model::release_zones`]). The count stays. A zone's volume and gradients follow from its corners
-/// and the reference positions ([`shape`]), its block from `zone_start` ([`Model::zone_block`]).
+/// and the reference positions ([`tetrahedron`]), its block from `zone_start` ([`Model::zone_block`]).
 ///
 /// Why: every MPI rank builds the model, and the corners were 16 B a zone of it on every rank from the
 /// build to the subdomains' assembly (1.6 GB a rank at 100 M zones); made again, the largest block's

@@ -110,7 +110,7 @@ impl Model {
         }
         best.into_iter().map(|b| b.1).collect()
     }
-    /// The reference position of gridpoint `g` (m): held ([`GridpointSet`]), or made again with its
+    /// The reference position of gridpoint `g` (m): held ([`super::GridpointSet`]), or made again with its
     /// block — for a gridpoint asked about once (the largest unbalanced force's); a reader of many goes a
     /// block at a time ([`Model::block_positions`]).
     pub fn position(&self, g: u32) -> Vec3 {
