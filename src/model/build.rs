@@ -243,6 +243,8 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                     })
                     .collect();
                 m.blocks.face_tris.push(tris);
+                let width = (0..poly.faces.len()).map(|f| poly.volume() / poly.face_area_centroid(f).0).collect();
+                m.blocks.face_width.push(width);
                 m.zones.push_block(&[], None);
             } else {
                 m.blocks.body.push(NONE);
@@ -251,13 +253,28 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                 let mut on_face = vec![!mesh.structured; mesh.nodes.len()];
                 mesh.face_tris.iter().flatten().flatten().for_each(|&k| on_face[k as usize] = true);
                 m.gridpoints.push_block(&mesh.nodes, |k| on_face[k]);
-                drop(on_face);
+                // The volume of the zone on each face triangle (its corners sorted: a face triangle is a
+                // face of exactly one zone, one with three corners on the faces), for `face_width`.
+                let on_tri = |t: &[u32; 3]| {
+                    let mut key = *t;
+                    key.sort_unstable();
+                    key
+                };
+                let mut tri_volume: HashMap<[u32; 3], f64> =
+                    mesh.face_tris.iter().flatten().map(|t| (on_tri(t), f64::NAN)).collect();
                 let mut tets = Vec::with_capacity(mesh.tets.len());
                 for t in &mesh.tets {
                     let x = t.map(|k| mesh.nodes[k as usize]);
                     // The masses and capacities are summed from these zones where read (`Model::lumped`).
-                    super::tetrahedron(x)
+                    let (volume, _) = super::tetrahedron(x)
                         .ok_or_else(|| PathError::new("model.zone_size", "zoning produced a degenerate tetrahedron"))?;
+                    if t.iter().filter(|&&k| on_face[k as usize]).count() >= 3 {
+                        for key in super::tet_faces(*t) {
+                            if let Some(v) = tri_volume.get_mut(&key) {
+                                *v = volume;
+                            }
+                        }
+                    }
                     let angle = super::quality::min_dihedral(&mesh.nodes, t);
                     if angle < flattest.0 {
                         flattest = (angle, m.zones.len() + tets.len(), b, super::centroid(x));
@@ -265,6 +282,19 @@ pub fn build(scenario: &Scenario) -> Result<Model, PathError> {
                     tets.push(t.map(|k| gp0 + k));
                 }
                 m.zones.push_block(&tets, mesh.structured.then_some(zone_of(poly)));
+                let width = |tris: &Vec<[u32; 3]>| {
+                    let mut w = f64::INFINITY;
+                    for t in tris {
+                        if let Some(&v) = tri_volume.get(&on_tri(t)).filter(|v| !v.is_nan()) {
+                            let p = t.map(|k| mesh.nodes[k as usize]);
+                            let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+                            w = w.min(3.0 * v / a);
+                        }
+                    }
+                    w
+                };
+                m.blocks.face_width.push(mesh.face_tris.iter().map(width).collect());
+                drop((on_face, tri_volume));
                 let tris = mesh
                     .face_tris
                     .iter()

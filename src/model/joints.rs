@@ -6,58 +6,13 @@
 use super::*;
 use crate::laws::joint::spec::{KeyValue, RockInput};
 use crate::scenario::{JointSpec, PathError, Scenario};
-use std::collections::HashMap;
-
-/// Smallest zone width normal to a contact face: `3V/A` of the tetrahedra with a face on it (deformable),
-/// or block volume over face area (rigid).
-fn min_zone_width(m: &Model, block: u32, face: u32, tet_of_tri: &HashMap<[u32; 3], f64>) -> f64 {
-    let b = block as usize;
-    if m.blocks.rigid[b] {
-        let p = &m.blocks.poly[b];
-        return p.volume() / p.face_area_centroid(face as usize).0;
-    }
-    let mut w = f64::INFINITY;
-    for t in &m.blocks.face_tris[b][face as usize] {
-        let mut key = *t;
-        key.sort_unstable();
-        if let Some(&v) = tet_of_tri.get(&key).filter(|v| !v.is_nan()) {
-            let p: Vec<Vec3> = t.iter().map(|&i| m.position(i)).collect();
-            let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
-            w = w.min(3.0 * v / a);
-        }
-    }
-    w
-}
 
 pub(super) fn resolve_joints(m: &mut Model, scenario: &Scenario) -> Result<(), PathError> {
-    // The volume of the zone on each boundary triangle of a contact face (sorted gridpoint ids; a
-    // block's gridpoints are its own, so a boundary triangle is a face of exactly one zone). Only those
-    // triangles are keys: a map of every zone face (four a zone) was 80 B per zone, the model build's peak.
-    let mut tet_of_tri: HashMap<[u32; 3], f64> = HashMap::new();
-    for c in 0..m.contacts.a.len() {
-        for (b, f) in [m.contacts.a[c], m.contacts.b[c]] {
-            if m.blocks.rigid[b as usize] {
-                continue;
-            }
-            for t in &m.blocks.face_tris[b as usize][f as usize] {
-                let mut key = *t;
-                key.sort_unstable();
-                tet_of_tri.insert(key, f64::NAN);
-            }
-        }
-    }
-    m.each_zone(|_, n, x| {
-        for key in tet_faces(n) {
-            if let Some(at) = tet_of_tri.get_mut(&key) {
-                *at = crate::model::tetrahedron(x).unwrap_or_default().0;
-            }
-        }
-    });
     let mut dz = vec![f64::INFINITY; scenario.joints.len()];
     for c in 0..m.contacts.a.len() {
         let j = m.contacts.joint[c] as usize;
         for (b, f) in [m.contacts.a[c], m.contacts.b[c]] {
-            dz[j] = dz[j].min(min_zone_width(m, b, f, &tet_of_tri));
+            dz[j] = dz[j].min(m.blocks.face_width[b as usize][f as usize]);
         }
     }
     for (i, j) in scenario.joints.iter().enumerate() {

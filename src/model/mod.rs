@@ -83,6 +83,10 @@ pub struct BlockSet {
     pub face_tris: Vec<Vec<Vec<[u32; 3]>>>,
     /// Whether each face of each block touches a contact.
     pub face_in_contact: Vec<Vec<bool>>,
+    /// The smallest zone width normal to each face of each block (m): `3V/A` over the zones with a
+    /// triangle on the face (deformable; found as the block is zoned), or the block's volume over the
+    /// face's area (rigid). The joints' default stiffness reads it (eq 2.9).
+    pub face_width: Vec<Vec<f64>>,
 }
 
 /// Gridpoints: zone corners of deformable blocks and vertices of rigid blocks, and their reference
