@@ -351,23 +351,11 @@ fn tiles_for(nv: usize, nw: usize) -> bool {
     nv > TILE && nv * nw * 6 * STAGED_BYTES > LAYER_BYTES
 }
 
-/// [`structured_hex`] with the choice of tiles given.
-fn structured_hex_with(
-    poly: &Polyhedron,
-    target: f64,
-    tiles: fn(usize, usize) -> bool,
-    make: Make,
-) -> Option<BlockMesh> {
-    if target <= 0.0 {
-        return None;
-    }
-    let c = hex_corners(poly)?;
+/// The lattice points of a hexahedral block of corners `c` ([`hex_corners`]) and `n` cells, node
+/// `(i, j, k)` at `(i·(n₁+1) + j)·(n₂+1) + k`: the trilinear map of the corners.
+fn lattice_points(poly: &Polyhedron, c: &[[[usize; 2]; 2]; 2], n: [usize; 3], nodes: &mut Vec<Vec3>) {
     let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
-    let n = hex_counts(poly, target)?;
-    let eps = 1e-9 * poly.radius();
     let (nu, nv, nw) = (n[0], n[1], n[2]);
-    let id = |i: usize, j: usize, k: usize| ((i * (nv + 1) + j) * (nw + 1) + k) as u32;
-    let mut nodes = Vec::with_capacity((nu + 1) * (nv + 1) * (nw + 1) + nu * nv * nw);
     for i in 0..=nu {
         for j in 0..=nv {
             for k in 0..=nw {
@@ -384,6 +372,34 @@ fn structured_hex_with(
             }
         }
     }
+}
+
+/// The nodes of a block zoned on its lattice alone ([`lattice_cells`], and no cell around a centre
+/// node: `Model::lattice`), made without its zones: [`structured_again`]'s nodes.
+pub fn lattice_nodes(poly: &Polyhedron, target: f64) -> Option<Vec<Vec3>> {
+    let (c, n) = (hex_corners(poly)?, lattice_cells(poly, target)?);
+    let mut nodes = Vec::with_capacity((n[0] + 1) * (n[1] + 1) * (n[2] + 1));
+    lattice_points(poly, &c, n, &mut nodes);
+    Some(nodes)
+}
+
+/// [`structured_hex`] with the choice of tiles given.
+fn structured_hex_with(
+    poly: &Polyhedron,
+    target: f64,
+    tiles: fn(usize, usize) -> bool,
+    make: Make,
+) -> Option<BlockMesh> {
+    if target <= 0.0 {
+        return None;
+    }
+    let c = hex_corners(poly)?;
+    let n = hex_counts(poly, target)?;
+    let eps = 1e-9 * poly.radius();
+    let (nu, nv, nw) = (n[0], n[1], n[2]);
+    let id = |i: usize, j: usize, k: usize| ((i * (nv + 1) + j) * (nw + 1) + k) as u32;
+    let mut nodes = Vec::with_capacity((nu + 1) * (nv + 1) * (nw + 1) + nu * nv * nw);
+    lattice_points(poly, &c, n, &mut nodes);
     let mut tets = Vec::with_capacity(6 * nu * nv * nw);
     let tiled = tiles(nv, nw);
     for (i, j) in columns(nu, nv, if tiled { TILE } else { nu.max(nv) }) {
@@ -664,6 +680,7 @@ mod tests {
             }
             assert!((1..m.nodes.len()).all(|g| ijk(g as u32) != ijk(g as u32 - 1)), "one node a lattice point");
         }
+        assert_eq!(lattice_nodes(&boxy, 0.11), Some(zone_block(&boxy, 0.11, Zoning::Refine).nodes), "the nodes alone");
         // Tiles (a layer's staged forces over 4 MB) are not the lattice's numbering.
         let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 96.0, 96.0));
         let n = hex_counts(&wide, 1.0).expect("a box");

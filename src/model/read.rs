@@ -199,6 +199,13 @@ impl Model {
     /// The reference positions of block `b`'s gridpoints, in order: made again (the positions of
     /// [`Model::block`]) or held; also after [`Model::release_zones`].
     pub fn block_positions(&self, b: usize) -> Cow<'_, [Vec3]> {
+        if self.lattice(b).is_some() {
+            // A block zoned on its lattice alone: its nodes, without its zones (`mesh::lattice_nodes`).
+            let remade = self.zones.remade_at(b).and_then(|t| mesh::lattice_nodes(&self.blocks.poly[b], t));
+            if let Some(pos) = remade {
+                return pos.into();
+            }
+        }
         self.made_again(b).map_or_else(|| self.held_positions(b).into(), |m| m.0.into())
     }
     /// Calls `f(z, corners, x)` for every zone in ascending order (`x` its corners' reference
