@@ -224,13 +224,38 @@ impl<'a> ZonesAround<'a> {
     }
 }
 
-/// The sub-contacts around every gridpoint (its node and its targets), in CSR form, ids ascending.
-fn subcontacts_around(model: &Model) -> (Vec<u32>, Vec<u32>) {
-    let sc = &model.subcontacts;
-    around(model.gridpoints.len(), sc.node.len(), |k, put| {
-        put(sc.node[k]);
-        sc.target[k].iter().for_each(|&t| put(t));
-    })
+/// The sub-contacts around every gridpoint (its node and its targets), ids ascending: in CSR form over
+/// the gridpoints that have any (the faces'), found by binary search, so that nothing is held for every
+/// gridpoint.
+struct SubcontactsAround {
+    /// The gridpoints with a sub-contact around them, ascending.
+    at: Vec<u32>,
+    /// Offsets into `items` of each of `at`, and one past the last.
+    start: Vec<u32>,
+    /// The sub-contacts around each.
+    items: Vec<u32>,
+}
+
+impl SubcontactsAround {
+    fn new(model: &Model) -> Self {
+        let sc = &model.subcontacts;
+        let mut at: Vec<u32> = sc.node.iter().chain(sc.target.iter().flatten()).copied().collect();
+        at.sort_unstable();
+        at.dedup();
+        let index = |g: u32| at.partition_point(|&a| a < g) as u32;
+        let (start, items) = around(at.len(), sc.node.len(), |k, put| {
+            put(index(sc.node[k]));
+            sc.target[k].iter().for_each(|&t| put(index(t)));
+        });
+        Self { at, start, items }
+    }
+    /// The sub-contacts around gridpoint `g`.
+    fn of(&self, g: u32) -> &[u32] {
+        match self.at.binary_search(&g) {
+            Ok(i) => &self.items[self.start[i] as usize..self.start[i + 1] as usize],
+            Err(_) => &[],
+        }
+    }
 }
 
 /// The items around each of `n` vertices in CSR form (offsets, then item ids ascending, an item once
@@ -593,8 +618,7 @@ fn decompose_clustered_from(
     let nsc = sc.node.len();
     // Gridpoint → zones (a block at a time) and gridpoint → sub-contacts adjacency, in global order.
     let mut gz = ZonesAround::new(model);
-    let (gs_start, gs) = subcontacts_around(model);
-    let of = |start: &[u32], g: u32| start[g as usize] as usize..start[g as usize + 1] as usize;
+    let gs = SubcontactsAround::new(model);
     let kept = |p: u32| keep.contains(&(p as usize));
     let mut lists = vec![Lists::default(); keep.len()];
     let at = |p: u32| p as usize - keep.start;
@@ -669,7 +693,7 @@ fn decompose_clustered_from(
                 foreign[at(p)].push((z, q));
             }
         }
-        for &k in &gs[of(&gs_start, g)] {
+        for &k in gs.of(g) {
             put(gp_owner[sc.node[k as usize] as usize]);
             sc.target[k as usize].iter().for_each(|&t| put(gp_owner[t as usize]));
         }
@@ -692,7 +716,7 @@ fn decompose_clustered_from(
         zones.extend_from_slice(&l.ghost_zones);
         let mut scs: Vec<u32> = l.owned_sc.clone();
         for &g in &l.owned_gp {
-            scs.extend_from_slice(&gs[of(&gs_start, g)]);
+            scs.extend_from_slice(gs.of(g));
         }
         zones.sort_unstable();
         zones.dedup();
