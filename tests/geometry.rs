@@ -87,6 +87,8 @@ fn check_zoned(m: &Model, zoned: f64) {
 fn zones_are_the_builds(m: &Model) -> (usize, usize) {
     let mut mass = vec![0.0f64; m.gridpoints.len()];
     let mut count = 0;
+    let mut whole: Vec<([u32; 4], [granite::model::geometry::Vec3; 4])> = Vec::with_capacity(m.zones.len());
+    m.each_zone(|_, n, x| whole.push((n, x)));
     m.each_zone(|z, n, x| {
         assert_eq!(z, count, "zones in order");
         count += 1;
@@ -123,6 +125,24 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
         );
     });
     assert_eq!(seen, mass.len());
+    // A block's middle third of zones, and of gridpoints, read alone (a lattice block's slab of cells,
+    // `mesh::lattice_slab`; any other block whole) give the whole block's corners, positions and masses.
+    for b in 0..m.blocks.poly.len() {
+        let third = |r: std::ops::Range<u32>| {
+            let n = r.end - r.start;
+            (r.start + n / 3..r.start + (2 * n).div_ceil(3).max(n / 3 + 1).min(n)).collect::<Vec<u32>>()
+        };
+        let zones = third(m.blocks.zone_start[b]..m.blocks.zone_start[b + 1]);
+        m.zones_of(&zones, |i, n, x| {
+            assert_eq!((n, x), whole[zones[i] as usize], "block {b}'s zone {} read alone", zones[i]);
+        });
+        let gps = third(m.blocks.gp_start[b]..m.blocks.gp_start[b + 1]);
+        m.lumped_of(&gps, |i, x, lm, _| {
+            let g = gps[i];
+            assert_eq!(lm.to_bits(), mass[g as usize].to_bits(), "block {b}'s gridpoint {g}'s mass read alone");
+            assert_eq!(x, m.position(g), "block {b}'s gridpoint {g}'s position read alone");
+        });
+    }
     // A structured zoning fills its block exactly (a Delaunay one may leave slivers of the hull out).
     for b in (0..m.blocks.poly.len()).filter(|&b| m.zones.remade_at(b).is_some()) {
         let want = m.blocks.poly[b].volume();

@@ -354,9 +354,20 @@ fn tiles_for(nv: usize, nw: usize) -> bool {
 /// The lattice points of a hexahedral block of corners `c` ([`hex_corners`]) and `n` cells, node
 /// `(i, j, k)` at `(i·(n₁+1) + j)·(n₂+1) + k`: the trilinear map of the corners.
 fn lattice_points(poly: &Polyhedron, c: &[[[usize; 2]; 2]; 2], n: [usize; 3], nodes: &mut Vec<Vec3>) {
+    lattice_points_in(poly, c, n, 0..n[0] + 1, nodes);
+}
+
+/// [`lattice_points`] of the node layers `i ∈ layers` alone.
+fn lattice_points_in(
+    poly: &Polyhedron,
+    c: &[[[usize; 2]; 2]; 2],
+    n: [usize; 3],
+    layers: std::ops::Range<usize>,
+    nodes: &mut Vec<Vec3>,
+) {
     let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
     let (nu, nv, nw) = (n[0], n[1], n[2]);
-    for i in 0..=nu {
+    for i in layers {
         for j in 0..=nv {
             for k in 0..=nw {
                 let (s, t, r) = (i as f64 / nu as f64, j as f64 / nv as f64, k as f64 / nw as f64);
@@ -381,6 +392,72 @@ pub fn lattice_nodes(poly: &Polyhedron, target: f64) -> Option<Vec<Vec3>> {
     let mut nodes = Vec::with_capacity((n[0] + 1) * (n[1] + 1) * (n[2] + 1));
     lattice_points(poly, &c, n, &mut nodes);
     Some(nodes)
+}
+
+/// The six path (Kuhn) tetrahedra of the cell of corner ids `cid` (`cid[a][b][c]`, the corner at bits
+/// `(a, b, c)` along the lattice's directions; positions `nodes[id]`) when its face quads' splits
+/// (through each quad's lexicographically smallest corner) admit a main diagonal, else those splits.
+fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Result<[[u32; 4]; 6], [[[u32; 3]; 2]; 6]> {
+    let h = |a: usize, b: usize, cc: usize| cid[a][b][cc];
+    let quads = [
+        [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
+        [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
+        [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
+        [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
+        [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
+        [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
+    ];
+    let splits = quads.map(|q| split_quad(q, nodes, eps));
+    let Some(a) = kuhn_corner(&splits, &h) else { return Err(splits) };
+    // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
+    let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    Ok(orders.map(|order| {
+        let mut bits = a;
+        let mut t = [h(bits[0], bits[1], bits[2]); 4];
+        for (s, &axis) in order.iter().enumerate() {
+            bits[axis] ^= 1;
+            t[s + 1] = h(bits[0], bits[1], bits[2]);
+        }
+        t
+    }))
+}
+
+/// The nodes and zones of the cells `i ∈ cells` (along the lattice's first direction) of a block zoned
+/// on its lattice alone (`Model::lattice`), as [`structured_again`] makes them: the slab's nodes, the
+/// first of them node `first`, and its cells' zones in order, their corners in the block's node ids.
+/// `None` when a cell of the slab is not six path tetrahedra (the block is not zoned on its lattice).
+pub fn lattice_slab(
+    poly: &Polyhedron,
+    target: f64,
+    cells: std::ops::Range<usize>,
+) -> Option<(u32, Vec<Vec3>, Vec<[u32; 4]>)> {
+    let (c, n) = (hex_corners(poly)?, lattice_cells(poly, target)?);
+    let eps = 1e-9 * poly.radius();
+    let (i0, i1) = (cells.start.min(n[0]), cells.end.min(n[0]));
+    let layer = (n[1] + 1) * (n[2] + 1);
+    let mut nodes = Vec::with_capacity((i1 + 1 - i0) * layer);
+    lattice_points_in(poly, &c, n, i0..i1 + 1, &mut nodes);
+    // Ids from the slab's first node while its cells are made (`nodes` is the slab's), the block's after.
+    let id = |i: usize, j: usize, k: usize| (((i - i0) * (n[1] + 1) + j) * (n[2] + 1) + k) as u32;
+    let mut tets = Vec::with_capacity(6 * (i1 - i0) * n[1] * n[2]);
+    for i in i0..i1 {
+        for j in 0..n[1] {
+            for k in 0..n[2] {
+                let cid = std::array::from_fn(|a| {
+                    std::array::from_fn(|b| std::array::from_fn(|cc| id(i + a, j + b, k + cc)))
+                });
+                tets.extend_from_slice(&kuhn_cell(&cid, &nodes, eps).ok()?);
+            }
+        }
+    }
+    let first = (i0 * layer) as u32;
+    for t in &mut tets {
+        if tet_volume(&nodes, t) < 0.0 {
+            t.swap(1, 2);
+        }
+        *t = t.map(|g| g + first);
+    }
+    Some((first, nodes, tets))
 }
 
 /// [`structured_hex`] with the choice of tiles given.
@@ -408,28 +485,13 @@ fn structured_hex_with(
             let cid: [[[u32; 2]; 2]; 2] =
                 std::array::from_fn(|a| std::array::from_fn(|b| std::array::from_fn(|cc| id(i + a, j + b, k + cc))));
             let h = |a: usize, b: usize, cc: usize| cid[a][b][cc];
-            let quads = [
-                [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
-                [h(1, 0, 0), h(1, 1, 0), h(1, 1, 1), h(1, 0, 1)],
-                [h(0, 0, 0), h(1, 0, 0), h(1, 0, 1), h(0, 0, 1)],
-                [h(0, 1, 0), h(1, 1, 0), h(1, 1, 1), h(0, 1, 1)],
-                [h(0, 0, 0), h(1, 0, 0), h(1, 1, 0), h(0, 1, 0)],
-                [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
-            ];
-            let splits = quads.map(|q| split_quad(q, &nodes, eps));
-            if let Some(a) = kuhn_corner(&splits, &h) {
-                // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
-                for order in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
-                    let mut bits = a;
-                    let mut t = [h(bits[0], bits[1], bits[2]); 4];
-                    for (s, &axis) in order.iter().enumerate() {
-                        bits[axis] ^= 1;
-                        t[s + 1] = h(bits[0], bits[1], bits[2]);
-                    }
-                    tets.push(t);
+            let splits = match kuhn_cell(&cid, &nodes, eps) {
+                Ok(six) => {
+                    tets.extend_from_slice(&six);
+                    continue;
                 }
-                continue;
-            }
+                Err(splits) => splits,
+            };
             let centre = nodes.len() as u32;
             let mut cp = Vec3::zeros();
             for a in 0..2 {
@@ -681,6 +743,17 @@ mod tests {
             assert!((1..m.nodes.len()).all(|g| ijk(g as u32) != ijk(g as u32 - 1)), "one node a lattice point");
         }
         assert_eq!(lattice_nodes(&boxy, 0.11), Some(zone_block(&boxy, 0.11, Zoning::Refine).nodes), "the nodes alone");
+        // A slab of cells is the whole zoning's slab: its nodes and zones, bit for bit.
+        let whole = zone_block(&boxy, 0.11, Zoning::Refine);
+        let n = lattice_cells(&boxy, 0.11).expect("a lattice");
+        let (layer, cells) = ((n[1] + 1) * (n[2] + 1), 6 * n[1] * n[2]);
+        for r in [0..1, 2..4, n[0] - 1..n[0], 0..n[0]] {
+            let (first, nodes, tets) = lattice_slab(&boxy, 0.11, r.clone()).expect("a lattice block");
+            assert_eq!(first as usize, r.start * layer);
+            assert_eq!(nodes, whole.nodes[r.start * layer..(r.end + 1) * layer], "slab {r:?}'s nodes");
+            assert_eq!(tets, whole.tets[r.start * cells..r.end * cells], "slab {r:?}'s zones");
+        }
+        assert!(lattice_slab(&skew, 0.13, 0..n[0]).is_none(), "a block with centre nodes has no slabs");
         // Tiles (a layer's staged forces over 4 MB) are not the lattice's numbering.
         let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 96.0, 96.0));
         let n = hex_counts(&wide, 1.0).expect("a box");

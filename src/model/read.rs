@@ -10,12 +10,13 @@ use super::{mesh, tet_volume, Model};
 use std::borrow::Cow;
 
 /// Calls `f(i, ids[i], block, data)` for each `i` in ascending order of `ids[i]` (`i` in any order when
-/// `ids` is not sorted), with `data = fetch(block)` made once for each run of ids in one block
-/// (`block_of` of an id): the zones or the lumped masses of a block, which are made when read.
+/// `ids` is not sorted), with `data = fetch(block, first, last)` made once for each run of ids in one
+/// block (`block_of` of an id; `first` and `last` the run's smallest and largest id): the zones or the
+/// lumped masses of a block, or of the slab of it that holds those ids, which are made when read.
 fn by_block<T>(
     ids: &[u32],
     block_of: impl Fn(usize) -> u32,
-    fetch: impl Fn(usize) -> T,
+    fetch: impl Fn(usize, usize, usize) -> T,
     mut f: impl FnMut(usize, usize, usize, &T),
 ) {
     let sorted: Option<Vec<u32>> = (!ids.is_sorted()).then(|| {
@@ -29,7 +30,11 @@ fn by_block<T>(
         let (i, id) = (at(k), ids[at(k)] as usize);
         let b = block_of(id) as usize;
         if held.as_ref().is_none_or(|h| h.0 != b) {
-            held = Some((b, fetch(b)));
+            let mut last = k;
+            while last + 1 < ids.len() && block_of(ids[at(last + 1)] as usize) as usize == b {
+                last += 1;
+            }
+            held = Some((b, fetch(b, id, ids[at(last)] as usize)));
         }
         if let Some((_, data)) = &held {
             f(i, id, b, data);
@@ -52,9 +57,11 @@ impl Clone for LastMade {
 /// One block's gridpoints and zones as read ([`Model::block`]).
 #[derive(Default)]
 pub struct BlockView<'a> {
-    /// The block's first gridpoint.
+    /// The first gridpoint held (the block's, or a slab's: [`Model::block`] holds the whole block).
     pub g0: u32,
-    /// Reference positions of its gridpoints (m), in order: `pos[g - g0]` is gridpoint `g`'s.
+    /// The first zone held, likewise: `zones[z - z0]` is zone `z`'s corners.
+    pub z0: u32,
+    /// Reference positions of the gridpoints held (m), in order: `pos[g - g0]` is gridpoint `g`'s.
     pub pos: Cow<'a, [Vec3]>,
     /// Its zones' corners (global ids), in zone order.
     pub zones: Cow<'a, [[u32; 4]]>,
@@ -138,7 +145,7 @@ impl Model {
         by_block(
             ids,
             |g| self.gp_block(g),
-            |b| self.block_positions(b),
+            |b, _, _| self.block_positions(b),
             |i, g, b, pos| {
                 f(i, pos[g - self.blocks.gp_start[b] as usize]);
             },
@@ -190,11 +197,44 @@ impl Model {
     /// Block `b`'s gridpoints' reference positions and its zones, made once: made again from the block
     /// when its zoning is structured, else held.
     pub fn block(&self, b: usize) -> BlockView<'_> {
-        let g0 = self.blocks.gp_start[b];
+        let (g0, z0) = (self.blocks.gp_start[b], self.blocks.zone_start[b]);
         match self.made_again(b) {
-            Some((pos, zones)) => BlockView { g0, pos: pos.into(), zones: zones.into() },
-            None => BlockView { g0, pos: self.held_positions(b).into(), zones: self.held_zones(b).into() },
+            Some((pos, zones)) => BlockView { g0, z0, pos: pos.into(), zones: zones.into() },
+            None => BlockView { g0, z0, pos: self.held_positions(b).into(), zones: self.held_zones(b).into() },
         }
+    }
+    /// Block `b`'s cells `cells` (along its lattice's first direction) when it is zoned on its lattice
+    /// alone: their zones and the gridpoints at their corners (`mesh::lattice_slab`, the zoning's own
+    /// cells); else the whole block ([`Model::block`]).
+    fn slab(&self, b: usize, cells: impl FnOnce([usize; 3]) -> std::ops::Range<usize>) -> BlockView<'_> {
+        let slab = self.lattice(b).and_then(|n| {
+            let cells = cells(n);
+            let cell_zones = (6 * n[1] * n[2]) as u32;
+            let (first, pos, zones) =
+                mesh::lattice_slab(&self.blocks.poly[b], self.zones.remade_at(b)?, cells.clone())?;
+            let g0 = self.blocks.gp_start[b];
+            let zones = zones.into_iter().map(|t| t.map(|g| g + g0)).collect::<Vec<_>>();
+            let z0 = self.blocks.zone_start[b] + cells.start as u32 * cell_zones;
+            Some(BlockView { g0: g0 + first, z0, pos: pos.into(), zones: zones.into() })
+        });
+        slab.unwrap_or_else(|| self.block(b))
+    }
+    /// The part of block `b` that holds its zones `first..=last` ([`Model::slab`]).
+    fn slab_of_zones(&self, b: usize, first: usize, last: usize) -> BlockView<'_> {
+        let z0 = self.blocks.zone_start[b] as usize;
+        self.slab(b, |n| {
+            let layer = 6 * n[1] * n[2];
+            (first - z0) / layer..(last - z0) / layer + 1
+        })
+    }
+    /// The part of block `b` that holds every zone around its gridpoints `first..=last` and their
+    /// positions ([`Model::slab`]): the lumped masses of those gridpoints summed over it are the block's.
+    fn slab_of_gridpoints(&self, b: usize, first: usize, last: usize) -> BlockView<'_> {
+        let g0 = self.blocks.gp_start[b] as usize;
+        self.slab(b, |n| {
+            let layer = (n[1] + 1) * (n[2] + 1);
+            ((first - g0) / layer).saturating_sub(1)..((last - g0) / layer + 1).min(n[0])
+        })
     }
     /// The reference positions of block `b`'s gridpoints, in order: made again (the positions of
     /// [`Model::block`]) or held; also after [`Model::release_zones`].
@@ -226,9 +266,9 @@ impl Model {
         by_block(
             ids,
             |z| self.zone_block(z),
-            |b| self.block(b),
-            |i, z, b, view| {
-                let n = view.zones[z - self.blocks.zone_start[b] as usize];
+            |b, first, last| self.slab_of_zones(b, first, last),
+            |i, z, _, view| {
+                let n = view.zones[z - view.z0 as usize];
                 f(i, n, view.corners(n));
             },
         );
@@ -260,13 +300,13 @@ impl Model {
         by_block(
             ids,
             |g| self.gp_block(g),
-            |b| {
-                let view = self.block(b);
+            |b, first, last| {
+                let view = self.slab_of_gridpoints(b, first, last);
                 let l = self.lumped_in(&view);
                 (view, l)
             },
-            |i, g, b, (view, l)| {
-                let k = g - self.blocks.gp_start[b] as usize;
+            |i, g, _, (view, l)| {
+                let k = g - view.g0 as usize;
                 f(i, view.pos[k], l.mass[k], l.capacity[k]);
             },
         );
