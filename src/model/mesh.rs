@@ -394,10 +394,18 @@ pub fn lattice_nodes(poly: &Polyhedron, target: f64) -> Option<Vec<Vec3>> {
     Some(nodes)
 }
 
+/// How a structured cell is zoned ([`kuhn_cell`]).
+enum Cell {
+    /// Its six path tetrahedra.
+    Kuhn([[u32; 4]; 6]),
+    /// Its face quads' splits, which admit no main diagonal (zoned around a centre node).
+    Split([[[u32; 3]; 2]; 6]),
+}
+
 /// The six path (Kuhn) tetrahedra of the cell of corner ids `cid` (`cid[a][b][c]`, the corner at bits
 /// `(a, b, c)` along the lattice's directions; positions `nodes[id]`) when its face quads' splits
 /// (through each quad's lexicographically smallest corner) admit a main diagonal, else those splits.
-fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Result<[[u32; 4]; 6], [[[u32; 3]; 2]; 6]> {
+fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Cell {
     let h = |a: usize, b: usize, cc: usize| cid[a][b][cc];
     let quads = [
         [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
@@ -408,10 +416,10 @@ fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Result<[[u32
         [h(0, 0, 1), h(1, 0, 1), h(1, 1, 1), h(0, 1, 1)],
     ];
     let splits = quads.map(|q| split_quad(q, nodes, eps));
-    let Some(a) = kuhn_corner(&splits, &h) else { return Err(splits) };
+    let Some(a) = kuhn_corner(&splits, &h) else { return Cell::Split(splits) };
     // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
     let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
-    Ok(orders.map(|order| {
+    Cell::Kuhn(orders.map(|order| {
         let mut bits = a;
         let mut t = [h(bits[0], bits[1], bits[2]); 4];
         for (s, &axis) in order.iter().enumerate() {
@@ -446,7 +454,8 @@ pub fn lattice_slab(
                 let cid = std::array::from_fn(|a| {
                     std::array::from_fn(|b| std::array::from_fn(|cc| id(i + a, j + b, k + cc)))
                 });
-                tets.extend_from_slice(&kuhn_cell(&cid, &nodes, eps).ok()?);
+                let Cell::Kuhn(six) = kuhn_cell(&cid, &nodes, eps) else { return None };
+                tets.extend_from_slice(&six);
             }
         }
     }
@@ -486,11 +495,11 @@ fn structured_hex_with(
                 std::array::from_fn(|a| std::array::from_fn(|b| std::array::from_fn(|cc| id(i + a, j + b, k + cc))));
             let h = |a: usize, b: usize, cc: usize| cid[a][b][cc];
             let splits = match kuhn_cell(&cid, &nodes, eps) {
-                Ok(six) => {
+                Cell::Kuhn(six) => {
                     tets.extend_from_slice(&six);
                     continue;
                 }
-                Err(splits) => splits,
+                Cell::Split(splits) => splits,
             };
             let centre = nodes.len() as u32;
             let mut cp = Vec3::zeros();
