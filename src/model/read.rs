@@ -1,6 +1,7 @@
 //! The model read a block at a time. A block zoned structured holds neither its zones' corners nor
 //! most of its gridpoints' positions (`ZoneSet`, `GridpointSet`): they are made again from the block
-//! where read ([`Model::block`]), the build's own zoning, so the same bits. Readers of many zones or
+//! where read ([`Model::block`]), the build's own zoning, so the same bits; a block zoned on its lattice
+//! alone ([`Model::lattice`]) by the slab of cells that holds the ids asked (`mesh::lattice_slab`). Readers of many zones or
 //! gridpoints go a block at a time (`each_zone`, `zones_of`, `positions_of`, `lumped_of`, each making a
 //! block once for a run of ids in it); [`Model::position`] serves one gridpoint. The lumped masses and
 //! heat capacities (kg, J/K) are summed here from the zones (`Model::lumped`), as the build summed them.
