@@ -178,15 +178,30 @@ fn block_face_pairs(around: &mut ZonesAround, b: usize, mut pair: impl FnMut(usi
 struct ZonesAround<'a> {
     model: &'a Model,
     block: usize,
-    /// The held block (`Model::block`).
+    /// The held block (`Model::block`), or the slab of a lattice block around the gridpoints asked.
     view: BlockView<'a>,
     start: Vec<u32>,
     around: Vec<u32>,
+    /// The first and last gridpoint that will be asked about in each block, when known: a lattice
+    /// block is then held by the slab of cells around them (`Model::slab_of_gridpoints`).
+    spans: Option<Vec<(u32, u32)>>,
 }
 
 impl<'a> ZonesAround<'a> {
     fn new(model: &'a Model) -> Self {
-        Self { model, block: usize::MAX, view: BlockView::default(), start: Vec::new(), around: Vec::new() }
+        Self {
+            model,
+            block: usize::MAX,
+            view: BlockView::default(),
+            start: Vec::new(),
+            around: Vec::new(),
+            spans: None,
+        }
+    }
+
+    /// [`ZonesAround::new`] asked only about gridpoints in `spans[b]` (first, last) of each block `b`.
+    fn within(model: &'a Model, spans: Vec<(u32, u32)>) -> Self {
+        Self { spans: Some(spans), ..Self::new(model) }
     }
 
     /// Forms block `b`'s lists, unless they are the ones held.
@@ -194,26 +209,28 @@ impl<'a> ZonesAround<'a> {
         if b == self.block {
             return;
         }
-        let (gp, zs) = (&self.model.blocks.gp_start, &self.model.blocks.zone_start);
-        let (g0, z0) = (gp[b], zs[b] as usize);
-        self.view = self.model.block(b);
+        self.view = match self.spans.as_ref().map(|s| s[b]).filter(|s| s.0 <= s.1) {
+            Some((first, last)) => self.model.slab_of_gridpoints(b, first as usize, last as usize),
+            None => self.model.block(b),
+        };
+        let (g0, z0) = (self.view.g0, self.view.z0);
         let nodes = &self.view.zones;
         (self.start, self.around) =
-            around((gp[b + 1] - g0) as usize, nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g - g0)));
-        self.around.iter_mut().for_each(|z| *z += z0 as u32);
+            around(self.view.pos.len(), nodes.len(), |z, put| nodes[z].iter().for_each(|&g| put(g - g0)));
+        self.around.iter_mut().for_each(|z| *z += z0);
         self.block = b;
     }
 
     /// The corners of zone `z`, one of the held block's (one around a gridpoint asked about last).
     fn corners(&self, z: u32) -> [u32; 4] {
-        self.view.zones[z as usize - self.model.blocks.zone_start[self.block] as usize]
+        self.view.zones[(z - self.view.z0) as usize]
     }
 
     /// Where the zones around gridpoint `g` lie in `around`, its block's lists held.
     fn at(&mut self, g: u32) -> std::ops::Range<usize> {
         let b = self.model.gp_block(g as usize) as usize;
         self.hold(b);
-        let l = (g - self.model.blocks.gp_start[b]) as usize;
+        let l = (g - self.view.g0) as usize;
         self.start[l] as usize..self.start[l + 1] as usize
     }
 
@@ -617,7 +634,6 @@ fn decompose_clustered_from(
     let sc = &model.subcontacts;
     let nsc = sc.node.len();
     // Gridpoint → zones (a block at a time) and gridpoint → sub-contacts adjacency, in global order.
-    let mut gz = ZonesAround::new(model);
     let gs = SubcontactsAround::new(model);
     let kept = |p: u32| keep.contains(&(p as usize));
     let mut lists = vec![Lists::default(); keep.len()];
@@ -663,6 +679,13 @@ fn decompose_clustered_from(
     // of the zones around it and of their corners, and by the owners of the nodes and targets of the
     // sub-contacts around it. Those other than its owner are kept as (gridpoint, reader) pairs: only the
     // boundary's gridpoints have any (`HaloPlan::build_range` asks part by part).
+    // The zones around the gridpoints planned here, each lattice block by the slab around them.
+    let mut spans = vec![(u32::MAX, 0u32); model.blocks.poly.len()];
+    for g in lists.iter().flat_map(|l| l.owned_gp.iter().copied()) {
+        let s = &mut spans[model.gp_block(g as usize) as usize];
+        *s = (s.0.min(g), s.1.max(g));
+    }
+    let mut gz = ZonesAround::within(model, spans);
     let mut foreign: Vec<Vec<(u32, u32)>> = vec![Vec::new(); keep.len()];
     let mut others: Vec<(u32, u32)> = Vec::new();
     let mut seen: Vec<u32> = Vec::new();

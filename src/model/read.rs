@@ -230,7 +230,7 @@ impl Model {
     }
     /// The part of block `b` that holds every zone around its gridpoints `first..=last` and their
     /// positions ([`Model::slab`]): the lumped masses of those gridpoints summed over it are the block's.
-    fn slab_of_gridpoints(&self, b: usize, first: usize, last: usize) -> BlockView<'_> {
+    pub(crate) fn slab_of_gridpoints(&self, b: usize, first: usize, last: usize) -> BlockView<'_> {
         let g0 = self.blocks.gp_start[b] as usize;
         self.slab(b, |n| {
             let layer = (n[1] + 1) * (n[2] + 1);
