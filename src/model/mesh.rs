@@ -161,8 +161,13 @@ fn coarse(poly: &Polyhedron) -> BlockMesh {
 }
 
 fn orient(m: &mut BlockMesh) {
-    for t in &mut m.tets {
-        if tet_volume(&m.nodes, t) < 0.0 {
+    orient_tets(&m.nodes, &mut m.tets);
+}
+
+/// Swaps two corners of every tetrahedron of `tets` (over `nodes`) whose volume is negative.
+fn orient_tets(nodes: &[Vec3], tets: &mut [[u32; 4]]) {
+    for t in tets {
+        if tet_volume(nodes, t) < 0.0 {
             t.swap(1, 2);
         }
     }
@@ -460,12 +465,8 @@ pub fn lattice_slab(
         }
     }
     let first = (i0 * layer) as u32;
-    for t in &mut tets {
-        if tet_volume(&nodes, t) < 0.0 {
-            t.swap(1, 2);
-        }
-        *t = t.map(|g| g + first);
-    }
+    orient_tets(&nodes, &mut tets);
+    tets.iter_mut().for_each(|t| *t = t.map(|g| g + first));
     Some((first, nodes, tets))
 }
 

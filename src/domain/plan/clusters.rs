@@ -261,7 +261,10 @@ impl Parts {
             let (g, starts, vertex) = cluster_graph(model, size);
             (Self::Clusters { part: partition::kway(g, nparts)?, starts, size }, vertex)
         };
-        let (Self::Vertices(part) | Self::Clusters { part, .. }) = &parts else { unreachable!("partitioned") };
+        let part = match &parts {
+            Self::Vertices(part) | Self::Clusters { part, .. } => part.as_slice(),
+            Self::One => return Ok((Self::One, vec![0; vertex.len()])),
+        };
         for v in vertex.iter_mut() {
             *v = if *v == NONE { 0 } else { part[*v as usize] };
         }
