@@ -126,7 +126,7 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
     });
     assert_eq!(seen, mass.len());
     // A block's middle third of zones, and of gridpoints, read alone (a lattice block's slab of cells,
-    // `mesh::lattice_slab`; any other block whole) give the whole block's corners, positions and masses.
+    // `model::lattice::Lattice`; any other block whole) give the whole block's corners, positions and masses.
     for b in 0..m.blocks.poly.len() {
         let third = |r: std::ops::Range<u32>| {
             let n = r.end - r.start;
@@ -212,6 +212,7 @@ joint_sets = [
 /// the zoning starts from.
 #[test]
 fn a_tiled_block_is_made_again_as_built() {
+    let mut tiled = 0;
     for hi in ["[0.022, 1, 1]", "[1, 0.022, 1]", "[1, 1, 0.022]"] {
         let m = model_with(
             &format!("domain = {{ box = {{ lo = [0, 0, 0], hi = {hi} }} }}"),
@@ -221,7 +222,11 @@ fn a_tiled_block_is_made_again_as_built() {
         assert_eq!(m.zones.len(), 6 * 91 * 91 * 2, "91 × 91 × 2 cells");
         assert_eq!(zones_are_the_builds(&m), (1, 0));
         assert_eq!(m.zones.held_bytes(), 0);
+        let lattice = m.lattice(0).expect("a block zoned on its lattice");
+        tiled += usize::from(lattice.is_tiled());
     }
+    // The block thin across its layers is tiled, and read by its lattice's tiled numbering.
+    assert!(tiled >= 1, "a tiled block");
 }
 
 #[test]

@@ -71,7 +71,7 @@ pub fn estimate_zones(poly: &Polyhedron, target: f64, zoning: Zoning) -> f64 {
 }
 
 /// Cell counts of the structured zoning of a hexahedral block, `None` if the block is not one.
-fn hex_counts(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
+pub(super) fn hex_counts(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
     hex_corners(poly).map(|c| {
         let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
         // A length that is a whole number of cells up to round-off (0.15 m cut from a plane may come out as
@@ -165,7 +165,7 @@ fn orient(m: &mut BlockMesh) {
 }
 
 /// Swaps two corners of every tetrahedron of `tets` (over `nodes`) whose volume is negative.
-fn orient_tets(nodes: &[Vec3], tets: &mut [[u32; 4]]) {
+pub(super) fn orient_tets(nodes: &[Vec3], tets: &mut [[u32; 4]]) {
     for t in tets {
         if tet_volume(nodes, t) < 0.0 {
             t.swap(1, 2);
@@ -250,7 +250,7 @@ fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
 
 /// Corners `c[i][j][k]` of a hexahedral block (8 vertices, 6 quadrilateral faces): i along the first edge of
 /// face 0, j along its last edge, k toward the opposite face. `None` if the block is not one.
-fn hex_corners(poly: &Polyhedron) -> Option<[[[usize; 2]; 2]; 2]> {
+pub(super) fn hex_corners(poly: &Polyhedron) -> Option<[[[usize; 2]; 2]; 2]> {
     if poly.verts.len() != 8 || poly.faces.len() != 6 || poly.faces.iter().any(|f| f.verts.len() != 4) {
         return None;
     }
@@ -326,7 +326,7 @@ pub fn structured_hex(poly: &Polyhedron, target: f64) -> Option<BlockMesh> {
 
 /// What [`structured_hex_with`] makes.
 #[derive(Clone, Copy, PartialEq)]
-enum Make {
+pub(super) enum Make {
     /// The whole mesh, checked.
     Whole,
     /// Only what a block's zones made again need (`model::ZoneSet`): the nodes and tetrahedra, without
@@ -341,66 +341,50 @@ pub fn structured_again(poly: &Polyhedron, target: f64) -> Option<(Vec<Vec3>, Ve
     structured_hex_with(poly, target, tiles_for, Make::Again).map(|m| (m.nodes, m.tets))
 }
 
-/// The cells of the block [`zone_block`] zones structured at `target`, along its three lattice
-/// directions, when that zoning is numbered on the lattice itself: no column tiles (`tiles_for`), so
-/// node `(i, j, k)` is `(i·(n₁+1) + j)·(n₂+1) + k` and the cells come in lexicographic order, six zones
-/// each in the order of [`structured_hex`]. `None` when the block is not a hexahedron or is zoned in
-/// tiles. A block with a cell zoned around a centre node (12 zones there, one node more) is zoned so too,
-/// but not only on its lattice: the caller tells it by its counts ([`crate::model::Model::lattice`]).
-pub fn lattice_cells(poly: &Polyhedron, target: f64) -> Option<[usize; 3]> {
-    hex_counts(poly, target).filter(|n| !tiles_for(n[1], n[2]))
-}
-
 /// Whether [`structured_hex`] zones a block of `nv × nw` cells a layer in column tiles ([`LAYER_BYTES`]).
-fn tiles_for(nv: usize, nw: usize) -> bool {
+pub(super) fn tiles_for(nv: usize, nw: usize) -> bool {
     nv > TILE && nv * nw * 6 * STAGED_BYTES > LAYER_BYTES
 }
 
 /// The lattice points of a hexahedral block of corners `c` ([`hex_corners`]) and `n` cells, node
 /// `(i, j, k)` at `(i·(n₁+1) + j)·(n₂+1) + k`: the trilinear map of the corners.
 fn lattice_points(poly: &Polyhedron, c: &[[[usize; 2]; 2]; 2], n: [usize; 3], nodes: &mut Vec<Vec3>) {
-    lattice_points_in(poly, c, n, 0..n[0] + 1, nodes);
-}
-
-/// [`lattice_points`] of the node layers `i ∈ layers` alone.
-fn lattice_points_in(
-    poly: &Polyhedron,
-    c: &[[[usize; 2]; 2]; 2],
-    n: [usize; 3],
-    layers: std::ops::Range<usize>,
-    nodes: &mut Vec<Vec3>,
-) {
-    let x = |i: usize, j: usize, k: usize| poly.verts[c[i][j][k]];
-    let (nu, nv, nw) = (n[0], n[1], n[2]);
-    for i in layers {
-        for j in 0..=nv {
-            for k in 0..=nw {
-                let (s, t, r) = (i as f64 / nu as f64, j as f64 / nv as f64, k as f64 / nw as f64);
-                let mut p = Vec3::zeros();
-                for (a, wa) in [(0, 1.0 - s), (1, s)] {
-                    for (b, wb) in [(0, 1.0 - t), (1, t)] {
-                        for (cc, wc) in [(0, 1.0 - r), (1, r)] {
-                            p += x(a, b, cc) * (wa * wb * wc);
-                        }
-                    }
-                }
-                nodes.push(p);
+    let x = corner_points(poly, c);
+    for i in 0..=n[0] {
+        for j in 0..=n[1] {
+            for k in 0..=n[2] {
+                nodes.push(trilinear(&x, n, [i, j, k]));
             }
         }
     }
 }
 
-/// The nodes of a block zoned on its lattice alone ([`lattice_cells`], and no cell around a centre
-/// node: `Model::lattice`), made without its zones: [`structured_again`]'s nodes.
-pub fn lattice_nodes(poly: &Polyhedron, target: f64) -> Option<Vec<Vec3>> {
-    let (c, n) = (hex_corners(poly)?, lattice_cells(poly, target)?);
-    let mut nodes = Vec::with_capacity((n[0] + 1) * (n[1] + 1) * (n[2] + 1));
-    lattice_points(poly, &c, n, &mut nodes);
-    Some(nodes)
+/// The positions of the corners `c` ([`hex_corners`]) of a hexahedral block, `x[i][j][k]`.
+pub(super) fn corner_points(poly: &Polyhedron, c: &[[[usize; 2]; 2]; 2]) -> [[[Vec3; 2]; 2]; 2] {
+    c.map(|a| a.map(|b| b.map(|v| poly.verts[v])))
 }
 
+/// Lattice point `p` of `n` cells in the hexahedron of corners `x`: the trilinear map of the corners
+/// (every lattice point of a structured zoning is made by this, so the same bits wherever made).
+pub(super) fn trilinear(x: &[[[Vec3; 2]; 2]; 2], n: [usize; 3], p: [usize; 3]) -> Vec3 {
+    let (s, t, r) = (p[0] as f64 / n[0] as f64, p[1] as f64 / n[1] as f64, p[2] as f64 / n[2] as f64);
+    let mut out = Vec3::zeros();
+    for (a, wa) in [(0, 1.0 - s), (1, s)] {
+        for (b, wb) in [(0, 1.0 - t), (1, t)] {
+            for (cc, wc) in [(0, 1.0 - r), (1, r)] {
+                out += x[a][b][cc] * (wa * wb * wc);
+            }
+        }
+    }
+    out
+}
+
+/// The orders of the axes of a cell's six path tetrahedra from a corner to its opposite, one
+/// tetrahedron each, in the order the cell's zones come ([`kuhn_cell`]).
+pub(super) const PATHS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+
 /// How a structured cell is zoned ([`kuhn_cell`]).
-enum Cell {
+pub(super) enum Cell {
     /// Its six path tetrahedra.
     Kuhn([[u32; 4]; 6]),
     /// Its face quads' splits, which admit no main diagonal (zoned around a centre node).
@@ -410,7 +394,7 @@ enum Cell {
 /// The six path (Kuhn) tetrahedra of the cell of corner ids `cid` (`cid[a][b][c]`, the corner at bits
 /// `(a, b, c)` along the lattice's directions; positions `nodes[id]`) when its face quads' splits
 /// (through each quad's lexicographically smallest corner) admit a main diagonal, else those splits.
-fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Cell {
+pub(super) fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Cell {
     let h = |a: usize, b: usize, cc: usize| cid[a][b][cc];
     let quads = [
         [h(0, 0, 0), h(0, 1, 0), h(0, 1, 1), h(0, 0, 1)],
@@ -422,9 +406,7 @@ fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Cell {
     ];
     let splits = quads.map(|q| split_quad(q, nodes, eps));
     let Some(a) = kuhn_corner(&splits, &h) else { return Cell::Split(splits) };
-    // The six path tetrahedra from corner `a` to its opposite, one per order of the axes.
-    let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
-    Cell::Kuhn(orders.map(|order| {
+    Cell::Kuhn(PATHS.map(|order| {
         let mut bits = a;
         let mut t = [h(bits[0], bits[1], bits[2]); 4];
         for (s, &axis) in order.iter().enumerate() {
@@ -435,43 +417,8 @@ fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> Cell {
     }))
 }
 
-/// The nodes and zones of the cells `i ∈ cells` (along the lattice's first direction) of a block zoned
-/// on its lattice alone (`Model::lattice`), as [`structured_again`] makes them: the slab's nodes, the
-/// first of them node `first`, and its cells' zones in order, their corners in the block's node ids.
-/// `None` when a cell of the slab is not six path tetrahedra (the block is not zoned on its lattice).
-pub fn lattice_slab(
-    poly: &Polyhedron,
-    target: f64,
-    cells: std::ops::Range<usize>,
-) -> Option<(u32, Vec<Vec3>, Vec<[u32; 4]>)> {
-    let (c, n) = (hex_corners(poly)?, lattice_cells(poly, target)?);
-    let eps = 1e-9 * poly.radius();
-    let (i0, i1) = (cells.start.min(n[0]), cells.end.min(n[0]));
-    let layer = (n[1] + 1) * (n[2] + 1);
-    let mut nodes = Vec::with_capacity((i1 + 1 - i0) * layer);
-    lattice_points_in(poly, &c, n, i0..i1 + 1, &mut nodes);
-    // Ids from the slab's first node while its cells are made (`nodes` is the slab's), the block's after.
-    let id = |i: usize, j: usize, k: usize| (((i - i0) * (n[1] + 1) + j) * (n[2] + 1) + k) as u32;
-    let mut tets = Vec::with_capacity(6 * (i1 - i0) * n[1] * n[2]);
-    for i in i0..i1 {
-        for j in 0..n[1] {
-            for k in 0..n[2] {
-                let cid = std::array::from_fn(|a| {
-                    std::array::from_fn(|b| std::array::from_fn(|cc| id(i + a, j + b, k + cc)))
-                });
-                let Cell::Kuhn(six) = kuhn_cell(&cid, &nodes, eps) else { return None };
-                tets.extend_from_slice(&six);
-            }
-        }
-    }
-    let first = (i0 * layer) as u32;
-    orient_tets(&nodes, &mut tets);
-    tets.iter_mut().for_each(|t| *t = t.map(|g| g + first));
-    Some((first, nodes, tets))
-}
-
 /// [`structured_hex`] with the choice of tiles given.
-fn structured_hex_with(
+pub(super) fn structured_hex_with(
     poly: &Polyhedron,
     target: f64,
     tiles: fn(usize, usize) -> bool,
@@ -570,7 +517,7 @@ fn structured_hex_with(
 }
 
 /// Cells a side of the column tiles of [`structured_hex`].
-const TILE: usize = 12;
+pub(super) const TILE: usize = 12;
 
 /// Bytes of staged corner forces per zone (`ZoneFields::force`: four corners of three doubles).
 const STAGED_BYTES: usize = 96;
@@ -587,7 +534,7 @@ const LAYER_BYTES: usize = 4 << 20;
 /// at most a tile's columns apart instead of a whole layer of the block (the staged corner forces a
 /// gridpoint gathers then lie in the cache: `physics::step` gathers piece by piece). A grid of one tile
 /// is the lexicographic order.
-fn columns(nu: usize, nv: usize, tile: usize) -> impl Iterator<Item = (usize, usize)> {
+pub(super) fn columns(nu: usize, nv: usize, tile: usize) -> impl Iterator<Item = (usize, usize)> {
     let tile = tile.max(1);
     (0..nu.div_ceil(tile)).flat_map(move |ti| {
         (0..nv.div_ceil(tile)).flat_map(move |tj| {
@@ -716,22 +663,24 @@ mod tests {
         assert!(far <= 6 * nw * (TILE * n + 2 * TILE), "{far}");
     }
 
-    /// A block that [`lattice_cells`] says is zoned on its lattice is: node `(i, j, k)` at id
+    /// A box zoned structured below the tiles' size is numbered on its lattice: node `(i, j, k)` at id
     /// `(i·(n₁+1) + j)·(n₂+1) + k` at the trilinear map's point, and zone `z` a tetrahedron of cell
-    /// `z / 6` (lexicographic) with its corners among that cell's. A strongly distorted hexahedron with
-    /// centre nodes has more nodes than its lattice (`Model::lattice` then refuses it).
+    /// `z / 6` (lexicographic) with its corners among that cell's (`model::lattice` reads it so, and
+    /// checks the tiled numbering). A strongly distorted hexahedron with centre nodes has more nodes
+    /// than its lattice (`Model::lattice` then refuses it).
     #[test]
     fn a_lattice_block_is_numbered_on_its_lattice() {
         let boxy = Polyhedron::cuboid(Vec3::new(0.1, -0.2, 0.3), Vec3::new(0.9, 0.4, 0.8));
         let (cut, _) = boxy.split(&Plane::through(Vec3::new(0.5, 0.1, 0.5), Vec3::new(1.0, 0.3, 0.0)), 0, 1e-9);
         let skew = cut.expect("a part");
         // The skewed part has cells zoned around a centre: more nodes and zones than its lattice's.
-        let n = lattice_cells(&skew, 0.13).expect("a hexahedron, not tiled");
+        let n = hex_counts(&skew, 0.13).expect("a hexahedron");
         let m = zone_block(&skew, 0.13, Zoning::Refine);
         assert!(m.structured && m.nodes.len() > (n[0] + 1) * (n[1] + 1) * (n[2] + 1), "{n:?}: {}", m.nodes.len());
         assert!(m.tets.len() > 6 * n[0] * n[1] * n[2]);
         for (poly, target) in [(&boxy, 0.11), (&boxy, 0.2)] {
-            let n = lattice_cells(poly, target).expect("a hexahedron, not tiled");
+            let n = hex_counts(poly, target).expect("a hexahedron");
+            assert!(!tiles_for(n[1], n[2]));
             let m = zone_block(poly, target, Zoning::Refine);
             let nodes = (n[0] + 1) * (n[1] + 1) * (n[2] + 1);
             assert_eq!((m.nodes.len(), m.tets.len()), (nodes, 6 * n[0] * n[1] * n[2]), "{n:?}");
@@ -752,22 +701,6 @@ mod tests {
             }
             assert!((1..m.nodes.len()).all(|g| ijk(g as u32) != ijk(g as u32 - 1)), "one node a lattice point");
         }
-        assert_eq!(lattice_nodes(&boxy, 0.11), Some(zone_block(&boxy, 0.11, Zoning::Refine).nodes), "the nodes alone");
-        // A slab of cells is the whole zoning's slab: its nodes and zones, bit for bit.
-        let whole = zone_block(&boxy, 0.11, Zoning::Refine);
-        let n = lattice_cells(&boxy, 0.11).expect("a lattice");
-        let (layer, cells) = ((n[1] + 1) * (n[2] + 1), 6 * n[1] * n[2]);
-        for r in [0..1, 2..4, n[0] - 1..n[0], 0..n[0]] {
-            let (first, nodes, tets) = lattice_slab(&boxy, 0.11, r.clone()).expect("a lattice block");
-            assert_eq!(first as usize, r.start * layer);
-            assert_eq!(nodes, whole.nodes[r.start * layer..(r.end + 1) * layer], "slab {r:?}'s nodes");
-            assert_eq!(tets, whole.tets[r.start * cells..r.end * cells], "slab {r:?}'s zones");
-        }
-        assert!(lattice_slab(&skew, 0.13, 0..n[0]).is_none(), "a block with centre nodes has no slabs");
-        // Tiles (a layer's staged forces over 4 MB) are not the lattice's numbering.
-        let wide = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(1.0, 96.0, 96.0));
-        let n = hex_counts(&wide, 1.0).expect("a box");
-        assert_eq!(lattice_cells(&wide, 1.0).is_some(), !tiles_for(n[1], n[2]));
     }
 
     /// A side that is a whole number of cells up to round-off gets that number: two blocks cut from one

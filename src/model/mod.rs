@@ -12,6 +12,7 @@ mod delaunay;
 pub mod flow;
 pub mod geometry;
 pub mod joints;
+pub mod lattice;
 pub mod mesh;
 pub mod quality;
 mod read;

@@ -1,12 +1,13 @@
 //! The model read a block at a time. A block zoned structured holds neither its zones' corners nor
 //! most of its gridpoints' positions (`ZoneSet`, `GridpointSet`): they are made again from the block
 //! where read ([`Model::block`]), the build's own zoning, so the same bits; a block zoned on its lattice
-//! alone ([`Model::lattice`]) by the slab of cells that holds the ids asked (`mesh::lattice_slab`). Readers of many zones or
+//! alone ([`Model::lattice`]) by the cell columns that hold the ids asked ([`Lattice`]). Readers of many zones or
 //! gridpoints go a block at a time (`each_zone`, `zones_of`, `positions_of`, `lumped_of`, each making a
 //! block once for a run of ids in it); [`Model::position`] serves one gridpoint. The lumped masses and
 //! heat capacities (kg, J/K) are summed here from the zones (`Model::lumped`), as the build summed them.
 
 use super::geometry::Vec3;
+use super::lattice::Lattice;
 use super::{mesh, tet_volume, Model};
 use std::borrow::Cow;
 
@@ -125,6 +126,9 @@ impl Model {
         self.gridpoints.held(g).unwrap_or_else(|| {
             let b = self.gp_block(g as usize) as usize;
             let k = (g - self.blocks.gp_start[b]) as usize;
+            if let Some(l) = self.lattice(b) {
+                return l.point(l.node(k as u32));
+            }
             let mut last = self.last_made.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             if let Some((_, pos)) = last.as_ref().filter(|l| l.0 == b) {
                 return pos[k];
@@ -167,14 +171,14 @@ impl Model {
         tets.iter_mut().for_each(|t| *t = t.map(|n| n + g0));
         Some((pos, tets))
     }
-    /// The cells of block `b`'s lattice (`mesh::lattice_cells`) when the block is zoned on it alone:
-    /// structured, not in tiles and with no cell zoned around a centre node (its counts are the
-    /// lattice's), so that its zones' cells and its gridpoints' lattice points follow from their ids.
-    pub fn lattice(&self, b: usize) -> Option<[usize; 3]> {
-        let n = mesh::lattice_cells(&self.blocks.poly[b], self.zones.remade_at(b)?)?;
+    /// Block `b`'s lattice ([`Lattice`]) when the block is zoned on it alone: structured, with no cell
+    /// zoned around a centre node (its counts are the lattice's), so that its zones' cells and its
+    /// gridpoints' lattice points follow from their ids, in either of the zoning's numberings.
+    pub fn lattice(&self, b: usize) -> Option<Lattice> {
+        let l = Lattice::of(&self.blocks.poly[b], self.zones.remade_at(b)?)?;
         let zones = (self.blocks.zone_start[b + 1] - self.blocks.zone_start[b]) as usize;
         let gps = (self.blocks.gp_start[b + 1] - self.blocks.gp_start[b]) as usize;
-        (zones == 6 * n[0] * n[1] * n[2] && gps == (n[0] + 1) * (n[1] + 1) * (n[2] + 1)).then_some(n)
+        (zones == l.zone_count() && gps == l.node_count()).then_some(l)
     }
     /// The held positions of block `b`'s gridpoints (every one of a block not made again).
     fn held_positions(&self, b: usize) -> &[Vec3] {
@@ -204,48 +208,43 @@ impl Model {
             None => BlockView { g0, z0, pos: self.held_positions(b).into(), zones: self.held_zones(b).into() },
         }
     }
-    /// Block `b`'s cells `cells` (along its lattice's first direction) when it is zoned on its lattice
-    /// alone: their zones and the gridpoints at their corners (`mesh::lattice_slab`, the zoning's own
-    /// cells); else the whole block ([`Model::block`]).
-    fn slab(&self, b: usize, cells: impl FnOnce([usize; 3]) -> std::ops::Range<usize>) -> BlockView<'_> {
-        let slab = self.lattice(b).and_then(|n| {
-            let cells = cells(n);
-            let cell_zones = (6 * n[1] * n[2]) as u32;
-            let (first, pos, zones) =
-                mesh::lattice_slab(&self.blocks.poly[b], self.zones.remade_at(b)?, cells.clone())?;
+    /// The cell columns `columns` of block `b` when it is zoned on its lattice alone: their zones and
+    /// the gridpoints from the lowest to the highest of their corners ([`Lattice::zones`],
+    /// [`Lattice::points`]: the zoning's own cells and positions); else the whole block
+    /// ([`Model::block`]).
+    fn slab(&self, b: usize, columns: impl FnOnce(&Lattice) -> std::ops::Range<usize>) -> BlockView<'_> {
+        let slab = self.lattice(b).and_then(|l| {
+            let all = l.column_count();
+            let cols = columns(&l);
+            let cols = cols.start.min(all)..cols.end.min(all);
+            let zones = l.zones(cols.clone())?;
+            let lo = zones.iter().flatten().copied().min()?;
+            let hi = zones.iter().flatten().copied().max()?;
+            let pos = l.points(lo..hi + 1);
             let g0 = self.blocks.gp_start[b];
             let zones = zones.into_iter().map(|t| t.map(|g| g + g0)).collect::<Vec<_>>();
-            let z0 = self.blocks.zone_start[b] + cells.start as u32 * cell_zones;
-            Some(BlockView { g0: g0 + first, z0, pos: pos.into(), zones: zones.into() })
+            let z0 = self.blocks.zone_start[b] + (6 * l.n[2] * cols.start) as u32;
+            Some(BlockView { g0: g0 + lo, z0, pos: pos.into(), zones: zones.into() })
         });
         slab.unwrap_or_else(|| self.block(b))
     }
     /// The part of block `b` that holds its zones `first..=last` ([`Model::slab`]).
     fn slab_of_zones(&self, b: usize, first: usize, last: usize) -> BlockView<'_> {
         let z0 = self.blocks.zone_start[b] as usize;
-        self.slab(b, |n| {
-            let layer = 6 * n[1] * n[2];
-            (first - z0) / layer..(last - z0) / layer + 1
-        })
+        self.slab(b, |l| l.columns_of_zones(first - z0, last - z0))
     }
     /// The part of block `b` that holds every zone around its gridpoints `first..=last` and their
     /// positions ([`Model::slab`]): the lumped masses of those gridpoints summed over it are the block's.
     pub(crate) fn slab_of_gridpoints(&self, b: usize, first: usize, last: usize) -> BlockView<'_> {
         let g0 = self.blocks.gp_start[b] as usize;
-        self.slab(b, |n| {
-            let layer = (n[1] + 1) * (n[2] + 1);
-            ((first - g0) / layer).saturating_sub(1)..((last - g0) / layer + 1).min(n[0])
-        })
+        self.slab(b, |l| l.columns_around_gridpoints((first - g0) as u32, (last - g0) as u32))
     }
     /// The reference positions of block `b`'s gridpoints, in order: made again (the positions of
     /// [`Model::block`]) or held; also after [`Model::release_zones`].
     pub fn block_positions(&self, b: usize) -> Cow<'_, [Vec3]> {
-        if self.lattice(b).is_some() {
-            // A block zoned on its lattice alone: its nodes, without its zones (`mesh::lattice_nodes`).
-            let remade = self.zones.remade_at(b).and_then(|t| mesh::lattice_nodes(&self.blocks.poly[b], t));
-            if let Some(pos) = remade {
-                return pos.into();
-            }
+        if let Some(l) = self.lattice(b) {
+            // A block zoned on its lattice alone: its nodes, without its zones.
+            return l.points(0..l.node_count() as u32).into();
         }
         self.made_again(b).map_or_else(|| self.held_positions(b).into(), |m| m.0.into())
     }

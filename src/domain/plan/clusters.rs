@@ -4,6 +4,7 @@
 //! and the parts METIS gives them, found again block by block where read (`Parts`).
 
 use super::{anchors, block_face_pairs, contact_edges, graph_with, ZonesAround};
+use crate::model::lattice::Lattice;
 use crate::model::{BlockView, Model, NONE};
 use partition::CsrGraph;
 
@@ -67,8 +68,10 @@ pub(super) fn block_clusters(
 /// lexicographically. A zone's cluster (from its cell, `z / 6`), a gridpoint's anchor's (the lowest cell
 /// holding its lattice point: the cell of its lowest zone), the clusters' weights and the zone faces
 /// between them (two triangles a cell quad) follow from the ids alone: the block is not made again.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub(super) struct LatticeClusters {
+    /// The block's lattice and its numbering.
+    lattice: Lattice,
     /// Cells along the three lattice directions.
     n: [usize; 3],
     /// Cells a box along each.
@@ -82,9 +85,10 @@ impl LatticeClusters {
     /// cell a side, grown a cell at a time along the directions in turn (the longest first) while that
     /// brings a box's zones closer to `size` (in ratio) and the box stays inside the block.
     pub(super) fn of(model: &Model, b: usize, size: f64) -> Option<Self> {
-        let n = model.lattice(b)?;
+        let lattice = model.lattice(b)?;
+        let n = lattice.n;
         let s = Self::box_cells(n, size);
-        Some(Self { n, s, m: [0, 1, 2].map(|a| n[a].div_ceil(s[a])) })
+        Some(Self { lattice, n, s, m: [0, 1, 2].map(|a| n[a].div_ceil(s[a])) })
     }
     /// The cells a box along each direction of a lattice of `n` cells, for about `size` zones ([`Self::of`]).
     pub(super) fn box_cells(n: [usize; 3], size: f64) -> [usize; 3] {
@@ -120,14 +124,17 @@ impl LatticeClusters {
     }
     /// The cluster of the block's zone `z` (block-local).
     pub(super) fn zone(&self, z: usize) -> u32 {
-        let (c, n) = (z / 6, self.n);
-        self.cell([c / (n[1] * n[2]), (c / n[2]) % n[1], c % n[2]])
+        self.cell(self.lattice.cell_of_zone(z))
     }
-    /// The cluster of the anchor (lowest zone) of the block's gridpoint `g` (block-local).
-    pub(super) fn anchor(&self, g: usize) -> u32 {
-        let n = self.n;
-        let p = [g / ((n[1] + 1) * (n[2] + 1)), (g / (n[2] + 1)) % (n[1] + 1), g % (n[2] + 1)];
-        self.cell(p.map(|i| i.saturating_sub(1)))
+    /// Calls `f(g, cluster)` for each of the block's gridpoints `g` (block-local, in order) with the
+    /// cluster of its anchor: its lowest zone, in the earliest cell column around it and the lower of
+    /// the cells there.
+    pub(super) fn anchors(&self, mut f: impl FnMut(usize, u32)) {
+        let l = &self.lattice;
+        l.each_node(0..l.node_count() as u32, |g, p| {
+            let [i, j] = l.column(l.first_column([p[0], p[1]]));
+            f(g as usize, self.cell([i, j, p[2].saturating_sub(1)]));
+        });
     }
     /// Calls `weight(cluster, zones)` for every cluster and `pair(a, b, faces)` for every two clusters
     /// whose boxes touch, `a < b`, with the zone faces between them.
@@ -179,9 +186,8 @@ pub(super) fn cluster_graph(model: &Model, size: f64) -> (CsrGraph, Vec<u32>, Ve
             let k = lattice.count();
             vwgt.resize((next + k) as usize, 0);
             lattice.graph(|c, w| vwgt[(next + c) as usize] += w, |a, c, w| edges.push((next + a, next + c, w)));
-            for (l, a) in anchor[gps].iter_mut().enumerate() {
-                *a = next + lattice.anchor(l);
-            }
+            let a = &mut anchor[gps];
+            lattice.anchors(|l, c| a[l] = next + c);
             next += k;
             continue;
         }
@@ -315,7 +321,7 @@ impl Parts {
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::{boxes_model, clusters_of, voronoi_model};
+    use super::super::tests::{boxes_model, clusters_of, plates_model, voronoi_model};
     use super::super::{anchors, graph};
     use super::*;
 
@@ -401,14 +407,21 @@ mod tests {
     #[test]
     fn lattice_clusters_are_the_graph_of_their_zones() {
         let model = boxes_model();
-        let (nz, nb) = (model.zones.len(), model.blocks.poly.len());
+        let nb = model.blocks.poly.len();
         let lattices = (0..nb).filter(|&b| model.lattice(b).is_some()).count();
         assert!(lattices > 1 && lattices < nb, "{lattices} of {nb} blocks on their lattices");
-        let anchor = anchors(&model);
-        let fine = graph(&model);
+        lattice_clusters_are_the_graph_of_their_zones_on(&model);
+        // Blocks numbered in tiles.
+        lattice_clusters_are_the_graph_of_their_zones_on(&plates_model());
+    }
+
+    fn lattice_clusters_are_the_graph_of_their_zones_on(model: &Model) {
+        let (nz, nb) = (model.zones.len(), model.blocks.poly.len());
+        let anchor = anchors(model);
+        let fine = graph(model);
         for size in [CLUSTER_ZONES, 100.0] {
-            let (coarse, starts, vertex) = cluster_graph(&model, size);
-            let (of, n) = clusters_of(&model, size);
+            let (coarse, starts, vertex) = cluster_graph(model, size);
+            let (of, n) = clusters_of(model, size);
             assert_eq!((of.len(), *starts.last().expect("blocks"), coarse.len()), (nz, n, n as usize));
             for (g, &a) in anchor.iter().enumerate() {
                 assert_eq!(vertex[g], if a == NONE { NONE } else { of[a as usize] }, "gridpoint {g}'s vertex");

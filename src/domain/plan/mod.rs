@@ -589,6 +589,21 @@ mod tests {
         crate::model::build::build(&sc).expect("builds")
     }
 
+    /// Two plates of one cell's thickness, each zoned on its lattice in tiles (86 × 86 cells a layer).
+    pub(super) fn plates_model() -> Model {
+        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [0.86, 0.02, 0.86] } }\n\
+                    zone_size = 0.01\njoint_sets = [\n\
+                    { joint = 'j', origin = [0, 0.01, 0], normal = [0, 1, 0], spacing = 1 },\n]\n\
+                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
+                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
+                    [[stages]]\nname = 's'\nsteps = 1\n";
+        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
+        let model = crate::model::build::build(&sc).expect("builds");
+        let tiled = (0..model.blocks.poly.len()).filter(|&b| model.lattice(b).is_some_and(|l| l.is_tiled()));
+        assert_eq!(tiled.count(), 2, "two blocks zoned on their lattices in tiles");
+        model
+    }
+
     pub(super) fn voronoi_model() -> Model {
         let (sc, _) = crate::scenario::load_str("g.toml", VORONOI, &[]).expect("loads");
         crate::model::build::build(&sc).expect("builds")
@@ -600,7 +615,7 @@ mod tests {
     /// owned gridpoint, with that part; and a rank's range of subdomains planned as the whole.
     #[test]
     fn a_partition_of_clusters_plans_the_lists_its_definitions_give() {
-        for model in [voronoi_model(), boxes_model()] {
+        for model in [voronoi_model(), boxes_model(), plates_model()] {
             a_partition_of_clusters_plans_the_lists_its_definitions_give_on(&model);
         }
     }
