@@ -156,73 +156,29 @@ impl Lattice {
         6 * (self.position([c[0], c[1]]) * self.n[2] + c[2])
     }
 
-    /// The six tetrahedra of cell `c` in its local corner ids ([`local`]), oriented as the zoning
-    /// orients them; `None` when the cell is not six path tetrahedra.
-    fn local_cell(&self, c: [usize; 3]) -> Option<[[u32; 4]; 6]> {
-        let x: [Vec3; 8] = std::array::from_fn(|l| {
-            let b = bits(l as u8);
-            self.point([c[0] + b[0], c[1] + b[1], c[2] + b[2]])
-        });
+    /// The six tetrahedra of the cell of corner positions `x` (by local id, [`local`]) in its local
+    /// corner ids, oriented as the zoning orients them; `None` when the cell is not six path
+    /// tetrahedra.
+    fn kuhn(&self, x: &[Vec3; 8]) -> Option<[[u32; 4]; 6]> {
         let ids = std::array::from_fn(|a| std::array::from_fn(|b| std::array::from_fn(|cc| local(a, b, cc) as u32)));
-        let Cell::Kuhn(mut six) = mesh::kuhn_cell(&ids, &x, self.eps) else { return None };
-        mesh::orient_tets(&x, &mut six);
+        let Cell::Kuhn(mut six) = mesh::kuhn_cell(&ids, x, self.eps) else { return None };
+        mesh::orient_tets(x, &mut six);
         Some(six)
     }
 
-    /// The corner of cell `c` its path tetrahedra start from ([`local`]; their first corner, which
-    /// orienting never moves), or 0 when the cell is not six of them.
-    fn start_corner(&self, c: [usize; 3]) -> u8 {
-        self.local_cell(c).map_or(0, |six| six[0][0] as u8)
-    }
-
-    /// The local corners of cell `c` (in column place `p`, its path tetrahedra from corner `a`) whose
-    /// nodes' last zone is one of the cell's, in their numbering's order: by that zone, then by their
-    /// lexicographic number (the order of the local ids). Numbered in tiles only.
-    fn finishing(&self, c: [usize; 3], p: usize, a: u8) -> ([u8; 8], usize) {
-        let last_cell = c[2] + 1 == self.n[2];
-        let mut items = [(0usize, 0u8); 8];
-        let mut len = 0;
-        for da in 0..2 {
-            for db in 0..2 {
-                if self.last_column([c[0] + da, c[1] + db]) != p {
-                    continue;
-                }
-                for dc in 0..=usize::from(last_cell) {
-                    let l = local(da, db, dc);
-                    items[len] = (last_path(a, l), l);
-                    len += 1;
-                }
-            }
-        }
-        items[..len].sort_unstable();
-        (items.map(|i| i.1), len)
-    }
-
-    /// The gridpoint at lattice point `p`. In tiles, `start(q)` gives the start corner of the cells
-    /// of the cell column at place `q` ([`Lattice::start_corner`]; a reader of many caches them).
-    fn gp_with(&self, p: [usize; 3], start: &mut impl FnMut(usize, usize) -> u8) -> u32 {
-        let n = self.n;
-        let Some(f) = &self.finished else { return ((p[0] * (n[1] + 1) + p[1]) * (n[2] + 1) + p[2]) as u32 };
-        let col = self.last_column([p[0], p[1]]);
-        let [i, j] = self.column(col);
-        let k = p[2].min(n[2] - 1);
-        let (list, len) = self.finishing([i, j, k], col, start(col, k));
-        let l = local(p[0] - i, p[1] - j, p[2] - k);
-        let r = list[..len].iter().position(|&x| x == l).unwrap_or(0);
-        let q = (f[col + 1] - f[col]) as usize;
-        ((n[2] + 1) * f[col] as usize + q * k + r) as u32
+    /// Which of the four node columns at the corners of cell column `[i, j]` (at place `p`), by
+    /// [`local`]'s bits `(a, b)` at `2a + b`, have their last zones in it.
+    fn ends_here(&self, [i, j]: [usize; 2], p: usize) -> [bool; 4] {
+        [(0, 0), (0, 1), (1, 0), (1, 1)].map(|(a, b)| self.last_column([i + a, j + b]) == p)
     }
 
     /// The gridpoint at lattice point `p`.
     pub fn gp(&self, p: [usize; 3]) -> u32 {
-        self.gp_with(p, &mut |col, k| {
-            let [i, j] = self.column(col);
-            self.start_corner([i, j, k])
-        })
+        Cache::new(self).gp(p)
     }
 
     /// Where gridpoint `g`'s node lies in a tiled numbering: its cell column's place, its cell's `k`
-    /// and its rank among the cell's nodes ([`Lattice::finishing`]).
+    /// and its rank among the cell's nodes ([`finishing`]).
     fn locate(&self, f: &[u32], g: u32) -> (usize, usize, usize) {
         let per = (self.n[2] + 1) as u64;
         let col = f.partition_point(|&x| x as u64 * per <= g as u64).saturating_sub(1);
@@ -242,42 +198,24 @@ impl Lattice {
     /// Calls `f(g, p)` for every gridpoint `g` of `ids` in order, `p` its lattice point.
     pub fn each_node(&self, ids: Range<u32>, mut f: impl FnMut(u32, [usize; 3])) {
         let n = self.n;
-        let Some(fin) = &self.finished else {
+        if self.finished.is_none() {
             for g in ids {
                 let g_ = g as usize;
                 f(g, [g_ / ((n[1] + 1) * (n[2] + 1)), (g_ / (n[2] + 1)) % (n[1] + 1), g_ % (n[2] + 1)]);
             }
             return;
-        };
-        if ids.is_empty() {
-            return;
         }
-        let (mut col, mut k, mut r) = self.locate(fin, ids.start);
-        let mut g = ids.start;
-        while g < ids.end && col < self.column_count() {
-            if fin[col + 1] > fin[col] {
-                let [i, j] = self.column(col);
-                while k < n[2] && g < ids.end {
-                    let (list, len) = self.finishing([i, j, k], col, self.start_corner([i, j, k]));
-                    for &l in &list[r.min(len)..len] {
-                        if g == ids.end {
-                            return;
-                        }
-                        let b = bits(l);
-                        f(g, [i + b[0], j + b[1], k + b[2]]);
-                        g += 1;
-                    }
-                    (k, r) = (k + 1, 0);
-                }
-            }
-            (col, k, r) = (col + 1, 0, 0);
-        }
+        Cache::new(self).walk(ids, |g, p, _| f(g, p));
     }
 
     /// The positions of gridpoints `ids`, in order.
     pub fn points(&self, ids: Range<u32>) -> Vec<Vec3> {
         let mut out = Vec::with_capacity(ids.len());
-        self.each_node(ids, |_, p| out.push(self.point(p)));
+        if self.finished.is_none() {
+            self.each_node(ids, |_, p| out.push(self.point(p)));
+        } else {
+            Cache::new(self).walk(ids, |_, _, x| out.push(x));
+        }
         out
     }
 
@@ -285,26 +223,10 @@ impl Lattice {
     /// `6·n₂·cols.start`), their corners in the block's gridpoint ids; `None` when a cell is not six
     /// path tetrahedra.
     pub fn zones(&self, cols: Range<usize>) -> Option<Vec<[u32; 4]>> {
-        let nw = self.n[2];
-        let mut out = Vec::with_capacity(6 * nw * cols.len());
-        // Each cell column's start corners, found once for all the nodes that end in it.
-        let mut starts: std::collections::HashMap<usize, Vec<u8>> = std::collections::HashMap::new();
-        let mut start = |col: usize, k: usize| {
-            starts.entry(col).or_insert_with(|| {
-                let [i, j] = self.column(col);
-                (0..nw).map(|k| self.start_corner([i, j, k])).collect()
-            })[k]
-        };
+        let mut out = Vec::with_capacity(6 * self.n[2] * cols.len());
+        let mut cache = Cache::new(self);
         for p in cols {
-            let [i, j] = self.column(p);
-            for k in 0..nw {
-                let six = self.local_cell([i, j, k])?;
-                let ids: [u32; 8] = std::array::from_fn(|l| {
-                    let b = bits(l as u8);
-                    self.gp_with([i + b[0], j + b[1], k + b[2]], &mut start)
-                });
-                out.extend(six.map(|t| t.map(|l| ids[l as usize])));
-            }
+            cache.zones(p, &mut out)?;
         }
         Some(out)
     }
@@ -346,6 +268,196 @@ impl Lattice {
             }
         }
         lo.min(hi)..hi + 1
+    }
+}
+
+/// The local corners of a cell (its path tetrahedra from corner `a`; `ends[2a + b]` whether the node
+/// column at its corner bits `(a, b)` ends in its cell column, [`Lattice::ends_here`]; `last_cell`
+/// whether it is its column's last) whose nodes' last zone is one of the cell's, in their numbering's
+/// order: by that zone, then by their lexicographic number (the order of the local ids).
+fn finishing(ends: [bool; 4], a: u8, last_cell: bool) -> ([u8; 8], usize) {
+    let mut items = [(0usize, 0u8); 8];
+    let mut len = 0;
+    for (q, _) in ends.iter().enumerate().filter(|e| *e.1) {
+        for dc in 0..=usize::from(last_cell) {
+            let l = local(q >> 1, q & 1, dc);
+            items[len] = (last_path(a, l), l);
+            len += 1;
+        }
+    }
+    items[..len].sort_unstable();
+    (items.map(|i| i.1), len)
+}
+
+/// No slot yet ([`Cache`]).
+const EMPTY: u32 = u32::MAX;
+
+/// What a reader of many cells of a [`Lattice`] finds once for all of them: the node columns'
+/// positions and gridpoints, and the cell columns' cells (their six tetrahedra in local ids, whose
+/// first corner orders the nodes that end in the cell). Each lattice point's position and each cell's
+/// tetrahedra are then made once. Kept in slots, a node column's or a cell column's made when first
+/// asked for (a table of 4 B a column, not a hash map: the reads are a step's inner loop at setup).
+struct Cache<'a> {
+    lattice: &'a Lattice,
+    /// Node column `q₀·(n₁+1) + q₁` → its slot in `pos` (`n₂ + 1` positions a slot).
+    pos_slot: Vec<u32>,
+    pos: Vec<Vec3>,
+    /// Node column → its slot in `ids` (`n₂ + 1` gridpoints a slot).
+    id_slot: Vec<u32>,
+    ids: Vec<u32>,
+    /// Cell column place → its slot in `cells` (`n₂` cells a slot).
+    cell_slot: Vec<u32>,
+    /// Each cell's six tetrahedra in local ids ([`local`]), or `None` when it is not six path
+    /// tetrahedra.
+    cells: Vec<Option<[[u8; 4]; 6]>>,
+}
+
+impl<'a> Cache<'a> {
+    fn new(lattice: &'a Lattice) -> Self {
+        let node_columns = (lattice.n[0] + 1) * (lattice.n[1] + 1);
+        Self {
+            lattice,
+            pos_slot: vec![EMPTY; node_columns],
+            pos: Vec::new(),
+            id_slot: vec![EMPTY; node_columns],
+            ids: Vec::new(),
+            cell_slot: vec![EMPTY; lattice.column_count()],
+            cells: Vec::new(),
+        }
+    }
+
+    /// Node column `q`'s positions, `k = 0..=n₂`.
+    fn positions(&mut self, q: [usize; 2]) -> &[Vec3] {
+        let l = self.lattice;
+        let (nw, at) = (l.n[2] + 1, q[0] * (l.n[1] + 1) + q[1]);
+        if self.pos_slot[at] == EMPTY {
+            self.pos_slot[at] = (self.pos.len() / nw) as u32;
+            self.pos.extend((0..nw).map(|k| l.point([q[0], q[1], k])));
+        }
+        let s = self.pos_slot[at] as usize * nw;
+        &self.pos[s..s + nw]
+    }
+
+    /// The corner positions of cell `k` of cell column `[i, j]`, by local id.
+    fn corners(&mut self, [i, j]: [usize; 2], k: usize) -> [Vec3; 8] {
+        let mut x = [Vec3::zeros(); 8];
+        for (q, d) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().enumerate() {
+            let column = self.positions([i + d.0, j + d.1]);
+            x[2 * q] = column[k];
+            x[2 * q + 1] = column[k + 1];
+        }
+        x
+    }
+
+    /// The cells of the cell column at place `p`, `k = 0..n₂`.
+    fn cells(&mut self, p: usize) -> &[Option<[[u8; 4]; 6]>] {
+        let nw = self.lattice.n[2];
+        if self.cell_slot[p] == EMPTY {
+            let l = self.lattice;
+            let ij = l.column(p);
+            self.cell_slot[p] = (self.cells.len() / nw) as u32;
+            for k in 0..nw {
+                let six = l.kuhn(&self.corners(ij, k)).map(|six| six.map(|t| t.map(|c| c as u8)));
+                self.cells.push(six);
+            }
+        }
+        let s = self.cell_slot[p] as usize * nw;
+        &self.cells[s..s + nw]
+    }
+
+    /// The start corners of the cells of the cell column at place `p` (0 for a cell that is not six
+    /// path tetrahedra).
+    fn starts(&mut self, p: usize) -> Vec<u8> {
+        self.cells(p).iter().map(|c| c.map_or(0, |six| six[0][0])).collect()
+    }
+
+    /// The gridpoint at lattice point `p`.
+    fn gp(&mut self, p: [usize; 3]) -> u32 {
+        self.ids([p[0], p[1]])[p[2]]
+    }
+
+    /// Node column `q`'s gridpoints, `k = 0..=n₂`.
+    fn ids(&mut self, q: [usize; 2]) -> &[u32] {
+        let l = self.lattice;
+        let (n, nw) = (l.n, l.n[2]);
+        let at = q[0] * (n[1] + 1) + q[1];
+        if self.id_slot[at] == EMPTY {
+            self.id_slot[at] = (self.ids.len() / (nw + 1)) as u32;
+            match &l.finished {
+                None => self.ids.extend((0..=nw).map(|k| (at * (nw + 1) + k) as u32)),
+                Some(f) => {
+                    let col = l.last_column(q);
+                    let [i, j] = l.column(col);
+                    let ends = l.ends_here([i, j], col);
+                    let (base, count) = ((nw + 1) * f[col] as usize, (f[col + 1] - f[col]) as usize);
+                    let starts = self.starts(col);
+                    for k in 0..=nw {
+                        let kc = k.min(nw - 1);
+                        let (list, len) = finishing(ends, starts[kc], kc + 1 == nw);
+                        let me = local(q[0] - i, q[1] - j, k - kc);
+                        let r = list[..len].iter().position(|&x| x == me).unwrap_or(0);
+                        self.ids.push((base + count * kc + r) as u32);
+                    }
+                }
+            }
+        }
+        let s = self.id_slot[at] as usize * (nw + 1);
+        &self.ids[s..s + nw + 1]
+    }
+
+    /// The zones of the cell column at place `p` into `out`, in zone order, their corners in the
+    /// block's gridpoint ids; `None` when a cell is not six path tetrahedra.
+    fn zones(&mut self, p: usize, out: &mut Vec<[u32; 4]>) -> Option<()> {
+        let l = self.lattice;
+        let [i, j] = l.column(p);
+        let nw = l.n[2];
+        let mut ids = [[0u32; 2]; 4];
+        let start = out.len();
+        // Room for the column's zones first, so that `cells` and `ids` borrow the cache in turn.
+        out.resize(start + 6 * nw, [0; 4]);
+        for k in 0..nw {
+            for (q, d) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().enumerate() {
+                let column = self.ids([i + d.0, j + d.1]);
+                ids[q] = [column[k], column[k + 1]];
+            }
+            let six = self.cells(p)[k]?;
+            let at = |c: u8| ids[(c >> 1) as usize][(c & 1) as usize];
+            for (s, t) in six.iter().enumerate() {
+                out[start + 6 * k + s] = t.map(at);
+            }
+        }
+        Some(())
+    }
+
+    /// Calls `f(g, p, x)` for every gridpoint `g` of `ids` in order (numbered in tiles), `p` its
+    /// lattice point and `x` its position.
+    fn walk(&mut self, ids: Range<u32>, mut f: impl FnMut(u32, [usize; 3], Vec3)) {
+        let l = self.lattice;
+        let (Some(fin), false) = (&l.finished, ids.is_empty()) else { return };
+        let nw = l.n[2];
+        let (mut col, mut k, mut r) = l.locate(fin, ids.start);
+        let mut g = ids.start;
+        while g < ids.end && col < l.column_count() {
+            if fin[col + 1] > fin[col] {
+                let [i, j] = l.column(col);
+                let ends = l.ends_here([i, j], col);
+                let starts = self.starts(col);
+                while k < nw && g < ids.end {
+                    let (list, len) = finishing(ends, starts[k], k + 1 == nw);
+                    for &c in &list[r.min(len)..len] {
+                        if g == ids.end {
+                            return;
+                        }
+                        let b = bits(c);
+                        let x = self.positions([i + b[0], j + b[1]])[k + b[2]];
+                        f(g, [i + b[0], j + b[1], k + b[2]], x);
+                        g += 1;
+                    }
+                    (k, r) = (k + 1, 0);
+                }
+            }
+            (col, k, r) = (col + 1, 0, 0);
+        }
     }
 }
 
