@@ -27,6 +27,8 @@ use std::ops::Range;
 pub struct Lattice {
     /// Cells along the three lattice directions.
     pub n: [usize; 3],
+    /// The block's corners' vertex ids, `c[i][j][k]`.
+    c: [[[usize; 2]; 2]; 2],
     /// The block's corners, `x[i][j][k]`.
     x: [[[Vec3; 2]; 2]; 2],
     /// The zoning's tolerance of lexicographic comparisons.
@@ -66,7 +68,7 @@ impl Lattice {
         let (c, n) = (mesh::hex_corners(poly)?, mesh::hex_counts(poly, target)?);
         let tile = if tiled { mesh::TILE } else { n[0].max(n[1]) };
         let x = mesh::corner_points(poly, &c);
-        let mut lattice = Self { n, x, eps: 1e-9 * poly.radius(), tile: tile.max(1), finished: None };
+        let mut lattice = Self { n, c, x, eps: 1e-9 * poly.radius(), tile: tile.max(1), finished: None };
         if tiled {
             let mut finished = vec![0u32; n[0] * n[1] + 1];
             for i in 0..=n[0] {
@@ -172,9 +174,27 @@ impl Lattice {
         [(0, 0), (0, 1), (1, 0), (1, 1)].map(|(a, b)| self.last_column([i + a, j + b]) == p)
     }
 
-    /// The gridpoint at lattice point `p`.
+    /// The gridpoint at lattice point `p` (in tiles, from the one cell its node's last zone is in).
     pub fn gp(&self, p: [usize; 3]) -> u32 {
-        Cache::new(self).gp(p)
+        let n = self.n;
+        let Some(f) = &self.finished else { return ((p[0] * (n[1] + 1) + p[1]) * (n[2] + 1) + p[2]) as u32 };
+        let col = self.last_column([p[0], p[1]]);
+        let [i, j] = self.column(col);
+        let k = p[2].min(n[2] - 1);
+        let start = self.cell([i, j, k]).map_or(0, |six| six[0][0] as u8);
+        let (list, len) = finishing(self.ends_here([i, j], col), start, k + 1 == n[2]);
+        let me = local(p[0] - i, p[1] - j, p[2] - k);
+        let r = list[..len].iter().position(|&c| c == me).unwrap_or(0);
+        ((n[2] + 1) * f[col] as usize + (f[col + 1] - f[col]) as usize * k + r) as u32
+    }
+
+    /// The six tetrahedra of cell `c` in its local corner ids ([`local`]), as the zoning makes them.
+    fn cell(&self, c: [usize; 3]) -> Option<[[u32; 4]; 6]> {
+        let x = std::array::from_fn(|l| {
+            let b = bits(l as u8);
+            self.point([c[0] + b[0], c[1] + b[1], c[2] + b[2]])
+        });
+        self.kuhn(&x)
     }
 
     /// Where gridpoint `g`'s node lies in a tiled numbering: its cell column's place, its cell's `k`
@@ -269,6 +289,156 @@ impl Lattice {
         }
         lo.min(hi)..hi + 1
     }
+}
+
+/// What the build keeps of a block zoned on its lattice ([`zone`]): the structured zoning's
+/// (`mesh::structured_hex`) face triangles and face gridpoints, the bounds of its gridpoints, each
+/// face's smallest zone width and its flattest zone — found a range of cell columns at a time, so that
+/// the block's zones and gridpoints are never held whole.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Zoned {
+    /// The lattice.
+    pub lattice: Lattice,
+    /// The gridpoints on the block's faces (block-local ids, ascending) and their positions.
+    pub face_nodes: Vec<(u32, Vec3)>,
+    /// The surface triangles of each polyhedron face, as `mesh::BlockMesh::face_tris` (block-local).
+    pub face_tris: Vec<Vec<[u32; 3]>>,
+    /// Each face's smallest zone width (m): 3V/A of the zone on each of its triangles.
+    pub face_width: Vec<f64>,
+    /// The bounds of every gridpoint's position (m).
+    pub extent: (Vec3, Vec3),
+    /// The zone of the smallest dihedral angle: the angle (degrees), the zone (block-local, the first
+    /// of equals) and its centroid.
+    pub flattest: (f64, usize, Vec3),
+    /// The first zone that is degenerate (`model::tetrahedron`), if any.
+    pub degenerate: Option<usize>,
+}
+
+impl PartialEq for Lattice {
+    fn eq(&self, o: &Self) -> bool {
+        (self.n, self.c, self.x, self.eps, self.tile, &self.finished) == (o.n, o.c, o.x, o.eps, o.tile, &o.finished)
+    }
+}
+
+/// Cells a [`Cache`] of [`zone`] holds at a time, about (whole cell columns): 6.3 MB of cells and as
+/// much of positions.
+const ZONING_CELLS: usize = 1 << 18;
+
+/// The structured zoning of `poly` at `target` streamed ([`Zoned`]), when it is zoned on its lattice
+/// alone: a hexahedron every cell of which is six path tetrahedra of positive volume, and whose faces
+/// are its lattice's. `None` otherwise (the caller zones it whole, `mesh::zone_block`: a cell around a
+/// centre node, or a zoning `mesh::structured_hex` refuses). The same zones, checks and bits as the
+/// whole zoning's (`model::build` checks it against that).
+pub fn zone(poly: &Polyhedron, target: f64) -> Option<Zoned> {
+    let lattice = Lattice::of(poly, target)?;
+    let n = lattice.n;
+    let face_sides = poly
+        .faces
+        .iter()
+        .map(|f| {
+            let has = |v: usize| f.verts.contains(&v);
+            let c = &lattice.c;
+            (0..3).flat_map(|d| (0..2).map(move |e| (d, e))).find(|&(d, e)| {
+                (0..2).all(|a| {
+                    (0..2).all(|b| match d {
+                        0 => has(c[e][a][b]),
+                        1 => has(c[a][e][b]),
+                        _ => has(c[a][b][e]),
+                    })
+                })
+            })
+        })
+        .collect::<Option<Vec<(usize, usize)>>>()?;
+    let mut flattest = (f64::INFINITY, 0usize, Vec3::zeros());
+    let mut degenerate = None;
+    let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
+    let columns = lattice.column_count();
+    let chunk_columns = (ZONING_CELLS / n[2]).max(1);
+    for chunk in (0..columns).step_by(chunk_columns) {
+        let mut cache = Cache::new(&lattice);
+        for p in chunk..(chunk + chunk_columns).min(columns) {
+            let ij = lattice.column(p);
+            for k in 0..n[2] {
+                let six = cache.cells(p)[k]?;
+                let x = cache.corners(ij, k);
+                let z0 = lattice.first_zone([ij[0], ij[1], k]);
+                for (s, t) in six.iter().enumerate() {
+                    let t = t.map(u32::from);
+                    if mesh::tet_volume(&x, &t) <= 0.0 {
+                        return None;
+                    }
+                    let corners = t.map(|c| x[c as usize]);
+                    if super::tetrahedron(corners).is_none() {
+                        degenerate = degenerate.or(Some(z0 + s));
+                    }
+                    let angle = super::quality::min_dihedral(&x, &t);
+                    if angle < flattest.0 {
+                        flattest = (angle, z0 + s, super::centroid(corners));
+                    }
+                }
+            }
+        }
+        for x in &cache.pos {
+            (lo, hi) = (lo.inf(x), hi.sup(x));
+        }
+    }
+    // The faces: each cell quad on a face's side split as the zoning splits it, the zone on each
+    // triangle the one of the cell behind it.
+    let eps = lattice.eps;
+    let mut face_tris = Vec::with_capacity(poly.faces.len());
+    let mut face_width = Vec::with_capacity(poly.faces.len());
+    let mut face_nodes = Vec::new();
+    for (f, &(d, e)) in poly.faces.iter().zip(&face_sides) {
+        let (m1, m2) = match d {
+            0 => (n[1], n[2]),
+            1 => (n[0], n[2]),
+            _ => (n[0], n[1]),
+        };
+        let at = |a: usize, b: usize| match d {
+            0 => [e * n[0], a, b],
+            1 => [a, e * n[1], b],
+            _ => [a, b, e * n[2]],
+        };
+        let mut tris = Vec::with_capacity(2 * m1 * m2);
+        let mut width = f64::INFINITY;
+        for a in 0..m1 {
+            for b in 0..m2 {
+                let q = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)];
+                let x = q.map(|p| lattice.point(p));
+                let ids = q.map(|p| lattice.gp(p));
+                // The cell behind the quad: its lowest corner.
+                let cell: [usize; 3] = std::array::from_fn(|c| q.iter().map(|p| p[c]).min().unwrap_or(0).min(n[c] - 1));
+                let cx: [Vec3; 8] = std::array::from_fn(|l| {
+                    let b = bits(l as u8);
+                    lattice.point([cell[0] + b[0], cell[1] + b[1], cell[2] + b[2]])
+                });
+                let six = lattice.kuhn(&cx)?;
+                let local_of = |p: [usize; 3]| local(p[0] - cell[0], p[1] - cell[1], p[2] - cell[2]);
+                for mut t in mesh::split_quad([0, 1, 2, 3], &x, eps) {
+                    let (p0, p1, p2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+                    if (p1 - p0).cross(&(p2 - p0)).dot(&f.normal) < 0.0 {
+                        t.swap(1, 2);
+                    }
+                    // The zone on the triangle: the cell's tetrahedron with its three corners.
+                    let corners = t.map(|c| local_of(q[c as usize]));
+                    let zone = six.iter().find(|z| corners.iter().all(|c| z.contains(&u32::from(*c))))?;
+                    let volume = super::tetrahedron(zone.map(|c| cx[c as usize])).map_or(f64::NAN, |v| v.0);
+                    let p = t.map(|c| x[c as usize]);
+                    let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+                    if !volume.is_nan() {
+                        width = width.min(3.0 * volume / area);
+                    }
+                    tris.push(t.map(|c| ids[c as usize]));
+                }
+                face_nodes.extend(ids.into_iter().zip(x));
+            }
+        }
+        face_tris.push(tris);
+        face_width.push(width);
+    }
+    face_nodes.sort_unstable_by_key(|e| e.0);
+    face_nodes.dedup_by_key(|e| e.0);
+    Some(Zoned { lattice, face_nodes, face_tris, face_width, extent: (lo, hi), flattest, degenerate })
 }
 
 /// The local corners of a cell (its path tetrahedra from corner `a`; `ends[2a + b]` whether the node
@@ -369,11 +539,6 @@ impl<'a> Cache<'a> {
     /// path tetrahedra).
     fn starts(&mut self, p: usize) -> Vec<u8> {
         self.cells(p).iter().map(|c| c.map_or(0, |six| six[0][0])).collect()
-    }
-
-    /// The gridpoint at lattice point `p`.
-    fn gp(&mut self, p: [usize; 3]) -> u32 {
-        self.ids([p[0], p[1]])[p[2]]
     }
 
     /// Node column `q`'s gridpoints, `k = 0..=n₂`.

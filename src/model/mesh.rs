@@ -122,10 +122,15 @@ fn is_box(poly: &Polyhedron) -> bool {
 /// `Delaunay` (a Voronoi cell that happens to be a hexahedron is a distorted one, whose structured cells
 /// are slivers: 2.8° in a 400-cell specimen).
 fn structured(poly: &Polyhedron, target: f64, zoning: Zoning) -> Option<BlockMesh> {
-    if zoning == Zoning::Delaunay && !is_box(poly) {
+    if !structured_applies(poly, zoning) {
         return None;
     }
     structured_hex(poly, target)
+}
+
+/// Whether [`zone_block`] tries the structured zoning on `poly` ([`structured`]).
+pub(super) fn structured_applies(poly: &Polyhedron, zoning: Zoning) -> bool {
+    zoning != Zoning::Delaunay || is_box(poly)
 }
 
 const EDGES: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
@@ -237,7 +242,7 @@ fn lex_less(a: &Vec3, b: &Vec3, eps: f64) -> bool {
 
 /// The two triangles of quad `q` (cyclic order), split along the diagonal through its lexicographically
 /// smallest corner: the choice depends only on the four positions, so both blocks sharing a face agree.
-fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
+pub(super) fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
     let mut k = 0;
     for i in 1..4 {
         if lex_less(&p[q[i] as usize], &p[q[k] as usize], eps) {

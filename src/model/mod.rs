@@ -143,6 +143,23 @@ impl GridpointSet {
             self.pos.push(*p);
         }
     }
+    /// Adds the next block's `count` gridpoints, whose positions span `extent`, holding only those of
+    /// `held` (gridpoint, position; ascending, among the block's).
+    pub(crate) fn push_held(&mut self, count: usize, extent: (Vec3, Vec3), held: &[(u32, Vec3)]) {
+        let (lo, hi) = self.extent.unwrap_or_else(|| bounds(&[]));
+        self.extent = Some((lo.inf(&extent.0), hi.sup(&extent.1)));
+        let g0 = self.count;
+        self.count += count;
+        if self.ids.is_none() && held.len() == count {
+            self.pos.extend(held.iter().map(|h| h.1));
+            return;
+        }
+        let ids = self.ids.get_or_insert_with(|| (0..g0 as u32).collect());
+        for &(g, p) in held {
+            ids.push(g);
+            self.pos.push(p);
+        }
+    }
     /// Holds the positions `more` (gridpoint, position) too, ascending and not held yet (the build's end:
     /// the groups' and history points' gridpoints).
     pub(crate) fn hold_also(&mut self, more: &[(u32, Vec3)]) {
@@ -237,6 +254,16 @@ impl ZoneSet {
     /// `None` when its corners are held (or it has none).
     pub fn remade_at(&self, b: usize) -> Option<f64> {
         self.remake.get(b).copied().flatten()
+    }
+    /// Adds the next block's `count` zones, made again when read from its structured zoning at zone
+    /// size `size` (m).
+    pub(crate) fn push_remade(&mut self, count: usize, size: f64) {
+        if self.held_start.is_empty() {
+            self.held_start.push(0);
+        }
+        self.held_start.push(self.held.len() as u32);
+        self.remake.push(Some(size));
+        self.count += count;
     }
     /// Adds the next block's zones (global corners): held, or with `remake` the zone size its structured
     /// zoning was made at, to be made again when read.
