@@ -269,9 +269,10 @@ impl Lattice {
                 let per = (self.n[2] + 1) as u32;
                 let (a, b) = (first / per, last / per);
                 let nv1 = self.n[1] + 1;
-                // Node columns in lexicographic order: the first and last bound every one between.
-                for q in [a, b] {
-                    take([q as usize / nv1, q as usize % nv1]);
+                // Every node column between (the first and last alone do not bound them: the last
+                // column around (n₀, 0) comes before the one around (n₀ - 1, n₁)).
+                for q in a as usize..=b as usize {
+                    take([q / nv1, q % nv1]);
                 }
             }
             Some(f) => {
@@ -726,6 +727,32 @@ mod tests {
             }
         }
         assert!(tiled_seen >= 1, "a block of more than one tile each way");
+        // Every run of gridpoints of small lattices, in both numberings.
+        for hi in [[1.0, 1.0, 0.5], [1.5, 1.0, 1.0], [0.5, 1.5, 1.0]] {
+            let poly = Polyhedron::cuboid(Vec3::zeros(), Vec3::new(hi[0], hi[1], hi[2]));
+            for tiled in [false, true] {
+                let l = Lattice::with(&poly, 0.5, tiled).expect("a box");
+                let whole = mesh::structured_hex_with(
+                    &poly,
+                    0.5,
+                    if tiled { |_, _| true } else { |_, _| false },
+                    mesh::Make::Whole,
+                )
+                .expect("a box");
+                let (g, per) = (l.node_count() as u32, 6 * l.n[2]);
+                for first in 0..g {
+                    for last in first..g {
+                        let r = l.columns_around_gridpoints(first, last);
+                        let held = r.start * per..r.end * per;
+                        for (z, t) in whole.tets.iter().enumerate() {
+                            if t.iter().any(|&x| x >= first && x <= last) {
+                                assert!(held.contains(&z), "{:?} tiled {tiled}: zone {z} around {first}..={last}", l.n);
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// Tiles of unequal sides (the last of a row or column short) keep `position` and `column` inverse

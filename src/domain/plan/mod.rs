@@ -691,8 +691,13 @@ mod tests {
 
     #[test]
     fn a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them() {
-        let model = voronoi_model();
-        let whole = decompose(&model, 5).expect("decomposes");
+        for model in [voronoi_model(), boxes_model(), plates_model()] {
+            a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them_on(&model);
+        }
+    }
+
+    fn a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them_on(model: &Model) {
+        let whole = decompose(model, 5).expect("decomposes");
         assert_eq!((whole.len(), whole.planned()), (5, 0..5));
         // The sends, found from each gridpoint's readers, are the receivers' ghosts, as `HaloPlan::build`
         // pairs them from every part's reads.
@@ -704,7 +709,7 @@ mod tests {
         let paired = HaloPlan::build(&owner, 5, &reads).expect("plan");
         assert_eq!(whole.halo(Entity::Gridpoint), Some(&paired), "the readers' sends");
         for keep in [0..2, 2..3, 3..5, 4..5] {
-            let some = decompose_range(&model, 5, |n| keep.start.min(n)..keep.end.min(n)).expect("decomposes");
+            let some = decompose_range(model, 5, |n| keep.start.min(n)..keep.end.min(n)).expect("decomposes");
             assert_eq!((some.len(), some.planned()), (5, keep.clone()));
             for p in keep.clone() {
                 let (a, b) = (some.list(p), whole.list(p));
