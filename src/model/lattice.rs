@@ -251,6 +251,26 @@ impl Lattice {
         Some(out)
     }
 
+    /// The zones of the cell columns at places `cols` ([`Lattice::zones`]) and the positions of the
+    /// gridpoints from the lowest to the highest of their corners, with the lowest; the cells found
+    /// once for both. `None` when a cell is not six path tetrahedra or `cols` is empty.
+    pub fn slab(&self, cols: Range<usize>) -> Option<(u32, Vec<[u32; 4]>, Vec<Vec3>)> {
+        let mut zones = Vec::with_capacity(6 * self.n[2] * cols.len());
+        let mut cache = Cache::new(self);
+        for p in cols {
+            cache.zones(p, &mut zones)?;
+        }
+        let lo = zones.iter().flatten().copied().min()?;
+        let hi = zones.iter().flatten().copied().max()?;
+        let mut pos = Vec::with_capacity((hi + 1 - lo) as usize);
+        if self.finished.is_none() {
+            self.each_node(lo..hi + 1, |_, p| pos.push(self.point(p)));
+        } else {
+            cache.walk(lo..hi + 1, |_, _, x| pos.push(x));
+        }
+        Some((lo, zones, pos))
+    }
+
     /// The cell columns (places) that hold zones `first..=last`.
     pub fn columns_of_zones(&self, first: usize, last: usize) -> Range<usize> {
         let per = 6 * self.n[2];
@@ -447,6 +467,23 @@ pub fn zone(poly: &Polyhedron, target: f64) -> Option<Zoned> {
 /// whether it is its column's last) whose nodes' last zone is one of the cell's, in their numbering's
 /// order: by that zone, then by their lexicographic number (the order of the local ids).
 fn finishing(ends: [bool; 4], a: u8, last_cell: bool) -> ([u8; 8], usize) {
+    // Every case once (16 sets of node columns, 8 start corners, last cell or not): a cell's list is
+    // asked for each node that ends in it.
+    static TABLE: std::sync::OnceLock<Vec<([u8; 8], usize)>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        (0..256usize)
+            .map(|case| {
+                let ends: [bool; 4] = std::array::from_fn(|q| case >> q & 1 == 1);
+                finishing_of(ends, (case >> 4 & 7) as u8, case >> 7 == 1)
+            })
+            .collect()
+    });
+    let mask = ends.iter().enumerate().fold(0, |m, (q, &e)| m | usize::from(e) << q);
+    table[mask | (a as usize & 7) << 4 | usize::from(last_cell) << 7]
+}
+
+/// [`finishing`], found.
+fn finishing_of(ends: [bool; 4], a: u8, last_cell: bool) -> ([u8; 8], usize) {
     let mut items = [(0usize, 0u8); 8];
     let mut len = 0;
     for (q, _) in ends.iter().enumerate().filter(|e| *e.1) {

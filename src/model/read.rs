@@ -217,10 +217,7 @@ impl Model {
             let all = l.column_count();
             let cols = columns(&l);
             let cols = cols.start.min(all)..cols.end.min(all);
-            let zones = l.zones(cols.clone())?;
-            let lo = zones.iter().flatten().copied().min()?;
-            let hi = zones.iter().flatten().copied().max()?;
-            let pos = l.points(lo..hi + 1);
+            let (lo, zones, pos) = l.slab(cols.clone())?;
             let g0 = self.blocks.gp_start[b];
             let zones = zones.into_iter().map(|t| t.map(|g| g + g0)).collect::<Vec<_>>();
             let z0 = self.blocks.zone_start[b] + (6 * l.n[2] * cols.start) as u32;
