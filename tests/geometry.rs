@@ -125,7 +125,7 @@ fn zones_are_the_builds(m: &Model) -> (usize, usize) {
         );
     });
     assert_eq!(seen, mass.len());
-    // A block's middle third of zones, and of gridpoints, read alone (a lattice block's slab of cells,
+    // A block's middle third of zones, and of gridpoints, read alone (a lattice block's cell columns,
     // `model::lattice::Lattice`; any other block whole) give the whole block's corners, positions and masses.
     for b in 0..m.blocks.poly.len() {
         let third = |r: std::ops::Range<u32>| {

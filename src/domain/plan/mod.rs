@@ -187,7 +187,7 @@ struct ZonesAround<'a> {
     start: Vec<u32>,
     around: Vec<u32>,
     /// The first and last gridpoint that will be asked about in each block, when known: a lattice
-    /// block is then held by the slab of cells around them (`Model::slab_of_gridpoints`).
+    /// block is then held by the cell columns around them (`Model::slab_of_gridpoints`).
     spans: Option<Vec<(u32, u32)>>,
 }
 
