@@ -604,6 +604,22 @@ mod tests {
         model
     }
 
+    /// `scenarios/blocks_shear.toml`'s geometry: a box cut by three joint sets into boxes of a few
+    /// cells (some a cell thick, on their lattices) and oblique blocks. A rank's plan on 2 MPI ranks
+    /// once missed ghost zones of its small lattice blocks (the columns around a run of gridpoints).
+    fn jointed_box_model() -> Model {
+        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1.5] } }\n\
+                    zone_size = 0.5\njoint_sets = [\n\
+                    { joint = 'j', origin = [0.25, 0, 0], normal = [1, 0, 0], spacing = 0.5 },\n\
+                    { joint = 'j', origin = [0, 0.3, 0], normal = [0, 1, 0], spacing = 0.5 },\n\
+                    { joint = 'j', origin = [0, 0, 0.2], dip = 30, dip_direction = 80, spacing = 0.45 },\n]\n\
+                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
+                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
+                    [[stages]]\nname = 's'\nsteps = 1\n";
+        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
+        crate::model::build::build(&sc).expect("builds")
+    }
+
     pub(super) fn voronoi_model() -> Model {
         let (sc, _) = crate::scenario::load_str("g.toml", VORONOI, &[]).expect("loads");
         crate::model::build::build(&sc).expect("builds")
@@ -691,7 +707,7 @@ mod tests {
 
     #[test]
     fn a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them() {
-        for model in [voronoi_model(), boxes_model(), plates_model()] {
+        for model in [voronoi_model(), boxes_model(), plates_model(), jointed_box_model()] {
             a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them_on(&model);
         }
     }
