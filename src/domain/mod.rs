@@ -242,7 +242,11 @@ pub fn run_subdomains<W: Send, R: Send>(
             })
             .collect();
     }
-    let transports = threads::ThreadTransport::create(dec, &subs, ranks.clone());
+    let transports = match threads::ThreadTransport::create(dec, &subs, ranks.clone()) {
+        Ok(t) => t,
+        // Every rank finds it from the same sums: each stops, rank 0 says why.
+        Err(why) => return subs.iter().map(|_| Err(Error::Collective(why.clone()))).collect(),
+    };
     std::thread::scope(|scope| {
         let mut lead = lead;
         let body = &body;

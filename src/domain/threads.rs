@@ -95,7 +95,14 @@ fn locals(set: &dyn ColumnSet, gids: &[u32]) -> Vec<u32> {
 impl ThreadTransport {
     /// Creates the transports of the subdomains `subs` of `dec` (one per subdomain, in order): all of
     /// them, or under MPI the contiguous range this rank runs ([`super::rank_range`]).
-    pub fn create(dec: &Decomposition, subs: &[Subdomain], ranks: Option<Arc<dyn Ranks>>) -> Vec<ThreadTransport> {
+    ///
+    /// `Err` when the halo links between ranks are not the ones both ends planned
+    /// ([`check_remote_ends`]): every rank meets it.
+    pub fn create(
+        dec: &Decomposition,
+        subs: &[Subdomain],
+        ranks: Option<Arc<dyn Ranks>>,
+    ) -> Result<Vec<ThreadTransport>, String> {
         let n = dec.len();
         let (size, me) = ranks.as_ref().map(|r| (r.size(), r.rank())).unwrap_or((1, 0));
         let mine = dec.planned();
@@ -137,6 +144,8 @@ impl ThreadTransport {
             }
             ts[0].links.len() - 1
         };
+        // Each end of a link to or from another rank: (a send, the peer rank, its fingerprint).
+        let mut ends: Vec<(bool, usize, u64)> = Vec::new();
         for (entity, halo) in &dec.halos {
             let li = add_links(&mut ts, Carries::Columns(*entity));
             let e = entity.index();
@@ -168,8 +177,14 @@ impl ThreadTransport {
                         ts[p - first].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
                         ts[q - first].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
                     }
-                    (true, false) => ts[p - first].links[li].remote_sends.push(link(p, q)),
-                    (false, true) => ts[q - first].links[li].remote_recvs.push(link(q, p)),
+                    (true, false) => {
+                        ends.push((true, rank_of(q), link_fingerprint(tag(Carries::Columns(*entity), p, q), gids)));
+                        ts[p - first].links[li].remote_sends.push(link(p, q))
+                    }
+                    (false, true) => {
+                        ends.push((false, rank_of(p), link_fingerprint(tag(Carries::Columns(*entity), p, q), gids)));
+                        ts[q - first].links[li].remote_recvs.push(link(q, p))
+                    }
                     (false, false) => {}
                 }
             }
@@ -207,8 +222,19 @@ impl ThreadTransport {
                         ts[p - first].links[li].sends.push(SendLink { local: send_local, data: dtx, back: brx });
                         ts[q - first].links[li].recvs.push(RecvLink { local: recv_local, data: drx, back: btx });
                     }
-                    (true, false) => ts[p - first].links[li].remote_sends.push(remote(sent(), q)),
-                    (false, true) => ts[q - first].links[li].remote_recvs.push(remote(received(), p)),
+                    // The two ends' rows are each side's own: their counts must agree.
+                    (true, false) => {
+                        let local = sent();
+                        let count = [local.len() as u32];
+                        ends.push((true, rank_of(q), link_fingerprint(tag(Carries::ZoneForces, p, q), &count)));
+                        ts[p - first].links[li].remote_sends.push(remote(local, q))
+                    }
+                    (false, true) => {
+                        let local = received();
+                        let count = [local.len() as u32];
+                        ends.push((false, rank_of(p), link_fingerprint(tag(Carries::ZoneForces, p, q), &count)));
+                        ts[q - first].links[li].remote_recvs.push(remote(local, p))
+                    }
                     (false, false) => {}
                 }
             }
@@ -224,8 +250,11 @@ impl ThreadTransport {
             ts[p].state_up = Some(stx);
             ts[0].state_in.push(srx);
         }
+        if let Some(r) = &ranks {
+            check_remote_ends(r.as_ref(), &ends)?;
+        }
         // Receive links were pushed in sender order, so each subdomain unpacks in a fixed order.
-        ts
+        Ok(ts)
     }
 
     /// The largest tag [`ThreadTransport::create`] gives `n` subdomains.
@@ -416,5 +445,100 @@ impl Transport for ThreadTransport {
             }
         }
         Some(g)
+    }
+}
+
+/// A fingerprint of a halo link: its tag (kind and ordered pair of subdomains) and the global ids it
+/// carries in order (for the force round, which carries each end's own rows, their count).
+fn link_fingerprint(tag: i32, ids: &[u32]) -> u64 {
+    let mix = |mut z: u64| {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    };
+    let mut h = mix(tag as u64 ^ (ids.len() as u64) << 32);
+    for (i, &g) in ids.iter().enumerate() {
+        h = h.wrapping_add(mix(u64::from(g) ^ (i as u64) << 32));
+    }
+    h
+}
+
+/// Checks that the halo links between ranks are the ones both of their ends planned, before any is
+/// used (a link one end does not know would hang its peer, and one of another size stops the job in
+/// the MPI library with a truncated message, naming neither the cause nor the ranks). Each rank adds
+/// the fingerprints ([`link_fingerprint`]) of its sends to the entry of their receiving rank, and of its
+/// receives to a second entry of its own; summed over the ranks (two words a rank), the two agree for
+/// every rank whose receives its senders planned alike. `Err`, the same on every rank, names the others.
+fn check_remote_ends(ranks: &dyn Ranks, ends: &[(bool, usize, u64)]) -> Result<(), String> {
+    let mut v = remote_end_sums(ranks.size(), ranks.rank(), ends);
+    ranks.sum_u64(&mut v);
+    let bad = mismatched_ranks(&v);
+    if bad.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = bad.iter().map(|r| r.to_string()).collect();
+    Err(format!(
+        "the halo that rank(s) {} receive is not the one the ranks sending it planned: the ranks planned \
+         different halos (a bug in granite; please report it with the scenario and the rank count)",
+        list.join(", ")
+    ))
+}
+
+/// A rank's share of [`check_remote_ends`]'s sums: entry `r` the fingerprints of its sends to rank
+/// `r`, entry `size + rank` those of its own receives (wrapping sums).
+fn remote_end_sums(size: usize, rank: usize, ends: &[(bool, usize, u64)]) -> Vec<u64> {
+    let mut v = vec![0u64; 2 * size];
+    for &(send, peer, fp) in ends {
+        let at = if send { peer } else { size + rank };
+        v[at] = v[at].wrapping_add(fp);
+    }
+    v
+}
+
+/// The ranks whose receives, summed over every rank ([`remote_end_sums`]), differ from their
+/// senders' sends.
+fn mismatched_ranks(v: &[u64]) -> Vec<usize> {
+    let size = v.len() / 2;
+    (0..size).filter(|&r| v[r] != v[size + r]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The setup's check of the links between ranks, three ranks' ends summed as `sum_u64` sums them:
+    /// links both ends planned alike agree; a link one end plans shorter, in another order or not at
+    /// all shows at its receiving rank, and only there.
+    #[test]
+    fn the_ranks_check_that_both_ends_planned_each_link() {
+        // (sender rank, receiver rank, tag, global ids).
+        let links: Vec<(usize, usize, i32, Vec<u32>)> =
+            vec![(0, 1, 5, vec![1, 2, 3]), (1, 0, 6, vec![4]), (2, 1, 7, vec![5, 6]), (0, 2, 8, vec![7, 8, 9, 10])];
+        // The receivers' own view of link k (None: not planned there).
+        let check = |received: &dyn Fn(usize) -> Option<Vec<u32>>| {
+            let mut total = vec![0u64; 6];
+            for r in 0..3 {
+                let mut ends = Vec::new();
+                for (k, (s, t, tag, ids)) in links.iter().enumerate() {
+                    if *s == r {
+                        ends.push((true, *t, link_fingerprint(*tag, ids)));
+                    }
+                    if let Some(x) = received(k).filter(|_| *t == r) {
+                        ends.push((false, *s, link_fingerprint(*tag, &x)));
+                    }
+                }
+                for (a, b) in total.iter_mut().zip(remote_end_sums(3, r, &ends)) {
+                    *a = a.wrapping_add(b);
+                }
+            }
+            mismatched_ranks(&total)
+        };
+        let same = |k: usize| Some(links[k].3.clone());
+        assert!(check(&same).is_empty(), "links planned alike");
+        assert_eq!(check(&|k| if k == 2 { Some(vec![5]) } else { same(k) }), vec![1], "a shorter receive");
+        assert_eq!(check(&|k| if k == 0 { Some(vec![1, 3, 2]) } else { same(k) }), vec![1], "another order");
+        assert_eq!(check(&|k| if k == 3 { None } else { same(k) }), vec![2], "a receive not planned");
+        assert_eq!(check(&|k| if k == 1 { Some(vec![4, 4]) } else { same(k) }), vec![0]);
     }
 }
