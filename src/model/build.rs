@@ -433,9 +433,7 @@ fn checks(mesh: &BlockMesh, on_face: &[bool]) -> Result<(Vec<f64>, (f64, usize, 
         let mut w = f64::INFINITY;
         for t in tris {
             if let Some(&v) = tri_volume.get(&on_tri(t)).filter(|v| !v.is_nan()) {
-                let p = t.map(|k| mesh.nodes[k as usize]);
-                let a = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
-                w = w.min(3.0 * v / a);
+                w = w.min(super::mesh::zone_width(v, t.map(|k| mesh.nodes[k as usize])));
             }
         }
         w

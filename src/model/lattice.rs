@@ -353,23 +353,7 @@ const ZONING_CELLS: usize = 1 << 18;
 pub fn zone(poly: &Polyhedron, target: f64) -> Option<Zoned> {
     let lattice = Lattice::of(poly, target)?;
     let n = lattice.n;
-    let face_sides = poly
-        .faces
-        .iter()
-        .map(|f| {
-            let has = |v: usize| f.verts.contains(&v);
-            let c = &lattice.c;
-            (0..3).flat_map(|d| (0..2).map(move |e| (d, e))).find(|&(d, e)| {
-                (0..2).all(|a| {
-                    (0..2).all(|b| match d {
-                        0 => has(c[e][a][b]),
-                        1 => has(c[a][e][b]),
-                        _ => has(c[a][b][e]),
-                    })
-                })
-            })
-        })
-        .collect::<Option<Vec<(usize, usize)>>>()?;
+    let face_sides = mesh::face_sides(poly, &lattice.c)?;
     let mut flattest = (f64::INFINITY, 0usize, Vec3::zeros());
     let mut degenerate = None;
     let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
@@ -409,50 +393,39 @@ pub fn zone(poly: &Polyhedron, target: f64) -> Option<Zoned> {
     let mut face_tris = Vec::with_capacity(poly.faces.len());
     let mut face_width = Vec::with_capacity(poly.faces.len());
     let mut face_nodes = Vec::new();
-    for (f, &(d, e)) in poly.faces.iter().zip(&face_sides) {
-        let (m1, m2) = match d {
-            0 => (n[1], n[2]),
-            1 => (n[0], n[2]),
-            _ => (n[0], n[1]),
-        };
-        let at = |a: usize, b: usize| match d {
-            0 => [e * n[0], a, b],
-            1 => [a, e * n[1], b],
-            _ => [a, b, e * n[2]],
-        };
-        let mut tris = Vec::with_capacity(2 * m1 * m2);
-        let mut width = f64::INFINITY;
-        for a in 0..m1 {
-            for b in 0..m2 {
-                let q = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)];
-                let x = q.map(|p| lattice.point(p));
-                let ids = q.map(|p| lattice.gp(p));
-                // The cell behind the quad: its lowest corner.
-                let cell: [usize; 3] = std::array::from_fn(|c| q.iter().map(|p| p[c]).min().unwrap_or(0).min(n[c] - 1));
-                let cx: [Vec3; 8] = std::array::from_fn(|l| {
-                    let b = bits(l as u8);
-                    lattice.point([cell[0] + b[0], cell[1] + b[1], cell[2] + b[2]])
-                });
-                let six = lattice.kuhn(&cx)?;
-                let local_of = |p: [usize; 3]| local(p[0] - cell[0], p[1] - cell[1], p[2] - cell[2]);
-                for mut t in mesh::split_quad([0, 1, 2, 3], &x, eps) {
-                    let (p0, p1, p2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
-                    if (p1 - p0).cross(&(p2 - p0)).dot(&f.normal) < 0.0 {
-                        t.swap(1, 2);
+    for (f, &side) in poly.faces.iter().zip(&face_sides) {
+        let (mut tris, mut width, mut whole) = (Vec::new(), f64::INFINITY, true);
+        mesh::face_quads(n, side, |q| {
+            let x = q.map(|p| lattice.point(p));
+            let ids = q.map(|p| lattice.gp(p));
+            // The cell behind the quad: its lowest corner.
+            let cell: [usize; 3] = std::array::from_fn(|c| q.iter().map(|p| p[c]).min().unwrap_or(0).min(n[c] - 1));
+            let cx: [Vec3; 8] = std::array::from_fn(|l| {
+                let b = bits(l as u8);
+                lattice.point([cell[0] + b[0], cell[1] + b[1], cell[2] + b[2]])
+            });
+            let Some(six) = lattice.kuhn(&cx) else {
+                whole = false;
+                return;
+            };
+            let local_of = |p: [usize; 3]| u32::from(local(p[0] - cell[0], p[1] - cell[1], p[2] - cell[2]));
+            for t in mesh::face_triangles(&x, &f.normal, eps) {
+                // The zone on the triangle: the cell's tetrahedron with its three corners.
+                let corners = t.map(|c| local_of(q[c as usize]));
+                match six.iter().find(|z| corners.iter().all(|c| z.contains(c))) {
+                    Some(zone) => {
+                        if let Some((volume, _)) = super::tetrahedron(zone.map(|c| cx[c as usize])) {
+                            width = width.min(mesh::zone_width(volume, t.map(|c| x[c as usize])));
+                        }
                     }
-                    // The zone on the triangle: the cell's tetrahedron with its three corners.
-                    let corners = t.map(|c| local_of(q[c as usize]));
-                    let zone = six.iter().find(|z| corners.iter().all(|c| z.contains(&u32::from(*c))))?;
-                    let volume = super::tetrahedron(zone.map(|c| cx[c as usize])).map_or(f64::NAN, |v| v.0);
-                    let p = t.map(|c| x[c as usize]);
-                    let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
-                    if !volume.is_nan() {
-                        width = width.min(3.0 * volume / area);
-                    }
-                    tris.push(t.map(|c| ids[c as usize]));
+                    None => whole = false,
                 }
-                face_nodes.extend(ids.into_iter().zip(x));
+                tris.push(t.map(|c| ids[c as usize]));
             }
+            face_nodes.extend(ids.into_iter().zip(x));
+        });
+        if !whole {
+            return None;
         }
         face_tris.push(tris);
         face_width.push(width);

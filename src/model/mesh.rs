@@ -242,7 +242,7 @@ fn lex_less(a: &Vec3, b: &Vec3, eps: f64) -> bool {
 
 /// The two triangles of quad `q` (cyclic order), split along the diagonal through its lexicographically
 /// smallest corner: the choice depends only on the four positions, so both blocks sharing a face agree.
-pub(super) fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
+fn split_quad(q: [u32; 4], p: &[Vec3], eps: f64) -> [[u32; 3]; 2] {
     let mut k = 0;
     for i in 1..4 {
         if lex_less(&p[q[i] as usize], &p[q[k] as usize], eps) {
@@ -422,6 +422,64 @@ pub(super) fn kuhn_cell(cid: &[[[u32; 2]; 2]; 2], nodes: &[Vec3], eps: f64) -> C
     }))
 }
 
+/// The side of the lattice of corners `c` ([`hex_corners`]) that each face of `poly` is: `(d, e)`, the
+/// lattice points with coordinate `d` at `e·n_d`. `None` when a face is none.
+pub(super) fn face_sides(poly: &Polyhedron, c: &[[[usize; 2]; 2]; 2]) -> Option<Vec<(usize, usize)>> {
+    (poly.faces.iter())
+        .map(|f| {
+            let has = |v: usize| f.verts.contains(&v);
+            (0..3).flat_map(|d| (0..2).map(move |e| (d, e))).find(|&(d, e)| {
+                (0..2).all(|a| {
+                    (0..2).all(|b| match d {
+                        0 => has(c[e][a][b]),
+                        1 => has(c[a][e][b]),
+                        _ => has(c[a][b][e]),
+                    })
+                })
+            })
+        })
+        .collect()
+}
+
+/// Calls `quad(q)` for each cell quad of side `(d, e)` ([`face_sides`]) of a lattice of `n` cells, its
+/// four lattice points in cyclic order, in the order of the face's triangles.
+pub(super) fn face_quads(n: [usize; 3], (d, e): (usize, usize), mut quad: impl FnMut([[usize; 3]; 4])) {
+    let (m1, m2) = match d {
+        0 => (n[1], n[2]),
+        1 => (n[0], n[2]),
+        _ => (n[0], n[1]),
+    };
+    let at = |a: usize, b: usize| match d {
+        0 => [e * n[0], a, b],
+        1 => [a, e * n[1], b],
+        _ => [a, b, e * n[2]],
+    };
+    for a in 0..m1 {
+        for b in 0..m2 {
+            quad([at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)]);
+        }
+    }
+}
+
+/// The two surface triangles of a face quad of corner positions `x` (cyclic order), in its corners'
+/// indices: split as [`split_quad`] splits it, each counter-clockwise seen along `normal` (outward).
+pub(super) fn face_triangles(x: &[Vec3; 4], normal: &Vec3, eps: f64) -> [[u32; 3]; 2] {
+    split_quad([0, 1, 2, 3], x, eps).map(|mut t| {
+        let (p0, p1, p2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+        if (p1 - p0).cross(&(p2 - p0)).dot(normal) < 0.0 {
+            t.swap(1, 2);
+        }
+        t
+    })
+}
+
+/// The width of the zone of volume `volume` normal to its face triangle `p` (m): `3V/A`, the height
+/// of the tetrahedron over that face (eq 2.9's Δz_min).
+pub(crate) fn zone_width(volume: f64, p: [Vec3; 3]) -> f64 {
+    let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+    3.0 * volume / area
+}
+
 /// [`structured_hex`] with the choice of tiles given.
 pub(super) fn structured_hex_with(
     poly: &Polyhedron,
@@ -473,42 +531,16 @@ pub(super) fn structured_hex_with(
     }
     // Surface triangles of each polyhedron face: the cell quads on the matching side of the grid.
     let mut face_tris = Vec::with_capacity(6);
-    for f in poly.faces.iter().filter(|_| make == Make::Whole) {
-        let has = |v: usize| f.verts.contains(&v);
-        let side = (0..3).flat_map(|d| (0..2).map(move |e| (d, e))).find(|&(d, e)| {
-            (0..2).all(|a| {
-                (0..2).all(|b| match d {
-                    0 => has(c[e][a][b]),
-                    1 => has(c[a][e][b]),
-                    _ => has(c[a][b][e]),
-                })
-            })
-        })?;
-        let (d, e) = side;
-        let (m1, m2) = match d {
-            0 => (nv, nw),
-            1 => (nu, nw),
-            _ => (nu, nv),
-        };
-        let at = |a: usize, b: usize| match d {
-            0 => id(e * nu, a, b),
-            1 => id(a, e * nv, b),
-            _ => id(a, b, e * nw),
-        };
-        let mut tris = Vec::with_capacity(2 * m1 * m2);
-        for a in 0..m1 {
-            for b in 0..m2 {
-                let q = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)];
-                for mut t in split_quad(q, &nodes, eps) {
-                    let (p0, p1, p2) = (nodes[t[0] as usize], nodes[t[1] as usize], nodes[t[2] as usize]);
-                    if (p1 - p0).cross(&(p2 - p0)).dot(&f.normal) < 0.0 {
-                        t.swap(1, 2);
-                    }
-                    tris.push(t);
-                }
-            }
+    if make == Make::Whole {
+        let id = |p: [usize; 3]| id(p[0], p[1], p[2]);
+        for (f, side) in poly.faces.iter().zip(face_sides(poly, &c)?) {
+            let mut tris = Vec::new();
+            face_quads(n, side, |q| {
+                let x = q.map(|p| nodes[id(p) as usize]);
+                tris.extend(face_triangles(&x, &f.normal, eps).map(|t| t.map(|k| id(q[k as usize]))));
+            });
+            face_tris.push(tris);
         }
-        face_tris.push(tris);
     }
     let mut m = BlockMesh { nodes, tets, face_tris, structured: true };
     orient(&mut m);
