@@ -578,27 +578,19 @@ mod tests {
     /// A model of blocks of both kinds: boxes (zoned on their lattices) and blocks cut by an oblique
     /// joint set (refined, or structured around centre nodes).
     pub(super) fn boxes_model() -> Model {
-        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1.5] } }\n\
+        let text = "domain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1.5] } }\n\
                     zone_size = 0.15\njoint_sets = [\n\
                     { joint = 'j', origin = [0.25, 0, 0], normal = [1, 0, 0], spacing = 0.5 },\n\
-                    { joint = 'j', origin = [0, 0, 1.1], dip = 30, dip_direction = 80, spacing = 5 },\n]\n\
-                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
-                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
-                    [[stages]]\nname = 's'\nsteps = 1\n";
-        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
-        crate::model::build::build(&sc).expect("builds")
+                    { joint = 'j', origin = [0, 0, 1.1], dip = 30, dip_direction = 80, spacing = 5 },\n]\n";
+        model_of(text)
     }
 
     /// Two plates of one cell's thickness, each zoned on its lattice in tiles (86 × 86 cells a layer).
     pub(super) fn plates_model() -> Model {
-        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [0.86, 0.02, 0.86] } }\n\
+        let text = "domain = { box = { lo = [0, 0, 0], hi = [0.86, 0.02, 0.86] } }\n\
                     zone_size = 0.01\njoint_sets = [\n\
-                    { joint = 'j', origin = [0, 0.01, 0], normal = [0, 1, 0], spacing = 1 },\n]\n\
-                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
-                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
-                    [[stages]]\nname = 's'\nsteps = 1\n";
-        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
-        let model = crate::model::build::build(&sc).expect("builds");
+                    { joint = 'j', origin = [0, 0.01, 0], normal = [0, 1, 0], spacing = 1 },\n]\n";
+        let model = model_of(text);
         let tiled = (0..model.blocks.poly.len()).filter(|&b| model.lattice(b).is_some_and(|l| l.is_tiled()));
         assert_eq!(tiled.count(), 2, "two blocks zoned on their lattices in tiles");
         model
@@ -608,20 +600,29 @@ mod tests {
     /// cells (some a cell thick, on their lattices) and oblique blocks. A rank's plan on 2 MPI ranks
     /// once missed ghost zones of its small lattice blocks (the columns around a run of gridpoints).
     fn jointed_box_model() -> Model {
-        let text = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1.5] } }\n\
+        let text = "domain = { box = { lo = [0, 0, 0], hi = [2, 1.5, 1.5] } }\n\
                     zone_size = 0.5\njoint_sets = [\n\
                     { joint = 'j', origin = [0.25, 0, 0], normal = [1, 0, 0], spacing = 0.5 },\n\
                     { joint = 'j', origin = [0, 0.3, 0], normal = [0, 1, 0], spacing = 0.5 },\n\
-                    { joint = 'j', origin = [0, 0, 0.2], dip = 30, dip_direction = 80, spacing = 0.45 },\n]\n\
-                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
-                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
-                    [[stages]]\nname = 's'\nsteps = 1\n";
-        let (sc, _) = crate::scenario::load_str("g.toml", text, &[]).expect("loads");
-        crate::model::build::build(&sc).expect("builds")
+                    { joint = 'j', origin = [0, 0, 0.2], dip = 30, dip_direction = 80, spacing = 0.45 },\n]\n";
+        model_of(text)
     }
 
     pub(super) fn voronoi_model() -> Model {
-        let (sc, _) = crate::scenario::load_str("g.toml", VORONOI, &[]).expect("loads");
+        model_of(
+            "domain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }\n\
+                  voronoi = { cells = 12, joint = 'j', rng_seed = 3 }\nzone_size = 0.2\n",
+        )
+    }
+
+    /// The model whose `[model]` table is `table`, of granite with one cohesive joint `j`.
+    fn model_of(table: &str) -> Model {
+        let text = format!(
+            "name = 'g'\n[model]\n{table}[rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
+             [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
+             [[stages]]\nname = 's'\nsteps = 1\n"
+        );
+        let (sc, _) = crate::scenario::load_str("g.toml", &text, &[]).expect("loads");
         crate::model::build::build(&sc).expect("builds")
     }
 
@@ -698,12 +699,6 @@ mod tests {
             }
         }
     }
-
-    const VORONOI: &str = "name = 'g'\n[model]\ndomain = { box = { lo = [0, 0, 0], hi = [1, 1, 1] } }\n\
-                    voronoi = { cells = 12, joint = 'j', rng_seed = 3 }\nzone_size = 0.2\n\
-                    [rock]\ndensity = 2700\nyoung = 50e9\npoisson = 0.25\n\
-                    [[joints]]\nname = 'j'\nlaw = 'cohesive'\ntension = 1e6\ncohesion = 1e6\nfriction = 30\n\
-                    [[stages]]\nname = 's'\nsteps = 1\n";
 
     #[test]
     fn a_ranks_subdomains_are_planned_as_the_whole_decomposition_plans_them() {
