@@ -209,8 +209,8 @@ impl Model {
         }
     }
     /// The cell columns `columns` of block `b` when it is zoned on its lattice alone: their zones and
-    /// the gridpoints from the lowest to the highest of their corners ([`Lattice::zones`],
-    /// [`Lattice::points`]: the zoning's own cells and positions); else the whole block
+    /// the gridpoints from the lowest to the highest of their corners ([`Lattice::slab`]: the zoning's
+    /// own cells and positions); else the whole block
     /// ([`Model::block`]).
     fn slab(&self, b: usize, columns: impl FnOnce(&Lattice) -> std::ops::Range<usize>) -> BlockView<'_> {
         let slab = self.lattice(b).and_then(|l| {

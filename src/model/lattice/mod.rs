@@ -243,18 +243,7 @@ impl Lattice {
     }
 
     /// The zones of the cell columns at places `cols`, in zone order (the first is zone
-    /// `6·n₂·cols.start`), their corners in the block's gridpoint ids; `None` when a cell is not six
-    /// path tetrahedra.
-    pub fn zones(&self, cols: Range<usize>) -> Option<Vec<[u32; 4]>> {
-        let mut out = Vec::with_capacity(6 * self.n[2] * cols.len());
-        let mut cache = Cache::new(self);
-        for p in cols {
-            cache.zones(p, &mut out)?;
-        }
-        Some(out)
-    }
-
-    /// The zones of the cell columns at places `cols` ([`Lattice::zones`]) and the positions of the
+    /// `6·n₂·cols.start`), their corners in the block's gridpoint ids, and the positions of the
     /// gridpoints from the lowest to the highest of their corners, with the lowest; the cells found
     /// once for both. `None` when a cell is not six path tetrahedra or `cols` is empty.
     pub fn slab(&self, cols: Range<usize>) -> Option<(u32, Vec<[u32; 4]>, Vec<Vec3>)> {
@@ -592,7 +581,8 @@ mod tests {
                 let per = 6 * n[2];
                 let cols = l.column_count();
                 for r in [0..1, 1..3, cols / 2..cols, 0..cols] {
-                    let zones = l.zones(r.clone()).expect("Kuhn cells");
+                    let (lo, zones, pos) = l.slab(r.clone()).expect("Kuhn cells");
+                    assert_eq!(pos, whole.nodes[lo as usize..lo as usize + pos.len()], "the slab's positions");
                     assert_eq!(zones, whole.tets[r.start * per..r.end * per], "{n:?} tiled {tiled}: columns {r:?}");
                 }
                 for (z, t) in whole.tets.iter().enumerate().step_by(7) {
